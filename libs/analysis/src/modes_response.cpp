@@ -1,0 +1,255 @@
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <string_view>
+
+#include "helisim/analysis/analysis.hpp"
+
+namespace helisim {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kGravity = 9.80665;
+
+/// Names a mode from its eigenvector. Each component is brought to a common footing before comparing: rates as they
+/// are, angles times |lambda| (the rate they imply), velocities times |lambda|/g (the attitude they imply).
+std::string classify(const std::complex<double>& eigenvalue, const Eigen::VectorXcd& vec, const StateSelection& s) {
+  const double mag = std::max(std::abs(eigenvalue), 0.05);
+  double pitch = 0, roll = 0, yaw = 0, heave = 0, surge = 0, sway = 0, cr_lon = 0, cr_lat = 0, flap = 0;
+  for (int i = 0; i < s.count; ++i) {
+    const std::string_view name = s.name[i];
+    const double a = std::abs(vec[i]);
+    if (name == "u") surge += a * mag / kGravity;
+    else if (name == "v") sway += a * mag / kGravity;
+    else if (name == "w") heave += a * mag / kGravity;
+    else if (name == "q") pitch += a;
+    else if (name == "theta") pitch += a * mag;
+    else if (name == "p") roll += a;
+    else if (name == "phi") roll += a * mag;
+    else if (name == "r") yaw += a;
+    else if (name == "beta_c_cr") cr_lon += a * mag;
+    else if (name == "beta_s_cr") cr_lat += a * mag;
+    else flap += a * mag;
+  }
+  const bool oscillatory = std::abs(eigenvalue.imag()) > 1e-9;
+  const double longitudinal = surge + pitch + heave + cr_lon, lateral = sway + roll + yaw + cr_lat;
+  if (oscillatory && std::abs(eigenvalue) < 2.0)
+    return longitudinal >= lateral ? "longitudinal_oscillation" : "lateral_oscillation";
+  const double best = std::max({pitch, roll, yaw, heave, surge, sway, cr_lon, cr_lat, flap});
+  const double body = std::max({pitch, roll, yaw, heave, surge, sway});
+  if (best == flap) return "flapping";
+  if (best == cr_lon || best == cr_lat || (oscillatory && std::max(cr_lon, cr_lat) > 0.2 * body)) {
+    const bool lon = cr_lon >= cr_lat;
+    if (std::max(cr_lon, cr_lat) < 0.2 * body || best == pitch || best == roll)
+      return lon ? "pitch_plus_longitudinal_control_rotor" : "roll_plus_lateral_control_rotor";
+    return (pitch + roll > 0.2 * std::max(cr_lon, cr_lat))
+               ? (lon ? "pitch_plus_longitudinal_control_rotor" : "roll_plus_lateral_control_rotor")
+               : (lon ? "longitudinal_control_rotor" : "lateral_control_rotor");
+  }
+  if (best == heave) return "heave";
+  if (best == yaw) return "yaw";
+  if (best == pitch) return oscillatory ? "pitch_oscillation" : "pitch";
+  if (best == roll) return oscillatory ? "roll_oscillation" : "roll";
+  if (best == surge) return "longitudinal_subsidence";
+  return "lateral_subsidence";
+}
+
+}  // namespace
+
+std::vector<Mode> modes(const LinearModel& linear) {
+  Eigen::EigenSolver<Eigen::MatrixXd> solver(linear.F, true);
+  std::vector<Mode> result;
+  const Eigen::VectorXcd values = solver.eigenvalues();
+  const Eigen::MatrixXcd vectors = solver.eigenvectors();
+  for (int i = 0; i < values.size(); ++i) {
+    Mode m;
+    m.eigenvalue = values[i];
+    m.frequency_rad_s = std::abs(values[i]);
+    m.damping = m.frequency_rad_s > 0 ? -values[i].real() / m.frequency_rad_s : 1.0;
+    m.name = classify(values[i], vectors.col(i), linear.states);
+    result.push_back(m);
+  }
+  std::sort(result.begin(), result.end(), [](const Mode& a, const Mode& b) {
+    if (std::abs(a.frequency_rad_s - b.frequency_rad_s) > 1e-9) return a.frequency_rad_s < b.frequency_rad_s;
+    return a.eigenvalue.imag() > b.eigenvalue.imag();
+  });
+  return result;
+}
+
+std::vector<double> log_frequencies(double lo, double hi, int count) {
+  std::vector<double> f(count);
+  for (int i = 0; i < count; ++i) f[i] = lo * std::pow(hi / lo, count > 1 ? double(i) / (count - 1) : 0.0);
+  return f;
+}
+
+FrequencyResponse frequency_response(const LinearModel& linear, int control, int state_position,
+                                     const std::vector<double>& freq, double delay_s) {
+  FrequencyResponse out;
+  const int n = linear.states.count;
+  const Eigen::MatrixXcd f = linear.F.cast<std::complex<double>>();
+  const Eigen::VectorXcd b = linear.G.col(control).cast<std::complex<double>>();
+  double previous_phase = 0.0;
+  for (std::size_t k = 0; k < freq.size(); ++k) {
+    const std::complex<double> jw(0.0, freq[k]);
+    const Eigen::MatrixXcd a = jw * Eigen::MatrixXcd::Identity(n, n) - f;
+    const Eigen::VectorXcd x = a.partialPivLu().solve(b);
+    const std::complex<double> h = x[state_position] * std::exp(-jw * delay_s);
+    double phase = std::arg(h) * 180.0 / kPi;
+    if (k > 0) {  // unwrap
+      while (phase - previous_phase > 180.0) phase -= 360.0;
+      while (phase - previous_phase < -180.0) phase += 360.0;
+    }
+    previous_phase = phase;
+    out.freq_rad_s.push_back(freq[k]);
+    out.gain_db.push_back(20.0 * std::log10(std::max(std::abs(h), 1e-300)));
+    out.phase_deg.push_back(phase);
+  }
+  return out;
+}
+
+double InputSignal::value(double t) const {
+  const double tau = t - start_s;
+  switch (kind) {
+    case Kind::kStep:
+      return tau >= 0.0 ? amplitude_rad : 0.0;
+    case Kind::kDoublet:
+      if (tau < 0.0 || tau >= 2.0 * width_s) return 0.0;
+      return tau < width_s ? amplitude_rad : -amplitude_rad;
+    case Kind::kSine:
+      if (tau < 0.0 || tau >= width_s) return 0.0;
+      return amplitude_rad * std::sin(2.0 * kPi * freq0_hz * tau);
+    case Kind::kChirp: {
+      if (tau < 0.0 || tau >= width_s) return 0.0;
+      // Linear frequency sweep: phase = 2 pi (f0 tau + (f1 - f0) tau^2 / (2 T)).
+      const double phase = 2.0 * kPi * (freq0_hz * tau + (freq1_hz - freq0_hz) * tau * tau / (2.0 * width_s));
+      return amplitude_rad * std::sin(phase);
+    }
+  }
+  return 0.0;
+}
+
+std::string parse_input_signal(const std::string& text, InputSignal& out) {
+  std::vector<std::string> parts;
+  std::stringstream ss(text);
+  for (std::string item; std::getline(ss, item, ':');) parts.push_back(item);
+  if (parts.empty()) return "empty input specification";
+  const std::string& kind = parts[0];
+  std::size_t expected = 0;
+  if (kind == "step" || kind == "doublet") {
+    out.kind = kind == "step" ? InputSignal::Kind::kStep : InputSignal::Kind::kDoublet;
+    expected = kind == "step" ? 4 : 5;
+    if (kind == "step" && parts.size() == 5) expected = 5;  // a width on a step is accepted and ignored
+  } else if (kind == "sine") {
+    out.kind = InputSignal::Kind::kSine;
+    expected = 6;
+  } else if (kind == "chirp") {
+    out.kind = InputSignal::Kind::kChirp;
+    expected = 7;
+  } else {
+    return "unknown input kind '" + kind + "' (step, doublet, sine, chirp)";
+  }
+  if (parts.size() != expected)
+    return "input '" + text + "' has " + std::to_string(parts.size()) + " fields, " + kind + " takes " +
+           std::to_string(expected);
+  int channel = -1;
+  for (int i = 0; i < kControlCount; ++i)
+    if (parts[1] == control_names()[i]) channel = i;
+  if (channel < 0) return "unknown input channel '" + parts[1] + "' (coll_mr, b1, a1, coll_tr)";
+  out.channel = channel;
+  std::vector<double> numbers;
+  for (std::size_t i = 2; i < parts.size(); ++i) {
+    try {
+      std::size_t used = 0;
+      const double v = std::stod(parts[i], &used);
+      if (used != parts[i].size() || !std::isfinite(v)) throw std::invalid_argument(parts[i]);
+      numbers.push_back(v);
+    } catch (const std::exception&) {
+      return "input '" + text + "': field " + std::to_string(i + 1) + " ('" + parts[i] + "') is not a finite number";
+    }
+  }
+  out.amplitude_rad = numbers[0];
+  out.start_s = numbers[1];
+  if (std::abs(out.amplitude_rad) > 0.5) return "input '" + text + "': amplitude beyond 0.5 rad";
+  if (out.start_s < 0.0) return "input '" + text + "': start time is negative";
+  if (numbers.size() > 2) {
+    out.width_s = numbers[2];
+    if (out.width_s <= 0.0) return "input '" + text + "': width/duration must be positive";
+  }
+  if (numbers.size() > 3) {
+    out.freq0_hz = numbers[3];
+    if (out.freq0_hz < 0.0) return "input '" + text + "': frequency is negative";
+  }
+  if (numbers.size() > 4) {
+    out.freq1_hz = numbers[4];
+    if (out.freq1_hz < 0.0) return "input '" + text + "': frequency is negative";
+  }
+  return {};
+}
+
+ControlVector InputTable::value(double t) const {
+  if (time_s.empty()) return ControlVector::Zero();
+  if (t <= time_s.front()) return deviation.front();
+  if (t >= time_s.back()) return deviation.back();
+  const auto it = std::upper_bound(time_s.begin(), time_s.end(), t);
+  const std::size_t i = static_cast<std::size_t>(it - time_s.begin());
+  const double a = (t - time_s[i - 1]) / (time_s[i] - time_s[i - 1]);
+  return (1.0 - a) * deviation[i - 1] + a * deviation[i];
+}
+
+SimulationSummary simulate(const Model& model, const Environment& env, const TrimResult& trim,
+                           const std::vector<InputSignal>& signals, const InputTable* table,
+                           const SimulationSettings& settings,
+                           const std::function<void(const SimulationSample&)>& sink) {
+  SimulationSummary summary;
+  const long steps = static_cast<long>(std::llround(settings.duration_s / settings.dt_s));
+  auto controls_at = [&](double t) {
+    ControlVector u = trim.controls;
+    for (const InputSignal& s : signals) u[s.channel] += s.value(t);
+    if (table) u += table->value(t);
+    return u;
+  };
+  StateVector x = trim.state;
+  LinearModel lin;
+  Eigen::VectorXd dx;
+  if (settings.linear) {
+    lin = linearize(model, env, trim.state, trim.controls);
+    dx = Eigen::VectorXd::Zero(lin.states.count);
+  }
+  auto observe = [&](double t, const ControlVector& u) {
+    for (int i = 0; i < kStateCount; ++i)
+      summary.peak_deviation[i] = std::max(summary.peak_deviation[i], std::abs(x[i] - trim.state[i]));
+    if (sink) sink(SimulationSample{t, u, x});
+  };
+  observe(0.0, controls_at(0.0));
+  for (long k = 0; k < steps; ++k) {
+    const double t = k * settings.dt_s;
+    const ControlVector u = controls_at(t);
+    if (settings.linear) {
+      const Eigen::VectorXd du = u - trim.controls;
+      const double h = settings.dt_s;
+      auto f = [&](const Eigen::VectorXd& s) -> Eigen::VectorXd { return lin.F * s + lin.G * du; };
+      const Eigen::VectorXd k1 = f(dx), k2 = f(dx + 0.5 * h * k1), k3 = f(dx + 0.5 * h * k2), k4 = f(dx + h * k3);
+      dx += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+      for (int i = 0; i < lin.states.count; ++i) x[lin.states.index[i]] = trim.state[lin.states.index[i]] + dx[i];
+    } else {
+      step_rk4(model, u, env, settings.dt_s, settings.substeps, x);
+    }
+    ++summary.steps;
+    const bool invalid = !x.allFinite() || std::abs(x[sx::theta]) > 1.4 || std::abs(x[sx::phi]) > 1.4 ||
+                         x.segment<3>(sx::u).norm() > 150.0;
+    if (invalid) {
+      summary.diverged = true;
+      summary.diverged_at_s = (k + 1) * settings.dt_s;
+      if (!x.allFinite()) break;
+      observe((k + 1) * settings.dt_s, controls_at((k + 1) * settings.dt_s));
+      break;
+    }
+    observe((k + 1) * settings.dt_s, controls_at((k + 1) * settings.dt_s));
+  }
+  summary.final_state = x;
+  return summary;
+}
+
+}  // namespace helisim

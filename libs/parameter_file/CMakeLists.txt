@@ -1,0 +1,3 @@
+add_library(helisim_parameter_file src/parameter_file.cpp)
+target_include_directories(helisim_parameter_file PUBLIC include)
+target_link_libraries(helisim_parameter_file PUBLIC helisim_flight_model PRIVATE tomlplusplus::tomlplusplus)
