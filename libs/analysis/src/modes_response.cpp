@@ -11,43 +11,37 @@ namespace helisim {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kGravity = 9.80665;
 
-/// Names a mode from its eigenvector. Each component is brought to a common footing before comparing: rates as they
-/// are, angles times |lambda| (the rate they imply), velocities times |lambda|/g (the attitude they imply).
-std::string classify(const std::complex<double>& eigenvalue, const Eigen::VectorXcd& vec, const StateSelection& s) {
-  const double mag = std::max(std::abs(eigenvalue), 0.05);
+/// Names a mode from its participation factors |v_k w_k| (right times left eigenvector entries): a scale-free
+/// measure of how much each state takes part in the mode, so velocities, rates and angles compare directly.
+std::string classify(const std::complex<double>& eigenvalue, const Eigen::VectorXd& participation,
+                     const StateSelection& s) {
   double pitch = 0, roll = 0, yaw = 0, heave = 0, surge = 0, sway = 0, cr_lon = 0, cr_lat = 0, flap = 0;
   for (int i = 0; i < s.count; ++i) {
     const std::string_view name = s.name[i];
-    const double a = std::abs(vec[i]);
-    if (name == "u") surge += a * mag / kGravity;
-    else if (name == "v") sway += a * mag / kGravity;
-    else if (name == "w") heave += a * mag / kGravity;
-    else if (name == "q") pitch += a;
-    else if (name == "theta") pitch += a * mag;
-    else if (name == "p") roll += a;
-    else if (name == "phi") roll += a * mag;
+    const double a = participation[i];
+    if (name == "u") surge += a;
+    else if (name == "v") sway += a;
+    else if (name == "w") heave += a;
+    else if (name == "q" || name == "theta") pitch += a;
+    else if (name == "p" || name == "phi") roll += a;
     else if (name == "r") yaw += a;
-    else if (name == "beta_c_cr") cr_lon += a * mag;
-    else if (name == "beta_s_cr") cr_lat += a * mag;
-    else flap += a * mag;
+    else if (name == "beta_c_cr") cr_lon += a;
+    else if (name == "beta_s_cr") cr_lat += a;
+    else flap += a;
   }
   const bool oscillatory = std::abs(eigenvalue.imag()) > 1e-9;
-  const double longitudinal = surge + pitch + heave + cr_lon, lateral = sway + roll + yaw + cr_lat;
   if (oscillatory && std::abs(eigenvalue) < 2.0)
-    return longitudinal >= lateral ? "longitudinal_oscillation" : "lateral_oscillation";
+    return surge + pitch >= sway + roll ? "longitudinal_oscillation" : "lateral_oscillation";
   const double best = std::max({pitch, roll, yaw, heave, surge, sway, cr_lon, cr_lat, flap});
-  const double body = std::max({pitch, roll, yaw, heave, surge, sway});
+  const double cr = std::max(cr_lon, cr_lat);
+  const double body = std::max(pitch, roll);
   if (best == flap) return "flapping";
-  if (best == cr_lon || best == cr_lat || (oscillatory && std::max(cr_lon, cr_lat) > 0.2 * body)) {
-    const bool lon = cr_lon >= cr_lat;
-    if (std::max(cr_lon, cr_lat) < 0.2 * body || best == pitch || best == roll)
-      return lon ? "pitch_plus_longitudinal_control_rotor" : "roll_plus_lateral_control_rotor";
-    return (pitch + roll > 0.2 * std::max(cr_lon, cr_lat))
-               ? (lon ? "pitch_plus_longitudinal_control_rotor" : "roll_plus_lateral_control_rotor")
-               : (lon ? "longitudinal_control_rotor" : "lateral_control_rotor");
-  }
+  // A control-rotor mode that shares itself with the body's pitch or roll is the coupled "body + control rotor" mode.
+  if (cr > 0.1 && body > 0.1)
+    return cr_lon >= cr_lat ? "pitch_plus_longitudinal_control_rotor" : "roll_plus_lateral_control_rotor";
+  if (best == cr_lon) return "longitudinal_control_rotor";
+  if (best == cr_lat) return "lateral_control_rotor";
   if (best == heave) return "heave";
   if (best == yaw) return "yaw";
   if (best == pitch) return oscillatory ? "pitch_oscillation" : "pitch";
@@ -63,12 +57,16 @@ std::vector<Mode> modes(const LinearModel& linear) {
   std::vector<Mode> result;
   const Eigen::VectorXcd values = solver.eigenvalues();
   const Eigen::MatrixXcd vectors = solver.eigenvectors();
+  const Eigen::MatrixXcd left = vectors.inverse();  // rows: left eigenvectors
   for (int i = 0; i < values.size(); ++i) {
+    Eigen::VectorXd participation(values.size());
+    for (int k = 0; k < values.size(); ++k) participation[k] = std::abs(vectors(k, i) * left(i, k));
+    participation /= std::max(participation.sum(), 1e-300);
     Mode m;
     m.eigenvalue = values[i];
     m.frequency_rad_s = std::abs(values[i]);
     m.damping = m.frequency_rad_s > 0 ? -values[i].real() / m.frequency_rad_s : 1.0;
-    m.name = classify(values[i], vectors.col(i), linear.states);
+    m.name = classify(values[i], participation, linear.states);
     result.push_back(m);
   }
   std::sort(result.begin(), result.end(), [](const Mode& a, const Mode& b) {

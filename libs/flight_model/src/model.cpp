@@ -319,7 +319,9 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
   const double power_profile = rho / 8.0 * mr.cd0 * mr.blades * mr.chord_m * mr.radius_m * mr.tip_speed_m_s *
                                (mr.tip_speed_m_s * mr.tip_speed_m_s + 4.6 * v_edge2);
   const double power_parasite = -(f_fus.x() * ua + f_fus.y() * va + f_fus.z() * w_fus);
-  const double power_mr = thrust * (vi - w_r) + power_profile + power_parasite;
+  const Eigen::Vector3d v_ned = c_bn.transpose() * v_body;
+  const double power_climb_thesis = m.options.thesis_climb_power ? m.mass_kg * m.gravity_m_s2 * v_ned.z() : 0.0;
+  const double power_mr = thrust * (vi - w_r) + power_profile + power_parasite + power_climb_thesis;
   const double torque_mr = power_mr / mr.omega_rad_s;
   moment.z() += lambda * torque_mr;  // Eq. 5.39
 
@@ -341,7 +343,6 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
   xdot[sx::phi] = p + (q * sf + r * cf) * std::tan(theta);
   xdot[sx::theta] = q * cf - r * sf;
   xdot[sx::psi] = (q * sf + r * cf) / ct;
-  const Eigen::Vector3d v_ned = c_bn.transpose() * v_body;
   xdot[sx::north] = v_ned.x();
   xdot[sx::east] = v_ned.y();
   xdot[sx::down] = v_ned.z();

@@ -26,6 +26,9 @@ enum class FlappingModel {
 struct ModelOptions {
   bool control_rotor = true;  ///< false: k_MR = 1, k_beta = 0, control-rotor states dropped (Section 5.7)
   FlappingModel flapping = FlappingModel::kQuasiSteady;
+  /// Adds m g zdot_E (z down) to the main-rotor power as Eq. 5.33 reads with NED axes. This cancels the climb power
+  /// already in T (v_i - w_r), and is what the thesis's tables contain (their N_u, N_w); off by default (physics).
+  bool thesis_climb_power = false;
 };
 
 /// Index of each entry of the state vector.
