@@ -1,1 +1,23 @@
+# One test file per component; each added with one line.
+function(helisim_test name source)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+  target_compile_definitions(${name} PRIVATE HELISIM_REFERENCE_DIR="${HELISIM_REFERENCE_DIR}")
+  add_test(NAME ${name} COMMAND ${name})
+endfunction()
 
+helisim_test(parameters_test flight_model/parameters_test.cpp helisim_flight_model)
+helisim_test(model_test flight_model/model_test.cpp helisim_flight_model)
+helisim_test(no_allocation_test flight_model/no_allocation_test.cpp helisim_flight_model)
+helisim_test(parameter_file_test parameter_file/parameter_file_test.cpp helisim_parameter_file)
+helisim_test(trim_test analysis/trim_test.cpp helisim_analysis)
+helisim_test(linearize_test analysis/linearize_test.cpp helisim_analysis)
+helisim_test(reference_tables_test analysis/reference_tables_test.cpp helisim_analysis helisim_parameter_file)
+helisim_test(simulate_test analysis/simulate_test.cpp helisim_analysis)
+
+# The command line, end to end: JSON contracts, exit statuses, bad input.
+add_test(NAME cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.py $<TARGET_FILE:helisim>)
+# An independent implementation of the linear algebra: eigenvalues and frequency responses with scipy.
+add_test(NAME scipy_crosscheck COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/crosscheck/scipy_crosscheck.py $<TARGET_FILE:helisim>)
+add_test(NAME scipy_crosscheck_self_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/crosscheck/scipy_crosscheck.py --self-test $<TARGET_FILE:helisim>)

@@ -242,7 +242,7 @@ def plot_timeseries(path, plt):
         for c in cols:
             ax.plot(series["t"], series[c], label=c)
         ax.set_ylabel(label)
-        ax.legend(fontsize=8, loc="upper right", ncol=len(cols))
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         ax.grid(True, linestyle=":")
     axes[-1].set_xlabel("time (s)")
     fig.suptitle(f"Simulated time history: {os.path.basename(path)}")

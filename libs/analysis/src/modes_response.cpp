@@ -221,9 +221,15 @@ SimulationSummary simulate(const Model& model, const Environment& env, const Tri
     if (sink) sink(SimulationSample{t, u, x});
   };
   observe(0.0, controls_at(0.0));
+  ControlVector last_valid = trim.controls;
   for (long k = 0; k < steps; ++k) {
     const double t = k * settings.dt_s;
-    const ControlVector u = controls_at(t);
+    ControlVector u = controls_at(t);
+    if (!check_controls(u).empty()) {  // never integrate a bad command: count it and hold the last valid one
+      ++summary.rejected_inputs;
+      u = last_valid;
+    }
+    last_valid = u;
     if (settings.linear) {
       const Eigen::VectorXd du = u - trim.controls;
       const double h = settings.dt_s;

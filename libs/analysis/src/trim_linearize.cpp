@@ -73,17 +73,21 @@ class TrimProblem {
 
 }  // namespace
 
-TrimResult trim(const Model& model, const Environment& env, const TrimTarget& target) {
-  TrimResult result;
-  const TrimProblem problem(model, env, target);
+namespace {
+
+struct NewtonResult {
+  Eigen::VectorXd z;
+  Eigen::VectorXd residual;
+  int iterations = 0;
+};
+
+/// Newton's method with a central-difference Jacobian, steps capped at 0.2 rad and a backtracking line search.
+NewtonResult newton(const TrimProblem& problem, Eigen::VectorXd z) {
   const int n = problem.size();
-  Eigen::VectorXd z = Eigen::VectorXd::Zero(n);
-  z[2] = 0.1;  // collective near hover
-  z[5] = 0.05;
   Eigen::VectorXd r = problem.residual(z);
   const double tolerance = 1e-10;
   int iteration = 0;
-  for (; iteration < 100 && r.allFinite() && r.cwiseAbs().maxCoeff() > tolerance; ++iteration) {
+  for (; iteration < 60 && r.allFinite() && r.cwiseAbs().maxCoeff() > tolerance; ++iteration) {
     Eigen::MatrixXd jacobian(n, n);
     for (int j = 0; j < n; ++j) {
       const double h = 1e-7;
@@ -95,7 +99,7 @@ TrimResult trim(const Model& model, const Environment& env, const TrimTarget& ta
     Eigen::VectorXd step = -jacobian.colPivHouseholderQr().solve(r);
     if (!step.allFinite()) break;
     const double largest = step.cwiseAbs().maxCoeff();
-    if (largest > 0.2) step *= 0.2 / largest;  // no step of more than 0.2 rad in any unknown
+    if (largest > 0.2) step *= 0.2 / largest;
     double alpha = 1.0;
     const double norm0 = r.norm();
     Eigen::VectorXd z_next = z + step, r_next = problem.residual(z_next);
@@ -104,10 +108,51 @@ TrimResult trim(const Model& model, const Environment& env, const TrimTarget& ta
       z_next = z + alpha * step;
       r_next = problem.residual(z_next);
     }
-    if (!(r_next.allFinite() && r_next.norm() < norm0)) break;  // no descent: stuck
+    if (!(r_next.allFinite() && r_next.norm() < norm0)) break;  // no descent from here
     z = z_next;
     r = r_next;
   }
+  return {z, r, iteration};
+}
+
+bool solved(const NewtonResult& r) { return r.residual.allFinite() && r.residual.cwiseAbs().maxCoeff() <= 1e-8; }
+
+}  // namespace
+
+TrimResult trim(const Model& model, const Environment& env, const TrimTarget& target) {
+  TrimResult result;
+  const TrimProblem problem(model, env, target);
+  const int n = problem.size();
+  Eigen::VectorXd start = Eigen::VectorXd::Zero(n);
+  start[2] = 0.1;  // collective near hover
+  start[5] = 0.05;
+  NewtonResult best = newton(problem, start);
+  // Continuation when Newton stalls far from hover: walk the target out from hover in 4, 8, then 16 steps, each
+  // solution starting the next.
+  for (int pieces = 4; !solved(best) && pieces <= 16; pieces *= 2) {
+    Eigen::VectorXd z = start;
+    NewtonResult step_result;
+    bool ok = true;
+    for (int k = 1; k <= pieces && ok; ++k) {
+      TrimTarget partial = target;
+      const double f = double(k) / pieces;
+      partial.forward_m_s *= f;
+      partial.sideward_m_s *= f;
+      partial.climb_m_s *= f;
+      step_result = newton(TrimProblem(model, env, partial), z);
+      ok = solved(step_result);
+      z = step_result.z;
+      best.iterations += step_result.iterations;
+    }
+    if (ok) {
+      const int spent = best.iterations;
+      best = step_result;
+      best.iterations = spent;
+    }
+  }
+  const Eigen::VectorXd& z = best.z;
+  const Eigen::VectorXd& r = best.residual;
+  const int iteration = best.iterations;
   result.iterations = iteration;
   result.residual = r.allFinite() ? r.cwiseAbs().maxCoeff() : std::numeric_limits<double>::infinity();
   problem.unpack(z, result.state, result.controls);

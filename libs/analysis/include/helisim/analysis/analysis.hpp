@@ -107,6 +107,7 @@ struct SimulationSettings {
 
 struct SimulationSummary {
   long steps = 0;
+  long rejected_inputs = 0; ///< steps whose controls were non-finite or beyond +-1 rad: the last valid ones were held
   bool diverged = false;   ///< a state became non-finite or left the model's validity (reported, not integrated on)
   double diverged_at_s = 0.0;
   StateVector final_state = StateVector::Zero();
