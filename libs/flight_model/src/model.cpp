@@ -21,10 +21,15 @@ struct ThrustInflow {
   double inflow_m_s;
 };
 
-ThrustInflow solve_thrust_inflow(double k, double w_blade, double w_r, double v_edge2, double rho, double area) {
+ThrustInflow solve_thrust_inflow(double k, double w_blade, double w_r, double v_edge2, double rho, double area,
+                                 double guess) {
   const double two_rho_a = 2.0 * rho * area;
-  // Start from the hover inflow of the thrust the blade would make with no inflow at all.
-  double vi = std::sqrt(std::abs(k * w_blade) / two_rho_a) * 0.8 + 0.1;
+  double vi = guess;
+  if (!(vi > 0.0)) {
+    // Exact in hover (vhat = 0): v_i^2 = k (w_blade - v_i) / (2 rho A), the positive root; a close start elsewhere.
+    const double b = k / two_rho_a, c = std::abs(k * w_blade) / two_rho_a;
+    vi = 0.5 * (-b + std::sqrt(b * b + 4.0 * c));
+  }
   for (int iteration = 0; iteration < 60; ++iteration) {
     const double thrust = k * (w_blade - vi);
     const double half_vhat2 = 0.5 * (v_edge2 + w_r * (w_r - 2.0 * vi));
@@ -39,14 +44,15 @@ ThrustInflow solve_thrust_inflow(double k, double w_blade, double w_r, double v_
     if (next < 0.0) next = 0.5 * vi;  // inflow stays non-negative (Heffley & Mnich use T^2)
     const double change = std::abs(next - vi);
     vi = next;
-    if (change <= 1e-13 * (1.0 + vi)) break;
+    // Quadratic convergence: once a step is below 1e-7 m/s, the error left after it is ~1e-14 m/s.
+    if (change <= 1e-7 * (1.0 + vi)) break;
   }
   return {k * (w_blade - vi), vi};
 }
 
 /// Lift of a surface in the quadratic form of Heffley & Mnich, with stall when the local incidence is large.
-double surface_force(double half_rho, const Model::Surface& s, double u, double wa, double speed) {
-  if (std::abs(wa) > 0.3 * std::abs(u)) return half_rho * s.max_m2 * std::abs(speed) * wa;
+double surface_force(double half_rho, const Model::Surface& s, double u, double wa, double speed2) {
+  if (std::abs(wa) > 0.3 * std::abs(u)) return half_rho * s.max_m2 * std::sqrt(speed2) * wa;
   return half_rho * (s.uu_m2 * std::abs(u) * u + s.uw_m2 * std::abs(u) * wa);
 }
 
@@ -136,10 +142,8 @@ Environment default_environment(const Model& model) {
 
 namespace {
 
-/// Body-from-NED rotation for 3-2-1 Euler angles.
-Eigen::Matrix3d body_from_ned(double phi, double theta, double psi) {
-  const double cf = std::cos(phi), sf = std::sin(phi), ct = std::cos(theta), st = std::sin(theta);
-  const double cp = std::cos(psi), sp = std::sin(psi);
+/// Body-from-NED rotation for 3-2-1 Euler angles, from their cosines and sines.
+Eigen::Matrix3d body_from_ned(double cf, double sf, double ct, double st, double cp, double sp) {
   Eigen::Matrix3d c;
   c << ct * cp, ct * sp, -st,
       sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct,
@@ -162,25 +166,36 @@ struct FlapCoefficients {
   double w_in, w_off, kc, db1dv;
 };
 
-FlapCoefficients flap_coefficients(const Model& m, double rho, double thrust) {
-  const Model::Rotor& mr = m.main_rotor;
-  const double omega = mr.omega_rad_s;
+/// The flap-rate and cross-coupling coefficients, which depend on the air density only.
+FlapCoefficients flap_coefficients(const Model& m, double rho) {
+  const double omega = m.main_rotor.omega_rad_s;
   const double gamma = rho * m.lock_number_per_density;                                  // Eq. 5.12
   const double omega_f = gamma * omega / 16.0 * (1.0 + 8.0 / 3.0 * m.hinge_offset_ratio);  // Eq. 5.11
   const double k2 = 0.75 * m.hinge_offset_ratio * omega / omega_f;                       // Eq. 5.10
   const double ratio = omega / omega_f;
   const double w_off = omega / (1.0 + ratio * ratio);                                     // Eq. 5.21
   const double w_in = w_off * ratio;
-  const double ct = std::max(0.0, thrust / (rho * mr.disk_area_m2 * mr.tip_speed_m_s * mr.tip_speed_m_s));
-  const double db1dv =
-      -2.0 / mr.tip_speed_m_s * (8.0 * ct / (mr.lift_slope * mr.solidity) + std::sqrt(ct / 2.0));  // Eq. 5.7
-  return {w_in, w_off, m.pitch_flap_k1 + k2, db1dv};                                            // Eq. 5.13
+  return {w_in, w_off, m.pitch_flap_k1 + k2, 0.0};                                        // Eq. 5.13
 }
 
-Flapping flapping(const Model& m, const FlapCoefficients& c, double u, double v, double p, double q, double a1_mr,
-                  double b1_mr, const StateVector& x) {
+/// The dihedral derivative db1/dv of Eq. 5.7 at the given thrust.
+double dihedral(const Model& m, double rho, double thrust) {
+  const Model::Rotor& mr = m.main_rotor;
+  const double ct = std::max(0.0, thrust / (rho * mr.disk_area_m2 * mr.tip_speed_m_s * mr.tip_speed_m_s));
+  return -2.0 / mr.tip_speed_m_s * (8.0 * ct / (mr.lift_slope * mr.solidity) + std::sqrt(ct / 2.0));
+}
+
+/// Wake function of the dihedral effect: 1 at low speed (the thesis: "for the R-50 flying at low speed, this variable
+/// will always be equal to 1"), fading to 0 above VTRANS as in Heffley & Mnich.
+double wake_function(const Model& m, double u, double v) {
+  const double x = 10.0 * (std::sqrt(u * u + v * v) / m.vtrans_m_s - 1.0);
+  if (x < -18.5) return 1.0;  // 1 / (1 + e^-37) rounds to 1: the same value, without the exp
+  return 1.0 / (1.0 + std::exp(2.0 * x));  // = (1 - tanh x) / 2
+}
+
+Flapping flapping(const Model& m, const FlapCoefficients& c, double f_wake, double u, double v, double p, double q,
+                  double a1_mr, double b1_mr, const StateVector& x) {
   const double lambda = m.direction;
-  const double f_wake = 0.5 * (1.0 - std::tanh(10.0 * (std::hypot(u, v) / m.vtrans_m_s - 1.0)));
   const double da1du = -c.db1dv;  // Eq. 5.8
   const double ca = b1_mr - da1du * u * (1.0 + 2.0 * f_wake);
   const double cb = -a1_mr - c.db1dv * v * (1.0 + f_wake);
@@ -213,7 +228,8 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
   const double half_rho = 0.5 * rho;
   const double phi = x[sx::phi], theta = x[sx::theta], psi = x[sx::psi];
   const double p = x[sx::p], q = x[sx::q], r = x[sx::r];
-  const Eigen::Matrix3d c_bn = body_from_ned(phi, theta, psi);
+  const double cf = std::cos(phi), sf = std::sin(phi), ct = std::cos(theta), st = std::sin(theta);
+  const Eigen::Matrix3d c_bn = body_from_ned(cf, sf, ct, st, std::cos(psi), std::sin(psi));
   const Eigen::Vector3d v_body(x[sx::u], x[sx::v], x[sx::w]);
   const Eigen::Vector3d v_air = v_body - c_bn * env.wind_ned_m_s - env.gust_body_m_s;
   const double ua = v_air.x(), va = v_air.y(), wa = v_air.z();
@@ -235,16 +251,31 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
     flap.b1s = x[sx::b1s];
   }
   ThrustInflow mrt{};
-  FlapCoefficients fc{};
+  FlapCoefficients fc = flap_coefficients(m, rho);
   double w_r = 0.0;
+  const double f_wake = wake_function(m, ua, va);
+  if (m.options.flapping == FlappingModel::kQuasiSteady) {
+    // First estimate of the TPP from the thrust of the hover-exact inflow, so that the passes below start close.
+    const double w_r0 = wa + m.shaft_tilt_rad * ua;
+    const double b = k_mr / (2.0 * rho * mr.disk_area_m2), c = std::abs(k_mr * (w_r0 + w_collective)) / (2.0 * rho * mr.disk_area_m2);
+    const double vi0 = 0.5 * (-b + std::sqrt(b * b + 4.0 * c));
+    fc.db1dv = dihedral(m, rho, k_mr * (w_r0 + w_collective - vi0));
+    flap = flapping(m, fc, f_wake, ua, va, p, q, a1_mr, b1_mr, x);
+  }
+  double previous_change = 0.0;
   for (int pass = 0; pass < 8; ++pass) {
     w_r = wa + (flap.a1s + m.shaft_tilt_rad) * ua - flap.b1s * va;  // Eq. 5.4
-    mrt = solve_thrust_inflow(k_mr, w_r + w_collective, w_r, v_edge2, rho, mr.disk_area_m2);
-    fc = flap_coefficients(m, rho, mrt.thrust_n);
-    const Flapping next = flapping(m, fc, ua, va, p, q, a1_mr, b1_mr, x);
+    mrt = solve_thrust_inflow(k_mr, w_r + w_collective, w_r, v_edge2, rho, mr.disk_area_m2, mrt.inflow_m_s);
+    fc.db1dv = dihedral(m, rho, mrt.thrust_n);
+    const Flapping next = flapping(m, fc, f_wake, ua, va, p, q, a1_mr, b1_mr, x);
     const double change = std::abs(next.a1s - flap.a1s) + std::abs(next.b1s - flap.b1s);
     flap = next;
-    if (m.options.flapping == FlappingModel::kFirstOrder || change < 1e-14) break;
+    // Linear convergence (factor ~1e-4 in hover): stop when the next change, predicted from the last two, is below
+    // 1e-11 rad (a moment error below 1e-8 N m).
+    if (m.options.flapping == FlappingModel::kFirstOrder || change < 1e-12 ||
+        (previous_change > 0.0 && change * change / previous_change < 1e-11))
+      break;
+    previous_change = change;
   }
   const double thrust = mrt.thrust_n * env.ground_effect_thrust_ratio;
   const double vi = mrt.inflow_m_s;
@@ -272,7 +303,7 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
   if (m.wing_aero.uu_m2 != 0.0 || m.wing_aero.uw_m2 != 0.0 || m.wing_aero.max_m2 != 0.0) {
     const double w_wn = wa - vi;
     const double speed2 = ua * ua + w_wn * w_wn;
-    const double z_wn = surface_force(half_rho, m.wing_aero, ua, w_wn, std::sqrt(speed2));
+    const double z_wn = surface_force(half_rho, m.wing_aero, ua, w_wn, speed2);
     const double x_wn = speed2 > 1e-6 ? -z_wn * z_wn / (half_rho * speed2 * kPi * m.wing_span_m * m.wing_span_m) : 0.0;
     force.x() += x_wn;
     force.z() += z_wn;
@@ -286,8 +317,7 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
                           (m.horizontal_tail.aft_m - m.hub.aft_m - mr.radius_m);
     const double wake = (d_wake > 0.0 && d_wake < mr.radius_m) ? 2.0 * (1.0 - d_wake / mr.radius_m) : 0.0;
     const double w_ht = wa - wake * vi + m.horizontal_tail.aft_m * q;
-    const double speed = std::sqrt(ua * ua + va * va + w_ht * w_ht);
-    const double z_ht = surface_force(half_rho, m.horizontal_tail_aero, ua, w_ht, speed);
+    const double z_ht = surface_force(half_rho, m.horizontal_tail_aero, ua, w_ht, ua * ua + va * va + w_ht * w_ht);
     force.z() += z_ht;
     moment.y() += z_ht * m.horizontal_tail.aft_m;
   }
@@ -299,7 +329,7 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
   const double vr_tr = -lambda * v_tr;
   const double w_blade_tr = vr_tr + 2.0 / 3.0 * tr.tip_speed_m_s * (ctl[cx::coll_tr] + 0.75 * tr.twist_rad);
   const ThrustInflow trt = solve_thrust_inflow(rho * tr.thrust_slope_per_density, w_blade_tr, vr_tr,
-                                               ua * ua + w_tr_edge * w_tr_edge, rho, tr.disk_area_m2);
+                                               ua * ua + w_tr_edge * w_tr_edge, rho, tr.disk_area_m2, 0.0);
   const double y_tr = lambda * trt.thrust_n;
   force.y() += y_tr;
   moment.x() += y_tr * m.tail_rotor_hub.above_m;
@@ -308,8 +338,7 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
   // Vertical fin in the tail-rotor wash.
   {
     const double v_vt = va + lambda * trt.inflow_m_s - m.vertical_tail.aft_m * r + m.vertical_tail.above_m * p;
-    const double speed = std::sqrt(ua * ua + v_vt * v_vt);
-    const double y_vt = surface_force(half_rho, m.vertical_tail_aero, ua, v_vt, speed);
+    const double y_vt = surface_force(half_rho, m.vertical_tail_aero, ua, v_vt, ua * ua + v_vt * v_vt);
     force.y() += y_vt;
     moment.x() += y_vt * m.vertical_tail.above_m;
     moment.z() += -y_vt * m.vertical_tail.aft_m;
@@ -327,7 +356,6 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
 
   // Rigid body (Appendix B), body axes, flat earth.
   const double g = m.gravity_m_s2;
-  const double cf = std::cos(phi), sf = std::sin(phi), ct = std::cos(theta), st = std::sin(theta);
   const double u = x[sx::u], v = x[sx::v], w = x[sx::w];
   xdot.setZero();
   xdot[sx::u] = force.x() / m.mass_kg - g * st - q * w + r * v;
@@ -340,7 +368,7 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
   xdot[sx::p] = (m.iz * l_rhs + m.ixz * n_rhs) / det;
   xdot[sx::q] = m_rhs / m.iy;
   xdot[sx::r] = (m.ixz * l_rhs + m.ix * n_rhs) / det;
-  xdot[sx::phi] = p + (q * sf + r * cf) * std::tan(theta);
+  xdot[sx::phi] = p + (q * sf + r * cf) * st / ct;
   xdot[sx::theta] = q * cf - r * sf;
   xdot[sx::psi] = (q * sf + r * cf) / ct;
   xdot[sx::north] = v_ned.x();
