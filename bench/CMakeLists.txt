@@ -1,1 +1,2 @@
-
+add_executable(flight_model_bench flight_model_bench.cpp)
+target_link_libraries(flight_model_bench PRIVATE helisim_analysis benchmark::benchmark benchmark::benchmark_main)

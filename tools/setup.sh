@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# helisim set-up on Debian 12 (as root): installs the Debian packages it needs when missing, configures, builds, runs.
+#   bash tools/setup.sh run    the main job on the built-in defaults (R-50): trim, linearize, 20 s doublet simulation
+#   bash tools/setup.sh test   every test, then the unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+packages=(build-essential cmake g++ pkg-config libeigen3-dev libcli11-dev libtomlplusplus-dev nlohmann-json3-dev
+          libgtest-dev libgmock-dev libbenchmark-dev python3 python3-numpy python3-scipy python3-matplotlib bc)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup: installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+jobs=$(nproc)
+build() {  # build DIR BUILD_TYPE [cmake options...]
+  local dir=$1 type=$2
+  shift 2
+  cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE="$type" "$@" >/dev/null
+  cmake --build "$dir" -j"$jobs"
+}
+
+case "${1:-}" in
+  run)
+    build build Release
+    mkdir -p out
+    tool=build/tools/helisim
+    echo "== helisim trim (R-50, control rotor, hover)"
+    "$tool" trim
+    echo "== helisim linearize"
+    "$tool" linearize
+    echo "== helisim simulate --duration 20, doublets in each axis"
+    "$tool" simulate --duration 20 --input doublet:b1:0.02:2:1 --input doublet:a1:0.02:6:1 \
+      --input doublet:coll_mr:0.01:10:1 --input doublet:coll_tr:0.005:14:1 --csv out/doublet.csv
+    ;;
+  test)
+    build build Release
+    ctest --test-dir build --output-on-failure -j"$jobs"
+    build build-sanitize RelWithDebInfo -DHELISIM_SANITIZE=ON -DHELISIM_BUILD_BENCHMARKS=OFF
+    ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+      ctest --test-dir build-sanitize --output-on-failure -j"$jobs"
+    ;;
+  *)
+    echo "usage: bash tools/setup.sh run|test" >&2
+    exit 2
+    ;;
+esac
