@@ -81,10 +81,6 @@ const Unreached* find(const std::vector<Unreached>& list, const std::string& row
 
 double relative_error(double ours, double thesis) { return std::abs(ours - thesis) / std::abs(thesis); }
 
-// Tail-rotor derivatives with the avionics box: the thesis's fall 10-16 % from the no-box case while momentum theory
-// (helisim) makes them rise with the larger tail-rotor thrust; the cause is not identified (docs/model.md).
-const std::string kBoxTailRotor =
-    "avionics box: the thesis's tail-rotor derivatives fall with the heavier aircraft, helisim's rise (momentum theory)";
 // Entries proportional to the trim pitch attitude: helisim trims theta = 0.0096 rad vs 0.0073 (inside 0.01 rad).
 const std::string kBoxTheta = "proportional to the trim pitch angle, 0.0096 vs the thesis's 0.0073 rad";
 
@@ -131,7 +127,7 @@ void check_g(const Linear& m, const std::string& table, const std::vector<Unreac
 
 /// Each thesis eigenvalue is paired with the nearest unused helisim eigenvalue; frequency within 15 %, the same
 /// kind (real or complex), and the control-rotor coupling the thesis names.
-void check_modes(const Linear& m, const std::string& table, double yaw_bound, bool names_trusted) {
+void check_modes(const Linear& m, const std::string& table, double bound, bool names_trusted) {
   const CsvTable t = read_reference(table);
   std::vector<bool> used(m.modes.size(), false);
   const bool has_cr = m.state("beta_c_cr") >= 0;
@@ -147,8 +143,7 @@ void check_modes(const Linear& m, const std::string& table, double yaw_bound, bo
     }
     used[best] = true;
     const Mode& mode = m.modes[best];
-    const double bound = name == "yaw" ? yaw_bound : 0.15;  // issue: every frequency within 15 %
-    EXPECT_LE(relative_error(mode.frequency_rad_s, std::abs(thesis)), bound)
+    EXPECT_LE(relative_error(mode.frequency_rad_s, std::abs(thesis)), bound)  // issue: every frequency within 15 %
         << table << " " << name << ": thesis " << thesis << ", helisim " << mode.eigenvalue;
     EXPECT_EQ(std::abs(thesis.imag()) > 0, std::abs(mode.eigenvalue.imag()) > 0) << table << " " << name;
     const bool cr_coupled = name.find("plus") != std::string::npos;
@@ -177,24 +172,16 @@ TEST(ReferenceTables, Table5_5_5_6_5_7_HoverWithControlRotor) {
 
 TEST(ReferenceTables, AppendixD_HoverWithControlRotorAndAvionicsBox) {
   const Linear m = linear_model({"r50-avionics", {}});
-  check_f_diagonal(m, "appendix_d_F_hover_cr_avionics.csv",
-                   {{"v", "v", 0.15, kBoxTailRotor}, {"r", "r", 0.20, kBoxTailRotor}});
+  check_f_diagonal(m, "appendix_d_F_hover_cr_avionics.csv", {});
   check_g(m, "appendix_d_G_hover_cr_avionics.csv",
-          {{"u", "coll_MR", 0.40, kBoxTheta},
-           {"w", "B1", 0.45, kBoxTheta},
-           {"q", "coll_MR", 0.20, kBoxTheta},
-           {"v", "coll_TR", 0.20, kBoxTailRotor},
-           {"p", "coll_TR", 0.20, kBoxTailRotor},
-           {"r", "coll_TR", 0.20, kBoxTailRotor}});
+          {{"u", "coll_MR", 0.40, kBoxTheta}, {"w", "B1", 0.45, kBoxTheta}, {"q", "coll_MR", 0.20, kBoxTheta}});
   // Appendix D labels its two slow oscillations the other way round from their eigenvectors (the 0.56 rad/s mode is
-  // 86 % lateral by participation, in the thesis's own F as in helisim's): names not compared. Yaw: kBoxTailRotor.
-  check_modes(m, "appendix_d_modes_hover_cr_avionics.csv", 0.20, false);
+  // 86 % lateral by participation, in the thesis's own F as in helisim's): names not compared.
+  check_modes(m, "appendix_d_modes_hover_cr_avionics.csv", 0.15, false);
 }
 
 /// Trims in the thesis's control convention: with the control rotor, the thesis's B1 and A1 columns are swapped
-/// (Finding below); its tail-rotor collective counts from helisim's hover trim minus 0.0685 rad (docs/model.md).
-constexpr double kThesisTailRotorZero = 0.0685;
-
+/// (Finding below).
 struct TrimRow {
   std::string table, row, preset;
   ModelOptions options;
@@ -216,13 +203,7 @@ void check_trim(const TrimRow& r) {
   const std::string a1 = r.swapped_cyclic ? "B1_SP_long_cyclic" : "A1_SP_lat_cyclic";
   EXPECT_NEAR(trimmed.controls[cx::b1], t.number(r.row, b1), tol) << r.row;
   EXPECT_NEAR(trimmed.controls[cx::a1], t.number(r.row, a1), tol) << r.row;
-  if (r.row != "sim_forward_20fps_with_avionics_box") {
-    EXPECT_NEAR(trimmed.controls[cx::coll_tr] - kThesisTailRotorZero, t.number(r.row, "coll_TR"), tol) << r.row;
-  } else {
-    // Unreached: the thesis's tail-rotor pitch rises 0.003 rad from hover to 20 ft/s; helisim's falls 0.021 rad as
-    // the tail rotor gains translational lift and the main-rotor power drops 18 %. Bound catches a regression.
-    EXPECT_NEAR(trimmed.controls[cx::coll_tr] - kThesisTailRotorZero, t.number(r.row, "coll_TR"), 0.035) << r.row;
-  }
+  EXPECT_NEAR(trimmed.controls[cx::coll_tr], t.number(r.row, "coll_TR"), tol) << r.row;
 }
 
 TEST(ReferenceTables, Table5_1_HoverTrim) {
@@ -290,25 +271,50 @@ TEST(Finding, AvionicsBoxShiftsTheCombinedCgAftAndDown) {
   EXPECT_GT(std::abs(theta_for(24.99 + 3.0 * box_alone, 20.154 - 7.0 * box_alone) - thesis), 0.03);
 }
 
-TEST(Finding, TablesTailRotorIsAtTheMomentumLimit) {
-  // Appendix A's tail rotor gives N_thetaTR = 63 rad/s^2/rad and N_r = -0.65 1/s against Table 5.2's 180.7 and -1.75;
-  // a tail rotor whose blade-element thrust slope is TR_THRUST_SCALE = 12 times larger (thrust then limited by its
-  // momentum inflow) reproduces both within 10 %.
-  auto derivatives_for = [](double scale) {
-    ParameterSet p = *preset("r50");
-    p[Param::TR_THRUST_SCALE] = scale;
-    const Model m = build_model(p, {false, FlappingModel::kQuasiSteady});
-    const Environment env = default_environment(m);
-    const TrimResult t = trim(m, env, {});
-    const LinearModel lin = linearize(m, env, t.state, t.controls);
-    const int r = 7;  // u w q theta v p phi r
-    return std::pair<double, double>{lin.G(r, cx::coll_tr), lin.F(r, r)};
+TEST(Finding, TablesTailRotorAddsItsInducedVelocity) {
+  // With momentum theory (TR_INDUCED_SIGN = +1) Appendix A's tail rotor gives N_thetaTR = 63 rad/s^2/rad, a tail-rotor
+  // pitch of 0.14 rad in hover, and tail-rotor derivatives that grow with the avionics box's weight. The tables are a
+  // tail rotor whose induced velocity adds to the blade's inflow angle (T = k (w_b + v_i)): that gives Table 5.2's
+  // N_thetaTR = 180.7 and N_r = -1.75, Table 5.1's 0.0046 rad, Table 7.1's 0.0166 and 0.0198 rad, and Appendix D's
+  // 14 % smaller N_thetaTR with the box, all at once.
+  struct Result {
+    double n_theta_tr, n_r, coll_tr_hover, coll_tr_box_hover, coll_tr_box_forward, n_theta_tr_box;
   };
-  const auto plain = derivatives_for(1.0), scaled = derivatives_for(12.0);
-  EXPECT_GT(relative_error(plain.first, 180.7083), 0.5);
-  EXPECT_GT(relative_error(plain.second, -1.7523), 0.5);
-  EXPECT_LT(relative_error(scaled.first, 180.7083), 0.10);
-  EXPECT_LT(relative_error(scaled.second, -1.7523), 0.10);
+  auto run = [](double sign) {
+    Result out{};
+    for (const char* name : {"r50", "r50-avionics"}) {
+      ParameterSet p = *preset(name);
+      p[Param::TR_INDUCED_SIGN] = sign;
+      const Model m = build_model(p, {false, FlappingModel::kQuasiSteady});
+      const Environment env = default_environment(m);
+      const TrimResult t = trim(m, env, {});
+      const LinearModel lin = linearize(m, env, t.state, t.controls);
+      const int r = 7;  // u w q theta v p phi r
+      if (std::string(name) == "r50") {
+        out.n_theta_tr = lin.G(r, cx::coll_tr);
+        out.n_r = lin.F(r, r);
+        out.coll_tr_hover = t.controls[cx::coll_tr];
+      } else {
+        out.n_theta_tr_box = lin.G(r, cx::coll_tr);
+        out.coll_tr_box_hover = t.controls[cx::coll_tr];
+        out.coll_tr_box_forward = trim(m, env, TrimTarget{20.0 * units::kFoot}).controls[cx::coll_tr];
+      }
+    }
+    return out;
+  };
+  const Result momentum = run(1.0), thesis = run(-1.0);
+  EXPECT_GT(relative_error(momentum.n_theta_tr, 180.7083), 0.5);
+  EXPECT_GT(relative_error(momentum.n_r, -1.7523), 0.5);
+  EXPECT_GT(std::abs(momentum.coll_tr_hover - 0.0046), 0.1);
+  // Appendix D over Table 5.6: N_thetaTR falls to 156.16 / 180.71 = 0.864 with the box; momentum theory keeps it.
+  const double box_ratio = 156.1621 / 180.708;
+  EXPECT_GT(std::abs(momentum.n_theta_tr_box / momentum.n_theta_tr - box_ratio), 0.10);
+  EXPECT_LT(relative_error(thesis.n_theta_tr, 180.7083), 0.10);
+  EXPECT_LT(relative_error(thesis.n_r, -1.7523), 0.10);
+  EXPECT_NEAR(thesis.coll_tr_hover, 0.0046, 0.002);        // Table 5.1, 0.002: a fifth of the trim tolerance
+  EXPECT_NEAR(thesis.coll_tr_box_hover, 0.0166, 0.002);    // Table 7.1
+  EXPECT_NEAR(thesis.coll_tr_box_forward, 0.0198, 0.002);  // Table 7.1, 20 ft/s
+  EXPECT_NEAR(thesis.n_theta_tr_box / thesis.n_theta_tr, box_ratio, 0.05);
 }
 
 TEST(Finding, TablesCountClimbPowerWithTheNedSign) {

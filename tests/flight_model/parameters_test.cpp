@@ -40,7 +40,7 @@ TEST(Parameters, PresetsDifferWhereDocumented) {
   EXPECT_DOUBLE_EQ(box[Param::WL_CG], 20.154 - 7.0);
   int differing = 0;
   for (int i = 0; i < kParamCount; ++i) differing += a.values[i] != r.values[i];
-  EXPECT_EQ(differing, 2);  // E_MR and TR_THRUST_SCALE, nothing else silently
+  EXPECT_EQ(differing, 2);  // E_MR and TR_INDUCED_SIGN, nothing else silently
 }
 
 TEST(Parameters, BadValuesAreRejectedWithAReason) {

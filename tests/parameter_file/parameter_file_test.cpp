@@ -12,7 +12,7 @@ TEST(ParameterFile, ReadsAppendixANamesOnTopOfTheBasePreset) {
   EXPECT_DOUBLE_EQ(load.params[Param::WT], 122.85);
   EXPECT_DOUBLE_EQ(load.params[Param::E_MR], 0.1875);
   EXPECT_DOUBLE_EQ(load.params[Param::B_MR], 2.0);  // an integer is a number too
-  EXPECT_DOUBLE_EQ(load.params[Param::TR_THRUST_SCALE], 1.0);  // from the base, not from r50
+  EXPECT_DOUBLE_EQ(load.params[Param::TR_INDUCED_SIGN], 1.0);  // from the base, not from r50
 }
 
 TEST(ParameterFile, RoundTripsThroughItsOwnText) {

@@ -13,41 +13,66 @@ constexpr double kPi = 3.14159265358979323846;
 
 double sign_abs_square(double x) { return std::abs(x) * x; }
 
-/// Uniform-inflow momentum theory (Eq. 5.1-5.6): solves T = k (w_blade - v_i) together with
-/// v_i^2 = sqrt((vhat^2/2)^2 + (T/(2 rho A))^2) - vhat^2/2,  vhat^2 = v_edge^2 + w_r (w_r - 2 v_i)
-/// by Newton's method on v_i. k = rho * thrust_slope_per_density. No allocation; bounded iterations.
+/// Uniform-inflow momentum theory (Eq. 5.1-5.6): solves T = k (w_blade - s v_i) together with
+/// v_i^2 = sqrt((vhat^2/2)^2 + (T/(2 rho A))^2) - vhat^2/2,  vhat^2 = v_edge^2 + w_r (w_r - 2 s v_i)
+/// by Newton's method on v_i. k = rho * thrust_slope_per_density; s = +1 is momentum theory, s = -1 the thesis's tail
+/// rotor, whose induced velocity adds to the blade's inflow angle. No allocation; bounded iterations.
 struct ThrustInflow {
   double thrust_n;
   double inflow_m_s;
 };
 
-ThrustInflow solve_thrust_inflow(double k, double w_blade, double w_r, double v_edge2, double rho, double area,
-                                 double guess) {
-  const double two_rho_a = 2.0 * rho * area;
-  double vi = guess;
-  if (!(vi > 0.0)) {
-    // Exact in hover (vhat = 0): v_i^2 = k (w_blade - v_i) / (2 rho A), the positive root; a close start elsewhere.
-    const double b = k / two_rho_a, c = std::abs(k * w_blade) / two_rho_a;
-    vi = 0.5 * (-b + std::sqrt(b * b + 4.0 * c));
-  }
-  for (int iteration = 0; iteration < 60; ++iteration) {
-    const double thrust = k * (w_blade - vi);
-    const double half_vhat2 = 0.5 * (v_edge2 + w_r * (w_r - 2.0 * vi));
+/// g(v_i) = v_i^2 - (sqrt((vhat^2/2)^2 + (T/(2 rho A))^2) - vhat^2/2), whose root is the inflow; and dg/dv_i.
+struct InflowEquation {
+  double k, w_blade, w_r, v_edge2, two_rho_a, sign;
+  void operator()(double vi, double& g, double& dg) const {
+    const double thrust = k * (w_blade - sign * vi);
+    const double half_vhat2 = 0.5 * (v_edge2 + w_r * (w_r - 2.0 * sign * vi));
     const double y = thrust / two_rho_a;
     const double s = std::sqrt(half_vhat2 * half_vhat2 + y * y);
-    const double g = vi * vi - (s - half_vhat2);
-    const double dx = -w_r, dy = -k / two_rho_a;
-    const double dh = (s > 0.0 ? (half_vhat2 * dx + y * dy) / s : 0.0) - dx;
-    double dg = 2.0 * vi - dh;
-    if (std::abs(dg) < 1e-12) dg = 1e-12;
+    g = vi * vi - (s - half_vhat2);
+    const double dx = -sign * w_r, dy = -sign * k / two_rho_a;
+    dg = 2.0 * vi - ((s > 0.0 ? (half_vhat2 * dx + y * dy) / s : 0.0) - dx);
+  }
+};
+
+ThrustInflow solve_thrust_inflow(double k, double w_blade, double w_r, double v_edge2, double rho, double area,
+                                 double guess, double sign = 1.0) {
+  const InflowEquation f{k, w_blade, w_r, v_edge2, 2.0 * rho * area, sign};
+  double vi = guess;
+  if (!(vi > 0.0)) {
+    // Exact in hover (vhat = 0): v_i^2 = k |w_blade - s v_i| / (2 rho A), the positive root; a close start elsewhere.
+    const double b = sign * k / f.two_rho_a, c = std::abs(k * w_blade) / f.two_rho_a;
+    vi = 0.5 * (-b + std::sqrt(b * b + 4.0 * c));
+  }
+  double g = 0.0, dg = 0.0;
+  // Newton's method: two or three steps from the start above in the normal envelope.
+  for (int iteration = 0; iteration < 30; ++iteration) {
+    f(vi, g, dg);
+    if (!(std::abs(dg) > 1e-12)) break;
     double next = vi - g / dg;
-    if (next < 0.0) next = 0.5 * vi;  // inflow stays non-negative (Heffley & Mnich use T^2)
+    if (!(next >= 0.0)) next = 0.5 * vi;  // the inflow is non-negative (Heffley & Mnich use T^2)
     const double change = std::abs(next - vi);
     vi = next;
     // Quadratic convergence: once a step is below 1e-7 m/s, the error left after it is ~1e-14 m/s.
-    if (change <= 1e-7 * (1.0 + vi)) break;
+    if (change <= 1e-7 * (1.0 + vi)) return {k * (w_blade - sign * vi), vi};
   }
-  return {k * (w_blade - vi), vi};
+  // Safeguarded fallback where Newton cycles (several roots near vortex-ring states): g(0) <= 0 and g grows as
+  // v_i^2, so a root is bracketed in [0, hi]; bisection steps wherever a Newton step would leave the bracket.
+  double lo = 0.0, hi = std::max(1.0, 2.0 * vi), g_hi = 0.0;
+  for (int doubling = 0; doubling < 60; ++doubling, hi *= 2.0) {
+    f(hi, g_hi, dg);
+    if (g_hi > 0.0) break;
+  }
+  vi = 0.5 * (lo + hi);
+  for (int iteration = 0; iteration < 200 && hi - lo > 1e-12 * (1.0 + hi); ++iteration) {
+    f(vi, g, dg);
+    if (g > 0.0) hi = vi; else lo = vi;
+    const double newton = dg != 0.0 ? vi - g / dg : -1.0;
+    vi = (newton > lo && newton < hi) ? newton : 0.5 * (lo + hi);
+    if (std::abs(g) < 1e-13 * (1.0 + vi * vi)) break;
+  }
+  return {k * (w_blade - sign * vi), vi};
 }
 
 /// Lift of a surface in the quadratic form of Heffley & Mnich, with stall when the local incidence is large.
@@ -99,7 +124,7 @@ Model build_model(const ParameterSet& p, const ModelOptions& options) {
   m.main_rotor = rotor(Param::R_MR, Param::RPM_MR, Param::A_MR, Param::B_MR, Param::C_MR, Param::TWST_MR, Param::CDO);
   m.tail_rotor = rotor(Param::R_TR, Param::RPM_TR, Param::A_TR, Param::B_TR, Param::C_TR, Param::TWST_TR,
                        Param::CDO_TR);
-  m.tail_rotor.thrust_slope_per_density *= p[Param::TR_THRUST_SCALE];
+  m.tail_rotor_induced_sign = p[Param::TR_INDUCED_SIGN];
 
   const Model::Rotor& mr = m.main_rotor;
   const double blade_inertia = p[Param::I_B] * kSlugFoot2;
@@ -329,7 +354,8 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
   const double vr_tr = -lambda * v_tr;
   const double w_blade_tr = vr_tr + 2.0 / 3.0 * tr.tip_speed_m_s * (ctl[cx::coll_tr] + 0.75 * tr.twist_rad);
   const ThrustInflow trt = solve_thrust_inflow(rho * tr.thrust_slope_per_density, w_blade_tr, vr_tr,
-                                               ua * ua + w_tr_edge * w_tr_edge, rho, tr.disk_area_m2, 0.0);
+                                               ua * ua + w_tr_edge * w_tr_edge, rho, tr.disk_area_m2, 0.0,
+                                               m.tail_rotor_induced_sign);
   const double y_tr = lambda * trt.thrust_n;
   force.y() += y_tr;
   moment.x() += y_tr * m.tail_rotor_hub.above_m;
@@ -337,7 +363,9 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
 
   // Vertical fin in the tail-rotor wash.
   {
-    const double v_vt = va + lambda * trt.inflow_m_s - m.vertical_tail.aft_m * r + m.vertical_tail.above_m * p;
+    // The wash blows away from the rotor's thrust; with the thesis's reversed induced velocity it reverses too.
+    const double v_vt = va + m.tail_rotor_induced_sign * lambda * trt.inflow_m_s - m.vertical_tail.aft_m * r +
+                        m.vertical_tail.above_m * p;
     const double y_vt = surface_force(half_rho, m.vertical_tail_aero, ua, v_vt, ua * ua + v_vt * v_vt);
     force.y() += y_vt;
     moment.x() += y_vt * m.vertical_tail.above_m;
@@ -398,7 +426,7 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
     out->thrust_tr_n = trt.thrust_n;
     out->inflow_tr_m_s = trt.inflow_m_s;
     out->power_mr_w = power_mr;
-    out->power_tr_w = trt.thrust_n * (trt.inflow_m_s - vr_tr) +
+    out->power_tr_w = trt.thrust_n * (m.tail_rotor_induced_sign * trt.inflow_m_s - vr_tr) +
                       rho / 8.0 * tr.cd0 * tr.blades * tr.chord_m * tr.radius_m * std::pow(tr.tip_speed_m_s, 3);
     out->torque_mr_n_m = torque_mr;
     out->a1_mr_rad = a1_mr;

@@ -79,7 +79,7 @@ ParameterSet appendix_a() {
   p[Param::B_TR] = 2.0;
   p[Param::C_TR] = 0.1458;
   p[Param::CDO_TR] = 0.010;
-  p[Param::TR_THRUST_SCALE] = 1.0;
+  p[Param::TR_INDUCED_SIGN] = 1.0;
   p[Param::R_CR] = 1.8537;
   p[Param::LB_CR] = 0.4921;
   p[Param::A_CR] = 2.657;
@@ -100,11 +100,12 @@ ParameterSet appendix_a() {
 // The parameter set that produced the thesis's Chapter 5 tables. Two entries differ from Appendix A, each found from
 // the tables and documented in docs/model.md with the test that shows it (tests/flight_model/reference_tables_test.cpp):
 //  - E_MR = 2.25/12 ft: the listing prints 0*2.25/12, but with e = 0 the roll damping is a third of Table 5.2's.
-//  - TR_THRUST_SCALE: the tables' tail-rotor derivatives are those of a tail rotor at the momentum limit.
+//  - TR_INDUCED_SIGN = -1: the tables' tail rotor has its induced velocity with the opposite sign (adding to the
+//    blade's inflow angle), which gives their tail-rotor derivatives and trim pitch.
 ParameterSet r50() {
   ParameterSet p = appendix_a();
   p[Param::E_MR] = 2.25 / 12.0;
-  p[Param::TR_THRUST_SCALE] = 12.0;
+  p[Param::TR_INDUCED_SIGN] = -1.0;
   return p;
 }
 
@@ -139,6 +140,8 @@ std::string check_parameter_value(Param p, double value) {
     why << "value " << value << " " << info.unit << " is outside [" << info.min_value << ", " << info.max_value << "]";
   } else if (p == Param::DIR && value != -1.0 && value != 1.0) {
     why << "DIR must be -1 (clockwise) or +1 (counter-clockwise)";
+  } else if (p == Param::TR_INDUCED_SIGN && value != -1.0 && value != 1.0) {
+    why << "TR_INDUCED_SIGN must be +1 (momentum theory) or -1 (the thesis's tail rotor)";
   }
   return why.str();
 }

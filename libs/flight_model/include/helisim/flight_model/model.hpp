@@ -88,6 +88,7 @@ struct Model {
     double thrust_slope_per_density = 0;  ///< dT/d(w_blade - v_i) / rho = Omega R * R * a * B * c / 4  [m^3/s]
   } main_rotor, tail_rotor;
 
+  double tail_rotor_induced_sign = 1.0;  ///< +1 momentum theory; -1 the thesis's tail rotor (docs/model.md)
   double shaft_tilt_rad = 0;
   double hinge_offset_ratio = 0;            ///< e/R
   double lock_number_per_density = 0;       ///< gamma / rho = a c R^4 / I_b  (Eq. 5.12)

@@ -66,7 +66,7 @@ namespace helisim {
   X(B_TR, "-", 1.0, 8.0, "number of tail-rotor blades")                                                        \
   X(C_TR, "ft", 0.005, 2.0, "tail-rotor blade chord")                                                          \
   X(CDO_TR, "-", 0.0, 0.1, "tail-rotor profile drag coefficient (not in Appendix A; CDO used)")                \
-  X(TR_THRUST_SCALE, "-", 0.01, 100.0, "multiplier on the tail-rotor blade-element thrust slope (see docs)")   \
+  X(TR_INDUCED_SIGN, "-", -1.0, 1.0, "+1: momentum theory; -1: the thesis's tail rotor (induced flow adds, docs)") \
   X(R_CR, "ft", 0.05, 10.0, "control-rotor (flybar) radius")                                                   \
   X(LB_CR, "ft", 0.01, 10.0, "control-rotor paddle length")                                                    \
   X(A_CR, "1/rad", 0.1, 7.0, "control-rotor paddle lift-curve slope")                                          \
