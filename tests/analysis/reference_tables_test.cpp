@@ -84,21 +84,24 @@ double relative_error(double ours, double thesis) { return std::abs(ours - thesi
 // Entries proportional to the trim pitch attitude: helisim trims theta = 0.0096 rad vs 0.0073 (inside 0.01 rad).
 const std::string kBoxTheta = "proportional to the trim pitch angle, 0.0096 vs the thesis's 0.0073 rad";
 
+/// One table entry: zero where the thesis prints zero (within `zero_tolerance`), else within 10 % (the issue's bound
+/// for diagonal stability and control derivatives) or within the wider bound of a named unreached entry.
+void check_entry(const std::string& label, double ours, double thesis, double zero_tolerance, const Unreached* u) {
+  if (thesis == 0.0) {
+    EXPECT_NEAR(ours, 0.0, zero_tolerance) << label;
+    return;
+  }
+  EXPECT_LE(relative_error(ours, thesis), u ? u->bound : 0.10)
+      << label << ": thesis " << thesis << ", helisim " << ours << (u ? " [unreached: " + u->reason + "]" : "");
+}
+
 void check_f_diagonal(const Linear& m, const std::string& table, const std::vector<Unreached>& unreached) {
   const CsvTable t = read_reference(table);
   for (const auto& row : t.row_names) {
     const int i = m.state(row);
     ASSERT_GE(i, 0) << row;
-    const double thesis = t.number(row, row), ours = m.lin.F(i, i);
-    if (thesis == 0.0) {
-      EXPECT_NEAR(ours, 0.0, 1e-3) << table << " F(" << row << "," << row << ")";
-      continue;
-    }
-    const Unreached* u = find(unreached, row, row);
-    const double bound = u ? u->bound : 0.10;  // issue: every diagonal stability derivative within 10 %
-    EXPECT_LE(relative_error(ours, thesis), bound)
-        << table << " F(" << row << "," << row << "): thesis " << thesis << ", helisim " << ours
-        << (u ? " [unreached: " + u->reason + "]" : "");
+    check_entry(table + " F(" + row + "," + row + ")", m.lin.F(i, i), t.number(row, row), 1e-3,
+                find(unreached, row, row));
   }
 }
 
@@ -111,16 +114,8 @@ void check_g(const Linear& m, const std::string& table, const std::vector<Unreac
     for (const auto& col : t.header) {
       const int j = control_column(col);
       ASSERT_GE(j, 0) << col;
-      const double thesis = t.number(row, col), ours = m.lin.G(i, j);
-      if (thesis == 0.0) {
-        EXPECT_NEAR(ours, 0.0, 1e-6) << table << " G(" << row << "," << col << ")";
-        continue;
-      }
-      const Unreached* u = find(unreached, row, col);
-      const double bound = u ? u->bound : 0.10;  // issue: every control derivative within 10 %
-      EXPECT_LE(relative_error(ours, thesis), bound)
-          << table << " G(" << row << "," << col << "): thesis " << thesis << ", helisim " << ours
-          << (u ? " [unreached: " + u->reason + "]" : "");
+      check_entry(table + " G(" + row + "," + col + ")", m.lin.G(i, j), t.number(row, col), 1e-6,
+                  find(unreached, row, col));
     }
   }
 }
