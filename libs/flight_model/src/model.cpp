@@ -288,10 +288,19 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
     flap = flapping(m, fc, f_wake, ua, va, p, q, a1_mr, b1_mr, x);
   }
   double previous_change = 0.0;
+  // The TPP depends on the thrust only through db1/dv, and affinely: the fixed point is scalar in db1/dv, so after
+  // two passes Aitken's extrapolation of db1/dv replaces the linear convergence.
+  double dihedral_history[2] = {fc.db1dv, fc.db1dv};
   for (int pass = 0; pass < 8; ++pass) {
     w_r = wa + (flap.a1s + m.shaft_tilt_rad) * ua - flap.b1s * va;  // Eq. 5.4
     mrt = solve_thrust_inflow(k_mr, w_r + w_collective, w_r, v_edge2, rho, mr.disk_area_m2, mrt.inflow_m_s);
     fc.db1dv = dihedral(m, rho, mrt.thrust_n);
+    if (pass == 1) {
+      const double d1 = dihedral_history[1] - dihedral_history[0], d2 = fc.db1dv - dihedral_history[1];
+      if (std::abs(d1 - d2) > 1e-300 && std::abs(d2) < std::abs(d1)) fc.db1dv -= d2 * d2 / (d2 - d1);
+    }
+    dihedral_history[0] = dihedral_history[1];
+    dihedral_history[1] = fc.db1dv;
     const Flapping next = flapping(m, fc, f_wake, ua, va, p, q, a1_mr, b1_mr, x);
     const double change = std::abs(next.a1s - flap.a1s) + std::abs(next.b1s - flap.b1s);
     flap = next;
