@@ -117,6 +117,9 @@ def main():
     b = json.loads(run("trim", "--json", "--params", "r50-avionics").stdout)
     check("params output reads back as the same model", a["controls"] == b["controls"], (a["controls"], b["controls"]))
 
+    j = json.loads(run("params", "--json", "--set", "E_MR=0.1").stdout)
+    check("params --json", j["E_MR"] == {"value": 0.1, "unit": "ft"} and j["DIR"]["value"] == -1.0, j.get("E_MR"))
+
     failed = RESULTS.count(False)
     print(f"{len(RESULTS) - failed} passed, {failed} failed")
     return 1 if failed else 0

@@ -354,7 +354,16 @@ int main(int argc, char** argv) {
     const helisim::Environment env = helisim::default_environment(model);
 
     if (*params_cmd) {
-      std::cout << helisim::to_parameter_text(params, "helisim parameter set (" + common.params + ")");
+      if (common.json) {
+        json out = json::object();
+        for (int i = 0; i < helisim::kParamCount; ++i) {
+          const auto& info = helisim::parameter_table()[i];
+          out[std::string(info.name)] = {{"value", params.values[i]}, {"unit", std::string(info.unit)}};
+        }
+        std::cout << out.dump(2) << "\n";
+      } else {
+        std::cout << helisim::to_parameter_text(params, "helisim parameter set (" + common.params + ")");
+      }
       return 0;
     }
     if (*trim_cmd) {
