@@ -277,39 +277,46 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
   }
   ThrustInflow mrt{};
   FlapCoefficients fc = flap_coefficients(m, rho);
-  double w_r = 0.0;
   const double f_wake = wake_function(m, ua, va);
-  if (m.options.flapping == FlappingModel::kQuasiSteady) {
-    // First estimate of the TPP from the thrust of the hover-exact inflow, so that the passes below start close.
-    const double w_r0 = wa + m.shaft_tilt_rad * ua;
-    const double b = k_mr / (2.0 * rho * mr.disk_area_m2), c = std::abs(k_mr * (w_r0 + w_collective)) / (2.0 * rho * mr.disk_area_m2);
-    const double vi0 = 0.5 * (-b + std::sqrt(b * b + 4.0 * c));
-    fc.db1dv = dihedral(m, rho, k_mr * (w_r0 + w_collective - vi0));
-    flap = flapping(m, fc, f_wake, ua, va, p, q, a1_mr, b1_mr, x);
-  }
-  double previous_change = 0.0;
-  // The TPP depends on the thrust only through db1/dv, and affinely: the fixed point is scalar in db1/dv, so after
-  // two passes Aitken's extrapolation of db1/dv replaces the linear convergence.
-  double dihedral_history[2] = {fc.db1dv, fc.db1dv};
-  for (int pass = 0; pass < 8; ++pass) {
+  double w_r = 0.0;
+  if (m.options.flapping == FlappingModel::kFirstOrder) {
     w_r = wa + (flap.a1s + m.shaft_tilt_rad) * ua - flap.b1s * va;  // Eq. 5.4
-    mrt = solve_thrust_inflow(k_mr, w_r + w_collective, w_r, v_edge2, rho, mr.disk_area_m2, mrt.inflow_m_s);
+    mrt = solve_thrust_inflow(k_mr, w_r + w_collective, w_r, v_edge2, rho, mr.disk_area_m2, 0.0);
     fc.db1dv = dihedral(m, rho, mrt.thrust_n);
-    if (pass == 1) {
-      const double d1 = dihedral_history[1] - dihedral_history[0], d2 = fc.db1dv - dihedral_history[1];
-      if (std::abs(d1 - d2) > 1e-300 && std::abs(d2) < std::abs(d1)) fc.db1dv -= d2 * d2 / (d2 - d1);
+    flap = flapping(m, fc, f_wake, ua, va, p, q, a1_mr, b1_mr, x);
+  } else {
+    // The quasi-steady TPP is affine in the dihedral derivative D = db1/dv (Eq. 5.14-5.15 are linear in it), and D is
+    // the only way the thrust enters it: TPP(D) = base + D unit, and the coupled solution is the scalar fixed point
+    // D = dihedral(T(w_r(TPP(D)))), Eq. 5.4-5.7.
+    fc.db1dv = 0.0;
+    const Flapping base = flapping(m, fc, f_wake, ua, va, p, q, a1_mr, b1_mr, x);
+    fc.db1dv = 1.0;
+    const Flapping one = flapping(m, fc, f_wake, ua, va, p, q, a1_mr, b1_mr, x);
+    const double unit_a = one.a1s - base.a1s, unit_b = one.b1s - base.b1s;
+    const double tpp_per_d = std::abs(unit_a) + std::abs(unit_b);
+    // First estimate of D from the thrust of the hover-exact inflow, so that the passes start close.
+    const double w_r0 = wa + m.shaft_tilt_rad * ua;
+    const double b = k_mr / (2.0 * rho * mr.disk_area_m2);
+    const double c = std::abs(k_mr * (w_r0 + w_collective)) / (2.0 * rho * mr.disk_area_m2);
+    double d = dihedral(m, rho, k_mr * (w_r0 + w_collective - 0.5 * (-b + std::sqrt(b * b + 4.0 * c))));
+    double d_before = d, previous_change = 0.0;
+    for (int pass = 0; pass < 8; ++pass) {
+      w_r = wa + (base.a1s + d * unit_a + m.shaft_tilt_rad) * ua - (base.b1s + d * unit_b) * va;  // Eq. 5.4
+      mrt = solve_thrust_inflow(k_mr, w_r + w_collective, w_r, v_edge2, rho, mr.disk_area_m2, mrt.inflow_m_s);
+      double next = dihedral(m, rho, mrt.thrust_n);
+      if (pass == 1) {  // Aitken's extrapolation replaces the linear convergence (factor ~1e-4 in hover)
+        const double d1 = d - d_before, d2 = next - d;
+        if (std::abs(d1 - d2) > 1e-300 && std::abs(d2) < std::abs(d1)) next -= d2 * d2 / (d2 - d1);
+      }
+      const double change = std::abs(next - d) * tpp_per_d;  // change of the TPP tilt [rad]
+      d_before = d;
+      d = next;
+      // Stop when the TPP's next change, predicted from the last two, is below 1e-11 rad (moments below 1e-8 N m).
+      if (change < 1e-12 || (previous_change > 0.0 && change * change / previous_change < 1e-11)) break;
+      previous_change = change;
     }
-    dihedral_history[0] = dihedral_history[1];
-    dihedral_history[1] = fc.db1dv;
-    const Flapping next = flapping(m, fc, f_wake, ua, va, p, q, a1_mr, b1_mr, x);
-    const double change = std::abs(next.a1s - flap.a1s) + std::abs(next.b1s - flap.b1s);
-    flap = next;
-    // Linear convergence (factor ~1e-4 in hover): stop when the next change, predicted from the last two, is below
-    // 1e-11 rad (a moment error below 1e-8 N m).
-    if (m.options.flapping == FlappingModel::kFirstOrder || change < 1e-12 ||
-        (previous_change > 0.0 && change * change / previous_change < 1e-11))
-      break;
-    previous_change = change;
+    flap.a1s = base.a1s + d * unit_a;
+    flap.b1s = base.b1s + d * unit_b;
   }
   const double thrust = mrt.thrust_n * env.ground_effect_thrust_ratio;
   const double vi = mrt.inflow_m_s;
