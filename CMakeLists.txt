@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(helisim VERSION 0.1.0 LANGUAGES CXX)
+project(helisim VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -21,11 +21,18 @@ find_package(CLI11 REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(GTest REQUIRED)
+find_package(CycloneDDS REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+
+# The helisim command and the service executables sit side by side: `helisim run` starts its siblings.
+set(HELISIM_BIN_DIR ${CMAKE_BINARY_DIR}/bin)
 
 enable_testing()
 set(HELISIM_REFERENCE_DIR "${CMAKE_SOURCE_DIR}/tests/reference")
 
+add_subdirectory(idl)
 add_subdirectory(libs)
+add_subdirectory(services)
 add_subdirectory(tools)
 add_subdirectory(tests)
 if(HELISIM_BUILD_BENCHMARKS)

@@ -2,7 +2,7 @@
 # Whole-process speed of the nonlinear simulation: `helisim simulate --duration 3600` run N times (default 5);
 # prints each wall time, the median, and the real-time factor 3600 s / median (goal: >= 5000 on one core).
 set -euo pipefail
-tool=${1:-build/tools/helisim}
+tool=${1:-build/bin/helisim}
 runs=${2:-5}
 times=()
 for _ in $(seq "$runs"); do

@@ -2,3 +2,4 @@
 add_subdirectory(flight_model)
 add_subdirectory(parameter_file)
 add_subdirectory(analysis)
+add_subdirectory(hover_control)

@@ -15,9 +15,13 @@ helisim_test(trim_test analysis/trim_test.cpp helisim_analysis)
 helisim_test(linearize_test analysis/linearize_test.cpp helisim_analysis)
 helisim_test(reference_tables_test analysis/reference_tables_test.cpp helisim_analysis helisim_parameter_file)
 helisim_test(simulate_test analysis/simulate_test.cpp helisim_analysis)
+helisim_test(dataset_writer_test recorder/dataset_writer_test.cpp helisim_dataset_writer)
 
 # The command line, end to end: JSON contracts, exit statuses, bad input.
 add_test(NAME cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.py $<TARGET_FILE:helisim>)
 # An independent implementation of the linear algebra: eigenvalues and frequency responses with scipy.
 add_test(NAME scipy_crosscheck COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/crosscheck/scipy_crosscheck.py $<TARGET_FILE:helisim>)
 add_test(NAME scipy_crosscheck_self_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/crosscheck/scipy_crosscheck.py --self-test $<TARGET_FILE:helisim>)
+# The distributed runtime: five processes over Cyclone DDS on loopback (helisim run).
+add_test(NAME runtime_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/runtime_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(runtime_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)

@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # helisim set-up on Debian 12 (as root): installs the Debian packages it needs when missing, configures, builds, runs.
-#   bash tools/setup.sh run    the main job on the built-in defaults (R-50): trim, linearize, 20 s doublet simulation
+#   bash tools/setup.sh run    the main job on the built-in defaults (R-50): trim, linearize, a 20 s doublet
+#                              simulation, then the distributed run (five services over DDS, HDF5 dataset)
 #   bash tools/setup.sh test   every test, then the unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(build-essential cmake g++ pkg-config libeigen3-dev libcli11-dev libtomlplusplus-dev nlohmann-json3-dev
+          cyclonedds-dev cyclonedds-tools libhdf5-dev python3-h5py procps
           libgtest-dev libgmock-dev libbenchmark-dev python3 python3-numpy python3-scipy python3-matplotlib bc)
 missing=()
 for p in "${packages[@]}"; do
@@ -30,7 +32,7 @@ case "${1:-}" in
   run)
     build build Release
     mkdir -p out
-    tool=build/tools/helisim
+    tool=build/bin/helisim
     echo "== helisim trim (R-50, control rotor, hover)"
     "$tool" trim
     echo "== helisim linearize"
@@ -38,6 +40,8 @@ case "${1:-}" in
     echo "== helisim simulate --duration 20, doublets in each axis"
     "$tool" simulate --duration 20 --input doublet:b1:0.02:2:1 --input doublet:a1:0.02:6:1 \
       --input doublet:coll_mr:0.01:10:1 --input doublet:coll_tr:0.005:14:1 --csv out/doublet.csv
+    echo "== helisim run: the five services over DDS, lockstep, hover at 10 m with a doublet per axis"
+    "$tool" run --out out/helisim-run.h5
     ;;
   test)
     build build Release

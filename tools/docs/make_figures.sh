@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Regenerates the figures of docs/model.md from the built tool: pole map, Figure 7.1 trim table, pitch Bode plot,
-# and a doublet time history. Usage: bash tools/docs/make_figures.sh [build/tools/helisim]
+# and a doublet time history. Usage: bash tools/docs/make_figures.sh [build/bin/helisim]
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-tool=${1:-build/tools/helisim}
+tool=${1:-build/bin/helisim}
 out=docs/figures
 mkdir -p "$out"
 "$tool" linearize --units english --plot "$out/poles_hover.png" >/dev/null

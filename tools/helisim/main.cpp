@@ -17,6 +17,7 @@
 #include "helisim/analysis/analysis.hpp"
 #include "helisim/flight_model/units.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
+#include "run.hpp"
 
 #ifndef HELISIM_PLOT_SCRIPT
 #define HELISIM_PLOT_SCRIPT "tools/helisim/plot.py"
@@ -337,6 +338,21 @@ int main(int argc, char** argv) {
   auto* params_cmd = app.add_subcommand("params", "print the resolved parameter set as a parameter file");
   add_common(params_cmd, common);
 
+  helisim::cli::RunOptions run_opts;
+  bool lockstep_flag = false;
+  auto* run_cmd = app.add_subcommand("run", "the distributed simulation: five services as processes over DDS");
+  run_cmd->add_option("--scenario", run_opts.scenario, "builtin:default (hover at 10 m, a doublet per axis), builtin:hover");
+  run_cmd->add_option("--duration", run_opts.duration_s, "simulated time [s]")->check(CLI::Range(0.0, 1e6));
+  auto* rt = run_cmd->add_flag("--realtime", run_opts.realtime, "100 Hz on absolute deadlines");
+  run_cmd->add_flag("--lockstep", lockstep_flag, "as fast as every service allows, deterministic (default)")->excludes(rt);
+  run_cmd->add_option("--seed", run_opts.seed, "seed of the run");
+  run_cmd->add_option("--out", run_opts.out, "HDF5 dataset (never overwritten)");
+  run_cmd->add_flag("--json", run_opts.json, "machine-readable summary");
+  run_cmd->add_option("--without", run_opts.without, "leave a service to an outside DDS participant (repeatable)");
+  run_cmd->add_option("--params", run_opts.params, "parameter file or preset");
+  run_cmd->add_option("--set", run_opts.overrides, "NAME=VALUE overrides");
+  run_cmd->add_option("--domain", run_opts.domain, "DDS domain id")->check(CLI::Range(0, 230));
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -348,6 +364,17 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  if (*run_cmd) {
+    try {
+      return helisim::cli::run_command(run_opts, std::cout, std::cerr);
+    } catch (const helisim::cli::RunInputError& e) {
+      std::cerr << "helisim run: " << e.what() << "\n";
+      return 2;
+    } catch (const std::exception& e) {
+      std::cerr << "helisim run: " << e.what() << "\n";
+      return 1;
+    }
+  }
   try {
     const helisim::ParameterSet params = load_parameters(common);
     const helisim::Model model = helisim::build_model(params, model_options(common));

@@ -1,0 +1,21 @@
+# One executable per service, each a thin wrapper: subscribe, call a library in libs/, publish.
+add_library(helisim_service_common INTERFACE)
+target_include_directories(helisim_service_common INTERFACE common)
+target_link_libraries(helisim_service_common INTERFACE helisim_msgs CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+function(helisim_service name)
+  add_executable(helisim-${name} ${name}/main.cpp)
+  target_link_libraries(helisim-${name} PRIVATE helisim_service_common ${ARGN})
+  set_target_properties(helisim-${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HELISIM_BIN_DIR})
+endfunction()
+
+helisim_service(dynamics helisim_analysis helisim_parameter_file)
+helisim_service(sensors)
+helisim_service(terrain Eigen3::Eigen)
+helisim_service(controller helisim_hover_control helisim_parameter_file)
+
+# The recorder's HDF5 layer (file I/O, so it lives with the service, not in libs/).
+add_library(helisim_dataset_writer recorder/dataset_writer.cpp)
+target_include_directories(helisim_dataset_writer PUBLIC recorder ${HDF5_INCLUDE_DIRS})
+target_link_libraries(helisim_dataset_writer PUBLIC ${HDF5_C_LIBRARIES})
+helisim_service(recorder helisim_dataset_writer helisim_parameter_file)

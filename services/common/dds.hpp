@@ -1,0 +1,207 @@
+#pragma once
+/// @file dds.hpp
+/// A thin RAII layer over Cyclone DDS's C API (0.10): participant, topic, writer, reader, waitset, QoS. Services use
+/// only this; every entity is deleted with its owner, every call's error is turned into an exception that names it.
+
+#include <dds/dds.h>
+
+#include <chrono>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+namespace helisim::dds {
+
+/// A DDS call failed: which call, and Cyclone's reason.
+class Error : public std::runtime_error {
+ public:
+  Error(const std::string& what, dds_return_t rc)
+      : std::runtime_error(what + ": " + dds_strretcode(rc)), code(rc) {}
+  dds_return_t code;
+};
+
+inline dds_entity_t check(dds_entity_t e, const char* what) {
+  if (e < 0) throw Error(what, e);
+  return e;
+}
+
+/// Owns one DDS entity handle; deleting it deletes its children.
+class Entity {
+ public:
+  Entity() = default;
+  explicit Entity(dds_entity_t e) : handle_(e) {}
+  Entity(const Entity&) = delete;
+  Entity& operator=(const Entity&) = delete;
+  Entity(Entity&& o) noexcept : handle_(std::exchange(o.handle_, 0)) {}
+  Entity& operator=(Entity&& o) noexcept {
+    if (this != &o) {
+      reset();
+      handle_ = std::exchange(o.handle_, 0);
+    }
+    return *this;
+  }
+  ~Entity() { reset(); }
+  dds_entity_t get() const { return handle_; }
+
+ private:
+  void reset() {
+    if (handle_ > 0) dds_delete(handle_);
+    handle_ = 0;
+  }
+  dds_entity_t handle_ = 0;
+};
+
+/// QoS of a topic, chosen per topic and documented in idl/README.md.
+class Qos {
+ public:
+  Qos() : qos_(dds_create_qos()) {}
+  Qos(const Qos&) = delete;
+  Qos& operator=(const Qos&) = delete;
+  ~Qos() { dds_delete_qos(qos_); }
+  Qos& reliable(std::chrono::milliseconds max_blocking = std::chrono::milliseconds(100)) {
+    dds_qset_reliability(qos_, DDS_RELIABILITY_RELIABLE, DDS_MSECS(max_blocking.count()));
+    return *this;
+  }
+  Qos& best_effort() {
+    dds_qset_reliability(qos_, DDS_RELIABILITY_BEST_EFFORT, 0);
+    return *this;
+  }
+  Qos& keep_last(int depth) {
+    dds_qset_history(qos_, DDS_HISTORY_KEEP_LAST, depth);
+    return *this;
+  }
+  Qos& keep_all() {
+    dds_qset_history(qos_, DDS_HISTORY_KEEP_ALL, 0);
+    return *this;
+  }
+  Qos& volatile_durability() {
+    dds_qset_durability(qos_, DDS_DURABILITY_VOLATILE);
+    return *this;
+  }
+  Qos& transient_local() {
+    dds_qset_durability(qos_, DDS_DURABILITY_TRANSIENT_LOCAL);
+    return *this;
+  }
+  Qos& deadline(std::chrono::milliseconds period) {
+    dds_qset_deadline(qos_, DDS_MSECS(period.count()));
+    return *this;
+  }
+  Qos& liveliness_automatic(std::chrono::milliseconds lease) {
+    dds_qset_liveliness(qos_, DDS_LIVELINESS_AUTOMATIC, DDS_MSECS(lease.count()));
+    return *this;
+  }
+  const dds_qos_t* get() const { return qos_; }
+
+ private:
+  dds_qos_t* qos_;
+};
+
+class Participant {
+ public:
+  explicit Participant(dds_domainid_t domain)
+      : entity_(check(dds_create_participant(domain, nullptr, nullptr), "dds_create_participant")) {}
+  dds_entity_t get() const { return entity_.get(); }
+
+ private:
+  Entity entity_;
+};
+
+/// A topic of the IDL type T, whose idlc descriptor is `descriptor`.
+template <class T>
+class Topic {
+ public:
+  Topic(const Participant& p, const char* name, const dds_topic_descriptor_t* descriptor, const Qos& qos)
+      : entity_(check(dds_create_topic(p.get(), descriptor, name, qos.get(), nullptr), name)), name_(name) {}
+  dds_entity_t get() const { return entity_.get(); }
+  const std::string& name() const { return name_; }
+
+ private:
+  Entity entity_;
+  std::string name_;
+};
+
+template <class T>
+class Writer {
+ public:
+  Writer(const Participant& p, const Topic<T>& t, const Qos& qos)
+      : entity_(check(dds_create_writer(p.get(), t.get(), qos.get(), nullptr), "dds_create_writer")) {}
+  /// Publishes one sample; a reliable writer may block up to the QoS's max_blocking_time, then this throws.
+  void write(const T& sample) const {
+    const dds_return_t rc = dds_write(entity_.get(), &sample);
+    if (rc < 0) throw Error("dds_write", rc);
+  }
+  /// Number of matched readers (for start-up barriers).
+  int matched_readers() const {
+    dds_publication_matched_status_t s{};
+    if (dds_get_publication_matched_status(entity_.get(), &s) < 0) return 0;
+    return static_cast<int>(s.current_count);
+  }
+  dds_entity_t get() const { return entity_.get(); }
+
+ private:
+  Entity entity_;
+};
+
+template <class T>
+class Reader {
+ public:
+  Reader(const Participant& p, const Topic<T>& t, const Qos& qos)
+      : entity_(check(dds_create_reader(p.get(), t.get(), qos.get(), nullptr), "dds_create_reader")) {}
+  /// Takes up to `capacity` samples into `out` (valid data only); returns how many.
+  int take(T* out, int capacity) const {
+    int taken = 0;
+    while (taken < capacity) {
+      void* sample = &out[taken];
+      dds_sample_info_t info;
+      const dds_return_t n = dds_take(entity_.get(), &sample, &info, 1, 1);
+      if (n < 0) throw Error("dds_take", n);
+      if (n == 0) break;
+      if (info.valid_data) ++taken;
+    }
+    return taken;
+  }
+  /// Takes everything waiting and keeps the newest valid sample; false when nothing was waiting.
+  bool take_latest(T& latest) const {
+    T buffer;
+    bool any = false;
+    while (take(&buffer, 1) == 1) {
+      latest = buffer;
+      any = true;
+    }
+    return any;
+  }
+  int matched_writers() const {
+    dds_subscription_matched_status_t s{};
+    if (dds_get_subscription_matched_status(entity_.get(), &s) < 0) return 0;
+    return static_cast<int>(s.current_count);
+  }
+  dds_entity_t get() const { return entity_.get(); }
+
+ private:
+  Entity entity_;
+};
+
+/// Waits, with a bound, until any attached reader has data.
+class WaitSet {
+ public:
+  explicit WaitSet(const Participant& p) : entity_(check(dds_create_waitset(p.get()), "dds_create_waitset")) {}
+  template <class T>
+  void attach(const Reader<T>& r) {
+    const dds_entity_t cond = check(dds_create_readcondition(r.get(), DDS_ANY_STATE), "dds_create_readcondition");
+    const dds_return_t rc = dds_waitset_attach(entity_.get(), cond, static_cast<dds_attach_t>(cond));
+    if (rc < 0) throw Error("dds_waitset_attach", rc);
+  }
+  /// Blocks at most `timeout`; returns the number of triggered conditions (0 on timeout).
+  int wait(std::chrono::nanoseconds timeout) const {
+    dds_attach_t triggered[16];
+    const dds_return_t n = dds_waitset_wait(entity_.get(), triggered, 16, timeout.count());
+    if (n < 0) throw Error("dds_waitset_wait", n);
+    return static_cast<int>(n);
+  }
+
+ private:
+  Entity entity_;
+};
+
+}  // namespace helisim::dds

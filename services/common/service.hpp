@@ -1,0 +1,164 @@
+#pragma once
+/// @file service.hpp
+/// What every helisim service shares: its command line, the frame protocol, timing statistics, its summary.
+///
+/// Frame protocol (docs/runtime.md): in frame k the dynamics publishes truth(k) and clock(k); sensors and terrain
+/// answer truth(k) with sensors(k) and ranging(k); the controller answers sensors(k) with actuators(k); every service
+/// then publishes frame_done(k). The dynamics applies actuators(k) over [t_k, t_k+1): in lockstep it waits (bounded)
+/// for frame_done(k) of every required service; in real time it applies the newest command no older than the stale
+/// limit, else the documented safe command.
+
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "topics.hpp"
+
+namespace helisim::runtime {
+
+struct ServiceOptions {
+  int domain = 0;
+  unsigned long long run_id = 1;
+  std::string mode = "lockstep";
+  std::string summary_path;  ///< JSON summary written here on exit
+  double idle_timeout_s = 5.0;  ///< no frame for this long: the run is over or the dynamics is gone; exit cleanly
+};
+
+inline void add_service_options(CLI::App& app, ServiceOptions& o) {
+  app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 230));
+  app.add_option("--run-id", o.run_id, "run identifier; samples of other runs are ignored");
+  app.add_option("--mode", o.mode, "lockstep or realtime")->check(CLI::IsMember({"lockstep", "realtime"}));
+  app.add_option("--summary", o.summary_path, "write a JSON summary here on exit");
+  app.add_option("--idle-timeout", o.idle_timeout_s, "seconds without a frame before exiting")->check(CLI::Range(0.1, 600.0));
+}
+
+inline double wall_time_s() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+inline double monotonic_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+/// Percentiles of a sample set (kept in a preallocated buffer; the sort happens at the end of a run).
+class Percentiles {
+ public:
+  explicit Percentiles(std::size_t capacity) { values_.reserve(capacity); }
+  void add(double v) {
+    if (values_.size() < values_.capacity()) values_.push_back(v);
+    max_ = std::max(max_, v);
+  }
+  nlohmann::json summary() {
+    std::sort(values_.begin(), values_.end());
+    auto at = [&](double q) {
+      return values_.empty() ? 0.0 : values_[std::min(values_.size() - 1, std::size_t(q * (values_.size() - 1) + 0.5))];
+    };
+    return {{"p50", at(0.5)}, {"p99", at(0.99)}, {"max", max_}, {"samples", values_.size()}};
+  }
+
+ private:
+  std::vector<double> values_;
+  double max_ = 0.0;
+};
+
+inline helisim_msg_Stamp stamp(unsigned long long frame, double dt_s, helisim_msg_FrameId id) {
+  helisim_msg_Stamp s{};
+  s.frame = frame;
+  s.sim_time_s = static_cast<double>(frame) * dt_s;
+  s.frame_id = id;
+  return s;
+}
+
+inline void publish_done(const dds::Writer<helisim_msg_FrameDone>& w, helisim_msg_ServiceId service,
+                         const helisim_msg_Stamp& s, unsigned long long run_id) {
+  helisim_msg_FrameDone d{};
+  d.stamp = s;
+  d.stamp.frame_id = helisim_msg_FRAME_NONE;
+  d.service = service;
+  d.run_id = run_id;
+  w.write(d);
+}
+
+inline void write_summary(const std::string& path, const nlohmann::json& j) {
+  if (path.empty()) return;
+  std::ofstream(path) << j.dump(2) << "\n";
+}
+
+/// The loop of a service that answers one input stream: for every input sample of this run, `compute(in, out)`
+/// fills the output (returns false to skip it), which is published with frame_done. Ends after the frame the clock
+/// marks as the last, or when no input came for the idle timeout (the dynamics is gone). Returns the statistics.
+template <class In, class Out, class Compute>
+nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dds::Participant& p, const Topics& t,
+                     const dds::Reader<In>& in, const dds::Writer<Out>& out, Compute compute) {
+  const dds::Reader<helisim_msg_FrameClock> clock(p, t.frame_clock, t.qos.latest);
+  const dds::Writer<helisim_msg_FrameDone> done(p, t.frame_done, t.qos.done);
+  dds::WaitSet waitset(p);
+  waitset.attach(in);
+  waitset.attach(clock);
+  unsigned long long frames = 0, skipped = 0, last_frame = 0;
+  long long stop_frame = -1;
+  double last_activity = monotonic_s();
+  Percentiles latency_us(1 << 20);
+  In sample;
+  Out result;
+  for (;;) {
+    waitset.wait(std::chrono::milliseconds(50));
+    while (in.take(&sample, 1) == 1) {
+      if (sample.run_id != o.run_id) continue;
+      const double start = monotonic_s();
+      result = Out{};
+      if (compute(sample, result)) {
+        result.run_id = o.run_id;
+        out.write(result);
+      } else {
+        ++skipped;
+      }
+      publish_done(done, id, sample.stamp, o.run_id);
+      latency_us.add((monotonic_s() - start) * 1e6);
+      ++frames;
+      last_frame = sample.stamp.frame;
+      last_activity = monotonic_s();
+    }
+    helisim_msg_FrameClock c;
+    if (clock.take_latest(c) && c.run_id == o.run_id) {
+      last_activity = monotonic_s();
+      if (c.stopping) stop_frame = static_cast<long long>(c.stamp.frame);
+    }
+    if (stop_frame >= 0 && frames > 0 && last_frame >= static_cast<unsigned long long>(stop_frame)) break;
+    if (monotonic_s() - last_activity > o.idle_timeout_s) break;
+  }
+  const bool completed = stop_frame >= 0 && frames > 0 && last_frame >= static_cast<unsigned long long>(stop_frame);
+  return {{"frames_done", frames}, {"last_frame", last_frame}, {"skipped", skipped}, {"completed", completed},
+          {"processing_us", latency_us.summary()}};
+}
+
+/// Runs a service's main inside the error handling every service shares: bad options exit 2, DDS failures exit 3.
+template <class Body>
+int service_main(const char* name, CLI::App& app, int argc, char** argv, Body body) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+  try {
+    return body();
+  } catch (const dds::Error& e) {
+    std::fprintf(stderr, "%s: DDS: %s\n", name, e.what());
+    return 3;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", name, e.what());
+    return 2;
+  }
+}
+
+}  // namespace helisim::runtime

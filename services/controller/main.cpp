@@ -1,0 +1,116 @@
+// helisim-controller: answers every sensor sample with an actuator command: the LQR hover / position-hold
+// controller of libs/hover_control (built on the linearized model), plus scripted inputs (step, doublet, sine, chirp)
+// on top. Sensor data only, never the truth.
+#include <Eigen/Geometry>
+#include <fstream>
+#include <sstream>
+
+#include "helisim/hover_control/hover_controller.hpp"
+#include "helisim/parameter_file/parameter_file.hpp"
+#include "service.hpp"
+
+namespace {
+
+helisim::ParameterSet load(const std::string& source, const std::vector<std::string>& overrides) {
+  helisim::ParameterSet params;
+  if (auto p = helisim::preset(source)) {
+    params = *p;
+  } else {
+    std::ifstream in(source);
+    if (!in) throw std::invalid_argument(source + ": cannot be read");
+    std::stringstream text;
+    text << in.rdbuf();
+    const auto load = helisim::parse_parameter_text(text.str(), source);
+    if (load.error) throw std::invalid_argument(load.error->message());
+    params = load.params;
+  }
+  for (const auto& a : overrides)
+    if (auto e = helisim::apply_override(params, a)) throw std::invalid_argument(e->message());
+  if (auto e = helisim::validate_parameters(params, source)) throw std::invalid_argument(e->message());
+  return params;
+}
+
+/// The controller's measurement from a sensor sample: body velocity from the GPS velocity rotated by the AHRS
+/// attitude, rates from the gyros, position from the GPS.
+helisim::HoverMeasurement measurement(const helisim_msg_SensorSample& s) {
+  const double phi = s.euler_rad[0], theta = s.euler_rad[1], psi = s.euler_rad[2];
+  const Eigen::Matrix3d c_bn = (Eigen::AngleAxisd(-phi, Eigen::Vector3d::UnitX()) *
+                                Eigen::AngleAxisd(-theta, Eigen::Vector3d::UnitY()) *
+                                Eigen::AngleAxisd(-psi, Eigen::Vector3d::UnitZ()))
+                                   .toRotationMatrix();
+  const Eigen::Vector3d v_body =
+      c_bn * Eigen::Vector3d(s.gps_velocity_ned_m_s[0], s.gps_velocity_ned_m_s[1], s.gps_velocity_ned_m_s[2]);
+  helisim::HoverMeasurement m;
+  m.u = v_body.x(), m.v = v_body.y(), m.w = v_body.z();
+  m.p = s.gyro_rad_s[0], m.q = s.gyro_rad_s[1], m.r = s.gyro_rad_s[2];
+  m.phi = phi, m.theta = theta, m.psi = psi;
+  m.north = s.gps_position_ned_m[0], m.east = s.gps_position_ned_m[1], m.down = s.gps_position_ned_m[2];
+  return m;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace helisim::runtime;
+  CLI::App app{"helisim-controller: hover and position hold on sensor data, with scripted inputs"};
+  ServiceOptions o;
+  add_service_options(app, o);
+  std::string params = "r50", law = "hover";
+  std::vector<std::string> overrides, inputs;
+  double altitude_m = 10.0, dt_s = 0.01;
+  app.add_option("--params", params, "parameter file or preset (the controller's model)");
+  app.add_option("--set", overrides, "NAME=VALUE overrides of the controller's model");
+  app.add_option("--altitude", altitude_m, "hover height to hold [m]")->check(CLI::Range(0.0, 5000.0));
+  app.add_option("--dt", dt_s, "frame period [s]")->check(CLI::Range(1e-4, 0.1));
+  app.add_option("--law", law, "hover (LQR position hold) or open-loop (trim controls)")
+      ->check(CLI::IsMember({"hover", "open-loop"}));
+  app.add_option("--input", inputs, "scripted input on top: step|doublet:CH:AMP:START:WIDTH, sine:..., chirp:...");
+  return service_main("helisim-controller", app, argc, argv, [&]() -> int {
+    std::vector<helisim::InputSignal> signals;
+    for (const auto& spec : inputs) {
+      helisim::InputSignal s;
+      const std::string why = helisim::parse_input_signal(spec, s);
+      if (!why.empty()) throw std::invalid_argument("--input: " + why);
+      signals.push_back(s);
+    }
+    const helisim::Model model = helisim::build_model(load(params, overrides));
+    const helisim::Environment env = helisim::default_environment(model);
+    helisim::TrimTarget target;
+    target.altitude_m = altitude_m;
+    const helisim::TrimResult trim = helisim::trim(model, env, target);
+    if (!trim.converged) throw std::invalid_argument("no hover trim: " + trim.message);
+    helisim::HoverControllerConfig config;
+    config.dt_s = dt_s;
+    std::string error;
+    const auto design = helisim::design_hover_controller(model, env, trim, config, &error);
+    if (!design) throw std::runtime_error("hover controller design failed: " + error);
+    helisim::HoverControllerState state = helisim::initial_hover_controller_state(*design);
+    const helisim::HoverSetpoint setpoint{0.0, 0.0, -altitude_m, 0.0};
+
+    const helisim::dds::Participant p(o.domain);
+    const Topics t(p);
+    const helisim::dds::Reader<helisim_msg_SensorSample> sensors(p, t.sensors, t.qos.stream);
+    const helisim::dds::Writer<helisim_msg_ActuatorCommand> out(p, t.actuators, t.qos.stream);
+    auto stats = react(o, helisim_msg_SERVICE_CONTROLLER, p, t, sensors, out,
+                       [&](const helisim_msg_SensorSample& s, helisim_msg_ActuatorCommand& c) {
+                         helisim::ControlVector u = law == "hover"
+                                                        ? helisim::hover_control_update(*design, state, measurement(s),
+                                                                                        setpoint)
+                                                        : trim.controls;
+                         for (const auto& signal : signals) u[signal.channel] += signal.value(s.stamp.sim_time_s);
+                         c.stamp = s.stamp;
+                         c.stamp.frame_id = helisim_msg_FRAME_NONE;
+                         c.coll_mr_rad = u[helisim::cx::coll_mr];
+                         c.b1_rad = u[helisim::cx::b1];
+                         c.a1_rad = u[helisim::cx::a1];
+                         c.coll_tr_rad = u[helisim::cx::coll_tr];
+                         c.source = helisim_msg_SOURCE_CONTROLLER;
+                         return true;
+                       });
+    stats["service"] = "controller";
+    stats["rejected_measurements"] = state.rejected_measurements;
+    stats["saturated_steps"] = state.saturated_steps;
+    write_summary(o.summary_path, stats);
+    return stats["completed"].get<bool>() ? 0 : 4;
+  });
+}

@@ -1,0 +1,337 @@
+// helisim-dynamics: integrates the flight model (libs/flight_model) at 100 Hz, applies the latest valid actuator
+// command, publishes the truth state, and drives the frame clock.
+//
+// Frame k: publish truth(k) (the state at t_k) and clock(k); take actuators(k), computed from truth(k); integrate
+// over [t_k, t_k+1) with it. Lockstep: wait (bounded) for frame_done(k) of every required service. Real time: frames
+// start on absolute deadlines; the command for frame k is awaited until half a frame has passed, then the newest one
+// no older than --stale-frames is used, else the safe command (the hover trim's controls).
+#include <Eigen/Geometry>
+#include <sched.h>
+#include <sys/mman.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "helisim/analysis/analysis.hpp"
+#include "helisim/parameter_file/parameter_file.hpp"
+#include "service.hpp"
+
+namespace {
+
+using helisim::ControlVector;
+using helisim::StateVector;
+namespace sx = helisim::sx;
+
+struct DynamicsOptions {
+  std::string params = "r50";
+  std::vector<std::string> overrides;
+  double duration_s = 60.0;
+  double dt_s = 0.01;
+  double altitude_m = 10.0;
+  int stale_frames = 3;
+  double frame_timeout_s = 2.0;
+  std::vector<std::string> required = {"sensors", "terrain", "controller", "recorder"};
+  double startup_timeout_s = 20.0;
+};
+
+helisim_msg_ServiceId service_id(const std::string& name) {
+  static const std::map<std::string, helisim_msg_ServiceId> ids = {{"sensors", helisim_msg_SERVICE_SENSORS},
+                                                                   {"terrain", helisim_msg_SERVICE_TERRAIN},
+                                                                   {"controller", helisim_msg_SERVICE_CONTROLLER},
+                                                                   {"recorder", helisim_msg_SERVICE_RECORDER}};
+  const auto it = ids.find(name);
+  if (it == ids.end()) throw std::invalid_argument("unknown service '" + name + "' in --required");
+  return it->second;
+}
+
+std::string service_name(int id) {
+  switch (id) {
+    case helisim_msg_SERVICE_SENSORS: return "sensors";
+    case helisim_msg_SERVICE_TERRAIN: return "terrain";
+    case helisim_msg_SERVICE_CONTROLLER: return "controller";
+    case helisim_msg_SERVICE_RECORDER: return "recorder";
+    default: return "dynamics";
+  }
+}
+
+helisim::ParameterSet load(const DynamicsOptions& o) {
+  helisim::ParameterSet params;
+  if (auto p = helisim::preset(o.params)) {
+    params = *p;
+  } else {
+    std::ifstream in(o.params);
+    if (!in) throw std::invalid_argument(o.params + ": cannot be read");
+    std::stringstream text;
+    text << in.rdbuf();
+    const auto load = helisim::parse_parameter_text(text.str(), o.params);
+    if (load.error) throw std::invalid_argument(load.error->message());
+    params = load.params;
+  }
+  for (const auto& a : o.overrides)
+    if (auto e = helisim::apply_override(params, a)) throw std::invalid_argument(e->message());
+  if (auto e = helisim::validate_parameters(params, o.params)) throw std::invalid_argument(e->message());
+  return params;
+}
+
+helisim_msg_VehicleTruth truth_sample(const helisim::Model& model, const helisim::Environment& env,
+                                      const StateVector& x, const ControlVector& applied, unsigned long long frame,
+                                      double dt, unsigned long long command_frame) {
+  StateVector xdot;
+  helisim::ModelOutputs out;
+  helisim::derivatives(model, x, applied, env, xdot, &out);
+  helisim_msg_VehicleTruth t{};
+  t.stamp = helisim::runtime::stamp(frame, dt, helisim_msg_FRAME_NED);
+  const double cf = std::cos(x[sx::phi]), sf = std::sin(x[sx::phi]), ct = std::cos(x[sx::theta]),
+               st = std::sin(x[sx::theta]), cp = std::cos(x[sx::psi]), sp = std::sin(x[sx::psi]);
+  Eigen::Matrix3d c_bn;
+  c_bn << ct * cp, ct * sp, -st, sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct, cf * st * cp + sf * sp,
+      cf * st * sp - sf * cp, cf * ct;
+  const Eigen::Vector3d v_body = x.segment<3>(sx::u), v_ned = c_bn.transpose() * v_body;
+  const Eigen::Quaterniond q(c_bn);
+  for (int i = 0; i < 3; ++i) {
+    t.position_ned_m[i] = x[sx::north + i];
+    t.velocity_ned_m_s[i] = v_ned[i];
+    t.velocity_body_m_s[i] = v_body[i];
+    t.euler_rad[i] = x[sx::phi + i];
+    t.rates_body_rad_s[i] = x[sx::p + i];
+    t.accel_body_m_s2[i] = out.force_body_n[i] / model.mass_kg;  // specific force: aerodynamic and rotor forces
+  }
+  t.quaternion_wxyz[0] = q.w();
+  t.quaternion_wxyz[1] = q.x();
+  t.quaternion_wxyz[2] = q.y();
+  t.quaternion_wxyz[3] = q.z();
+  t.rotor_tilt_rad[0] = out.a1s_rad;
+  t.rotor_tilt_rad[1] = out.b1s_rad;
+  t.rotor_tilt_rad[2] = x[sx::beta_c_cr];
+  t.rotor_tilt_rad[3] = x[sx::beta_s_cr];
+  t.thrust_mr_n = out.thrust_mr_n;
+  t.inflow_mr_m_s = out.inflow_mr_m_s;
+  for (int i = 0; i < 4; ++i) t.controls_applied_rad[i] = applied[i];
+  t.command_frame = command_frame;
+  return t;
+}
+
+bool valid_command(const helisim_msg_ActuatorCommand& c) {
+  ControlVector u;
+  u << c.coll_mr_rad, c.b1_rad, c.a1_rad, c.coll_tr_rad;
+  return helisim::check_controls(u).empty();
+}
+
+void sleep_until(const timespec& deadline) {
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &deadline, nullptr) == EINTR) {
+  }
+}
+
+timespec add_ns(timespec t, long long ns) {
+  long long total = t.tv_nsec + ns;
+  t.tv_sec += total / 1000000000LL;
+  t.tv_nsec = total % 1000000000LL;
+  return t;
+}
+
+double seconds_between(const timespec& a, const timespec& b) {
+  return double(b.tv_sec - a.tv_sec) + 1e-9 * double(b.tv_nsec - a.tv_nsec);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace helisim::runtime;
+  CLI::App app{"helisim-dynamics: the flight model at 100 Hz, the truth state and the frame clock"};
+  ServiceOptions o;
+  DynamicsOptions d;
+  add_service_options(app, o);
+  app.add_option("--params", d.params, "parameter file or preset");
+  app.add_option("--set", d.overrides, "NAME=VALUE overrides");
+  app.add_option("--duration", d.duration_s, "simulated time [s]")->check(CLI::Range(0.0, 1e6));
+  app.add_option("--dt", d.dt_s, "frame period [s]")->check(CLI::Range(1e-4, 0.1));
+  app.add_option("--altitude", d.altitude_m, "initial hover height of the CG [m]")->check(CLI::Range(0.0, 5000.0));
+  app.add_option("--stale-frames", d.stale_frames, "a command older than this many frames is stale")
+      ->check(CLI::Range(1, 1000));
+  app.add_option("--frame-timeout", d.frame_timeout_s, "lockstep: longest wait for a frame's services [s]")
+      ->check(CLI::Range(0.01, 60.0));
+  app.add_option("--required", d.required, "services a lockstep frame waits for");
+  app.add_option("--startup-timeout", d.startup_timeout_s, "longest wait for the services to appear [s]")
+      ->check(CLI::Range(0.1, 600.0));
+  return service_main("helisim-dynamics", app, argc, argv, [&]() -> int {
+    const bool lockstep = o.mode == "lockstep";
+    std::set<int> required;
+    for (const auto& name : d.required) required.insert(service_id(name));
+
+    const helisim::Model model = helisim::build_model(load(d));
+    const helisim::Environment env = helisim::default_environment(model);
+    helisim::TrimTarget target;
+    target.altitude_m = d.altitude_m;
+    const helisim::TrimResult trim = helisim::trim(model, env, target);
+    if (!trim.converged) throw std::invalid_argument("no hover trim: " + trim.message);
+    const ControlVector safe_command = trim.controls;  // the documented fallback: the hover trim's controls
+
+    std::string rt_warning;
+    if (!lockstep) {
+      if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) rt_warning += "memory not locked; ";
+      sched_param sp{};
+      sp.sched_priority = 50;
+      if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) rt_warning += "SCHED_FIFO not available; ";
+      if (!rt_warning.empty()) std::fprintf(stderr, "helisim-dynamics: warning: %s running best effort\n", rt_warning.c_str());
+    }
+
+    const helisim::dds::Participant p(o.domain);
+    const Topics t(p);
+    const helisim::dds::Writer<helisim_msg_VehicleTruth> truth_out(p, t.truth, t.qos.stream);
+    const helisim::dds::Writer<helisim_msg_FrameClock> clock_out(p, t.frame_clock, t.qos.latest);
+    const helisim::dds::Reader<helisim_msg_ActuatorCommand> commands(p, t.actuators, t.qos.stream);
+    const helisim::dds::Reader<helisim_msg_FrameDone> done_in(p, t.frame_done, t.qos.done);
+    helisim::dds::WaitSet waitset(p);
+    waitset.attach(commands);
+    waitset.attach(done_in);
+
+    // Start-up barrier (bounded): every required service has matched the truth and frame_done topics.
+    const double startup_deadline = monotonic_s() + d.startup_timeout_s;
+    const int truth_readers = int(required.count(helisim_msg_SERVICE_SENSORS) + required.count(helisim_msg_SERVICE_TERRAIN) +
+                                  required.count(helisim_msg_SERVICE_RECORDER));
+    while (truth_out.matched_readers() < truth_readers || done_in.matched_writers() < int(required.size()) ||
+           (required.count(helisim_msg_SERVICE_CONTROLLER) && commands.matched_writers() < 1)) {
+      if (monotonic_s() > startup_deadline) {
+        throw std::runtime_error("start-up: the required services did not appear within " +
+                                 std::to_string(d.startup_timeout_s) + " s (truth readers " +
+                                 std::to_string(truth_out.matched_readers()) + ", frame_done writers " +
+                                 std::to_string(done_in.matched_writers()) + ")");
+      }
+      usleep(10000);
+    }
+
+    const long long frames = std::llround(d.duration_s / d.dt_s);
+    StateVector x = trim.state;
+    ControlVector applied = safe_command;
+    unsigned long long applied_frame = 0, rejected = 0, stale = 0, late = 0, deadline_misses = 0;
+    Percentiles jitter_us(std::size_t(frames) + 1), latency_us(std::size_t(frames) + 1);
+    std::string failure;
+    helisim_msg_ActuatorCommand newest{};
+    bool have_command = false;
+    std::map<int, unsigned long long> done_frame;  // service -> newest frame it finished
+    for (int s : required) done_frame[s] = 0;
+    std::map<int, bool> done_any;
+
+    timespec start{};
+    clock_gettime(CLOCK_MONOTONIC, &start);
+    const double wall_start = monotonic_s();
+    long long k = 0;
+    for (; k <= frames; ++k) {
+      if (!lockstep) {
+        const timespec deadline = add_ns(start, std::llround(k * d.dt_s * 1e9));
+        sleep_until(deadline);
+        timespec now{};
+        clock_gettime(CLOCK_MONOTONIC, &now);
+        const double late_s = seconds_between(deadline, now);
+        jitter_us.add(std::abs(late_s) * 1e6);
+        if (late_s > d.dt_s) ++deadline_misses;
+      }
+      const double published_at = monotonic_s();
+      helisim_msg_VehicleTruth truth = truth_sample(model, env, x, applied, k, d.dt_s, applied_frame);
+      truth.run_id = o.run_id;
+      truth.rejected_commands = rejected;
+      truth.stale_frames = stale;
+      truth_out.write(truth);
+      helisim_msg_FrameClock c{};
+      c.stamp = stamp(k, d.dt_s, helisim_msg_FRAME_NONE);
+      c.mode = lockstep ? helisim_msg_MODE_LOCKSTEP : helisim_msg_MODE_REALTIME;
+      c.dt_s = d.dt_s;
+      c.run_id = o.run_id;
+      c.stopping = k == frames;
+      clock_out.write(c);
+
+      // Collect this frame's command and completions.
+      const double wait_until = monotonic_s() + (lockstep ? d.frame_timeout_s : 0.5 * d.dt_s);
+      bool command_now = false;
+      for (;;) {
+        helisim_msg_ActuatorCommand cmd;
+        while (commands.take(&cmd, 1) == 1) {
+          if (cmd.run_id != o.run_id) continue;
+          if (!valid_command(cmd)) {
+            ++rejected;
+            continue;
+          }
+          if (!have_command || cmd.stamp.frame >= newest.stamp.frame) newest = cmd, have_command = true;
+          if (cmd.stamp.frame == static_cast<unsigned long long>(k)) {
+            command_now = true;
+            latency_us.add((monotonic_s() - published_at) * 1e6);
+          }
+        }
+        helisim_msg_FrameDone fd;
+        while (done_in.take(&fd, 1) == 1) {
+          if (fd.run_id != o.run_id || !required.count(fd.service)) continue;
+          done_frame[fd.service] = std::max<unsigned long long>(done_frame[fd.service], fd.stamp.frame);
+          done_any[fd.service] = true;
+        }
+        bool all_done = true;
+        for (int s : required)
+          all_done = all_done && done_any[s] && done_frame[s] >= static_cast<unsigned long long>(k);
+        const bool controller_ok = !required.count(helisim_msg_SERVICE_CONTROLLER) || command_now;
+        if (lockstep ? (all_done && controller_ok) : command_now) break;
+        const double remaining = wait_until - monotonic_s();
+        if (remaining <= 0.0) break;
+        waitset.wait(std::chrono::nanoseconds(std::llround(std::min(remaining, 0.05) * 1e9)));
+      }
+      if (lockstep) {
+        std::string missing;
+        for (int s : required)
+          if (!done_any[s] || done_frame[s] < static_cast<unsigned long long>(k)) missing += " " + service_name(s);
+        if (required.count(helisim_msg_SERVICE_CONTROLLER) && !command_now) missing += " (no command)";
+        if (!missing.empty()) {
+          failure = "frame " + std::to_string(k) + ": not finished within " + std::to_string(d.frame_timeout_s) +
+                    " s by:" + missing;
+          break;
+        }
+      } else if (!command_now) {
+        ++late;
+      }
+      if (k == frames) break;
+      // The command to apply over [t_k, t_k+1): the newest valid one, unless stale.
+      if (have_command && static_cast<long long>(newest.stamp.frame) >= k - d.stale_frames) {
+        applied << newest.coll_mr_rad, newest.b1_rad, newest.a1_rad, newest.coll_tr_rad;
+        applied_frame = newest.stamp.frame;
+      } else {
+        applied = safe_command;
+        ++stale;
+      }
+      helisim::step_rk4(model, applied, env, d.dt_s, 1, x);
+      if (!x.allFinite()) {
+        failure = "frame " + std::to_string(k) + ": the state is no longer finite";
+        break;
+      }
+    }
+    if (!failure.empty()) {
+      // Tell every service the run is over, so that none waits for a frame that will not come.
+      helisim_msg_FrameClock c{};
+      c.stamp = stamp(static_cast<unsigned long long>(std::max(0LL, k)), d.dt_s, helisim_msg_FRAME_NONE);
+      c.run_id = o.run_id;
+      c.stopping = true;
+      clock_out.write(c);
+      std::fprintf(stderr, "helisim-dynamics: %s\n", failure.c_str());
+    }
+    const double wall = monotonic_s() - wall_start;
+    nlohmann::json summary = {{"service", "dynamics"},
+                              {"mode", o.mode},
+                              {"frames", std::min<long long>(k, frames) + (failure.empty() ? 1 : 0)},
+                              {"duration_s", d.duration_s},
+                              {"wall_s", wall},
+                              {"real_time_factor", wall > 0 ? d.duration_s / wall : 0.0},
+                              {"deadline_misses", deadline_misses},
+                              {"jitter_us", jitter_us.summary()},
+                              {"latency_us", latency_us.summary()},
+                              {"rejected_commands", rejected},
+                              {"stale_frames", stale},
+                              {"late_commands", late},
+                              {"completed", failure.empty()},
+                              {"failure", failure},
+                              {"realtime_warning", rt_warning}};
+    // Let the readers take the last samples before the participant goes (bounded).
+    usleep(100000);
+    write_summary(o.summary_path, summary);
+    return failure.empty() ? 0 : 4;
+  });
+}

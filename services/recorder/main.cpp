@@ -1,0 +1,273 @@
+// helisim-recorder: subscribes every topic and writes one HDF5 dataset per run (dataset_writer.hpp): one compound
+// table per topic, named after it ("helisim_truth", ...), each row `frame`, `sim_time_s`, `receive_wall_time_s`, then
+// the topic's fields; the parameters, scenario, software version and seed as attributes. Never overwrites a file.
+#include <fstream>
+#include <sstream>
+
+#include "dataset_writer.hpp"
+#include "helisim/parameter_file/parameter_file.hpp"
+#include "service.hpp"
+
+namespace {
+
+using helisim::recorder::DatasetWriter;
+using helisim::recorder::TableHandle;
+using helisim::recorder::TableSchema;
+
+#define ROW_HEADER                 \
+  std::uint64_t frame;             \
+  double sim_time_s;               \
+  double receive_wall_time_s;
+
+struct TruthRow {
+  ROW_HEADER
+  double position_ned_m[3], velocity_ned_m_s[3], velocity_body_m_s[3], quaternion_wxyz[4], euler_rad[3];
+  double rates_body_rad_s[3], accel_body_m_s2[3], rotor_tilt_rad[4], thrust_mr_n, inflow_mr_m_s;
+  double controls_applied_rad[4];
+  std::uint64_t command_frame, rejected_commands, stale_frames;
+};
+struct SensorRow {
+  ROW_HEADER
+  double gyro_rad_s[3], accel_m_s2[3], euler_rad[3], mag_body[3], gps_position_ned_m[3], gps_velocity_ned_m_s[3];
+  std::uint8_t gps_valid;
+};
+struct RangingRow {
+  ROW_HEADER
+  double height_agl_m, range_m[8];
+  std::uint8_t valid[8];
+};
+struct ActuatorRow {
+  ROW_HEADER
+  double coll_mr_rad, b1_rad, a1_rad, coll_tr_rad;
+  std::uint32_t source;
+};
+struct ClockRow {
+  ROW_HEADER
+  double dt_s;
+  std::uint32_t mode;
+  std::uint8_t stopping;
+};
+struct DoneRow {
+  ROW_HEADER
+  std::uint32_t service;
+};
+
+#define F(schema, Row, member) HELISIM_SCHEMA_FIELD(schema, Row, member)
+
+template <class Row>
+TableSchema header_schema() {
+  TableSchema s;
+  F(s, Row, frame);
+  F(s, Row, sim_time_s);
+  F(s, Row, receive_wall_time_s);
+  return s;
+}
+
+template <class Row>
+void fill_header(Row& row, const helisim_msg_Stamp& stamp) {
+  row.frame = stamp.frame;
+  row.sim_time_s = stamp.sim_time_s;
+  row.receive_wall_time_s = helisim::runtime::wall_time_s();
+}
+
+template <std::size_t N>
+void copy(double (&to)[N], const double (&from)[N]) {
+  for (std::size_t i = 0; i < N; ++i) to[i] = from[i];
+}
+
+std::string parameters_text(const std::string& source) {
+  if (auto p = helisim::preset(source)) return helisim::to_parameter_text(*p, "preset " + source);
+  std::ifstream in(source);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace helisim::runtime;
+  CLI::App app{"helisim-recorder: every topic into an HDF5 dataset"};
+  ServiceOptions o;
+  add_service_options(app, o);
+  std::string out = "out/helisim-run.h5", scenario = "builtin:default", params = "r50";
+  long seed = 1;
+  app.add_option("--out", out, "dataset path (never overwritten: .1, .2, ... are inserted)");
+  app.add_option("--scenario", scenario, "scenario name, for the metadata");
+  app.add_option("--params", params, "parameter file or preset, for the metadata");
+  app.add_option("--seed", seed, "seed, for the metadata");
+  return service_main("helisim-recorder", app, argc, argv, [&]() -> int {
+    const std::string path = helisim::recorder::next_free_path(out);
+    helisim::recorder::Metadata meta;
+    meta.text = {{"software", "helisim 0.1.0"},     {"scenario", scenario}, {"mode", o.mode},
+                 {"parameters", parameters_text(params)}, {"parameter_source", params},
+                 {"run_id", std::to_string(o.run_id)}};
+    meta.numbers = {{"seed", double(seed)}};
+    DatasetWriter writer = DatasetWriter::create(path, meta);
+
+    TableSchema truth_schema = header_schema<TruthRow>();
+    F(truth_schema, TruthRow, position_ned_m);
+    F(truth_schema, TruthRow, velocity_ned_m_s);
+    F(truth_schema, TruthRow, velocity_body_m_s);
+    F(truth_schema, TruthRow, quaternion_wxyz);
+    F(truth_schema, TruthRow, euler_rad);
+    F(truth_schema, TruthRow, rates_body_rad_s);
+    F(truth_schema, TruthRow, accel_body_m_s2);
+    F(truth_schema, TruthRow, rotor_tilt_rad);
+    F(truth_schema, TruthRow, thrust_mr_n);
+    F(truth_schema, TruthRow, inflow_mr_m_s);
+    F(truth_schema, TruthRow, controls_applied_rad);
+    F(truth_schema, TruthRow, command_frame);
+    F(truth_schema, TruthRow, rejected_commands);
+    F(truth_schema, TruthRow, stale_frames);
+    TableSchema sensor_schema = header_schema<SensorRow>();
+    F(sensor_schema, SensorRow, gyro_rad_s);
+    F(sensor_schema, SensorRow, accel_m_s2);
+    F(sensor_schema, SensorRow, euler_rad);
+    F(sensor_schema, SensorRow, mag_body);
+    F(sensor_schema, SensorRow, gps_position_ned_m);
+    F(sensor_schema, SensorRow, gps_velocity_ned_m_s);
+    F(sensor_schema, SensorRow, gps_valid);
+    TableSchema ranging_schema = header_schema<RangingRow>();
+    F(ranging_schema, RangingRow, height_agl_m);
+    F(ranging_schema, RangingRow, range_m);
+    F(ranging_schema, RangingRow, valid);
+    TableSchema actuator_schema = header_schema<ActuatorRow>();
+    F(actuator_schema, ActuatorRow, coll_mr_rad);
+    F(actuator_schema, ActuatorRow, b1_rad);
+    F(actuator_schema, ActuatorRow, a1_rad);
+    F(actuator_schema, ActuatorRow, coll_tr_rad);
+    F(actuator_schema, ActuatorRow, source);
+    TableSchema clock_schema = header_schema<ClockRow>();
+    F(clock_schema, ClockRow, dt_s);
+    F(clock_schema, ClockRow, mode);
+    F(clock_schema, ClockRow, stopping);
+    TableSchema done_schema = header_schema<DoneRow>();
+    F(done_schema, DoneRow, service);
+    const TableHandle truth_table = writer.add_table("helisim_truth", truth_schema, sizeof(TruthRow));
+    const TableHandle sensor_table = writer.add_table("helisim_sensors", sensor_schema, sizeof(SensorRow));
+    const TableHandle ranging_table = writer.add_table("helisim_ranging", ranging_schema, sizeof(RangingRow));
+    const TableHandle actuator_table = writer.add_table("helisim_actuators", actuator_schema, sizeof(ActuatorRow));
+    const TableHandle clock_table = writer.add_table("helisim_frame_clock", clock_schema, sizeof(ClockRow));
+    const TableHandle done_table = writer.add_table("helisim_frame_done", done_schema, sizeof(DoneRow));
+
+    const helisim::dds::Participant p(o.domain);
+    const Topics t(p);
+    const helisim::dds::Reader<helisim_msg_VehicleTruth> truth(p, t.truth, t.qos.stream);
+    const helisim::dds::Reader<helisim_msg_SensorSample> sensors(p, t.sensors, t.qos.stream);
+    const helisim::dds::Reader<helisim_msg_Ranging> ranging(p, t.ranging, t.qos.stream);
+    const helisim::dds::Reader<helisim_msg_ActuatorCommand> actuators(p, t.actuators, t.qos.stream);
+    // The recorder keeps every clock sample (the other services need only the latest).
+    const helisim::dds::Reader<helisim_msg_FrameClock> clock(p, t.frame_clock, t.qos.stream);
+    const helisim::dds::Reader<helisim_msg_FrameDone> done_in(p, t.frame_done, t.qos.stream);
+    const helisim::dds::Writer<helisim_msg_FrameDone> done_out(p, t.frame_done, t.qos.done);
+    helisim::dds::WaitSet waitset(p);
+    waitset.attach(truth);
+    waitset.attach(sensors);
+    waitset.attach(ranging);
+    waitset.attach(actuators);
+    waitset.attach(clock);
+
+    unsigned long long rows = 0, truth_rows = 0, last_truth = 0;
+    long long stop_frame = -1;
+    double last_activity = monotonic_s();
+    bool any = false;
+    for (;;) {
+      waitset.wait(std::chrono::milliseconds(50));
+      bool got = false;
+      helisim_msg_VehicleTruth s;
+      while (truth.take(&s, 1) == 1) {
+        if (s.run_id != o.run_id) continue;
+        TruthRow r{};
+        fill_header(r, s.stamp);
+        copy(r.position_ned_m, s.position_ned_m);
+        copy(r.velocity_ned_m_s, s.velocity_ned_m_s);
+        copy(r.velocity_body_m_s, s.velocity_body_m_s);
+        copy(r.quaternion_wxyz, s.quaternion_wxyz);
+        copy(r.euler_rad, s.euler_rad);
+        copy(r.rates_body_rad_s, s.rates_body_rad_s);
+        copy(r.accel_body_m_s2, s.accel_body_m_s2);
+        copy(r.rotor_tilt_rad, s.rotor_tilt_rad);
+        r.thrust_mr_n = s.thrust_mr_n;
+        r.inflow_mr_m_s = s.inflow_mr_m_s;
+        copy(r.controls_applied_rad, s.controls_applied_rad);
+        r.command_frame = s.command_frame;
+        r.rejected_commands = s.rejected_commands;
+        r.stale_frames = s.stale_frames;
+        writer.append_record(truth_table, r);
+        ++rows, ++truth_rows, got = any = true;
+        last_truth = s.stamp.frame;
+        if (s.stamp.frame % 1000 == 0) writer.flush();  // every 10 simulated seconds reach the file
+        publish_done(done_out, helisim_msg_SERVICE_RECORDER, s.stamp, o.run_id);
+      }
+      helisim_msg_SensorSample ss;
+      while (sensors.take(&ss, 1) == 1) {
+        if (ss.run_id != o.run_id) continue;
+        SensorRow r{};
+        fill_header(r, ss.stamp);
+        copy(r.gyro_rad_s, ss.gyro_rad_s);
+        copy(r.accel_m_s2, ss.accel_m_s2);
+        copy(r.euler_rad, ss.euler_rad);
+        copy(r.mag_body, ss.mag_body);
+        copy(r.gps_position_ned_m, ss.gps_position_ned_m);
+        copy(r.gps_velocity_ned_m_s, ss.gps_velocity_ned_m_s);
+        r.gps_valid = ss.gps_valid ? 1 : 0;
+        writer.append_record(sensor_table, r);
+        ++rows, got = true;
+      }
+      helisim_msg_Ranging rs;
+      while (ranging.take(&rs, 1) == 1) {
+        if (rs.run_id != o.run_id) continue;
+        RangingRow r{};
+        fill_header(r, rs.stamp);
+        r.height_agl_m = rs.height_agl_m;
+        copy(r.range_m, rs.range_m);
+        for (int i = 0; i < 8; ++i) r.valid[i] = rs.valid[i] ? 1 : 0;
+        writer.append_record(ranging_table, r);
+        ++rows, got = true;
+      }
+      helisim_msg_ActuatorCommand as;
+      while (actuators.take(&as, 1) == 1) {
+        if (as.run_id != o.run_id) continue;
+        ActuatorRow r{};
+        fill_header(r, as.stamp);
+        r.coll_mr_rad = as.coll_mr_rad, r.b1_rad = as.b1_rad, r.a1_rad = as.a1_rad, r.coll_tr_rad = as.coll_tr_rad;
+        r.source = static_cast<std::uint32_t>(as.source);
+        writer.append_record(actuator_table, r);
+        ++rows, got = true;
+      }
+      helisim_msg_FrameClock cs;
+      while (clock.take(&cs, 1) == 1) {
+        if (cs.run_id != o.run_id) continue;
+        ClockRow r{};
+        fill_header(r, cs.stamp);
+        r.dt_s = cs.dt_s;
+        r.mode = static_cast<std::uint32_t>(cs.mode);
+        r.stopping = cs.stopping ? 1 : 0;
+        writer.append_record(clock_table, r);
+        ++rows, got = true;
+        if (cs.stopping) stop_frame = static_cast<long long>(cs.stamp.frame);
+      }
+      helisim_msg_FrameDone ds;
+      while (done_in.take(&ds, 1) == 1) {
+        if (ds.run_id != o.run_id) continue;
+        DoneRow r{};
+        fill_header(r, ds.stamp);
+        r.service = static_cast<std::uint32_t>(ds.service);
+        writer.append_record(done_table, r);
+        ++rows;
+      }
+      if (got) last_activity = monotonic_s();
+      // After the last frame: drain what is still in flight (the last commands), then close.
+      const double idle = monotonic_s() - last_activity;
+      if (stop_frame >= 0 && any && last_truth >= static_cast<unsigned long long>(stop_frame) && idle > 0.3) break;
+      if (idle > o.idle_timeout_s) break;
+    }
+    writer.close();
+    const bool completed = stop_frame >= 0 && any && last_truth >= static_cast<unsigned long long>(stop_frame);
+    nlohmann::json stats = {{"service", "recorder"}, {"dataset", path},      {"rows", rows},
+                            {"frames_done", truth_rows}, {"last_frame", last_truth}, {"completed", completed}};
+    write_summary(o.summary_path, stats);
+    return completed ? 0 : 4;
+  });
+}

@@ -1,0 +1,107 @@
+#!/usr/bin/python3
+"""The distributed runtime end to end: five service processes over Cyclone DDS on loopback, `helisim run`.
+
+Checks: a lockstep run completes with every frame in every service and in the HDF5 dataset; two runs with one seed
+record identical truth; a dataset is never overwritten; a missing controller gives the documented safe command; a
+service killed with SIGKILL mid-run ends the run cleanly within the bounded wait (never a hang); bad options exit 2.
+Usage: /usr/bin/python3 tests/runtime/runtime_test.py PATH_TO_HELISIM
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import h5py
+import numpy as np
+
+TOOL = sys.argv[1]
+BIN = os.path.dirname(TOOL)
+RESULTS = []
+
+
+def check(name, ok, detail=""):
+    RESULTS.append(bool(ok))
+    print(("PASS " if ok else "FAIL ") + name + ("" if ok else f": {detail}"))
+
+
+def run(*args, timeout=180):
+    return subprocess.run([TOOL, "run", "--json", *args], capture_output=True, text=True, timeout=timeout)
+
+
+def truth(path):
+    with h5py.File(path, "r") as f:
+        return f["helisim_truth"][:]
+
+
+def main():
+    tmp = tempfile.mkdtemp(prefix="helisim-runtime-")
+    a_path, b_path = os.path.join(tmp, "a.h5"), os.path.join(tmp, "b.h5")
+
+    r = run("--duration", "10", "--seed", "7", "--out", a_path)
+    s = json.loads(r.stdout) if r.stdout else {}
+    check("lockstep run completes", r.returncode == 0 and s.get("ok"), (r.returncode, r.stderr[-400:]))
+    services = s.get("services", {})
+    check("five services, every frame", set(services) == {"dynamics", "sensors", "terrain", "controller", "recorder"}
+          and all(v.get("exit_code") == 0 for v in services.values())
+          and all(v.get("frames_done", v.get("frames")) == 1001 for v in services.values()), services)
+    check("summary contract", all(k in s for k in ["mode", "duration_s", "wall_s", "real_time_factor", "frames",
+                                                   "deadline_misses", "jitter_us", "latency_us", "services", "dataset"]), s.keys())
+    with h5py.File(a_path, "r") as f:
+        names = list(f.keys())
+        t = f["helisim_truth"][:]
+        ok = (any("truth" in n for n in names) and {"helisim_sensors", "helisim_ranging", "helisim_actuators"} <= set(names)
+              and t.dtype.names[:3] == ("frame", "sim_time_s", "receive_wall_time_s") and len(t) == 1001
+              and np.array_equal(t["frame"], np.arange(1001)) and f.attrs["seed"] == 7
+              and "WT" in f.attrs["parameters"])
+        check("dataset: tables per topic, every frame, metadata", ok, (names, len(t)))
+        # The hover controller holds 10 m through the doublets of the default scenario (5 cm: doublets of 0.02 rad).
+        down = t["position_ned_m"][:, 2]
+        check("hover held at 10 m", np.all(np.abs(down + 10.0) < 0.5), (down.min(), down.max()))
+        act = f["helisim_actuators"][:]
+        check("every command recorded", len(act) == 1001, len(act))
+
+    r = run("--duration", "10", "--seed", "7", "--out", b_path)
+    ta, tb = truth(a_path), truth(b_path)
+    fields = [n for n in ta.dtype.names if n != "receive_wall_time_s"]
+    check("same seed, bit-identical truth", r.returncode == 0 and all(np.array_equal(ta[n], tb[n]) for n in fields))
+
+    r = run("--duration", "2", "--out", a_path)
+    s = json.loads(r.stdout) if r.stdout else {}
+    check("an existing dataset is never overwritten", r.returncode == 0 and s.get("dataset") == os.path.join(tmp, "a.1.h5")
+          and len(truth(a_path)) == 1001, s.get("dataset"))
+
+    r = run("--duration", "3", "--without", "controller", "--out", os.path.join(tmp, "noctl.h5"))
+    s = json.loads(r.stdout) if r.stdout else {}
+    d = s.get("services", {}).get("dynamics", {})
+    check("no controller: the safe command, counted as stale", r.returncode == 0 and d.get("stale_frames") == 300, d)
+
+    # SIGKILL the controller mid-run: the dynamics reports it within its bounded frame wait, everyone exits.
+    env = dict(os.environ)
+    start = time.monotonic()
+    proc = subprocess.Popen([TOOL, "run", "--json", "--duration", "600", "--out", os.path.join(tmp, "kill.h5")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    time.sleep(4.0)
+    # This run's controller only: the runner's child of that name.
+    subprocess.run(["pkill", "-9", "-P", str(proc.pid), "-f", "helisim-controller"], capture_output=True)
+    out, err = proc.communicate(timeout=60)
+    elapsed = time.monotonic() - start
+    s = json.loads(out) if out else {}
+    d = s.get("services", {}).get("dynamics", {})
+    check("killed controller: run ends cleanly, reported", proc.returncode != 0 and "controller" in d.get("failure", "")
+          and elapsed < 40 and all(v.get("exit_code") != -1 for v in s.get("services", {}).values()),
+          (proc.returncode, d.get("failure"), elapsed, err[-300:]))
+
+    for args, what in [(["--scenario", "builtin:nope"], "builtin"), (["--without", "radar"], "--without")]:
+        r = subprocess.run([TOOL, "run", *args], capture_output=True, text=True, timeout=30)
+        check(f"run {' '.join(args)}: exit 2", r.returncode == 2 and what in r.stderr, (r.returncode, r.stderr))
+
+    failed = RESULTS.count(False)
+    print(f"{len(RESULTS) - failed} passed, {failed} failed")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

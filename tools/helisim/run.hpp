@@ -1,0 +1,32 @@
+#pragma once
+// `helisim run`: the distributed simulation, one process per service.
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace helisim::cli {
+
+struct RunOptions {
+  std::string scenario = "builtin:default";
+  double duration_s = 30.0;
+  bool realtime = false;  ///< default lockstep: deterministic, as fast as the machine allows
+  long seed = 1;
+  std::string out;        ///< dataset path; default out/helisim-run.h5 (never overwritten: .1, .2, ... appended)
+  bool json = false;
+  std::vector<std::string> without;  ///< services left to an outside DDS participant
+  std::string params = "r50";
+  std::vector<std::string> overrides;
+  int domain = -1;        ///< DDS domain; default derived from the process id
+};
+
+/// Bad options: exit status 2.
+struct RunInputError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// Runs the scenario; returns 0 when every service finished cleanly.
+int run_command(const RunOptions& options, std::ostream& out, std::ostream& err);
+
+}  // namespace helisim::cli
