@@ -91,7 +91,7 @@ struct HoverControllerConfig {
   ///@{
   double control_authority_rad = 0.5;  ///< every command is clamped to trim +- this
   /// Setpoint handling: the position and heading errors seen by the loop are clamped to these, so that a far setpoint
-  /// gives a bounded approach instead of saturated cyclic; the integrators hold while a command is clamped.
+  /// gives a bounded approach instead of saturated cyclic. The integrators hold while an error or a command is clamped.
   double max_position_error_m = 2.0;
   double max_heading_error_rad = 0.2;
   ///@}
