@@ -1,2 +1,4 @@
 add_executable(flight_model_bench flight_model_bench.cpp)
 target_link_libraries(flight_model_bench PRIVATE helisim_analysis benchmark::benchmark benchmark::benchmark_main)
+add_executable(dds_latency dds_latency.cpp)
+target_link_libraries(dds_latency PRIVATE helisim_service_common)

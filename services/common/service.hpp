@@ -17,6 +17,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <unistd.h>
 #include <vector>
 
 #include "topics.hpp"
@@ -68,6 +69,52 @@ class Percentiles {
   double max_ = 0.0;
 };
 
+/// Health of a service over the last window of frames, published on helisim/health once per window.
+class HealthReporter {
+ public:
+  static constexpr int kWindow = 100;  ///< frames per report: 1 s at 100 Hz
+  HealthReporter(const dds::Participant& p, const Topics& t, helisim_msg_ServiceId id, unsigned long long run_id)
+      : writer_(p, t.health, t.qos.health), id_(id), run_id_(run_id) {}
+  /// One finished frame: its start jitter and processing latency [us], and whether it missed its deadline.
+  void frame(const helisim_msg_Stamp& stamp, double jitter_us, double latency_us, bool missed, unsigned long long faults) {
+    jitter_[count_] = jitter_us;
+    latency_[count_] = latency_us;
+    ++count_, ++frames_;
+    misses_ += missed ? 1 : 0;
+    faults_ = faults;
+    max_jitter_ = std::max(max_jitter_, jitter_us);
+    if (count_ == kWindow) publish(stamp);
+  }
+
+ private:
+  void publish(const helisim_msg_Stamp& stamp) {
+    std::sort(jitter_, jitter_ + count_);
+    std::sort(latency_, latency_ + count_);
+    helisim_msg_ServiceHealth h{};
+    h.stamp = stamp;
+    h.stamp.frame_id = helisim_msg_FRAME_NONE;
+    h.service = id_;
+    h.pid = static_cast<int32_t>(getpid());
+    h.frames_done = frames_;
+    h.deadline_misses = misses_;
+    h.period_jitter_p50_us = jitter_[count_ / 2];
+    h.period_jitter_p99_us = jitter_[std::min(count_ - 1, (count_ * 99) / 100)];
+    h.period_jitter_max_us = max_jitter_;
+    h.latency_p99_us = latency_[std::min(count_ - 1, (count_ * 99) / 100)];
+    h.faults = faults_;
+    h.run_id = run_id_;
+    writer_.write(h);
+    count_ = 0;
+  }
+  dds::Writer<helisim_msg_ServiceHealth> writer_;
+  helisim_msg_ServiceId id_;
+  unsigned long long run_id_;
+  double jitter_[kWindow] = {}, latency_[kWindow] = {};
+  int count_ = 0;
+  unsigned long long frames_ = 0, misses_ = 0, faults_ = 0;
+  double max_jitter_ = 0.0;
+};
+
 inline helisim_msg_Stamp stamp(unsigned long long frame, double dt_s, helisim_msg_FrameId id) {
   helisim_msg_Stamp s{};
   s.frame = frame;
@@ -99,9 +146,11 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
                      const dds::Reader<In>& in, const dds::Writer<Out>& out, Compute compute) {
   const dds::Reader<helisim_msg_FrameClock> clock(p, t.frame_clock, t.qos.latest);
   const dds::Writer<helisim_msg_FrameDone> done(p, t.frame_done, t.qos.done);
+  HealthReporter health(p, t, id, o.run_id);
   dds::WaitSet waitset(p);
   waitset.attach(in);
   waitset.attach(clock);
+  double previous_arrival = -1.0;
   unsigned long long frames = 0, skipped = 0, last_frame = 0;
   long long stop_frame = -1;
   double last_activity = monotonic_s();
@@ -121,7 +170,12 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
         ++skipped;
       }
       publish_done(done, id, sample.stamp, o.run_id);
-      latency_us.add((monotonic_s() - start) * 1e6);
+      const double processing_us = (monotonic_s() - start) * 1e6;
+      latency_us.add(processing_us);
+      // A reactive service's period jitter is that of its input's arrivals (meaningful in real time).
+      const double period_error_us = previous_arrival < 0.0 ? 0.0 : std::abs((start - previous_arrival) * 1e6 - 1e4);
+      previous_arrival = start;
+      health.frame(sample.stamp, period_error_us, processing_us, false, skipped);
       ++frames;
       last_frame = sample.stamp.frame;
       last_activity = monotonic_s();

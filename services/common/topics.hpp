@@ -6,15 +6,15 @@
 /// | topic                 | type              | publisher  | QoS                                              |
 /// |-----------------------|-------------------|------------|--------------------------------------------------|
 /// | helisim/frame_clock   | FrameClock        | dynamics   | reliable, keep last 1, transient local           |
-/// | helisim/truth         | VehicleTruth      | dynamics   | reliable, keep last 1000, transient local        |
-/// | helisim/sensors       | SensorSample      | sensors    | reliable, keep last 1000, transient local        |
-/// | helisim/ranging       | Ranging           | terrain    | reliable, keep last 1000, transient local        |
-/// | helisim/actuators     | ActuatorCommand   | controller | reliable, keep last 1000, transient local        |
+/// | helisim/truth         | VehicleTruth      | dynamics   | reliable, keep last 256, transient local         |
+/// | helisim/sensors       | SensorSample      | sensors    | reliable, keep last 256, transient local         |
+/// | helisim/ranging       | Ranging           | terrain    | reliable, keep last 256, transient local         |
+/// | helisim/actuators     | ActuatorCommand   | controller | reliable, keep last 256, transient local         |
 /// | helisim/environment   | EnvironmentSample | dynamics   | reliable, keep last 1, transient local           |
 /// | helisim/frame_done    | FrameDone         | every one  | reliable, keep last 8 per service (keyed), t. l. |
 /// | helisim/health        | ServiceHealth     | every one  | best effort, keep last 1 per service (keyed)     |
 ///
-/// Reliable with 1000 samples (10 s) of writer history: a reader that falls further behind than that loses the
+/// Reliable with 256 samples (2.56 s) of writer history: a reader that falls further behind than that loses the
 /// oldest samples; in lockstep no reader can, since no frame advances before every required service finished it.
 
 #include "actuators.h"
@@ -44,8 +44,9 @@ struct TopicQos {
   dds::Qos stream, latest, done, health, environment;
   TopicQos() {
     // Transient local: a reader that matches a writer late (discovery is pairwise and takes its time) still gets
-    // what was written before, so no service misses frame 0. 1000 samples are 10 s at 100 Hz of history.
-    stream.reliable(std::chrono::milliseconds(200)).keep_last(1000).transient_local();
+    // what was written before, so no service misses frame 0. 256 samples (2.56 s at 100 Hz), the largest queue
+    // iceoryx shared memory takes.
+    stream.reliable(std::chrono::milliseconds(200)).keep_last(256).transient_local();
     latest.reliable(std::chrono::milliseconds(200)).keep_last(1).transient_local();
     done.reliable(std::chrono::milliseconds(200)).keep_last(8).transient_local();
     health.best_effort().keep_last(1).volatile_durability();

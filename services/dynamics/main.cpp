@@ -216,6 +216,9 @@ int main(int argc, char** argv) {
     for (int s : required) done_frame[s] = 0;
     std::map<int, bool> done_any;
 
+    HealthReporter health(p, t, helisim_msg_SERVICE_DYNAMICS, o.run_id);
+    double frame_jitter_us = 0.0;
+    bool frame_missed = false;
     timespec start{};
     clock_gettime(CLOCK_MONOTONIC, &start);
     const double wall_start = monotonic_s();
@@ -227,8 +230,10 @@ int main(int argc, char** argv) {
         timespec now{};
         clock_gettime(CLOCK_MONOTONIC, &now);
         const double late_s = seconds_between(deadline, now);
-        jitter_us.add(std::abs(late_s) * 1e6);
-        if (late_s > d.dt_s) ++deadline_misses;
+        frame_jitter_us = std::abs(late_s) * 1e6;
+        frame_missed = late_s > d.dt_s;
+        jitter_us.add(frame_jitter_us);
+        if (frame_missed) ++deadline_misses;
       }
       const double published_at = monotonic_s();
       helisim_msg_VehicleTruth truth = truth_sample(model, env, x, applied, k, d.dt_s, applied_frame);
@@ -289,6 +294,7 @@ int main(int argc, char** argv) {
       } else if (!command_now) {
         ++late;
       }
+      health.frame(c.stamp, frame_jitter_us, (monotonic_s() - published_at) * 1e6, frame_missed, rejected + stale);
       if (k == frames) break;
       // The command to apply over [t_k, t_k+1): the newest valid one, unless stale.
       if (have_command && static_cast<long long>(newest.stamp.frame) >= k - d.stale_frames) {

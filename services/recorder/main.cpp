@@ -161,6 +161,8 @@ int main(int argc, char** argv) {
     const helisim::dds::Reader<helisim_msg_FrameClock> clock(p, t.frame_clock, t.qos.stream);
     const helisim::dds::Reader<helisim_msg_FrameDone> done_in(p, t.frame_done, t.qos.stream);
     const helisim::dds::Writer<helisim_msg_FrameDone> done_out(p, t.frame_done, t.qos.done);
+    HealthReporter health(p, t, helisim_msg_SERVICE_RECORDER, o.run_id);
+    double previous_arrival = -1.0;
     helisim::dds::WaitSet waitset(p);
     waitset.attach(truth);
     waitset.attach(sensors);
@@ -199,6 +201,10 @@ int main(int argc, char** argv) {
         last_truth = s.stamp.frame;
         if (s.stamp.frame % 1000 == 0) writer.flush();  // every 10 simulated seconds reach the file
         publish_done(done_out, helisim_msg_SERVICE_RECORDER, s.stamp, o.run_id);
+        const double now = monotonic_s();
+        health.frame(s.stamp, previous_arrival < 0.0 ? 0.0 : std::abs((now - previous_arrival) * 1e6 - 1e4), 0.0,
+                     false, 0);
+        previous_arrival = now;
       }
       helisim_msg_SensorSample ss;
       while (sensors.take(&ss, 1) == 1) {

@@ -68,6 +68,14 @@ def main():
     fields = [n for n in ta.dtype.names if n != "receive_wall_time_s"]
     check("same seed, bit-identical truth", r.returncode == 0 and all(np.array_equal(ta[n], tb[n]) for n in fields))
 
+    if os.path.exists("/usr/bin/iox-roudi"):
+        c_path = os.path.join(tmp, "shm.h5")
+        r = run("--duration", "10", "--seed", "7", "--shm", "--out", c_path)
+        s = json.loads(r.stdout) if r.stdout else {}
+        tc = truth(c_path) if r.returncode == 0 else ta[:0]
+        check("shared memory (iceoryx): completes, the same truth as over loopback",
+              r.returncode == 0 and s.get("shared_memory") and all(np.array_equal(ta[n], tc[n]) for n in fields),
+              (r.returncode, r.stderr[-300:]))
     r = run("--duration", "2", "--out", a_path)
     s = json.loads(r.stdout) if r.stdout else {}
     check("an existing dataset is never overwritten", r.returncode == 0 and s.get("dataset") == os.path.join(tmp, "a.1.h5")
@@ -93,6 +101,23 @@ def main():
     check("killed controller: run ends cleanly, reported", proc.returncode != 0 and "controller" in d.get("failure", "")
           and elapsed < 40 and all(v.get("exit_code") != -1 for v in s.get("services", {}).values()),
           (proc.returncode, d.get("failure"), elapsed, err[-300:]))
+
+    scenario = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "deploy", "scenarios",
+                            "hover_lateral_doublets.toml")
+    r = run("--scenario", scenario, "--duration", "4", "--out", os.path.join(tmp, "scenario.h5"))
+    s = json.loads(r.stdout) if r.stdout else {}
+    ok = r.returncode == 0 and s.get("frames") == 401 and s.get("seed") == 11
+    if ok:
+        with h5py.File(s["dataset"], "r") as f:
+            t = f["helisim_truth"][:]
+            ok = abs(t["position_ned_m"][0, 2] + 5.0) < 1e-9 and f.attrs["parameter_source"] == "r50-avionics"
+    check("scenario file: its aircraft, altitude and seed; --duration overrides it", ok, (r.returncode, r.stderr[-300:]))
+    bad = os.path.join(tmp, "bad.toml")
+    with open(bad, "w") as f:
+        f.write("[run]\nduration_s = 5\n\n[initial]\naltitude = 3\n")
+    r = subprocess.run([TOOL, "run", "--scenario", bad], capture_output=True, text=True, timeout=30)
+    check("bad scenario: exit 2, file:line: key", r.returncode == 2 and f"{bad}:5: initial.altitude: unknown key" in r.stderr,
+          r.stderr)
 
     for args, what in [(["--scenario", "builtin:nope"], "builtin"), (["--without", "radar"], "--without")]:
         r = subprocess.run([TOOL, "run", *args], capture_output=True, text=True, timeout=30)

@@ -18,6 +18,7 @@
 #include "helisim/flight_model/units.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
 #include "run.hpp"
+#include "scenario.hpp"
 
 #ifndef HELISIM_PLOT_SCRIPT
 #define HELISIM_PLOT_SCRIPT "tools/helisim/plot.py"
@@ -352,6 +353,7 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--params", run_opts.params, "parameter file or preset");
   run_cmd->add_option("--set", run_opts.overrides, "NAME=VALUE overrides");
   run_cmd->add_option("--domain", run_opts.domain, "DDS domain id")->check(CLI::Range(0, 230));
+  run_cmd->add_flag("--shm", run_opts.shared_memory, "iceoryx shared memory between the services (starts iox-roudi)");
 
   try {
     app.parse(argc, argv);
@@ -366,6 +368,28 @@ int main(int argc, char** argv) {
 
   if (*run_cmd) {
     try {
+      if (run_opts.scenario.rfind("builtin:", 0) != 0) {
+        // A scenario file, then whatever the command line gave explicitly on top.
+        helisim::cli::RunOptions from_file;
+        from_file.scenario = run_opts.scenario;
+        std::ifstream in(run_opts.scenario);
+        if (!in) throw helisim::cli::RunInputError(run_opts.scenario + ": cannot be read");
+        std::stringstream text;
+        text << in.rdbuf();
+        helisim::cli::apply_scenario_text(text.str(), run_opts.scenario, from_file);
+        if (run_cmd->count("--duration")) from_file.duration_s = run_opts.duration_s;
+        if (run_cmd->count("--realtime")) from_file.realtime = true;
+        if (lockstep_flag) from_file.realtime = false;
+        if (run_cmd->count("--seed")) from_file.seed = run_opts.seed;
+        if (run_cmd->count("--out")) from_file.out = run_opts.out;
+        if (run_cmd->count("--without")) from_file.without = run_opts.without;
+        if (run_cmd->count("--params")) from_file.params = run_opts.params;
+        if (run_cmd->count("--set")) from_file.overrides = run_opts.overrides;
+        if (run_cmd->count("--domain")) from_file.domain = run_opts.domain;
+        from_file.json = run_opts.json;
+        from_file.shared_memory = run_opts.shared_memory;
+        run_opts = from_file;
+      }
       return helisim::cli::run_command(run_opts, std::cout, std::cerr);
     } catch (const helisim::cli::RunInputError& e) {
       std::cerr << "helisim run: " << e.what() << "\n";

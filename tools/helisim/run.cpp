@@ -2,6 +2,7 @@
 // everything cleanly (bounded waits, then SIGTERM, then SIGKILL), and prints the summary.
 #include "run.hpp"
 
+#include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -32,14 +33,22 @@ struct Process {
 
 fs::path executable_dir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
 
-pid_t spawn(const std::string& program, const std::vector<std::string>& args) {
+/// Starts `program`; `quiet` sends its stdout and stderr to /dev/null (the summary owns stdout).
+pid_t spawn(const std::string& program, const std::vector<std::string>& args, bool quiet = false) {
   std::vector<char*> argv;
   argv.push_back(const_cast<char*>(program.c_str()));
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  if (quiet) {
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+    posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, "/dev/null", O_WRONLY, 0);
+  }
   pid_t pid = -1;
-  if (posix_spawn(&pid, program.c_str(), nullptr, nullptr, argv.data(), environ) != 0) return -1;
-  return pid;
+  const int rc = posix_spawn(&pid, program.c_str(), &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  return rc == 0 ? pid : -1;
 }
 
 /// Waits for `p` at most `timeout`; true when it has exited.
@@ -83,14 +92,34 @@ const std::vector<std::string> kDefaultInputs = {"doublet:b1:0.02:2:1", "doublet
 
 }  // namespace
 
-int run_command(const RunOptions& o, std::ostream& out, std::ostream& err) {
-  if (o.scenario != "builtin:default" && o.scenario != "builtin:hover")
-    throw RunInputError("--scenario '" + o.scenario + "': built-in scenarios are builtin:default and builtin:hover");
+int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
+  RunOptions o = given;
+  if (o.scenario.rfind("builtin:", 0) == 0) {
+    if (o.scenario != "builtin:default" && o.scenario != "builtin:hover")
+      throw RunInputError("--scenario '" + o.scenario + "': built-in scenarios are builtin:default and builtin:hover");
+    if (o.scenario == "builtin:default") o.inputs = kDefaultInputs;
+  } else if (!o.inputs_set) {
+    throw RunInputError("--scenario '" + o.scenario + "': not read (internal)");
+  }
   for (const auto& w : o.without)
     if (w != "sensors" && w != "terrain" && w != "controller" && w != "recorder")
       throw RunInputError("--without '" + w + "': one of sensors, terrain, controller, recorder");
   const fs::path bin = executable_dir();
-  if (!std::getenv("CYCLONEDDS_URI")) {
+  Process roudi;
+  roudi.name = "iox-roudi";
+  if (o.shared_memory) {
+    // iceoryx's broker: use a running one, else start one for this run (and stop it after).
+    if (!fs::exists("/dev/shm/iceoryx_mgmt")) {
+      roudi.pid = spawn("/usr/bin/iox-roudi", {}, true);
+      if (roudi.pid < 0) throw std::runtime_error("--shm: cannot start /usr/bin/iox-roudi (Debian package iceoryx)");
+      const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+      while (!fs::exists("/dev/shm/iceoryx_mgmt") && std::chrono::steady_clock::now() < until)
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+    const fs::path config = fs::path(HELISIM_DEPLOY_DIR) / "cyclonedds-shm.xml";
+    setenv("CYCLONEDDS_URI", ("file://" + config.string()).c_str(), 1);
+  } else if (!std::getenv("CYCLONEDDS_URI")) {
     // One machine: loopback, unicast discovery (deploy/cyclonedds-local.xml).
     const fs::path config = fs::path(HELISIM_DEPLOY_DIR) / "cyclonedds-local.xml";
     setenv("CYCLONEDDS_URI", ("file://" + config.string()).c_str(), 1);
@@ -116,8 +145,8 @@ int run_command(const RunOptions& o, std::ostream& out, std::ostream& err) {
   for (const std::string s : {"sensors", "terrain", "controller", "recorder"})
     if (wanted(s)) required.push_back(s);
   extra["controller"] = model_args;
-  if (o.scenario == "builtin:default")
-    for (const auto& i : kDefaultInputs) extra["controller"].insert(extra["controller"].end(), {"--input", i});
+  extra["controller"].insert(extra["controller"].end(), {"--altitude", std::to_string(o.altitude_m)});
+  for (const auto& i : o.inputs) extra["controller"].insert(extra["controller"].end(), {"--input", i});
   if (wanted("recorder")) {
     fs::path path = o.out.empty() ? fs::path("out") / "helisim-run.h5" : fs::path(o.out);
     if (path.has_parent_path()) fs::create_directories(path.parent_path());
@@ -125,7 +154,8 @@ int run_command(const RunOptions& o, std::ostream& out, std::ostream& err) {
                          "--params", o.params};
   }
   std::vector<std::string> dynamics_args = model_args;
-  dynamics_args.insert(dynamics_args.end(), {"--duration", std::to_string(o.duration_s), "--required"});
+  dynamics_args.insert(dynamics_args.end(), {"--altitude", std::to_string(o.altitude_m), "--duration",
+                                             std::to_string(o.duration_s), "--required"});
   dynamics_args.insert(dynamics_args.end(), required.begin(), required.end());
   if (required.empty()) dynamics_args.pop_back();
   extra["dynamics"] = dynamics_args;
@@ -162,6 +192,7 @@ int run_command(const RunOptions& o, std::ostream& out, std::ostream& err) {
     }
   }
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  if (roudi.pid > 0) stop(roudi);
 
   nlohmann::json services = nlohmann::json::object();
   bool ok = true;
@@ -185,6 +216,7 @@ int run_command(const RunOptions& o, std::ostream& out, std::ostream& err) {
                             {"latency_us", d.value("latency_us", nlohmann::json::object())},
                             {"services", services},
                             {"dataset", dataset},
+                            {"shared_memory", o.shared_memory},
                             {"ok", ok}};
   if (o.json) {
     out << summary.dump(2) << "\n";

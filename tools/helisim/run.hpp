@@ -19,6 +19,10 @@ struct RunOptions {
   std::string params = "r50";
   std::vector<std::string> overrides;
   int domain = -1;        ///< DDS domain; default derived from the process id
+  double altitude_m = 10.0;          ///< initial hover height
+  std::vector<std::string> inputs;   ///< scripted inputs on top of the controller (scenario files)
+  bool inputs_set = false;           ///< a scenario file gave the inputs (else the built-in scenario's)
+  bool shared_memory = false;        ///< iceoryx shared memory between the local services (starts iox-roudi)
 };
 
 /// Bad options: exit status 2.

@@ -1,0 +1,22 @@
+#pragma once
+// Scenario files for `helisim run` (TOML):
+//
+//   [run]       duration_s = 30.0, mode = "lockstep" | "realtime", seed = 3
+//   [aircraft]  params = "r50" (preset or parameter file), set = ["E_MR=0.19", ...]
+//   [initial]   altitude_m = 10.0            (hover trim at that height)
+//   [inputs]    signals = ["doublet:b1:0.02:2:1", ...]   (on top of the hover controller)
+//   [services]  without = ["terrain", ...]   (roles left to outside DDS participants)
+//
+// Unknown tables or keys, wrong types and bad values are errors naming file, line and key (exit status 2).
+#include <string>
+#include <string_view>
+
+#include "run.hpp"
+
+namespace helisim::cli {
+
+/// Applies the scenario's text onto `options` (the built-in defaults, or what the command line set already).
+/// Throws RunInputError with "file:line: key: reason".
+void apply_scenario_text(std::string_view text, const std::string& source, RunOptions& options);
+
+}  // namespace helisim::cli
