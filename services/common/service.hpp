@@ -16,7 +16,9 @@
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <sched.h>
 #include <string>
+#include <sys/mman.h>
 #include <unistd.h>
 #include <vector>
 
@@ -138,12 +140,27 @@ inline void write_summary(const std::string& path, const nlohmann::json& j) {
   std::ofstream(path) << j.dump(2) << "\n";
 }
 
+/// Real-time mode: lock memory and take SCHED_FIFO at `priority` where the system allows; returns the warning
+/// (empty when both succeeded). Lockstep needs neither.
+inline std::string enter_realtime(const ServiceOptions& o, int priority) {
+  if (o.mode != "realtime") return {};
+  std::string warning;
+  if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) warning += "memory not locked; ";
+  sched_param sp{};
+  sp.sched_priority = priority;
+  if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) warning += "SCHED_FIFO not available; ";
+  if (!warning.empty()) std::fprintf(stderr, "helisim: warning: %srunning best effort\n", warning.c_str());
+  return warning;
+}
+
 /// The loop of a service that answers one input stream: for every input sample of this run, `compute(in, out)`
 /// fills the output (returns false to skip it), which is published with frame_done. Ends after the frame the clock
 /// marks as the last, or when no input came for the idle timeout (the dynamics is gone). Returns the statistics.
 template <class In, class Out, class Compute>
 nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dds::Participant& p, const Topics& t,
                      const dds::Reader<In>& in, const dds::Writer<Out>& out, Compute compute) {
+  // Below the dynamics' priority (50): the frame's producer runs first.
+  const std::string realtime_warning = enter_realtime(o, 45);
   const dds::Reader<helisim_msg_FrameClock> clock(p, t.frame_clock, t.qos.latest);
   const dds::Writer<helisim_msg_FrameDone> done(p, t.frame_done, t.qos.done);
   HealthReporter health(p, t, id, o.run_id);
@@ -190,7 +207,7 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
   }
   const bool completed = stop_frame >= 0 && frames > 0 && last_frame >= static_cast<unsigned long long>(stop_frame);
   return {{"frames_done", frames}, {"last_frame", last_frame}, {"skipped", skipped}, {"completed", completed},
-          {"processing_us", latency_us.summary()}};
+          {"processing_us", latency_us.summary()}, {"realtime_warning", realtime_warning}};
 }
 
 /// Runs a service's main inside the error handling every service shares: bad options exit 2, DDS failures exit 3.

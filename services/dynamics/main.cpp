@@ -170,14 +170,7 @@ int main(int argc, char** argv) {
     if (!trim.converged) throw std::invalid_argument("no hover trim: " + trim.message);
     const ControlVector safe_command = trim.controls;  // the documented fallback: the hover trim's controls
 
-    std::string rt_warning;
-    if (!lockstep) {
-      if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) rt_warning += "memory not locked; ";
-      sched_param sp{};
-      sp.sched_priority = 50;
-      if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) rt_warning += "SCHED_FIFO not available; ";
-      if (!rt_warning.empty()) std::fprintf(stderr, "helisim-dynamics: warning: %s running best effort\n", rt_warning.c_str());
-    }
+    const std::string rt_warning = enter_realtime(o, 50);
 
     const helisim::dds::Participant p(o.domain);
     const Topics t(p);

@@ -115,7 +115,7 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
       const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
       while (!fs::exists("/dev/shm/iceoryx_mgmt") && std::chrono::steady_clock::now() < until)
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+      std::this_thread::sleep_for(std::chrono::milliseconds(600));  // the file appears before RouDi serves
     }
     const fs::path config = fs::path(HELISIM_DEPLOY_DIR) / "cyclonedds-shm.xml";
     setenv("CYCLONEDDS_URI", ("file://" + config.string()).c_str(), 1);
