@@ -7,28 +7,11 @@
 
 #include "helisim/hover_control/hover_controller.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
+#include "parameters.hpp"
 #include "service.hpp"
 
 namespace {
 
-helisim::ParameterSet load(const std::string& source, const std::vector<std::string>& overrides) {
-  helisim::ParameterSet params;
-  if (auto p = helisim::preset(source)) {
-    params = *p;
-  } else {
-    std::ifstream in(source);
-    if (!in) throw std::invalid_argument(source + ": cannot be read");
-    std::stringstream text;
-    text << in.rdbuf();
-    const auto load = helisim::parse_parameter_text(text.str(), source);
-    if (load.error) throw std::invalid_argument(load.error->message());
-    params = load.params;
-  }
-  for (const auto& a : overrides)
-    if (auto e = helisim::apply_override(params, a)) throw std::invalid_argument(e->message());
-  if (auto e = helisim::validate_parameters(params, source)) throw std::invalid_argument(e->message());
-  return params;
-}
 
 /// The controller's measurement from a sensor sample: body velocity from the GPS velocity rotated by the AHRS
 /// attitude, rates from the gyros, position from the GPS.
@@ -73,7 +56,7 @@ int main(int argc, char** argv) {
       if (!why.empty()) throw std::invalid_argument("--input: " + why);
       signals.push_back(s);
     }
-    const helisim::Model model = helisim::build_model(load(params, overrides));
+    const helisim::Model model = helisim::build_model(load_parameter_set(params, overrides));
     const helisim::Environment env = helisim::default_environment(model);
     helisim::TrimTarget target;
     target.altitude_m = altitude_m;

@@ -18,6 +18,7 @@
 
 #include "helisim/analysis/analysis.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
+#include "parameters.hpp"
 #include "service.hpp"
 
 namespace {
@@ -58,24 +59,6 @@ std::string service_name(int id) {
   }
 }
 
-helisim::ParameterSet load(const DynamicsOptions& o) {
-  helisim::ParameterSet params;
-  if (auto p = helisim::preset(o.params)) {
-    params = *p;
-  } else {
-    std::ifstream in(o.params);
-    if (!in) throw std::invalid_argument(o.params + ": cannot be read");
-    std::stringstream text;
-    text << in.rdbuf();
-    const auto load = helisim::parse_parameter_text(text.str(), o.params);
-    if (load.error) throw std::invalid_argument(load.error->message());
-    params = load.params;
-  }
-  for (const auto& a : o.overrides)
-    if (auto e = helisim::apply_override(params, a)) throw std::invalid_argument(e->message());
-  if (auto e = helisim::validate_parameters(params, o.params)) throw std::invalid_argument(e->message());
-  return params;
-}
 
 helisim_msg_VehicleTruth truth_sample(const helisim::Model& model, const helisim::Environment& env,
                                       const StateVector& x, const ControlVector& applied, unsigned long long frame,
@@ -162,7 +145,7 @@ int main(int argc, char** argv) {
     std::set<int> required;
     for (const auto& name : d.required) required.insert(service_id(name));
 
-    const helisim::Model model = helisim::build_model(load(d));
+    const helisim::Model model = helisim::build_model(load_parameter_set(d.params, d.overrides));
     const helisim::Environment env = helisim::default_environment(model);
     helisim::TrimTarget target;
     target.altitude_m = d.altitude_m;

@@ -7,28 +7,17 @@
 
 #include "helisim/flight_model/model.hpp"
 
-namespace {
-std::atomic<long> g_allocations{0};
-}
+#include "allocation_counter.hpp"
 
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+using helisim::test::g_allocations;
 
 namespace helisim {
 namespace {
 
 TEST(NoAllocation, CountingWorks) {
   const long before = g_allocations;
-  void* p = ::operator new(16);  // a call, not a new-expression: it cannot be elided
-  ::operator delete(p);
+  int* volatile p = new int(3);  // stored through a volatile pointer: the allocation cannot be elided
+  delete p;
   EXPECT_EQ(g_allocations - before, 1);  // the counter sees allocations, so zero below means zero
 }
 

@@ -11,21 +11,9 @@
 
 #include "helisim/hover_control/hover_controller.hpp"
 
-namespace {
-std::atomic<long> g_allocations{0};
-}
+#include "allocation_counter.hpp"
 
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-// Not inlined, so that GCC does not pair the probe's operator new with free() (-Wmismatched-new-delete).
-__attribute__((noinline)) void operator delete(void* p) noexcept { std::free(p); }
-__attribute__((noinline)) void operator delete[](void* p) noexcept { std::free(p); }
-__attribute__((noinline)) void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-__attribute__((noinline)) void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+using helisim::test::g_allocations;
 
 namespace helisim {
 namespace {
