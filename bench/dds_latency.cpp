@@ -1,7 +1,9 @@
 // DDS hop latency as the services use it: the helisim RAII layer, the VehicleTruth type (the largest sample of a
 // frame), reliable transient-local QoS of services/common/topics.hpp, a waitset wake-up on each side. A ping process
 // and a pong process (fork) on one domain; one hop = half a round trip. Prints the median, p99 and max in us.
-// Usage: dds_latency [samples=5000] [domain=99]; run by bench/dds_latency.sh beside Cyclone's ddsperf.
+// Usage: dds_latency [samples=5000] [domain=99] [period_us=0]; run by bench/dds_latency.sh beside Cyclone's ddsperf.
+// period_us > 0 paces the pings (10000: the 100 Hz frame), so that both sides sleep between samples as the services
+// do; back to back (0) the threads stay awake and a hop costs less.
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -44,6 +46,7 @@ int pong(int domain, int samples) {
 int main(int argc, char** argv) {
   const int samples = argc > 1 ? std::atoi(argv[1]) : 5000;
   const int domain = argc > 2 ? std::atoi(argv[2]) : 99;
+  const int period_us = argc > 3 ? std::atoi(argv[3]) : 0;
   const pid_t child = fork();
   if (child == 0) _exit(pong(domain, samples));
   std::vector<double> hop_us;
@@ -62,6 +65,7 @@ int main(int argc, char** argv) {
     helisim_msg_VehicleTruth s{}, back;
     for (int i = 0; i < samples; ++i) {
       s.stamp.frame = static_cast<unsigned long long>(i);
+      if (period_us > 0) usleep(static_cast<useconds_t>(period_us));
       const auto t0 = Clock::now();
       out.write(s);
       bool got = false;
@@ -80,8 +84,8 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::sort(hop_us.begin(), hop_us.end());
-  std::printf("helisim RAII layer, VehicleTruth (%zu bytes), one hop: median %.1f us, p99 %.1f us, max %.1f us (%d samples)\n",
-              sizeof(helisim_msg_VehicleTruth), hop_us[hop_us.size() / 2], hop_us[hop_us.size() * 99 / 100],
+  std::printf("helisim RAII layer, VehicleTruth (%zu bytes), %s, one hop: median %.1f us, p99 %.1f us, max %.1f us (%d samples)\n",
+              sizeof(helisim_msg_VehicleTruth), period_us > 0 ? "paced" : "back to back", hop_us[hop_us.size() / 2], hop_us[hop_us.size() * 99 / 100],
               hop_us.back(), samples);
   return 0;
 }

@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -97,6 +98,19 @@ class Qos {
   dds_qos_t* qos_;
 };
 
+/// A domain created with an explicit Cyclone configuration (XML text or `file://` URIs, as in CYCLONEDDS_URI).
+/// Participants created afterwards on the same domain id join it. Throws Error when Cyclone rejects the
+/// configuration (Cyclone prints the offending element and line on stderr).
+class Domain {
+ public:
+  Domain(dds_domainid_t id, const std::string& config)
+      : entity_(check(dds_create_domain(id, config.c_str()), "dds_create_domain (configuration rejected)")) {}
+  dds_entity_t get() const { return entity_.get(); }
+
+ private:
+  Entity entity_;
+};
+
 class Participant {
  public:
   explicit Participant(dds_domainid_t domain)
@@ -180,6 +194,36 @@ class Reader {
 
  private:
   Entity entity_;
+};
+
+/// Calls `on_data` on Cyclone's delivering thread whenever a reader gets data: the service answers a sample on the
+/// thread that received it, with no second thread to wake (half the wake-ups per hop of a waitset). Detached, and
+/// every running callback finished, before the destructor returns.
+class DataAvailableListener {
+ public:
+  template <class T>
+  DataAvailableListener(const Reader<T>& reader, std::function<void()> on_data)
+      : reader_(reader.get()), on_data_(std::move(on_data)), listener_(dds_create_listener(this)) {
+    dds_lset_data_available(listener_, [](dds_entity_t, void* self) {
+      static_cast<DataAvailableListener*>(self)->on_data_();
+    });
+    const dds_return_t rc = dds_set_listener(reader_, listener_);
+    if (rc < 0) {
+      dds_delete_listener(listener_);
+      throw Error("dds_set_listener", rc);
+    }
+  }
+  DataAvailableListener(const DataAvailableListener&) = delete;
+  DataAvailableListener& operator=(const DataAvailableListener&) = delete;
+  ~DataAvailableListener() {
+    dds_set_listener(reader_, nullptr);  // waits for a callback in progress
+    dds_delete_listener(listener_);
+  }
+
+ private:
+  dds_entity_t reader_;
+  std::function<void()> on_data_;
+  dds_listener_t* listener_;
 };
 
 /// Waits, with a bound, until any attached reader has data.

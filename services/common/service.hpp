@@ -11,10 +11,14 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <atomic>
+#include <mutex>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <sched.h>
 #include <string>
@@ -32,14 +36,45 @@ struct ServiceOptions {
   std::string mode = "lockstep";
   std::string summary_path;  ///< JSON summary written here on exit
   double idle_timeout_s = 5.0;  ///< no frame for this long: the run is over or the dynamics is gone; exit cleanly
+  std::string config_path;   ///< Cyclone DDS XML (lab deployment: interfaces, peers, shared memory); empty: CYCLONEDDS_URI
+  int realtime_priority = 45;  ///< SCHED_FIFO priority in real time; set before parsing (dynamics 50, recorder 40)
+  std::string realtime_warning;  ///< filled at parse time: empty when memory is locked and SCHED_FIFO was granted
 };
 
+inline std::string enter_realtime(const ServiceOptions& o, int priority);
+
+namespace detail {
+/// The domain of --config; it must outlive every participant of the service, so it lives until exit.
+inline std::unique_ptr<dds::Domain>& configured_domain() {
+  static std::unique_ptr<dds::Domain> domain;
+  return domain;
+}
+}  // namespace detail
+
+/// The options every service takes. When parsing completes, --config is applied (a rejected configuration is a
+/// command-line error: exit 2), and in real time memory is locked and SCHED_FIFO taken before any DDS thread starts,
+/// so that Cyclone's receive threads inherit the priority.
 inline void add_service_options(CLI::App& app, ServiceOptions& o) {
   app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 230));
   app.add_option("--run-id", o.run_id, "run identifier; samples of other runs are ignored");
   app.add_option("--mode", o.mode, "lockstep or realtime")->check(CLI::IsMember({"lockstep", "realtime"}));
   app.add_option("--summary", o.summary_path, "write a JSON summary here on exit");
   app.add_option("--idle-timeout", o.idle_timeout_s, "seconds without a frame before exiting")->check(CLI::Range(0.1, 600.0));
+  app.add_option("--config", o.config_path, "Cyclone DDS XML configuration (deploy/lab/*.xml); default CYCLONEDDS_URI")
+      ->check(CLI::ExistingFile);
+  app.parse_complete_callback([&o] {
+    if (!o.config_path.empty()) {
+      const std::string uri = "file://" + std::filesystem::absolute(o.config_path).string();
+      setenv("CYCLONEDDS_URI", uri.c_str(), 1);
+      try {
+        detail::configured_domain() = std::make_unique<dds::Domain>(o.domain, uri);
+      } catch (const dds::Error& e) {
+        throw CLI::ValidationError("--config", o.config_path + ": Cyclone DDS rejected the configuration (" +
+                                                   e.what() + "; its reason is printed above)");
+      }
+    }
+    o.realtime_warning = enter_realtime(o, o.realtime_priority);
+  });
 }
 
 inline double wall_time_s() {
@@ -156,28 +191,35 @@ inline std::string enter_realtime(const ServiceOptions& o, int priority) {
 /// The loop of a service that answers one input stream: for every input sample of this run, `compute(in, out)`
 /// fills the output (returns false to skip it), which is published with frame_done. Ends after the frame the clock
 /// marks as the last, or when no input came for the idle timeout (the dynamics is gone). Returns the statistics.
+/// A sample more than this many frames behind the clock is history from before the service joined.
+inline constexpr long long kLateJoinFrames = 2;
+
 template <class In, class Out, class Compute>
 nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dds::Participant& p, const Topics& t,
                      const dds::Reader<In>& in, const dds::Writer<Out>& out, Compute compute) {
-  // Below the dynamics' priority (50): the frame's producer runs first.
-  const std::string realtime_warning = enter_realtime(o, 45);
   const dds::Reader<helisim_msg_FrameClock> clock(p, t.frame_clock, t.qos.latest);
   const dds::Writer<helisim_msg_FrameDone> done(p, t.frame_done, t.qos.done);
   HealthReporter health(p, t, id, o.run_id);
-  dds::WaitSet waitset(p);
-  waitset.attach(in);
-  waitset.attach(clock);
   double previous_arrival = -1.0;
-  unsigned long long frames = 0, skipped = 0, last_frame = 0;
+  unsigned long long frames = 0, skipped = 0, last_frame = 0, history_skipped = 0;
   long long stop_frame = -1;
+  std::atomic<long long> clock_frame{-1};
   double last_activity = monotonic_s();
   Percentiles latency_us(1 << 20);
+  std::mutex busy;  // the listener's thread and this one both drain the input
   In sample;
   Out result;
-  for (;;) {
-    waitset.wait(std::chrono::milliseconds(50));
+  // Answers everything waiting: compute, publish, frame_done, health. No allocation (preallocated statistics).
+  auto drain = [&] {
+    const std::lock_guard<std::mutex> lock(busy);
     while (in.take(&sample, 1) == 1) {
       if (sample.run_id != o.run_id) continue;
+      // A service that (re)joins a running frame gets the writers' history first: frames the dynamics has long
+      // passed are skipped, not answered (answering them would only feed old samples into the service's state).
+      if (static_cast<long long>(sample.stamp.frame) + kLateJoinFrames < clock_frame.load()) {
+        ++history_skipped;
+        continue;
+      }
       const double start = monotonic_s();
       result = Out{};
       if (compute(sample, result)) {
@@ -197,17 +239,30 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
       last_frame = sample.stamp.frame;
       last_activity = monotonic_s();
     }
-    helisim_msg_FrameClock c;
-    if (clock.take_latest(c) && c.run_id == o.run_id) {
+  };
+  // Inputs are answered on the receiving thread; this thread watches the clock, the end and the idle bound.
+  const dds::DataAvailableListener listener(in, drain);
+  dds::WaitSet waitset(p);
+  waitset.attach(clock);
+  bool completed = false;
+  for (;;) {
+    waitset.wait(std::chrono::milliseconds(50));
+    helisim_msg_FrameClock c{};
+    const bool ticked = clock.take_latest(c) && c.run_id == o.run_id;
+    if (ticked) clock_frame.store(std::max(clock_frame.load(), static_cast<long long>(c.stamp.frame)));
+    drain();  // anything that arrived before the listener was attached
+    const std::lock_guard<std::mutex> lock(busy);
+    if (ticked) {
       last_activity = monotonic_s();
       if (c.stopping) stop_frame = static_cast<long long>(c.stamp.frame);
     }
-    if (stop_frame >= 0 && frames > 0 && last_frame >= static_cast<unsigned long long>(stop_frame)) break;
-    if (monotonic_s() - last_activity > o.idle_timeout_s) break;
+    completed = stop_frame >= 0 && frames > 0 && last_frame >= static_cast<unsigned long long>(stop_frame);
+    if (completed || monotonic_s() - last_activity > o.idle_timeout_s) break;
   }
-  const bool completed = stop_frame >= 0 && frames > 0 && last_frame >= static_cast<unsigned long long>(stop_frame);
+  const std::lock_guard<std::mutex> lock(busy);
   return {{"frames_done", frames}, {"last_frame", last_frame}, {"skipped", skipped}, {"completed", completed},
-          {"processing_us", latency_us.summary()}, {"realtime_warning", realtime_warning}};
+          {"history_skipped", history_skipped}, {"processing_us", latency_us.summary()},
+          {"realtime_warning", o.realtime_warning}};
 }
 
 /// Runs a service's main inside the error handling every service shares: bad options exit 2, DDS failures exit 3.

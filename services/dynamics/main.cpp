@@ -126,6 +126,7 @@ int main(int argc, char** argv) {
   using namespace helisim::runtime;
   CLI::App app{"helisim-dynamics: the flight model at 100 Hz, the truth state and the frame clock"};
   ServiceOptions o;
+  o.realtime_priority = 50;  // above every other service: the frame's producer runs first
   DynamicsOptions d;
   add_service_options(app, o);
   app.add_option("--params", d.params, "parameter file or preset");
@@ -153,7 +154,7 @@ int main(int argc, char** argv) {
     if (!trim.converged) throw std::invalid_argument("no hover trim: " + trim.message);
     const ControlVector safe_command = trim.controls;  // the documented fallback: the hover trim's controls
 
-    const std::string rt_warning = enter_realtime(o, 50);
+    const std::string& rt_warning = o.realtime_warning;
 
     const helisim::dds::Participant p(o.domain);
     const Topics t(p);

@@ -89,6 +89,7 @@ int main(int argc, char** argv) {
   using namespace helisim::runtime;
   CLI::App app{"helisim-recorder: every topic into an HDF5 dataset"};
   ServiceOptions o;
+  o.realtime_priority = 40;  // below the frame's producers
   add_service_options(app, o);
   std::string out = "out/helisim-run.h5", scenario = "builtin:default", params = "r50";
   long seed = 1;
@@ -162,7 +163,6 @@ int main(int argc, char** argv) {
     const helisim::dds::Reader<helisim_msg_FrameDone> done_in(p, t.frame_done, t.qos.stream);
     const helisim::dds::Writer<helisim_msg_FrameDone> done_out(p, t.frame_done, t.qos.done);
     HealthReporter health(p, t, helisim_msg_SERVICE_RECORDER, o.run_id);
-    enter_realtime(o, 40);
     double previous_arrival = -1.0;
     helisim::dds::WaitSet waitset(p);
     waitset.attach(truth);

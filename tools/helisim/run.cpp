@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <iostream>
 #include <map>
 #include <thread>
@@ -33,17 +34,17 @@ struct Process {
 
 fs::path executable_dir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
 
-/// Starts `program`; `quiet` sends its stdout and stderr to /dev/null (the summary owns stdout).
-pid_t spawn(const std::string& program, const std::vector<std::string>& args, bool quiet = false) {
+/// Starts `program`; a non-empty `output` gets its stdout and stderr ("/dev/null": quiet; the summary owns stdout).
+pid_t spawn(const std::string& program, const std::vector<std::string>& args, const std::string& output = {}) {
   std::vector<char*> argv;
   argv.push_back(const_cast<char*>(program.c_str()));
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
-  if (quiet) {
-    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
-    posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, "/dev/null", O_WRONLY, 0);
+  if (!output.empty()) {
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, output.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
   }
   pid_t pid = -1;
   const int rc = posix_spawn(&pid, program.c_str(), &actions, nullptr, argv.data(), environ);
@@ -108,14 +109,25 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   Process roudi;
   roudi.name = "iox-roudi";
   if (o.shared_memory) {
-    // iceoryx's broker: use a running one, else start one for this run (and stop it after).
+    // iceoryx's broker: use a running one, else start one for this run (and stop it after). The services start
+    // only once it has said "RouDi is ready for clients" (bounded), so that none of them waits for it.
     if (!fs::exists("/dev/shm/iceoryx_mgmt")) {
-      roudi.pid = spawn("/usr/bin/iox-roudi", {}, true);
+      const std::string log = (fs::temp_directory_path() / ("helisim-roudi-" + std::to_string(getpid()) + ".log")).string();
+      roudi.pid = spawn("/usr/bin/iox-roudi", {}, log);
       if (roudi.pid < 0) throw std::runtime_error("--shm: cannot start /usr/bin/iox-roudi (Debian package iceoryx)");
       const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-      while (!fs::exists("/dev/shm/iceoryx_mgmt") && std::chrono::steady_clock::now() < until)
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      std::this_thread::sleep_for(std::chrono::milliseconds(600));  // the file appears before RouDi serves
+      bool ready = false;
+      while (!ready && std::chrono::steady_clock::now() < until && !wait_for(roudi, std::chrono::milliseconds(20))) {
+        std::ifstream in(log);
+        const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        ready = text.find("RouDi is ready for clients") != std::string::npos;
+      }
+      std::error_code ec;
+      fs::remove(log, ec);
+      if (!ready) {
+        stop(roudi);
+        throw std::runtime_error("--shm: iox-roudi did not become ready within 10 s");
+      }
     }
     const fs::path config = fs::path(HELISIM_DEPLOY_DIR) / "cyclonedds-shm.xml";
     setenv("CYCLONEDDS_URI", ("file://" + config.string()).c_str(), 1);
