@@ -4,6 +4,7 @@
 /// only this; every entity is deleted with its owner, every call's error is turned into an exception that names it.
 
 #include <dds/dds.h>
+#include <dds/ddsc/dds_loan_api.h>
 
 #include <chrono>
 #include <cstdint>
@@ -185,6 +186,8 @@ class Reader {
     }
     return any;
   }
+  /// Whether Cyclone delivers this reader's samples over iceoryx shared memory.
+  bool shared_memory() const { return dds_is_shared_memory_available(entity_.get()); }
   int matched_writers() const {
     dds_subscription_matched_status_t s{};
     if (dds_get_subscription_matched_status(entity_.get(), &s) < 0) return 0;

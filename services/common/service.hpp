@@ -30,6 +30,14 @@
 
 namespace helisim::runtime {
 
+inline double wall_time_s() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+inline double monotonic_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
 struct ServiceOptions {
   int domain = 0;
   unsigned long long run_id = 1;
@@ -39,6 +47,7 @@ struct ServiceOptions {
   std::string config_path;   ///< Cyclone DDS XML (lab deployment: interfaces, peers, shared memory); empty: CYCLONEDDS_URI
   int realtime_priority = 45;  ///< SCHED_FIFO priority in real time; set before parsing (dynamics 50, recorder 40)
   std::string realtime_warning;  ///< filled at parse time: empty when memory is locked and SCHED_FIFO was granted
+  double started_s = 0.0;  ///< monotonic time when the options were parsed (the process's start, for rejoin times)
 };
 
 inline std::string enter_realtime(const ServiceOptions& o, int priority);
@@ -63,6 +72,7 @@ inline void add_service_options(CLI::App& app, ServiceOptions& o) {
   app.add_option("--config", o.config_path, "Cyclone DDS XML configuration (deploy/lab/*.xml); default CYCLONEDDS_URI")
       ->check(CLI::ExistingFile);
   app.parse_complete_callback([&o] {
+    o.started_s = monotonic_s();
     if (!o.config_path.empty()) {
       const std::string uri = "file://" + std::filesystem::absolute(o.config_path).string();
       setenv("CYCLONEDDS_URI", uri.c_str(), 1);
@@ -75,14 +85,6 @@ inline void add_service_options(CLI::App& app, ServiceOptions& o) {
     }
     o.realtime_warning = enter_realtime(o, o.realtime_priority);
   });
-}
-
-inline double wall_time_s() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
-
-inline double monotonic_s() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 /// Percentiles of a sample set (kept in a preallocated buffer; the sort happens at the end of a run).
@@ -204,7 +206,7 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
   unsigned long long frames = 0, skipped = 0, last_frame = 0, history_skipped = 0;
   long long stop_frame = -1;
   std::atomic<long long> clock_frame{-1};
-  double last_activity = monotonic_s();
+  double last_activity = monotonic_s(), first_answer_s = -1.0;
   Percentiles latency_us(1 << 20);
   std::mutex busy;  // the listener's thread and this one both drain the input
   In sample;
@@ -235,15 +237,22 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
       const double period_error_us = previous_arrival < 0.0 ? 0.0 : std::abs((start - previous_arrival) * 1e6 - 1e4);
       previous_arrival = start;
       health.frame(sample.stamp, period_error_us, processing_us, false, skipped);
+      if (frames == 0) first_answer_s = monotonic_s();
       ++frames;
       last_frame = sample.stamp.frame;
       last_activity = monotonic_s();
     }
   };
   // Inputs are answered on the receiving thread; this thread watches the clock, the end and the idle bound.
-  const dds::DataAvailableListener listener(in, drain);
+  // Over iceoryx shared memory Cyclone 0.10 does not release the chunks a sample taken inside a listener held
+  // (TOO_MANY_CHUNKS_HELD_IN_PARALLEL): there this thread drains the input after a waitset wake-up instead.
+  std::unique_ptr<dds::DataAvailableListener> listener;
   dds::WaitSet waitset(p);
   waitset.attach(clock);
+  if (in.shared_memory())
+    waitset.attach(in);
+  else
+    listener = std::make_unique<dds::DataAvailableListener>(in, drain);
   bool completed = false;
   for (;;) {
     waitset.wait(std::chrono::milliseconds(50));
@@ -262,6 +271,7 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
   const std::lock_guard<std::mutex> lock(busy);
   return {{"frames_done", frames}, {"last_frame", last_frame}, {"skipped", skipped}, {"completed", completed},
           {"history_skipped", history_skipped}, {"processing_us", latency_us.summary()},
+          {"joined_after_s", first_answer_s < 0.0 ? -1.0 : first_answer_s - o.started_s},
           {"realtime_warning", o.realtime_warning}};
 }
 

@@ -6,16 +6,21 @@
 /// | topic                 | type              | publisher  | QoS                                              |
 /// |-----------------------|-------------------|------------|--------------------------------------------------|
 /// | helisim/frame_clock   | FrameClock        | dynamics   | reliable, keep last 1, transient local           |
-/// | helisim/truth         | VehicleTruth      | dynamics   | reliable, keep last 256, transient local         |
-/// | helisim/sensors       | SensorSample      | sensors    | reliable, keep last 256, transient local         |
-/// | helisim/ranging       | Ranging           | terrain    | reliable, keep last 256, transient local         |
-/// | helisim/actuators     | ActuatorCommand   | controller | reliable, keep last 256, transient local         |
+/// | helisim/truth         | VehicleTruth      | dynamics   | reliable, keep last 1024, transient local        |
+/// | helisim/sensors       | SensorSample      | sensors    | reliable, keep last 1024, transient local        |
+/// | helisim/ranging       | Ranging           | terrain    | reliable, keep last 1024, transient local        |
+/// | helisim/actuators     | ActuatorCommand   | controller | reliable, keep last 1024, transient local        |
 /// | helisim/environment   | EnvironmentSample | dynamics   | reliable, keep last 1, transient local           |
 /// | helisim/frame_done    | FrameDone         | every one  | reliable, keep last 8 per service (keyed), t. l. |
 /// | helisim/health        | ServiceHealth     | every one  | best effort, keep last 1 per service (keyed)     |
 ///
-/// Reliable with 256 samples (2.56 s) of writer history: a reader that falls further behind than that loses the
-/// oldest samples; in lockstep no reader can, since no frame advances before every required service finished it.
+/// Reliable with 1024 samples (10.24 s) of transient-local writer history: a reader that falls further behind than
+/// that loses the oldest samples (in lockstep none can, since no frame advances before every required service
+/// finished it), and a recorder restarted within 10 s receives every frame it missed. Over iceoryx shared memory
+/// Cyclone serves a late joiner only the durability-service history (1 sample): there a restarted recorder loses the
+/// frames it was down for (docs/runtime.md).
+
+#include <cstdlib>
 
 #include "actuators.h"
 #include "clock.h"
@@ -39,14 +44,21 @@ inline constexpr const char* kFrameDone = "helisim/frame_done";
 inline constexpr const char* kHealth = "helisim/health";
 }  // namespace names
 
+/// Samples of history of the data topics: 10.24 s at 100 Hz; HELISIM_STREAM_HISTORY overrides it (`helisim run --shm`
+/// sets 256, the largest subscriber queue iceoryx takes).
+inline int stream_history() {
+  const char* v = std::getenv("HELISIM_STREAM_HISTORY");
+  const int n = v ? std::atoi(v) : 0;
+  return n >= 1 && n <= 100000 ? n : 1024;
+}
+
 /// The QoS of each topic (the table above).
 struct TopicQos {
   dds::Qos stream, latest, done, health, environment;
   TopicQos() {
     // Transient local: a reader that matches a writer late (discovery is pairwise and takes its time) still gets
-    // what was written before, so no service misses frame 0. 256 samples (2.56 s at 100 Hz), the largest queue
-    // iceoryx shared memory takes.
-    stream.reliable(std::chrono::milliseconds(200)).keep_last(256).transient_local();
+    // what was written before, so no service misses frame 0, and a restarted recorder gets back what it missed.
+    stream.reliable(std::chrono::milliseconds(200)).keep_last(stream_history()).transient_local();
     latest.reliable(std::chrono::milliseconds(200)).keep_last(1).transient_local();
     done.reliable(std::chrono::milliseconds(200)).keep_last(8).transient_local();
     health.best_effort().keep_last(1).volatile_durability();

@@ -508,4 +508,25 @@ void DatasetWriter::check_record_size(TableHandle table, std::size_t size) const
   }
 }
 
+std::vector<unsigned char> read_table(const std::string& path, const std::string& name, const TableSchema& schema,
+                                      std::size_t record_size) {
+  QuietErrors quiet;
+  const std::string where = "reading '" + path + "' table '" + name + "'";
+  Id fapl = checked(H5Pcreate(H5P_FILE_ACCESS), where);
+#if H5_VERSION_GE(1, 10, 7) && !(H5_VERS_MAJOR == 1 && H5_VERS_MINOR == 12 && H5_VERS_RELEASE == 0)
+  check(H5Pset_file_locking(fapl.get(), false, true), where);
+#endif
+  Id file = checked(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get()), where + ": opening the file");
+  Id dataset = checked(H5Dopen2(file.get(), name.c_str(), H5P_DEFAULT), where + ": opening the table");
+  Id space = checked(H5Dget_space(dataset.get()), where);
+  if (H5Sget_simple_extent_ndims(space.get()) != 1) throw DatasetError(where + ": not a 1-D table");
+  hsize_t rows = 0;
+  check(H5Sget_simple_extent_dims(space.get(), &rows, nullptr), where);
+  std::vector<unsigned char> bytes(static_cast<std::size_t>(rows) * record_size);
+  if (rows == 0) return bytes;
+  const Id memory_type = compound_type(schema, record_size, false, where);
+  check(H5Dread(dataset.get(), memory_type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, bytes.data()), where + ": reading rows");
+  return bytes;
+}
+
 }  // namespace helisim::recorder

@@ -26,6 +26,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -223,5 +224,22 @@ class DatasetWriter {
   void check_record_size(TableHandle table, std::size_t size) const;
   std::unique_ptr<Impl> impl_;
 };
+
+/// Reads every row of table `/name` of the HDF5 file `path` into records laid out as `schema` with `record_size`
+/// bytes each (HDF5 converts by field name, so the file's packed layout is read into the C++ struct). Opens the file
+/// read-only without taking HDF5's lock: it may be a file another recorder left when it was killed. Throws
+/// DatasetError when the file or table cannot be read. Returns the rows as bytes (rows * record_size).
+std::vector<unsigned char> read_table(const std::string& path, const std::string& name, const TableSchema& schema,
+                                      std::size_t record_size);
+
+/// read_table() into a vector of `Record`.
+template <class Record>
+std::vector<Record> read_records(const std::string& path, const std::string& name, const TableSchema& schema) {
+  static_assert(std::is_trivially_copyable_v<Record>, "records are copied as bytes");
+  const std::vector<unsigned char> bytes = read_table(path, name, schema, sizeof(Record));
+  std::vector<Record> records(bytes.size() / sizeof(Record));
+  if (!records.empty()) std::memcpy(records.data(), bytes.data(), records.size() * sizeof(Record));
+  return records;
+}
 
 }  // namespace helisim::recorder

@@ -75,6 +75,26 @@ void copy(double (&to)[N], const double (&from)[N]) {
   for (std::size_t i = 0; i < N; ++i) to[i] = from[i];
 }
 
+/// A restarted recorder's new file starts with every row the earlier recorder's file holds (`from`, left as it was);
+/// returns the newest frame copied (-1: none), so that the DDS history received again is not written twice. An
+/// unreadable earlier file (a crash between flushes) is reported in `warning` and skipped: the history still arrives.
+template <class Row>
+long long copy_earlier_rows(DatasetWriter& writer, TableHandle table, const std::string& from, const std::string& name,
+                            const TableSchema& schema, unsigned long long& copied, std::string& warning) {
+  if (from.empty()) return -1;
+  try {
+    const std::vector<Row> rows = helisim::recorder::read_records<Row>(from, name, schema);
+    if (!rows.empty()) writer.append(table, rows.data(), rows.size());
+    copied += rows.size();
+    long long newest = -1;
+    for (const Row& r : rows) newest = std::max(newest, static_cast<long long>(r.frame));
+    return newest;
+  } catch (const helisim::recorder::DatasetError& e) {
+    warning += std::string(e.what()) + "; ";
+    return -1;
+  }
+}
+
 std::string parameters_text(const std::string& source) {
   if (auto p = helisim::preset(source)) return helisim::to_parameter_text(*p, "preset " + source);
   std::ifstream in(source);
@@ -93,7 +113,10 @@ int main(int argc, char** argv) {
   add_service_options(app, o);
   std::string out = "out/helisim-run.h5", scenario = "builtin:default", params = "r50";
   long seed = 1;
+  std::string continue_from;
   app.add_option("--out", out, "dataset path (never overwritten: .1, .2, ... are inserted)");
+  app.add_option("--continue-from", continue_from,
+                 "a restarted recorder: the earlier recorder's file, whose rows the new file starts with (it is only read)");
   app.add_option("--scenario", scenario, "scenario name, for the metadata");
   app.add_option("--params", params, "parameter file or preset, for the metadata");
   app.add_option("--seed", seed, "seed, for the metadata");
@@ -104,7 +127,10 @@ int main(int argc, char** argv) {
                  {"parameters", parameters_text(params)}, {"parameter_source", params},
                  {"run_id", std::to_string(o.run_id)}};
     meta.numbers = {{"seed", double(seed)}};
+    if (!continue_from.empty()) meta.text.push_back({"continues_from", continue_from});
     DatasetWriter writer = DatasetWriter::create(path, meta);
+    // Written now as well as at the end: if this recorder is killed, its successor learns the file to continue.
+    write_summary(o.summary_path, {{"service", "recorder"}, {"dataset", path}, {"completed", false}});
 
     TableSchema truth_schema = header_schema<TruthRow>();
     F(truth_schema, TruthRow, position_ned_m);
@@ -151,6 +177,21 @@ int main(int argc, char** argv) {
     const TableHandle actuator_table = writer.add_table("helisim_actuators", actuator_schema, sizeof(ActuatorRow));
     const TableHandle clock_table = writer.add_table("helisim_frame_clock", clock_schema, sizeof(ClockRow));
     const TableHandle done_table = writer.add_table("helisim_frame_done", done_schema, sizeof(DoneRow));
+    unsigned long long copied_rows = 0;
+    std::string continue_warning;
+    const auto continue_table = [&](auto row_type, TableHandle table, const char* name, const TableSchema& schema) {
+      return copy_earlier_rows<decltype(row_type)>(writer, table, continue_from, name, schema, copied_rows,
+                                                   continue_warning);
+    };
+    const long long copied_truth = continue_table(TruthRow{}, truth_table, "helisim_truth", truth_schema);
+    const long long copied_sensors = continue_table(SensorRow{}, sensor_table, "helisim_sensors", sensor_schema);
+    const long long copied_ranging = continue_table(RangingRow{}, ranging_table, "helisim_ranging", ranging_schema);
+    const long long copied_actuators = continue_table(ActuatorRow{}, actuator_table, "helisim_actuators", actuator_schema);
+    const long long copied_clock = continue_table(ClockRow{}, clock_table, "helisim_frame_clock", clock_schema);
+    const long long copied_done = continue_table(DoneRow{}, done_table, "helisim_frame_done", done_schema);
+    if (!continue_warning.empty())
+      std::fprintf(stderr, "helisim-recorder: warning: --continue-from: %s\n", continue_warning.c_str());
+    writer.flush();
 
     const helisim::dds::Participant p(o.domain);
     const Topics t(p);
@@ -171,16 +212,16 @@ int main(int argc, char** argv) {
     waitset.attach(actuators);
     waitset.attach(clock);
 
-    unsigned long long rows = 0, truth_rows = 0, last_truth = 0;
+    unsigned long long rows = 0, truth_rows = 0, last_truth = copied_truth >= 0 ? copied_truth : 0;
     long long stop_frame = -1;
-    double last_activity = monotonic_s();
-    bool any = false;
+    double last_activity = monotonic_s(), first_truth_s = -1.0;
+    bool any = copied_truth >= 0;
     for (;;) {
       waitset.wait(std::chrono::milliseconds(50));
       bool got = false;
       helisim_msg_VehicleTruth s;
       while (truth.take(&s, 1) == 1) {
-        if (s.run_id != o.run_id) continue;
+        if (s.run_id != o.run_id || static_cast<long long>(s.stamp.frame) <= copied_truth) continue;
         TruthRow r{};
         fill_header(r, s.stamp);
         copy(r.position_ned_m, s.position_ned_m);
@@ -199,8 +240,11 @@ int main(int argc, char** argv) {
         r.stale_frames = s.stale_frames;
         writer.append_record(truth_table, r);
         ++rows, ++truth_rows, got = any = true;
+        if (first_truth_s < 0.0) first_truth_s = monotonic_s();
         last_truth = s.stamp.frame;
-        if (s.stamp.frame % 1000 == 0) writer.flush();  // every 10 simulated seconds reach the file
+        // Every second of frames reaches the file: a recorder killed now loses at most that, and its successor gets
+        // it back from the writers' 10 s of history (topics.hpp).
+        if (s.stamp.frame % 100 == 0) writer.flush();
         publish_done(done_out, helisim_msg_SERVICE_RECORDER, s.stamp, o.run_id);
         const double now = monotonic_s();
         health.frame(s.stamp, previous_arrival < 0.0 ? 0.0 : std::abs((now - previous_arrival) * 1e6 - 1e4), 0.0,
@@ -209,7 +253,7 @@ int main(int argc, char** argv) {
       }
       helisim_msg_SensorSample ss;
       while (sensors.take(&ss, 1) == 1) {
-        if (ss.run_id != o.run_id) continue;
+        if (ss.run_id != o.run_id || static_cast<long long>(ss.stamp.frame) <= copied_sensors) continue;
         SensorRow r{};
         fill_header(r, ss.stamp);
         copy(r.gyro_rad_s, ss.gyro_rad_s);
@@ -224,7 +268,7 @@ int main(int argc, char** argv) {
       }
       helisim_msg_Ranging rs;
       while (ranging.take(&rs, 1) == 1) {
-        if (rs.run_id != o.run_id) continue;
+        if (rs.run_id != o.run_id || static_cast<long long>(rs.stamp.frame) <= copied_ranging) continue;
         RangingRow r{};
         fill_header(r, rs.stamp);
         r.height_agl_m = rs.height_agl_m;
@@ -235,7 +279,7 @@ int main(int argc, char** argv) {
       }
       helisim_msg_ActuatorCommand as;
       while (actuators.take(&as, 1) == 1) {
-        if (as.run_id != o.run_id) continue;
+        if (as.run_id != o.run_id || static_cast<long long>(as.stamp.frame) <= copied_actuators) continue;
         ActuatorRow r{};
         fill_header(r, as.stamp);
         r.coll_mr_rad = as.coll_mr_rad, r.b1_rad = as.b1_rad, r.a1_rad = as.a1_rad, r.coll_tr_rad = as.coll_tr_rad;
@@ -246,6 +290,8 @@ int main(int argc, char** argv) {
       helisim_msg_FrameClock cs;
       while (clock.take(&cs, 1) == 1) {
         if (cs.run_id != o.run_id) continue;
+        if (cs.stopping) stop_frame = static_cast<long long>(cs.stamp.frame);
+        if (static_cast<long long>(cs.stamp.frame) <= copied_clock) continue;
         ClockRow r{};
         fill_header(r, cs.stamp);
         r.dt_s = cs.dt_s;
@@ -253,11 +299,10 @@ int main(int argc, char** argv) {
         r.stopping = cs.stopping ? 1 : 0;
         writer.append_record(clock_table, r);
         ++rows, got = true;
-        if (cs.stopping) stop_frame = static_cast<long long>(cs.stamp.frame);
       }
       helisim_msg_FrameDone ds;
       while (done_in.take(&ds, 1) == 1) {
-        if (ds.run_id != o.run_id) continue;
+        if (ds.run_id != o.run_id || static_cast<long long>(ds.stamp.frame) <= copied_done) continue;
         DoneRow r{};
         fill_header(r, ds.stamp);
         r.service = static_cast<std::uint32_t>(ds.service);
@@ -272,8 +317,11 @@ int main(int argc, char** argv) {
     }
     writer.close();
     const bool completed = stop_frame >= 0 && any && last_truth >= static_cast<unsigned long long>(stop_frame);
-    nlohmann::json stats = {{"service", "recorder"}, {"dataset", path},      {"rows", rows},
-                            {"frames_done", truth_rows}, {"last_frame", last_truth}, {"completed", completed}};
+    nlohmann::json stats = {{"service", "recorder"},     {"dataset", path},          {"rows", rows},
+                            {"frames_done", truth_rows},  {"last_frame", last_truth}, {"completed", completed},
+                            {"continues_from", continue_from}, {"copied_rows", copied_rows},
+                            {"continue_warning", continue_warning},
+                            {"joined_after_s", first_truth_s < 0.0 ? -1.0 : first_truth_s - o.started_s}};
     write_summary(o.summary_path, stats);
     return completed ? 0 : 4;
   });

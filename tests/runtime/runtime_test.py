@@ -3,7 +3,8 @@
 
 Checks: a lockstep run completes with every frame in every service and in the HDF5 dataset; two runs with one seed
 record identical truth; a dataset is never overwritten; a missing controller gives the documented safe command; a
-service killed with SIGKILL mid-run ends the run cleanly within the bounded wait (never a hang); bad options exit 2.
+service killed with SIGKILL mid-run ends a lockstep run cleanly within the bounded wait (never a hang); in real time
+the run survives a killed controller and recorder, restarts them, and loses no recorded frame; bad options exit 2.
 Usage: /usr/bin/python3 tests/runtime/runtime_test.py PATH_TO_HELISIM
 """
 import json
@@ -101,6 +102,44 @@ def main():
     check("killed controller: run ends cleanly, reported", proc.returncode != 0 and "controller" in d.get("failure", "")
           and elapsed < 40 and all(v.get("exit_code") != -1 for v in s.get("services", {}).values()),
           (proc.returncode, d.get("failure"), elapsed, err[-300:]))
+
+    # Real time: kill -9 the controller, later the recorder. The others keep running and the run reports both; the
+    # dynamics flies the safe command while commands are stale; each is restarted 3 s later (--restart-delay) and
+    # rejoins within 2 s; the restarted recorder's file has every frame (the writers' 10 s of history covers the gap)
+    # and the killed one's file stays readable.
+    rt_path = os.path.join(tmp, "faults.h5")
+    proc = subprocess.Popen([TOOL, "run", "--json", "--realtime", "--scenario", "builtin:hover", "--duration", "20",
+                             "--restart-delay", "3", "--out", rt_path], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    time.sleep(5.0)
+    subprocess.run(["pkill", "-9", "-P", str(proc.pid), "-f", "helisim-controller"], capture_output=True)
+    time.sleep(4.0)
+    subprocess.run(["pkill", "-9", "-P", str(proc.pid), "-f", "helisim-recorder"], capture_output=True)
+    out, err = proc.communicate(timeout=120)
+    s = json.loads(out) if out else {}
+    faults = {f["service"]: f for f in s.get("faults", [])}
+    services = s.get("services", {})
+    d = services.get("dynamics", {})
+    check("real time, kill -9 controller and recorder: the run survives, both reported",
+          proc.returncode == 0 and s.get("frames") == 2001 and set(faults) == {"controller", "recorder"}
+          and all(f["exit_code"] == 128 + signal.SIGKILL for f in faults.values()), (proc.returncode, faults, err[-500:]))
+    check("the others keep running: sensors and terrain answered every frame",
+          all(services.get(n, {}).get("frames_done") == 2001 for n in ["sensors", "terrain"]),
+          {n: services.get(n, {}).get("frames_done") for n in services})
+    # 3 s without a controller = 300 frames on the safe command (less the stale limit); 100 frames of margin.
+    check("dynamics: the safe command while commands are stale", 200 <= d.get("stale_frames", 0) <= 400, d)
+    check("restarted services rejoin within 2 s",
+          all(f.get("restarted") and 0.0 <= f.get("rejoined_after_s", -1) < 2.0 for f in faults.values()), faults)
+    parts = s.get("dataset_parts", [])
+    ok = len(parts) == 2 and s.get("dataset") == parts[-1]
+    if ok:
+        with h5py.File(parts[0], "r") as f:
+            first = f["helisim_truth"]["frame"]
+        with h5py.File(parts[1], "r") as f:
+            t = f["helisim_truth"]["frame"]
+            ok = (np.array_equal(t, np.arange(2001)) and f.attrs["continues_from"] == parts[0]
+                  and len(f["helisim_sensors"]) == 2001 and len(first) > 0)
+    check("restarted recorder: its file has every frame; the killed one's file is readable", ok, (parts, s.get("dataset")))
 
     scenario = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "deploy", "scenarios",
                             "hover_lateral_doublets.toml")

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
@@ -354,6 +355,12 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--set", run_opts.overrides, "NAME=VALUE overrides");
   run_cmd->add_option("--domain", run_opts.domain, "DDS domain id")->check(CLI::Range(0, 230));
   run_cmd->add_flag("--shm", run_opts.shared_memory, "iceoryx shared memory between the services (starts iox-roudi)");
+  run_cmd->add_option("--config", run_opts.config, "Cyclone DDS XML for every service (a lab: deploy/lab/)");
+  run_cmd->add_option("--restart", run_opts.restarts,
+                      "restarts per service that dies mid-run (default 3 in real time, 0 in lockstep)")
+      ->check(CLI::Range(0, 100));
+  run_cmd->add_option("--restart-delay", run_opts.restart_delay_s, "seconds between a service's death and its restart")
+      ->check(CLI::Range(0.0, 60.0));
 
   try {
     app.parse(argc, argv);
@@ -386,10 +393,15 @@ int main(int argc, char** argv) {
         if (run_cmd->count("--params")) from_file.params = run_opts.params;
         if (run_cmd->count("--set")) from_file.overrides = run_opts.overrides;
         if (run_cmd->count("--domain")) from_file.domain = run_opts.domain;
+        if (run_cmd->count("--config")) from_file.config = run_opts.config;
+        if (run_cmd->count("--restart")) from_file.restarts = run_opts.restarts;
+        from_file.restart_delay_s = run_opts.restart_delay_s;
         from_file.json = run_opts.json;
         from_file.shared_memory = run_opts.shared_memory;
         run_opts = from_file;
       }
+      if (!run_opts.config.empty() && !std::filesystem::is_regular_file(run_opts.config))
+        throw helisim::cli::RunInputError("--config '" + run_opts.config + "': no such file");
       return helisim::cli::run_command(run_opts, std::cout, std::cerr);
     } catch (const helisim::cli::RunInputError& e) {
       std::cerr << "helisim run: " << e.what() << "\n";

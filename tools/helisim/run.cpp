@@ -30,6 +30,8 @@ struct Process {
   pid_t pid = -1;
   int exit_code = -1;  ///< -1 while running; 128 + signal when killed
   std::string summary_path;
+  std::vector<std::string> command;  ///< launch prefix, program, arguments (without --summary)
+  int generation = 0;                ///< 0: the first process; n: the n-th restart
 };
 
 fs::path executable_dir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
@@ -47,7 +49,7 @@ pid_t spawn(const std::string& program, const std::vector<std::string>& args, co
     posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
   }
   pid_t pid = -1;
-  const int rc = posix_spawn(&pid, program.c_str(), &actions, nullptr, argv.data(), environ);
+  const int rc = posix_spawnp(&pid, program.c_str(), &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
   return rc == 0 ? pid : -1;
 }
@@ -85,6 +87,17 @@ nlohmann::json read_json(const std::string& path) {
   } catch (const std::exception&) {
     return nlohmann::json::object();
   }
+}
+
+/// Starts generation `p.generation` of a service: its command with this generation's summary file.
+bool start(Process& p, const fs::path& work, const std::vector<std::string>& extra = {}) {
+  p.summary_path = (work / (p.name + (p.generation ? "." + std::to_string(p.generation) : "") + ".json")).string();
+  std::vector<std::string> args(p.command.begin() + 1, p.command.end());
+  args.insert(args.end(), {"--summary", p.summary_path});
+  args.insert(args.end(), extra.begin(), extra.end());
+  p.exit_code = -1;
+  p.pid = spawn(p.command.front(), args);
+  return p.pid > 0;
 }
 
 /// The built-in default scenario: the R-50 in hover at 10 m, a doublet in each axis on top of the hover controller.
@@ -130,6 +143,7 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
       }
     }
     const fs::path config = fs::path(HELISIM_DEPLOY_DIR) / "cyclonedds-shm.xml";
+    setenv("HELISIM_STREAM_HISTORY", "256", 0);  // iceoryx's largest subscriber queue
     setenv("CYCLONEDDS_URI", ("file://" + config.string()).c_str(), 1);
   } else if (!std::getenv("CYCLONEDDS_URI")) {
     // One machine: loopback, unicast discovery (deploy/cyclonedds-local.xml).
@@ -172,30 +186,88 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   if (required.empty()) dynamics_args.pop_back();
   extra["dynamics"] = dynamics_args;
 
+  if (!o.config.empty()) {
+    if (!fs::is_regular_file(o.config)) throw RunInputError("--config '" + o.config + "': no such file");
+    common.insert(common.end(), {"--config", fs::absolute(o.config).string()});
+  }
+  const int restarts_allowed = o.restarts >= 0 ? o.restarts : (o.realtime ? 3 : 0);
+
   std::vector<Process> processes;
   const auto wall_start = std::chrono::steady_clock::now();
+  auto since_start_s = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  };
   for (const std::string s : {"recorder", "sensors", "terrain", "controller", "dynamics"}) {
     if (s != "dynamics" && !wanted(s)) continue;
     Process p;
     p.name = s;
-    p.summary_path = (work / (s + ".json")).string();
-    std::vector<std::string> args = common;
-    args.insert(args.end(), {"--summary", p.summary_path});
-    args.insert(args.end(), extra[s].begin(), extra[s].end());
-    const std::string program = (bin / ("helisim-" + s)).string();
-    p.pid = spawn(program, args);
-    if (p.pid < 0) {
+    const auto prefix = o.launch.find(s);
+    if (prefix != o.launch.end()) p.command = prefix->second;
+    p.command.push_back((bin / ("helisim-" + s)).string());
+    p.command.insert(p.command.end(), common.begin(), common.end());
+    p.command.insert(p.command.end(), extra[s].begin(), extra[s].end());
+    if (!start(p, work)) {
       for (auto& q : processes) stop(q);
-      throw std::runtime_error("cannot start " + program);
+      throw std::runtime_error("cannot start " + p.command.front());
     }
     processes.push_back(p);
   }
-  // Bounded: lockstep fails a frame after 2 s, so the dynamics ends by then; real time takes the duration.
+  // Supervision until the dynamics (the clock) ends: a service that dies is reported and, within the restart budget,
+  // started again; it rejoins the running frame (the late-join rule of services/common/service.hpp). A restarted
+  // recorder continues the dataset of the one before it (--continue-from). Bounded: lockstep fails a frame after
+  // 2 s, so the dynamics ends by then; real time takes the duration.
   Process& dynamics = processes.back();
   const double budget_s = 30.0 + (o.realtime ? o.duration_s * 1.2 : o.duration_s * 2.0);
-  if (!wait_for(dynamics, std::chrono::duration<double>(budget_s))) {
-    err << "helisim run: the dynamics did not finish within " << budget_s << " s; stopping\n";
-    stop(dynamics);
+  nlohmann::json faults = nlohmann::json::array();
+  std::map<std::string, int> restarts_used;
+  std::vector<std::string> dataset_parts;
+  std::vector<double> restart_at(processes.size(), -1.0);  // when a dead service is due to start again
+  std::vector<std::size_t> pending_fault(processes.size(), 0);
+  while (!wait_for(dynamics, std::chrono::milliseconds(20))) {
+    if (since_start_s() > budget_s) {
+      err << "helisim run: the dynamics did not finish within " << budget_s << " s; stopping\n";
+      stop(dynamics);
+      break;
+    }
+    for (std::size_t i = 0; i < processes.size(); ++i) {
+      Process& p = processes[i];
+      if (&p == &dynamics) continue;
+      if (restart_at[i] >= 0.0 && since_start_s() >= restart_at[i]) {
+        // Its restart is due: a recorder continues the file of the one before it.
+        restart_at[i] = -1.0;
+        std::vector<std::string> more;
+        if (p.name == "recorder") {
+          const std::string earlier = read_json(p.summary_path).value("dataset", "");
+          if (!earlier.empty()) {
+            more = {"--continue-from", earlier};
+            dataset_parts.push_back(earlier);
+          }
+        }
+        ++p.generation;
+        nlohmann::json& fault = faults[pending_fault[i]];
+        fault["restarted"] = start(p, work, more);
+        fault["restarted_at_s"] = since_start_s();
+        err << "helisim run: " << p.name << " restarted (" << restarts_used[p.name] << " of " << restarts_allowed
+            << ")\n";
+        continue;
+      }
+      if (restart_at[i] >= 0.0 || p.exit_code == 0 || !wait_for(p, std::chrono::seconds(0))) continue;
+      if (p.exit_code == 0) continue;  // finished its last frame: the run is ending
+      nlohmann::json fault = {{"service", p.name}, {"exit_code", p.exit_code}, {"at_s", since_start_s()},
+                              {"generation", p.generation}, {"restarted", false}};
+      err << "helisim run: " << p.name << " exited with " << p.exit_code
+          << (p.exit_code > 128 ? " (signal " + std::to_string(p.exit_code - 128) + ")" : "") << " at "
+          << fault["at_s"].get<double>() << " s";
+      if (restarts_used[p.name] < restarts_allowed) {
+        ++restarts_used[p.name];
+        restart_at[i] = since_start_s() + o.restart_delay_s;
+        pending_fault[i] = faults.size();
+        err << "; restarting in " << o.restart_delay_s << " s\n";
+      } else {
+        err << "; not restarted (" << restarts_allowed << " restarts allowed)\n";
+      }
+      faults.push_back(fault);
+    }
   }
   for (auto& p : processes) {
     if (!wait_for(p, std::chrono::seconds(10))) {
@@ -211,11 +283,22 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   for (auto& p : processes) {
     nlohmann::json s = read_json(p.summary_path);
     s["exit_code"] = p.exit_code;
+    s["restarts"] = p.generation;
     ok = ok && p.exit_code == 0;
     services[p.name] = s;
   }
+  // How long each restarted service took to rejoin: from its restart to its first answered frame.
+  for (auto& f : faults) {
+    if (!f.value("restarted", false)) continue;
+    const std::string name = f["service"];
+    const int generation = f["generation"].get<int>() + 1;
+    const fs::path summary = work / (name + "." + std::to_string(generation) + ".json");
+    const double joined = read_json(summary.string()).value("joined_after_s", -1.0);
+    f["rejoined_after_s"] = joined;
+  }
   const nlohmann::json& d = services["dynamics"];
   if (services.contains("recorder")) dataset = services["recorder"].value("dataset", "");
+  if (!dataset.empty()) dataset_parts.push_back(dataset);
   nlohmann::json summary = {{"mode", o.realtime ? "realtime" : "lockstep"},
                             {"scenario", o.scenario},
                             {"seed", o.seed},
@@ -228,6 +311,8 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
                             {"latency_us", d.value("latency_us", nlohmann::json::object())},
                             {"services", services},
                             {"dataset", dataset},
+                            {"dataset_parts", dataset_parts},
+                            {"faults", faults},
                             {"shared_memory", o.shared_memory},
                             {"ok", ok}};
   if (o.json) {
@@ -240,6 +325,11 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
     for (auto& [name, s] : services.items())
       out << "  " << name << ": exit " << s["exit_code"].get<int>() << ", frames " << s.value("frames_done", s.value("frames", 0LL))
           << (s.value("failure", std::string()).empty() ? "" : ", " + s.value("failure", std::string())) << "\n";
+    for (const auto& f : faults)
+      out << "  fault: " << f["service"].get<std::string>() << " exited with " << f["exit_code"].get<int>() << " at "
+          << f["at_s"].get<double>() << " s" << (f.value("restarted", false) ? ", restarted, rejoined after " +
+                                                     std::to_string(f.value("rejoined_after_s", -1.0)) + " s" : "")
+          << "\n";
     if (!dataset.empty()) out << "  dataset: " << dataset << "\n";
   }
   std::error_code ec;

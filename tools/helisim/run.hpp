@@ -1,5 +1,6 @@
 #pragma once
 // `helisim run`: the distributed simulation, one process per service.
+#include <map>
 #include <nlohmann/json.hpp>
 #include <ostream>
 #include <stdexcept>
@@ -23,6 +24,13 @@ struct RunOptions {
   std::vector<std::string> inputs;   ///< scripted inputs on top of the controller (scenario files)
   bool inputs_set = false;           ///< a scenario file gave the inputs (else the built-in scenario's)
   bool shared_memory = false;        ///< iceoryx shared memory between the local services (starts iox-roudi)
+  std::string config;                ///< Cyclone DDS XML every service starts with (--config); empty: the built-in one
+  /// Restarts allowed per service that dies mid-run (not the dynamics, which is the clock); -1: 3 in real time, 0 in
+  /// lockstep (a restarted service's state differs, so a lockstep run fails loudly instead).
+  int restarts = -1;
+  double restart_delay_s = 0.2;  ///< pause before a restart (a crash loop does not spin)
+  /// Command prefix per service, i.e. where it runs: {"controller": ["ip", "netns", "exec", "lab-b"]} or ssh.
+  std::map<std::string, std::vector<std::string>> launch;
 };
 
 /// Bad options: exit status 2.

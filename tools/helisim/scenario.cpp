@@ -1,6 +1,7 @@
 #include "scenario.hpp"
 
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <set>
 #include <sstream>
@@ -11,6 +12,10 @@
 namespace helisim::cli {
 
 namespace {
+
+namespace fs = std::filesystem;
+
+const std::set<std::string> kServiceNames = {"dynamics", "sensors", "terrain", "controller", "recorder"};
 
 [[noreturn]] void fail(const std::string& source, const toml::node* node, const std::string& key,
                        const std::string& reason) {
@@ -59,7 +64,7 @@ void apply_scenario_text(std::string_view content, const std::string& source, Ru
       {"aircraft", {"params", "set"}},
       {"initial", {"altitude_m"}},
       {"inputs", {"signals"}},
-      {"services", {"without"}}};
+      {"services", {"without", "config", "restarts", "launch"}}};
   for (const auto& [table_key, table_node] : root) {
     const std::string table_name(table_key.str());
     const auto k = known.find(table_name);
@@ -93,6 +98,26 @@ void apply_scenario_text(std::string_view content, const std::string& source, Ru
         }
       } else if (full == "services.without") {
         o.without = texts(source, node, full);
+      } else if (full == "services.config") {
+        // Relative to the scenario file, so that a lab's files travel together.
+        fs::path path = text(source, node, full);
+        if (path.is_relative()) path = fs::path(source).parent_path() / path;
+        if (!fs::is_regular_file(path)) fail(source, &node, full, "no such file: " + path.string());
+        o.config = path.string();
+      } else if (full == "services.restarts") {
+        const double n = number(source, node, full);
+        if (n < 0 || n > 100 || n != std::floor(n)) fail(source, &node, full, "must be an integer in [0, 100]");
+        o.restarts = static_cast<int>(n);
+      } else if (full == "services.launch") {
+        const auto* t = node.as_table();
+        if (!t) fail(source, &node, full, "must be a table: service = [\"command\", \"prefix\", ...]");
+        for (const auto& [service_key, prefix] : *t) {
+          const std::string service(service_key.str());
+          if (!kServiceNames.count(service))
+            fail(source, &prefix, full + "." + service, "unknown service (dynamics, sensors, terrain, controller, recorder)");
+          o.launch[service] = texts(source, prefix, full + "." + service);
+          if (o.launch[service].empty()) fail(source, &prefix, full + "." + service, "an empty command prefix");
+        }
       }
     }
   }
