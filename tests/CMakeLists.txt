@@ -26,3 +26,6 @@ add_test(NAME scipy_crosscheck_self_test COMMAND /usr/bin/python3 ${CMAKE_CURREN
 # The distributed runtime: five processes over Cyclone DDS on loopback (helisim run).
 add_test(NAME runtime_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/runtime_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(runtime_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+# The services as separate hosts: two network namespaces joined by veth, the lab XML (SKIP without root).
+add_test(NAME netns_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/netns_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(netns_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
