@@ -158,7 +158,18 @@ def main():
     check("bad scenario: exit 2, file:line: key", r.returncode == 2 and f"{bad}:5: initial.altitude: unknown key" in r.stderr,
           r.stderr)
 
-    for args, what in [(["--scenario", "builtin:nope"], "builtin"), (["--without", "radar"], "--without")]:
+    bad_xml = os.path.join(tmp, "bad.xml")
+    with open(bad_xml, "w") as f:
+        f.write("<CycloneDDS><Domain>\n<General><Bogus>1</Bogus></General>\n</Domain></CycloneDDS>\n")
+    r = subprocess.run([TOOL, "run", "--config", bad_xml, "--duration", "1"], capture_output=True, text=True, timeout=60)
+    check("bad DDS configuration: exit 2, Cyclone's element and line", r.returncode == 2 and "Bogus: unknown element" in r.stderr
+          and "line 2" in r.stderr, (r.returncode, r.stderr[-400:]))
+    r = subprocess.run([os.path.join(BIN, "helisim-controller"), "--config", bad_xml], capture_output=True, text=True,
+                       timeout=60)
+    check("a service alone with a bad --config: exit 2", r.returncode == 2 and "--config" in r.stderr, r.stderr[-300:])
+
+    for args, what in [(["--scenario", "builtin:nope"], "builtin"), (["--without", "radar"], "--without"),
+                       (["--config", os.path.join(tmp, "missing.xml")], "no such file")]:
         r = subprocess.run([TOOL, "run", *args], capture_output=True, text=True, timeout=30)
         check(f"run {' '.join(args)}: exit 2", r.returncode == 2 and what in r.stderr, (r.returncode, r.stderr))
 

@@ -334,7 +334,11 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   }
   std::error_code ec;
   fs::remove_all(work, ec);
-  return ok ? 0 : 1;
+  // A service that refused its options or configuration (exit 2) makes the run's input bad: exit 2 as well.
+  bool bad_input = false;
+  for (const auto& p : processes) bad_input = bad_input || p.exit_code == 2;
+  if (bad_input) err << "helisim run: a service rejected its input (see its message above)\n";
+  return bad_input ? 2 : ok ? 0 : 1;
 }
 
 }  // namespace helisim::cli
