@@ -69,6 +69,12 @@ class Qos {
     dds_qset_reliability(qos_, DDS_RELIABILITY_BEST_EFFORT, 0);
     return *this;
   }
+  /// A finite deadline. Besides its DDS meaning it keeps a topic off iceoryx shared memory (Cyclone 0.10 carries only
+  /// topics with an infinite deadline there).
+  Qos& deadline(std::chrono::seconds period) {
+    dds_qset_deadline(qos_, DDS_SECS(period.count()));
+    return *this;
+  }
   Qos& keep_last(int depth) {
     dds_qset_history(qos_, DDS_HISTORY_KEEP_LAST, depth);
     return *this;

@@ -21,6 +21,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <sched.h>
+#include <signal.h>
 #include <string>
 #include <sys/mman.h>
 #include <unistd.h>
@@ -52,6 +53,21 @@ struct ServiceOptions {
 
 inline std::string enter_realtime(const ServiceOptions& o, int priority);
 
+/// Set by SIGINT or SIGTERM: the service finishes its current frame, writes its summary (the recorder closes its
+/// file) and exits, instead of dying mid-write.
+inline std::atomic<bool>& stop_requested() {
+  static std::atomic<bool> flag{false};
+  return flag;
+}
+
+inline void install_stop_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = [](int) { stop_requested().store(true); };
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
 namespace detail {
 /// The domain of --config; it must outlive every participant of the service, so it lives until exit.
 inline std::unique_ptr<dds::Domain>& configured_domain() {
@@ -73,6 +89,7 @@ inline void add_service_options(CLI::App& app, ServiceOptions& o) {
       ->check(CLI::ExistingFile);
   app.parse_complete_callback([&o] {
     o.started_s = monotonic_s();
+    install_stop_handlers();
     if (!o.config_path.empty()) {
       const std::string uri = "file://" + std::filesystem::absolute(o.config_path).string();
       setenv("CYCLONEDDS_URI", uri.c_str(), 1);
@@ -266,7 +283,7 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
       if (c.stopping) stop_frame = static_cast<long long>(c.stamp.frame);
     }
     completed = stop_frame >= 0 && frames > 0 && last_frame >= static_cast<unsigned long long>(stop_frame);
-    if (completed || monotonic_s() - last_activity > o.idle_timeout_s) break;
+    if (completed || monotonic_s() - last_activity > o.idle_timeout_s || stop_requested().load()) break;
   }
   const std::lock_guard<std::mutex> lock(busy);
   return {{"frames_done", frames}, {"last_frame", last_frame}, {"skipped", skipped}, {"completed", completed},

@@ -45,7 +45,7 @@ inline constexpr const char* kHealth = "helisim/health";
 }  // namespace names
 
 /// Samples of history of the data topics: 10.24 s at 100 Hz; HELISIM_STREAM_HISTORY overrides it (`helisim run --shm`
-/// sets 256, the largest subscriber queue iceoryx takes).
+/// sets 64, well inside the 256 chunks an iceoryx subscriber may hold).
 inline int stream_history() {
   const char* v = std::getenv("HELISIM_STREAM_HISTORY");
   const int n = v ? std::atoi(v) : 0;
@@ -60,7 +60,9 @@ struct TopicQos {
     // what was written before, so no service misses frame 0, and a restarted recorder gets back what it missed.
     stream.reliable(std::chrono::milliseconds(200)).keep_last(stream_history()).transient_local();
     latest.reliable(std::chrono::milliseconds(200)).keep_last(1).transient_local();
-    done.reliable(std::chrono::milliseconds(200)).keep_last(8).transient_local();
+    // Keyed by service. Kept off shared memory (a deadline of an hour, which no run notices): Cyclone 0.10 leaks
+    // the iceoryx chunks of a keyed keep-last reader (TOO_MANY_CHUNKS_HELD_IN_PARALLEL after a minute or two).
+    done.reliable(std::chrono::milliseconds(200)).keep_last(8).transient_local().deadline(std::chrono::seconds(3600));
     health.best_effort().keep_last(1).volatile_durability();
     environment.reliable(std::chrono::milliseconds(200)).keep_last(1).transient_local();
   }

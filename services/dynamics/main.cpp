@@ -199,8 +199,12 @@ int main(int argc, char** argv) {
     timespec start{};
     clock_gettime(CLOCK_MONOTONIC, &start);
     const double wall_start = monotonic_s();
-    long long k = 0;
+    long long k = 0, last_published = 0;
     for (; k <= frames; ++k) {
+      if (stop_requested().load()) {
+        failure = "frame " + std::to_string(k) + ": stopped (SIGINT or SIGTERM)";
+        break;
+      }
       if (!lockstep) {
         const timespec deadline = add_ns(start, std::llround(k * d.dt_s * 1e9));
         sleep_until(deadline);
@@ -218,6 +222,7 @@ int main(int argc, char** argv) {
       truth.rejected_commands = rejected;
       truth.stale_frames = stale;
       truth_out.write(truth);
+      last_published = k;
       helisim_msg_FrameClock c{};
       c.stamp = stamp(k, d.dt_s, helisim_msg_FRAME_NONE);
       c.mode = lockstep ? helisim_msg_MODE_LOCKSTEP : helisim_msg_MODE_REALTIME;
@@ -290,7 +295,7 @@ int main(int argc, char** argv) {
     if (!failure.empty()) {
       // Tell every service the run is over, so that none waits for a frame that will not come.
       helisim_msg_FrameClock c{};
-      c.stamp = stamp(static_cast<unsigned long long>(std::max(0LL, k)), d.dt_s, helisim_msg_FRAME_NONE);
+      c.stamp = stamp(static_cast<unsigned long long>(last_published), d.dt_s, helisim_msg_FRAME_NONE);
       c.run_id = o.run_id;
       c.stopping = true;
       clock_out.write(c);

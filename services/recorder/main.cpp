@@ -313,7 +313,7 @@ int main(int argc, char** argv) {
       // After the last frame: drain what is still in flight (the last commands), then close.
       const double idle = monotonic_s() - last_activity;
       if (stop_frame >= 0 && any && last_truth >= static_cast<unsigned long long>(stop_frame) && idle > 0.3) break;
-      if (idle > o.idle_timeout_s) break;
+      if (idle > o.idle_timeout_s || stop_requested().load()) break;
     }
     writer.close();
     const bool completed = stop_frame >= 0 && any && last_truth >= static_cast<unsigned long long>(stop_frame);

@@ -8,6 +8,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -143,7 +145,7 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
       }
     }
     const fs::path config = fs::path(HELISIM_DEPLOY_DIR) / "cyclonedds-shm.xml";
-    setenv("HELISIM_STREAM_HISTORY", "256", 0);  // iceoryx's largest subscriber queue
+    setenv("HELISIM_STREAM_HISTORY", "64", 0);  // well inside iceoryx's 256 chunks held per subscriber
     setenv("CYCLONEDDS_URI", ("file://" + config.string()).c_str(), 1);
   } else if (!std::getenv("CYCLONEDDS_URI")) {
     // One machine: loopback, unicast discovery (deploy/cyclonedds-local.xml).
@@ -223,7 +225,30 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   std::vector<std::string> dataset_parts;
   std::vector<double> restart_at(processes.size(), -1.0);  // when a dead service is due to start again
   std::vector<std::size_t> pending_fault(processes.size(), 0);
+  // SIGINT or SIGTERM to `helisim run`: stop the dynamics first, which ends every other service through its clock.
+  static std::atomic<bool> interrupted{false};
+  struct sigaction sa {};
+  sa.sa_handler = [](int) { interrupted.store(true); };
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  bool stopping = false;
+  double stopping_since_s = 0.0;
   while (!wait_for(dynamics, std::chrono::milliseconds(20))) {
+    if (interrupted.load() && !stopping) {
+      err << "helisim run: interrupted; stopping the services\n";
+      kill(dynamics.pid, SIGTERM);
+      stopping = true;
+      stopping_since_s = since_start_s();
+      std::fill(restart_at.begin(), restart_at.end(), -1.0);
+    }
+    if (stopping) {
+      if (since_start_s() - stopping_since_s > 5.0) {  // bounded: then SIGTERM/SIGKILL
+        stop(dynamics);
+        break;
+      }
+      continue;
+    }
     if (since_start_s() > budget_s) {
       err << "helisim run: the dynamics did not finish within " << budget_s << " s; stopping\n";
       stop(dynamics);
@@ -314,6 +339,7 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
                             {"dataset_parts", dataset_parts},
                             {"faults", faults},
                             {"shared_memory", o.shared_memory},
+                            {"interrupted", interrupted.load()},
                             {"ok", ok}};
   if (o.json) {
     out << summary.dump(2) << "\n";
