@@ -26,3 +26,6 @@ add_test(NAME scipy_crosscheck_self_test COMMAND /usr/bin/python3 ${CMAKE_CURREN
 # The distributed runtime: five processes over Cyclone DDS on loopback (helisim run).
 add_test(NAME runtime_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/runtime_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(runtime_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+# Terrain, ultrasonic ranging and ground effect (issue 4).
+helisim_test(terrain_test terrain/terrain_test.cpp helisim_terrain)
+target_include_directories(terrain_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})

@@ -318,7 +318,12 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
     flap.a1s = base.a1s + d * unit_a;
     flap.b1s = base.b1s + d * unit_b;
   }
-  const double thrust = mrt.thrust_n * env.ground_effect_thrust_ratio;
+  // Ground effect (Cheeseman-Bennett, ground_effect.hpp): at the same power the rotor gives ratio times the thrust,
+  // i.e. its induced velocity at that thrust falls by the ratio. A non-finite or non-positive ratio counts as 1.
+  const double ge_ratio = std::isfinite(env.ground_effect_thrust_ratio) && env.ground_effect_thrust_ratio > 0.0
+                              ? env.ground_effect_thrust_ratio
+                              : 1.0;
+  const double thrust = mrt.thrust_n * ge_ratio;
   const double vi = mrt.inflow_m_s;
   const double a1s = flap.a1s, b1s = flap.b1s;
 
@@ -394,7 +399,9 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
   const double power_parasite = -(f_fus.x() * ua + f_fus.y() * va + f_fus.z() * w_fus);
   const Eigen::Vector3d v_ned = c_bn.transpose() * v_body;
   const double power_climb_thesis = m.options.thesis_climb_power ? m.mass_kg * m.gravity_m_s2 * v_ned.z() : 0.0;
-  const double power_mr = thrust * (vi - w_r) + power_profile + power_parasite + power_climb_thesis;
+  // Induced power T v_i at the ground-effect thrust uses the reduced induced velocity v_i / ratio (Cheeseman-Bennett's
+  // constant-power premise); out of ground effect the ratio is 1 and this is T (v_i - w_r).
+  const double power_mr = thrust * (vi / ge_ratio - w_r) + power_profile + power_parasite + power_climb_thesis;
   const double torque_mr = power_mr / mr.omega_rad_s;
   moment.z() += lambda * torque_mr;  // Eq. 5.39
 

@@ -1,0 +1,251 @@
+#include "helisim/terrain_io/terrain_io.hpp"
+
+#include <octomap/AbstractOcTree.h>
+#include <octomap/OcTree.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+namespace helisim::terrain {
+namespace {
+
+std::string read_whole_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw TerrainInputError(path + ": cannot be read");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string lower_extension(const std::string& path) {
+  const auto dot = path.find_last_of('.'), slash = path.find_last_of('/');
+  if (dot == std::string::npos || (slash != std::string::npos && slash > dot)) return "";
+  std::string e = path.substr(dot + 1);
+  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return e;
+}
+
+[[noreturn]] void fail(const std::string& name, int line, const std::string& reason) {
+  throw TerrainInputError(name + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": " + reason);
+}
+
+bool parse_double(const std::string& text, double& v) {
+  const char* begin = text.c_str();
+  while (*begin == ' ' || *begin == '\t') ++begin;
+  char* end = nullptr;
+  v = std::strtod(begin, &end);
+  if (end == begin) return false;
+  while (*end == ' ' || *end == '\t' || *end == '\r') ++end;
+  return *end == '\0';
+}
+
+/// Vertex from file axes (x north, y east, z up) to NED.
+Eigen::Vector3f to_ned(double n, double e, double up) {
+  return {static_cast<float>(n), static_cast<float>(e), static_cast<float>(-up)};
+}
+
+void check_loaded_mesh(const TriangleMesh& mesh, const std::string& name) {
+  if (const std::string e = check_mesh(mesh); !e.empty()) fail(name, 0, e);
+}
+
+std::shared_ptr<octomap::OcTree> read_octree(const std::string& path, const std::string& ext) {
+  const std::string bytes = read_whole_file(path);
+  const std::string magic = ext == "bt" ? "# Octomap OcTree binary file" : "# Octomap OcTree file";
+  if (bytes.compare(0, magic.size(), magic) != 0) fail(path, 1, "not an OctoMap ." + ext + " file (expected '" + magic + "')");
+  std::istringstream in(bytes);
+  std::shared_ptr<octomap::OcTree> tree;
+  if (ext == "bt") {
+    tree = std::make_shared<octomap::OcTree>(0.1);
+    // readBinary checks the header and that the node count read equals the header's "size".
+    if (!tree->readBinary(in)) fail(path, 0, "corrupt OctoMap binary tree (header or node data unreadable, or size mismatch)");
+  } else {
+    std::unique_ptr<octomap::AbstractOcTree> any(octomap::AbstractOcTree::read(in));
+    if (!any) fail(path, 0, "corrupt OctoMap tree (header or node data unreadable)");
+    auto* oc = dynamic_cast<octomap::OcTree*>(any.get());
+    if (!oc) fail(path, 0, "OctoMap tree of type " + any->getTreeType() + ", expected OcTree");
+    any.release();
+    tree.reset(oc);
+  }
+  if (!(tree->getResolution() > 0.0) || !std::isfinite(tree->getResolution())) fail(path, 0, "resolution is not positive");
+  if (tree->size() == 0) fail(path, 0, "the occupancy tree is empty");
+  return tree;
+}
+
+}  // namespace
+
+TriangleMesh parse_obj(const std::string& text, const std::string& name) {
+  TriangleMesh mesh;
+  std::istringstream in(text);
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    std::istringstream ls(line);
+    std::string tag;
+    if (!(ls >> tag) || tag[0] == '#') continue;
+    if (tag == "v") {
+      double x, y, z;
+      if (!(ls >> x >> y >> z)) fail(name, number, "vertex needs three numbers");
+      if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) fail(name, number, "vertex is not finite");
+      mesh.vertices_ned_m.push_back(to_ned(x, y, z));
+    } else if (tag == "f") {
+      std::vector<long> idx;
+      std::string item;
+      while (ls >> item) {
+        char* end = nullptr;
+        const long i = std::strtol(item.c_str(), &end, 10);  // "i", "i/t", "i/t/n", "i//n"
+        if (end == item.c_str() || (*end != '\0' && *end != '/')) fail(name, number, "bad face index '" + item + "'");
+        const long n = static_cast<long>(mesh.vertices_ned_m.size());
+        const long resolved = i > 0 ? i - 1 : n + i;  // negative indices count back from the last vertex
+        if (i == 0 || resolved < 0 || resolved >= n) fail(name, number, "face index " + item + " out of range (" + std::to_string(n) + " vertices so far)");
+        idx.push_back(resolved);
+      }
+      if (idx.size() < 3) fail(name, number, "face needs at least three vertices");
+      for (std::size_t k = 1; k + 1 < idx.size(); ++k)  // fan triangulation of polygons
+        mesh.triangles.push_back({static_cast<std::uint32_t>(idx[0]), static_cast<std::uint32_t>(idx[k]),
+                                  static_cast<std::uint32_t>(idx[k + 1])});
+    }
+  }
+  check_loaded_mesh(mesh, name);
+  return mesh;
+}
+
+TriangleMesh parse_stl(const std::string& bytes, const std::string& name) {
+  TriangleMesh mesh;
+  // Binary STL: 80-byte header, uint32 count, 50 bytes per triangle; its size identifies it even when the header
+  // starts with "solid".
+  if (bytes.size() >= 84) {
+    std::uint32_t count = 0;
+    std::memcpy(&count, bytes.data() + 80, 4);
+    if (bytes.size() == 84 + 50ull * count) {
+      for (std::uint32_t t = 0; t < count; ++t) {
+        const char* p = bytes.data() + 84 + 50ull * t + 12;  // skip the normal
+        const auto i = static_cast<std::uint32_t>(mesh.vertices_ned_m.size());
+        for (int k = 0; k < 3; ++k) {
+          float v[3];
+          std::memcpy(v, p + 12 * k, 12);
+          if (!std::isfinite(v[0]) || !std::isfinite(v[1]) || !std::isfinite(v[2]))
+            fail(name, 0, "triangle " + std::to_string(t + 1) + " has a non-finite vertex");
+          mesh.vertices_ned_m.push_back(to_ned(v[0], v[1], v[2]));
+        }
+        mesh.triangles.push_back({i, i + 1, i + 2});
+      }
+      check_loaded_mesh(mesh, name);
+      return mesh;
+    }
+  }
+  if (bytes.compare(0, 5, "solid") != 0) fail(name, 0, "neither ASCII STL ('solid') nor binary STL of consistent size");
+  std::istringstream in(bytes);
+  std::string line;
+  int number = 0, in_facet = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    std::istringstream ls(line);
+    std::string tag;
+    if (!(ls >> tag)) continue;
+    if (tag == "vertex") {
+      double x, y, z;
+      if (!(ls >> x >> y >> z)) fail(name, number, "vertex needs three numbers");
+      if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) fail(name, number, "vertex is not finite");
+      mesh.vertices_ned_m.push_back(to_ned(x, y, z));
+      ++in_facet;
+    } else if (tag == "endloop") {
+      if (in_facet != 3) fail(name, number, "facet with " + std::to_string(in_facet) + " vertices, expected 3");
+      const auto i = static_cast<std::uint32_t>(mesh.vertices_ned_m.size() - 3);
+      mesh.triangles.push_back({i, i + 1, i + 2});
+      in_facet = 0;
+    }
+  }
+  check_loaded_mesh(mesh, name);
+  return mesh;
+}
+
+Heightmap parse_heightmap_csv(const std::string& text, const std::string& name) {
+  Heightmap map;
+  std::istringstream in(text);
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.find_first_not_of(" \t") == std::string::npos) continue;
+    if (line[0] == '#') {
+      const auto eq = line.find('=');
+      if (eq == std::string::npos) continue;
+      std::string key = line.substr(1, eq - 1);
+      key.erase(0, key.find_first_not_of(" \t"));
+      key.erase(key.find_last_not_of(" \t") + 1);
+      double v;
+      if (!parse_double(line.substr(eq + 1), v) || !std::isfinite(v)) fail(name, number, key + ": not a finite number");
+      if (key == "spacing_m") map.spacing_m = v;
+      else if (key == "origin_north_m") map.origin_north_m = v;
+      else if (key == "origin_east_m") map.origin_east_m = v;
+      else fail(name, number, "unknown header key '" + key + "' (spacing_m, origin_north_m, origin_east_m)");
+      continue;
+    }
+    std::stringstream cells(line);
+    std::string cell;
+    int column = 0;
+    while (std::getline(cells, cell, ',')) {
+      ++column;
+      double v;
+      if (!parse_double(cell, v)) fail(name, number, "column " + std::to_string(column) + ": '" + cell + "' is not a number");
+      if (!std::isfinite(v)) fail(name, number, "column " + std::to_string(column) + ": height is not finite");
+      map.height_up_m.push_back(v);
+    }
+    if (map.rows == 0) map.columns = column;
+    else if (column != map.columns)
+      fail(name, number, std::to_string(column) + " columns, the first row has " + std::to_string(map.columns));
+    ++map.rows;
+  }
+  if (const std::string e = check_heightmap(map); !e.empty()) fail(name, 0, e);
+  return map;
+}
+
+Backend parse_backend(const std::string& name) {
+  if (name == "embree") return Backend::kEmbree;
+  if (name == "octomap") return Backend::kOctomap;
+  throw TerrainInputError("backend '" + name + "': expected embree or octomap");
+}
+
+TerrainSource load_terrain_source(const std::string& spec) {
+  TerrainSource src;
+  src.spec = spec;
+  if (is_builtin_spec(spec)) {
+    BuiltinTerrain b;
+    if (const std::string e = parse_builtin(spec, b); !e.empty()) throw TerrainInputError(spec + ": " + e);
+    src.mesh = builtin_mesh(b);
+    return src;
+  }
+  const std::string ext = lower_extension(spec);
+  if (ext == "obj") src.mesh = parse_obj(read_whole_file(spec), spec);
+  else if (ext == "stl") src.mesh = parse_stl(read_whole_file(spec), spec);
+  else if (ext == "csv") src.mesh = heightmap_to_mesh(parse_heightmap_csv(read_whole_file(spec), spec));
+  else if (ext == "bt" || ext == "ot") src.octree = read_octree(spec, ext);
+  else throw TerrainInputError(spec + ": unknown terrain (builtin:flat|slope|hills|steps, .obj, .stl, .csv, .bt, .ot)");
+  return src;
+}
+
+std::unique_ptr<Terrain> make_terrain(const TerrainSource& source, Backend backend, double res) {
+  try {
+    if (source.octree) {
+      if (backend == Backend::kEmbree)
+        throw TerrainInputError(source.spec + ": an OctoMap occupancy map runs on the octomap backend only");
+      return make_octomap_terrain(source.octree);
+    }
+    if (backend == Backend::kEmbree) return make_embree_terrain(source.mesh);
+    return make_octomap_terrain(mesh_to_octree(source.mesh, res));
+  } catch (const std::invalid_argument& e) {
+    throw TerrainInputError(source.spec + ": " + e.what());
+  }
+}
+
+std::unique_ptr<Terrain> load_terrain(const std::string& spec, Backend backend, double res) {
+  return make_terrain(load_terrain_source(spec), backend, res);
+}
+
+}  // namespace helisim::terrain
