@@ -29,3 +29,5 @@ set_tests_properties(runtime_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 # Terrain, ultrasonic ranging and ground effect (issue 4).
 helisim_test(terrain_test terrain/terrain_test.cpp helisim_terrain)
 target_include_directories(terrain_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+helisim_test(ranging_test terrain/ranging_test.cpp helisim_terrain)
+helisim_test(ground_effect_test terrain/ground_effect_test.cpp helisim_rotor_ground_effect)
