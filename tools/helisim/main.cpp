@@ -19,6 +19,7 @@
 #include "helisim/parameter_file/parameter_file.hpp"
 #include "run.hpp"
 #include "scenario.hpp"
+#include "terrain_cmd.hpp"
 
 #ifndef HELISIM_PLOT_SCRIPT
 #define HELISIM_PLOT_SCRIPT "tools/helisim/plot.py"
@@ -292,6 +293,10 @@ int main(int argc, char** argv) {
   auto* trim_cmd = app.add_subcommand("trim", "controls and attitudes that zero all forces and moments");
   add_common(trim_cmd, common);
   add_trim(trim_cmd, trim_opts);
+  helisim::cli::TrimTerrainOptions trim_terrain;
+  helisim::cli::add_trim_terrain_options(trim_cmd, trim_terrain);
+  helisim::cli::RangeOptions range_opts;
+  auto* range_cmd = helisim::cli::add_range_command(app, range_opts);
 
   std::string speeds = "-20:20:5";
   std::string axis = "forward";
@@ -399,6 +404,7 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
+  if (*range_cmd) return helisim::cli::run_range_command(range_opts, std::cout, std::cerr);
   try {
     const helisim::ParameterSet params = load_parameters(common);
     const helisim::Model model = helisim::build_model(params, model_options(common));
@@ -416,6 +422,20 @@ int main(int argc, char** argv) {
         std::cout << helisim::to_parameter_text(params, "helisim parameter set (" + common.params + ")");
       }
       return 0;
+    }
+    if (*trim_cmd && trim_cmd->count("--altitude-agl")) {  // in ground effect over terrain
+      json ground_effect;
+      helisim::TrimResult t;
+      try {
+        t = helisim::cli::trim_over_terrain(model, env, trim_target(common, trim_opts), trim_terrain, ground_effect);
+      } catch (const std::runtime_error& e) {
+        throw InputError(e.what());
+      }
+      json j = trim_json(common, t);
+      j["ground_effect"] = ground_effect;
+      if (common.json) std::cout << j.dump(2) << "\n";
+      else print_trim_text(common, t), std::cout << "  ground effect: " << ground_effect.dump() << "\n";
+      return t.converged ? 0 : 2;
     }
     if (*trim_cmd) {
       const auto t = helisim::trim(model, env, trim_target(common, trim_opts));

@@ -70,6 +70,12 @@ std::shared_ptr<octomap::OcTree> read_octree(const std::string& path, const std:
     any.release();
     tree.reset(oc);
   }
+  // The header's node count must match what was read (OcTree::read of .ot files does not check it).
+  const auto size_at = bytes.find("\nsize ");
+  if (size_at == std::string::npos) fail(path, 0, "OctoMap header has no 'size' line");
+  if (std::strtoull(bytes.c_str() + size_at + 6, nullptr, 10) != tree->size())
+    fail(path, 0, "corrupt OctoMap tree: header size " + std::to_string(std::strtoull(bytes.c_str() + size_at + 6, nullptr, 10)) +
+                      " != " + std::to_string(tree->size()) + " nodes read");
   if (!(tree->getResolution() > 0.0) || !std::isfinite(tree->getResolution())) fail(path, 0, "resolution is not positive");
   if (tree->size() == 0) fail(path, 0, "the occupancy tree is empty");
   return tree;
@@ -88,8 +94,10 @@ TriangleMesh parse_obj(const std::string& text, const std::string& name) {
     std::string tag;
     if (!(ls >> tag) || tag[0] == '#') continue;
     if (tag == "v") {
+      std::string sx, sy, sz;
       double x, y, z;
-      if (!(ls >> x >> y >> z)) fail(name, number, "vertex needs three numbers");
+      if (!(ls >> sx >> sy >> sz) || !parse_double(sx, x) || !parse_double(sy, y) || !parse_double(sz, z))
+        fail(name, number, "vertex needs three numbers");
       if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) fail(name, number, "vertex is not finite");
       mesh.vertices_ned_m.push_back(to_ned(x, y, z));
     } else if (tag == "f") {
@@ -148,8 +156,10 @@ TriangleMesh parse_stl(const std::string& bytes, const std::string& name) {
     std::string tag;
     if (!(ls >> tag)) continue;
     if (tag == "vertex") {
+      std::string sx, sy, sz;
       double x, y, z;
-      if (!(ls >> x >> y >> z)) fail(name, number, "vertex needs three numbers");
+      if (!(ls >> sx >> sy >> sz) || !parse_double(sx, x) || !parse_double(sy, y) || !parse_double(sz, z))
+        fail(name, number, "vertex needs three numbers");
       if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) fail(name, number, "vertex is not finite");
       mesh.vertices_ned_m.push_back(to_ned(x, y, z));
       ++in_facet;

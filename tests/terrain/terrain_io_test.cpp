@@ -1,0 +1,138 @@
+// Terrain files and specs: each format loads to the geometry it describes; bad input is a TerrainInputError naming
+// the file, the line or key, and the reason.
+#include <gtest/gtest.h>
+
+#include <octomap/OcTree.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "helisim/terrain_io/terrain_io.hpp"
+
+namespace helisim::terrain {
+namespace {
+
+namespace fs = std::filesystem;
+
+class TerrainIo : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("helisim_terrain_io_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string write(const std::string& name, const std::string& bytes) {
+    const fs::path p = dir_ / name;
+    std::ofstream(p, std::ios::binary) << bytes;
+    return p.string();
+  }
+  std::string error_of(const std::string& spec) {
+    try {
+      const bool occupancy = spec.size() > 3 && (spec.substr(spec.size() - 3) == ".bt" || spec.substr(spec.size() - 3) == ".ot");
+      load_terrain(spec, occupancy ? Backend::kOctomap : Backend::kEmbree);
+    } catch (const TerrainInputError& e) {
+      return e.what();
+    }
+    return "";
+  }
+  fs::path dir_;
+};
+
+// A 10 m square 2 m up (file axes z up), two triangles.
+const char* kSquareObj =
+    "# square\nv -5 -5 2\nv 5 -5 2\nv 5 5 2\nv -5 5 2\nf 1 2 3\nf 1/1 3/3 4/4\n";
+
+TEST_F(TerrainIo, MeshesAndHeightmapsLoadToTheirGeometry) {
+  const std::string obj = write("square.obj", kSquareObj);
+  std::string stl = "solid s\n";
+  for (const char* facet : {"-5 -5 2|5 -5 2|5 5 2", "-5 -5 2|5 5 2|-5 5 2"}) {
+    std::string f = facet;
+    stl += "facet normal 0 0 1\nouter loop\n";
+    for (std::size_t a = 0, b; a != std::string::npos; a = b == std::string::npos ? b : b + 1) {
+      b = f.find('|', a);
+      stl += "vertex " + f.substr(a, b == std::string::npos ? std::string::npos : b - a) + "\n";
+    }
+    stl += "endloop\nendfacet\n";
+  }
+  stl += "endsolid s\n";
+  const std::string stl_path = write("square.stl", stl);
+  const std::string csv = write("heights.csv", "# spacing_m = 5\n# origin_north_m = -5\n# origin_east_m = -5\n2,2,2\n2,2,2\n2,2,2\n");
+  for (const std::string& spec : {obj, stl_path, csv}) {
+    for (Backend b : {Backend::kEmbree, Backend::kOctomap}) {
+      const auto t = load_terrain(spec, b, 0.1);
+      const HeightReading h = height_above_terrain(*t, {1.0, -2.0, -5.0}, 50.0);  // 5 m up over ground 2 m up
+      ASSERT_TRUE(h.valid) << spec;
+      EXPECT_NEAR(h.height_m, 3.0, b == Backend::kEmbree ? 1e-5 : 0.1) << spec;  // exact / voxel resolution
+    }
+  }
+}
+
+TEST_F(TerrainIo, OctomapFilesRoundTrip) {
+  BuiltinTerrain b;
+  ASSERT_EQ(parse_builtin("builtin:flat:height_m=1,extent_m=4", b), "");
+  const auto tree = mesh_to_octree(builtin_mesh(b), 0.1);
+  const std::string bt = (dir_ / "flat.bt").string(), ot = (dir_ / "flat.ot").string();
+  ASSERT_TRUE(tree->writeBinary(bt));
+  ASSERT_TRUE(tree->write(ot));
+  for (const std::string& spec : {bt, ot}) {
+    const auto t = load_terrain(spec, Backend::kOctomap);
+    const HeightReading h = height_above_terrain(*t, {0.3, 0.2, -4.0}, 50.0);
+    ASSERT_TRUE(h.valid) << spec;
+    EXPECT_NEAR(h.height_m, 3.0, 1e-4) << spec;  // 1 m is on the 0.1 m voxel grid: exact up to float32
+  }
+  try {
+    load_terrain(bt, Backend::kEmbree);
+    ADD_FAILURE() << "Embree of an OctoMap file must fail";
+  } catch (const TerrainInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("octomap backend only"), std::string::npos);  // Embree needs a mesh
+  }
+}
+
+TEST_F(TerrainIo, BadInputIsNamed) {
+  // Corrupt .bt: a valid header, then truncated node data.
+  BuiltinTerrain b;
+  parse_builtin("builtin:flat:extent_m=2", b);
+  const std::string good = (dir_ / "good.bt").string();
+  ASSERT_TRUE(mesh_to_octree(builtin_mesh(b), 0.1)->writeBinary(good));
+  std::ifstream in(good, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string truncated = write("truncated.bt", bytes.substr(0, bytes.size() / 2));
+  std::string e = error_of(truncated);
+  EXPECT_NE(e.find("truncated.bt"), std::string::npos) << e;
+  EXPECT_NE(e.find("corrupt"), std::string::npos) << e;
+  // Flipped bytes in the node data: loads or fails with the file named, never crashes (seeded).
+  std::mt19937 rng(17);
+  const std::size_t data_at = bytes.find("data\n") + 5;
+  for (int k = 0; k < 50; ++k) {
+    std::string bad = bytes;
+    for (int f = 0; f < 3; ++f) bad[data_at + rng() % (bad.size() - data_at)] ^= static_cast<char>(1 + rng() % 255);
+    e = error_of(write("flipped.bt", bad));
+    if (!e.empty()) EXPECT_NE(e.find("flipped.bt"), std::string::npos) << e;
+  }
+  for (auto [name, bytes_, reason] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"garbage.bt", "hello world\n", "not an OctoMap"},
+           {"garbage.ot", "# Octomap OcTree file\nid OcTree\nsize 99\nres 0.1\ndata\n", "corrupt"},
+           {"empty.obj", "# nothing\n", "no triangles"},
+           {"badface.obj", "v 0 0 0\nv 1 0 0\nf 1 2 7\n", ":3: face index 7 out of range"},
+           {"nanvertex.obj", "v 0 nan 0\n", ":1: vertex is not finite"},
+           {"flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n", "degenerate"},
+           {"nan.csv", "1,2,3\n1,nan,3\n", ":2: column 2: height is not finite"},
+           {"ragged.csv", "1,2,3\n1,2\n", ":2: 2 columns"},
+           {"text.csv", "1,x,3\n1,2,3\n", ":1: column 2: 'x' is not a number"},
+           {"one.csv", "1,2,3\n", "at least 2 x 2"},
+           {"empty.stl", "", "neither ASCII STL"},
+           {"terrain.xyz", "1 2 3\n", "unknown terrain"}}) {
+    e = error_of(write(name, bytes_));
+    EXPECT_NE(e.find(name), std::string::npos) << e;
+    EXPECT_NE(e.find(reason), std::string::npos) << name << ": " << e;
+  }
+  EXPECT_NE(error_of((dir_ / "missing.obj").string()).find("cannot be read"), std::string::npos);
+  EXPECT_NE(error_of("builtin:hills:amplitude_m=nan").find("amplitude_m"), std::string::npos);
+  EXPECT_THROW(parse_backend("optix"), TerrainInputError);
+}
+
+}  // namespace
+}  // namespace helisim::terrain
