@@ -110,7 +110,9 @@ TEST_F(TerrainIo, BadInputIsNamed) {
     std::string bad = bytes;
     for (int f = 0; f < 3; ++f) bad[data_at + rng() % (bad.size() - data_at)] ^= static_cast<char>(1 + rng() % 255);
     e = error_of(write("flipped.bt", bad));
-    if (!e.empty()) EXPECT_NE(e.find("flipped.bt"), std::string::npos) << e;
+    if (!e.empty()) {
+      EXPECT_NE(e.find("flipped.bt"), std::string::npos) << e;
+    }
   }
   for (auto [name, bytes_, reason] : std::vector<std::tuple<std::string, std::string, std::string>>{
            {"garbage.bt", "hello world\n", "not an OctoMap"},

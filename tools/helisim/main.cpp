@@ -359,6 +359,9 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--set", run_opts.overrides, "NAME=VALUE overrides");
   run_cmd->add_option("--domain", run_opts.domain, "DDS domain id")->check(CLI::Range(0, 230));
   run_cmd->add_flag("--shm", run_opts.shared_memory, "iceoryx shared memory between the services (starts iox-roudi)");
+  run_cmd->add_option("--terrain", run_opts.terrain, "terrain for helisim-terrain (default builtin:flat)");
+  run_cmd->add_option("--terrain-backend", run_opts.terrain_backend, "embree or octomap")
+      ->check(CLI::IsMember({"embree", "octomap"}));
 
   try {
     app.parse(argc, argv);
@@ -391,6 +394,8 @@ int main(int argc, char** argv) {
         if (run_cmd->count("--params")) from_file.params = run_opts.params;
         if (run_cmd->count("--set")) from_file.overrides = run_opts.overrides;
         if (run_cmd->count("--domain")) from_file.domain = run_opts.domain;
+        if (run_cmd->count("--terrain")) from_file.terrain = run_opts.terrain;
+        if (run_cmd->count("--terrain-backend")) from_file.terrain_backend = run_opts.terrain_backend;
         from_file.json = run_opts.json;
         from_file.shared_memory = run_opts.shared_memory;
         run_opts = from_file;

@@ -23,6 +23,8 @@ struct RunOptions {
   std::vector<std::string> inputs;   ///< scripted inputs on top of the controller (scenario files)
   bool inputs_set = false;           ///< a scenario file gave the inputs (else the built-in scenario's)
   bool shared_memory = false;        ///< iceoryx shared memory between the local services (starts iox-roudi)
+  std::string terrain = "builtin:flat";     ///< terrain spec for helisim-terrain (docs/terrain.md)
+  std::string terrain_backend = "embree";   ///< embree or octomap
 };
 
 /// Bad options: exit status 2.

@@ -59,7 +59,8 @@ void apply_scenario_text(std::string_view content, const std::string& source, Ru
       {"aircraft", {"params", "set"}},
       {"initial", {"altitude_m"}},
       {"inputs", {"signals"}},
-      {"services", {"without"}}};
+      {"services", {"without"}},
+      {"terrain", {"spec", "backend"}}};
   for (const auto& [table_key, table_node] : root) {
     const std::string table_name(table_key.str());
     const auto k = known.find(table_name);
@@ -91,6 +92,12 @@ void apply_scenario_text(std::string_view content, const std::string& source, Ru
           const std::string why = helisim::parse_input_signal(spec, s);
           if (!why.empty()) fail(source, &node, full, why);
         }
+      } else if (full == "terrain.spec") {
+        o.terrain = text(source, node, full);
+      } else if (full == "terrain.backend") {
+        o.terrain_backend = text(source, node, full);
+        if (o.terrain_backend != "embree" && o.terrain_backend != "octomap")
+          fail(source, &node, full, "must be \"embree\" or \"octomap\"");
       } else if (full == "services.without") {
         o.without = texts(source, node, full);
       }
