@@ -33,3 +33,5 @@ helisim_test(ranging_test terrain/ranging_test.cpp helisim_terrain)
 helisim_test(ground_effect_test terrain/ground_effect_test.cpp helisim_rotor_ground_effect)
 helisim_test(terrain_io_test terrain/terrain_io_test.cpp helisim_terrain_io)
 target_include_directories(terrain_io_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+# helisim range / trim --altitude-agl against an independent numpy model; bad terrain files exit 2.
+add_test(NAME terrain_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/terrain/terrain_cli_test.py $<TARGET_FILE:helisim>)
