@@ -66,6 +66,39 @@ TEST(GroundEffect, TrimCollectiveFallsWithHeightAboveGround) {
   }
 }
 
+TEST(GroundEffect, AOneMetreHoverHoldsOnlyInGroundEffect) {
+  // The dynamics-service wiring, offline: each 10 ms step takes the ratio from the terrain under the hub.
+  const Model model = build_model(*preset("r50"));
+  Environment env = default_environment(model);
+  terrain::BuiltinTerrain b;
+  ASSERT_EQ(terrain::parse_builtin("builtin:flat:extent_m=20", b), "");
+  const auto flat = terrain::make_embree_terrain(terrain::builtin_mesh(b));
+  const terrain::GroundEffectTrim g = terrain::trim_in_ground_effect(model, env, TrimTarget{}, *flat, 1.0);
+  ASSERT_TRUE(g.trim.converged);
+  for (bool ground_effect : {true, false}) {
+    StateVector x = g.trim.state, xdot;
+    double vi = g.trim.outputs.inflow_mr_m_s;
+    for (int k = 0; k < 100; ++k) {
+      env.ground_effect_thrust_ratio =
+          ground_effect ? terrain::terrain_ground_effect_ratio(model, env, *flat, x, vi).ratio : 1.0;
+      step_rk4(model, g.trim.controls, env, 0.01, 1, x);
+      ModelOutputs out;
+      derivatives(model, x, g.trim.controls, env, xdot, &out);
+      vi = out.inflow_mr_m_s;
+    }
+    const double sink_m = x[sx::down] - g.trim.state[sx::down];
+    std::cout << (ground_effect ? "with" : "without") << " ground effect: sink after 1 s " << sink_m << " m\n";
+    // In ground effect the trim holds (residual ~1e-9 m/s^2 -> < 1 mm in 1 s; the hover's slow attitude modes
+    // move it little in 1 s). Without it, the thrust deficit 1 - 1/1.0645 = 6 % of g sinks it by ~ 0.5 * 0.6 m/s^2 *
+    // (1 s)^2 = 0.3 m less the heave damping: more than 0.1 m.
+    if (ground_effect) {
+      EXPECT_LT(std::abs(sink_m), 0.01);
+    } else {
+      EXPECT_GT(sink_m, 0.1);
+    }
+  }
+}
+
 TEST(GroundEffect, NoTerrainBelowMeansNoGroundEffect) {
   const Model model = build_model(*preset("r50"));
   const Environment env = default_environment(model);
