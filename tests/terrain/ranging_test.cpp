@@ -30,7 +30,7 @@ std::unique_ptr<Terrain> flat_embree(double extent_m) {
 TEST(Ranging, FlatGroundAtAnyAttitudeIsTheAnalyticDistance) {
   const RangingModel model = build_ranging_model(noiseless(default_ranging_config()));
   BuiltinTerrain b;
-  ASSERT_EQ(parse_builtin("builtin:flat:extent_m=40", b), "");
+  ASSERT_EQ(parse_builtin("builtin:flat:extent_m=20", b), "");  // beams reach 5 + 10.6 m: on the map
   const TriangleMesh mesh = builtin_mesh(b);
   const auto embree = make_embree_terrain(mesh);
   const auto octo = make_octomap_terrain(mesh_to_octree(mesh, kRes));
@@ -102,7 +102,7 @@ TEST(Ranging, TheConeReturnsTheNearestSurfaceOverAStep) {
   cfg.channels[0].rays = 64;
   const RangingModel model = build_ranging_model(cfg);
   BuiltinTerrain b;
-  ASSERT_EQ(parse_builtin("builtin:steps:step_m=0.5,width_m=5,extent_m=20", b), "");
+  ASSERT_EQ(parse_builtin("builtin:steps:step_m=0.5,width_m=5,extent_m=10", b), "");
   const auto embree = make_embree_terrain(builtin_mesh(b));
   const auto octo = make_octomap_terrain(mesh_to_octree(builtin_mesh(b), kRes));
   const Eigen::Vector3d o(4.7, 0.0, -2.0);  // 2 m over the lower tread, 0.3 m short of the riser
@@ -181,6 +181,30 @@ TEST(Ranging, NoiseDropoutsAndFalseEchoesAsConfiguredAndReproducible) {
     differ += c.reading.channels[0].range_m != d.reading.channels[0].range_m;
   }
   EXPECT_GT(differ, 40);
+}
+
+TEST(Ranging, NoiseGrowsWithRangeAsConfigured) {
+  RangingConfig cfg = noiseless(default_ranging_config());
+  cfg.channels[0].noise_sigma_m = 0.01;
+  cfg.channels[0].noise_sigma_per_m = 0.02;
+  cfg.seed = 77;
+  const RangingModel model = build_ranging_model(cfg);
+  const auto terrain = flat_embree(30);
+  for (double range : {1.0, 8.0}) {
+    RangingState s = make_ranging_state(model);
+    const int n = 8000;
+    double sum = 0, sum2 = 0;
+    for (int k = 0; k < n; ++k) {
+      ranging_step(model, *terrain, {0, 0, -range - 0.55}, Eigen::Matrix3d::Identity(), k * model.period_s, s);
+      const double e = s.reading.channels[0].range_m - range;
+      sum += e;
+      sum2 += e * e;
+    }
+    const double sigma = 0.01 + 0.02 * range;  // 0.03 m at 1 m, 0.17 m at 8 m
+    const double sd = std::sqrt(sum2 / n - (sum / n) * (sum / n));
+    // Standard error of a standard deviation sigma / sqrt(2n) (0.8 % of sigma); 5 of them allowed.
+    EXPECT_NEAR(sd, sigma, 5 * sigma / std::sqrt(2.0 * n)) << "at " << range << " m";
+  }
 }
 
 TEST(Ranging, UpdatesAtItsRateAndHoldsBetween) {

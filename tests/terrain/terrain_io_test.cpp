@@ -70,6 +70,22 @@ TEST_F(TerrainIo, MeshesAndHeightmapsLoadToTheirGeometry) {
   }
 }
 
+TEST_F(TerrainIo, PgmHeightmaps) {
+  // 3 x 3 pixels, maxval 200, all 100: half of height_m = 4 m -> 2 m up, spacing 5 m (a 10 m square as above).
+  std::string p5 = "P5\n# comment\n3 3\n200\n" + std::string(9, static_cast<char>(100));
+  const std::string p2 = write("map2.pgm", "P2\n3 3\n200\n100 100 100\n100 100 100\n100 100 100\n");
+  for (const std::string& spec : {write("map5.pgm", p5) + ":spacing_m=5,height_m=4", p2 + ":spacing_m=5,height_m=4"}) {
+    const auto t = load_terrain(spec, Backend::kEmbree);
+    const HeightReading h = height_above_terrain(*t, {1.0, -2.0, -5.0}, 50.0);
+    ASSERT_TRUE(h.valid) << spec;
+    EXPECT_NEAR(h.height_m, 3.0, 1e-5) << spec;  // float32 coordinates
+  }
+  EXPECT_NE(error_of(write("short.pgm", "P5\n3 3\n255\nab")).find("truncated"), std::string::npos);
+  EXPECT_NE(error_of(write("big.pgm", "P2\n2 2\n10\n1 2 3 11\n")).find("pixel 4"), std::string::npos);
+  EXPECT_NE(error_of(p2 + ":scale=3").find("unknown PGM key"), std::string::npos);
+  EXPECT_NE(error_of(write("p6.pgm", "P6\n2 2\n255\n")).find("not a PGM"), std::string::npos);
+}
+
 TEST_F(TerrainIo, OctomapFilesRoundTrip) {
   BuiltinTerrain b;
   ASSERT_EQ(parse_builtin("builtin:flat:height_m=1,extent_m=4", b), "");

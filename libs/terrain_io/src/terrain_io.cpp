@@ -3,6 +3,8 @@
 #include <octomap/AbstractOcTree.h>
 #include <octomap/OcTree.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -216,6 +218,63 @@ Heightmap parse_heightmap_csv(const std::string& text, const std::string& name) 
   return map;
 }
 
+Heightmap parse_pgm(const std::string& bytes, const std::string& name, double spacing_m, double height_range_m) {
+  // Header: magic, width, height, maxval, separated by whitespace and '#' comments, then one whitespace.
+  std::size_t at = 0;
+  auto token = [&]() {
+    for (;;) {
+      while (at < bytes.size() && std::isspace(static_cast<unsigned char>(bytes[at]))) ++at;
+      if (at < bytes.size() && bytes[at] == '#') {
+        while (at < bytes.size() && bytes[at] != '\n') ++at;
+        continue;
+      }
+      break;
+    }
+    const std::size_t start = at;
+    while (at < bytes.size() && !std::isspace(static_cast<unsigned char>(bytes[at]))) ++at;
+    return bytes.substr(start, at - start);
+  };
+  const std::string magic = token();
+  if (magic != "P2" && magic != "P5") fail(name, 0, "not a PGM image (expected P2 or P5)");
+  const long width = std::strtol(token().c_str(), nullptr, 10), height = std::strtol(token().c_str(), nullptr, 10);
+  const long maxval = std::strtol(token().c_str(), nullptr, 10);
+  if (width < 2 || height < 2 || width > 20000 || height > 20000) fail(name, 0, "PGM size must be 2..20000 pixels a side");
+  if (maxval < 1 || maxval > 65535) fail(name, 0, "PGM maxval must be 1..65535");
+  if (!(spacing_m > 0.0) || !std::isfinite(spacing_m)) fail(name, 0, "spacing_m must be positive");
+  if (!std::isfinite(height_range_m)) fail(name, 0, "height_m must be finite");
+  Heightmap map;
+  map.rows = static_cast<int>(height);
+  map.columns = static_cast<int>(width);
+  map.spacing_m = spacing_m;
+  map.origin_north_m = -0.5 * (height - 1) * spacing_m;
+  map.origin_east_m = -0.5 * (width - 1) * spacing_m;
+  map.height_up_m.resize(static_cast<std::size_t>(width * height));
+  const std::size_t count = map.height_up_m.size();
+  if (magic == "P5") {
+    ++at;  // the single whitespace after maxval
+    const std::size_t bytes_per = maxval > 255 ? 2 : 1;
+    if (bytes.size() < at + count * bytes_per)
+      fail(name, 0, "PGM data truncated: " + std::to_string(bytes.size() - std::min(bytes.size(), at)) + " bytes for " +
+                        std::to_string(count * bytes_per));
+    for (std::size_t i = 0; i < count; ++i) {
+      const auto* p = reinterpret_cast<const unsigned char*>(bytes.data() + at + i * bytes_per);
+      const unsigned v = bytes_per == 2 ? (p[0] << 8 | p[1]) : p[0];  // 16-bit PGM is big-endian
+      if (v > static_cast<unsigned>(maxval)) fail(name, 0, "pixel " + std::to_string(i + 1) + " exceeds maxval");
+      map.height_up_m[i] = height_range_m * v / maxval;
+    }
+  } else {
+    for (std::size_t i = 0; i < count; ++i) {
+      const std::string t = token();
+      char* end = nullptr;
+      const long v = std::strtol(t.c_str(), &end, 10);
+      if (t.empty() || *end != '\0' || v < 0 || v > maxval)
+        fail(name, 0, "pixel " + std::to_string(i + 1) + ": '" + t + "' is not in 0..maxval");
+      map.height_up_m[i] = height_range_m * v / maxval;
+    }
+  }
+  return map;
+}
+
 Backend parse_backend(const std::string& name) {
   if (name == "embree") return Backend::kEmbree;
   if (name == "octomap") return Backend::kOctomap;
@@ -231,12 +290,34 @@ TerrainSource load_terrain_source(const std::string& spec) {
     src.mesh = builtin_mesh(b);
     return src;
   }
+  // PGM heightmaps take their scale after the path: FILE.pgm:spacing_m=S,height_m=H.
+  const auto pgm_at = spec.find(".pgm:");
+  if (pgm_at != std::string::npos || lower_extension(spec) == "pgm") {
+    const std::string path = pgm_at == std::string::npos ? spec : spec.substr(0, pgm_at + 4);
+    double spacing_m = 1.0, height_m = 10.0;
+    if (pgm_at != std::string::npos) {
+      std::stringstream list(spec.substr(pgm_at + 5));
+      std::string item;
+      while (std::getline(list, item, ',')) {
+        const auto eq = item.find('=');
+        double v = 0.0;
+        const std::string key = item.substr(0, eq);
+        if (eq == std::string::npos || !parse_double(item.substr(eq + 1), v) || !std::isfinite(v))
+          throw TerrainInputError(spec + ": '" + item + "': expected spacing_m=S or height_m=H with a finite number");
+        if (key == "spacing_m") spacing_m = v;
+        else if (key == "height_m") height_m = v;
+        else throw TerrainInputError(spec + ": unknown PGM key '" + key + "' (spacing_m, height_m)");
+      }
+    }
+    src.mesh = heightmap_to_mesh(parse_pgm(read_whole_file(path), path, spacing_m, height_m));
+    return src;
+  }
   const std::string ext = lower_extension(spec);
   if (ext == "obj") src.mesh = parse_obj(read_whole_file(spec), spec);
   else if (ext == "stl") src.mesh = parse_stl(read_whole_file(spec), spec);
   else if (ext == "csv") src.mesh = heightmap_to_mesh(parse_heightmap_csv(read_whole_file(spec), spec));
   else if (ext == "bt" || ext == "ot") src.octree = read_octree(spec, ext);
-  else throw TerrainInputError(spec + ": unknown terrain (builtin:flat|slope|hills|steps, .obj, .stl, .csv, .bt, .ot)");
+  else throw TerrainInputError(spec + ": unknown terrain (builtin:flat|slope|hills|steps, .obj, .stl, .csv, .pgm, .bt, .ot)");
   return src;
 }
 

@@ -5,6 +5,8 @@
 ///   PATH.obj | PATH.stl            triangle mesh, vertices x north, y east, z up [m] (Wavefront OBJ v/f; STL ASCII or binary)
 ///   PATH.csv                       heightmap grid: one row of comma-separated heights (up, m) per north index, optional
 ///                                  header lines "# spacing_m = S", "# origin_north_m = N", "# origin_east_m = E"
+///   PATH.pgm[:spacing_m=S,height_m=H]  heightmap image (P2 or P5, 8 or 16 bit): height = H * value / maxval (default
+///                                  H = 10 m), pixel row r = north index, column = east index, spacing S (1 m), centred
 ///   PATH.bt | PATH.ot              OctoMap occupancy tree (binary or full), x north, y east, z up
 /// Errors throw TerrainInputError with the file, line or key, and the reason.
 
@@ -45,5 +47,6 @@ std::unique_ptr<Terrain> load_terrain(const std::string& spec, Backend backend, 
 TriangleMesh parse_obj(const std::string& text, const std::string& name);
 TriangleMesh parse_stl(const std::string& bytes, const std::string& name);
 Heightmap parse_heightmap_csv(const std::string& text, const std::string& name);
+Heightmap parse_pgm(const std::string& bytes, const std::string& name, double spacing_m, double height_range_m);
 
 }  // namespace helisim::terrain
