@@ -116,6 +116,21 @@ TEST(GroundEffect, NoTerrainBelowMeansNoGroundEffect) {
   EXPECT_GT(terrain::terrain_ground_effect_ratio(model, env, *flat, x, 0.0).ratio, 1.05);
 }
 
+TEST(GroundEffect, SamePowerMoreThrustAsCheesemanBennettAssume) {
+  // In hover (w_r = 0) the ratio must scale the thrust and leave the power: T_IGE v_i,IGE = T_OGE v_i,OGE.
+  const Model model = build_model(*preset("r50"));
+  Environment env = default_environment(model);
+  StateVector x = StateVector::Zero(), xdot;
+  ControlVector u;
+  u << 0.1, 0.0, 0.0, 0.07;
+  ModelOutputs oge, ige;
+  derivatives(model, x, u, env, xdot, &oge);
+  env.ground_effect_thrust_ratio = ground_effect_thrust_ratio(model.main_rotor.radius_m, model.main_rotor.radius_m);
+  derivatives(model, x, u, env, xdot, &ige);
+  EXPECT_NEAR(ige.thrust_mr_n / oge.thrust_mr_n, 16.0 / 15.0, 1e-12);  // z = R
+  EXPECT_NEAR(ige.power_mr_w, oge.power_mr_w, 1e-9 * oge.power_mr_w);   // round-off only
+}
+
 TEST(GroundEffect, BadRatioInTheEnvironmentCountsAsNone) {
   const Model model = build_model(*preset("r50"));
   Environment env = default_environment(model);
