@@ -127,6 +127,8 @@ code, out, err = run("range", "--terrain", "builtin:flat:extent_m=10", "--positi
 j = json.loads(out) if code == 0 else {}
 check(code == 0 and j.get("h_agl") is None and not any(c["valid"] for c in j.get("channels", [{"valid": 1}])),
       f"off the map: exit {code} {out}")
+code, _, err = run("run", "--terrain", "/nonexistent/terrain.bt", "--duration", "1")
+check(code == 2 and "terrain.bt" in err, f"run with a bad terrain: exit {code} {err!r}")
 code, _, err = run("range", "--position", "nan,0,-3")
 check(code == 2, f"nan position: exit {code}")
 

@@ -16,6 +16,8 @@
 #include <map>
 #include <thread>
 
+#include "helisim/terrain_io/terrain_io.hpp"
+
 extern char** environ;
 
 namespace helisim::cli {
@@ -104,6 +106,13 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   for (const auto& w : o.without)
     if (w != "sensors" && w != "terrain" && w != "controller" && w != "recorder")
       throw RunInputError("--without '" + w + "': one of sensors, terrain, controller, recorder");
+  // A bad terrain fails here with its reason (exit 2) rather than as a service that never appears.
+  try {
+    helisim::terrain::parse_backend(o.terrain_backend);
+    helisim::terrain::load_terrain_source(o.terrain);
+  } catch (const helisim::terrain::TerrainInputError& e) {
+    throw RunInputError(std::string("terrain: ") + e.what());
+  }
   const fs::path bin = executable_dir();
   Process roudi;
   roudi.name = "iox-roudi";
