@@ -119,17 +119,28 @@ TEST_F(TerrainIo, BadInputIsNamed) {
   std::string e = error_of(truncated);
   EXPECT_NE(e.find("truncated.bt"), std::string::npos) << e;
   EXPECT_NE(e.find("corrupt"), std::string::npos) << e;
-  // Flipped bytes in the node data: loads or fails with the file named, never crashes (seeded).
+  // Flipped bytes in the node data of .bt and .ot: loads or fails with the file named, never crashes (seeded; OctoMap's
+  // own readers recurse without bound on such data, so the loader walks the node stream first).
+  const std::string good_ot = (dir_ / "good.ot").string();
+  ASSERT_TRUE(mesh_to_octree(builtin_mesh(b), 0.1)->write(good_ot));
+  std::ifstream in_ot(good_ot, std::ios::binary);
+  const std::string bytes_ot((std::istreambuf_iterator<char>(in_ot)), std::istreambuf_iterator<char>());
   std::mt19937 rng(17);
-  const std::size_t data_at = bytes.find("data\n") + 5;
-  for (int k = 0; k < 50; ++k) {
-    std::string bad = bytes;
-    for (int f = 0; f < 3; ++f) bad[data_at + rng() % (bad.size() - data_at)] ^= static_cast<char>(1 + rng() % 255);
-    e = error_of(write("flipped.bt", bad));
-    if (!e.empty()) {
-      EXPECT_NE(e.find("flipped.bt"), std::string::npos) << e;
+  int rejected = 0;
+  for (const auto& [original, ext] : {std::pair<std::string, std::string>{bytes, "bt"}, {bytes_ot, "ot"}}) {
+    const std::size_t data_at = original.find("\ndata\n") + 6;
+    for (int k = 0; k < 100; ++k) {
+      std::string bad = original;
+      for (int f = 0; f < 3; ++f) bad[data_at + rng() % (bad.size() - data_at)] ^= static_cast<char>(1 + rng() % 255);
+      if (k % 10 == 0) bad.resize(data_at + rng() % (bad.size() - data_at));  // truncated as well
+      e = error_of(write("flipped." + ext, bad));
+      if (!e.empty()) {
+        ++rejected;
+        EXPECT_NE(e.find("flipped." + ext), std::string::npos) << e;
+      }
     }
   }
+  EXPECT_GT(rejected, 50);  // most corruptions are caught (a flipped occupancy bit can leave a valid tree)
   for (auto [name, bytes_, reason] : std::vector<std::tuple<std::string, std::string, std::string>>{
            {"garbage.bt", "hello world\n", "not an OctoMap"},
            {"garbage.ot", "# Octomap OcTree file\nid OcTree\nsize 99\nres 0.1\ndata\n", "corrupt"},

@@ -54,10 +54,85 @@ void check_loaded_mesh(const TriangleMesh& mesh, const std::string& name) {
   if (const std::string e = check_mesh(mesh); !e.empty()) fail(name, 0, e);
 }
 
+/// Walks OctoMap's node stream without building it, so that corrupt data cannot drive OctoMap's unbounded recursive
+/// readers (which overflow the stack on cyclic-looking bit patterns): depth <= 16, every byte present, no trailing
+/// bytes. Returns the node count, or throws with the reason.
+///   .bt (OccupancyOcTreeBase::readBinaryNode): per node two bytes, 2 bits per child (bit 2i, 2i+1):
+///       10 free leaf, 01 occupied leaf, 11 inner (its node follows, depth first, in child order), 00 none.
+///   .ot (OcTreeBaseImpl::readNodesRecurs): per node a float log-odds, then one byte with a bit per existing child.
+struct NodeWalk {
+  const std::string& data;
+  std::size_t at;
+  const std::string& path;
+  bool binary;
+  unsigned long long nodes = 1;  // the root
+  void node(int depth) {
+    if (binary) {
+      if (at + 2 > data.size()) fail(path, 0, "corrupt OctoMap tree: node data truncated at byte " + std::to_string(at));
+      const auto lo = static_cast<unsigned char>(data[at]), hi = static_cast<unsigned char>(data[at + 1]);
+      at += 2;
+      bool inner[8];
+      for (int i = 0; i < 8; ++i) {
+        const unsigned bits = ((i < 4 ? lo : hi) >> (2 * (i % 4))) & 3u;
+        inner[i] = bits == 3u;
+        if (bits != 0u) ++nodes;
+        if (inner[i] && depth + 1 >= 16) fail(path, 0, "corrupt OctoMap tree: deeper than 16 levels");
+      }
+      for (int i = 0; i < 8; ++i)
+        if (inner[i]) node(depth + 1);
+    } else {
+      if (at + 5 > data.size()) fail(path, 0, "corrupt OctoMap tree: node data truncated at byte " + std::to_string(at));
+      float value;
+      std::memcpy(&value, data.data() + at, 4);
+      if (!std::isfinite(value)) fail(path, 0, "corrupt OctoMap tree: non-finite occupancy at byte " + std::to_string(at));
+      const auto children = static_cast<unsigned char>(data[at + 4]);
+      at += 5;
+      if (children != 0 && depth >= 16) fail(path, 0, "corrupt OctoMap tree: deeper than 16 levels");
+      for (int i = 0; i < 8; ++i)
+        if (children & (1u << i)) {
+          ++nodes;
+          node(depth + 1);
+        }
+    }
+  }
+};
+
 std::shared_ptr<octomap::OcTree> read_octree(const std::string& path, const std::string& ext) {
   const std::string bytes = read_whole_file(path);
   const std::string magic = ext == "bt" ? "# Octomap OcTree binary file" : "# Octomap OcTree file";
   if (bytes.compare(0, magic.size(), magic) != 0) fail(path, 1, "not an OctoMap ." + ext + " file (expected '" + magic + "')");
+  // Header lines up to "data", then the node stream: checked before OctoMap reads it.
+  const auto data_at = bytes.find("\ndata\n");
+  if (data_at == std::string::npos) fail(path, 0, "OctoMap header has no 'data' line");
+  {
+    std::istringstream header(bytes.substr(0, data_at));
+    std::string line, id;
+    unsigned long long size = 0;
+    double res = 0.0;
+    bool have_size = false, have_res = false;
+    int number = 0;
+    while (std::getline(header, line)) {
+      ++number;
+      std::istringstream ls(line);
+      std::string key;
+      if (!(ls >> key) || key[0] == '#') continue;
+      if (key == "id") ls >> id;
+      else if (key == "size") have_size = static_cast<bool>(ls >> size);
+      else if (key == "res") have_res = static_cast<bool>(ls >> res);
+      else fail(path, number, "unknown OctoMap header line '" + key + "'");
+    }
+    if (id != "OcTree") fail(path, 0, "OctoMap tree of type '" + id + "', expected OcTree");
+    if (!have_size || !have_res) fail(path, 0, "OctoMap header needs 'size' and 'res' lines");
+    if (!(res > 0.0) || !std::isfinite(res)) fail(path, 0, "OctoMap resolution must be positive");
+    if (size == 0) fail(path, 0, "the occupancy tree is empty");
+    NodeWalk walk{bytes, data_at + 6, path, ext == "bt"};
+    walk.node(0);
+    if (walk.at != bytes.size())
+      fail(path, 0, "corrupt OctoMap tree: " + std::to_string(bytes.size() - walk.at) + " bytes after the last node");
+    if (walk.nodes != size)
+      fail(path, 0, "corrupt OctoMap tree: header size " + std::to_string(size) + " != " + std::to_string(walk.nodes) +
+                        " nodes in the data");
+  }
   std::istringstream in(bytes);
   std::shared_ptr<octomap::OcTree> tree;
   if (ext == "bt") {
