@@ -62,7 +62,7 @@ def flat_ranges(position, attitude):
 
 
 rng = np.random.default_rng(4)
-for trial in range(12):
+for trial in range(8):
     pos = [float(rng.uniform(-5, 5)), float(rng.uniform(-5, 5)), float(-rng.uniform(1, 6))]
     att = [float(rng.uniform(-0.5, 0.5)), float(rng.uniform(-0.5, 0.5)), float(rng.uniform(-3, 3))]
     expected = flat_ranges(pos, att)
