@@ -29,3 +29,12 @@ set_tests_properties(runtime_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 # The services as separate hosts: two network namespaces joined by veth, the lab XML (SKIP without root).
 add_test(NAME netns_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/netns_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(netns_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
+# Terrain, ultrasonic ranging and ground effect (issue 4).
+helisim_test(terrain_test terrain/terrain_test.cpp helisim_terrain)
+target_include_directories(terrain_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+helisim_test(ranging_test terrain/ranging_test.cpp helisim_terrain)
+helisim_test(ground_effect_test terrain/ground_effect_test.cpp helisim_rotor_ground_effect)
+helisim_test(terrain_io_test terrain/terrain_io_test.cpp helisim_terrain_io)
+target_include_directories(terrain_io_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+# helisim range / trim --altitude-agl against an independent numpy model; bad terrain files exit 2.
+add_test(NAME terrain_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/terrain/terrain_cli_test.py $<TARGET_FILE:helisim>)

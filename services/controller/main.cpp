@@ -47,6 +47,11 @@ int main(int argc, char** argv) {
   app.add_option("--dt", dt_s, "frame period [s]")->check(CLI::Range(1e-4, 0.1));
   app.add_option("--law", law, "hover (LQR position hold) or open-loop (trim controls)")
       ->check(CLI::IsMember({"hover", "open-loop"}));
+  double descend_to_m = -1.0, descent_rate_m_s = 0.5, descent_start_s = 2.0;
+  app.add_option("--descend-to", descend_to_m, "after --descent-start, descend at --descent-rate to this height [m]")
+      ->check(CLI::Range(0.0, 5000.0));
+  app.add_option("--descent-rate", descent_rate_m_s, "descent rate [m/s]")->check(CLI::Range(0.01, 10.0));
+  app.add_option("--descent-start", descent_start_s, "descent start [s]")->check(CLI::Range(0.0, 1e6));
   app.add_option("--input", inputs, "scripted input on top: step|doublet:CH:AMP:START:WIDTH, sine:..., chirp:...");
   return service_main("helisim-controller", app, argc, argv, [&]() -> int {
     std::vector<helisim::InputSignal> signals;
@@ -68,7 +73,14 @@ int main(int argc, char** argv) {
     const auto design = helisim::design_hover_controller(model, env, trim, config, &error);
     if (!design) throw std::runtime_error("hover controller design failed: " + error);
     helisim::HoverControllerState state = helisim::initial_hover_controller_state(*design);
-    const helisim::HoverSetpoint setpoint{0.0, 0.0, -altitude_m, 0.0};
+    helisim::HoverSetpoint setpoint{0.0, 0.0, -altitude_m, 0.0};
+    // The height to hold at time t: the start height, then a ramp at the descent rate to --descend-to.
+    auto height_setpoint_m = [&](double t) {
+      if (descend_to_m < 0.0 || t <= descent_start_s) return altitude_m;
+      const double travelled = descent_rate_m_s * (t - descent_start_s);
+      return altitude_m > descend_to_m ? std::max(descend_to_m, altitude_m - travelled)
+                                       : std::min(descend_to_m, altitude_m + travelled);
+    };
 
     const helisim::dds::Participant p(o.domain);
     const Topics t(p);
@@ -76,6 +88,7 @@ int main(int argc, char** argv) {
     const helisim::dds::Writer<helisim_msg_ActuatorCommand> out(p, t.actuators, t.qos.stream);
     auto stats = react(o, helisim_msg_SERVICE_CONTROLLER, p, t, sensors, out,
                        [&](const helisim_msg_SensorSample& s, helisim_msg_ActuatorCommand& c) {
+                         setpoint.down_m = -height_setpoint_m(s.stamp.sim_time_s);
                          helisim::ControlVector u = law == "hover"
                                                         ? helisim::hover_control_update(*design, state, measurement(s),
                                                                                         setpoint)

@@ -18,6 +18,8 @@
 
 #include "helisim/analysis/analysis.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
+#include "helisim/terrain/rotor_ground_effect.hpp"
+#include "helisim/terrain_io/terrain_io.hpp"
 #include "parameters.hpp"
 #include "service.hpp"
 
@@ -37,6 +39,9 @@ struct DynamicsOptions {
   double frame_timeout_s = 2.0;
   std::vector<std::string> required = {"sensors", "terrain", "controller", "recorder"};
   double startup_timeout_s = 20.0;
+  std::string terrain = "builtin:flat";    ///< the ground under the rotor, for ground effect (docs/terrain.md)
+  std::string terrain_backend = "embree";
+  bool ground_effect = true;
 };
 
 helisim_msg_ServiceId service_id(const std::string& name) {
@@ -139,6 +144,10 @@ int main(int argc, char** argv) {
   app.add_option("--frame-timeout", d.frame_timeout_s, "lockstep: longest wait for a frame's services [s]")
       ->check(CLI::Range(0.01, 60.0));
   app.add_option("--required", d.required, "services a lockstep frame waits for");
+  app.add_option("--terrain", d.terrain, "terrain under the rotor for ground effect (builtin:flat, FILE)");
+  app.add_option("--terrain-backend", d.terrain_backend, "embree or octomap")
+      ->check(CLI::IsMember({"embree", "octomap"}));
+  app.add_flag("!--no-ground-effect", d.ground_effect, "thrust out of ground effect at any height");
   app.add_option("--startup-timeout", d.startup_timeout_s, "longest wait for the services to appear [s]")
       ->check(CLI::Range(0.1, 600.0));
   return service_main("helisim-dynamics", app, argc, argv, [&]() -> int {
@@ -147,10 +156,27 @@ int main(int argc, char** argv) {
     for (const auto& name : d.required) required.insert(service_id(name));
 
     const helisim::Model model = helisim::build_model(load_parameter_set(d.params, d.overrides));
-    const helisim::Environment env = helisim::default_environment(model);
+    helisim::Environment env = helisim::default_environment(model);  // the ground-effect ratio changes per frame
+    std::unique_ptr<helisim::terrain::Terrain> terrain;
+    try {
+      terrain = helisim::terrain::load_terrain(d.terrain, helisim::terrain::parse_backend(d.terrain_backend));
+    } catch (const helisim::terrain::TerrainInputError& e) {
+      throw std::invalid_argument(std::string("--terrain: ") + e.what());
+    }
     helisim::TrimTarget target;
     target.altitude_m = d.altitude_m;
-    const helisim::TrimResult trim = helisim::trim(model, env, target);
+    // The hover trim at the start, in ground effect when the terrain is near: the ratio depends on the trim (hub
+    // height through the attitude, inflow), which trim_in_ground_effect iterates to a fixed point.
+    helisim::TrimResult trim = helisim::trim(model, env, target);
+    if (d.ground_effect) {
+      const helisim::terrain::HeightReading below =
+          helisim::terrain::height_above_terrain(*terrain, Eigen::Vector3d(0.0, 0.0, -d.altitude_m), 1e4);
+      if (below.valid) {
+        const auto in_ground_effect =
+            helisim::terrain::trim_in_ground_effect(model, env, target, *terrain, below.height_m);
+        if (in_ground_effect.trim.converged) trim = in_ground_effect.trim;
+      }
+    }
     if (!trim.converged) throw std::invalid_argument("no hover trim: " + trim.message);
     const ControlVector safe_command = trim.controls;  // the documented fallback: the hover trim's controls
 
@@ -200,6 +226,8 @@ int main(int argc, char** argv) {
     clock_gettime(CLOCK_MONOTONIC, &start);
     const double wall_start = monotonic_s();
     long long k = 0, last_published = 0;
+    helisim::terrain::RotorGroundEffect ground;
+    double inflow_m_s = 0.0;  // <= 0: the ground-effect model takes the hover inflow
     for (; k <= frames; ++k) {
       if (stop_requested().load()) {
         failure = "frame " + std::to_string(k) + ": stopped (SIGINT or SIGTERM)";
@@ -217,7 +245,15 @@ int main(int argc, char** argv) {
         if (frame_missed) ++deadline_misses;
       }
       const double published_at = monotonic_s();
+      // Ground effect of the terrain under the hub for [t_k, t_k+1), from the state at t_k and the last inflow.
+      if (d.ground_effect) {
+        ground = helisim::terrain::terrain_ground_effect_ratio(model, env, *terrain, x, inflow_m_s);
+        env.ground_effect_thrust_ratio = ground.ratio;
+      }
       helisim_msg_VehicleTruth truth = truth_sample(model, env, x, applied, k, d.dt_s, applied_frame);
+      inflow_m_s = truth.inflow_mr_m_s;
+      truth.ground_effect_thrust_ratio = env.ground_effect_thrust_ratio;
+      truth.hub_height_agl_m = ground.hub_height_agl_m;
       truth.run_id = o.run_id;
       truth.rejected_commands = rejected;
       truth.stale_frames = stale;

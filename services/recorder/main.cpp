@@ -25,6 +25,7 @@ struct TruthRow {
   double rates_body_rad_s[3], accel_body_m_s2[3], rotor_tilt_rad[4], thrust_mr_n, inflow_mr_m_s;
   double controls_applied_rad[4];
   std::uint64_t command_frame, rejected_commands, stale_frames;
+  double ground_effect_thrust_ratio, hub_height_agl_m;
 };
 struct SensorRow {
   ROW_HEADER
@@ -147,6 +148,8 @@ int main(int argc, char** argv) {
     F(truth_schema, TruthRow, command_frame);
     F(truth_schema, TruthRow, rejected_commands);
     F(truth_schema, TruthRow, stale_frames);
+    F(truth_schema, TruthRow, ground_effect_thrust_ratio);
+    F(truth_schema, TruthRow, hub_height_agl_m);
     TableSchema sensor_schema = header_schema<SensorRow>();
     F(sensor_schema, SensorRow, gyro_rad_s);
     F(sensor_schema, SensorRow, accel_m_s2);
@@ -238,6 +241,8 @@ int main(int argc, char** argv) {
         r.command_frame = s.command_frame;
         r.rejected_commands = s.rejected_commands;
         r.stale_frames = s.stale_frames;
+        r.ground_effect_thrust_ratio = s.ground_effect_thrust_ratio;
+        r.hub_height_agl_m = s.hub_height_agl_m;
         writer.append_record(truth_table, r);
         ++rows, ++truth_rows, got = any = true;
         if (first_truth_s < 0.0) first_truth_s = monotonic_s();

@@ -151,6 +151,36 @@ def main():
             t = f["helisim_truth"][:]
             ok = abs(t["position_ned_m"][0, 2] + 5.0) < 1e-9 and f.attrs["parameter_source"] == "r50-avionics"
     check("scenario file: its aircraft, altitude and seed; --duration overrides it", ok, (r.returncode, r.stderr[-300:]))
+    # Ground effect in the recorded data: a descent from 5 m to a 1 m hover over flat ground. The hover controller's
+    # integrators find the collective that holds 1 m; the model says it is the trim in ground effect at 1 m.
+    ge_scenario = os.path.join(os.path.dirname(scenario), "descent_to_1m_ground_effect.toml")
+    r = run("--scenario", ge_scenario, "--out", os.path.join(tmp, "ge.h5"))
+    s = json.loads(r.stdout) if r.stdout else {}
+    tr = subprocess.run([TOOL, "trim", "--altitude-agl", "1", "--json"], capture_output=True, text=True, timeout=60)
+    trim_ige = json.loads(tr.stdout) if tr.returncode == 0 else {}
+    ok = r.returncode == 0 and trim_ige
+    detail = (r.returncode, r.stderr[-300:], tr.stderr[-200:])
+    if ok:
+        with h5py.File(s["dataset"], "r") as f:
+            t = f["helisim_truth"][:]
+        height = -t["position_ned_m"][:, 2]
+        coll = t["controls_applied_rad"][:, 0]
+        settled = slice(len(t) - 500, len(t))  # the last 5 s, 10 s after the descent ended
+        start_coll, end_coll = coll[:100].mean(), coll[settled].mean()
+        want_coll = trim_ige["controls"]["coll_mr"]
+        want_ratio = trim_ige["ground_effect"]["thrust_ratio"]
+        ratio = t["ground_effect_thrust_ratio"][settled].mean()
+        detail = dict(height=height[settled].mean(), start_coll=start_coll, end_coll=end_coll, want_coll=want_coll,
+                      ratio=ratio, want_ratio=want_ratio)
+        print(f"  descent to 1 m: {detail}")
+        # Height within 3 cm of the setpoint; collective within 10 % of the ground-effect change (about 0.005 rad)
+        # of the trim in ground effect, and at least 80 % of that change below the collective at 5 m; the recorded
+        # ratio within 0.005 of the trim's (the hub height moves with the attitude the doublet-free hover holds).
+        ok = (abs(height[settled].mean() - 1.0) < 0.03 and abs(end_coll - want_coll) < 0.1 * (start_coll - want_coll)
+              and start_coll - end_coll > 0.8 * (start_coll - want_coll) and abs(ratio - want_ratio) < 0.005
+              and want_ratio > 1.05)
+    check("descent to a 1 m hover: the recorded collective falls as the ground effect says", ok, detail)
+
     bad = os.path.join(tmp, "bad.toml")
     with open(bad, "w") as f:
         f.write("[run]\nduration_s = 5\n\n[initial]\naltitude = 3\n")

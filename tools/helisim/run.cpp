@@ -19,6 +19,8 @@
 #include <map>
 #include <thread>
 
+#include "helisim/terrain_io/terrain_io.hpp"
+
 extern char** environ;
 
 namespace helisim::cli {
@@ -120,6 +122,13 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   for (const auto& w : o.without)
     if (w != "sensors" && w != "terrain" && w != "controller" && w != "recorder")
       throw RunInputError("--without '" + w + "': one of sensors, terrain, controller, recorder");
+  // A bad terrain fails here with its reason (exit 2) rather than as a service that never appears.
+  try {
+    helisim::terrain::parse_backend(o.terrain_backend);
+    helisim::terrain::load_terrain_source(o.terrain);
+  } catch (const helisim::terrain::TerrainInputError& e) {
+    throw RunInputError(std::string("terrain: ") + e.what());
+  }
   const fs::path bin = executable_dir();
   Process roudi;
   roudi.name = "iox-roudi";
@@ -175,13 +184,19 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   extra["controller"] = model_args;
   extra["controller"].insert(extra["controller"].end(), {"--altitude", std::to_string(o.altitude_m)});
   for (const auto& i : o.inputs) extra["controller"].insert(extra["controller"].end(), {"--input", i});
+  if (o.descend_to_m >= 0.0)
+    extra["controller"].insert(extra["controller"].end(),
+                               {"--descend-to", std::to_string(o.descend_to_m), "--descent-rate",
+                                std::to_string(o.descent_rate_m_s), "--descent-start", std::to_string(o.descent_start_s)});
   if (wanted("recorder")) {
     fs::path path = o.out.empty() ? fs::path("out") / "helisim-run.h5" : fs::path(o.out);
     if (path.has_parent_path()) fs::create_directories(path.parent_path());
     extra["recorder"] = {"--out", path.string(), "--seed", std::to_string(o.seed), "--scenario", o.scenario,
                          "--params", o.params};
   }
+  extra["terrain"] = {"--terrain", o.terrain, "--backend", o.terrain_backend, "--seed", std::to_string(o.seed)};
   std::vector<std::string> dynamics_args = model_args;
+  dynamics_args.insert(dynamics_args.end(), {"--terrain", o.terrain, "--terrain-backend", o.terrain_backend});
   dynamics_args.insert(dynamics_args.end(), {"--altitude", std::to_string(o.altitude_m), "--duration",
                                              std::to_string(o.duration_s), "--required"});
   dynamics_args.insert(dynamics_args.end(), required.begin(), required.end());

@@ -31,6 +31,11 @@ struct RunOptions {
   double restart_delay_s = 0.2;  ///< pause before a restart (a crash loop does not spin)
   /// Command prefix per service, i.e. where it runs: {"controller": ["ip", "netns", "exec", "lab-b"]} or ssh.
   std::map<std::string, std::vector<std::string>> launch;
+  double descend_to_m = -1.0;        ///< >= 0: the controller descends (or climbs) to this height after the start
+  double descent_rate_m_s = 0.5;
+  double descent_start_s = 2.0;
+  std::string terrain = "builtin:flat";     ///< terrain spec for helisim-terrain (docs/terrain.md)
+  std::string terrain_backend = "embree";   ///< embree or octomap
 };
 
 /// Bad options: exit status 2.

@@ -63,13 +63,15 @@ void apply_scenario_text(std::string_view content, const std::string& source, Ru
       {"run", {"duration_s", "mode", "seed"}},
       {"aircraft", {"params", "set"}},
       {"initial", {"altitude_m"}},
+      {"controller", {"descend_to_m", "descent_rate_m_s", "descent_start_s"}},
       {"inputs", {"signals"}},
-      {"services", {"without", "config", "restarts", "launch"}}};
+      {"services", {"without", "config", "restarts", "launch"}},
+      {"terrain", {"spec", "backend"}}};
   for (const auto& [table_key, table_node] : root) {
     const std::string table_name(table_key.str());
     const auto k = known.find(table_name);
     if (k == known.end() || !table_node.is_table())
-      fail(source, &table_node, table_name, "unknown table (run, aircraft, initial, inputs, services)");
+      fail(source, &table_node, table_name, "unknown table (run, aircraft, initial, controller, inputs, services, terrain)");
     for (const auto& [key, node] : *table_node.as_table()) {
       const std::string name(key.str()), full = table_name + "." + name;
       if (!k->second.count(name)) fail(source, &node, full, "unknown key");
@@ -89,6 +91,15 @@ void apply_scenario_text(std::string_view content, const std::string& source, Ru
       } else if (full == "initial.altitude_m") {
         o.altitude_m = number(source, node, full);
         if (o.altitude_m < 0.0 || o.altitude_m > 5000.0) fail(source, &node, full, "must be in [0, 5000] m");
+      } else if (full == "controller.descend_to_m") {
+        o.descend_to_m = number(source, node, full);
+        if (o.descend_to_m < 0.0 || o.descend_to_m > 5000.0) fail(source, &node, full, "must be in [0, 5000] m");
+      } else if (full == "controller.descent_rate_m_s") {
+        o.descent_rate_m_s = number(source, node, full);
+        if (o.descent_rate_m_s < 0.01 || o.descent_rate_m_s > 10.0) fail(source, &node, full, "must be in [0.01, 10] m/s");
+      } else if (full == "controller.descent_start_s") {
+        o.descent_start_s = number(source, node, full);
+        if (o.descent_start_s < 0.0) fail(source, &node, full, "must be >= 0 s");
       } else if (full == "inputs.signals") {
         o.inputs = texts(source, node, full);
         for (const auto& spec : o.inputs) {
@@ -96,6 +107,12 @@ void apply_scenario_text(std::string_view content, const std::string& source, Ru
           const std::string why = helisim::parse_input_signal(spec, s);
           if (!why.empty()) fail(source, &node, full, why);
         }
+      } else if (full == "terrain.spec") {
+        o.terrain = text(source, node, full);
+      } else if (full == "terrain.backend") {
+        o.terrain_backend = text(source, node, full);
+        if (o.terrain_backend != "embree" && o.terrain_backend != "octomap")
+          fail(source, &node, full, "must be \"embree\" or \"octomap\"");
       } else if (full == "services.without") {
         o.without = texts(source, node, full);
       } else if (full == "services.config") {
