@@ -1,0 +1,2 @@
+add_library(helisim_actuators src/servo.cpp src/yaw_damper.cpp)
+target_include_directories(helisim_actuators PUBLIC include)

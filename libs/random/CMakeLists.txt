@@ -1,0 +1,2 @@
+add_library(helisim_random INTERFACE)
+target_include_directories(helisim_random INTERFACE include)

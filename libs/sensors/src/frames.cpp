@@ -1,0 +1,37 @@
+#include "helisim/sensors/frames.hpp"
+
+#include <Eigen/Geometry>
+#include <cmath>
+
+namespace helisim::sensors {
+
+Eigen::Matrix3d body_from_ned(const Eigen::Vector3d& e) {
+  const double cf = std::cos(e[0]), sf = std::sin(e[0]);
+  const double ct = std::cos(e[1]), st = std::sin(e[1]);
+  const double cp = std::cos(e[2]), sp = std::sin(e[2]);
+  Eigen::Matrix3d l;
+  l << ct * cp, ct * sp, -st,                                   //
+      sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct,  //
+      cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct;
+  return l;
+}
+
+Eigen::Vector3d body_velocity_from_ned(const Eigen::Vector3d& e, const Eigen::Vector3d& v, const Eigen::Vector3d& b) {
+  return body_from_ned(e) * v + b;
+}
+
+Eigen::Vector3d lever_arm_specific_force(const Eigen::Vector3d& f, const Eigen::Vector3d& w,
+                                         const Eigen::Vector3d& wdot, const Eigen::Vector3d& r) {
+  return f + wdot.cross(r) + w.cross(w.cross(r));
+}
+
+Eigen::Vector3d lever_arm_position_ned(const Eigen::Vector3d& p, const Eigen::Vector3d& e, const Eigen::Vector3d& r) {
+  return p + body_from_ned(e).transpose() * r;
+}
+
+Eigen::Vector3d lever_arm_velocity_ned(const Eigen::Vector3d& v, const Eigen::Vector3d& e, const Eigen::Vector3d& w,
+                                       const Eigen::Vector3d& r) {
+  return v + body_from_ned(e).transpose() * w.cross(r);
+}
+
+}  // namespace helisim::sensors
