@@ -26,3 +26,8 @@ add_test(NAME scipy_crosscheck_self_test COMMAND /usr/bin/python3 ${CMAKE_CURREN
 # The distributed runtime: five processes over Cyclone DDS on loopback (helisim run).
 add_test(NAME runtime_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/runtime_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(runtime_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+# Sensors, actuators and disturbances (issue 4).
+helisim_test(servo_test actuators/servo_test.cpp helisim_actuators helisim_random)
+helisim_test(yaw_damper_test actuators/yaw_damper_test.cpp helisim_actuators)
+helisim_test(dryden_test disturbances/dryden_test.cpp helisim_disturbances)
+helisim_test(wind_test disturbances/wind_test.cpp helisim_disturbances)

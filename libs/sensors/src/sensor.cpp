@@ -104,6 +104,7 @@ bool inject(TriadState& s, const FailureEvent& f) {
 }
 
 TriadReading update(const TriadConfig& c, TriadState& s, const Vec3& x_in, double t, double dt) {
+  if (!c.enabled) return TriadReading{};
   Vec3 x = x_in;
   if (!x.allFinite()) {
     ++s.nonfinite_inputs;

@@ -47,7 +47,7 @@ inline constexpr int kMaxFailures = 4;
 inline constexpr int kLatencyCapacity = 64;
 
 struct TriadConfig {
-  bool enabled = true;
+  bool enabled = true;                         ///< false: the channel outputs nothing (valid = false)
   double noise_density = 0.0;                  ///< N [unit / sqrt(Hz)], white, before the filter
   Vec3 sample_noise_sigma = Vec3::Zero();      ///< sigma_s per output sample [unit]
   Vec3 bias = Vec3::Zero();                    ///< fixed bias [unit]
