@@ -31,3 +31,7 @@ helisim_test(servo_test actuators/servo_test.cpp helisim_actuators helisim_rando
 helisim_test(yaw_damper_test actuators/yaw_damper_test.cpp helisim_actuators)
 helisim_test(dryden_test disturbances/dryden_test.cpp helisim_disturbances)
 helisim_test(wind_test disturbances/wind_test.cpp helisim_disturbances)
+helisim_test(triad_test sensors/triad_test.cpp helisim_sensors)
+helisim_test(bessel_test sensors/bessel_test.cpp helisim_sensors)
+helisim_test(frames_test sensors/frames_test.cpp helisim_sensors)
+helisim_test(sensor_suite_test sensors/sensor_suite_test.cpp helisim_sensors)

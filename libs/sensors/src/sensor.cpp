@@ -1,5 +1,6 @@
 #include "helisim/sensors/sensor.hpp"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 
