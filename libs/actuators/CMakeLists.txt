@@ -1,2 +1,2 @@
-add_library(helisim_actuators src/servo.cpp src/yaw_damper.cpp)
+add_library(helisim_actuators src/servo.cpp src/yaw_damper.cpp src/actuators.cpp)
 target_include_directories(helisim_actuators PUBLIC include)

@@ -1,3 +1,4 @@
-add_library(helisim_parameter_file src/parameter_file.cpp)
+add_library(helisim_parameter_file src/parameter_file.cpp src/sections.cpp)
 target_include_directories(helisim_parameter_file PUBLIC include)
-target_link_libraries(helisim_parameter_file PUBLIC helisim_flight_model PRIVATE tomlplusplus::tomlplusplus)
+target_link_libraries(helisim_parameter_file PUBLIC helisim_flight_model helisim_sensors helisim_actuators helisim_disturbances
+                      PRIVATE tomlplusplus::tomlplusplus)

@@ -1,4 +1,5 @@
 #include "helisim/parameter_file/parameter_file.hpp"
+#include "helisim/parameter_file/sections.hpp"
 
 #include <charconv>
 #include <cmath>
@@ -73,6 +74,7 @@ ParameterLoad parse_parameter_text(std::string_view text, const std::string& sou
     const std::string name(key.str());
     const int line = static_cast<int>(node.source().begin.line);
     if (name == "base") continue;
+    if (is_section_name(name)) continue;  // [sensors], [actuators], [wind]: sections.hpp
     const auto param = find_parameter(name);
     if (!param) {
       load.error = ParameterError{source, line, name, "unknown parameter name (Appendix A names, e.g. WT, E_MR)"};

@@ -1,0 +1,346 @@
+#include "helisim/parameter_file/sections.hpp"
+
+#include <cmath>
+#include <limits>
+#include <functional>
+#include <map>
+#include <sstream>
+
+#include <toml++/toml.h>
+
+namespace helisim {
+
+namespace {
+
+using sensors::Vec3;
+
+enum class Kind { kNumber, kBool, kVec3, kOrder };
+
+struct Binding {
+  Kind kind;
+  void* target;
+  double lo, hi;
+  const char* unit;
+};
+
+using Bindings = std::map<std::string, Binding>;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+void bind_triad(Bindings& b, const std::string& p, sensors::TriadConfig& t, const char* unit) {
+  b[p + ".enabled"] = {Kind::kBool, &t.enabled, 0, 0, "-"};
+  b[p + ".noise_density"] = {Kind::kNumber, &t.noise_density, 0, kInf, unit};
+  b[p + ".sample_noise_sigma"] = {Kind::kVec3, &t.sample_noise_sigma, 0, kInf, unit};
+  b[p + ".bias"] = {Kind::kVec3, &t.bias, -kInf, kInf, unit};
+  b[p + ".bias_sigma"] = {Kind::kNumber, &t.bias_sigma, 0, kInf, unit};
+  b[p + ".bias_random_walk"] = {Kind::kNumber, &t.bias_random_walk, 0, kInf, unit};
+  b[p + ".scale_factor"] = {Kind::kVec3, &t.scale_factor, -0.5, 0.5, "-"};
+  b[p + ".misalignment_rad"] = {Kind::kVec3, &t.misalignment_rad, -0.2, 0.2, "rad"};
+  b[p + ".range"] = {Kind::kNumber, &t.range, 0, kInf, unit};
+  b[p + ".resolution"] = {Kind::kNumber, &t.resolution, 0, kInf, unit};
+  b[p + ".filter_enabled"] = {Kind::kBool, &t.filter_enabled, 0, 0, "-"};
+  b[p + ".filter_cutoff_hz"] = {Kind::kNumber, &t.filter_cutoff_hz, 0, kInf, "Hz"};
+  b[p + ".sample_rate_hz"] = {Kind::kNumber, &t.sample_rate_hz, 0, kInf, "Hz"};
+  b[p + ".latency_s"] = {Kind::kNumber, &t.latency_s, 0, kInf, "s"};
+}
+
+Bindings bindings(SimulationSections& s) {
+  Bindings b;
+  auto& z = s.sensors;
+  bind_triad(b, "sensors.gyro", z.gyro, "rad/s (noise_density rad/s/sqrt(Hz), bias_random_walk rad/s^2/sqrt(Hz))");
+  bind_triad(b, "sensors.accel", z.accel, "m/s^2 (noise_density m/s^2/sqrt(Hz), bias_random_walk m/s^3/sqrt(Hz))");
+  bind_triad(b, "sensors.ahrs", z.ahrs, "rad");
+  bind_triad(b, "sensors.mag", z.mag, "- (unit field)");
+  bind_triad(b, "sensors.gps_position", z.gps_position, "m");
+  bind_triad(b, "sensors.gps_velocity", z.gps_velocity, "m/s");
+  b["sensors.imu_position_m"] = {Kind::kVec3, &z.imu_position_m, -10, 10, "m"};
+  b["sensors.gps_antenna_m"] = {Kind::kVec3, &z.gps_antenna_m, -10, 10, "m"};
+  b["sensors.mag_declination_rad"] = {Kind::kNumber, &z.mag_declination_rad, -M_PI, M_PI, "rad"};
+  b["sensors.mag_inclination_rad"] = {Kind::kNumber, &z.mag_inclination_rad, -M_PI / 2, M_PI / 2, "rad"};
+  auto& a = s.actuators;
+  b["actuators.enabled"] = {Kind::kBool, &a.enabled, 0, 0, "-"};
+  for (int i = 0; i < actuators::kChannels; ++i) {
+    const std::string p = std::string("actuators.") + actuators::kChannelNames[i];
+    auto& v = a.servo[i];
+    b[p + ".order"] = {Kind::kOrder, &v.order, 0, 2, "- (0 none, 1 first, 2 second)"};
+    b[p + ".time_constant_s"] = {Kind::kNumber, &v.time_constant_s, 0, 10, "s"};
+    b[p + ".natural_frequency_rad_s"] = {Kind::kNumber, &v.natural_frequency_rad_s, 0, kInf, "rad/s"};
+    b[p + ".damping_ratio"] = {Kind::kNumber, &v.damping_ratio, 0, 100, "-"};
+    b[p + ".rate_limit_rad_s"] = {Kind::kNumber, &v.rate_limit_rad_s, 0, kInf, "rad/s (0: none)"};
+    b[p + ".min_rad"] = {Kind::kNumber, &v.min_rad, -1, 1, "rad"};
+    b[p + ".max_rad"] = {Kind::kNumber, &v.max_rad, -1, 1, "rad"};
+    b[p + ".free_play_rad"] = {Kind::kNumber, &v.free_play_rad, 0, 0.2, "rad"};
+    b[p + ".delay_s"] = {Kind::kNumber, &v.delay_s, 0, 2, "s"};
+  }
+  b["actuators.yaw_damper.enabled"] = {Kind::kBool, &a.yaw_damper.enabled, 0, 0, "-"};
+  b["actuators.yaw_damper.gain_rad_per_rad_s"] = {Kind::kNumber, &a.yaw_damper.gain_rad_per_rad_s, -1, 1, "rad/(rad/s)"};
+  b["actuators.yaw_damper.washout_time_constant_s"] = {Kind::kNumber, &a.yaw_damper.washout_time_constant_s, 0, 1000, "s (0: none)"};
+  b["actuators.yaw_damper.authority_rad"] = {Kind::kNumber, &a.yaw_damper.authority_rad, 0, 1, "rad"};
+  auto& w = s.wind;
+  b["wind.speed_20ft_m_s"] = {Kind::kNumber, &w.steady.speed_20ft_m_s, 0, 100, "m/s"};
+  b["wind.direction_from_rad"] = {Kind::kNumber, &w.steady.direction_from_rad, -2 * M_PI, 2 * M_PI, "rad"};
+  b["wind.vertical_m_s"] = {Kind::kNumber, &w.steady.vertical_m_s, -50, 50, "m/s (down)"};
+  b["wind.shear"] = {Kind::kBool, &w.steady.shear, 0, 0, "-"};
+  b["wind.roughness_m"] = {Kind::kNumber, &w.steady.roughness_m, 1e-6, 0.9, "m"};
+  b["wind.turbulence.enabled"] = {Kind::kBool, &w.turbulence.enabled, 0, 0, "-"};
+  b["wind.turbulence.w20_m_s"] = {Kind::kNumber, &w.turbulence.w20_m_s, 0, 100, "m/s"};
+  b["wind.turbulence.span_m"] = {Kind::kNumber, &w.turbulence.span_m, 0.01, 100, "m"};
+  b["wind.turbulence.min_airspeed_m_s"] = {Kind::kNumber, &w.turbulence.min_airspeed_m_s, 0.01, 100, "m/s"};
+  return b;
+}
+
+std::string format_default(const Binding& b) {
+  std::ostringstream o;
+  switch (b.kind) {
+    case Kind::kNumber: o << *static_cast<double*>(b.target); break;
+    case Kind::kBool: o << (*static_cast<bool*>(b.target) ? "true" : "false"); break;
+    case Kind::kOrder: o << static_cast<int>(*static_cast<actuators::LagOrder*>(b.target)); break;
+    case Kind::kVec3: {
+      const auto& v = *static_cast<Vec3*>(b.target);
+      o << "[" << v[0] << ", " << v[1] << ", " << v[2] << "]";
+    }
+  }
+  return o.str();
+}
+
+struct Parser {
+  SimulationSections& s;
+  Bindings b;
+  std::string source;
+
+  ParameterError error(const toml::node& n, const std::string& key, const std::string& why) const {
+    return ParameterError{source, static_cast<int>(n.source().begin.line), key, why};
+  }
+
+  std::optional<double> number(const toml::node& n) const {
+    if (const auto* f = n.as_floating_point()) return f->get();
+    if (const auto* i = n.as_integer()) return static_cast<double>(i->get());
+    return std::nullopt;
+  }
+
+  std::optional<ParameterError> leaf(const std::string& key, const toml::node& n) {
+    const auto it = b.find(key);
+    if (it == b.end()) return error(n, key, "unknown key (docs/sensors.md lists the [sensors], [actuators], [wind] keys)");
+    const Binding& d = it->second;
+    const auto in_range = [&](double v) { return std::isfinite(v) ? (v >= d.lo && v <= d.hi) : (d.hi == kInf && v == kInf); };
+    const auto range_text = [&] {
+      std::ostringstream o;
+      o << "must be in [" << d.lo << ", " << d.hi << "] " << d.unit;
+      return o.str();
+    };
+    switch (d.kind) {
+      case Kind::kBool:
+        if (!n.is_boolean()) return error(n, key, "must be true or false");
+        *static_cast<bool*>(d.target) = n.as_boolean()->get();
+        return std::nullopt;
+      case Kind::kNumber: {
+        const auto v = number(n);
+        if (!v) return error(n, key, "must be a number");
+        if (!in_range(*v)) return error(n, key, range_text());
+        *static_cast<double*>(d.target) = *v;
+        return std::nullopt;
+      }
+      case Kind::kOrder: {
+        const auto* i = n.as_integer();
+        if (!i || i->get() < 0 || i->get() > 2) return error(n, key, "must be 0 (no lag), 1 (first order) or 2 (second order)");
+        *static_cast<actuators::LagOrder*>(d.target) = static_cast<actuators::LagOrder>(i->get());
+        return std::nullopt;
+      }
+      case Kind::kVec3: {
+        const auto* arr = n.as_array();
+        Vec3 v;
+        if (arr && arr->size() == 3) {
+          for (int k = 0; k < 3; ++k) {
+            const auto x = number(*arr->get(k));
+            if (!x) return error(n, key, "must be an array of 3 numbers");
+            if (!in_range(*x)) return error(n, key, range_text());
+            v[k] = *x;
+          }
+        } else if (const auto x = number(n)) {  // a single number: the same on every axis
+          if (!in_range(*x)) return error(n, key, range_text());
+          v.setConstant(*x);
+        } else {
+          return error(n, key, "must be a number or an array of 3 numbers");
+        }
+        *static_cast<Vec3*>(d.target) = v;
+        return std::nullopt;
+      }
+    }
+    return std::nullopt;
+  }
+
+  std::optional<ParameterError> failures(const std::string& key, const toml::node& n, sensors::TriadConfig& t) {
+    const auto* arr = n.as_array();
+    if (!arr || !arr->is_array_of_tables()) return error(n, key, "must be an array of tables ([[" + key + "]])");
+    if (arr->size() > static_cast<std::size_t>(sensors::kMaxFailures))
+      return error(n, key, "at most " + std::to_string(sensors::kMaxFailures) + " failures per channel");
+    int slot = 0;
+    for (const auto& item : *arr) {
+      const auto& tbl = *item.as_table();
+      sensors::FailureEvent f;
+      for (const auto& [k, v] : tbl) {
+        const std::string name(k.str()), full = key + "." + name;
+        if (name == "kind") {
+          const auto kind = v.value<std::string>();
+          static const std::map<std::string, sensors::FailureKind> kinds = {
+              {"stuck", sensors::FailureKind::kStuck}, {"dropout", sensors::FailureKind::kDropout},
+              {"bias_jump", sensors::FailureKind::kBiasJump}, {"latency_spike", sensors::FailureKind::kLatencySpike}};
+          if (!kind || !kinds.count(*kind)) return error(v, full, "must be one of stuck, dropout, bias_jump, latency_spike");
+          f.kind = kinds.at(*kind);
+        } else if (name == "start_s" || name == "duration_s" || name == "extra_latency_s") {
+          const auto x = number(v);
+          if (!x || !(*x >= 0.0)) return error(v, full, "must be a number >= 0 [s]");
+          (name == "start_s" ? f.start_s : name == "duration_s" ? f.duration_s : f.extra_latency_s) = *x;
+        } else if (name == "bias_jump") {
+          const auto* a3 = v.as_array();
+          if (!a3 || a3->size() != 3 || !number(*a3->get(0)) || !number(*a3->get(1)) || !number(*a3->get(2)))
+            return error(v, full, "must be an array of 3 numbers [channel unit]");
+          f.bias_jump = Vec3(*number(*a3->get(0)), *number(*a3->get(1)), *number(*a3->get(2)));
+        } else {
+          return error(v, full, "unknown key (kind, start_s, duration_s, bias_jump, extra_latency_s)");
+        }
+      }
+      if (f.kind == sensors::FailureKind::kNone) return error(item, key + ".kind", "missing");
+      t.failures[slot++] = f;
+    }
+    return std::nullopt;
+  }
+
+  std::optional<ParameterError> gusts(const std::string& key, const toml::node& n) {
+    const auto* arr = n.as_array();
+    if (!arr || !arr->is_array_of_tables()) return error(n, key, "must be an array of tables ([[wind.gusts]])");
+    if (arr->size() > static_cast<std::size_t>(disturbances::kMaxGusts))
+      return error(n, key, "at most " + std::to_string(disturbances::kMaxGusts) + " gusts");
+    int slot = 0;
+    for (const auto& item : *arr) {
+      disturbances::DiscreteGustConfig g;
+      for (const auto& [k, v] : *item.as_table()) {
+        const std::string name(k.str()), full = key + "." + name;
+        if (name == "start_s" || name == "length_m") {
+          const auto x = number(v);
+          if (!x || !std::isfinite(*x) || *x < 0.0) return error(v, full, "must be a finite number >= 0");
+          (name == "start_s" ? g.start_s : g.length_m) = *x;
+        } else if (name == "amplitude_ned_m_s") {
+          const auto* a3 = v.as_array();
+          if (!a3 || a3->size() != 3 || !number(*a3->get(0)) || !number(*a3->get(1)) || !number(*a3->get(2)))
+            return error(v, full, "must be an array of 3 numbers [m/s]");
+          g.amplitude_ned_m_s = {*number(*a3->get(0)), *number(*a3->get(1)), *number(*a3->get(2))};
+        } else {
+          return error(v, full, "unknown key (start_s, length_m, amplitude_ned_m_s)");
+        }
+      }
+      if (!(g.length_m > 0.0)) return error(item, key + ".length_m", "missing or zero");
+      s.wind.gusts[slot++] = g;
+    }
+    return std::nullopt;
+  }
+
+  sensors::TriadConfig* channel(const std::string& prefix) {
+    auto& z = s.sensors;
+    static const char* names[] = {"gyro", "accel", "ahrs", "mag", "gps_position", "gps_velocity"};
+    sensors::TriadConfig* ptrs[] = {&z.gyro, &z.accel, &z.ahrs, &z.mag, &z.gps_position, &z.gps_velocity};
+    for (int i = 0; i < 6; ++i)
+      if (prefix == std::string("sensors.") + names[i]) return ptrs[i];
+    return nullptr;
+  }
+
+  std::optional<ParameterError> walk(const std::string& prefix, const toml::table& t) {
+    for (const auto& [k, v] : t) {
+      const std::string key = prefix + "." + std::string(k.str());
+      if (std::string(k.str()) == "failures") {
+        if (auto* c = channel(prefix)) {
+          if (auto e = failures(key, v, *c)) return e;
+          continue;
+        }
+      }
+      if (key == "wind.gusts") {
+        if (auto e = gusts(key, v)) return e;
+        continue;
+      }
+      if (const auto* sub = v.as_table(); sub && !b.count(key)) {
+        if (auto e = walk(key, *sub)) return e;
+        continue;
+      }
+      if (auto e = leaf(key, v)) return e;
+    }
+    return std::nullopt;
+  }
+
+  std::optional<ParameterError> check(double dt_s) const {
+    if (auto e = sensors::validate(s.sensors, dt_s); !e.empty())
+      return ParameterError{source, 0, "sensors." + e.substr(0, e.find(':')), e.substr(e.find(':') + 2)};
+    if (auto e = actuators::validate(s.actuators, dt_s); !e.empty())
+      return ParameterError{source, 0, "actuators." + e.substr(0, e.find(':')), e.substr(e.find(':') + 2)};
+    if (auto e = disturbances::validate(s.wind); !e.empty())
+      return ParameterError{source, 0, "wind." + e.substr(0, e.find(':')), e.substr(e.find(':') + 2)};
+    return std::nullopt;
+  }
+};
+
+}  // namespace
+
+bool is_section_name(std::string_view name) { return name == "sensors" || name == "actuators" || name == "wind"; }
+
+SectionLoad parse_sections(std::string_view text, const std::string& source, double dt_s) {
+  SectionLoad load;
+  toml::table table;
+  try {
+    table = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    load.error = ParameterError{source, static_cast<int>(e.source().begin.line), "",
+                                "not valid TOML: " + std::string(e.description())};
+    return load;
+  }
+  Parser p{load.sections, bindings(load.sections), source};
+  for (const auto& [k, v] : table) {
+    const std::string name(k.str());
+    if (!is_section_name(name)) continue;
+    const auto* t = v.as_table();
+    if (!t) {
+      load.error = p.error(v, name, "must be a table ([" + name + "])");
+      return load;
+    }
+    if (auto e = p.walk(name, *t)) {
+      load.error = e;
+      return load;
+    }
+  }
+  load.error = p.check(dt_s);
+  return load;
+}
+
+std::optional<ParameterError> apply_section_override(SimulationSections& s, std::string_view assignment, double dt_s) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string_view::npos) return ParameterError{"--set", 0, std::string(assignment), "expected KEY=VALUE"};
+  std::string key(assignment.substr(0, eq));
+  while (!key.empty() && key.back() == ' ') key.pop_back();
+  // The value as TOML (numbers, true/false, [x, y, z]) under a dotted key.
+  toml::table t;
+  try {
+    const std::string text = key + " = " + std::string(assignment.substr(eq + 1));
+    t = toml::parse(std::string_view(text), std::string_view("--set"));
+  } catch (const toml::parse_error& e) {
+    return ParameterError{"--set", 0, key, "not a valid value: " + std::string(e.description())};
+  }
+  Parser p{s, bindings(s), "--set"};
+  const std::string top = key.substr(0, key.find('.'));
+  if (!is_section_name(top) || !t[top].as_table())
+    return ParameterError{"--set", 0, key, "not a sensors., actuators. or wind. key"};
+  if (auto e = p.walk(top, *t[top].as_table())) {
+    e->line = 0;
+    return e;
+  }
+  return p.check(dt_s);
+}
+
+std::vector<std::string> section_keys() {
+  SimulationSections s;
+  const Bindings b = bindings(s);
+  std::vector<std::string> out;
+  for (const auto& [k, v] : b) out.push_back(k + "  [" + v.unit + "]  default " + format_default(v));
+  out.push_back("sensors.<channel>.failures  [[array of tables]]  kind, start_s, duration_s, bias_jump, extra_latency_s");
+  out.push_back("wind.gusts  [[array of tables]]  start_s, length_m, amplitude_ned_m_s");
+  return out;
+}
+
+}  // namespace helisim

@@ -1,0 +1,116 @@
+// The parameter file's [sensors], [actuators] and [wind] tables: values land in the configs, errors name the
+// source, line and key, and the flight-model parser reads the same file.
+#include <gtest/gtest.h>
+
+#include "helisim/parameter_file/parameter_file.hpp"
+#include "helisim/parameter_file/sections.hpp"
+
+namespace helisim {
+namespace {
+
+constexpr const char* kFile = R"(WT = 122.85
+[sensors]
+imu_position_m = [0.1, 0.0, -0.2]
+[sensors.gyro]
+noise_density = 1e-3
+latency_s = 0.02
+sample_noise_sigma = 0.001
+[[sensors.gyro.failures]]
+kind = "stuck"
+start_s = 10.0
+duration_s = 2.0
+[[sensors.gps_position.failures]]
+kind = "bias_jump"
+start_s = 3
+bias_jump = [1.0, 0.0, 0.0]
+[actuators]
+enabled = true
+[actuators.coll_tr]
+order = 2
+delay_s = 0.05
+[actuators.yaw_damper]
+enabled = true
+[wind]
+speed_20ft_m_s = 5.0
+[wind.turbulence]
+enabled = true
+[[wind.gusts]]
+start_s = 5.0
+length_m = 20.0
+amplitude_ned_m_s = [0.0, 0.0, -2.0]
+)";
+
+TEST(Sections, ValuesLandInTheConfigs) {
+  const auto load = parse_sections(kFile, "test.toml");
+  ASSERT_FALSE(load.error) << load.error->message();
+  const auto& s = load.sections;
+  EXPECT_DOUBLE_EQ(s.sensors.gyro.noise_density, 1e-3);
+  EXPECT_DOUBLE_EQ(s.sensors.gyro.latency_s, 0.02);
+  EXPECT_DOUBLE_EQ(s.sensors.gyro.sample_noise_sigma[2], 0.001);  // a scalar fills every axis
+  EXPECT_DOUBLE_EQ(s.sensors.imu_position_m[2], -0.2);
+  EXPECT_EQ(s.sensors.gyro.failures[0].kind, sensors::FailureKind::kStuck);
+  EXPECT_DOUBLE_EQ(s.sensors.gyro.failures[0].duration_s, 2.0);
+  EXPECT_DOUBLE_EQ(s.sensors.gps_position.failures[0].bias_jump[0], 1.0);
+  EXPECT_TRUE(s.actuators.enabled);
+  EXPECT_EQ(s.actuators.servo[3].order, actuators::LagOrder::kSecond);
+  EXPECT_DOUBLE_EQ(s.actuators.servo[3].delay_s, 0.05);
+  EXPECT_TRUE(s.actuators.yaw_damper.enabled);
+  EXPECT_TRUE(s.wind.turbulence.enabled);
+  EXPECT_DOUBLE_EQ(s.wind.gusts[0].amplitude_ned_m_s[2], -2.0);
+  // Untouched keys keep the R-50 defaults.
+  EXPECT_DOUBLE_EQ(s.sensors.accel.noise_density, sensors::r50_sensor_defaults().accel.noise_density);
+}
+
+TEST(Sections, TheFlightModelParserSkipsThem) {
+  const auto load = parse_parameter_text(kFile, "test.toml");
+  EXPECT_FALSE(load.error) << load.error->message();
+  EXPECT_DOUBLE_EQ(load.params[Param::WT], 122.85);
+}
+
+void expect_error(const std::string& text, int line, const std::string& key, const std::string& reason_part) {
+  const auto load = parse_sections(text, "bad.toml");
+  ASSERT_TRUE(load.error) << text;
+  EXPECT_EQ(load.error->source, "bad.toml");
+  EXPECT_EQ(load.error->line, line) << load.error->message();
+  EXPECT_EQ(load.error->key, key) << load.error->message();
+  EXPECT_NE(load.error->reason.find(reason_part), std::string::npos) << load.error->message();
+}
+
+TEST(Sections, ErrorsNameFileLineKeyReason) {
+  expect_error("[sensors.gyro]\nlatency = 0.1\n", 2, "sensors.gyro.latency", "unknown key");
+  expect_error("[sensors.gyro]\nlatency_s = \"soon\"\n", 2, "sensors.gyro.latency_s", "must be a number");
+  expect_error("[sensors.gyro]\nlatency_s = -1\n", 2, "sensors.gyro.latency_s", "must be in");
+  expect_error("[actuators.b1]\norder = 3\n", 2, "actuators.b1.order", "must be 0");
+  expect_error("[wind]\nshear = 1\n", 2, "wind.shear", "true or false");
+  expect_error("sensors = 3\n", 1, "sensors", "must be a table");
+  expect_error("[[sensors.mag.failures]]\nkind = \"melted\"\n", 2, "sensors.mag.failures.kind", "stuck");
+  expect_error("[sensors.imu_position_m]\n", 1, "sensors.imu_position_m", "must be a number or an array");
+  expect_error("[sensors.gps_position]\nsample_rate_hz = 500\n", 0, "sensors.gps_position.sample_rate_hz",
+               "above the simulation rate");
+  expect_error("[wind\n", 1, "", "not valid TOML");
+}
+
+TEST(Sections, DottedOverrides) {
+  SimulationSections s;
+  EXPECT_FALSE(apply_section_override(s, "sensors.gyro.latency_s=0.03"));
+  EXPECT_DOUBLE_EQ(s.sensors.gyro.latency_s, 0.03);
+  EXPECT_FALSE(apply_section_override(s, "wind.turbulence.enabled = true"));
+  EXPECT_TRUE(s.wind.turbulence.enabled);
+  EXPECT_FALSE(apply_section_override(s, "sensors.gps_antenna_m=[0, 0, -0.3]"));
+  EXPECT_DOUBLE_EQ(s.sensors.gps_antenna_m[2], -0.3);
+  const auto e = apply_section_override(s, "sensors.gyro.latency_s=abc");
+  ASSERT_TRUE(e);
+  EXPECT_EQ(e->key, "sensors.gyro.latency_s");
+  EXPECT_TRUE(apply_section_override(s, "WT=3"));  // not a section key
+}
+
+TEST(Sections, EveryKeyIsListed) {
+  const auto keys = section_keys();
+  EXPECT_GT(keys.size(), 100u);  // 6 channels x 14 keys + actuators + wind
+  bool found = false;
+  for (const auto& k : keys) found |= k.rfind("sensors.gyro.latency_s", 0) == 0;
+  EXPECT_TRUE(found);
+}
+
+}  // namespace
+}  // namespace helisim
