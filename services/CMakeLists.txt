@@ -10,7 +10,7 @@ function(helisim_service name)
 endfunction()
 
 helisim_service(dynamics helisim_analysis helisim_parameter_file)
-helisim_service(sensors)
+helisim_service(sensors helisim_sensors helisim_parameter_file)
 helisim_service(terrain Eigen3::Eigen)
 helisim_service(controller helisim_hover_control helisim_parameter_file)
 

@@ -144,6 +144,8 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   };
   for (const std::string s : {"sensors", "terrain", "controller", "recorder"})
     if (wanted(s)) required.push_back(s);
+  extra["sensors"] = model_args;  // the [sensors] table of the parameter file; the run's seed
+  extra["sensors"].insert(extra["sensors"].end(), {"--seed", std::to_string(o.seed)});
   extra["controller"] = model_args;
   extra["controller"].insert(extra["controller"].end(), {"--altitude", std::to_string(o.altitude_m)});
   for (const auto& i : o.inputs) extra["controller"].insert(extra["controller"].end(), {"--input", i});
