@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <complex>
+#include <cstdio>
 
 #include "helisim/sensors/bessel.hpp"
 
@@ -40,6 +41,8 @@ TEST(Bessel, MinusThreeDecibelsAtTheCutoff) {
       // Sampled peak of a sine: low by at most 1 - cos(pi fc / fs) (< 4.9% at fs/fc = 10; 0.05% at 100).
       EXPECT_LE(peak, std::sqrt(0.5) + 1e-9);
       EXPECT_GE(peak, std::sqrt(0.5) * std::cos(kPi * fc / fs) - 1e-9);
+      std::printf("fs %.0f Hz, fc %.0f Hz: |H(f_c)| = %.12f, measured sine peak %.5f\n", fs, fc,
+                  std::abs(response(f, 2 * kPi * fc, dt)), peak);
     }
   }
 }

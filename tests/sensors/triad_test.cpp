@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include "allocation_counter.hpp"
@@ -112,7 +113,9 @@ TEST(Triad, LatencyMeasuredByCrossCorrelation) {
       out.push_back(update(c, s, Vec3(in.back(), 0, 0), k * dt, dt).value[0]);
     }
     // White input, no filter: the correlation is a single spike at the latency (an integer of 10 ms steps).
-    EXPECT_NEAR(xcorr_delay_steps(in, out, 30, false) * dt, latency, 1e-9) << latency;
+    const double measured = xcorr_delay_steps(in, out, 30, false) * dt;
+    EXPECT_NEAR(measured, latency, 1e-9) << latency;
+    std::printf("latency %.3f s: cross-correlation peak at %.3f s\n", latency, measured);
   }
 }
 
@@ -177,6 +180,7 @@ TEST(Triad, OutputRatesEqualTheConfiguration) {
     EXPECT_EQ(fresh, static_cast<int>(std::floor((9.99 - 0.05) * rate + 1e-9)) + 1) << rate;
     EXPECT_NEAR(min_gap, 1.0 / rate, 1e-9);  // evenly spaced sample times
     EXPECT_NEAR(max_gap, 1.0 / rate, 1e-9);
+    std::printf("rate %.0f Hz: %d fresh samples in 10 s, spacing %.6f-%.6f s\n", rate, fresh, min_gap, max_gap);
   }
 }
 
