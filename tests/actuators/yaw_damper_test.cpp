@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "helisim/actuators/yaw_damper.hpp"
 #include "reference_csv.hpp"
@@ -58,6 +59,7 @@ TEST(YawDamper, DefaultGainGivesTheFlightIdentifiedYawDamping) {
   const double rate = std::log(r / 0.1) / 1.0;
   // Forward Euler at 1 ms: relative error ~ lambda dt / 2 = 0.1%; the default gain is rounded to 2 digits (1%).
   EXPECT_NEAR(rate, flight, 0.015 * std::abs(flight));
+  std::printf("yaw damping with the damper: %.4f 1/s (Table 7.2: %.4f; without: %.4f)\n", rate, flight, f_rr);
 }
 
 }  // namespace
