@@ -86,6 +86,37 @@ TEST(Triad, BiasRandomWalkRegionRisesAsSqrtTauOverThree) {
               std::sqrt(avar50), model(50.0));
 }
 
+TEST(Triad, BiasInstabilityBumpFollowsTheGaussMarkovAllanVariance) {
+  TriadConfig c = clean();
+  c.noise_density = 2e-5;
+  c.bias_instability = 1e-4;
+  c.bias_correlation_time_s = 10.0;
+  const double dt = 0.01, tc = c.bias_correlation_time_s;
+  // IEEE Std 952 Annex C: first-order Gauss-Markov plus white noise.
+  const auto model = [&](double tau) {
+    const double x = tau / tc;
+    const double gm = 2 * c.bias_instability * c.bias_instability * tc / tau *
+                      (1 - 0.5 / x * (3 - 4 * std::exp(-x) + std::exp(-2 * x)));
+    return std::sqrt(gm + c.noise_density * c.noise_density / tau);
+  };
+  // 8 seeds x 2000 s; at tau = 20 s, 8 x 49 clusters (>= 390 dof) -> ~4% relative std; tolerance 15%.
+  double a2 = 0, a20 = 0, a200 = 0;
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    const auto y = run_x_axis(c, 200000, dt, seed);
+    a2 += std::pow(allan_deviation(y, dt, 200), 2) / 8;
+    a20 += std::pow(allan_deviation(y, dt, 2000), 2) / 8;
+    a200 += std::pow(allan_deviation(y, dt, 20000), 2) / 8;
+  }
+  EXPECT_NEAR(std::sqrt(a2) / model(2.0), 1.0, 0.15);
+  EXPECT_NEAR(std::sqrt(a20) / model(20.0), 1.0, 0.15);
+  EXPECT_NEAR(std::sqrt(a200) / model(200.0), 1.0, 0.3);  // 8 runs x 10 clusters of 200 s: ~15% relative std
+  // The bump: the deviation near 2 T_c exceeds both sides.
+  EXPECT_GT(std::sqrt(a20), std::sqrt(a2));
+  EXPECT_GT(std::sqrt(a20), std::sqrt(a200));
+  std::printf("bias instability (sigma_b 1e-4, T_c 10 s): ADEV(2/20/200 s) = %.3e/%.3e/%.3e, model %.3e/%.3e/%.3e\n",
+              std::sqrt(a2), std::sqrt(a20), std::sqrt(a200), model(2.0), model(20.0), model(200.0));
+}
+
 // Peak of the cross-correlation of the output with the input over lags 0..max, refined by a parabola [steps].
 double xcorr_delay_steps(const std::vector<double>& in, const std::vector<double>& out, int max_lag, bool refine = true) {
   std::vector<double> r(max_lag + 1, 0.0);

@@ -34,6 +34,8 @@ void bind_triad(Bindings& b, const std::string& p, sensors::TriadConfig& t, cons
   b[p + ".bias"] = {Kind::kVec3, &t.bias, -kInf, kInf, unit};
   b[p + ".bias_sigma"] = {Kind::kNumber, &t.bias_sigma, 0, kInf, unit};
   b[p + ".bias_random_walk"] = {Kind::kNumber, &t.bias_random_walk, 0, kInf, unit};
+  b[p + ".bias_instability"] = {Kind::kNumber, &t.bias_instability, 0, kInf, unit};
+  b[p + ".bias_correlation_time_s"] = {Kind::kNumber, &t.bias_correlation_time_s, 1e-3, 1e7, "s"};
   b[p + ".scale_factor"] = {Kind::kVec3, &t.scale_factor, -0.5, 0.5, "-"};
   b[p + ".misalignment_rad"] = {Kind::kVec3, &t.misalignment_rad, -0.2, 0.2, "rad"};
   b[p + ".range"] = {Kind::kNumber, &t.range, 0, kInf, unit};

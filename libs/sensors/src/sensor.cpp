@@ -60,8 +60,10 @@ std::string validate(const TriadConfig& c, double dt_s) {
   if (!(c.sample_rate_hz > 0.0)) return "sample_rate_hz: must be positive";
   if (c.sample_rate_hz > 1.0 / dt_s * (1.0 + 1e-9))
     return "sample_rate_hz: above the simulation rate (" + std::to_string(1.0 / dt_s) + " Hz)";
-  if (!(c.noise_density >= 0.0) || !(c.bias_sigma >= 0.0) || !(c.bias_random_walk >= 0.0))
-    return "noise_density, bias_sigma, bias_random_walk: must be >= 0";
+  if (!(c.noise_density >= 0.0) || !(c.bias_sigma >= 0.0) || !(c.bias_random_walk >= 0.0) ||
+      !(c.bias_instability >= 0.0))
+    return "noise_density, bias_sigma, bias_random_walk, bias_instability: must be >= 0";
+  if (!(c.bias_correlation_time_s > 0.0)) return "bias_correlation_time_s: must be positive";
   if (!(c.sample_noise_sigma.minCoeff() >= 0.0)) return "sample_noise_sigma: must be >= 0";
   if (!(c.resolution >= 0.0)) return "resolution: must be >= 0";
   if (!(c.range > 0.0)) return "range: must be positive";
@@ -77,6 +79,7 @@ void reset(const TriadConfig& c, TriadState& s, std::uint64_t seed, const Vec3& 
   s.rng.seed(seed);
   s.turn_on_bias = c.bias_sigma * normal3(s.rng);
   s.walk_bias.setZero();
+  s.gm_bias = c.bias_instability * normal3(s.rng);  // stationary start
   s.filter_coefficients = bessel2_lowpass(c.filter_cutoff_hz, dt_s);
   s.filter_dt_s = dt_s;
   const Vec3 m0 = distort(c, x0) + c.bias + s.turn_on_bias;
@@ -118,11 +121,16 @@ TriadReading update(const TriadConfig& c, TriadState& s, const Vec3& x_in, doubl
   }
 
   // Analog part, every call: distortion, bias, white noise, anti-aliasing filter.
-  Vec3 bias = c.bias + s.turn_on_bias + s.walk_bias;
+  Vec3 bias = c.bias + s.turn_on_bias + s.walk_bias + s.gm_bias;
   for_active(c, s, FailureKind::kBiasJump, t, [&](const FailureEvent& e) { bias += e.bias_jump; });
   Vec3 m = distort(c, x) + bias;
   if (c.noise_density > 0.0) m += (c.noise_density / std::sqrt(dt)) * normal3(s.rng);
   if (c.bias_random_walk > 0.0) s.walk_bias += (c.bias_random_walk * std::sqrt(dt)) * normal3(s.rng);
+  if (c.bias_instability > 0.0) {
+    const double a = std::exp(-dt / c.bias_correlation_time_s);
+    s.gm_bias = a * s.gm_bias + (c.bias_instability * std::sqrt(-std::expm1(-2.0 * dt / c.bias_correlation_time_s))) *
+                                    normal3(s.rng);
+  }
   if (c.filter_enabled) m = s.filter.filter(s.filter_coefficients, m);
 
   // ADC on the sample grid t0 + n / f_s (within a millionth of a step).

@@ -6,7 +6,8 @@
 /// Every channel runs the same chain, called once per simulation step dt at sim time t with the true value x:
 ///
 ///     analog:   m = (I + diag(s)) (I - [eps x]) x + b + n,     n ~ N(0, N^2 / dt)   (white, density N)
-///               b = b_fixed + b_turn-on + b_walk,  b_walk(t + dt) = b_walk(t) + K sqrt(dt) N(0, 1)
+///               b = b_fixed + b_turn-on + b_walk + b_gm,  b_walk(t + dt) = b_walk(t) + K sqrt(dt) N(0, 1)
+///               b_gm(t + dt) = a b_gm(t) + sigma_b sqrt(1 - a^2) N(0, 1),  a = exp(-dt / T_c)   (bias instability)
 ///               m_f = Bessel2(m)                                            (anti-aliasing, bessel.hpp)
 ///     ADC:      at t_n = t_0 + n / f_s:  y_n = quantize(clamp(m_f + e_n, -range, range), LSB),  e_n ~ N(0, sigma_s^2)
 ///     latency:  output at t: the newest y_n with t_n + latency <= t  (ring buffer, no allocation)
@@ -15,7 +16,10 @@
 ///
 /// with N the white-noise density (angle random walk for a gyro: the Allan deviation at tau = 1 s equals N,
 /// sigma_A(tau) = N / sqrt(tau); IEEE Std 952-1997 Annex C), K the bias random walk (rate random walk,
-/// sigma_A(tau) = K sqrt(tau / 3)), eps the small-angle misalignment of the triad and s the scale-factor error.
+/// sigma_A(tau) = K sqrt(tau / 3)), b_gm a first-order Gauss-Markov bias (the bias-instability model of
+/// IEEE Std 952 Annex C, correlation time T_c: sigma_A^2(tau) = (2 sigma_b^2 T_c / tau)
+/// [1 - (T_c / (2 tau)) (3 - 4 e^(-tau/T_c) + e^(-2 tau/T_c))], a bump near tau ~ 2 T_c), eps the small-angle
+/// misalignment of the triad and s the scale-factor error.
 /// Non-finite truth is counted and the last good sample is held. Random numbers: helisim::random::NormalRng,
 /// one stream per channel from the run seed; identical on every platform.
 
@@ -53,6 +57,8 @@ struct TriadConfig {
   Vec3 bias = Vec3::Zero();                    ///< fixed bias [unit]
   double bias_sigma = 0.0;                     ///< 1-sigma turn-on bias per axis, drawn at reset [unit]
   double bias_random_walk = 0.0;               ///< K [unit / s / sqrt(Hz)]
+  double bias_instability = 0.0;               ///< sigma_b of the Gauss-Markov bias [unit]
+  double bias_correlation_time_s = 100.0;      ///< T_c of the Gauss-Markov bias [s]
   Vec3 scale_factor = Vec3::Zero();            ///< s [-]
   Vec3 misalignment_rad = Vec3::Zero();        ///< eps [rad]
   double range = std::numeric_limits<double>::infinity();  ///< full scale, +- [unit]
@@ -75,6 +81,7 @@ struct TriadState {
   helisim::random::NormalRng rng;
   Vec3 turn_on_bias = Vec3::Zero();
   Vec3 walk_bias = Vec3::Zero();
+  Vec3 gm_bias = Vec3::Zero();
   BiquadState3 filter;
   Biquad filter_coefficients;
   double filter_dt_s = 0.0;  ///< step the coefficients were made for
