@@ -245,18 +245,18 @@ TEST(Triad, StuckDropoutBiasJumpLatencySpike) {
   for (int k = 0; k < 700; ++k) {
     const double t = k * dt, x = std::sin(t);
     const auto r = update(c, s, Vec3(x, 0, 0), t, dt);
-    if (t >= 1.0 && t < 1.5) EXPECT_DOUBLE_EQ(r.value[0], std::sin(0.99)) << t;  // frozen at the last output
+    if (t >= 1.0 && t < 1.5) { EXPECT_DOUBLE_EQ(r.value[0], std::sin(0.99)) << t; }  // frozen at the last output
     if (t >= 2.0 && t < 2.3) {
       EXPECT_FALSE(r.valid);
       EXPECT_FALSE(r.fresh);
       ++dropouts;
     }
-    if (t > 2.3 + 1e-9 && t < 3.0) EXPECT_TRUE(r.valid && r.fresh) << t;
-    if (t > 3.0 + 1e-9 && t < 4.0 - 1e-9) EXPECT_NEAR(r.value[0] - x, 0.2, 1e-12) << t;  // the jump
-    if (t > 4.0 + 1e-9 && t < 5.0) EXPECT_NEAR(r.value[0], x, 1e-12) << t;
+    if (t > 2.3 + 1e-9 && t < 3.0) { EXPECT_TRUE(r.valid && r.fresh) << t; }
+    if (t > 3.0 + 1e-9 && t < 4.0 - 1e-9) { EXPECT_NEAR(r.value[0] - x, 0.2, 1e-12) << t; }  // the jump
+    if (t > 4.0 + 1e-9 && t < 5.0) { EXPECT_NEAR(r.value[0], x, 1e-12) << t; }
     // During the spike the output is the input of 0.1 s before; the 0.1 s at its start deliver nothing new.
-    if (t > 5.1 + 1e-9 && t < 6.0 - 1e-9) EXPECT_NEAR(r.value[0], std::sin(t - 0.1), 1e-12) << t;
-    if (t > 5.0 + 1e-9 && t < 5.1 - 1e-9) EXPECT_FALSE(r.fresh) << t;
+    if (t > 5.1 + 1e-9 && t < 6.0 - 1e-9) { EXPECT_NEAR(r.value[0], std::sin(t - 0.1), 1e-12) << t; }
+    if (t > 5.0 + 1e-9 && t < 5.1 - 1e-9) { EXPECT_FALSE(r.fresh) << t; }
   }
   EXPECT_EQ(dropouts, 30);
   EXPECT_EQ(s.dropped_samples, 30u);

@@ -10,7 +10,9 @@ inline std::atomic<long> g_allocations{0};
 inline long allocations() { return g_allocations.load(); }
 }  // namespace helisim::test
 
-void* operator new(std::size_t n) {
+// Not inlined either: an inlined new is a bare malloc to GCC, which then flags every std::vector's sized delete in
+// the binary (-Wmismatched-new-delete).
+__attribute__((noinline)) void* operator new(std::size_t n) {
   ++helisim::test::g_allocations;
   if (void* p = std::malloc(n ? n : 1)) return p;
   throw std::bad_alloc();
