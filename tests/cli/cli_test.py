@@ -87,6 +87,12 @@ def main():
         f.write("IX = nan\n")
     r = run("linearize", "--params", bad)
     check("NaN parameter: exit 2", r.returncode == 2 and "IX" in r.stderr and "not finite" in r.stderr, r.stderr)
+    with open(bad, "w") as f:
+        f.write("WT = 97.85\n[sensors.gyro]\nlatency_s = -1\n")
+    r = run("run", "--params", bad, "--duration", "1", "--out", os.path.join(tmp, "never.h5"))
+    check("bad [sensors] table: helisim run exits 2 with file:line: key", r.returncode == 2
+          and f"{bad}:3: sensors.gyro.latency_s:" in r.stderr and not os.path.exists(os.path.join(tmp, "never.h5")),
+          (r.returncode, r.stderr))
     r = run("trim", "--params", os.path.join(tmp, "missing.toml"))
     check("missing file: exit 2", r.returncode == 2 and "cannot be read" in r.stderr, r.stderr)
     for args, what in [(["trim", "--set", "E_MR=abc"], "not a number"), (["trim", "--set", "WT=nan"], "not finite"),

@@ -2,6 +2,8 @@
 // everything cleanly (bounded waits, then SIGTERM, then SIGKILL), and prints the summary.
 #include "run.hpp"
 
+#include "helisim/parameter_file/sections.hpp"
+
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
@@ -14,6 +16,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <sstream>
 #include <thread>
 
 extern char** environ;
@@ -104,6 +107,15 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   for (const auto& w : o.without)
     if (w != "sensors" && w != "terrain" && w != "controller" && w != "recorder")
       throw RunInputError("--without '" + w + "': one of sensors, terrain, controller, recorder");
+  // The parameter file's [sensors]/[actuators]/[wind] tables before any process starts: a bad one is bad input.
+  if (!preset(o.params)) {
+    std::ifstream in(o.params);
+    if (!in) throw RunInputError(o.params + ": cannot be read");
+    std::stringstream text;
+    text << in.rdbuf();
+    const auto sections = parse_sections(text.str(), o.params);
+    if (sections.error) throw RunInputError(sections.error->message());
+  }
   const fs::path bin = executable_dir();
   Process roudi;
   roudi.name = "iox-roudi";
