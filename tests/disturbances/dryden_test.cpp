@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <functional>
 #include <random>
+#include <tuple>
 #include <vector>
 
 #include "allocation_counter.hpp"
@@ -113,7 +114,7 @@ TEST(Dryden, AnalyticFormsIntegrateToTheVariance) {
 }
 
 struct Series {
-  std::vector<double> u, v, w, p;
+  std::vector<double> u, v, w, p, q, r;
 };
 Series generate(double altitude, double airspeed, std::size_t n, double dt, std::uint64_t seed) {
   WindConfig c;
@@ -125,7 +126,7 @@ Series generate(double altitude, double airspeed, std::size_t n, double dt, std:
   in.altitude_m = altitude;
   in.airspeed_m_s = airspeed;
   Series out;
-  for (auto* x : {&out.u, &out.v, &out.w, &out.p}) x->reserve(n);
+  for (auto* x : {&out.u, &out.v, &out.w, &out.p, &out.q, &out.r}) x->reserve(n);
   for (std::size_t k = 0; k < n; ++k) {
     in.time_s = k * dt;
     const auto sample = step(c, s, in, dt);
@@ -133,6 +134,8 @@ Series generate(double altitude, double airspeed, std::size_t n, double dt, std:
     out.v.push_back(sample.turbulence_m_s[1]);
     out.w.push_back(sample.turbulence_m_s[2]);
     out.p.push_back(sample.gust_p_rad_s);
+    out.q.push_back(sample.gust_q_rad_s);
+    out.r.push_back(sample.gust_r_rad_s);
   }
   return out;
 }
@@ -209,6 +212,44 @@ TEST(Dryden, WelchSpectraMatchTheAnalyticForms) {
   }
 }
 
+TEST(Dryden, PitchAndYawRateGustSpectra) {
+  // q and r below 5 Hz against Phi_q, Phi_r (not aliased: the backward difference is not the sampled continuous
+  // process; its (sin x / x)^2 error is < 0.8% up to 5 Hz and aliasing of the ~1/w^2 tails < 2% there).
+  const double h = 20.0, V = 10.0, fs = 100.0, b = 3.08;
+  const std::size_t nseg = 8192;
+  const auto s = generate(h, V, 1 << 19, 1.0 / fs, 13);
+  const auto sc = dryden_scales(h, 30.0 * kKnot);
+  for (const auto& [name, x, phi] :
+       {std::tuple<const char*, const std::vector<double>*, std::function<double(double)>>{
+            "q", &s.q, [&](double w) { return dryden_psd_q(w, sc, b, V); }},
+        {"r", &s.r, [&](double w) { return dryden_psd_r(w, sc, b, V); }}}) {
+    const Welch est = welch(*x, nseg, fs);
+    double worst = 0.0;
+    for (int j = 0; j < 8; ++j) {
+      const double f0 = 0.1 * std::pow(50.0, j / 8.0), f1 = 0.1 * std::pow(50.0, (j + 1) / 8.0);
+      double m = 0, a = 0;
+      int bins = 0;
+      for (std::size_t k = 1; k < est.psd.size(); ++k) {
+        const double f = k * fs / nseg;
+        if (f < f0 || f >= f1) continue;
+        m += est.psd[k];
+        a += 2.0 * kPi * phi(2 * kPi * f);  // one-sided per Hz
+        ++bins;
+      }
+      // Welch statistics as above (5 sigma) + 3% leakage + 3% discretization and aliasing.
+      const double tol = 5.0 * std::sqrt(1.06 * 1.5 / (est.segments * bins)) + 0.06;
+      EXPECT_NEAR(m / a, 1.0, tol) << name << " " << f0 << "-" << f1 << " Hz";
+      worst = std::max(worst, std::abs(m / a - 1.0));
+    }
+    std::printf("Dryden %s: largest |Welch/analytic - 1| over 8 bands 0.1-5 Hz %.3f\n", name, worst);
+  }
+  // The signs of the handbook's upper choice: q follows +dw/dt, r follows -dv/dt (cross-correlation at lag 0).
+  double cq = 0, cr = 0;
+  for (std::size_t k = 1; k < s.q.size(); ++k) cq += s.q[k] * (s.w[k] - s.w[k - 1]), cr += s.r[k] * (s.v[k] - s.v[k - 1]);
+  EXPECT_GT(cq, 0.0);
+  EXPECT_LT(cr, 0.0);
+}
+
 TEST(Dryden, SameSeedSameGustsOtherSeedOther) {
   const auto a = generate(10.0, 8.0, 5000, 0.01, 123);
   const auto b = generate(10.0, 8.0, 5000, 0.01, 123);
@@ -217,6 +258,8 @@ TEST(Dryden, SameSeedSameGustsOtherSeedOther) {
   EXPECT_EQ(a.v, b.v);
   EXPECT_EQ(a.w, b.w);
   EXPECT_EQ(a.p, b.p);
+  EXPECT_EQ(a.q, b.q);
+  EXPECT_EQ(a.r, b.r);
   EXPECT_NE(a.u, c.u);
   // And the seeds' streams are uncorrelated: |rho| < 4 / sqrt(N_eff) with N_eff ~ T / (2 L_w / V) = 200.
   double sab = 0, saa = 0, scc = 0;

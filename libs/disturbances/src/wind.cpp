@@ -67,6 +67,16 @@ double dryden_psd_p(double w, const DrydenScales& s, double b, double V) {
          (1.0 + x * x);
 }
 
+double dryden_psd_q(double w, const DrydenScales& s, double b, double V) {
+  const double x = 4.0 * b * w / (kPi * V);
+  return (w / V) * (w / V) / (1.0 + x * x) * dryden_psd_vw(w, s.sigma_w_m_s, s.length_w_m, V);
+}
+
+double dryden_psd_r(double w, const DrydenScales& s, double b, double V) {
+  const double x = 3.0 * b * w / (kPi * V);
+  return (w / V) * (w / V) / (1.0 + x * x) * dryden_psd_vw(w, s.sigma_v_m_s, s.length_v_m, V);
+}
+
 double shear_speed_m_s(const SteadyWindConfig& c, double altitude_m) {
   if (!c.shear) return c.speed_20ft_m_s;
   const double h = std::clamp(altitude_m, 3.0 * kFt, 1000.0 * kFt);
@@ -111,7 +121,8 @@ void reset(const WindConfig& c, WindState& s, std::uint64_t seed, double, double
   // Stationary start: u, p ~ N(0, 1); the cascade from the Cholesky factor of [[1/2, 1/4], [1/4, 1/4]].
   auto& x = s.turbulence.x;
   x.fill(0.0);
-  s.turbulence.p = 0.0;
+  s.turbulence.p = s.turbulence.q = s.turbulence.r = 0.0;
+  s.turbulence.started = false;
   if (!c.turbulence.enabled) return;
   x[0] = s.rng.normal();
   for (int k : {1, 3}) {
@@ -169,6 +180,21 @@ WindSample step(const WindConfig& c, WindState& s, const WindInputs& in, double 
                               st * out.turbulence_m_s[0] + ct * out.turbulence_m_s[1], out.turbulence_m_s[2]);
     out.gust_body_m_s = body_from_ned(in.euler_rad) * ned;
     out.gust_p_rad_s = dryden_sigma_p_rad_s(sc, c.turbulence.span_m) * s.turbulence.p;
+    // q, r: exact lags of the backward-difference derivatives of w_g, v_g (the first step has no previous sample).
+    auto& tb = s.turbulence;
+    if (!tb.started) {
+      tb.w_previous = out.turbulence_m_s[2];
+      tb.v_previous = out.turbulence_m_s[1];
+      tb.started = true;
+    }
+    const double aq = std::exp(-dt_s * kPi * V / (4.0 * c.turbulence.span_m));
+    const double ar = std::exp(-dt_s * kPi * V / (3.0 * c.turbulence.span_m));
+    tb.q = aq * tb.q + (1.0 - aq) * (out.turbulence_m_s[2] - tb.w_previous) / (V * dt_s);
+    tb.r = ar * tb.r - (1.0 - ar) * (out.turbulence_m_s[1] - tb.v_previous) / (V * dt_s);
+    tb.w_previous = out.turbulence_m_s[2];
+    tb.v_previous = out.turbulence_m_s[1];
+    out.gust_q_rad_s = tb.q;
+    out.gust_r_rad_s = tb.r;
   }
   s.time_s = t_end;
   return out;

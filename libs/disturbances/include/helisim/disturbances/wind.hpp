@@ -17,6 +17,7 @@
 ///     Phi_u(w) = sigma_u^2 (2 L_u / (pi V)) / (1 + (L_u w / V)^2)
 ///     Phi_v(w) = sigma_v^2 (L_v / (pi V)) (1 + 3 (L_v w / V)^2) / (1 + (L_v w / V)^2)^2      (Phi_w alike, L_w)
 ///     Phi_p(w) = sigma_w^2 / (V L_w) * 0.8 (pi L_w / (4 b))^(1/3) / (1 + (4 b w / (pi V))^2)
+///     Phi_q(w) = (w / V)^2 / (1 + (4 b w / (pi V))^2) Phi_w(w),   Phi_r(w) = (w / V)^2 / (1 + (3 b w / (pi V))^2) Phi_v(w)
 /// each integrating to the variance over [0, inf). Shaping filters: H_u = sigma_u sqrt(2 L_u/(pi V)) / (1 + T_u s),
 /// H_v = sigma_v sqrt(L_v/(pi V)) (1 + sqrt(3) T_v s) / (1 + T_v s)^2, T = L / V; H_p first order, T_p = 4b/(pi V).
 ///
@@ -26,7 +27,11 @@
 /// from step to step. The components are along the low-altitude turbulence axes: u along the mean wind (horizontal),
 /// v horizontal to its right, w down (MIL-HDBK-1797: "aligned with the mean wind"), the axes set by
 /// SteadyWindConfig::direction_from_rad even at zero wind speed.
-/// The roll-rate gust p is along the body x axis. q and r gusts are not modelled. Noise: helisim::random::NormalRng
+/// The rate gusts p, q, r are about the body axes. q and r are the MIL-HDBK-1797 filters
+/// H_q = +(s/V) / (1 + 4b s/(pi V)) H_w and H_r = -(s/V) / (1 + 3b s/(pi V)) H_v (the handbook's upper signs),
+/// stepped as an exact first-order lag of the backward-difference derivative of the sampled w_g, v_g (so their
+/// spectra follow Phi_q, Phi_r to (sin(w dt/2) / (w dt/2))^2, 0.8% at 5 Hz with dt = 10 ms, plus aliasing).
+/// Noise: helisim::random::NormalRng
 /// (mt19937_64 + polar method, identical on every platform), one seeded stream.
 
 #include <Eigen/Core>
@@ -87,6 +92,8 @@ double dryden_sigma_p_rad_s(const DrydenScales& s, double span_m);
 double dryden_psd_u(double omega_rad_s, double sigma, double length_m, double airspeed_m_s);
 double dryden_psd_vw(double omega_rad_s, double sigma, double length_m, double airspeed_m_s);
 double dryden_psd_p(double omega_rad_s, const DrydenScales& s, double span_m, double airspeed_m_s);
+double dryden_psd_q(double omega_rad_s, const DrydenScales& s, double span_m, double airspeed_m_s);
+double dryden_psd_r(double omega_rad_s, const DrydenScales& s, double span_m, double airspeed_m_s);
 
 /// MIL-F-8785C shear profile: horizontal wind speed at height h.
 double shear_speed_m_s(const SteadyWindConfig& c, double altitude_m);
@@ -97,6 +104,9 @@ double one_minus_cosine(double distance_m, double length_m, double amplitude);
 struct TurbulenceState {
   std::array<double, 5> x{};  ///< u; v cascade (2); w cascade (2) -- unit-variance-scaled filter states
   double p = 0.0;
+  double q = 0.0, r = 0.0;                  ///< rate-gust lag states [rad/s]
+  double w_previous = 0.0, v_previous = 0.0;  ///< w_g, v_g of the previous step [m/s]
+  bool started = false;
 };
 
 struct WindState {
@@ -119,6 +129,8 @@ struct WindSample {
   Eigen::Vector3d turbulence_m_s = Eigen::Vector3d::Zero();   ///< Dryden u, v, w along the turbulence axes
   Eigen::Vector3d gust_body_m_s = Eigen::Vector3d::Zero();    ///< the Dryden velocity in body axes
   double gust_p_rad_s = 0.0;                                  ///< Dryden roll-rate gust
+  double gust_q_rad_s = 0.0;                                  ///< Dryden pitch-rate gust
+  double gust_r_rad_s = 0.0;                                  ///< Dryden yaw-rate gust
 };
 
 /// Empty if usable, else "key: reason".
