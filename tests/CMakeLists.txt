@@ -40,3 +40,4 @@ helisim_test(sections_test parameter_file/sections_test.cpp helisim_parameter_fi
 add_executable(sensors_dump crosscheck/sensors_dump.cpp)
 target_link_libraries(sensors_dump PRIVATE helisim_sensors helisim_disturbances)
 add_test(NAME sensors_scipy_crosscheck COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/crosscheck/sensors_scipy_crosscheck.py $<TARGET_FILE:sensors_dump>)
+helisim_test(rotor_speed_test powertrain/rotor_speed_test.cpp helisim_powertrain)

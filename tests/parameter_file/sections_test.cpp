@@ -38,6 +38,9 @@ enabled = true
 start_s = 5.0
 length_m = 20.0
 amplitude_ned_m_s = [0.0, 0.0, -2.0]
+[rotor_speed]
+enabled = true
+engine_max_power_w = 8000.0
 )";
 
 TEST(Sections, ValuesLandInTheConfigs) {
@@ -57,6 +60,8 @@ TEST(Sections, ValuesLandInTheConfigs) {
   EXPECT_TRUE(s.actuators.yaw_damper.enabled);
   EXPECT_TRUE(s.wind.turbulence.enabled);
   EXPECT_DOUBLE_EQ(s.wind.gusts[0].amplitude_ned_m_s[2], -2.0);
+  EXPECT_TRUE(s.rotor_speed.enabled);
+  EXPECT_DOUBLE_EQ(s.rotor_speed.engine_max_power_w, 8000.0);
   // Untouched keys keep the R-50 defaults.
   EXPECT_DOUBLE_EQ(s.sensors.accel.noise_density, sensors::r50_sensor_defaults().accel.noise_density);
 }

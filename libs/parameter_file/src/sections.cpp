@@ -88,6 +88,16 @@ Bindings bindings(SimulationSections& s) {
   b["wind.turbulence.w20_m_s"] = {Kind::kNumber, &w.turbulence.w20_m_s, 0, 100, "m/s"};
   b["wind.turbulence.span_m"] = {Kind::kNumber, &w.turbulence.span_m, 0.01, 100, "m"};
   b["wind.turbulence.min_airspeed_m_s"] = {Kind::kNumber, &w.turbulence.min_airspeed_m_s, 0.01, 100, "m/s"};
+  auto& r = s.rotor_speed;
+  b["rotor_speed.enabled"] = {Kind::kBool, &r.enabled, 0, 0, "-"};
+  b["rotor_speed.nominal_rad_s"] = {Kind::kNumber, &r.nominal_rad_s, 1, 1e4, "rad/s"};
+  b["rotor_speed.inertia_kg_m2"] = {Kind::kNumber, &r.inertia_kg_m2, 1e-3, 1e4, "kg m^2"};
+  b["rotor_speed.engine_max_power_w"] = {Kind::kNumber, &r.engine_max_power_w, 1, 1e7, "W"};
+  b["rotor_speed.engine_time_constant_s"] = {Kind::kNumber, &r.engine_time_constant_s, 1e-3, 10, "s"};
+  b["rotor_speed.governor_enabled"] = {Kind::kBool, &r.governor_enabled, 0, 0, "-"};
+  b["rotor_speed.governor_kp_per_rad_s"] = {Kind::kNumber, &r.governor_kp_per_rad_s, 0, 100, "1/(rad/s)"};
+  b["rotor_speed.governor_ki_per_rad"] = {Kind::kNumber, &r.governor_ki_per_rad, 0, 100, "1/rad"};
+  b["rotor_speed.fixed_throttle"] = {Kind::kNumber, &r.fixed_throttle, 0, 1, "-"};
   return b;
 }
 
@@ -275,13 +285,17 @@ struct Parser {
       return ParameterError{source, 0, "actuators." + e.substr(0, e.find(':')), e.substr(e.find(':') + 2)};
     if (auto e = disturbances::validate(s.wind); !e.empty())
       return ParameterError{source, 0, "wind." + e.substr(0, e.find(':')), e.substr(e.find(':') + 2)};
+    if (auto e = powertrain::validate(s.rotor_speed); !e.empty())
+      return ParameterError{source, 0, "rotor_speed." + e.substr(0, e.find(':')), e.substr(e.find(':') + 2)};
     return std::nullopt;
   }
 };
 
 }  // namespace
 
-bool is_section_name(std::string_view name) { return name == "sensors" || name == "actuators" || name == "wind"; }
+bool is_section_name(std::string_view name) {
+  return name == "sensors" || name == "actuators" || name == "wind" || name == "rotor_speed";
+}
 
 SectionLoad parse_sections(std::string_view text, const std::string& source, double dt_s) {
   SectionLoad load;
@@ -327,7 +341,7 @@ std::optional<ParameterError> apply_section_override(SimulationSections& s, std:
   Parser p{s, bindings(s), "--set"};
   const std::string top = key.substr(0, key.find('.'));
   if (!is_section_name(top) || !t[top].as_table())
-    return ParameterError{"--set", 0, key, "not a sensors., actuators. or wind. key"};
+    return ParameterError{"--set", 0, key, "not a sensors., actuators., wind. or rotor_speed. key"};
   if (auto e = p.walk(top, *t[top].as_table())) {
     e->line = 0;
     return e;

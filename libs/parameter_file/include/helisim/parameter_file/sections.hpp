@@ -36,6 +36,7 @@
 #include "helisim/actuators/actuators.hpp"
 #include "helisim/disturbances/wind.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
+#include "helisim/powertrain/rotor_speed.hpp"
 #include "helisim/sensors/sensor.hpp"
 
 namespace helisim {
@@ -44,6 +45,7 @@ struct SimulationSections {
   sensors::SensorSuiteConfig sensors = sensors::r50_sensor_defaults();
   actuators::ActuatorSuiteConfig actuators;
   disturbances::WindConfig wind;
+  powertrain::RotorSpeedConfig rotor_speed;  ///< [rotor_speed]: engine and governor, off by default
 };
 
 struct SectionLoad {
@@ -51,7 +53,7 @@ struct SectionLoad {
   std::optional<ParameterError> error;
 };
 
-/// True for the top-level table names this file handles ("sensors", "actuators", "wind").
+/// True for the top-level table names this file handles ("sensors", "actuators", "wind", "rotor_speed").
 bool is_section_name(std::string_view name);
 
 /// Parses the [sensors], [actuators] and [wind] tables of a parameter file's text over the defaults; the rest of the

@@ -1,0 +1,2 @@
+add_library(helisim_powertrain src/rotor_speed.cpp)
+target_include_directories(helisim_powertrain PUBLIC include)
