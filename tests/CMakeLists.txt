@@ -38,3 +38,18 @@ helisim_test(terrain_io_test terrain/terrain_io_test.cpp helisim_terrain_io)
 target_include_directories(terrain_io_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 # helisim range / trim --altitude-agl against an independent numpy model; bad terrain files exit 2.
 add_test(NAME terrain_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/terrain/terrain_cli_test.py $<TARGET_FILE:helisim>)
+# Sensors, actuators and disturbances (issue 4).
+helisim_test(servo_test actuators/servo_test.cpp helisim_actuators helisim_random)
+helisim_test(yaw_damper_test actuators/yaw_damper_test.cpp helisim_actuators)
+helisim_test(dryden_test disturbances/dryden_test.cpp helisim_disturbances)
+helisim_test(wind_test disturbances/wind_test.cpp helisim_disturbances)
+helisim_test(triad_test sensors/triad_test.cpp helisim_sensors)
+helisim_test(bessel_test sensors/bessel_test.cpp helisim_sensors)
+helisim_test(frames_test sensors/frames_test.cpp helisim_sensors)
+helisim_test(sensor_suite_test sensors/sensor_suite_test.cpp helisim_sensors)
+helisim_test(sections_test parameter_file/sections_test.cpp helisim_parameter_file)
+# Sensor and turbulence models against scipy/numpy (Bessel design, Welch PSDs of Dryden turbulence, Allan deviation).
+add_executable(sensors_dump crosscheck/sensors_dump.cpp)
+target_link_libraries(sensors_dump PRIVATE helisim_sensors helisim_disturbances)
+add_test(NAME sensors_scipy_crosscheck COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/crosscheck/sensors_scipy_crosscheck.py $<TARGET_FILE:sensors_dump>)
+helisim_test(rotor_speed_test powertrain/rotor_speed_test.cpp helisim_powertrain)

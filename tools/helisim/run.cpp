@@ -2,6 +2,8 @@
 // everything cleanly (bounded waits, then SIGTERM, then SIGKILL), and prints the summary.
 #include "run.hpp"
 
+#include "helisim/parameter_file/sections.hpp"
+
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
@@ -17,6 +19,7 @@
 #include <iterator>
 #include <iostream>
 #include <map>
+#include <sstream>
 #include <thread>
 
 #include "helisim/terrain_io/terrain_io.hpp"
@@ -129,6 +132,15 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   } catch (const helisim::terrain::TerrainInputError& e) {
     throw RunInputError(std::string("terrain: ") + e.what());
   }
+  // The parameter file's [sensors]/[actuators]/[wind] tables before any process starts: a bad one is bad input.
+  if (!preset(o.params)) {
+    std::ifstream in(o.params);
+    if (!in) throw RunInputError(o.params + ": cannot be read");
+    std::stringstream text;
+    text << in.rdbuf();
+    const auto sections = parse_sections(text.str(), o.params);
+    if (sections.error) throw RunInputError(sections.error->message());
+  }
   const fs::path bin = executable_dir();
   Process roudi;
   roudi.name = "iox-roudi";
@@ -181,6 +193,8 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   };
   for (const std::string s : {"sensors", "terrain", "controller", "recorder"})
     if (wanted(s)) required.push_back(s);
+  extra["sensors"] = model_args;  // the [sensors] table of the parameter file; the run's seed
+  extra["sensors"].insert(extra["sensors"].end(), {"--seed", std::to_string(o.seed)});
   extra["controller"] = model_args;
   extra["controller"].insert(extra["controller"].end(), {"--altitude", std::to_string(o.altitude_m)});
   for (const auto& i : o.inputs) extra["controller"].insert(extra["controller"].end(), {"--input", i});
