@@ -239,6 +239,7 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
         ++history_skipped;
         continue;
       }
+      if (frames > 0 && sample.stamp.frame <= last_frame) continue;  // a frame the dynamics sent again
       const double start = monotonic_s();
       result = Out{};
       if (compute(sample, result)) {

@@ -10,7 +10,7 @@
 /// | helisim/sensors       | SensorSample      | sensors    | reliable, keep last 1024, transient local        |
 /// | helisim/ranging       | Ranging           | terrain    | reliable, keep last 1024, transient local        |
 /// | helisim/actuators     | ActuatorCommand   | controller | reliable, keep last 1024, transient local        |
-/// | helisim/environment   | EnvironmentSample | dynamics   | reliable, keep last 1, transient local           |
+/// | helisim/environment   | EnvironmentSample | dynamics   | reliable, keep last 1024, transient local        |
 /// | helisim/frame_done    | FrameDone         | every one  | reliable, keep last 8 per service (keyed), t. l. |
 /// | helisim/health        | ServiceHealth     | every one  | best effort, keep last 1 per service (keyed)     |
 ///

@@ -17,6 +17,8 @@
 #include <sstream>
 
 #include "helisim/analysis/analysis.hpp"
+#include "helisim/actuators/actuators.hpp"
+#include "helisim/disturbances/wind.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
 #include "helisim/terrain/rotor_ground_effect.hpp"
 #include "helisim/terrain_io/terrain_io.hpp"
@@ -42,6 +44,7 @@ struct DynamicsOptions {
   std::string terrain = "builtin:flat";    ///< the ground under the rotor, for ground effect (docs/terrain.md)
   std::string terrain_backend = "embree";
   bool ground_effect = true;
+  long long seed = -1;  ///< turbulence seed; -1: from the run id
 };
 
 helisim_msg_ServiceId service_id(const std::string& name) {
@@ -148,6 +151,7 @@ int main(int argc, char** argv) {
   app.add_option("--terrain-backend", d.terrain_backend, "embree or octomap")
       ->check(CLI::IsMember({"embree", "octomap"}));
   app.add_flag("!--no-ground-effect", d.ground_effect, "thrust out of ground effect at any height");
+  app.add_option("--seed", d.seed, "seed of the turbulence (default: from --run-id)");
   app.add_option("--startup-timeout", d.startup_timeout_s, "longest wait for the services to appear [s]")
       ->check(CLI::Range(0.1, 600.0));
   return service_main("helisim-dynamics", app, argc, argv, [&]() -> int {
@@ -180,12 +184,23 @@ int main(int argc, char** argv) {
     if (!trim.converged) throw std::invalid_argument("no hover trim: " + trim.message);
     const ControlVector safe_command = trim.controls;  // the documented fallback: the hover trim's controls
 
+    // Servos and the yaw damper between the command and the rotor; wind, gusts and turbulence around it
+    // (the parameter file's [actuators] and [wind] tables; docs/sensors.md). Both off by default.
+    const helisim::SimulationSections sections = load_sections(d.params, d.overrides, d.dt_s);
+    helisim::actuators::ActuatorSuiteState actuators;
+    helisim::actuators::reset(sections.actuators, actuators,
+                              {trim.controls[0], trim.controls[1], trim.controls[2], trim.controls[3]});
+    helisim::disturbances::WindState wind;
+    helisim::disturbances::reset(sections.wind, wind, d.seed >= 0 ? static_cast<std::uint64_t>(d.seed) : o.run_id,
+                                 d.altitude_m, 0.0);
+
     const std::string& rt_warning = o.realtime_warning;
 
     const helisim::dds::Participant p(o.domain);
     const Topics t(p);
     const helisim::dds::Writer<helisim_msg_VehicleTruth> truth_out(p, t.truth, t.qos.stream);
     const helisim::dds::Writer<helisim_msg_FrameClock> clock_out(p, t.frame_clock, t.qos.latest);
+    const helisim::dds::Writer<helisim_msg_EnvironmentSample> environment_out(p, t.environment, t.qos.stream);
     const helisim::dds::Reader<helisim_msg_ActuatorCommand> commands(p, t.actuators, t.qos.stream);
     const helisim::dds::Reader<helisim_msg_FrameDone> done_in(p, t.frame_done, t.qos.done);
     helisim::dds::WaitSet waitset(p);
@@ -209,7 +224,7 @@ int main(int argc, char** argv) {
 
     const long long frames = std::llround(d.duration_s / d.dt_s);
     StateVector x = trim.state;
-    ControlVector applied = safe_command;
+    ControlVector applied = safe_command, rotor = safe_command;  // commanded; at the rotor (after the servos)
     unsigned long long applied_frame = 0, rejected = 0, stale = 0, late = 0, deadline_misses = 0;
     Percentiles jitter_us(std::size_t(frames) + 1), latency_us(std::size_t(frames) + 1);
     std::string failure;
@@ -226,6 +241,8 @@ int main(int argc, char** argv) {
     clock_gettime(CLOCK_MONOTONIC, &start);
     const double wall_start = monotonic_s();
     long long k = 0, last_published = 0;
+    unsigned long long resent = 0;
+    constexpr double kResendAfter_s = 0.5;
     helisim::terrain::RotorGroundEffect ground;
     double inflow_m_s = 0.0;  // <= 0: the ground-effect model takes the hover inflow
     for (; k <= frames; ++k) {
@@ -250,7 +267,7 @@ int main(int argc, char** argv) {
         ground = helisim::terrain::terrain_ground_effect_ratio(model, env, *terrain, x, inflow_m_s);
         env.ground_effect_thrust_ratio = ground.ratio;
       }
-      helisim_msg_VehicleTruth truth = truth_sample(model, env, x, applied, k, d.dt_s, applied_frame);
+      helisim_msg_VehicleTruth truth = truth_sample(model, env, x, rotor, k, d.dt_s, applied_frame);
       inflow_m_s = truth.inflow_mr_m_s;
       truth.ground_effect_thrust_ratio = env.ground_effect_thrust_ratio;
       truth.hub_height_agl_m = ground.hub_height_agl_m;
@@ -269,8 +286,17 @@ int main(int argc, char** argv) {
 
       // Collect this frame's command and completions.
       const double wait_until = monotonic_s() + (lockstep ? d.frame_timeout_s : 0.5 * d.dt_s);
+      double resend_at = monotonic_s() + kResendAfter_s;
       bool command_now = false;
       for (;;) {
+        // Lockstep: a frame that is slow to finish gets its truth and clock again (the services answer a frame
+        // once). This covers a sample lost while a subscriber's shared-memory connection was still being made.
+        if (lockstep && monotonic_s() > resend_at) {
+          truth_out.write(truth);
+          clock_out.write(c);
+          ++resent;
+          resend_at = monotonic_s() + kResendAfter_s;
+        }
         helisim_msg_ActuatorCommand cmd;
         while (commands.take(&cmd, 1) == 1) {
           if (cmd.run_id != o.run_id) continue;
@@ -322,7 +348,27 @@ int main(int argc, char** argv) {
         applied = safe_command;
         ++stale;
       }
-      helisim::step_rk4(model, applied, env, d.dt_s, 1, x);
+      // What the rotor sees over [t_k, t_k+1): the servos' response to the command (the yaw damper feeds back r),
+      // in the air of this frame (steady wind, discrete gusts, Dryden turbulence).
+      const auto servo = helisim::actuators::step(sections.actuators, actuators,
+                                                  {applied[0], applied[1], applied[2], applied[3]}, x[sx::r], d.dt_s);
+      rotor << servo[0], servo[1], servo[2], servo[3];
+      helisim::disturbances::WindInputs air;
+      air.time_s = static_cast<double>(k) * d.dt_s;
+      air.altitude_m = std::isfinite(ground.hub_height_agl_m) ? ground.hub_height_agl_m : -x[sx::down];
+      air.euler_rad = Eigen::Vector3d(x[sx::phi], x[sx::theta], x[sx::psi]);
+      air.airspeed_m_s =
+          (x.segment<3>(sx::u) - helisim::disturbances::body_from_ned(air.euler_rad) * env.wind_ned_m_s).norm();
+      const helisim::disturbances::WindSample gusts = helisim::disturbances::step(sections.wind, wind, air, d.dt_s);
+      env.wind_ned_m_s = gusts.wind_ned_m_s;
+      env.gust_body_m_s = gusts.gust_body_m_s;
+      helisim_msg_EnvironmentSample e{};
+      e.stamp = stamp(static_cast<unsigned long long>(k), d.dt_s, helisim_msg_FRAME_NED);
+      for (int i = 0; i < 3; ++i) e.wind_ned_m_s[i] = env.wind_ned_m_s[i], e.gust_body_m_s[i] = env.gust_body_m_s[i];
+      e.air_density_kg_m3 = env.air_density_kg_m3;
+      e.run_id = o.run_id;
+      environment_out.write(e);
+      helisim::step_rk4(model, rotor, env, d.dt_s, 1, x);
       if (!x.allFinite()) {
         failure = "frame " + std::to_string(k) + ": the state is no longer finite";
         break;
@@ -350,6 +396,7 @@ int main(int argc, char** argv) {
                               {"rejected_commands", rejected},
                               {"stale_frames", stale},
                               {"late_commands", late},
+                              {"resent_frames", resent},
                               {"completed", failure.empty()},
                               {"failure", failure},
                               {"realtime_warning", rt_warning}};

@@ -48,6 +48,10 @@ struct ClockRow {
   std::uint32_t mode;
   std::uint8_t stopping;
 };
+struct EnvironmentRow {
+  ROW_HEADER
+  double wind_ned_m_s[3], gust_body_m_s[3], air_density_kg_m3;
+};
 struct DoneRow {
   ROW_HEADER
   std::uint32_t service;
@@ -172,6 +176,10 @@ int main(int argc, char** argv) {
     F(clock_schema, ClockRow, dt_s);
     F(clock_schema, ClockRow, mode);
     F(clock_schema, ClockRow, stopping);
+    TableSchema environment_schema = header_schema<EnvironmentRow>();
+    F(environment_schema, EnvironmentRow, wind_ned_m_s);
+    F(environment_schema, EnvironmentRow, gust_body_m_s);
+    F(environment_schema, EnvironmentRow, air_density_kg_m3);
     TableSchema done_schema = header_schema<DoneRow>();
     F(done_schema, DoneRow, service);
     const TableHandle truth_table = writer.add_table("helisim_truth", truth_schema, sizeof(TruthRow));
@@ -180,6 +188,8 @@ int main(int argc, char** argv) {
     const TableHandle actuator_table = writer.add_table("helisim_actuators", actuator_schema, sizeof(ActuatorRow));
     const TableHandle clock_table = writer.add_table("helisim_frame_clock", clock_schema, sizeof(ClockRow));
     const TableHandle done_table = writer.add_table("helisim_frame_done", done_schema, sizeof(DoneRow));
+    const TableHandle environment_table =
+        writer.add_table("helisim_environment", environment_schema, sizeof(EnvironmentRow));
     unsigned long long copied_rows = 0;
     std::string continue_warning;
     const auto continue_table = [&](auto row_type, TableHandle table, const char* name, const TableSchema& schema) {
@@ -192,6 +202,8 @@ int main(int argc, char** argv) {
     const long long copied_actuators = continue_table(ActuatorRow{}, actuator_table, "helisim_actuators", actuator_schema);
     const long long copied_clock = continue_table(ClockRow{}, clock_table, "helisim_frame_clock", clock_schema);
     const long long copied_done = continue_table(DoneRow{}, done_table, "helisim_frame_done", done_schema);
+    const long long copied_environment =
+        continue_table(EnvironmentRow{}, environment_table, "helisim_environment", environment_schema);
     if (!continue_warning.empty())
       std::fprintf(stderr, "helisim-recorder: warning: --continue-from: %s\n", continue_warning.c_str());
     writer.flush();
@@ -205,6 +217,7 @@ int main(int argc, char** argv) {
     // The recorder keeps every clock sample (the other services need only the latest).
     const helisim::dds::Reader<helisim_msg_FrameClock> clock(p, t.frame_clock, t.qos.stream);
     const helisim::dds::Reader<helisim_msg_FrameDone> done_in(p, t.frame_done, t.qos.stream);
+    const helisim::dds::Reader<helisim_msg_EnvironmentSample> environment(p, t.environment, t.qos.stream);
     const helisim::dds::Writer<helisim_msg_FrameDone> done_out(p, t.frame_done, t.qos.done);
     HealthReporter health(p, t, helisim_msg_SERVICE_RECORDER, o.run_id);
     double previous_arrival = -1.0;
@@ -215,6 +228,8 @@ int main(int argc, char** argv) {
     waitset.attach(actuators);
     waitset.attach(clock);
 
+    unsigned long long clock_rows = 0;
+    long long last_clock = -1;
     unsigned long long rows = 0, truth_rows = 0, last_truth = copied_truth >= 0 ? copied_truth : 0;
     long long stop_frame = -1;
     double last_activity = monotonic_s(), first_truth_s = -1.0;
@@ -225,6 +240,7 @@ int main(int argc, char** argv) {
       helisim_msg_VehicleTruth s;
       while (truth.take(&s, 1) == 1) {
         if (s.run_id != o.run_id || static_cast<long long>(s.stamp.frame) <= copied_truth) continue;
+        if (truth_rows > 0 && s.stamp.frame <= last_truth) continue;  // a frame the dynamics sent again
         TruthRow r{};
         fill_header(r, s.stamp);
         copy(r.position_ned_m, s.position_ned_m);
@@ -296,6 +312,7 @@ int main(int argc, char** argv) {
       while (clock.take(&cs, 1) == 1) {
         if (cs.run_id != o.run_id) continue;
         if (cs.stopping) stop_frame = static_cast<long long>(cs.stamp.frame);
+        if (clock_rows > 0 && static_cast<long long>(cs.stamp.frame) <= last_clock) continue;  // sent again
         if (static_cast<long long>(cs.stamp.frame) <= copied_clock) continue;
         ClockRow r{};
         fill_header(r, cs.stamp);
@@ -303,7 +320,19 @@ int main(int argc, char** argv) {
         r.mode = static_cast<std::uint32_t>(cs.mode);
         r.stopping = cs.stopping ? 1 : 0;
         writer.append_record(clock_table, r);
+        ++clock_rows, last_clock = static_cast<long long>(cs.stamp.frame);
         ++rows, got = true;
+      }
+      helisim_msg_EnvironmentSample es;
+      while (environment.take(&es, 1) == 1) {
+        if (es.run_id != o.run_id || static_cast<long long>(es.stamp.frame) <= copied_environment) continue;
+        EnvironmentRow r{};
+        fill_header(r, es.stamp);
+        copy(r.wind_ned_m_s, es.wind_ned_m_s);
+        copy(r.gust_body_m_s, es.gust_body_m_s);
+        r.air_density_kg_m3 = es.air_density_kg_m3;
+        writer.append_record(environment_table, r);
+        ++rows;
       }
       helisim_msg_FrameDone ds;
       while (done_in.take(&ds, 1) == 1) {

@@ -181,6 +181,75 @@ def main():
               and want_ratio > 1.05)
     check("descent to a 1 m hover: the recorded collective falls as the ground effect says", ok, detail)
 
+    # Turbulence through the runtime: the dynamics' Dryden gusts (libs/disturbances) as the recorder stored them.
+    # Same seed, same gusts; the recorded spectra match the MIL-F-8785C low-altitude forms, written here again.
+    turb = os.path.join(os.path.dirname(os.path.abspath(__file__)), "turbulence.toml")
+    gusts = []
+    for name, duration in [("turb_a.h5", "300"), ("turb_b.h5", "20")]:
+        r = run("--params", turb, "--scenario", "builtin:hover", "--duration", duration, "--seed", "4",
+                "--out", os.path.join(tmp, name))
+        s = json.loads(r.stdout) if r.stdout else {}
+        if r.returncode != 0:
+            gusts.append(None)
+            continue
+        with h5py.File(s["dataset"], "r") as f:
+            gusts.append((f["helisim_environment"][:], f["helisim_truth"][:]))
+    ok = all(g is not None for g in gusts)
+    check("turbulence: same seed, the same recorded gusts", ok and np.array_equal(
+        gusts[0][0]["gust_body_m_s"][:2000], gusts[1][0]["gust_body_m_s"][:2000]), "runs failed" if not ok else "")
+    if ok:
+        env, tr = gusts[0]
+        phi, theta, psi = (tr["euler_rad"][: len(env), i] for i in range(3))
+        g = env["gust_body_m_s"]
+        # Body gusts back to NED (transpose of the 3-2-1 rotation), then into the turbulence axes: u along the mean
+        # wind, v across it, w down.
+        cf, sf, ct, st, cp, sp = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
+        c = np.array([[ct * cp, ct * sp, -st], [sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct],
+                      [cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct]])  # body from NED, per sample
+        ned = np.einsum("jin,nj->ni", c, g)
+        mean_wind = env["wind_ned_m_s"].mean(axis=0)
+        V = np.linalg.norm(mean_wind)
+        along = mean_wind / V
+        across = np.array([-along[1], along[0], 0.0])
+        turb_uvw = np.stack([ned @ along, ned @ across, ned[:, 2]], axis=1)
+        h = np.nanmean(tr["hub_height_agl_m"])
+        hf = h / 0.3048
+        k = 0.177 + 0.000823 * hf
+        sw = 0.1 * 15.4
+        su = sv = sw / k**0.4
+        Lu = Lv = hf / k**1.2 * 0.3048
+        Lw = h
+        psd = {
+            0: lambda w: su**2 * 2 * Lu / (np.pi * V) / (1 + (Lu * w / V) ** 2),
+            1: lambda w: sv**2 * Lv / (np.pi * V) * (1 + 3 * (Lv * w / V) ** 2) / (1 + (Lv * w / V) ** 2) ** 2,
+            2: lambda w: sw**2 * Lw / (np.pi * V) * (1 + 3 * (Lw * w / V) ** 2) / (1 + (Lw * w / V) ** 2) ** 2,
+        }
+        from scipy import signal as sps
+        fs, nseg = 100.0, 1024
+        segments = (len(turb_uvw) - nseg) // (nseg // 2) + 1
+        worst, ok = [], True
+        for i in range(3):
+            f, pxx = sps.welch(turb_uvw[:, i], fs=fs, window="hann", nperseg=nseg, noverlap=nseg // 2)
+            ks = np.arange(-200, 201)
+            analytic = np.array([2 * np.pi * psd[i](2 * np.pi * np.abs(fi + ks * fs)).sum() for fi in f])
+            edges = 0.2 * 100.0 ** (np.arange(9) / 8)  # 8 bands, 0.2-20 Hz
+            dev = 0.0
+            for f0, f1 in zip(edges[:-1], edges[1:]):
+                sel = (f >= f0) & (f < f1)
+                ratio = pxx[sel].mean() / analytic[sel].mean()
+                # 5 standard errors of a Welch band mean (Hann, 50 % overlap), plus 5 % for V and h varying
+                # with the hover (the generator takes them each frame, the analytic form their means).
+                tol = 5 * np.sqrt(1.06 * 1.5 / (segments * sel.sum())) + 0.05
+                dev = max(dev, abs(ratio - 1) / tol)
+                ok &= abs(ratio - 1) < tol
+            worst.append(round(dev, 2))
+        var_w = turb_uvw[:, 2].var() / sw**2
+        print(f"  turbulence: V {V:.2f} m/s, hub {h:.2f} m; worst band deviation / tolerance u, v, w = {worst}; "
+              f"var(w)/sigma_w^2 = {var_w:.3f}")
+        # var(w): L_w / V = 2 s, 300 s hold ~150 correlation times, a standard error of ~12 %: 3 of them.
+        check("turbulence: recorded gust spectra match the Dryden forms (0.2-20 Hz), var(w) = sigma_w^2",
+              ok and abs(var_w - 1) < 0.35, (worst, var_w))
+
     bad = os.path.join(tmp, "bad.toml")
     with open(bad, "w") as f:
         f.write("[run]\nduration_s = 5\n\n[initial]\naltitude = 3\n")

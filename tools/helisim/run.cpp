@@ -210,7 +210,8 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   }
   extra["terrain"] = {"--terrain", o.terrain, "--backend", o.terrain_backend, "--seed", std::to_string(o.seed)};
   std::vector<std::string> dynamics_args = model_args;
-  dynamics_args.insert(dynamics_args.end(), {"--terrain", o.terrain, "--terrain-backend", o.terrain_backend});
+  dynamics_args.insert(dynamics_args.end(), {"--terrain", o.terrain, "--terrain-backend", o.terrain_backend,
+                                             "--seed", std::to_string(o.seed)});
   dynamics_args.insert(dynamics_args.end(), {"--altitude", std::to_string(o.altitude_m), "--duration",
                                              std::to_string(o.duration_s), "--required"});
   dynamics_args.insert(dynamics_args.end(), required.begin(), required.end());
