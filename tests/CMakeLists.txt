@@ -29,3 +29,4 @@ set_tests_properties(runtime_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 # The services as separate hosts: two network namespaces joined by veth, the lab XML (SKIP without root).
 add_test(NAME netns_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/netns_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(netns_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
+helisim_test(nn_controller_test nn_control/nn_controller_test.cpp helisim_nn_control)

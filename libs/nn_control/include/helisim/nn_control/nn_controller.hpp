@@ -76,17 +76,17 @@ struct NnControllerConfig {
   /// @name Inner loop (Eq. 8.2, 8.3), per axis p, q, r.
   ///@{
   Eigen::Vector3d command_filter_s = Eigen::Vector3d(0.3, 0.3, 0.3);  ///< tau of the first-order command filter
-  Eigen::Vector3d kp_1_s = Eigen::Vector3d(3.0, 3.0, 3.0);           ///< Kp of Eq. 8.3 [1/s]
-  Eigen::Vector3d ki_1_s2 = Eigen::Vector3d(2.0, 2.0, 2.0);          ///< Ki of Eq. 8.3 [1/s^2]
+  Eigen::Vector3d kp_1_s = Eigen::Vector3d(6.0, 6.0, 3.0);           ///< Kp of Eq. 8.3 [1/s]
+  Eigen::Vector3d ki_1_s2 = Eigen::Vector3d(6.0, 6.0, 2.0);          ///< Ki of Eq. 8.3 [1/s^2]
   /// Attitude hold: omega_cmd += k (attitude_ref - attitude) with attitude_ref integrating the rate command [1/s].
-  Eigen::Vector3d attitude_gain_1_s = Eigen::Vector3d(1.0, 1.0, 1.0);
+  Eigen::Vector3d attitude_gain_1_s = Eigen::Vector3d(0.3, 0.3, 0.3);
   ///@}
 
   /// @name Neural network (Fig. 8.2) and its update law.
   ///@{
-  double gamma_w = 5.0;       ///< Gamma_W (scalar times identity)
+  double gamma_w = 200.0;      ///< Gamma_W (scalar times identity)
   double gamma_v = 2.0;       ///< Gamma_V
-  double kappa = 0.5;         ///< e-modification gain
+  double kappa = 0.02;        ///< e-modification gain
   double activation = 1.0;    ///< a in sigma(z) = 1 / (1 + exp(-a z))
   double bias_v = 1.0;        ///< bias input of the hidden layer
   double bias_w = 1.0;        ///< bias entry of the output layer

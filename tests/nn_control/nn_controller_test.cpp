@@ -1,0 +1,216 @@
+// The NN-augmented model-inversion controller (thesis Ch. 8): the inversion model taken from the linearization, the
+// Figure 8.3 experiment on the nonlinear model (NN on vs off), bounded weights over 30 simulated minutes, outer loops,
+// rejected input, run-time switching, and an update that allocates nothing (every operator new of this binary counted).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "helisim/nn_control/nn_experiment.hpp"
+
+#include "allocation_counter.hpp"
+
+using helisim::test::g_allocations;
+
+namespace helisim {
+namespace {
+
+struct Hover {
+  Model model = build_model(*preset("r50"));
+  Environment env = default_environment(model);
+  TrimResult trim_result = trim(model, env, TrimTarget{0.0, 0.0, 0.0, 0.0, 10.0});
+  LinearModel linear = linearize(model, env, trim_result.state, trim_result.controls);
+  NnControllerConfig config = make_nn_controller_config(trim_result, linear);
+};
+
+const Hover& hover() {
+  static const Hover h;
+  return h;
+}
+
+TEST(NnController, InversionModelIsTheRateRowsOfTheLinearization) {
+  const Hover& h = hover();
+  ASSERT_TRUE(h.trim_result.converged);
+  EXPECT_EQ(check_nn_controller_config(h.config), "");
+  // Analysis-state positions of p, q, r in the 8-DOF model: u w q theta beta_c v p phi r beta_s.
+  const int p = 6, q = 2, r = 8;
+  const InversionModel m = inversion_model_from_linear(h.linear);
+  EXPECT_EQ(m.a2(1, 1), h.linear.F(q, q));
+  EXPECT_EQ(m.a2(0, 2), h.linear.F(p, r));
+  EXPECT_EQ(m.b(0, 0), h.linear.G(p, cx::a1));
+  EXPECT_EQ(m.b(1, 1), h.linear.G(q, cx::b1));
+  EXPECT_EQ(m.b(2, 2), h.linear.G(r, cx::coll_tr));
+  EXPECT_EQ(m.b(1, 0), h.linear.G(q, cx::a1));
+  // Physics signs: forward cyclic pitches the nose down, right cyclic rolls right, the rates are damped.
+  EXPECT_LT(m.b(1, 1), 0.0);
+  EXPECT_GT(m.b(0, 0), 0.0);
+  EXPECT_LT(m.a2(0, 0), 0.0);
+  EXPECT_LT(m.a2(1, 1), 0.0);
+  // The Figure 8.3 model error: diagonal only, every element x 5.
+  const InversionModel wrong = inversion_model_from_linear(h.linear, true, 5.0);
+  EXPECT_EQ(wrong.b(1, 0), 0.0);
+  EXPECT_EQ(wrong.a2(0, 2), 0.0);
+  EXPECT_DOUBLE_EQ(wrong.b(1, 1), 5.0 * m.b(1, 1));
+  EXPECT_DOUBLE_EQ(wrong.a2(2, 2), 5.0 * m.a2(2, 2));
+}
+
+TEST(NnController, ExactInversionOfTheLinearRateModel) {
+  // With the true model and nothing else (NN off, at trim, zero reference), a rate error alone must ask for exactly
+  // the acceleration Kp * error: B delta + A2 omega = U reproduces Eq. 8.4 to rounding.
+  const Hover& h = hover();
+  NnControllerState s = initial_nn_controller_state(h.config);
+  nn_set_enabled(s, false);
+  NnMeasurement m = nn_measurement_from_state(h.trim_result.state);
+  m.rate_rad_s = Eigen::Vector3d(0.01, -0.02, 0.03);
+  NnSetpoint sp;
+  sp.position_ned_m = m.position_ned_m;
+  const double dt = 0.01;
+  const ControlVector u = nn_control_update(h.config, s, m, sp, dt);
+  Eigen::Vector3d delta(u[cx::a1] - h.config.trim_controls[cx::a1], u[cx::b1] - h.config.trim_controls[cx::b1],
+                        u[cx::coll_tr] - h.config.trim_controls[cx::coll_tr]);
+  const Eigen::Vector3d achieved = h.config.model.b * delta + h.config.model.a2 * m.rate_rad_s;
+  // U = ref_dot + Kp e + Ki dt e, with ref_dot = k_att (att_ref - att) / tau = 0 at the first sample.
+  const Eigen::Vector3d e = -m.rate_rad_s;
+  const Eigen::Vector3d expected =
+      h.config.kp_1_s.cwiseProduct(e) + h.config.ki_1_s2.cwiseProduct(dt * e) - h.config.attitude_gain_1_s.cwiseProduct(
+          Eigen::Vector3d::Zero());
+  EXPECT_LT((achieved - expected).cwiseAbs().maxCoeff(), 1e-10);  // 3x3 inverse: rounding only
+}
+
+TEST(NnController, Figure83NnHalvesThePitchRateErrorOfAWrongInversionModel) {
+  const Hover& h = hover();
+  NnExperimentOptions o;  // diag x 5, noise, bias, lag 50 ms, delay 20 ms, 0.5 m/s gusts, seed 1, 60 s
+  o.nn_enabled = false;
+  const NnExperimentResult off = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, h.config, o);
+  o.nn_enabled = true;
+  const NnExperimentResult on = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, h.config, o);
+  ASSERT_TRUE(off.finite);
+  ASSERT_TRUE(on.finite);
+  std::printf("tracking RMS [rad/s] p q r: NN off %.4f %.4f %.4f, NN on %.4f %.4f %.4f\n", off.tracking_rms_rad_s[0],
+              off.tracking_rms_rad_s[1], off.tracking_rms_rad_s[2], on.tracking_rms_rad_s[0],
+              on.tracking_rms_rad_s[1], on.tracking_rms_rad_s[2]);
+  std::printf("off-axis RMS [rad/s] p r: NN off %.4f %.4f, NN on %.4f %.4f; |W| %.2f |V| %.2f\n", off.rate_rms_rad_s[0],
+              off.rate_rms_rad_s[2], on.rate_rms_rad_s[0], on.rate_rms_rad_s[2], on.max_w_norm, on.max_v_norm);
+  // The requirement: the NN cuts the pitch-rate error at least in half (measured ratio about 0.35-0.45 over
+  // seeds 1-3; the bound is the requirement itself, not a fit).
+  EXPECT_LT(on.tracking_rms_rad_s[1], 0.5 * off.tracking_rms_rad_s[1]);
+  // Off-axis: the commanded pitch-rate doublet has RMS 0.2 / sqrt(2) = 0.14 rad/s. With the NN the roll and yaw rates
+  // must stay below that (cross-coupling compensated rather than amplified), and no axis may get worse with the NN.
+  const double command_rms = o.doublet_amplitude_rad_s / std::sqrt(2.0);
+  EXPECT_LT(on.rate_rms_rad_s[0], command_rms);
+  EXPECT_LT(on.rate_rms_rad_s[2], command_rms);
+  for (int i = 0; i < 3; ++i) EXPECT_LE(on.tracking_rms_rad_s[i], off.tracking_rms_rad_s[i]) << "axis " << i;
+  // e-modification keeps the weights well inside the norm backstop, which must never act.
+  EXPECT_EQ(on.weight_clamps, 0);
+  EXPECT_EQ(on.saturated_steps, 0);
+}
+
+TEST(NnController, WeightsAndErrorsStayBoundedOverThirtyMinutes) {
+  const Hover& h = hover();
+  NnExperimentOptions o;
+  o.duration_s = 1800.0;  // 180 000 samples of doublets, noise, gusts
+  o.seed = 7;
+  const NnExperimentResult r = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, h.config, o);
+  ASSERT_TRUE(r.finite) << "diverged at " << r.diverged_at_s << " s";
+  std::printf("30 min: tracking RMS p q r %.4f %.4f %.4f, last minute %.4f %.4f %.4f, max |W| %.2f |V| %.2f\n",
+              r.tracking_rms_rad_s[0], r.tracking_rms_rad_s[1], r.tracking_rms_rad_s[2],
+              r.last_minute_tracking_rms_rad_s[0], r.last_minute_tracking_rms_rad_s[1],
+              r.last_minute_tracking_rms_rad_s[2], r.max_w_norm, r.max_v_norm);
+  // Bounded weights without the backstop: e-modification alone holds them (max_weight_norm = 50 never reached).
+  EXPECT_EQ(r.weight_clamps, 0);
+  EXPECT_LT(r.max_w_norm, h.config.max_weight_norm);
+  EXPECT_LT(r.max_v_norm, h.config.max_weight_norm);
+  // No drift of the learning: the last minute tracks the pitch doublets no worse than 1.5 x the 30-minute average
+  // (parameter drift under noise would show as a growing error).
+  EXPECT_LT(r.last_minute_tracking_rms_rad_s[1], 1.5 * r.tracking_rms_rad_s[1]);
+  // Errors bounded: every rate error stays below 1 rad/s, five times the doublet amplitude.
+  EXPECT_LT(r.peak_error_rad_s.maxCoeff(), 1.0);
+}
+
+TEST(NnController, PositionHoldReturnsToTheSetpoint) {
+  // Outer loops on the nonlinear model with the true inversion model and perfect sensors: 2 m north, 1 m east and
+  // 1 m high of the setpoint, heading 0.2 rad off.
+  const Hover& h = hover();
+  NnControllerState s = initial_nn_controller_state(h.config);
+  StateVector x = h.trim_result.state;
+  x[sx::north] += 2.0, x[sx::east] += 1.0, x[sx::down] -= 1.0, x[sx::psi] += 0.2;
+  NnSetpoint sp;
+  sp.mode = NnMode::kPosition;
+  sp.position_ned_m = h.trim_result.state.segment<3>(sx::north);
+  sp.heading_rad = 0.0;
+  const Environment env = h.env;
+  for (int k = 0; k < 4000; ++k) {
+    const ControlVector u = nn_control_update(h.config, s, nn_measurement_from_state(x), sp, 0.01);
+    step_rk4(h.model, u, env, 0.01, 1, x);
+    ASSERT_TRUE(x.allFinite());
+  }
+  const double position_error = (x.segment<3>(sx::north) - sp.position_ned_m).norm();
+  std::printf("position hold after 40 s: %.3f m, heading %.4f rad\n", position_error, x[sx::psi]);
+  // Position gain 0.5 1/s behind attitude and rate loops: the 2.4 m offset decays with a time constant of a few
+  // seconds; after 40 s the residual is set by the slow velocity integrator, 0.3 m is one eighth of the offset.
+  EXPECT_LT(position_error, 0.3);
+  EXPECT_LT(std::abs(x[sx::psi]), 0.02);  // one tenth of the initial heading error
+}
+
+TEST(NnController, RejectsNonFiniteInputAndHoldsTheLastCommand) {
+  const Hover& h = hover();
+  NnControllerState s = initial_nn_controller_state(h.config);
+  NnMeasurement m = nn_measurement_from_state(h.trim_result.state);
+  NnSetpoint sp;
+  sp.position_ned_m = m.position_ned_m;
+  m.rate_rad_s[1] = 0.1;
+  const ControlVector first = nn_control_update(h.config, s, m, sp, 0.01);
+  const NnOuterWeights w = s.w;
+  NnMeasurement bad = m;
+  bad.rate_rad_s[0] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(nn_control_update(h.config, s, bad, sp, 0.01), first);
+  NnSetpoint bad_sp = sp;
+  bad_sp.rate_rad_s[2] = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(nn_control_update(h.config, s, m, bad_sp, 0.01), first);
+  EXPECT_EQ(s.rejected_measurements, 2);
+  EXPECT_EQ(s.w, w);  // no adaptation on rejected samples
+  EXPECT_TRUE(nn_control_update(h.config, s, m, sp, 0.01).allFinite());
+}
+
+TEST(NnController, NnCanBeSwitchedOffAndResetAtRunTime) {
+  const Hover& h = hover();
+  NnControllerState s = initial_nn_controller_state(h.config);
+  NnMeasurement m = nn_measurement_from_state(h.trim_result.state);
+  NnSetpoint sp;
+  sp.position_ned_m = m.position_ned_m;
+  m.rate_rad_s[1] = 0.1;  // a persistent error makes the weights move
+  for (int k = 0; k < 50; ++k) nn_control_update(h.config, s, m, sp, 0.01);
+  EXPECT_GT(s.w.norm(), 0.0);
+  nn_set_enabled(s, false);
+  const NnOuterWeights w = s.w;
+  nn_control_update(h.config, s, m, sp, 0.01);
+  EXPECT_EQ(s.w, w);                   // off: no adaptation
+  EXPECT_EQ(s.u_ad, Eigen::Vector3d::Zero());  // off: no NN output
+  nn_set_enabled(s, true);
+  nn_reset_weights(h.config, s);
+  EXPECT_EQ(s.w.norm(), 0.0);
+  EXPECT_EQ(s.v, initial_nn_controller_state(h.config).v);
+}
+
+TEST(NnController, UpdateAllocatesNothing) {
+  const Hover& h = hover();
+  NnControllerConfig c = h.config;
+  c.actuator_delay_s = 0.05, c.actuator_time_constant_s = 0.05;
+  NnControllerState s = initial_nn_controller_state(c);
+  NnMeasurement m = nn_measurement_from_state(h.trim_result.state);
+  NnSetpoint sp;
+  sp.position_ned_m = m.position_ned_m;
+  const long before = g_allocations;
+  for (int k = 0; k < 300; ++k) {
+    m.rate_rad_s[1] = 0.05 * std::sin(0.1 * k);
+    sp.mode = k < 100 ? NnMode::kRate : (k < 200 ? NnMode::kVelocity : NnMode::kPosition);
+    nn_control_update(c, s, m, sp, 0.01);
+  }
+  EXPECT_EQ(g_allocations - before, 0);
+  int* volatile probe = new int(1);  // the counter works in this binary
+  delete probe;
+  EXPECT_EQ(g_allocations - before, 1);
+}
+
+}  // namespace
+}  // namespace helisim
