@@ -173,8 +173,8 @@ ControlVector nn_control_update(const NnControllerConfig& c, NnControllerState& 
     const double theta_cmd = c.trim_attitude_rad[1] - clamp(unclamped[0], tilt);
     const double phi_cmd = c.trim_attitude_rad[0] + clamp(unclamped[1], tilt);
     s.attitude_ref_rad = Eigen::Vector3d(phi_cmd, theta_cmd, sp.heading_rad);
-    omega_cmd[0] = c.attitude_gain_1_s[0] * (phi_cmd - phi);
-    omega_cmd[1] = c.attitude_gain_1_s[1] * (theta_cmd - theta);
+    omega_cmd[0] = c.tilt_gain_1_s * (phi_cmd - phi);
+    omega_cmd[1] = c.tilt_gain_1_s * (theta_cmd - theta);
     omega_cmd[2] = c.heading_gain_1_s * std::remainder(sp.heading_rad - psi, 2.0 * M_PI);
   }
   for (int i = 0; i < 3; ++i) omega_cmd[i] = clamp(omega_cmd[i], c.max_rate_cmd_rad_s);

@@ -119,6 +119,9 @@ struct NnControllerConfig {
   double velocity_gain_rad_m_s = 0.08;    ///< attitude command per m/s of velocity error (heading frame)
   double velocity_ki_rad_m = 0.01;        ///< integral of the velocity error, for wind and trim errors
   double max_tilt_rad = 0.2;              ///< attitude commands clamped to trim +- this
+  /// Rate command per rad of attitude error in velocity and position modes (faster than the RCAH attitude hold, whose
+  /// gain only trims the drift of the pilot's rate command: the outer loops need the attitude loop well inside them).
+  double tilt_gain_1_s = 2.0;
   double heading_gain_1_s = 1.0;          ///< yaw-rate command per rad of heading error
   double max_rate_cmd_rad_s = 1.0;        ///< every rate command clamped to +- this
   Eigen::Vector2d trim_attitude_rad = Eigen::Vector2d::Zero();  ///< phi, theta of the hover trim

@@ -1,0 +1,75 @@
+// The robustness table of issue 6: the Figure 8.3 experiment (pitch-rate doublets, noise, bias, gusts) flown with
+// inversion-model errors (scale of the diagonal-only model), extra plant delay the controller does not know about,
+// and payload, each with the NN off and on. Prints a markdown table of the RMS rate-tracking error [rad/s].
+// Usage: nn_robustness [duration_s=60] [seed=1]
+#include <cstdio>
+#include <cstdlib>
+
+#include "helisim/nn_control/nn_experiment.hpp"
+
+int main(int argc, char** argv) {
+  using namespace helisim;
+  const double duration_s = argc > 1 ? std::atof(argv[1]) : 60.0;
+  const unsigned seed = argc > 2 ? static_cast<unsigned>(std::atoi(argv[2])) : 1u;
+  if (!(duration_s > 10.0 && duration_s <= 3600.0)) {
+    std::fprintf(stderr, "nn_robustness: duration_s must be in (10, 3600], got '%s'\n", argv[1]);
+    return 2;
+  }
+  const Model model = build_model(*preset("r50"));
+  const Environment env = default_environment(model);
+  const TrimResult hover = trim(model, env, TrimTarget{0.0, 0.0, 0.0, 0.0, 10.0});
+  const LinearModel linear = linearize(model, env, hover.state, hover.controls);
+  const NnControllerConfig config = make_nn_controller_config(hover, linear);
+
+  struct Case {
+    const char* name;
+    bool diagonal;
+    double scale, extra_delay_s, payload;
+  };
+  const Case cases[] = {
+      {"true model (full A2, B)", false, 1.0, 0.0, 1.0},
+      {"diagonal, x1", true, 1.0, 0.0, 1.0},
+      {"diagonal, x2", true, 2.0, 0.0, 1.0},
+      {"diagonal, x5 (Fig. 8.3)", true, 5.0, 0.0, 1.0},
+      {"diagonal, x10", true, 10.0, 0.0, 1.0},
+      {"diagonal, x0.5", true, 0.5, 0.0, 1.0},
+      {"x5, +40 ms unknown delay", true, 5.0, 0.04, 1.0},
+      {"x5, +80 ms unknown delay", true, 5.0, 0.08, 1.0},
+      {"x5, payload +20 % mass and inertia", true, 5.0, 0.0, 1.2},
+      {"x5, payload +40 %", true, 5.0, 0.0, 1.4},
+  };
+  std::printf("Figure 8.3 experiment, %.0f s, seed %u: RMS rate-tracking error [rad/s] (NN off | NN on); "
+              "'div' = diverged (attitude > 1.2 rad)\n\n",
+              duration_s, seed);
+  std::printf("| model error | p off | q off | r off | p on | q on | r on | q on/off |\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
+  for (const Case& k : cases) {
+    NnExperimentResult r[2];
+    for (int nn = 0; nn < 2; ++nn) {
+      NnExperimentOptions o;
+      o.nn_enabled = nn == 1;
+      o.duration_s = duration_s;
+      o.seed = seed;
+      o.diagonal_only = k.diagonal;
+      o.model_scale = k.scale;
+      o.payload_mass_ratio = k.payload;
+      // Unknown delay: the plant's delay grows, the PCH model keeps the nominal 20 ms.
+      o.pch_model_error = o.actuator_delay_s / (o.actuator_delay_s + k.extra_delay_s);
+      o.actuator_delay_s += k.extra_delay_s;
+      r[nn] = run_nn_experiment(model, env, hover, linear, config, o);
+    }
+    std::printf("| %s |", k.name);
+    for (int nn = 0; nn < 2; ++nn)
+      for (int i = 0; i < 3; ++i) {
+        if (r[nn].finite)
+          std::printf(" %.3f |", r[nn].tracking_rms_rad_s[i]);
+        else
+          std::printf(" div %.0f s |", r[nn].diverged_at_s);
+      }
+    if (r[0].finite && r[1].finite)
+      std::printf(" %.2f |\n", r[1].tracking_rms_rad_s[1] / r[0].tracking_rms_rad_s[1]);
+    else
+      std::printf(" - |\n");
+  }
+  return 0;
+}
