@@ -25,9 +25,14 @@ int main(int argc, char** argv) {
     const char* name;
     bool diagonal;
     double scale, extra_delay_s, payload;
+    bool quasi_steady_rotor = false;
   };
   const Case cases[] = {
-      {"true model (full A2, B)", false, 1.0, 0.0, 1.0},
+      {"quasi-steady flybar, full A2, B", false, 1.0, 0.0, 1.0, true},
+      {"quasi-steady flybar, diagonal", true, 1.0, 0.0, 1.0, true},
+      {"quasi-steady flybar, diagonal x0.5", true, 0.5, 0.0, 1.0, true},
+      {"quasi-steady flybar, diagonal x2", true, 2.0, 0.0, 1.0, true},
+      {"rate rows (flybar dropped), full A2, B", false, 1.0, 0.0, 1.0},
       {"diagonal, x1", true, 1.0, 0.0, 1.0},
       {"diagonal, x2", true, 2.0, 0.0, 1.0},
       {"diagonal, x5 (Fig. 8.3)", true, 5.0, 0.0, 1.0},
@@ -52,6 +57,7 @@ int main(int argc, char** argv) {
       o.seed = seed;
       o.diagonal_only = k.diagonal;
       o.model_scale = k.scale;
+      o.quasi_steady_rotor = k.quasi_steady_rotor;
       o.payload_mass_ratio = k.payload;
       // Unknown delay: the plant's delay grows, the PCH model keeps the nominal 20 ms.
       o.pch_model_error = o.actuator_delay_s / (o.actuator_delay_s + k.extra_delay_s);

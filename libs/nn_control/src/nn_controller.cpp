@@ -42,7 +42,8 @@ double lcg_uniform(unsigned& s) {
 
 }  // namespace
 
-InversionModel inversion_model_from_linear(const LinearModel& hover, bool diagonal_only, double scale) {
+InversionModel inversion_model_from_linear(const LinearModel& hover, bool diagonal_only, double scale,
+                                           bool quasi_steady_rotor) {
   InversionModel m;
   const std::array<int, 3> rates{position_of(hover.states, sx::p), position_of(hover.states, sx::q),
                                  position_of(hover.states, sx::r)};
@@ -51,6 +52,29 @@ InversionModel inversion_model_from_linear(const LinearModel& hover, bool diagon
     for (int j = 0; j < 3; ++j) {
       m.a2(i, j) = rates[j] < 0 ? 0.0 : hover.F(rates[i], rates[j]);
       m.b(i, j) = hover.G(rates[i], kMomentControls[j]);
+    }
+  }
+  if (quasi_steady_rotor) {
+    std::array<int, 4> rotor{};
+    int nr = 0;
+    for (int sxi : {static_cast<int>(sx::beta_c_cr), static_cast<int>(sx::beta_s_cr), static_cast<int>(sx::a1s),
+                    static_cast<int>(sx::b1s)}) {
+      const int pos = position_of(hover.states, sxi);
+      if (pos >= 0) rotor[nr++] = pos;
+    }
+    if (nr > 0) {
+      Eigen::MatrixXd frr(nr, nr), fwr(3, nr), frw(nr, 3), gr(nr, 3);
+      for (int a = 0; a < nr; ++a) {
+        for (int b = 0; b < nr; ++b) frr(a, b) = hover.F(rotor[a], rotor[b]);
+        for (int i = 0; i < 3; ++i) {
+          fwr(i, a) = rates[i] < 0 ? 0.0 : hover.F(rates[i], rotor[a]);
+          frw(a, i) = rates[i] < 0 ? 0.0 : hover.F(rotor[a], rates[i]);
+          gr(a, i) = hover.G(rotor[a], kMomentControls[i]);
+        }
+      }
+      const Eigen::MatrixXd frr_inv = frr.inverse();
+      m.a2 -= fwr * frr_inv * frw;
+      m.b -= fwr * frr_inv * gr;
     }
   }
   if (diagonal_only) {

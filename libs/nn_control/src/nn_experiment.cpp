@@ -20,7 +20,7 @@ NnExperimentResult run_nn_experiment(const Model& nominal, const Environment& en
                                      const std::function<void(double, const StateVector&, const NnControllerState&)>&
                                          trace) {
   NnControllerConfig c = config;
-  c.model = inversion_model_from_linear(hover, o.diagonal_only, o.model_scale);
+  c.model = inversion_model_from_linear(hover, o.diagonal_only, o.model_scale, o.quasi_steady_rotor);
   c.actuator_time_constant_s = o.pch ? o.actuator_time_constant_s * o.pch_model_error : 0.0;
   c.actuator_delay_s = o.pch ? o.actuator_delay_s * o.pch_model_error : 0.0;
   NnControllerState s = initial_nn_controller_state(c);

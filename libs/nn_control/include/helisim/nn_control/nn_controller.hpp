@@ -60,7 +60,14 @@ struct InversionModel {
 /// The rate rows of a hover linearization (helisim::linearize). `diagonal_only` zeroes the off-diagonal entries and
 /// `scale` multiplies every entry: the deliberately wrong model of Figure 8.3 is (true, 5). Requires p, q, r among the
 /// analysis states.
-InversionModel inversion_model_from_linear(const LinearModel& hover, bool diagonal_only = false, double scale = 1.0);
+///
+/// `quasi_steady_rotor` residualizes the rotor states x_r (control rotor, and first-order flapping if present) instead
+/// of dropping them: x_r_dot = 0 gives x_r = -F_rr^-1 (F_rw omega + G_r delta), so that
+///     A2 = F_ww - F_wr F_rr^-1 F_rw,   B = G_w - F_wr F_rr^-1 G_r
+/// (singular perturbation; the R-50's flybar pole is -2.16 1/s, docs/model.md). For the pitch axis this raises the
+/// control power from the hub's direct -29.7 to about -132 1/s^2 per rad: the flybar carries most of it.
+InversionModel inversion_model_from_linear(const LinearModel& hover, bool diagonal_only = false, double scale = 1.0,
+                                           bool quasi_steady_rotor = false);
 
 /// How the outer loops are used.
 enum class NnMode {

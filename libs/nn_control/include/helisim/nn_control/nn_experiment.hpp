@@ -17,6 +17,7 @@ struct NnExperimentOptions {
   bool pch = true;                 ///< false: the controller's actuator model is 'none' (no hedge for lag/delay)
   bool diagonal_only = true;       ///< inversion model error of Fig. 8.3
   double model_scale = 5.0;        ///< ... every entry multiplied by this
+  bool quasi_steady_rotor = false; ///< inversion model with the flybar residualized (inversion_model_from_linear)
   double duration_s = 60.0;
   double dt_s = 0.01;
   /// Doublets in the pitch-rate command: +amp for half_width, -amp for half_width, then rest, repeating from start_s.
