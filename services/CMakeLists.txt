@@ -12,7 +12,7 @@ endfunction()
 helisim_service(dynamics helisim_analysis helisim_parameter_file)
 helisim_service(sensors)
 helisim_service(terrain Eigen3::Eigen)
-helisim_service(controller helisim_hover_control helisim_parameter_file)
+helisim_service(controller helisim_hover_control helisim_nn_control helisim_parameter_file)
 
 # The recorder's HDF5 layer (file I/O, so it lives with the service, not in libs/).
 add_library(helisim_dataset_writer recorder/dataset_writer.cpp)

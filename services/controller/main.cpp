@@ -2,10 +2,13 @@
 // controller of libs/hover_control (built on the linearized model), plus scripted inputs (step, doublet, sine, chirp)
 // on top. Sensor data only, never the truth.
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
 #include "helisim/hover_control/hover_controller.hpp"
+#include "helisim/nn_control/nn_experiment.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
 #include "parameters.hpp"
 #include "service.hpp"
@@ -47,6 +50,15 @@ int main(int argc, char** argv) {
   app.add_option("--dt", dt_s, "frame period [s]")->check(CLI::Range(1e-4, 0.1));
   app.add_option("--law", law, "hover (LQR position hold) or open-loop (trim controls)")
       ->check(CLI::IsMember({"hover", "open-loop"}));
+  // The NN-augmented model inversion of libs/nn_control (thesis Ch. 8); "inversion" is the same with the NN off.
+  std::string controller, inversion_error = "none";
+  bool pitch_doublets = false;
+  app.add_option("--controller", controller, "hover (LQR), nn (inversion + NN, Ch. 8) or inversion (NN off); "
+                                             "overrides --law")
+      ->check(CLI::IsMember({"hover", "nn", "inversion"}));
+  app.add_option("--inversion-error", inversion_error, "none, or fig8.3 (diagonal only, x5) for nn/inversion")
+      ->check(CLI::IsMember({"none", "fig8.3"}));
+  app.add_flag("--pitch-doublets", pitch_doublets, "nn/inversion: the Figure 8.3 pitch-rate doublets as the command");
   app.add_option("--input", inputs, "scripted input on top: step|doublet:CH:AMP:START:WIDTH, sine:..., chirp:...");
   return service_main("helisim-controller", app, argc, argv, [&]() -> int {
     std::vector<helisim::InputSignal> signals;
@@ -68,6 +80,19 @@ int main(int argc, char** argv) {
     const auto design = helisim::design_hover_controller(model, env, trim, config, &error);
     if (!design) throw std::runtime_error("hover controller design failed: " + error);
     helisim::HoverControllerState state = helisim::initial_hover_controller_state(*design);
+    if (!controller.empty()) law = controller;
+    const bool nn_law = law == "nn" || law == "inversion";
+    const helisim::LinearModel hover_linear = helisim::linearize(model, env, trim.state, trim.controls);
+    helisim::NnControllerConfig nn_config = helisim::make_nn_controller_config(trim, hover_linear);
+    if (inversion_error == "fig8.3") nn_config.model = helisim::inversion_model_from_linear(hover_linear, true, 5.0);
+    helisim::NnControllerState nn_state = helisim::initial_nn_controller_state(nn_config);
+    helisim::nn_set_enabled(nn_state, law == "nn");
+    helisim::NnSetpoint nn_setpoint;
+    nn_setpoint.position_ned_m = Eigen::Vector3d(0.0, 0.0, -altitude_m);
+    const helisim::NnExperimentOptions doublets;  // the Figure 8.3 command schedule
+    // Tracking of the controller's own filtered command by the measured rate (sensor data), from the first doublet.
+    Eigen::Vector3d track_sum2 = Eigen::Vector3d::Zero(), rate_sum2 = Eigen::Vector3d::Zero();
+    long track_count = 0;
     const helisim::HoverSetpoint setpoint{0.0, 0.0, -altitude_m, 0.0};
 
     const helisim::dds::Participant p(o.domain);
@@ -76,10 +101,29 @@ int main(int argc, char** argv) {
     const helisim::dds::Writer<helisim_msg_ActuatorCommand> out(p, t.actuators, t.qos.stream);
     auto stats = react(o, helisim_msg_SERVICE_CONTROLLER, p, t, sensors, out,
                        [&](const helisim_msg_SensorSample& s, helisim_msg_ActuatorCommand& c) {
-                         helisim::ControlVector u = law == "hover"
+                         helisim::ControlVector u;
+                         if (nn_law) {
+                           const helisim::HoverMeasurement hm = measurement(s);
+                           helisim::NnMeasurement m;
+                           m.velocity_body_m_s = Eigen::Vector3d(hm.u, hm.v, hm.w);
+                           m.rate_rad_s = Eigen::Vector3d(hm.p, hm.q, hm.r);
+                           m.euler_rad = Eigen::Vector3d(hm.phi, hm.theta, hm.psi);
+                           m.position_ned_m = Eigen::Vector3d(hm.north, hm.east, hm.down);
+                           const double t_s = s.stamp.sim_time_s;
+                           nn_setpoint.rate_rad_s[1] =
+                               pitch_doublets ? helisim::nn_experiment_pitch_command(doublets, t_s) : 0.0;
+                           u = helisim::nn_control_update(nn_config, nn_state, m, nn_setpoint, dt_s);
+                           if (t_s >= doublets.doublet_start_s && m.rate_rad_s.allFinite()) {
+                             track_sum2 += (nn_state.rate_ref_rad_s - m.rate_rad_s).cwiseAbs2();
+                             rate_sum2 += m.rate_rad_s.cwiseAbs2();
+                             ++track_count;
+                           }
+                         } else {
+                           u = law == "hover"
                                                         ? helisim::hover_control_update(*design, state, measurement(s),
                                                                                         setpoint)
                                                         : trim.controls;
+                         }
                          for (const auto& signal : signals) u[signal.channel] += signal.value(s.stamp.sim_time_s);
                          c.stamp = s.stamp;
                          c.stamp.frame_id = helisim_msg_FRAME_NONE;
@@ -93,6 +137,19 @@ int main(int argc, char** argv) {
     stats["service"] = "controller";
     stats["rejected_measurements"] = state.rejected_measurements;
     stats["saturated_steps"] = state.saturated_steps;
+    if (nn_law) {
+      stats["controller"] = law;
+      stats["inversion_error"] = inversion_error;
+      stats["rejected_measurements"] = nn_state.rejected_measurements;
+      stats["saturated_steps"] = nn_state.saturated_steps;
+      const double n = static_cast<double>(std::max(1L, track_count));
+      stats["tracking"] = {{"p_rms", std::sqrt(track_sum2[0] / n)}, {"q_rms", std::sqrt(track_sum2[1] / n)},
+                           {"r_rms", std::sqrt(track_sum2[2] / n)}, {"samples", track_count},
+                           {"note", "measured rate vs the controller's filtered command, rad/s"}};
+      stats["off_axis"] = {{"p_rms", std::sqrt(rate_sum2[0] / n)}, {"r_rms", std::sqrt(rate_sum2[2] / n)}};
+      stats["nn"] = {{"w_norm", nn_state.w.norm()}, {"v_norm", nn_state.v.norm()},
+                     {"weight_clamps", nn_state.weight_clamps}};
+    }
     write_summary(o.summary_path, stats);
     return stats["completed"].get<bool>() ? 0 : 4;
   });

@@ -343,11 +343,13 @@ int main(int argc, char** argv) {
   helisim::cli::RunOptions run_opts;
   bool lockstep_flag = false;
   auto* run_cmd = app.add_subcommand("run", "the distributed simulation: five services as processes over DDS");
-  run_cmd->add_option("--scenario", run_opts.scenario, "builtin:default (hover at 10 m, a doublet per axis), builtin:hover");
+  run_cmd->add_option("--scenario", run_opts.scenario, "builtin:default (hover at 10 m, a doublet per axis), builtin:hover, builtin:nn-doublets (Fig. 8.3)");
   run_cmd->add_option("--duration", run_opts.duration_s, "simulated time [s]")->check(CLI::Range(0.0, 1e6));
   auto* rt = run_cmd->add_flag("--realtime", run_opts.realtime, "100 Hz on absolute deadlines");
   run_cmd->add_flag("--lockstep", lockstep_flag, "as fast as every service allows, deterministic (default)")->excludes(rt);
   run_cmd->add_option("--seed", run_opts.seed, "seed of the run");
+  run_cmd->add_option("--controller", run_opts.controller, "controller law: hover, nn, inversion (NN off)")
+      ->check(CLI::IsMember({"hover", "nn", "inversion"}));
   run_cmd->add_option("--out", run_opts.out, "HDF5 dataset (never overwritten)");
   run_cmd->add_flag("--json", run_opts.json, "machine-readable summary");
   run_cmd->add_option("--without", run_opts.without, "leave a service to an outside DDS participant (repeatable)");
@@ -388,6 +390,7 @@ int main(int argc, char** argv) {
         if (run_cmd->count("--realtime")) from_file.realtime = true;
         if (lockstep_flag) from_file.realtime = false;
         if (run_cmd->count("--seed")) from_file.seed = run_opts.seed;
+        if (run_cmd->count("--controller")) from_file.controller = run_opts.controller;
         if (run_cmd->count("--out")) from_file.out = run_opts.out;
         if (run_cmd->count("--without")) from_file.without = run_opts.without;
         if (run_cmd->count("--params")) from_file.params = run_opts.params;

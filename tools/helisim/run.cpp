@@ -109,9 +109,11 @@ const std::vector<std::string> kDefaultInputs = {"doublet:b1:0.02:2:1", "doublet
 int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   RunOptions o = given;
   if (o.scenario.rfind("builtin:", 0) == 0) {
-    if (o.scenario != "builtin:default" && o.scenario != "builtin:hover")
-      throw RunInputError("--scenario '" + o.scenario + "': built-in scenarios are builtin:default and builtin:hover");
+    if (o.scenario != "builtin:default" && o.scenario != "builtin:hover" && o.scenario != "builtin:nn-doublets")
+      throw RunInputError("--scenario '" + o.scenario +
+                          "': built-in scenarios are builtin:default, builtin:hover and builtin:nn-doublets");
     if (o.scenario == "builtin:default") o.inputs = kDefaultInputs;
+    if (o.scenario == "builtin:nn-doublets" && o.controller.empty()) o.controller = "nn";
   } else if (!o.inputs_set) {
     throw RunInputError("--scenario '" + o.scenario + "': not read (internal)");
   }
@@ -173,6 +175,9 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   extra["controller"] = model_args;
   extra["controller"].insert(extra["controller"].end(), {"--altitude", std::to_string(o.altitude_m)});
   for (const auto& i : o.inputs) extra["controller"].insert(extra["controller"].end(), {"--input", i});
+  if (!o.controller.empty()) extra["controller"].insert(extra["controller"].end(), {"--controller", o.controller});
+  if (o.scenario == "builtin:nn-doublets")  // Figure 8.3: pitch-rate doublets, inversion model diagonal x 5
+    extra["controller"].insert(extra["controller"].end(), {"--inversion-error", "fig8.3", "--pitch-doublets"});
   if (wanted("recorder")) {
     fs::path path = o.out.empty() ? fs::path("out") / "helisim-run.h5" : fs::path(o.out);
     if (path.has_parent_path()) fs::create_directories(path.parent_path());
@@ -315,6 +320,10 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
                             {"faults", faults},
                             {"shared_memory", o.shared_memory},
                             {"ok", ok}};
+  if (services.contains("controller") && services["controller"].contains("tracking")) {
+    summary["tracking"] = services["controller"]["tracking"];
+    summary["off_axis"] = services["controller"].value("off_axis", nlohmann::json::object());
+  }
   if (o.json) {
     out << summary.dump(2) << "\n";
   } else {

@@ -31,6 +31,7 @@ struct RunOptions {
   double restart_delay_s = 0.2;  ///< pause before a restart (a crash loop does not spin)
   /// Command prefix per service, i.e. where it runs: {"controller": ["ip", "netns", "exec", "lab-b"]} or ssh.
   std::map<std::string, std::vector<std::string>> launch;
+  std::string controller;  ///< controller service law: hover, nn, inversion; empty: the scenario's (hover)
 };
 
 /// Bad options: exit status 2.
