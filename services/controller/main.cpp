@@ -58,6 +58,10 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"hover", "nn", "inversion"}));
   app.add_option("--inversion-error", inversion_error, "none, or fig8.3 (diagonal only, x5) for nn/inversion")
       ->check(CLI::IsMember({"none", "fig8.3"}));
+  double output_filter_s = 0.05;
+  app.add_option("--output-filter", output_filter_s,
+                 "nn/inversion: roll-off of the moment commands [s] (the actuators of this loop are ideal)")
+      ->check(CLI::Range(0.0, 1.0));
   app.add_flag("--pitch-doublets", pitch_doublets, "nn/inversion: the Figure 8.3 pitch-rate doublets as the command");
   app.add_option("--input", inputs, "scripted input on top: step|doublet:CH:AMP:START:WIDTH, sine:..., chirp:...");
   return service_main("helisim-controller", app, argc, argv, [&]() -> int {
@@ -85,6 +89,7 @@ int main(int argc, char** argv) {
     const helisim::LinearModel hover_linear = helisim::linearize(model, env, trim.state, trim.controls);
     helisim::NnControllerConfig nn_config = helisim::make_nn_controller_config(trim, hover_linear);
     if (inversion_error == "fig8.3") nn_config.model = helisim::inversion_model_from_linear(hover_linear, true, 5.0);
+    nn_config.output_filter_s = output_filter_s;
     helisim::NnControllerState nn_state = helisim::initial_nn_controller_state(nn_config);
     helisim::nn_set_enabled(nn_state, law == "nn");
     helisim::NnSetpoint nn_setpoint;

@@ -113,7 +113,7 @@ std::string check_nn_controller_config(const NnControllerConfig& c) {
   if ((c.ki_1_s2.array() < 0.0).any()) why << "ki_1_s2 must be >= 0; ";
   if (c.gamma_w < 0 || c.gamma_v < 0 || c.kappa < 0) why << "gamma_w, gamma_v, kappa must be >= 0; ";
   if (!(c.control_authority_rad > 0)) why << "control_authority_rad must be > 0; ";
-  if (c.actuator_delay_s < 0 || c.actuator_time_constant_s < 0) why << "actuator model must be >= 0; ";
+  if (c.actuator_delay_s < 0 || c.actuator_time_constant_s < 0 || c.output_filter_s < 0) why << "actuator model must be >= 0; ";
   if (!c.input_scale.allFinite() || (c.input_scale.array() <= 0.0).any()) why << "input_scale must be > 0; ";
   return why.str();
 }
@@ -235,6 +235,10 @@ ControlVector nn_control_update(const NnControllerConfig& c, NnControllerState& 
     saturated = saturated || delta[i] != delta_cmd[i];
   }
   if (saturated) ++s.saturated_steps;
+  if (c.output_filter_s > 0.0) {
+    s.output_filtered += (1.0 - std::exp(-dt_s / c.output_filter_s)) * (delta - s.output_filtered);
+    delta = s.output_filtered;
+  }
 
   // PCH: the actuator model (delay line, lag) gives delta-hat; the undelivered pseudo-control is the hedge.
   const int n = delay_steps(c, dt_s);

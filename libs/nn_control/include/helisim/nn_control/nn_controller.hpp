@@ -109,6 +109,10 @@ struct NnControllerConfig {
   double control_authority_rad = 0.3;  ///< each command clamped to trim +- this (also the PCH position limit)
   double actuator_delay_s = 0.0;       ///< pure delay, rounded to samples, at most kNnMaxDelaySteps
   double actuator_time_constant_s = 0.0;  ///< first-order lag; 0: none
+  /// First-order roll-off of the moment commands inside the controller (its lag is part of the PCH model); 0: none.
+  /// With ideal actuators and no lag anywhere the NN's U-input loop rings at high frequency: 0.05 s (a servo's lag)
+  /// gives it the roll-off that real actuators provide.
+  double output_filter_s = 0.0;
   ///@}
 
   /// @name Height (collective): delta_coll = trim + k_z e_z + k_vz e_vz + k_iz int e_z, z down.
@@ -179,6 +183,7 @@ struct NnControllerState {
   std::array<Eigen::Vector3d, kNnMaxDelaySteps> delay_line{};
   int delay_head = 0;
   Eigen::Vector3d actuator_estimate = Eigen::Vector3d::Zero();  ///< delta-hat, deviation from trim
+  Eigen::Vector3d output_filtered = Eigen::Vector3d::Zero();    ///< roll-off filter state, deviation from trim
 
   double height_ref_down_m = 0.0;
   double height_integral_m_s = 0.0;
