@@ -108,6 +108,28 @@ TEST(NnController, Figure83NnHalvesThePitchRateErrorOfAWrongInversionModel) {
   EXPECT_EQ(on.saturated_steps, 0);
 }
 
+TEST(NnController, WithIdealActuatorsTheRollOffKeepsTheNnUseful) {
+  // The DDS loop of this branch: perfect sensors, no gusts, ideal actuators (the controller service's case). Without
+  // any lag the NN's U-input loop rings (measured: q error 1.5 rad/s with the NN vs 0.26 without); the controller's
+  // 0.05 s output roll-off, inside its PCH model, restores the Figure 8.3 result. Requirement as above: q halved.
+  const Hover& h = hover();
+  NnControllerConfig c = h.config;
+  c.output_filter_s = 0.05;
+  NnExperimentOptions o;
+  o.gyro_noise_rad_s = 0.0, o.attitude_noise_rad = 0.0, o.velocity_noise_m_s = 0.0, o.position_noise_m = 0.0;
+  o.gyro_bias_rad_s.setZero(), o.attitude_bias_rad.setZero();
+  o.gust_rms_m_s = 0.0;
+  o.actuator_time_constant_s = 1e-6, o.actuator_delay_s = 0.0;
+  o.nn_enabled = false;
+  const NnExperimentResult off = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, c, o);
+  o.nn_enabled = true;
+  const NnExperimentResult on = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, c, o);
+  ASSERT_TRUE(off.finite && on.finite);
+  std::printf("ideal actuators, 0.05 s roll-off: q RMS NN off %.4f, on %.4f\n", off.tracking_rms_rad_s[1],
+              on.tracking_rms_rad_s[1]);
+  EXPECT_LT(on.tracking_rms_rad_s[1], 0.5 * off.tracking_rms_rad_s[1]);
+}
+
 TEST(NnController, WeightsAndErrorsStayBoundedOverThirtyMinutes) {
   const Hover& h = hover();
   NnExperimentOptions o;
