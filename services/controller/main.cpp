@@ -86,9 +86,12 @@ int main(int argc, char** argv) {
     helisim::HoverControllerState state = helisim::initial_hover_controller_state(*design);
     if (!controller.empty()) law = controller;
     const bool nn_law = law == "nn" || law == "inversion";
-    const helisim::LinearModel hover_linear = helisim::linearize(model, env, trim.state, trim.controls);
-    helisim::NnControllerConfig nn_config = helisim::make_nn_controller_config(trim, hover_linear);
-    if (inversion_error == "fig8.3") nn_config.model = helisim::inversion_model_from_linear(hover_linear, true, 5.0);
+    // Linearized only for the NN laws: the hover law's start-up is unchanged.
+    const helisim::LinearModel hover_linear =
+        nn_law ? helisim::linearize(model, env, trim.state, trim.controls) : helisim::LinearModel{};
+    helisim::NnControllerConfig nn_config;
+    if (nn_law) nn_config = helisim::make_nn_controller_config(trim, hover_linear);
+    if (nn_law && inversion_error == "fig8.3") nn_config.model = helisim::inversion_model_from_linear(hover_linear, true, 5.0);
     nn_config.output_filter_s = output_filter_s;
     helisim::NnControllerState nn_state = helisim::initial_nn_controller_state(nn_config);
     helisim::nn_set_enabled(nn_state, law == "nn");
