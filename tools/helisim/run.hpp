@@ -36,6 +36,7 @@ struct RunOptions {
   double descent_start_s = 2.0;
   std::string terrain = "builtin:flat";     ///< terrain spec for helisim-terrain (docs/terrain.md)
   std::string terrain_backend = "embree";   ///< embree or octomap
+  std::string controller;  ///< controller service law: hover, nn, inversion; empty: the scenario's (hover)
 };
 
 /// Bad options: exit status 2.
