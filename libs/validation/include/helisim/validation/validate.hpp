@@ -1,0 +1,118 @@
+#pragma once
+/// @file validate.hpp
+/// Model validation against flight data (the thesis's Chapter 7 as an algorithm). Pure: no file I/O.
+///
+/// 1. **Data compatibility** (flight-path reconstruction of the attitudes): over windows of 0.5 s the measured change
+///    of the Euler angles must equal the integral of the Euler kinematics (3-2-1, e.g. Stevens & Lewis Eq. 1.4-4)
+///    of the true rates, p = p_m + tau dp_m/dt - b (inverse of the first-order gyro filter, bias b). This is linear in
+///    (b_p, b_q, b_r, tau), solved by least squares with covariance sigma^2 (H^T H)^-1: sensor_bias and sensor_filter
+///    are sensor-side, told apart from the vehicle before any model is fitted.
+/// 2. **Trim at the record's start**: the extended model is trimmed at the ground velocity of the first `steady_s`
+///    seconds; the recorded controls and attitudes minus the model's trim are residuals (weighted as the
+///    steady samples they average), and the model is driven by the recorded control deviations from their start.
+/// 3. **Output error on short segments**: every `segment_s` the measured states re-initialise the model (deviations
+///    from the record's start added to the model's trim), so that unstable hover modes cannot diverge; unmeasured
+///    states (control rotor) run on. Residuals (y_model - y_measured)/sigma_c per channel, with sigma_c the noise level
+///    from the third differences of the record (E[(d^3 e)^2] = 20 sigma^2 for white noise), through a Huber
+///    transform. Fitted with Ceres (bounded Levenberg-Marquardt, numeric Jacobian, ceres::Covariance).
+/// 4. **Selection**: each candidate effect is fitted; BIC = N ln(J/N) + k ln N (Schwarz 1978) and a minimum cost
+///    reduction decide which are real; greedy forward selection adds a second effect when one does not explain it.
+/// 5. **Frequency domain**: Welch estimates (Hann windows, 50 % overlap) of H = G_xy/G_xx with coherence
+///    gamma^2 = |G_xy|^2/(G_xx G_yy) per axis, beside the linearized model's response, the CIFER-style cost
+///    J = 20/n sum W_gamma [(|H_m|_dB - |H_c|_dB)^2 + 0.01745 (angle H_m - angle H_c)_deg^2],
+///    W_gamma = (1.58 (1 - exp(-gamma^2)))^2 (Tischler & Remple, Eq. 12.2), and the first-order-plus-delay fit
+///    H = b exp(-s T_d)/(s - a) of Table 7.2 (thesis Eq. 7.3, 7.7).
+
+#include <string>
+#include <vector>
+
+#include "helisim/flight_model/parameters.hpp"
+#include "helisim/validation/extensions.hpp"
+#include "helisim/validation/record.hpp"
+
+namespace helisim::validation {
+
+struct ValidationOptions {
+  double grid_dt_s = 0.02;      ///< analysis grid (the record is interpolated onto it)
+  double steady_s = 2.0;        ///< steady flight at the record's start
+  double segment_s = 2.0;       ///< output-error segment length
+  double trim_sigma_rad = 0.002;///< uncertainty of a trim control or attitude, per steady sample
+  double huber_delta = 3.0;     ///< residuals beyond this many sigma grow linearly
+  double min_gain = 0.08;       ///< a vehicle-side effect must cut the cost by this fraction
+  double bic_threshold = 10.0;  ///< ... and lower the BIC by at least this much
+  double unexplained_cost = 4.0;///< final cost above this (noise level = 1) is not explained
+  int max_effects = 2;          ///< vehicle-side effects combined at most
+  int combination_candidates = 4;  ///< candidates tried as a second effect
+  int max_iterations = 12;      ///< Levenberg-Marquardt iterations per fit
+  std::vector<Effect> candidates;  ///< empty: every effect
+};
+
+struct NamedValue {
+  std::string key;
+  double value = 0.0;
+};
+
+struct Finding {
+  Effect effect = Effect::kTimeDelay;
+  std::string name;
+  std::vector<NamedValue> parameters;   ///< estimates, keys ending in the unit
+  std::vector<NamedValue> uncertainty;  ///< one-sigma, NaN when the covariance is rank deficient
+  double cost_before = 0.0, cost_after = 0.0, gain = 0.0;
+  double delta_bic = 0.0;               ///< BIC before - after (significance)
+  std::string evidence;
+};
+
+struct ChannelCost {
+  std::string channel;
+  double theil_before = 0.0, theil_after = 0.0;  ///< Theil inequality coefficient, 0 perfect, 1 worst
+  double cost_before = 0.0, cost_after = 0.0;    ///< mean squared weighted residual
+};
+
+struct AxisResponse {
+  std::string input, output;
+  std::vector<double> freq_hz, coherence, gain_db, phase_deg;  ///< measured (Welch)
+  std::vector<double> model_gain_db, model_phase_deg;          ///< nominal model
+  std::vector<double> final_gain_db, final_phase_deg;          ///< extended model
+  double cifer_before = 0.0, cifer_after = 0.0;                ///< CIFER-style J over coherent bins
+  int coherent_bins = 0;
+  /// First-order plus delay b exp(-s T_d)/(s - a) (Table 7.2), measured and nominal model; valid when fitted.
+  bool fod_valid = false;
+  double fod_a_1_s = 0, fod_b = 0, fod_delay_s = 0;
+  double fod_model_a_1_s = 0, fod_model_b = 0, fod_model_delay_s = 0;
+};
+
+struct Compatibility {
+  bool valid = false;
+  double bias_rad_s[3] = {0, 0, 0}, bias_sigma_rad_s[3] = {0, 0, 0};
+  double filter_time_constant_s = 0, filter_sigma_s = 0;
+  double cost_before = 0, cost_after = 0;  ///< mean squared attitude-increment residual [rad^2]
+  int windows = 0;
+};
+
+struct Trace {
+  std::string channel;
+  std::vector<double> measured, before, after;  ///< deviations from the record's start, on the grid
+};
+
+struct ValidationResult {
+  std::string verdict;   ///< explained | no_significant_discrepancy | unexplained | not_identifiable
+  std::string message;   ///< why, in words
+  double baseline_cost = 0.0, final_cost = 0.0;  ///< mean squared weighted residual (1 = noise level)
+  std::vector<Finding> findings;                 ///< by significance
+  ExtensionValues extension{};                    ///< the extended model
+  ParameterSet extended_parameters;              ///< the parameter-level part, Appendix A units
+  std::vector<ChannelCost> channels;
+  std::vector<AxisResponse> axes;
+  Compatibility compatibility;
+  /// Trim mismatch: recorded minus model (coll_mr, b1, a1, coll_tr, theta, phi) [rad], before and after.
+  std::vector<NamedValue> trim_offset_before, trim_offset_after;
+  std::vector<double> grid_time_s;
+  std::vector<Trace> traces;
+  int residual_count = 0;
+  int replays = 0;  ///< model replays spent (work measure)
+};
+
+ValidationResult validate(const FlightRecord& record, const ParameterSet& base, const ModelOptions& options,
+                          const ValidationOptions& settings = {});
+
+}  // namespace helisim::validation

@@ -1,0 +1,117 @@
+#include "helisim/validation/synthetic.hpp"
+
+#include <cmath>
+#include <random>
+
+#include "helisim/analysis/analysis.hpp"
+#include "helisim/hover_control/hover_controller.hpp"
+
+namespace helisim::validation {
+
+FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions& options, const ExtensionValues& truth,
+                             const SyntheticSettings& s, std::string* error) {
+  constexpr double kDt = 0.01;
+  FlightRecord rec;
+  const PlantConfig plant = build_plant(truth_base, options, truth, kDt);
+  TrimTarget target;
+  target.altitude_m = 10.0;
+  const TrimResult tr = trim(plant.model, plant.env, target);
+  if (!tr.converged) {
+    if (error) *error = "truth model does not trim: " + tr.message;
+    return rec;
+  }
+  // The pilot: an LQR on the aircraft as it is without the hidden wrappers, softer than the default autopilot.
+  const Model pilot_model = build_model(apply_to_parameters(truth_base, truth), options);
+  HoverControllerConfig pc;
+  pc.dt_s = kDt;
+  pc.max_attitude_rad = 0.2;
+  pc.max_roll_pitch_rate_rad_s = 1.0;
+  pc.max_yaw_rate_rad_s = 1.0;
+  pc.max_horizontal_position_m = 3.0;
+  pc.max_vertical_position_m = 1.0;
+  const auto design = design_hover_controller(pilot_model, plant.env, trim(pilot_model, plant.env, target), pc, error);
+  if (!design) return rec;
+  HoverControllerState pilot = initial_hover_controller_state(*design);
+
+  std::mt19937 rng(s.seed);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+
+  // Excitation: per axis a doublet and a sine dwell, the axes one after another.
+  std::vector<InputSignal> signals;
+  const double amp[] = {0.02, 0.012, 0.012, 0.05};  // rad: coll_mr, b1, a1, coll_tr
+  double t = s.steady_s;
+  const int order[] = {cx::a1, cx::b1, cx::coll_tr, cx::coll_mr};
+  const double slot = (s.duration_s - s.steady_s - 1.0) / ((s.doublets ? 4 : 0) + (s.sine_dwells ? 4 : 0));
+  for (int c : order) {
+    const double a = amp[c] * s.excitation_scale * (0.7 + 0.6 * uni(rng));
+    if (s.doublets) {
+      InputSignal d;
+      d.kind = InputSignal::Kind::kDoublet;
+      d.channel = c;
+      d.amplitude_rad = a;
+      d.start_s = t;
+      d.width_s = std::min(0.3 + 0.5 * uni(rng), slot / 3.0);
+      signals.push_back(d);
+      t += slot;
+    }
+    if (s.sine_dwells) {
+      InputSignal w;
+      w.kind = InputSignal::Kind::kSine;
+      w.channel = c;
+      w.amplitude_rad = 0.7 * a;
+      w.start_s = t;
+      w.freq0_hz = 0.5 + 1.5 * uni(rng);
+      w.width_s = std::max(1.0, std::floor(0.7 * slot * w.freq0_hz) / w.freq0_hz);
+      signals.push_back(w);
+      t += slot;
+    }
+  }
+
+  const double sig_rate = 0.005 * s.noise_scale, sig_att = 0.002 * s.noise_scale, sig_vel = 0.03 * s.noise_scale;
+  PlantState st;
+  reset_plant(plant, st, tr.state, tr.controls);
+  const int steps = static_cast<int>(std::round(s.duration_s / kDt));
+  const int every = std::max(1, static_cast<int>(std::round(1.0 / (s.sample_hz * kDt))));
+  for (int c = 0; c < kChannelCount; ++c) rec.present[c] = c <= ch::psi || c == ch::h_agl;
+  ControlVector cmd = tr.controls;
+  for (int k = 0; k <= steps; ++k) {
+    const double tk = k * kDt;
+    const Eigen::Vector3d rates = measured_rates(plant, st);
+    std::array<double, kChannelCount> y{};
+    y[ch::u] = st.x[sx::u] + sig_vel * gauss(rng);
+    y[ch::v] = st.x[sx::v] + sig_vel * gauss(rng);
+    y[ch::w] = st.x[sx::w] + sig_vel * gauss(rng);
+    y[ch::p] = rates[0] + sig_rate * gauss(rng);
+    y[ch::q] = rates[1] + sig_rate * gauss(rng);
+    y[ch::r] = rates[2] + sig_rate * gauss(rng);
+    y[ch::phi] = st.x[sx::phi] + sig_att * gauss(rng);
+    y[ch::theta] = st.x[sx::theta] + sig_att * gauss(rng);
+    y[ch::psi] = st.x[sx::psi] + sig_att * gauss(rng);
+    y[ch::h_agl] = -st.x[sx::down];
+    HoverMeasurement m;
+    m.u = y[ch::u], m.v = y[ch::v], m.w = y[ch::w];
+    m.p = y[ch::p], m.q = y[ch::q], m.r = y[ch::r];
+    m.phi = y[ch::phi], m.theta = y[ch::theta], m.psi = y[ch::psi];
+    m.north = st.x[sx::north], m.east = st.x[sx::east], m.down = st.x[sx::down];
+    HoverSetpoint sp;
+    sp.down_m = tr.state[sx::down];
+    cmd = hover_control_update(*design, pilot, m, sp);
+    for (const auto& sig : signals) cmd[sig.channel] += sig.value(tk);
+    if (k % every == 0) {
+      rec.time_s.push_back(tk);
+      for (int i = 0; i < kControlCount; ++i) rec.input_rad[i].push_back(cmd[i]);
+      for (int c = 0; c < kChannelCount; ++c)
+        if (rec.present[c]) rec.output[c].push_back(y[c]);
+    }
+    plant_step(plant, st, cmd);
+    if (!st.x.allFinite()) {
+      if (error) *error = "the synthetic flight diverged at " + std::to_string(tk) + " s";
+      return FlightRecord{};
+    }
+  }
+  if (error) error->clear();
+  return rec;
+}
+
+}  // namespace helisim::validation

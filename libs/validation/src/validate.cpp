@@ -1,0 +1,919 @@
+#include "helisim/validation/validate.hpp"
+
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <limits>
+#include <memory>
+#include <numeric>
+#include <sstream>
+
+#include <Eigen/Dense>
+
+#include "helisim/analysis/analysis.hpp"
+
+namespace helisim::validation {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kPi = 3.141592653589793;
+
+// Channels compared in the time domain, with the model state each one measures.
+constexpr int kCompared[] = {ch::u, ch::v, ch::w, ch::p, ch::q, ch::r, ch::phi, ch::theta, ch::psi};
+constexpr int kComparedState[] = {sx::u, sx::v, sx::w, sx::p, sx::q, sx::r, sx::phi, sx::theta, sx::psi};
+// Noise floors per compared channel: below these a sensor is not believed (m/s, rad/s, rad).
+constexpr double kNoiseFloor[] = {0.01, 0.01, 0.01, 0.002, 0.002, 0.002, 0.001, 0.001, 0.001};
+
+double interpolate(const std::vector<double>& t, const std::vector<double>& y, double tq) {
+  if (tq <= t.front()) return y.front();
+  if (tq >= t.back()) return y.back();
+  const auto it = std::upper_bound(t.begin(), t.end(), tq);
+  const std::size_t k = static_cast<std::size_t>(it - t.begin());
+  const double a = (tq - t[k - 1]) / (t[k] - t[k - 1]);
+  return (1.0 - a) * y[k - 1] + a * y[k];
+}
+
+double wrap_angle(double a) { return std::atan2(std::sin(a), std::cos(a)); }
+
+/// The record on the analysis grid, with everything each replay needs precomputed.
+struct Prepared {
+  double dt = 0.02;
+  int n = 0;             // grid points
+  int steady = 0;        // grid points of the steady start
+  int segment = 0;       // grid points per segment
+  std::vector<double> t;
+  std::array<std::vector<double>, kControlCount> du;   // input deviation from the start
+  ControlVector u0 = ControlVector::Zero();            // recorded controls at the start (mean)
+  std::vector<int> compared;                           // index into kCompared of each present channel
+  std::array<std::vector<double>, 9> dy;               // measured deviation from the start, per kCompared
+  std::array<std::vector<double>, 9> dy_smooth;        // 5-point mean, for the re-initialisation
+  std::array<double, 9> y0{};                          // start means
+  std::array<double, 9> sigma{};                       // noise level per channel
+  std::array<std::vector<double>, 3> rate_slope;       // d/dt of the measured rates (smoothed), for the filter inverse
+  Eigen::Vector3d ground_velocity_ned = Eigen::Vector3d::Zero();
+  double psi0 = 0.0;
+  int residual_count = 0;
+};
+
+double noise_sigma(const std::vector<double>& y) {
+  if (y.size() < 8) return 0.0;
+  double s = 0.0;
+  for (std::size_t k = 3; k < y.size(); ++k) {
+    const double d3 = y[k] - 3 * y[k - 1] + 3 * y[k - 2] - y[k - 3];
+    s += d3 * d3;
+  }
+  return std::sqrt(s / (y.size() - 3) / 20.0);
+}
+
+Prepared prepare(const FlightRecord& r, const ValidationOptions& o) {
+  Prepared p;
+  p.dt = o.grid_dt_s;
+  const double t0 = r.time_s.front();
+  p.n = static_cast<int>(std::floor((r.time_s.back() - t0) / p.dt)) + 1;
+  p.steady = std::max(1, static_cast<int>(std::round(o.steady_s / p.dt)));
+  p.segment = std::max(5, static_cast<int>(std::round(o.segment_s / p.dt)));
+  p.t.resize(p.n);
+  for (int k = 0; k < p.n; ++k) p.t[k] = t0 + k * p.dt;
+  const double t_steady = t0 + o.steady_s;
+  auto start_mean = [&](const std::vector<double>& y) {
+    double s = 0;
+    int c = 0;
+    for (std::size_t k = 0; k < y.size() && r.time_s[k] <= t_steady; ++k, ++c) s += y[k];
+    return c ? s / c : y.front();
+  };
+  for (int i = 0; i < kControlCount; ++i) {
+    p.u0[i] = start_mean(r.input_rad[i]);
+    p.du[i].resize(p.n);
+    for (int k = 0; k < p.n; ++k) p.du[i][k] = interpolate(r.time_s, r.input_rad[i], p.t[k]) - p.u0[i];
+  }
+  for (int j = 0; j < 9; ++j) {
+    const int c = kCompared[j];
+    if (!r.present[c]) continue;
+    p.compared.push_back(j);
+    p.y0[j] = start_mean(r.output[c]);
+    p.sigma[j] = std::max(noise_sigma(r.output[c]), kNoiseFloor[j]);
+    p.dy[j].resize(p.n);
+    for (int k = 0; k < p.n; ++k) {
+      double v = interpolate(r.time_s, r.output[c], p.t[k]) - p.y0[j];
+      if (c == ch::psi) v = wrap_angle(v);
+      p.dy[j][k] = v;
+    }
+    p.dy_smooth[j].resize(p.n);
+    for (int k = 0; k < p.n; ++k) {
+      double s = 0;
+      int m = 0;
+      for (int q = std::max(0, k - 2); q <= std::min(p.n - 1, k + 2); ++q, ++m) s += p.dy[j][q];
+      p.dy_smooth[j][k] = s / m;
+    }
+  }
+  for (int a = 0; a < 3; ++a) {
+    const auto& y = p.dy_smooth[3 + a];
+    p.rate_slope[a].assign(p.n, 0.0);
+    if (y.empty()) continue;
+    for (int k = 1; k + 1 < p.n; ++k) p.rate_slope[a][k] = (y[k + 1] - y[k - 1]) / (2 * p.dt);
+  }
+  // Ground velocity at the start, for the trim target.
+  const double phi0 = p.y0[6], th0 = p.y0[7];
+  p.psi0 = r.present[ch::psi] ? p.y0[8] : 0.0;
+  Eigen::Vector3d vb(r.present[ch::u] ? p.y0[0] : 0.0, r.present[ch::v] ? p.y0[1] : 0.0,
+                     r.present[ch::w] ? p.y0[2] : 0.0);
+  const double cf = std::cos(phi0), sf = std::sin(phi0), ct = std::cos(th0), st = std::sin(th0),
+               cp = std::cos(p.psi0), sp = std::sin(p.psi0);
+  Eigen::Matrix3d c_nb;  // body to NED, 3-2-1
+  c_nb << ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp, ct * sp, sf * st * sp + cf * cp,
+      cf * st * sp - sf * cp, -st, sf * ct, cf * ct;
+  p.ground_velocity_ned = c_nb * vb;
+  p.residual_count = static_cast<int>(p.compared.size()) * p.n + 6;
+  return p;
+}
+
+/// Euler-angle rates of body rates (3-2-1): phi' = p + tan(th)(q sin(phi) + r cos(phi)), th' = q cos(phi) - r sin(phi),
+/// psi' = (q sin(phi) + r cos(phi)) / cos(th).
+Eigen::Matrix3d euler_rate_matrix(double phi, double th) {
+  Eigen::Matrix3d e;
+  const double sf = std::sin(phi), cf = std::cos(phi), tt = std::tan(th), ct = std::cos(th);
+  e << 1, sf * tt, cf * tt, 0, cf, -sf, 0, sf / ct, cf / ct;
+  return e;
+}
+
+Compatibility check_compatibility(const Prepared& p) {
+  Compatibility c;
+  const bool have_psi = !p.dy[8].empty();
+  const int nw = std::max(2, static_cast<int>(std::round(0.5 / p.dt)));
+  const int rows_per = have_psi ? 3 : 2;
+  std::vector<Eigen::Matrix<double, 1, 4>> h_rows;
+  std::vector<double> z;
+  auto abs_att = [&](int j, int k) { return p.y0[j] + p.dy[j][k]; };
+  for (int k = 0; k + nw < p.n; k += nw / 2 + 1) {
+    // Trapezoid of E(phi, theta) * (omega_m - b + tau omega_m').
+    Eigen::Vector3d a = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d eb = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d tau_term = Eigen::Vector3d::Zero();
+    for (int q = k; q <= k + nw; ++q) {
+      const double w = (q == k || q == k + nw) ? 0.5 * p.dt : p.dt;
+      const Eigen::Matrix3d e = euler_rate_matrix(abs_att(6, q), abs_att(7, q));
+      Eigen::Vector3d om(p.y0[3] + p.dy[3][q], p.y0[4] + p.dy[4][q], p.y0[5] + p.dy[5][q]);
+      Eigen::Vector3d sl(p.rate_slope[0][q], p.rate_slope[1][q], p.rate_slope[2][q]);
+      a += w * e * om;
+      eb += w * e;
+      tau_term += w * e * sl;
+    }
+    const Eigen::Vector3d meas(p.dy[6][k + nw] - p.dy[6][k], p.dy[7][k + nw] - p.dy[7][k],
+                               have_psi ? wrap_angle(p.dy[8][k + nw] - p.dy[8][k]) : 0.0);
+    for (int i = 0; i < rows_per; ++i) {
+      Eigen::Matrix<double, 1, 4> h;
+      h << -eb(i, 0), -eb(i, 1), -eb(i, 2), tau_term[i];
+      h_rows.push_back(h);
+      z.push_back(meas[i] - a[i]);
+    }
+    ++c.windows;
+  }
+  const int m = static_cast<int>(z.size());
+  if (m < 12) return c;
+  Eigen::MatrixXd h(m, 4);
+  Eigen::VectorXd zz(m);
+  for (int i = 0; i < m; ++i) h.row(i) = h_rows[i], zz[i] = z[i];
+  const Eigen::Matrix4d hth = h.transpose() * h;
+  const Eigen::Vector4d x = hth.ldlt().solve(h.transpose() * zz);
+  const Eigen::VectorXd res = zz - h * x;
+  const double s2 = res.squaredNorm() / std::max(1, m - 4);
+  const Eigen::Matrix4d cov = s2 * hth.inverse();
+  for (int i = 0; i < 3; ++i) c.bias_rad_s[i] = x[i], c.bias_sigma_rad_s[i] = std::sqrt(cov(i, i));
+  c.filter_time_constant_s = x[3];
+  c.filter_sigma_s = std::sqrt(cov(3, 3));
+  c.cost_before = zz.squaredNorm() / m;
+  c.cost_after = res.squaredNorm() / m;
+  c.valid = true;
+  return c;
+}
+
+struct ReplayOutput {
+  bool trimmed = false;
+  TrimResult trim;
+  std::array<std::vector<double>, 9> y;  // model deviations (filled when traces wanted)
+};
+
+/// Replays the record through the plant; writes prep.residual_count weighted residuals. Returns the trim result.
+bool replay(const Prepared& p, const ParameterSet& base, const ModelOptions& options, const ExtensionValues& ext,
+            const ValidationOptions& o, double* residuals, ReplayOutput* out) {
+  const PlantConfig cfg = build_plant(base, options, ext, p.dt);
+  TrimTarget target;
+  target.heading_rad = p.psi0;
+  const double cp = std::cos(p.psi0), sp = std::sin(p.psi0);
+  target.forward_m_s = p.ground_velocity_ned[0] * cp + p.ground_velocity_ned[1] * sp;
+  target.sideward_m_s = -p.ground_velocity_ned[0] * sp + p.ground_velocity_ned[1] * cp;
+  target.climb_m_s = -p.ground_velocity_ned[2];
+  target.altitude_m = 10.0;
+  const TrimResult tr = trim(cfg.model, cfg.env, target);
+  const int nres = p.residual_count;
+  if (!tr.converged) {
+    for (int i = 0; i < nres; ++i) residuals[i] = 30.0;
+    if (out) out->trimmed = false;
+    return false;
+  }
+  if (out) {
+    out->trimmed = true;
+    out->trim = tr;
+    for (int j : p.compared) out->y[j].assign(p.n, 0.0);
+  }
+  const double tau = cfg.sensor_time_constant_s;
+  PlantState s;
+  reset_plant(cfg, s, tr.state, tr.controls);
+  auto huber = [&](double r) {
+    const double a = std::abs(r), d = o.huber_delta;
+    if (a <= d) return r;
+    return std::copysign(std::sqrt(2 * d * a - d * d), r);
+  };
+  const int nc = static_cast<int>(p.compared.size());
+  for (int k = 0; k < p.n; ++k) {
+    if (k % p.segment == 0) {
+      // Re-initialise the measured states: the model's trim plus the measured deviation (sensor model inverted).
+      for (int j : p.compared) {
+        double dev = p.dy_smooth[j][k];
+        if (j >= 3 && j <= 5) {
+          s.filtered_rates[j - 3] = tr.state[kComparedState[j]] + dev;
+          dev += tau * p.rate_slope[j - 3][k];
+        }
+        s.x[kComparedState[j]] = tr.state[kComparedState[j]] + dev;
+      }
+    }
+    const Eigen::Vector3d rates_m = s.filtered_rates;
+    for (int c = 0; c < nc; ++c) {
+      const int j = p.compared[c];
+      double model_dev;
+      if (j >= 3 && j <= 5) model_dev = rates_m[j - 3] - tr.state[kComparedState[j]];
+      else model_dev = s.x[kComparedState[j]] - tr.state[kComparedState[j]];
+      if (j == 8) model_dev = wrap_angle(model_dev);
+      double r = (model_dev - p.dy[j][k]) / p.sigma[j];
+      if (!std::isfinite(r)) r = 1e3;
+      residuals[c * p.n + k] = huber(std::clamp(r, -1e3, 1e3));
+      if (out) out->y[j][k] = model_dev;
+    }
+    ControlVector cmd;
+    for (int i = 0; i < kControlCount; ++i) cmd[i] = tr.controls[i] + p.du[i][k];
+    plant_step(cfg, s, cmd);
+    if (!s.x.allFinite()) {
+      reset_plant(cfg, s, tr.state, tr.controls);
+    }
+  }
+  // Trim residuals: recorded start minus the model's trim, as steady_s of samples.
+  const double wt = std::sqrt(static_cast<double>(p.steady)) / o.trim_sigma_rad;
+  double* tres = residuals + nc * p.n;
+  for (int i = 0; i < kControlCount; ++i) tres[i] = huber((p.u0[i] - tr.controls[i]) * wt / 10.0) * 10.0;
+  tres[4] = huber((p.y0[7] - tr.state[sx::theta]) * wt / 10.0) * 10.0;
+  tres[5] = huber((p.y0[6] - tr.state[sx::phi]) * wt / 10.0) * 10.0;
+  return true;
+}
+
+double mean_square(const std::vector<double>& r) {
+  double s = 0;
+  for (double v : r) s += v * v;
+  return s / std::max<std::size_t>(1, r.size());
+}
+
+/// One model fit: the parameters of a set of effects, scaled to [0, 1] over their bounds.
+struct Fit {
+  std::vector<Effect> effects;
+  std::vector<int> params;
+  ExtensionValues ext{};
+  double cost = 0.0;                 // mean squared residual
+  std::vector<double> sigma;         // one-sigma per param
+  int replays = 0;
+};
+
+struct Problem {
+  const Prepared* prep;
+  const ParameterSet* base;
+  const ModelOptions* options;
+  const ValidationOptions* settings;
+  ExtensionValues fixed;  // the values of everything not being fitted
+  mutable int replays = 0;
+};
+
+struct ReplayFunctor {
+  const Problem* pr;
+  std::vector<int> params;
+  bool operator()(double const* const* s, double* residuals) const {
+    ExtensionValues ext = pr->fixed;
+    const auto& t = extension_param_table();
+    for (std::size_t j = 0; j < params.size(); ++j) {
+      const auto& info = t[params[j]];
+      ext[params[j]] = info.lower + std::clamp(s[0][j], 0.0, 1.0) * (info.upper - info.lower);
+    }
+    ++pr->replays;
+    replay(*pr->prep, *pr->base, *pr->options, ext, *pr->settings, residuals, nullptr);
+    return true;
+  }
+};
+
+double scaled(int param, double value) {
+  const auto& i = extension_param_table()[param];
+  return std::clamp((value - i.lower) / (i.upper - i.lower), 0.0, 1.0);
+}
+
+/// Starting points of each effect's parameters (physical values), the best of which seeds Levenberg-Marquardt.
+std::vector<std::vector<double>> starts_for(Effect e, const ExtensionValues& nominal) {
+  switch (e) {
+    case Effect::kTimeDelay: {
+      std::vector<std::vector<double>> s;
+      for (double d : {0.02, 0.06, 0.12, 0.2, 0.3}) s.push_back({d, d, d, d});
+      return s;
+    }
+    case Effect::kActuatorLag: return {{0.02}, {0.06}, {0.12}, {0.2}};
+    case Effect::kYawDamper: return {{0.05}, {0.15}, {0.3}, {0.6}};
+    case Effect::kPayload: return {{2.0, 0.0, 0.0}, {8.0, 0.02, 0.05}, {15.0, 0.05, 0.1}};
+    case Effect::kHingeOffset: {
+      const double e0 = nominal[ep::hinge_offset_m];
+      return {{e0 * 0.6}, {e0 * 1.4}, {e0 * 2.0}};
+    }
+    case Effect::kFlybarMixing:
+      return {{nominal[ep::k_mr] * 0.8, nominal[ep::k_beta]}, {nominal[ep::k_mr] * 1.2, nominal[ep::k_beta]},
+              {nominal[ep::k_mr], nominal[ep::k_beta] * 0.8}, {nominal[ep::k_mr], nominal[ep::k_beta] * 1.2}};
+    case Effect::kInertia: {
+      std::vector<std::vector<double>> s;
+      for (double f : {0.7, 1.3, 1.8})
+        s.push_back({nominal[ep::ix_kg_m2] * f, nominal[ep::iy_kg_m2] * f, nominal[ep::iz_kg_m2] * f});
+      return s;
+    }
+    case Effect::kGroundEffect: return {{1.03}, {1.08}, {1.15}};
+    case Effect::kWind: return {{1.0, 0.0}, {-1.0, 0.0}, {0.0, 1.0}, {0.0, -1.0}, {3.0, 0.0}, {-3.0, 0.0}};
+    default: return {};
+  }
+}
+
+Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const ExtensionValues& start_from,
+                bool multi_start) {
+  Problem pr = pr_in;
+  pr.fixed = start_from;
+  Fit f;
+  f.effects = effects;
+  for (Effect e : effects)
+    for (int j : effect_info(e).params) f.params.push_back(j);
+  const int k = static_cast<int>(f.params.size());
+  const int nres = pr.prep->residual_count;
+  std::vector<double> s(k);
+  for (int j = 0; j < k; ++j) s[j] = scaled(f.params[j], start_from[f.params[j]]);
+
+  ReplayFunctor probe{&pr, f.params};
+  std::vector<double> res(nres);
+  auto cost_at = [&](const std::vector<double>& sv) {
+    const double* blocks[] = {sv.data()};
+    probe(blocks, res.data());
+    return mean_square(res);
+  };
+  if (multi_start) {
+    // The last effect's grid of starts (the others keep their values): a coarse search against local minima.
+    const Effect e = effects.back();
+    const auto starts = starts_for(e, start_from);
+    double best = cost_at(s);
+    const int off = k - static_cast<int>(effect_info(e).params.size());
+    for (const auto& st : starts) {
+      std::vector<double> trial = s;
+      for (std::size_t j = 0; j < st.size(); ++j) trial[off + j] = scaled(f.params[off + j], st[j]);
+      const double c = cost_at(trial);
+      if (c < best) best = c, s = trial;
+    }
+  }
+
+  ceres::NumericDiffOptions nd;
+  nd.relative_step_size = 2e-3;
+  auto* functor = new ReplayFunctor{&pr, f.params};
+  auto* cost = new ceres::DynamicNumericDiffCostFunction<ReplayFunctor, ceres::FORWARD>(functor, ceres::TAKE_OWNERSHIP, nd);
+  cost->AddParameterBlock(k);
+  cost->SetNumResiduals(nres);
+  ceres::Problem problem;
+  problem.AddResidualBlock(cost, nullptr, s.data());
+  for (int j = 0; j < k; ++j) {
+    problem.SetParameterLowerBound(s.data(), j, 0.0);
+    problem.SetParameterUpperBound(s.data(), j, 1.0);
+  }
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = pr.settings->max_iterations;
+  so.function_tolerance = 1e-5;
+  so.parameter_tolerance = 1e-5;
+  so.num_threads = 1;
+  so.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+
+  f.ext = start_from;
+  const auto& t = extension_param_table();
+  for (int j = 0; j < k; ++j) f.ext[f.params[j]] = t[f.params[j]].lower + std::clamp(s[j], 0.0, 1.0) * (t[f.params[j]].upper - t[f.params[j]].lower);
+  f.cost = 2.0 * summary.final_cost / nres;
+
+  // Covariance of the scaled parameters, times the residual variance (the residuals are not exactly unit noise).
+  f.sigma.assign(k, kNaN);
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::DENSE_SVD;
+  co.null_space_rank = -1;
+  co.min_reciprocal_condition_number = 1e-12;
+  ceres::Covariance covariance(co);
+  std::vector<std::pair<const double*, const double*>> blocks = {{s.data(), s.data()}};
+  if (covariance.Compute(blocks, &problem)) {
+    std::vector<double> c(k * k);
+    covariance.GetCovarianceBlock(s.data(), s.data(), c.data());
+    const double s2 = 2.0 * summary.final_cost / std::max(1, nres - k);
+    for (int j = 0; j < k; ++j)
+      if (c[j * k + j] >= 0) f.sigma[j] = std::sqrt(c[j * k + j] * s2) * (t[f.params[j]].upper - t[f.params[j]].lower);
+  }
+  f.replays = pr.replays;
+  return f;
+}
+
+double bic(double cost, int n, int k) { return n * std::log(std::max(cost, 1e-300)) + k * std::log(double(n)); }
+
+// ---------------------------------------------------------------------------------------------------- frequency
+
+struct Spectra {
+  std::vector<double> freq_hz;
+  std::vector<std::complex<double>> h;
+  std::vector<double> coherence;
+};
+
+/// Welch estimate of the response of y to x (Hann windows, 50 % overlap), between f_lo and f_hi.
+Spectra welch(const std::vector<double>& x, const std::vector<double>& y, int from, double dt, double f_lo,
+              double f_hi) {
+  Spectra s;
+  const int n = static_cast<int>(x.size()) - from;
+  int len = 1;
+  while (len * 2 <= n / 2 && len * 2 * dt <= 20.0) len *= 2;
+  if (len < 32) return s;
+  std::vector<double> w(len);
+  for (int i = 0; i < len; ++i) w[i] = 0.5 - 0.5 * std::cos(2 * kPi * i / len);
+  const int bins = len / 2;
+  std::vector<std::complex<double>> gxy(bins, 0.0);
+  std::vector<double> gxx(bins, 0.0), gyy(bins, 0.0);
+  int segments = 0;
+  for (int start = from; start + len <= static_cast<int>(x.size()); start += len / 2, ++segments) {
+    double mx = 0, my = 0;
+    for (int i = 0; i < len; ++i) mx += x[start + i], my += y[start + i];
+    mx /= len, my /= len;
+    for (int b = 1; b < bins; ++b) {
+      const double f = b / (len * dt);
+      if (f < f_lo || f > f_hi) continue;
+      std::complex<double> X = 0, Y = 0;
+      for (int i = 0; i < len; ++i) {
+        const std::complex<double> e = std::polar(1.0, -2 * kPi * b * i / len);
+        X += w[i] * (x[start + i] - mx) * e;
+        Y += w[i] * (y[start + i] - my) * e;
+      }
+      gxy[b] += std::conj(X) * Y;
+      gxx[b] += std::norm(X);
+      gyy[b] += std::norm(Y);
+    }
+  }
+  if (segments < 2) return s;
+  for (int b = 1; b < bins; ++b) {
+    const double f = b / (len * dt);
+    if (f < f_lo || f > f_hi || gxx[b] <= 0 || gyy[b] <= 0) continue;
+    s.freq_hz.push_back(f);
+    s.h.push_back(gxy[b] / gxx[b]);
+    s.coherence.push_back(std::norm(gxy[b]) / (gxx[b] * gyy[b]));
+  }
+  return s;
+}
+
+/// Frequency response of an analysis state to a control of the extended plant, linearized about its trim, with
+/// the wrappers as transfer factors: delay exp(-jw T), actuator 1/(1 + jw tau), yaw damper as state feedback,
+/// gyro filter 1/(1 + jw tau_s) on the rates.
+std::vector<std::complex<double>> model_response(const PlantConfig& cfg, const TrimResult& tr, int control, int state,
+                                                 const std::vector<double>& freq_hz) {
+  const LinearModel lin = linearize(cfg.model, cfg.env, tr.state, tr.controls);
+  const int n = lin.states.count;
+  int row = -1, r_col = -1;
+  for (int i = 0; i < n; ++i) {
+    if (lin.states.index[i] == state) row = i;
+    if (lin.states.index[i] == sx::r) r_col = i;
+  }
+  std::vector<std::complex<double>> out;
+  if (row < 0) return out;
+  Eigen::MatrixXd f = lin.F;
+  if (r_col >= 0) f.col(r_col) += lin.G.col(cx::coll_tr) * cfg.yaw_damper_gain;
+  for (double fz : freq_hz) {
+    const double w = 2 * kPi * fz;
+    const std::complex<double> jw(0.0, w);
+    Eigen::MatrixXcd a = jw * Eigen::MatrixXcd::Identity(n, n) - f.cast<std::complex<double>>();
+    Eigen::VectorXcd x = a.partialPivLu().solve(lin.G.col(control).cast<std::complex<double>>());
+    std::complex<double> h = x[row] * std::exp(-jw * cfg.delay_s[control]) / (1.0 + jw * cfg.actuator_time_constant_s);
+    if (state == sx::p || state == sx::q || state == sx::r) h /= (1.0 + jw * cfg.sensor_time_constant_s);
+    out.push_back(h);
+  }
+  return out;
+}
+
+double unwrap_deg(double phase_deg, double reference_deg) {
+  while (phase_deg - reference_deg > 180.0) phase_deg -= 360.0;
+  while (phase_deg - reference_deg < -180.0) phase_deg += 360.0;
+  return phase_deg;
+}
+
+/// CIFER-style cost over bins with coherence >= 0.6 (Tischler & Remple Eq. 12.2).
+double cifer_cost(const Spectra& m, const std::vector<std::complex<double>>& c, int* bins) {
+  double j = 0;
+  int used = 0;
+  for (std::size_t i = 0; i < m.h.size() && i < c.size(); ++i) {
+    if (m.coherence[i] < 0.6 || std::abs(c[i]) <= 0 || std::abs(m.h[i]) <= 0) continue;
+    const double wg = std::pow(1.58 * (1.0 - std::exp(-m.coherence[i])), 2);
+    const double dg = 20 * std::log10(std::abs(m.h[i]) / std::abs(c[i]));
+    const double dp = std::arg(m.h[i] / c[i]) * 180.0 / kPi;
+    j += wg * (dg * dg + 0.01745 * dp * dp);
+    ++used;
+  }
+  if (bins) *bins = used;
+  return used ? 20.0 * j / used : kNaN;
+}
+
+struct FodFunctor {
+  const std::vector<double>* w;
+  const std::vector<std::complex<double>>* h;
+  const std::vector<double>* weight;
+  template <typename T>
+  bool operator()(const T* x, T* res) const {
+    // H = b exp(-jw T_d) / (jw - a), residual in log-magnitude and phase (radians).
+    for (std::size_t i = 0; i < w->size(); ++i) {
+      const double wi = (*w)[i];
+      const T a = x[0], b = x[1], td = x[2];
+      const T den_re = -a, den_im = T(wi);
+      const T mag = b / ceres::sqrt(den_re * den_re + den_im * den_im);
+      const T ph = -T(wi) * td - ceres::atan2(den_im, den_re);
+      const double mm = std::abs((*h)[i]);
+      double mp = std::arg((*h)[i]);
+      const double sg = (*weight)[i];
+      res[2 * i] = sg * (ceres::log(ceres::abs(mag)) - std::log(mm));
+      // Phase difference wrapped into (-pi, pi].
+      T d = ph - T(mp);
+      d = ceres::atan2(ceres::sin(d), ceres::cos(d));
+      res[2 * i + 1] = sg * d;
+    }
+    return true;
+  }
+};
+
+/// Fits b exp(-s T_d)/(s - a) to the coherent bins up to 2 Hz (Table 7.2). false when fewer than 3 bins.
+bool fit_first_order_delay(const std::vector<double>& freq_hz, const std::vector<std::complex<double>>& h,
+                           const std::vector<double>& coherence, double& a, double& b, double& td) {
+  std::vector<double> w, weight;
+  std::vector<std::complex<double>> hh;
+  for (std::size_t i = 0; i < freq_hz.size(); ++i)
+    if (freq_hz[i] <= 2.0 && coherence[i] >= 0.6 && std::abs(h[i]) > 0) {
+      w.push_back(2 * kPi * freq_hz[i]);
+      hh.push_back(h[i]);
+      weight.push_back(1.58 * (1.0 - std::exp(-coherence[i])));
+    }
+  if (w.size() < 3) return false;
+  double best = std::numeric_limits<double>::infinity();
+  double xb[3] = {-1, 1, 0};
+  for (double a0 : {-0.5, -3.0, -10.0})
+    for (double t0 : {0.0, 0.1, 0.25}) {
+      const double sgn = std::cos(std::arg(hh[0]) + w[0] * t0 + std::atan2(w[0], -a0)) >= 0 ? 1.0 : -1.0;
+      double x[3] = {a0, sgn * std::abs(hh[0]) * std::hypot(w[0], a0), t0};
+      ceres::Problem problem;
+      auto* c = new ceres::AutoDiffCostFunction<FodFunctor, ceres::DYNAMIC, 3>(new FodFunctor{&w, &hh, &weight},
+                                                                               static_cast<int>(2 * w.size()));
+      problem.AddResidualBlock(c, nullptr, x);
+      problem.SetParameterUpperBound(x, 0, 5.0);
+      problem.SetParameterLowerBound(x, 0, -50.0);
+      problem.SetParameterLowerBound(x, 2, 0.0);
+      problem.SetParameterUpperBound(x, 2, 1.0);
+      ceres::Solver::Options so;
+      so.max_num_iterations = 50;
+      so.logging_type = ceres::SILENT;
+      ceres::Solver::Summary sum;
+      ceres::Solve(so, &problem, &sum);
+      if (sum.final_cost < best) best = sum.final_cost, std::copy(x, x + 3, xb);
+    }
+  a = xb[0], b = xb[1], td = xb[2];
+  return true;
+}
+
+double theil(const std::vector<double>& y, const std::vector<double>& m) {
+  double se = 0, sy = 0, sm = 0;
+  for (std::size_t k = 0; k < y.size(); ++k) se += (y[k] - m[k]) * (y[k] - m[k]), sy += y[k] * y[k], sm += m[k] * m[k];
+  const double den = std::sqrt(sy / y.size()) + std::sqrt(sm / y.size());
+  return den > 0 ? std::sqrt(se / y.size()) / den : 0.0;
+}
+
+std::string fmt(double v, int precision = 3) {
+  std::ostringstream s;
+  s.precision(precision);
+  s << v;
+  return s.str();
+}
+
+}  // namespace
+
+ValidationResult validate(const FlightRecord& record, const ParameterSet& base, const ModelOptions& options,
+                          const ValidationOptions& settings) {
+  ValidationResult result;
+  result.extension = nominal_extension(base);
+  result.extended_parameters = base;
+  if (const std::string why = check_record(record); !why.empty()) {
+    result.verdict = "not_identifiable";
+    result.message = why;
+    return result;
+  }
+  const Prepared prep = prepare(record, settings);
+  if (prep.n < prep.steady + 2 * prep.segment) {
+    result.verdict = "not_identifiable";
+    result.message = "record too short for the steady start and two output-error segments";
+    return result;
+  }
+  // Excitation: the inputs after the steady start must move by more than a servo's resolution (0.002 rad).
+  double excitation = 0;
+  for (int i = 0; i < kControlCount; ++i) {
+    double s = 0;
+    for (int k = prep.steady; k < prep.n; ++k) s += prep.du[i][k] * prep.du[i][k];
+    excitation = std::max(excitation, std::sqrt(s / (prep.n - prep.steady)));
+  }
+  if (excitation < 0.002) {
+    result.verdict = "not_identifiable";
+    result.message = "no excitation: the inputs never move more than 0.002 rad RMS from their start";
+    return result;
+  }
+
+  // 1. Data compatibility: sensor-side effects first.
+  const Compatibility comp = check_compatibility(prep);
+  result.compatibility = comp;
+  ExtensionValues ext = nominal_extension(base);
+  std::vector<Finding> findings;
+  if (comp.valid) {
+    const int m = comp.windows * (prep.dy[8].empty() ? 2 : 3);
+    auto add_sensor = [&](Effect e, int kpar, double cost_after) {
+      Finding f;
+      f.effect = e;
+      f.name = effect_info(e).name;
+      f.cost_before = comp.cost_before;
+      f.cost_after = cost_after;
+      f.gain = 1.0 - cost_after / comp.cost_before;
+      f.delta_bic = bic(comp.cost_before, m, 0) - bic(cost_after, m, kpar);
+      findings.push_back(f);
+      return &findings.back();
+    };
+    bool bias = false;
+    for (int i = 0; i < 3; ++i)
+      bias = bias || (std::abs(comp.bias_rad_s[i]) > 5 * comp.bias_sigma_rad_s[i] && std::abs(comp.bias_rad_s[i]) > 0.003);
+    const bool filter = comp.filter_time_constant_s > 5 * comp.filter_sigma_s && comp.filter_time_constant_s > 0.004;
+    // Split the cost reduction between the two by refitting with one of them only.
+    if (bias) {
+      ext[ep::bias_p_rad_s] = comp.bias_rad_s[0];
+      ext[ep::bias_q_rad_s] = comp.bias_rad_s[1];
+      ext[ep::bias_r_rad_s] = comp.bias_rad_s[2];
+      Finding* f = add_sensor(Effect::kSensorBias, 3, filter ? comp.cost_after : comp.cost_after);
+      const char* keys[] = {"bias_p_rad_s", "bias_q_rad_s", "bias_r_rad_s"};
+      for (int i = 0; i < 3; ++i) {
+        f->parameters.push_back({keys[i], comp.bias_rad_s[i]});
+        f->uncertainty.push_back({keys[i], comp.bias_sigma_rad_s[i]});
+      }
+      f->evidence = "data compatibility: the integrated Euler kinematics of the measured rates drift from the measured "
+                    "attitudes by a constant rate (p, q, r bias " + fmt(comp.bias_rad_s[0]) + ", " +
+                    fmt(comp.bias_rad_s[1]) + ", " + fmt(comp.bias_rad_s[2]) +
+                    " rad/s); a sensor-side effect, the vehicle model is not at fault";
+    }
+    if (filter) {
+      const double fc = 1.0 / (2 * kPi * comp.filter_time_constant_s);
+      ext[ep::sensor_cutoff_hz] = fc;
+      Finding* f = add_sensor(Effect::kSensorFilter, 1, comp.cost_after);
+      f->parameters.push_back({"cutoff_hz", fc});
+      f->uncertainty.push_back({"cutoff_hz", fc * comp.filter_sigma_s / comp.filter_time_constant_s});
+      f->parameters.push_back({"time_constant_s", comp.filter_time_constant_s});
+      f->uncertainty.push_back({"time_constant_s", comp.filter_sigma_s});
+      f->evidence = "data compatibility: the measured rates lag the rate of change of the measured attitudes by " +
+                    fmt(comp.filter_time_constant_s * 1000) + " ms (first-order gyro filter at " + fmt(fc) +
+                    " Hz); a sensor-side effect";
+    }
+    if (bias && filter) {
+      // Each sensor effect's own gain: the cost without the other.
+      findings[findings.size() - 2].cost_after = comp.cost_after;
+    }
+  }
+
+  // 2./3. Baseline output-error cost with the sensor model.
+  Problem pr{&prep, &base, &options, &settings, ext};
+  const int nres = prep.residual_count;
+  result.residual_count = nres;
+  std::vector<double> res(nres);
+  ReplayOutput before;
+  replay(prep, base, options, ext, settings, res.data(), &before);
+  const double baseline = mean_square(res);
+  result.baseline_cost = baseline;
+  if (!before.trimmed) {
+    result.verdict = "not_identifiable";
+    result.message = "the model does not trim at the record's initial condition";
+    return result;
+  }
+
+  std::vector<Effect> candidates = settings.candidates;
+  if (candidates.empty())
+    for (const auto& info : effect_table()) candidates.push_back(info.effect);
+  candidates.erase(std::remove_if(candidates.begin(), candidates.end(),
+                                  [](Effect e) { return effect_info(e).sensor_side; }),
+                   candidates.end());
+
+  // 4. Greedy forward selection on BIC with a minimum gain.
+  std::vector<Effect> selected;
+  Fit current;
+  current.ext = ext;
+  current.cost = baseline;
+  int replays = 1;
+  std::vector<Fit> singles;
+  struct Step { Fit fit; double cost_before; Effect added; double dbic; };
+  std::vector<Step> steps;
+  for (int round = 0; round < settings.max_effects; ++round) {
+    std::vector<Fit> fits;
+    std::vector<Effect> trial;
+    if (round == 0) {
+      trial = candidates;
+    } else {
+      std::vector<Fit> ranked = singles;
+      std::sort(ranked.begin(), ranked.end(), [](const Fit& a, const Fit& b) { return a.cost < b.cost; });
+      for (const Fit& f : ranked)
+        if (std::find(selected.begin(), selected.end(), f.effects.back()) == selected.end() &&
+            static_cast<int>(trial.size()) < settings.combination_candidates)
+          trial.push_back(f.effects.back());
+    }
+    for (Effect e : trial) {
+      std::vector<Effect> set = selected;
+      set.push_back(e);
+      ExtensionValues start = current.ext;
+      // A second-round fit starts from the first round's estimate of the new effect.
+      for (const Fit& s : singles)
+        if (s.effects.back() == e)
+          for (int j : effect_info(e).params) start[j] = s.ext[j];
+      Fit f = fit_effects(pr, set, start, round == 0);
+      replays += f.replays;
+      fits.push_back(f);
+    }
+    if (round == 0) singles = fits;
+    const Fit* best = nullptr;
+    for (const Fit& f : fits)
+      if (!best || f.cost < best->cost) best = &f;
+    if (!best) break;
+    const int k_before = static_cast<int>(current.params.size());
+    const int k_after = static_cast<int>(best->params.size());
+    const double dbic = bic(current.cost, nres, k_before) - bic(best->cost, nres, k_after);
+    const double gain = 1.0 - best->cost / current.cost;
+    if (dbic < settings.bic_threshold || gain < settings.min_gain) break;
+    steps.push_back({*best, current.cost, best->effects.back(), dbic});
+    selected.push_back(best->effects.back());
+    current = *best;
+  }
+  result.replays = replays;
+
+  // Findings from the final joint fit, each effect's cost as it entered.
+  for (const Step& st : steps) {
+    Finding f;
+    f.effect = st.added;
+    f.name = effect_info(st.added).name;
+    f.cost_before = st.cost_before;
+    f.cost_after = st.fit.cost;
+    f.gain = 1.0 - st.fit.cost / st.cost_before;
+    f.delta_bic = st.dbic;
+    const auto& t = extension_param_table();
+    for (int j : effect_info(st.added).params) {
+      f.parameters.push_back({t[j].key, current.ext[j]});
+      double sg = kNaN;
+      for (std::size_t q = 0; q < current.params.size(); ++q)
+        if (current.params[q] == j) sg = current.sigma[q];
+      f.uncertainty.push_back({t[j].key, sg});
+    }
+    findings.push_back(f);
+  }
+  result.extension = current.ext;
+  result.final_cost = current.cost;
+  result.extended_parameters = apply_to_parameters(base, current.ext);
+
+  // Per-channel costs and traces, before and after.
+  ReplayOutput after;
+  std::vector<double> res_after(nres);
+  replay(prep, base, options, current.ext, settings, res_after.data(), &after);
+  result.grid_time_s = prep.t;
+  for (std::size_t c = 0; c < prep.compared.size(); ++c) {
+    const int j = prep.compared[c];
+    ChannelCost cc;
+    cc.channel = channel_names()[kCompared[j]];
+    cc.theil_before = theil(prep.dy[j], before.y[j]);
+    cc.theil_after = after.trimmed ? theil(prep.dy[j], after.y[j]) : kNaN;
+    double sb = 0, sa = 0;
+    for (int k = 0; k < prep.n; ++k) sb += res[c * prep.n + k] * res[c * prep.n + k], sa += res_after[c * prep.n + k] * res_after[c * prep.n + k];
+    cc.cost_before = sb / prep.n;
+    cc.cost_after = sa / prep.n;
+    result.channels.push_back(cc);
+    result.traces.push_back({cc.channel, prep.dy[j], before.y[j], after.trimmed ? after.y[j] : before.y[j]});
+  }
+  const char* trim_names[] = {"coll_mr_rad", "b1_rad", "a1_rad", "coll_tr_rad", "theta_rad", "phi_rad"};
+  auto trim_offsets = [&](const TrimResult& tr) {
+    std::vector<NamedValue> v;
+    for (int i = 0; i < kControlCount; ++i) v.push_back({trim_names[i], prep.u0[i] - tr.controls[i]});
+    v.push_back({trim_names[4], prep.y0[7] - tr.state[sx::theta]});
+    v.push_back({trim_names[5], prep.y0[6] - tr.state[sx::phi]});
+    return v;
+  };
+  result.trim_offset_before = trim_offsets(before.trim);
+  if (after.trimmed) result.trim_offset_after = trim_offsets(after.trim);
+
+  // 5. Frequency domain per axis.
+  struct AxisDef { int control; int channel; int state; };
+  const AxisDef axes[] = {{cx::a1, 3, sx::p}, {cx::b1, 4, sx::q}, {cx::coll_tr, 5, sx::r}, {cx::coll_mr, 2, sx::w}};
+  const PlantConfig cfg_before = build_plant(base, options, ext, prep.dt);
+  const PlantConfig cfg_after = build_plant(base, options, current.ext, prep.dt);
+  for (const AxisDef& a : axes) {
+    if (prep.dy[a.channel].empty()) continue;
+    const Spectra sp = welch(prep.du[a.control], prep.dy[a.channel], prep.steady, prep.dt, 0.1,
+                             std::min(5.0, 0.25 / prep.dt));
+    if (sp.freq_hz.empty()) continue;
+    AxisResponse ar;
+    ar.input = control_names()[a.control];
+    ar.output = channel_names()[kCompared[a.channel]];
+    ar.freq_hz = sp.freq_hz;
+    ar.coherence = sp.coherence;
+    const auto hb = model_response(cfg_before, before.trim, a.control, a.state, sp.freq_hz);
+    const auto ha = after.trimmed ? model_response(cfg_after, after.trim, a.control, a.state, sp.freq_hz) : hb;
+    double ref = 0, refb = 0, refa = 0;
+    for (std::size_t i = 0; i < sp.freq_hz.size(); ++i) {
+      ar.gain_db.push_back(20 * std::log10(std::abs(sp.h[i])));
+      ref = unwrap_deg(std::arg(sp.h[i]) * 180 / kPi, ref);
+      ar.phase_deg.push_back(ref);
+      if (i < hb.size()) {
+        ar.model_gain_db.push_back(20 * std::log10(std::abs(hb[i])));
+        refb = unwrap_deg(std::arg(hb[i]) * 180 / kPi, refb);
+        ar.model_phase_deg.push_back(refb);
+      }
+      if (i < ha.size()) {
+        ar.final_gain_db.push_back(20 * std::log10(std::abs(ha[i])));
+        refa = unwrap_deg(std::arg(ha[i]) * 180 / kPi, refa);
+        ar.final_phase_deg.push_back(refa);
+      }
+    }
+    ar.cifer_before = cifer_cost(sp, hb, &ar.coherent_bins);
+    ar.cifer_after = cifer_cost(sp, ha, nullptr);
+    if (a.state != sx::w) {
+      std::vector<double> ones(sp.freq_hz.size(), 1.0);
+      ar.fod_valid = fit_first_order_delay(sp.freq_hz, sp.h, sp.coherence, ar.fod_a_1_s, ar.fod_b, ar.fod_delay_s) &&
+                     fit_first_order_delay(sp.freq_hz, hb, sp.coherence, ar.fod_model_a_1_s, ar.fod_model_b,
+                                           ar.fod_model_delay_s);
+    }
+    result.axes.push_back(ar);
+  }
+
+  // Evidence in words for the vehicle-side findings.
+  for (Finding& f : findings) {
+    if (effect_info(f.effect).sensor_side) continue;
+    std::ostringstream ev;
+    ev << "cost " << fmt(f.cost_before) << " -> " << fmt(f.cost_after) << " (" << fmt(100 * f.gain, 3)
+       << " % lower, BIC lower by " << fmt(f.delta_bic, 4) << ")";
+    // Channels that improved most.
+    std::vector<const ChannelCost*> ch;
+    for (const auto& c : result.channels) ch.push_back(&c);
+    std::sort(ch.begin(), ch.end(), [](const ChannelCost* a, const ChannelCost* b) {
+      return a->cost_before - a->cost_after > b->cost_before - b->cost_after;
+    });
+    ev << "; largest improvement in";
+    for (std::size_t i = 0; i < std::min<std::size_t>(2, ch.size()); ++i)
+      ev << " " << ch[i]->channel << " (Theil " << fmt(ch[i]->theil_before, 2) << " -> " << fmt(ch[i]->theil_after, 2) << ")";
+    if (f.effect == Effect::kPayload || f.effect == Effect::kGroundEffect || f.effect == Effect::kWind) {
+      ev << "; trim offset recorded - model before:";
+      for (const auto& t : result.trim_offset_before) ev << " " << t.key << " " << fmt(t.value, 2);
+    }
+    if (f.effect == Effect::kTimeDelay || f.effect == Effect::kActuatorLag) {
+      for (const auto& a : result.axes)
+        if (a.fod_valid)
+          ev << "; " << a.output << "/" << a.input << " phase falls linearly with frequency: first-order+delay fit "
+             << "T_d = " << fmt(a.fod_delay_s, 2) << " s measured vs " << fmt(a.fod_model_delay_s, 2) << " s model";
+    }
+    if (f.effect == Effect::kYawDamper) {
+      for (const auto& a : result.axes)
+        if (a.output == "r" && a.fod_valid)
+          ev << "; yaw-rate pole a = " << fmt(a.fod_a_1_s, 2) << " 1/s measured vs " << fmt(a.fod_model_a_1_s, 2)
+             << " 1/s model (more damping)";
+    }
+    f.evidence = ev.str();
+  }
+  std::stable_sort(findings.begin(), findings.end(),
+                   [](const Finding& a, const Finding& b) { return a.delta_bic > b.delta_bic; });
+  result.findings = findings;
+
+  const bool vehicle_found = !steps.empty();
+  const bool any = !findings.empty();
+  if (!any) {
+    result.verdict = baseline <= settings.unexplained_cost ? "no_significant_discrepancy" : "unexplained";
+    result.message = baseline <= settings.unexplained_cost
+                         ? "the model matches the record to within the noise (cost " + fmt(baseline) + ")"
+                         : "the model misses the record (cost " + fmt(baseline) +
+                               ") and no candidate extension explains it";
+  } else if (current.cost <= settings.unexplained_cost || (vehicle_found && current.cost <= 0.5 * baseline) ||
+             (!vehicle_found && baseline <= settings.unexplained_cost)) {
+    result.verdict = "explained";
+    result.message = "cost " + fmt(baseline) + " -> " + fmt(current.cost);
+  } else {
+    result.verdict = "unexplained";
+    result.message = "the findings reduce the cost " + fmt(baseline) + " -> " + fmt(current.cost) +
+                     " but leave more than noise";
+  }
+  return result;
+}
+
+}  // namespace helisim::validation
