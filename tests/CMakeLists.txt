@@ -26,3 +26,4 @@ add_test(NAME scipy_crosscheck_self_test COMMAND /usr/bin/python3 ${CMAKE_CURREN
 # The distributed runtime: five processes over Cyclone DDS on loopback (helisim run).
 add_test(NAME runtime_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/runtime_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(runtime_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+helisim_test(validation_test validation/validation_test.cpp helisim_validation)

@@ -24,11 +24,18 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
   const Model pilot_model = build_model(apply_to_parameters(truth_base, truth), options);
   HoverControllerConfig pc;
   pc.dt_s = kDt;
-  pc.max_attitude_rad = 0.2;
-  pc.max_roll_pitch_rate_rad_s = 1.0;
-  pc.max_yaw_rate_rad_s = 1.0;
-  pc.max_horizontal_position_m = 3.0;
-  pc.max_vertical_position_m = 1.0;
+  // A low-bandwidth pilot (cheap states, dear controls), so that the loop tolerates the delays of Table 7.2.
+  pc.max_attitude_rad = 0.3;
+  pc.max_roll_pitch_rate_rad_s = 3.0;
+  pc.max_yaw_rate_rad_s = 2.0;
+  pc.max_horizontal_position_m = 5.0;
+  pc.max_vertical_position_m = 2.0;
+  pc.max_horizontal_speed_m_s = 3.0;
+  pc.max_vertical_speed_m_s = 1.0;
+  pc.max_heading_rad = 0.3;
+  pc.max_cyclic_rad = 0.01;
+  pc.max_collective_rad = 0.02;
+  pc.max_tail_rotor_rad = 0.03;
   const auto design = design_hover_controller(pilot_model, plant.env, trim(pilot_model, plant.env, target), pc, error);
   if (!design) return rec;
   HoverControllerState pilot = initial_hover_controller_state(*design);
@@ -39,7 +46,7 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
 
   // Excitation: per axis a doublet and a sine dwell, the axes one after another.
   std::vector<InputSignal> signals;
-  const double amp[] = {0.02, 0.012, 0.012, 0.05};  // rad: coll_mr, b1, a1, coll_tr
+  const double amp[] = {0.015, 0.012, 0.012, 0.02};  // rad: coll_mr, b1, a1, coll_tr
   double t = s.steady_s;
   const int order[] = {cx::a1, cx::b1, cx::coll_tr, cx::coll_mr};
   const double slot = (s.duration_s - s.steady_s - 1.0) / ((s.doublets ? 4 : 0) + (s.sine_dwells ? 4 : 0));
@@ -105,8 +112,9 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
         if (rec.present[c]) rec.output[c].push_back(y[c]);
     }
     plant_step(plant, st, cmd);
-    if (!st.x.allFinite()) {
-      if (error) *error = "the synthetic flight diverged at " + std::to_string(tk) + " s";
+    if (!st.x.allFinite() || st.x.segment<3>(sx::p).cwiseAbs().maxCoeff() > 3.0 ||
+        std::abs(st.x[sx::phi]) > 0.8 || std::abs(st.x[sx::theta]) > 0.8) {
+      if (error) *error = "the synthetic flight left the hover envelope (|rate| > 3 rad/s or |attitude| > 0.8 rad) at " + std::to_string(tk) + " s";
       return FlightRecord{};
     }
   }

@@ -9,6 +9,8 @@
 #include <memory>
 #include <numeric>
 #include <sstream>
+#include <cstdio>
+#include <cstdlib>
 
 #include <Eigen/Dense>
 
@@ -374,6 +376,7 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
       std::vector<double> trial = s;
       for (std::size_t j = 0; j < st.size(); ++j) trial[off + j] = scaled(f.params[off + j], st[j]);
       const double c = cost_at(trial);
+      if (std::getenv("HV_DEBUG")) std::fprintf(stderr, "start %s %g -> %g\n", effect_info(e).name, st[0], c);
       if (c < best) best = c, s = trial;
     }
   }
