@@ -19,6 +19,7 @@
 #include "helisim/parameter_file/parameter_file.hpp"
 #include "run.hpp"
 #include "scenario.hpp"
+#include "validate.hpp"
 
 #ifndef HELISIM_PLOT_SCRIPT
 #define HELISIM_PLOT_SCRIPT "tools/helisim/plot.py"
@@ -355,6 +356,13 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--domain", run_opts.domain, "DDS domain id")->check(CLI::Range(0, 230));
   run_cmd->add_flag("--shm", run_opts.shared_memory, "iceoryx shared memory between the services (starts iox-roudi)");
 
+  helisim::cli::ValidateOptions validate_opts;
+  auto* validate_cmd = app.add_subcommand("validate", "model validation against a flight record: name what the model misses");
+  add_common(validate_cmd, common);
+  validate_cmd->add_option("--data", validate_opts.data, "flight record (CSV: t, coll_mr, b1, a1, coll_tr, u, ..., psi)")
+      ->required();
+  validate_cmd->add_option("--report", validate_opts.report_dir, "directory for plots and the extended parameter file");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -404,6 +412,16 @@ int main(int argc, char** argv) {
     const helisim::Model model = helisim::build_model(params, model_options(common));
     const helisim::Environment env = helisim::default_environment(model);
 
+    if (*validate_cmd) {
+      validate_opts.json = common.json;
+      validate_opts.params_name = common.params;
+      validate_opts.plot_script = HELISIM_VALIDATE_PLOT_SCRIPT;
+      try {
+        return helisim::cli::validate_command(validate_opts, params, model_options(common), std::cout, std::cerr);
+      } catch (const helisim::cli::ValidateInputError& e) {
+        throw InputError(e.what());
+      }
+    }
     if (*params_cmd) {
       if (common.json) {
         json out = json::object();

@@ -122,4 +122,46 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
   return rec;
 }
 
+ExtensionValues draw_effect(Effect effect, const ParameterSet& base, std::mt19937& rng) {
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  auto range = [&](double lo, double hi) { return lo + (hi - lo) * uni(rng); };
+  auto sign = [&]() { return uni(rng) < 0.5 ? -1.0 : 1.0; };
+  ExtensionValues v = nominal_extension(base);
+  switch (effect) {
+    case Effect::kTimeDelay:
+      for (int i = 0; i < kControlCount; ++i) v[ep::delay_coll_mr_s + i] = range(0.04, 0.2);
+      break;
+    case Effect::kActuatorLag: v[ep::actuator_time_constant_s] = range(0.04, 0.15); break;
+    case Effect::kYawDamper: v[ep::yaw_damper_gain_rad_per_rad_s] = range(0.05, 0.2); break;
+    case Effect::kPayload:
+      v[ep::payload_mass_kg] = range(5.0, 15.0);
+      v[ep::payload_cg_shift_aft_m] = range(0.0, 0.08);
+      v[ep::payload_cg_shift_down_m] = range(0.0, 0.2);
+      break;
+    case Effect::kHingeOffset: v[ep::hinge_offset_m] *= range(1.5, 2.5); break;
+    case Effect::kFlybarMixing:
+      v[ep::k_mr] *= uni(rng) < 0.5 ? range(0.6, 0.8) : range(1.2, 1.4);
+      v[ep::k_beta] *= uni(rng) < 0.5 ? range(0.6, 0.8) : range(1.2, 1.4);
+      break;
+    case Effect::kInertia:
+      v[ep::ix_kg_m2] *= range(1.3, 1.8);
+      v[ep::iy_kg_m2] *= range(1.3, 1.8);
+      v[ep::iz_kg_m2] *= range(1.3, 1.8);
+      break;
+    case Effect::kSensorFilter: v[ep::sensor_cutoff_hz] = range(2.0, 8.0); break;
+    case Effect::kSensorBias:
+      for (int i = 0; i < 3; ++i) v[ep::bias_p_rad_s + i] = sign() * range(0.01, 0.03);
+      break;
+    case Effect::kGroundEffect: v[ep::ground_effect_thrust_ratio] = range(1.05, 1.15); break;
+    case Effect::kWind: {
+      const double speed = range(2.0, 5.0), dir = range(0.0, 6.283185307179586);
+      v[ep::wind_north_m_s] = speed * std::cos(dir);
+      v[ep::wind_east_m_s] = speed * std::sin(dir);
+      break;
+    }
+    default: break;
+  }
+  return v;
+}
+
 }  // namespace helisim::validation

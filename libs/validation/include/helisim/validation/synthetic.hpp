@@ -6,6 +6,7 @@
 /// on every axis, sensor noise, and sampling at the requested rate. Seeded: the same settings give the same record.
 
 #include <cstdint>
+#include <random>
 #include <string>
 
 #include "helisim/flight_model/parameters.hpp"
@@ -29,5 +30,12 @@ struct SyntheticSettings {
 /// (nominal_extension(truth_base) for nothing hidden). Empty error on success.
 FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions& options, const ExtensionValues& truth,
                              const SyntheticSettings& settings, std::string* error = nullptr);
+
+/// A hidden effect of a seeded random size, from the ranges the tests and the batch use:
+/// time_delay 0.04-0.2 s per channel; actuator_lag 0.04-0.15 s; yaw_damper 0.05-0.2 rad/(rad/s); payload 5-15 kg,
+/// 0-0.08 m aft, 0-0.2 m down; hinge_offset x1.5-2.5; flybar_mixing k_MR, k_beta x0.6-0.8 or x1.2-1.4;
+/// inertia x1.3-1.8 each; sensor_filter 2-8 Hz; sensor_bias +-0.01-0.03 rad/s each; ground_effect 1.05-1.15;
+/// wind 2-5 m/s from any direction.
+ExtensionValues draw_effect(Effect effect, const ParameterSet& base, std::mt19937& rng);
 
 }  // namespace helisim::validation

@@ -1,0 +1,164 @@
+// `helisim validate --data FILE`: reads the record, runs libs/validation, prints the verdict (text or the JSON
+// contract of issue 5) and writes the report (plots and the extended parameter file).
+#include "validate.hpp"
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "helisim/parameter_file/parameter_file.hpp"
+#include "helisim/validation/validate.hpp"
+
+namespace helisim::cli {
+
+namespace {
+
+using json = nlohmann::json;
+namespace hv = helisim::validation;
+
+json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+json named(const std::vector<hv::NamedValue>& v) {
+  json j = json::object();
+  for (const auto& n : v) j[n.key] = number_or_null(n.value);
+  return j;
+}
+
+json result_json(const hv::ValidationResult& r, const ParameterSet& base) {
+  json findings = json::array();
+  for (const auto& f : r.findings)
+    findings.push_back({{"effect", f.name},
+                        {"parameters", named(f.parameters)},
+                        {"uncertainty", named(f.uncertainty)},
+                        {"cost_before", f.cost_before},
+                        {"cost_after", f.cost_after},
+                        {"gain", f.gain},
+                        {"delta_bic", f.delta_bic},
+                        {"evidence", f.evidence}});
+  json changed = json::object();
+  for (int i = 0; i < kParamCount; ++i)
+    if (r.extended_parameters.values[i] != base.values[i])
+      changed[std::string(parameter_table()[i].name)] = r.extended_parameters.values[i];
+  json wrappers = json::object();
+  const auto nominal = hv::nominal_extension(base);
+  const auto& t = hv::extension_param_table();
+  for (int i = 0; i < hv::kExtensionParamCount; ++i)
+    if (!t[i].from_model && r.extension[i] != nominal[i] && i != hv::ep::payload_mass_kg &&
+        i != hv::ep::payload_cg_shift_aft_m && i != hv::ep::payload_cg_shift_down_m)
+      wrappers[t[i].key] = number_or_null(r.extension[i]);
+  json channels = json::array();
+  for (const auto& c : r.channels)
+    channels.push_back({{"channel", c.channel},
+                        {"theil_before", number_or_null(c.theil_before)},
+                        {"theil_after", number_or_null(c.theil_after)},
+                        {"cost_before", c.cost_before},
+                        {"cost_after", c.cost_after}});
+  json axes = json::array();
+  for (const auto& a : r.axes) {
+    json ax = {{"input", a.input}, {"output", a.output}, {"coherent_bins", a.coherent_bins},
+               {"cifer_before", number_or_null(a.cifer_before)}, {"cifer_after", number_or_null(a.cifer_after)}};
+    if (a.fod_valid)
+      ax["first_order_delay"] = {{"measured", {{"a_1_s", a.fod_a_1_s}, {"b", a.fod_b}, {"delay_s", a.fod_delay_s}}},
+                                 {"model", {{"a_1_s", a.fod_model_a_1_s}, {"b", a.fod_model_b}, {"delay_s", a.fod_model_delay_s}}}};
+    axes.push_back(ax);
+  }
+  const auto& c = r.compatibility;
+  json compat = {{"valid", c.valid},
+                 {"bias_rad_s", {c.bias_rad_s[0], c.bias_rad_s[1], c.bias_rad_s[2]}},
+                 {"bias_sigma_rad_s", {c.bias_sigma_rad_s[0], c.bias_sigma_rad_s[1], c.bias_sigma_rad_s[2]}},
+                 {"filter_time_constant_s", c.filter_time_constant_s},
+                 {"filter_sigma_s", c.filter_sigma_s},
+                 {"cost_before_rad2", c.cost_before},
+                 {"cost_after_rad2", c.cost_after}};
+  return {{"verdict", r.verdict},
+          {"message", r.message},
+          {"baseline", {{"cost", r.baseline_cost}, {"channels", channels}, {"trim_offset", named(r.trim_offset_before)}}},
+          {"final", {{"cost", r.final_cost}, {"trim_offset", named(r.trim_offset_after)}}},
+          {"findings", findings},
+          {"extended_params", {{"parameters", changed}, {"wrappers", wrappers}}},
+          {"compatibility", compat},
+          {"frequency_domain", axes},
+          {"residual_count", r.residual_count},
+          {"replays", r.replays}};
+}
+
+std::string parameter_file_text(const hv::ValidationResult& r, const std::string& source) {
+  std::ostringstream head;
+  head << "extended by helisim validate from " << source << " (" << r.verdict << ")";
+  std::string text = to_parameter_text(r.extended_parameters, head.str());
+  std::ostringstream tail;
+  tail << "\n# Effects outside Appendix A's parameters (helisim validate findings, not read by --params):\n";
+  for (const auto& f : r.findings)
+    for (const auto& p : f.parameters) tail << "#   " << f.name << "." << p.key << " = " << p.value << "\n";
+  return text + tail.str();
+}
+
+void write_report(const ValidateOptions& o, const hv::ValidationResult& r, const json& summary, std::ostream& err) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::create_directories(o.report_dir, ec);
+  if (ec) throw ValidateInputError(o.report_dir + ": cannot be created (" + ec.message() + ")");
+  std::ofstream(o.report_dir + "/validation.json") << summary.dump(2) << "\n";
+  std::ofstream(o.report_dir + "/extended_params.toml") << parameter_file_text(r, o.data);
+  json plot = {{"t", r.grid_time_s}};
+  json traces = json::array();
+  for (const auto& t : r.traces)
+    traces.push_back({{"channel", t.channel}, {"measured", t.measured}, {"before", t.before}, {"after", t.after}});
+  plot["traces"] = traces;
+  json axes = json::array();
+  for (const auto& a : r.axes)
+    axes.push_back({{"input", a.input}, {"output", a.output}, {"freq_hz", a.freq_hz}, {"coherence", a.coherence},
+                    {"gain_db", a.gain_db}, {"phase_deg", a.phase_deg}, {"model_gain_db", a.model_gain_db},
+                    {"model_phase_deg", a.model_phase_deg}, {"final_gain_db", a.final_gain_db},
+                    {"final_phase_deg", a.final_phase_deg}});
+  plot["axes"] = axes;
+  const std::string data_path = o.report_dir + "/plot_data.json";
+  std::ofstream(data_path) << plot.dump();
+  const std::string cmd = "/usr/bin/python3 '" + o.plot_script + "' '" + data_path + "' '" + o.report_dir + "'";
+  if (std::system(cmd.c_str()) != 0) err << "helisim validate: plotting failed (needs /usr/bin/python3 with matplotlib)\n";
+}
+
+}  // namespace
+
+int validate_command(const ValidateOptions& o, const ParameterSet& params, const ModelOptions& model_options,
+                     std::ostream& out, std::ostream& err) {
+  std::ifstream in(o.data, std::ios::binary);
+  if (!in) throw ValidateInputError(o.data + ": cannot be read");
+  std::ostringstream text;
+  text << in.rdbuf();
+  const auto parse = hv::parse_record_csv(text.str());
+  if (parse.error) {
+    std::ostringstream m;
+    m << o.data;
+    if (parse.error->line) m << ":" << parse.error->line;
+    if (parse.error->column) m << ":" << parse.error->column;
+    m << ": " << parse.error->reason;
+    throw ValidateInputError(m.str());
+  }
+  const hv::ValidationResult r = hv::validate(parse.record, params, model_options);
+  const json summary = result_json(r, params);
+  if (o.json) {
+    out << summary.dump(2) << "\n";
+  } else {
+    out << "verdict: " << r.verdict << " (" << r.message << ")\n";
+    out << std::setprecision(4) << "baseline cost " << r.baseline_cost << ", final " << r.final_cost
+        << " (1 = noise level)\n";
+    for (const auto& f : r.findings) {
+      out << "  " << f.name << ": gain " << f.gain << ", cost " << f.cost_before << " -> " << f.cost_after << "\n";
+      for (std::size_t i = 0; i < f.parameters.size(); ++i)
+        out << "    " << f.parameters[i].key << " = " << f.parameters[i].value << " +- " << f.uncertainty[i].value << "\n";
+      out << "    evidence: " << f.evidence << "\n";
+    }
+    out << "  channel  Theil before  after\n";
+    for (const auto& c : r.channels)
+      out << "  " << std::setw(7) << c.channel << std::setw(12) << c.theil_before << std::setw(8) << c.theil_after << "\n";
+  }
+  if (!o.report_dir.empty()) write_report(o, r, summary, err);
+  return 0;
+}
+
+}  // namespace helisim::cli
