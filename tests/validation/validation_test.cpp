@@ -1,11 +1,13 @@
-// Validation: records simulated with an effect hidden in them must name it and estimate its size; a record with
-// nothing hidden gives no_significant_discrepancy; bad records give a clear error or not_identifiable.
+// Validation (libs/validation): records simulated with an effect hidden in them (seeded draws from the ranges of
+// draw_effect, sensor noise, 10 Hz and 100 Hz sampling, doublets and sine dwells, the LQR pilot in the loop) must
+// name the effect and estimate its size; nothing hidden gives no_significant_discrepancy; bad records give a clear
+// error or not_identifiable; the thesis's avionics box is found as a payload.
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <string>
 
 #include "helisim/flight_model/units.hpp"
 #include "helisim/validation/synthetic.hpp"
@@ -18,16 +20,19 @@ namespace {
 
 ParameterSet r50() { return *helisim::preset("r50"); }
 
-hv::ValidationResult run(const ParameterSet& truth_base, const hv::ExtensionValues& truth, const hv::SyntheticSettings& s,
-                         const ParameterSet& model_base) {
+struct Case {
+  hv::ExtensionValues truth;
+  hv::ValidationResult result;
+};
+
+hv::ValidationResult validate_record(const ParameterSet& truth_base, const hv::ExtensionValues& truth,
+                                     const hv::SyntheticSettings& s, const ParameterSet& model_base) {
   std::string err;
   const auto rec = hv::generate_record(truth_base, {}, truth, s, &err);
   EXPECT_TRUE(err.empty()) << err;
-  const auto t0 = std::chrono::steady_clock::now();
   auto res = hv::validate(rec, model_base, {});
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("verdict %s baseline %.3f final %.3f replays %d (%.1f s)\n", res.verdict.c_str(), res.baseline_cost,
-              res.final_cost, res.replays, secs);
+  std::printf("verdict %s baseline %.3f final %.3f replays %d\n", res.verdict.c_str(), res.baseline_cost,
+              res.final_cost, res.replays);
   for (const auto& f : res.findings) {
     std::printf("  %s gain %.3f dBIC %.1f:", f.name.c_str(), f.gain, f.delta_bic);
     for (std::size_t i = 0; i < f.parameters.size(); ++i)
@@ -37,74 +42,196 @@ hv::ValidationResult run(const ParameterSet& truth_base, const hv::ExtensionValu
   return res;
 }
 
-const hv::Finding* find(const hv::ValidationResult& r, const char* name) {
+/// A hidden effect drawn with `seed`, flown for 30 s at `rate_hz`, validated against r50.
+Case hidden(hv::Effect e, unsigned seed, double rate_hz) {
+  std::mt19937 rng(seed);
+  Case c;
+  c.truth = hv::draw_effect(e, r50(), rng);
+  hv::SyntheticSettings s;
+  s.duration_s = 30.0;
+  s.sample_hz = rate_hz;
+  s.seed = seed;
+  c.result = validate_record(r50(), c.truth, s, r50());
+  return c;
+}
+
+const hv::Finding* find(const hv::ValidationResult& r, const std::string& name) {
   for (const auto& f : r.findings)
     if (f.name == name) return &f;
   return nullptr;
 }
 
-double param(const hv::Finding& f, const char* key) {
+double value(const hv::Finding& f, const std::string& key) {
   for (const auto& p : f.parameters)
     if (p.key == key) return p.value;
   ADD_FAILURE() << "no parameter " << key;
   return NAN;
 }
 
-}  // namespace
-
-TEST(Validation, NothingHidden) {
-  hv::SyntheticSettings s;
-  s.seed = 11;
-  const auto r = run(r50(), hv::nominal_extension(r50()), s, r50());
-  EXPECT_EQ(r.verdict, "no_significant_discrepancy");
-  EXPECT_TRUE(r.findings.empty());
+/// The effect is named first (the most significant), and every parameter is within rel * truth + abs of it.
+void expect_found(const Case& c, hv::Effect e, double rel, double abs_tol) {
+  const auto& info = hv::effect_info(e);
+  ASSERT_FALSE(c.result.findings.empty()) << info.name << " not found";
+  EXPECT_EQ(c.result.findings[0].name, info.name);
+  EXPECT_EQ(c.result.verdict, "explained");
+  const hv::Finding* f = find(c.result, info.name);
+  ASSERT_NE(f, nullptr);
+  for (int j : info.params) {
+    const char* key = hv::extension_param_table()[j].key;
+    EXPECT_NEAR(value(*f, key), c.truth[j], rel * std::abs(c.truth[j]) + abs_tol) << key;
+  }
+  EXPECT_GT(f->gain, 0.0);
+  EXPECT_LT(f->cost_after, f->cost_before);
 }
 
-TEST(Validation, TimeDelay) {
+}  // namespace
+
+TEST(Validation, NothingHiddenIsNoSignificantDiscrepancy) {
+  for (double rate : {100.0, 10.0}) {
+    hv::SyntheticSettings s;
+    s.duration_s = 30.0;
+    s.sample_hz = rate;
+    s.seed = 11;
+    const auto r = validate_record(r50(), hv::nominal_extension(r50()), s, r50());
+    EXPECT_EQ(r.verdict, "no_significant_discrepancy") << rate << " Hz";
+    EXPECT_TRUE(r.findings.empty());
+    // The nominal model replays its own record to within a few times the noise level (1 = white noise only; the
+    // rest is the noise in the re-initialised states).
+    EXPECT_LT(r.baseline_cost, 4.0);
+  }
+}
+
+// Tolerances: the replay integrates at 50 Hz with linear interpolation of the commands, so a delay is resolved to
+// about a fifth of a 20 ms step plus what the noise leaves: 0.015 s absolute. The others: 20 % of the hidden size
+// unless stated, the spread the seeded batch (docs/validation.md) shows at the 90th percentile.
+TEST(Validation, TimeDelayPerChannel) { expect_found(hidden(hv::Effect::kTimeDelay, 21, 100.0), hv::Effect::kTimeDelay, 0.0, 0.015); }
+TEST(Validation, TimeDelayAt10Hz) { expect_found(hidden(hv::Effect::kTimeDelay, 22, 10.0), hv::Effect::kTimeDelay, 0.0, 0.025); }
+TEST(Validation, ActuatorLag) { expect_found(hidden(hv::Effect::kActuatorLag, 23, 100.0), hv::Effect::kActuatorLag, 0.2, 0.01); }
+TEST(Validation, YawDamper) { expect_found(hidden(hv::Effect::kYawDamper, 24, 100.0), hv::Effect::kYawDamper, 0.2, 0.01); }
+TEST(Validation, Payload) { expect_found(hidden(hv::Effect::kPayload, 25, 10.0), hv::Effect::kPayload, 0.2, 0.02); }
+TEST(Validation, HingeOffset) { expect_found(hidden(hv::Effect::kHingeOffset, 26, 100.0), hv::Effect::kHingeOffset, 0.2, 0.0); }
+TEST(Validation, FlybarMixing) { expect_found(hidden(hv::Effect::kFlybarMixing, 27, 100.0), hv::Effect::kFlybarMixing, 0.2, 0.0); }
+TEST(Validation, Inertia) { expect_found(hidden(hv::Effect::kInertia, 28, 100.0), hv::Effect::kInertia, 0.25, 0.0); }
+TEST(Validation, SensorBias) { expect_found(hidden(hv::Effect::kSensorBias, 29, 100.0), hv::Effect::kSensorBias, 0.0, 0.003); }
+TEST(Validation, SensorFilter) { expect_found(hidden(hv::Effect::kSensorFilter, 30, 100.0), hv::Effect::kSensorFilter, 0.25, 0.0); }
+TEST(Validation, GroundEffect) { expect_found(hidden(hv::Effect::kGroundEffect, 31, 100.0), hv::Effect::kGroundEffect, 0.02, 0.0); }
+TEST(Validation, Wind) { expect_found(hidden(hv::Effect::kWind, 32, 100.0), hv::Effect::kWind, 0.0, 0.5); }
+
+TEST(Validation, TwoEffectsDelayAndPayload) {
+  std::mt19937 rng(41);
+  hv::ExtensionValues truth = hv::draw_effect(hv::Effect::kTimeDelay, r50(), rng);
+  const auto p = hv::draw_effect(hv::Effect::kPayload, r50(), rng);
+  for (int j : hv::effect_info(hv::Effect::kPayload).params) truth[j] = p[j];
   hv::SyntheticSettings s;
-  s.seed = 12;
-  auto truth = hv::nominal_extension(r50());
-  for (int i = 0; i < 4; ++i) truth[hv::ep::delay_coll_mr_s + i] = 0.12;
-  const auto r = run(r50(), truth, s, r50());
+  s.duration_s = 30.0;
+  s.seed = 41;
+  const auto r = validate_record(r50(), truth, s, r50());
+  ASSERT_NE(find(r, "time_delay"), nullptr);
+  ASSERT_NE(find(r, "payload"), nullptr);
+  EXPECT_NEAR(value(*find(r, "payload"), "mass_kg"), truth[hv::ep::payload_mass_kg], 0.2 * truth[hv::ep::payload_mass_kg]);
+  EXPECT_NEAR(value(*find(r, "time_delay"), "delay_a1_s"), truth[hv::ep::delay_a1_s], 0.02);
+}
+
+TEST(Validation, TwoEffectsYawDamperAndSensorBias) {
+  std::mt19937 rng(42);
+  hv::ExtensionValues truth = hv::draw_effect(hv::Effect::kYawDamper, r50(), rng);
+  const auto b = hv::draw_effect(hv::Effect::kSensorBias, r50(), rng);
+  for (int j : hv::effect_info(hv::Effect::kSensorBias).params) truth[j] = b[j];
+  hv::SyntheticSettings s;
+  s.duration_s = 30.0;
+  s.seed = 42;
+  const auto r = validate_record(r50(), truth, s, r50());
+  ASSERT_NE(find(r, "yaw_damper"), nullptr);
+  ASSERT_NE(find(r, "sensor_bias"), nullptr);
+  EXPECT_NEAR(value(*find(r, "yaw_damper"), "gain_rad_per_rad_s"), truth[hv::ep::yaw_damper_gain_rad_per_rad_s],
+              0.2 * truth[hv::ep::yaw_damper_gain_rad_per_rad_s]);
+  EXPECT_NEAR(value(*find(r, "sensor_bias"), "bias_q_rad_s"), truth[hv::ep::bias_q_rad_s], 0.003);
+}
+
+// The thesis's finding (Table 7.1): the model is r50, the aircraft carries the 25 lbm avionics box, 3 in aft and 7 in
+// down of the CG (the r50-avionics preset). Tolerances 10 % of the mass, 0.5 in aft, 1.5 in down: the vertical CG is
+// seen only through the pendulum moments of the hub height, the weakest of the three.
+TEST(Validation, ThesisAvionicsBoxIsAPayload) {
+  using namespace helisim::units;
+  hv::SyntheticSettings s;
+  s.duration_s = 30.0;
+  s.sample_hz = 10.0;  // the thesis logged at 10 Hz
+  s.seed = 7;
+  const ParameterSet avionics = *helisim::preset("r50-avionics");
+  const auto r = validate_record(avionics, hv::nominal_extension(avionics), s, r50());
   ASSERT_FALSE(r.findings.empty());
-  EXPECT_EQ(r.findings[0].name, "time_delay");
+  EXPECT_EQ(r.findings[0].name, "payload");
+  const hv::Finding& f = r.findings[0];
+  const double mass_kg = 25.0 * kPound / (32.174 * kFoot);  // 25 lbm
+  EXPECT_NEAR(value(f, "mass_kg"), mass_kg, 0.1 * mass_kg);
+  EXPECT_NEAR(value(f, "cg_shift_aft_m"), 3.0 * kInch, 0.5 * kInch);
+  EXPECT_NEAR(value(f, "cg_shift_down_m"), 7.0 * kInch, 1.5 * kInch);
+  // The extended parameters are the avionics preset's weight and CG.
+  EXPECT_NEAR(r.extended_parameters[helisim::Param::WT], avionics[helisim::Param::WT], 2.5);  // lb: 10 %
+}
+
+// ------------------------------------------------------------------------------------------------- bad records
+
+TEST(Validation, CsvErrorsNameLineAndColumn) {
+  auto err = [](const std::string& text) {
+    const auto p = hv::parse_record_csv(text);
+    return p.error ? std::to_string(p.error->line) + ":" + std::to_string(p.error->column) + " " + p.error->reason
+                   : std::string("ok");
+  };
+  EXPECT_EQ(err("t,coll_mr,b1,a1,p,q,r\n0,0,0,0,0,0,0\n"), "1:0 missing input column 'coll_tr'");
+  EXPECT_EQ(err("t,coll_mr,b1,a1,coll_tr,p\n0,0,0,0,0,0\n1,0,0,0,0,nan\n"), "3:6 value is not finite");
+  EXPECT_EQ(err("t,coll_mr,b1,a1,coll_tr,p\n0,0,0,0,0,0\n0,0,0,0,0,0\n"), "3:1 time does not increase");
+  EXPECT_EQ(err("t,coll_mr,b1,a1,coll_tr,p\n0,0,0,0,0,x\n"), "2:6 'x' is not a number");
+  EXPECT_EQ(err("t,coll_mr,b1,a1,coll_tr,p\n0,0,0\n"), "2:4 expected 6 fields, found 3");
+  EXPECT_EQ(err("t,coll_mr,b1,a1,coll_tr,speed\n"), "1:6 unknown column 'speed'");
+  EXPECT_EQ(err("# units: metric\n"), "1:0 units must be 'si' or 'english', not 'metric'");
+  // English units: ft/s become m/s.
+  const auto p = hv::parse_record_csv("# units: english\nt,coll_mr,b1,a1,coll_tr,u,p\n0,0,0,0,0,10,0.5\n");
+  ASSERT_FALSE(p.error);
+  EXPECT_DOUBLE_EQ(p.record.output[hv::ch::u][0], 10 * helisim::units::kFoot);
+  EXPECT_DOUBLE_EQ(p.record.output[hv::ch::p][0], 0.5);  // rates are not lengths
+}
+
+TEST(Validation, UnusableRecordsAreNotIdentifiable) {
+  hv::SyntheticSettings s;
+  s.duration_s = 30.0;
+  s.sample_hz = 10.0;
+  s.seed = 3;
+  const auto rec = hv::generate_record(r50(), {}, hv::nominal_extension(r50()), s);
+  // Too short.
+  hv::FlightRecord short_rec = rec;
+  short_rec.time_s.resize(20);
+  for (auto& v : short_rec.input_rad) v.resize(20);
+  for (auto& v : short_rec.output) if (!v.empty()) v.resize(20);
+  EXPECT_EQ(hv::validate(short_rec, r50(), {}).verdict, "not_identifiable");
+  // A required channel missing.
+  hv::FlightRecord no_q = rec;
+  no_q.present[hv::ch::q] = false;
+  no_q.output[hv::ch::q].clear();
+  const auto r_no_q = hv::validate(no_q, r50(), {});
+  EXPECT_EQ(r_no_q.verdict, "not_identifiable");
+  EXPECT_NE(r_no_q.message.find("q"), std::string::npos);
+  // NaN in a channel.
+  hv::FlightRecord nan_rec = rec;
+  nan_rec.output[hv::ch::p][50] = NAN;
+  EXPECT_EQ(hv::validate(nan_rec, r50(), {}).verdict, "not_identifiable");
+  // No excitation: the inputs held at their start.
+  hv::FlightRecord still = rec;
+  for (auto& v : still.input_rad) std::fill(v.begin(), v.end(), v.front());
+  const auto r_still = hv::validate(still, r50(), {});
+  EXPECT_EQ(r_still.verdict, "not_identifiable");
+  EXPECT_TRUE(r_still.findings.empty());
 }
 TEST(Validation, DISABLED_Scratch) {
   hv::SyntheticSettings s;
-  s.seed = 12;
-  auto truth = hv::nominal_extension(r50());
-  for (int i = 0; i < 4; ++i) truth[hv::ep::delay_coll_mr_s + i] = 0.12;
-  std::string err;
-  const auto rec = hv::generate_record(r50(), {}, truth, s, &err);
+  s.duration_s = 30.0;
+  s.sample_hz = 100;
+  s.seed = 11;
+  const auto rec = hv::generate_record(r50(), {}, hv::nominal_extension(r50()), s);
   hv::ValidationOptions o;
-  o.candidates = {hv::Effect::kTimeDelay};
+  o.candidates = {hv::Effect::kYawDamper};
   o.max_effects = 1;
   auto res = hv::validate(rec, r50(), {}, o);
-  std::printf("verdict %s baseline %.3f final %.3f\n", res.verdict.c_str(), res.baseline_cost, res.final_cost);
-  for (const auto& c : res.channels) std::printf("  %s %.3f -> %.3f  theil %.3f -> %.3f\n", c.channel.c_str(), c.cost_before, c.cost_after, c.theil_before, c.theil_after);
-  for (const auto& f : res.findings) for (auto& p : f.parameters) std::printf("  %s %g\n", p.key.c_str(), p.value);
-  for (int i = 0; i < hv::kExtensionParamCount; ++i) std::printf("%s=%g ", hv::extension_param_table()[i].key, res.extension[i]);
-  std::printf("\n");
-  FILE* f = std::fopen("/tmp/hv_trace.csv", "w");
-  for (std::size_t k = 0; k < res.grid_time_s.size(); ++k) {
-    std::fprintf(f, "%g", res.grid_time_s[k]);
-    for (const auto& tr : res.traces) std::fprintf(f, ",%g,%g", tr.measured[k], tr.before[k]);
-    std::fprintf(f, "\n");
-  }
-  std::fclose(f);
-}
-TEST(Validation, DISABLED_Peaks) {
-  for (double d : {0.0, 0.05, 0.1, 0.15, 0.2}) {
-    hv::SyntheticSettings s;
-    s.seed = 12;
-    auto truth = hv::nominal_extension(r50());
-    for (int i = 0; i < 4; ++i) truth[hv::ep::delay_coll_mr_s + i] = d;
-    std::string err;
-    const auto rec = hv::generate_record(r50(), {}, truth, s, &err);
-    double pk[9] = {0};
-    for (int c = 0; c < 9; ++c) for (double v : rec.output[c]) pk[c] = std::max(pk[c], std::abs(v - rec.output[c][0]));
-    std::printf("delay %.2f err '%s' peaks:", d, err.c_str());
-    for (int c = 0; c < 9; ++c) std::printf(" %.3f", pk[c]);
-    std::printf("\n");
-  }
+  std::printf("baseline %g final %g\n", res.baseline_cost, res.final_cost);
+  for (const auto& c : res.channels) std::printf("  %s %.3f -> %.3f\n", c.channel.c_str(), c.cost_before, c.cost_after);
 }

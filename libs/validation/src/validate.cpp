@@ -3,6 +3,8 @@
 #include <ceres/ceres.h>
 
 #include <algorithm>
+#include <atomic>
+#include <thread>
 #include <cmath>
 #include <complex>
 #include <limits>
@@ -738,18 +740,29 @@ ValidationResult validate(const FlightRecord& record, const ParameterSet& base, 
             static_cast<int>(trial.size()) < settings.combination_candidates)
           trial.push_back(f.effects.back());
     }
-    for (Effect e : trial) {
-      std::vector<Effect> set = selected;
-      set.push_back(e);
-      ExtensionValues start = current.ext;
-      // A second-round fit starts from the first round's estimate of the new effect.
-      for (const Fit& s : singles)
-        if (s.effects.back() == e)
-          for (int j : effect_info(e).params) start[j] = s.ext[j];
-      Fit f = fit_effects(pr, set, start, round == 0);
-      replays += f.replays;
-      fits.push_back(f);
+    // The candidates are independent fits: two worker threads share them.
+    fits.resize(trial.size());
+    std::atomic<std::size_t> next{0};
+    auto worker = [&]() {
+      for (std::size_t i = next++; i < trial.size(); i = next++) {
+        const Effect e = trial[i];
+        std::vector<Effect> set = selected;
+        set.push_back(e);
+        ExtensionValues start = current.ext;
+        // A second-round fit starts from the first round's estimate of the new effect.
+        for (const Fit& s : singles)
+          if (s.effects.back() == e)
+            for (int j : effect_info(e).params) start[j] = s.ext[j];
+        fits[i] = fit_effects(pr, set, start, round == 0);
+      }
+    };
+    {
+      std::vector<std::thread> pool;
+      for (int w = 1; w < settings.threads; ++w) pool.emplace_back(worker);
+      worker();
+      for (auto& t : pool) t.join();
     }
+    for (const Fit& f : fits) replays += f.replays;
     if (round == 0) singles = fits;
     const Fit* best = nullptr;
     for (const Fit& f : fits)
@@ -763,6 +776,8 @@ ValidationResult validate(const FlightRecord& record, const ParameterSet& base, 
     steps.push_back({*best, current.cost, best->effects.back(), dbic});
     selected.push_back(best->effects.back());
     current = *best;
+    // Combinations are searched only when the effects so far leave more than noise.
+    if (current.cost <= settings.unexplained_cost) break;
   }
   result.replays = replays;
 

@@ -44,6 +44,7 @@ struct ValidationOptions {
   int max_effects = 2;          ///< vehicle-side effects combined at most
   int combination_candidates = 4;  ///< candidates tried as a second effect
   int max_iterations = 12;      ///< Levenberg-Marquardt iterations per fit
+  int threads = 2;              ///< candidate fits run in parallel on this many threads
   std::vector<Effect> candidates;  ///< empty: every effect
 };
 
