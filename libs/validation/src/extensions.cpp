@@ -21,7 +21,7 @@ const std::array<ExtensionParamInfo, kExtensionParamCount>& extension_param_tabl
       {"delay_coll_tr_s", 0.0, 0.4, false, 0.0},
       {"time_constant_s", 0.0, 0.3, false, 0.0},
       {"gain_rad_per_rad_s", 0.0, 1.0, false, 0.0},
-      {"mass_kg", -5.0, 30.0, false, 0.0},
+      {"mass_kg", 0.0, 30.0, false, 0.0},
       {"cg_shift_aft_m", -0.2, 0.2, false, 0.0},
       {"cg_shift_down_m", -0.3, 0.3, false, 0.0},
       {"hinge_offset_m", 0.0, 0.4, true, 0.0},

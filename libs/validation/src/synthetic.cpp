@@ -81,8 +81,11 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
   const int steps = static_cast<int>(std::round(s.duration_s / kDt));
   const int every = std::max(1, static_cast<int>(std::round(1.0 / (s.sample_hz * kDt))));
   for (int c = 0; c < kChannelCount; ++c) rec.present[c] = c <= ch::psi || c == ch::h_agl;
-  ControlVector cmd = tr.controls;
-  for (int k = 0; k <= steps; ++k) {
+  ControlVector cmd = tr.controls, pilot_cmd = tr.controls;
+  // The pilot's hands: a first-order lag of 0.05 s on the loop's command (a human does not move at 100 Hz).
+  const double hands = std::exp(-kDt / 0.05);
+  const int preroll = static_cast<int>(std::round(s.preroll_s / kDt));
+  for (int k = -preroll; k <= steps; ++k) {
     const double tk = k * kDt;
     const Eigen::Vector3d rates = measured_rates(plant, st);
     std::array<double, kChannelCount> y{};
@@ -103,9 +106,10 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
     m.north = st.x[sx::north], m.east = st.x[sx::east], m.down = st.x[sx::down];
     HoverSetpoint sp;
     sp.down_m = tr.state[sx::down];
-    cmd = hover_control_update(*design, pilot, m, sp);
+    pilot_cmd = hands * pilot_cmd + (1.0 - hands) * hover_control_update(*design, pilot, m, sp);
+    cmd = pilot_cmd;
     for (const auto& sig : signals) cmd[sig.channel] += sig.value(tk);
-    if (k % every == 0) {
+    if (k >= 0 && k % every == 0) {
       rec.time_s.push_back(tk);
       for (int i = 0; i < kControlCount; ++i) rec.input_rad[i].push_back(cmd[i]);
       for (int c = 0; c < kChannelCount; ++c)

@@ -50,6 +50,7 @@ struct Prepared {
   int segment = 0;       // grid points per segment
   std::vector<double> t;
   std::array<std::vector<double>, kControlCount> du;   // input deviation from the start
+  std::array<std::vector<double>, kControlCount> du_mid;  // ... half a grid step later (the plant steps at dt/2)
   ControlVector u0 = ControlVector::Zero();            // recorded controls at the start (mean)
   std::vector<int> compared;                           // index into kCompared of each present channel
   std::array<std::vector<double>, 9> dy;               // measured deviation from the start, per kCompared
@@ -91,12 +92,18 @@ Prepared prepare(const FlightRecord& r, const ValidationOptions& o) {
   for (int i = 0; i < kControlCount; ++i) {
     p.u0[i] = start_mean(r.input_rad[i]);
     p.du[i].resize(p.n);
-    for (int k = 0; k < p.n; ++k) p.du[i][k] = interpolate(r.time_s, r.input_rad[i], p.t[k]) - p.u0[i];
+    p.du_mid[i].resize(p.n);
+    for (int k = 0; k < p.n; ++k) {
+      p.du[i][k] = interpolate(r.time_s, r.input_rad[i], p.t[k]) - p.u0[i];
+      p.du_mid[i][k] = interpolate(r.time_s, r.input_rad[i], p.t[k] + 0.5 * p.dt) - p.u0[i];
+    }
   }
   for (int j = 0; j < 9; ++j) {
     const int c = kCompared[j];
     if (!r.present[c]) continue;
-    p.compared.push_back(j);
+    // Heading re-initialises the model but is not compared: it integrates the yaw-rate error of each segment's start,
+    // and r carries the same information.
+    if (c != ch::psi) p.compared.push_back(j);
     p.y0[j] = start_mean(r.output[c]);
     p.sigma[j] = std::max(noise_sigma(r.output[c]), kNoiseFloor[j]);
     p.dy[j].resize(p.n);
@@ -105,20 +112,30 @@ Prepared prepare(const FlightRecord& r, const ValidationOptions& o) {
       if (c == ch::psi) v = wrap_angle(v);
       p.dy[j][k] = v;
     }
-    p.dy_smooth[j].resize(p.n);
+    // Local quadratic regression (Savitzky-Golay): the value and slope at each grid point, for the
+    // re-initialisation. +-0.3 s for velocities and attitudes (noise about a quarter of a sample's), +-0.08 s for the
+    // body rates, which the pilot and the fast yaw mode move too quickly for a longer window.
+    p.dy_smooth[j].assign(p.n, 0.0);
+    std::vector<double> slope(p.n, 0.0);
+    const double half_s = (j >= 3 && j <= 5) ? 0.08 : 0.3;
+    const int half = std::max(2, static_cast<int>(std::round(half_s / p.dt)));
     for (int k = 0; k < p.n; ++k) {
-      double s = 0;
-      int m = 0;
-      for (int q = std::max(0, k - 2); q <= std::min(p.n - 1, k + 2); ++q, ++m) s += p.dy[j][q];
-      p.dy_smooth[j][k] = s / m;
+      Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d b = Eigen::Vector3d::Zero();
+      for (int q = std::max(0, k - half); q <= std::min(p.n - 1, k + half); ++q) {
+        const double x = (q - k) * p.dt;
+        const Eigen::Vector3d phi(1.0, x, x * x);
+        a += phi * phi.transpose();
+        b += phi * p.dy[j][q];
+      }
+      const Eigen::Vector3d c = a.ldlt().solve(b);
+      p.dy_smooth[j][k] = c[0];
+      slope[k] = c[1];
     }
+    if (j >= 3 && j <= 5) p.rate_slope[j - 3] = slope;
   }
-  for (int a = 0; a < 3; ++a) {
-    const auto& y = p.dy_smooth[3 + a];
-    p.rate_slope[a].assign(p.n, 0.0);
-    if (y.empty()) continue;
-    for (int k = 1; k + 1 < p.n; ++k) p.rate_slope[a][k] = (y[k + 1] - y[k - 1]) / (2 * p.dt);
-  }
+  for (int a = 0; a < 3; ++a)
+    if (p.rate_slope[a].empty()) p.rate_slope[a].assign(p.n, 0.0);
   // Ground velocity at the start, for the trim target.
   const double phi0 = p.y0[6], th0 = p.y0[7];
   p.psi0 = r.present[ch::psi] ? p.y0[8] : 0.0;
@@ -203,7 +220,9 @@ struct ReplayOutput {
 /// Replays the record through the plant; writes prep.residual_count weighted residuals. Returns the trim result.
 bool replay(const Prepared& p, const ParameterSet& base, const ModelOptions& options, const ExtensionValues& ext,
             const ValidationOptions& o, double* residuals, ReplayOutput* out) {
-  const PlantConfig cfg = build_plant(base, options, ext, p.dt);
+  // Two plant steps per grid step: the recorded commands of a 100 Hz record are all used, and RK4 stays accurate
+  // on the fast yaw and control-rotor modes.
+  const PlantConfig cfg = build_plant(base, options, ext, 0.5 * p.dt);
   TrimTarget target;
   target.heading_rad = p.psi0;
   const double cp = std::cos(p.psi0), sp = std::sin(p.psi0);
@@ -243,6 +262,7 @@ bool replay(const Prepared& p, const ParameterSet& base, const ModelOptions& opt
         }
         s.x[kComparedState[j]] = tr.state[kComparedState[j]] + dev;
       }
+      if (!p.dy_smooth[8].empty()) s.x[sx::psi] = tr.state[sx::psi] + p.dy_smooth[8][k];
     }
     const Eigen::Vector3d rates_m = s.filtered_rates;
     for (int c = 0; c < nc; ++c) {
@@ -258,6 +278,8 @@ bool replay(const Prepared& p, const ParameterSet& base, const ModelOptions& opt
     }
     ControlVector cmd;
     for (int i = 0; i < kControlCount; ++i) cmd[i] = tr.controls[i] + p.du[i][k];
+    plant_step(cfg, s, cmd);
+    for (int i = 0; i < kControlCount; ++i) cmd[i] = tr.controls[i] + p.du_mid[i][k];
     plant_step(cfg, s, cmd);
     if (!s.x.allFinite()) {
       reset_plant(cfg, s, tr.state, tr.controls);
@@ -369,7 +391,8 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
     return mean_square(res);
   };
   if (multi_start) {
-    // The last effect's grid of starts (the others keep their values): a coarse search against local minima.
+    // The last effect's grid of starts (the others keep their values): a coarse search against local minima,
+    // then, for an effect of several parameters, one coordinate-wise pass over five points of each one's range.
     const Effect e = effects.back();
     const auto starts = starts_for(e, start_from);
     double best = cost_at(s);
@@ -378,9 +401,16 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
       std::vector<double> trial = s;
       for (std::size_t j = 0; j < st.size(); ++j) trial[off + j] = scaled(f.params[off + j], st[j]);
       const double c = cost_at(trial);
-      if (std::getenv("HV_DEBUG")) std::fprintf(stderr, "start %s %g -> %g\n", effect_info(e).name, st[0], c);
       if (c < best) best = c, s = trial;
     }
+    if (k - off > 1)
+      for (int j = off; j < k; ++j)
+        for (double v : {0.1, 0.3, 0.5, 0.7, 0.9}) {
+          std::vector<double> trial = s;
+          trial[j] = v;
+          const double c = cost_at(trial);
+          if (c < best) best = c, s = trial;
+        }
   }
 
   ceres::NumericDiffOptions nd;
@@ -763,7 +793,14 @@ ValidationResult validate(const FlightRecord& record, const ParameterSet& base, 
       for (auto& t : pool) t.join();
     }
     for (const Fit& f : fits) replays += f.replays;
-    if (round == 0) singles = fits;
+    if (round == 0) {
+      singles = fits;
+      for (const Fit& f : fits)
+        result.candidates.push_back({effect_info(f.effects.back()).name, f.cost, 1.0 - f.cost / baseline,
+                                     bic(baseline, nres, 0) - bic(f.cost, nres, static_cast<int>(f.params.size()))});
+      std::sort(result.candidates.begin(), result.candidates.end(),
+                [](const CandidateFit& a, const CandidateFit& b) { return a.cost < b.cost; });
+    }
     const Fit* best = nullptr;
     for (const Fit& f : fits)
       if (!best || f.cost < best->cost) best = &f;

@@ -19,6 +19,7 @@ struct SyntheticSettings {
   double duration_s = 40.0;
   double sample_hz = 100.0;     ///< 10 (the thesis's logger) or 100
   double steady_s = 3.0;        ///< no excitation at the start
+  double preroll_s = 10.0;      ///< flown before the record starts, so that the pilot's integrators settle
   double noise_scale = 1.0;     ///< times the default sensor noise (rates 0.005 rad/s, angles 0.002 rad, 0.03 m/s)
   bool doublets = true;
   bool sine_dwells = true;

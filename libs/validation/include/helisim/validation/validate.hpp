@@ -38,7 +38,7 @@ struct ValidationOptions {
   double segment_s = 2.0;       ///< output-error segment length
   double trim_sigma_rad = 0.002;///< uncertainty of a trim control or attitude, per steady sample
   double huber_delta = 3.0;     ///< residuals beyond this many sigma grow linearly
-  double min_gain = 0.08;       ///< a vehicle-side effect must cut the cost by this fraction
+  double min_gain = 0.05;       ///< a vehicle-side effect must cut the cost by this fraction
   double bic_threshold = 10.0;  ///< ... and lower the BIC by at least this much
   double unexplained_cost = 4.0;///< final cost above this (noise level = 1) is not explained
   int max_effects = 2;          ///< vehicle-side effects combined at most
@@ -61,6 +61,12 @@ struct Finding {
   double cost_before = 0.0, cost_after = 0.0, gain = 0.0;
   double delta_bic = 0.0;               ///< BIC before - after (significance)
   std::string evidence;
+};
+
+/// One candidate fitted alone (first round of the selection), ranked by the cost it leaves.
+struct CandidateFit {
+  std::string name;
+  double cost = 0.0, gain = 0.0, delta_bic = 0.0;
 };
 
 struct ChannelCost {
@@ -102,6 +108,7 @@ struct ValidationResult {
   std::vector<Finding> findings;                 ///< by significance
   ExtensionValues extension{};                    ///< the extended model
   ParameterSet extended_parameters;              ///< the parameter-level part, Appendix A units
+  std::vector<CandidateFit> candidates;          ///< every vehicle-side candidate alone, best first
   std::vector<ChannelCost> channels;
   std::vector<AxisResponse> axes;
   Compatibility compatibility;
