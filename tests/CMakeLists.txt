@@ -27,3 +27,7 @@ add_test(NAME scipy_crosscheck_self_test COMMAND /usr/bin/python3 ${CMAKE_CURREN
 add_test(NAME runtime_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/runtime_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(runtime_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 helisim_test(validation_test validation/validation_test.cpp helisim_validation)
+add_executable(validation_record_writer validation/record_writer.cpp)
+target_link_libraries(validation_record_writer PRIVATE helisim_validation)
+add_test(NAME validate_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/validate_cli_test.py
+         $<TARGET_FILE:helisim> $<TARGET_FILE:validation_record_writer>)

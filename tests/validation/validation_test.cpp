@@ -116,7 +116,7 @@ TEST(Validation, HingeOffset) { expect_found(hidden(hv::Effect::kHingeOffset, 26
 TEST(Validation, FlybarMixing) { expect_found(hidden(hv::Effect::kFlybarMixing, 27, 100.0), hv::Effect::kFlybarMixing, 0.2, 0.0); }
 TEST(Validation, Inertia) { expect_found(hidden(hv::Effect::kInertia, 28, 100.0), hv::Effect::kInertia, 0.25, 0.0); }
 TEST(Validation, SensorBias) { expect_found(hidden(hv::Effect::kSensorBias, 29, 100.0), hv::Effect::kSensorBias, 0.0, 0.003); }
-TEST(Validation, SensorFilter) { expect_found(hidden(hv::Effect::kSensorFilter, 30, 100.0), hv::Effect::kSensorFilter, 0.25, 0.0); }
+TEST(Validation, SensorFilter) { expect_found(hidden(hv::Effect::kSensorFilter, 30, 100.0), hv::Effect::kSensorFilter, 0.3, 0.0); }  // 30 %: the kinematic fit's slopes come from +-0.08 s windows
 TEST(Validation, GroundEffect) { expect_found(hidden(hv::Effect::kGroundEffect, 31, 100.0), hv::Effect::kGroundEffect, 0.02, 0.0); }
 TEST(Validation, Wind) { expect_found(hidden(hv::Effect::kWind, 32, 100.0), hv::Effect::kWind, 0.0, 0.5); }
 

@@ -133,7 +133,7 @@ ExtensionValues draw_effect(Effect effect, const ParameterSet& base, std::mt1993
   ExtensionValues v = nominal_extension(base);
   switch (effect) {
     case Effect::kTimeDelay:
-      for (int i = 0; i < kControlCount; ++i) v[ep::delay_coll_mr_s + i] = range(0.04, 0.2);
+      for (int i = 0; i < kControlCount; ++i) v[ep::delay_coll_mr_s + i] = range(0.03, 0.15);
       break;
     case Effect::kActuatorLag: v[ep::actuator_time_constant_s] = range(0.04, 0.15); break;
     case Effect::kYawDamper: v[ep::yaw_damper_gain_rad_per_rad_s] = range(0.05, 0.2); break;

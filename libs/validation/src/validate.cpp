@@ -392,7 +392,7 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
   };
   if (multi_start) {
     // The last effect's grid of starts (the others keep their values): a coarse search against local minima,
-    // then, for an effect of several parameters, one coordinate-wise pass over five points of each one's range.
+    // then, for an effect of several parameters, two coordinate-wise passes over nine points of each one's range.
     const Effect e = effects.back();
     const auto starts = starts_for(e, start_from);
     double best = cost_at(s);
@@ -404,13 +404,14 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
       if (c < best) best = c, s = trial;
     }
     if (k - off > 1)
-      for (int j = off; j < k; ++j)
-        for (double v : {0.1, 0.3, 0.5, 0.7, 0.9}) {
-          std::vector<double> trial = s;
-          trial[j] = v;
-          const double c = cost_at(trial);
-          if (c < best) best = c, s = trial;
-        }
+      for (int pass = 0; pass < 2; ++pass)
+        for (int j = off; j < k; ++j)
+          for (int g = 0; g <= 8; ++g) {
+            std::vector<double> trial = s;
+            trial[j] = (g + 0.5 * pass) / 8.5;
+            const double c = cost_at(trial);
+            if (c < best) best = c, s = trial;
+          }
   }
 
   ceres::NumericDiffOptions nd;

@@ -33,7 +33,7 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
                              const SyntheticSettings& settings, std::string* error = nullptr);
 
 /// A hidden effect of a seeded random size, from the ranges the tests and the batch use:
-/// time_delay 0.04-0.2 s per channel; actuator_lag 0.04-0.15 s; yaw_damper 0.05-0.2 rad/(rad/s); payload 5-15 kg,
+/// time_delay 0.03-0.15 s per channel (the thesis measured 0.03-0.1 s after its fixes, Sec. 7.2); actuator_lag 0.04-0.15 s; yaw_damper 0.05-0.2 rad/(rad/s); payload 5-15 kg,
 /// 0-0.08 m aft, 0-0.2 m down; hinge_offset x1.5-2.5; flybar_mixing k_MR, k_beta x0.6-0.8 or x1.2-1.4;
 /// inertia x1.3-1.8 each; sensor_filter 2-8 Hz; sensor_bias +-0.01-0.03 rad/s each; ground_effect 1.05-1.15;
 /// wind 2-5 m/s from any direction.
