@@ -50,6 +50,9 @@ json result_json(const hv::ValidationResult& r, const ParameterSet& base) {
     if (!t[i].from_model && r.extension[i] != nominal[i] && i != hv::ep::payload_mass_kg &&
         i != hv::ep::payload_cg_shift_aft_m && i != hv::ep::payload_cg_shift_down_m)
       wrappers[t[i].key] = number_or_null(r.extension[i]);
+  json candidates = json::array();
+  for (const auto& c : r.candidates)
+    candidates.push_back({{"effect", c.name}, {"cost", c.cost}, {"gain", c.gain}, {"delta_bic", c.delta_bic}});
   json channels = json::array();
   for (const auto& c : r.channels)
     channels.push_back({{"channel", c.channel},
@@ -79,6 +82,7 @@ json result_json(const hv::ValidationResult& r, const ParameterSet& base) {
           {"baseline", {{"cost", r.baseline_cost}, {"channels", channels}, {"trim_offset", named(r.trim_offset_before)}}},
           {"final", {{"cost", r.final_cost}, {"trim_offset", named(r.trim_offset_after)}}},
           {"findings", findings},
+          {"candidates", candidates},
           {"extended_params", {{"parameters", changed}, {"wrappers", wrappers}}},
           {"compatibility", compat},
           {"frequency_domain", axes},
