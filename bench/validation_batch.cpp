@@ -148,6 +148,8 @@ int main(int argc, char** argv) {
           }
         } else {
           ++false_findings;
+          std::fprintf(stderr, "%s record %d: false finding %s gain %.3f\n",
+                       ei >= 0 ? hv::effect_table()[ei].name : "none", b, f.name.c_str(), f.gain);
         }
       }
       if (found) ++detected;

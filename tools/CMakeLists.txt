@@ -1,6 +1,6 @@
-add_executable(helisim helisim/main.cpp helisim/run.cpp helisim/scenario.cpp helisim/validate.cpp)
+add_executable(helisim helisim/main.cpp helisim/run.cpp helisim/scenario.cpp helisim/validate.cpp helisim/record_hdf5.cpp)
 target_link_libraries(helisim PRIVATE helisim_analysis helisim_parameter_file CLI11::CLI11 nlohmann_json::nlohmann_json
-                                      tomlplusplus::tomlplusplus helisim_validation)
+                                      tomlplusplus::tomlplusplus helisim_validation HDF5::HDF5)
 target_compile_definitions(helisim PRIVATE HELISIM_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/helisim/plot.py"
                                           HELISIM_DEPLOY_DIR="${CMAKE_SOURCE_DIR}/deploy"
                                           HELISIM_VALIDATE_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/helisim/plot_validate.py")

@@ -2,6 +2,8 @@
 // contract of issue 5) and writes the report (plots and the extended parameter file).
 #include "validate.hpp"
 
+#include "record_hdf5.hpp"
+
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -130,11 +132,22 @@ void write_report(const ValidateOptions& o, const hv::ValidationResult& r, const
 
 int validate_command(const ValidateOptions& o, const ParameterSet& params, const ModelOptions& model_options,
                      std::ostream& out, std::ostream& err) {
-  std::ifstream in(o.data, std::ios::binary);
-  if (!in) throw ValidateInputError(o.data + ": cannot be read");
-  std::ostringstream text;
-  text << in.rdbuf();
-  const auto parse = hv::parse_record_csv(text.str());
+  const bool hdf5 = o.data.size() > 3 && (o.data.substr(o.data.size() - 3) == ".h5" ||
+                                           (o.data.size() > 5 && o.data.substr(o.data.size() - 5) == ".hdf5"));
+  hv::RecordParse parse;
+  if (hdf5) {
+    try {
+      parse.record = read_record_hdf5(o.data);
+    } catch (const std::runtime_error& e) {
+      throw ValidateInputError(e.what());
+    }
+  } else {
+    std::ifstream in(o.data, std::ios::binary);
+    if (!in) throw ValidateInputError(o.data + ": cannot be read");
+    std::ostringstream text;
+    text << in.rdbuf();
+    parse = hv::parse_record_csv(text.str());
+  }
   if (parse.error) {
     std::ostringstream m;
     m << o.data;

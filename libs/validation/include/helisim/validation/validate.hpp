@@ -38,7 +38,7 @@ struct ValidationOptions {
   double segment_s = 2.0;       ///< output-error segment length
   double trim_sigma_rad = 0.002;///< uncertainty of a trim control or attitude, per steady sample
   double huber_delta = 3.0;     ///< residuals beyond this many sigma grow linearly
-  double min_gain = 0.05;       ///< a vehicle-side effect must cut the cost by this fraction
+  double min_gain = 0.10;       ///< a vehicle-side effect must cut the cost by this fraction
   double bic_threshold = 10.0;  ///< ... and lower the BIC by at least this much
   double unexplained_cost = 4.0;///< final cost above this (noise level = 1) is not explained
   int max_effects = 2;          ///< vehicle-side effects combined at most

@@ -1,0 +1,76 @@
+#include "record_hdf5.hpp"
+
+#include <hdf5.h>
+
+#include <stdexcept>
+#include <vector>
+
+namespace helisim::cli {
+
+namespace {
+
+struct TruthSample {
+  double t;
+  double velocity[3], rates[3], euler[3], controls[4];
+};
+
+herr_t find_truth(hid_t, const char* name, const H5L_info_t*, void* out) {
+  std::string n(name);
+  if (n.find("truth") != std::string::npos) {
+    *static_cast<std::string*>(out) = n;
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace
+
+validation::FlightRecord read_record_hdf5(const std::string& path) {
+  namespace hv = helisim::validation;
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (file < 0) throw std::runtime_error(path + ": not an HDF5 file or cannot be read");
+  std::string table;
+  H5Literate(file, H5_INDEX_NAME, H5_ITER_NATIVE, nullptr, find_truth, &table);
+  if (table.empty()) {
+    H5Fclose(file);
+    throw std::runtime_error(path + ": no table named '*truth*' (the recorder's helisim_truth)");
+  }
+  const hid_t ds = H5Dopen2(file, table.c_str(), H5P_DEFAULT);
+  const hid_t mem = H5Tcreate(H5T_COMPOUND, sizeof(TruthSample));
+  const hsize_t d3[1] = {3}, d4[1] = {4};
+  const hid_t a3 = H5Tarray_create2(H5T_NATIVE_DOUBLE, 1, d3), a4 = H5Tarray_create2(H5T_NATIVE_DOUBLE, 1, d4);
+  H5Tinsert(mem, "sim_time_s", HOFFSET(TruthSample, t), H5T_NATIVE_DOUBLE);
+  H5Tinsert(mem, "velocity_body_m_s", HOFFSET(TruthSample, velocity), a3);
+  H5Tinsert(mem, "rates_body_rad_s", HOFFSET(TruthSample, rates), a3);
+  H5Tinsert(mem, "euler_rad", HOFFSET(TruthSample, euler), a3);
+  H5Tinsert(mem, "controls_applied_rad", HOFFSET(TruthSample, controls), a4);
+  const hid_t space = H5Dget_space(ds);
+  hssize_t n = space >= 0 ? H5Sget_simple_extent_npoints(space) : -1;
+  std::vector<TruthSample> rows(n > 0 ? static_cast<std::size_t>(n) : 0);
+  const herr_t rc = n > 0 ? H5Dread(ds, mem, H5S_ALL, H5S_ALL, H5P_DEFAULT, rows.data()) : -1;
+  H5Tclose(a3);
+  H5Tclose(a4);
+  H5Tclose(mem);
+  if (space >= 0) H5Sclose(space);
+  if (ds >= 0) H5Dclose(ds);
+  H5Fclose(file);
+  if (n <= 0) throw std::runtime_error(path + ": table '" + table + "' is empty");
+  if (rc < 0)
+    throw std::runtime_error(path + ": table '" + table +
+                             "' lacks sim_time_s, velocity_body_m_s, rates_body_rad_s, euler_rad or controls_applied_rad");
+  hv::FlightRecord r;
+  for (int c = hv::ch::u; c <= hv::ch::psi; ++c) r.present[c] = true;
+  for (const auto& s : rows) {
+    r.time_s.push_back(s.t);
+    for (int i = 0; i < 4; ++i) r.input_rad[i].push_back(s.controls[i]);
+    for (int i = 0; i < 3; ++i) {
+      r.output[hv::ch::u + i].push_back(s.velocity[i]);
+      r.output[hv::ch::p + i].push_back(s.rates[i]);
+      r.output[hv::ch::phi + i].push_back(s.euler[i]);
+    }
+  }
+  return r;
+}
+
+}  // namespace helisim::cli
