@@ -952,7 +952,6 @@ ValidationResult validate(const FlightRecord& record, const ParameterSet& base, 
                    [](const Finding& a, const Finding& b) { return a.delta_bic > b.delta_bic; });
   result.findings = findings;
 
-  const bool vehicle_found = !steps.empty();
   const bool any = !findings.empty();
   if (!any) {
     result.verdict = baseline <= settings.unexplained_cost ? "no_significant_discrepancy" : "unexplained";
@@ -960,8 +959,7 @@ ValidationResult validate(const FlightRecord& record, const ParameterSet& base, 
                          ? "the model matches the record to within the noise (cost " + fmt(baseline) + ")"
                          : "the model misses the record (cost " + fmt(baseline) +
                                ") and no candidate extension explains it";
-  } else if (current.cost <= settings.unexplained_cost || (vehicle_found && current.cost <= 0.5 * baseline) ||
-             (!vehicle_found && baseline <= settings.unexplained_cost)) {
+  } else if (current.cost <= settings.unexplained_cost) {
     result.verdict = "explained";
     result.message = "cost " + fmt(baseline) + " -> " + fmt(current.cost);
   } else {
