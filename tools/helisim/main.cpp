@@ -21,6 +21,7 @@
 #include "run.hpp"
 #include "scenario.hpp"
 #include "terrain_cmd.hpp"
+#include "validate.hpp"
 
 #ifndef HELISIM_PLOT_SCRIPT
 #define HELISIM_PLOT_SCRIPT "tools/helisim/plot.py"
@@ -372,6 +373,13 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--terrain-backend", run_opts.terrain_backend, "embree or octomap")
       ->check(CLI::IsMember({"embree", "octomap"}));
 
+  helisim::cli::ValidateOptions validate_opts;
+  auto* validate_cmd = app.add_subcommand("validate", "model validation against a flight record: name what the model misses");
+  add_common(validate_cmd, common);
+  validate_cmd->add_option("--data", validate_opts.data, "flight record (CSV: t, coll_mr, b1, a1, coll_tr, u, ..., psi)")
+      ->required();
+  validate_cmd->add_option("--report", validate_opts.report_dir, "directory for plots and the extended parameter file");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -430,6 +438,16 @@ int main(int argc, char** argv) {
     const helisim::Model model = helisim::build_model(params, model_options(common));
     const helisim::Environment env = helisim::default_environment(model);
 
+    if (*validate_cmd) {
+      validate_opts.json = common.json;
+      validate_opts.params_name = common.params;
+      validate_opts.plot_script = HELISIM_VALIDATE_PLOT_SCRIPT;
+      try {
+        return helisim::cli::validate_command(validate_opts, params, model_options(common), std::cout, std::cerr);
+      } catch (const helisim::cli::ValidateInputError& e) {
+        throw InputError(e.what());
+      }
+    }
     if (*params_cmd) {
       if (common.json) {
         json out = json::object();

@@ -1,0 +1,42 @@
+#pragma once
+/// @file synthetic.hpp
+/// Synthetic flight records for testing validation: the plant (extensions.hpp) with a hidden effect, flown from a
+/// hover trim by a stabilising pilot (the LQR of libs/hover_control, designed on the unextended truth parameters:
+/// a pilot who knows the aircraft but not its avionics), with doublets and sine dwells added to the pilot's command
+/// on every axis, sensor noise, and sampling at the requested rate. Seeded: the same settings give the same record.
+
+#include <cstdint>
+#include <random>
+#include <string>
+
+#include "helisim/flight_model/parameters.hpp"
+#include "helisim/validation/extensions.hpp"
+#include "helisim/validation/record.hpp"
+
+namespace helisim::validation {
+
+struct SyntheticSettings {
+  double duration_s = 40.0;
+  double sample_hz = 100.0;     ///< 10 (the thesis's logger) or 100
+  double steady_s = 3.0;        ///< no excitation at the start
+  double preroll_s = 10.0;      ///< flown before the record starts, so that the pilot's integrators settle
+  double noise_scale = 1.0;     ///< times the default sensor noise (rates 0.005 rad/s, angles 0.002 rad, 0.03 m/s)
+  bool doublets = true;
+  bool sine_dwells = true;
+  double excitation_scale = 1.0;
+  std::uint32_t seed = 1;
+};
+
+/// Simulates a record. `truth_base` are the aircraft's parameters, `truth` the hidden extension values
+/// (nominal_extension(truth_base) for nothing hidden). Empty error on success.
+FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions& options, const ExtensionValues& truth,
+                             const SyntheticSettings& settings, std::string* error = nullptr);
+
+/// A hidden effect of a seeded random size, from the ranges the tests and the batch use:
+/// time_delay 0.03-0.15 s per channel (the thesis measured 0.03-0.1 s after its fixes, Sec. 7.2); actuator_lag 0.04-0.15 s; yaw_damper 0.05-0.2 rad/(rad/s); payload 5-15 kg,
+/// 0-0.08 m aft, 0-0.2 m down; hinge_offset x1.5-2.5; flybar_mixing k_MR, k_beta x0.6-0.8 or x1.2-1.4;
+/// inertia x1.3-1.8 each; sensor_filter 2-8 Hz; sensor_bias +-0.01-0.03 rad/s each; ground_effect 1.05-1.15;
+/// wind 2-5 m/s from any direction.
+ExtensionValues draw_effect(Effect effect, const ParameterSet& base, std::mt19937& rng);
+
+}  // namespace helisim::validation
