@@ -60,3 +60,5 @@ target_link_libraries(validation_record_writer PRIVATE helisim_validation)
 add_test(NAME validate_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/validate_cli_test.py
          $<TARGET_FILE:helisim> $<TARGET_FILE:validation_record_writer>)
 helisim_test(plant_no_allocation_test validation/plant_no_allocation_test.cpp helisim_validation helisim_analysis)
+# Long system tests run once, in the Release pass; the sanitizer pass skips them (tools/setup.sh: -LE release_only).
+set_tests_properties(netns_test validation_test PROPERTIES LABELS release_only)

@@ -2,7 +2,8 @@
 # helisim set-up on Debian 12 (as root): installs the Debian packages it needs when missing, configures, builds, runs.
 #   bash tools/setup.sh run    the main job on the built-in defaults (R-50): trim, linearize, a 20 s doublet
 #                              simulation, then the distributed run (five services over DDS, HDF5 dataset)
-#   bash tools/setup.sh test   every test, then the unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer
+#   bash tools/setup.sh test   every test, then again under AddressSanitizer + UndefinedBehaviorSanitizer (all but the
+#                              two long system tests labelled release_only: the network-namespace hosts, the validation batch)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -49,7 +50,7 @@ case "${1:-}" in
     ctest --test-dir build --output-on-failure -j"$jobs"
     build build-sanitize RelWithDebInfo -DHELISIM_SANITIZE=ON -DHELISIM_BUILD_BENCHMARKS=OFF
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-      ctest --test-dir build-sanitize --output-on-failure -j"$jobs"
+      ctest --test-dir build-sanitize --output-on-failure -j"$jobs" -LE release_only
     ;;
   *)
     echo "usage: bash tools/setup.sh run|test" >&2
