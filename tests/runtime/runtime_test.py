@@ -250,6 +250,19 @@ def main():
         check("turbulence: recorded gust spectra match the Dryden forms (0.2-20 Hz), var(w) = sigma_w^2",
               ok and abs(var_w - 1) < 0.35, (worst, var_w))
 
+    # The thesis's Figure 8.3 experiment through the DDS loop (builtin:nn-doublets: pitch-rate doublets, inversion
+    # model diagonal only x 5, sensor noise and bias, servo lag and delay, Dryden turbulence): the NN must cut the
+    # pitch-rate tracking error at least in half (issue 6), with the same seed for both laws.
+    tracking = {}
+    for law in ["nn", "inversion"]:
+        r = run("--scenario", "builtin:nn-doublets", "--controller", law, "--duration", "60", "--seed", "1",
+                "--out", os.path.join(tmp, f"nn_{law}.h5"))
+        s = json.loads(r.stdout) if r.stdout else {}
+        tracking[law] = s.get("tracking", {}) if r.returncode == 0 else {}
+    q_nn, q_off = tracking["nn"].get("q_rms", 1e9), tracking["inversion"].get("q_rms", 0.0)
+    print(f"  Figure 8.3 over DDS: q_rms NN {q_nn:.3f} rad/s, inversion only {q_off:.3f} rad/s")
+    check("Figure 8.3 over DDS: the NN halves the pitch-rate tracking error", q_nn <= 0.5 * q_off, tracking)
+
     bad = os.path.join(tmp, "bad.toml")
     with open(bad, "w") as f:
         f.write("[run]\nduration_s = 5\n\n[initial]\naltitude = 3\n")

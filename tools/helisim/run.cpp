@@ -121,6 +121,9 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
                           "': built-in scenarios are builtin:default, builtin:hover and builtin:nn-doublets");
     if (o.scenario == "builtin:default") o.inputs = kDefaultInputs;
     if (o.scenario == "builtin:nn-doublets" && o.controller.empty()) o.controller = "nn";
+  // Figure 8.3's conditions besides the sensors' noise and bias: servo lag and delay, and Dryden turbulence.
+  if (o.scenario == "builtin:nn-doublets")
+    o.overrides.insert(o.overrides.begin(), {"actuators.enabled=true", "wind.turbulence.enabled=true"});
   } else if (!o.inputs_set) {
     throw RunInputError("--scenario '" + o.scenario + "': not read (internal)");
   }
