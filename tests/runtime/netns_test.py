@@ -40,7 +40,7 @@ def scenario(path, host_a, host_b, mode, duration_s):
                 f'[services]\nconfig = "{LAB_XML}"\n\n[services.launch]\n')
         for service, host in [("dynamics", host_a), ("recorder", host_a), ("sensors", host_b),
                               ("terrain", host_b), ("controller", host_b)]:
-            f.write(f'{service} = ["ip", "netns", "exec", "{host}"]\n')
+            f.write(f'{service} = ["nsenter", "--net=/run/netns/{host}"]\n')
 
 
 def summary(stdout):
