@@ -45,6 +45,7 @@ struct DynamicsOptions {
   std::string terrain_backend = "embree";
   bool ground_effect = true;
   long long seed = -1;  ///< turbulence seed; -1: from the run id
+  int spin_us = 1000;   ///< real time: busy-wait this long before each frame's deadline (0: sleep to it)
 };
 
 helisim_msg_ServiceId service_id(const std::string& name) {
@@ -119,8 +120,10 @@ void sleep_until(const timespec& deadline) {
 
 timespec add_ns(timespec t, long long ns) {
   long long total = t.tv_nsec + ns;
-  t.tv_sec += total / 1000000000LL;
-  t.tv_nsec = total % 1000000000LL;
+  long long carry = total / 1000000000LL, rest = total % 1000000000LL;
+  if (rest < 0) rest += 1000000000LL, --carry;  // a negative offset borrows a second
+  t.tv_sec += carry;
+  t.tv_nsec = rest;
   return t;
 }
 
@@ -152,6 +155,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"embree", "octomap"}));
   app.add_flag("!--no-ground-effect", d.ground_effect, "thrust out of ground effect at any height");
   app.add_option("--seed", d.seed, "seed of the turbulence (default: from --run-id)");
+  app.add_option("--spin-us", d.spin_us, "real time: busy-wait this many us before each frame deadline")
+      ->check(CLI::Range(0, 5000));
   app.add_option("--startup-timeout", d.startup_timeout_s, "longest wait for the services to appear [s]")
       ->check(CLI::Range(0.1, 600.0));
   return service_main("helisim-dynamics", app, argc, argv, [&]() -> int {
@@ -252,7 +257,16 @@ int main(int argc, char** argv) {
       }
       if (!lockstep) {
         const timespec deadline = add_ns(start, std::llround(k * d.dt_s * 1e9));
-        sleep_until(deadline);
+        // Sleep to --spin-us before the deadline, then spin: a vCPU that halts is slow to wake (and the host may
+        // run something else on it), a spinning one starts the frame on time.
+        if (d.spin_us > 0) {
+          sleep_until(add_ns(deadline, -1000LL * d.spin_us));
+          timespec now{};
+          do clock_gettime(CLOCK_MONOTONIC, &now);
+          while (seconds_between(now, deadline) > 0.0);
+        } else {
+          sleep_until(deadline);
+        }
         timespec now{};
         clock_gettime(CLOCK_MONOTONIC, &now);
         const double late_s = seconds_between(deadline, now);
