@@ -1,3 +1,3 @@
 add_library(helisim_disturbances src/wind.cpp)
 target_include_directories(helisim_disturbances PUBLIC include)
-target_link_libraries(helisim_disturbances PUBLIC Eigen3::Eigen helisim_random)
+target_link_libraries(helisim_disturbances PUBLIC Eigen3::Eigen helisim_random helisim_flight_model)

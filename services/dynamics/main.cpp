@@ -19,6 +19,7 @@
 #include "helisim/analysis/analysis.hpp"
 #include "helisim/actuators/actuators.hpp"
 #include "helisim/disturbances/wind.hpp"
+#include "helisim/flight_model/kinematics.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
 #include "helisim/terrain/rotor_ground_effect.hpp"
 #include "helisim/terrain_io/terrain_io.hpp"
@@ -77,11 +78,7 @@ helisim_msg_VehicleTruth truth_sample(const helisim::Model& model, const helisim
   helisim::derivatives(model, x, applied, env, xdot, &out);
   helisim_msg_VehicleTruth t{};
   t.stamp = helisim::runtime::stamp(frame, dt, helisim_msg_FRAME_NED);
-  const double cf = std::cos(x[sx::phi]), sf = std::sin(x[sx::phi]), ct = std::cos(x[sx::theta]),
-               st = std::sin(x[sx::theta]), cp = std::cos(x[sx::psi]), sp = std::sin(x[sx::psi]);
-  Eigen::Matrix3d c_bn;
-  c_bn << ct * cp, ct * sp, -st, sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct, cf * st * cp + sf * sp,
-      cf * st * sp - sf * cp, cf * ct;
+  const Eigen::Matrix3d c_bn = helisim::body_from_ned(x.segment<3>(sx::phi));
   const Eigen::Vector3d v_body = x.segment<3>(sx::u), v_ned = c_bn.transpose() * v_body;
   const Eigen::Quaterniond q(c_bn);
   for (int i = 0; i < 3; ++i) {
@@ -372,7 +369,7 @@ int main(int argc, char** argv) {
       air.altitude_m = std::isfinite(ground.hub_height_agl_m) ? ground.hub_height_agl_m : -x[sx::down];
       air.euler_rad = Eigen::Vector3d(x[sx::phi], x[sx::theta], x[sx::psi]);
       air.airspeed_m_s =
-          (x.segment<3>(sx::u) - helisim::disturbances::body_from_ned(air.euler_rad) * env.wind_ned_m_s).norm();
+          (x.segment<3>(sx::u) - helisim::body_from_ned(air.euler_rad) * env.wind_ned_m_s).norm();
       const helisim::disturbances::WindSample gusts = helisim::disturbances::step(sections.wind, wind, air, d.dt_s);
       env.wind_ned_m_s = gusts.wind_ned_m_s;
       env.gust_body_m_s = gusts.gust_body_m_s;

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "helisim/flight_model/kinematics.hpp"
+
 namespace helisim::disturbances {
 
 namespace {
@@ -88,16 +90,7 @@ double one_minus_cosine(double x, double d, double amplitude) {
   return 0.5 * amplitude * (1.0 - std::cos(kPi * x / d));
 }
 
-Eigen::Matrix3d body_from_ned(const Eigen::Vector3d& e) {
-  const double cf = std::cos(e[0]), sf = std::sin(e[0]);
-  const double ct = std::cos(e[1]), st = std::sin(e[1]);
-  const double cp = std::cos(e[2]), sp = std::sin(e[2]);
-  Eigen::Matrix3d r;
-  r << ct * cp, ct * sp, -st,                                       //
-      sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct,      //
-      cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct;
-  return r;
-}
+Eigen::Matrix3d body_from_ned(const Eigen::Vector3d& e) { return helisim::body_from_ned(e); }
 
 std::string validate(const WindConfig& c) {
   const auto& s = c.steady;

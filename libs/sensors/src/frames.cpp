@@ -3,18 +3,11 @@
 #include <Eigen/Geometry>
 #include <cmath>
 
+#include "helisim/flight_model/kinematics.hpp"
+
 namespace helisim::sensors {
 
-Eigen::Matrix3d body_from_ned(const Eigen::Vector3d& e) {
-  const double cf = std::cos(e[0]), sf = std::sin(e[0]);
-  const double ct = std::cos(e[1]), st = std::sin(e[1]);
-  const double cp = std::cos(e[2]), sp = std::sin(e[2]);
-  Eigen::Matrix3d l;
-  l << ct * cp, ct * sp, -st,                                   //
-      sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct,  //
-      cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct;
-  return l;
-}
+Eigen::Matrix3d body_from_ned(const Eigen::Vector3d& e) { return helisim::body_from_ned(e); }
 
 Eigen::Vector3d body_velocity_from_ned(const Eigen::Vector3d& e, const Eigen::Vector3d& v, const Eigen::Vector3d& b) {
   return body_from_ned(e) * v + b;
