@@ -23,6 +23,7 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(GTest REQUIRED)
 find_package(CycloneDDS REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(Threads REQUIRED)
 
 # The helisim command and the service executables sit side by side: `helisim run` starts its siblings.
 set(HELISIM_BIN_DIR ${CMAKE_BINARY_DIR}/bin)

@@ -9,7 +9,7 @@ function(helisim_service name)
   set_target_properties(helisim-${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HELISIM_BIN_DIR})
 endfunction()
 
-helisim_service(dynamics helisim_analysis helisim_parameter_file helisim_rotor_ground_effect helisim_terrain_io)
+helisim_service(dynamics helisim_realtime helisim_analysis helisim_parameter_file helisim_rotor_ground_effect helisim_terrain_io)
 helisim_service(sensors helisim_sensors helisim_parameter_file)
 helisim_service(terrain Eigen3::Eigen helisim_terrain_io)
 helisim_service(controller helisim_hover_control helisim_nn_control helisim_parameter_file)

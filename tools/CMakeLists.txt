@@ -2,8 +2,13 @@ add_executable(helisim helisim/main.cpp helisim/run.cpp helisim/scenario.cpp hel
                        helisim/validate.cpp helisim/record_hdf5.cpp)
 target_link_libraries(helisim PRIVATE helisim_analysis helisim_parameter_file CLI11::CLI11 nlohmann_json::nlohmann_json
                                       tomlplusplus::tomlplusplus helisim_rotor_ground_effect helisim_terrain_io
-                                      helisim_validation HDF5::HDF5)
+                                      helisim_validation helisim_realtime HDF5::HDF5)
 target_compile_definitions(helisim PRIVATE HELISIM_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/helisim/plot.py"
                                           HELISIM_DEPLOY_DIR="${CMAKE_SOURCE_DIR}/deploy"
                                           HELISIM_VALIDATE_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/helisim/plot_validate.py")
 set_target_properties(helisim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HELISIM_BIN_DIR})
+
+# The platform's stalls, measured beside a real-time run (libs/realtime/stalls.hpp).
+add_executable(helisim-stall-probe stall_probe/main.cpp)
+target_link_libraries(helisim-stall-probe PRIVATE helisim_realtime CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads)
+set_target_properties(helisim-stall-probe PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HELISIM_BIN_DIR})

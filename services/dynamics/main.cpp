@@ -21,6 +21,7 @@
 #include "helisim/disturbances/wind.hpp"
 #include "helisim/flight_model/kinematics.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
+#include "helisim/realtime/stalls.hpp"
 #include "helisim/terrain/rotor_ground_effect.hpp"
 #include "helisim/terrain_io/terrain_io.hpp"
 #include "parameters.hpp"
@@ -239,6 +240,11 @@ int main(int argc, char** argv) {
     HealthReporter health(p, t, helisim_msg_SERVICE_DYNAMICS, o.run_id);
     double frame_jitter_us = 0.0;
     bool frame_missed = false;
+    // Frames that started more than a period late, for `helisim run` to set beside the stall probe's log
+    // (libs/realtime/stalls.hpp). Preallocated: logging in the loop does not allocate.
+    std::vector<helisim::realtime::DeadlineMiss> miss_log;
+    miss_log.reserve(4096);
+    double frame_started_s = -1.0, previous_work_s = 0.0;
     timespec start{};
     clock_gettime(CLOCK_MONOTONIC, &start);
     const double wall_start = monotonic_s();
@@ -253,6 +259,7 @@ int main(int argc, char** argv) {
         break;
       }
       if (!lockstep) {
+        if (frame_started_s >= 0.0) previous_work_s = monotonic_s() - frame_started_s;
         const timespec deadline = add_ns(start, std::llround(k * d.dt_s * 1e9));
         // Sleep to --spin-us before the deadline, then spin: a vCPU that halts is slow to wake (and the host may
         // run something else on it), a spinning one starts the frame on time.
@@ -270,7 +277,13 @@ int main(int argc, char** argv) {
         frame_jitter_us = std::abs(late_s) * 1e6;
         frame_missed = late_s > d.dt_s;
         jitter_us.add(frame_jitter_us);
-        if (frame_missed) ++deadline_misses;
+        frame_started_s = monotonic_s();
+        if (frame_missed) {
+          ++deadline_misses;
+          if (miss_log.size() < miss_log.capacity())
+            miss_log.push_back({static_cast<unsigned long long>(k), seconds_between(timespec{}, deadline),
+                                seconds_between(timespec{}, now), sched_getcpu(), previous_work_s});
+        }
       }
       const double published_at = monotonic_s();
       // Ground effect of the terrain under the hub for [t_k, t_k+1), from the state at t_k and the last inflow.
@@ -395,6 +408,10 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "helisim-dynamics: %s\n", failure.c_str());
     }
     const double wall = monotonic_s() - wall_start;
+    nlohmann::json misses = nlohmann::json::array();
+    for (const auto& m : miss_log)
+      misses.push_back({{"frame", m.frame}, {"deadline_s", m.deadline_s}, {"woke_s", m.woke_s}, {"cpu", m.cpu},
+                        {"previous_work_s", m.previous_work_s}});
     nlohmann::json summary = {{"service", "dynamics"},
                               {"mode", o.mode},
                               {"frames", std::min<long long>(k, frames) + (failure.empty() ? 1 : 0)},
@@ -402,6 +419,8 @@ int main(int argc, char** argv) {
                               {"wall_s", wall},
                               {"real_time_factor", wall > 0 ? d.duration_s / wall : 0.0},
                               {"deadline_misses", deadline_misses},
+                              {"deadline_miss_log", misses},  // CLOCK_MONOTONIC [s]
+                              {"period_s", d.dt_s},
                               {"jitter_us", jitter_us.summary()},
                               {"latency_us", latency_us.summary()},
                               {"rejected_commands", rejected},

@@ -128,6 +128,15 @@ def main():
           {n: services.get(n, {}).get("frames_done") for n in services})
     # 3 s without a controller = 300 frames on the safe command (less the stale limit); 100 frames of margin.
     check("dynamics: the safe command while commands are stale", 200 <= d.get("stale_frames", 0) <= 400, d)
+    # The stall probe ran beside it: every deadline miss is logged and given one cause, and the counts add up.
+    platform = s.get("platform", {})
+    causes = platform.get("deadline_miss_causes", {})
+    log = platform.get("deadline_misses", [])
+    check("real time: the stall probe watched every CPU and every deadline miss has a cause",
+          len(platform.get("probe", {}).get("cpus", [])) == os.cpu_count()
+          and all(c["wakeups"] > 15000 for c in platform["probe"]["cpus"])  # 1 kHz for the 20 s run, at least
+          and sum(causes.values()) == s.get("deadline_misses") == len(log)
+          and all(m["cause"] in causes and m["late_ms"] > 10.0 for m in log), platform)
     check("restarted services rejoin within 2 s",
           all(f.get("restarted") and 0.0 <= f.get("rejoined_after_s", -1) < 2.0 for f in faults.values()), faults)
     parts = s.get("dataset_parts", [])

@@ -362,6 +362,8 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--params", run_opts.params, "parameter file or preset");
   run_cmd->add_option("--set", run_opts.overrides, "NAME=VALUE overrides");
   run_cmd->add_option("--domain", run_opts.domain, "DDS domain id")->check(CLI::Range(0, 230));
+  run_cmd->add_flag("--stall-probe,!--no-stall-probe", run_opts.stall_probe,
+                    "real time: measure the platform's stalls beside the run and split deadline misses by cause");
   run_cmd->add_flag("--shm", run_opts.shared_memory, "iceoryx shared memory between the services (starts iox-roudi)");
   run_cmd->add_option("--config", run_opts.config, "Cyclone DDS XML for every service (a lab: deploy/lab/)");
   run_cmd->add_option("--restart", run_opts.restarts,
@@ -419,6 +421,7 @@ int main(int argc, char** argv) {
         if (run_cmd->count("--terrain-backend")) from_file.terrain_backend = run_opts.terrain_backend;
         from_file.json = run_opts.json;
         from_file.shared_memory = run_opts.shared_memory;
+        from_file.stall_probe = run_opts.stall_probe;
         run_opts = from_file;
       }
       if (!run_opts.config.empty() && !std::filesystem::is_regular_file(run_opts.config))

@@ -3,6 +3,7 @@
 #include "run.hpp"
 
 #include "helisim/parameter_file/sections.hpp"
+#include "helisim/realtime/stalls.hpp"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -110,6 +111,43 @@ bool start(Process& p, const fs::path& work, const std::vector<std::string>& ext
 /// The built-in default scenario: the R-50 in hover at 10 m, a doublet in each axis on top of the hover controller.
 const std::vector<std::string> kDefaultInputs = {"doublet:b1:0.02:2:1", "doublet:a1:0.02:6:1",
                                                  "doublet:coll_mr:0.01:10:1", "doublet:coll_tr:0.005:14:1"};
+
+/// The dynamics' deadline misses beside the stall probe's log (libs/realtime/stalls.hpp).
+nlohmann::json classify_deadline_misses(const nlohmann::json& dynamics, const nlohmann::json& probe) {
+  using namespace helisim::realtime;
+  std::vector<Stall> stalls;
+  double longest_s = 0.0;
+  std::size_t over_10ms = 0;
+  for (const auto& s : probe.value("stalls", nlohmann::json::array())) {
+    stalls.push_back({s.value("cpu", -1), s.value("start_s", 0.0), s.value("end_s", 0.0)});
+    longest_s = std::max(longest_s, stalls.back().end_s - stalls.back().start_s);
+    over_10ms += stalls.back().end_s - stalls.back().start_s > 10e-3 ? 1 : 0;
+  }
+  std::vector<DeadlineMiss> misses;
+  nlohmann::json log = nlohmann::json::array();
+  const double period_s = dynamics.value("period_s", 0.01);
+  for (const auto& m : dynamics.value("deadline_miss_log", nlohmann::json::array())) {
+    DeadlineMiss miss{m.value("frame", 0ULL), m.value("deadline_s", 0.0), m.value("woke_s", 0.0), m.value("cpu", -1),
+                      m.value("previous_work_s", 0.0)};
+    misses.push_back(miss);
+    log.push_back({{"frame", miss.frame},
+                   {"late_ms", 1e3 * (miss.woke_s - miss.deadline_s)},
+                   {"cpu", miss.cpu},
+                   {"previous_work_ms", 1e3 * miss.previous_work_s},
+                   {"stalled_ms", 1e3 * stalled_seconds(stalls, miss.deadline_s - period_s, miss.woke_s)},
+                   {"cause", to_string(classify_miss(miss, stalls, period_s))}});
+  }
+  const MissCauses causes = classify_misses(misses, stalls, period_s);
+  return {{"probe", {{"period_us", probe.value("period_us", 0.0)}, {"threshold_us", probe.value("threshold_us", 0.0)},
+                     {"cpus", probe.value("cpus", nlohmann::json::array())}, {"warning", probe.value("warning", "")}}},
+          {"stalls", stalls.size()},
+          {"stalls_over_10ms", over_10ms},
+          {"longest_stall_ms", 1e3 * longest_s},
+          {"deadline_miss_causes", {{"platform_stall", causes.platform_stall},
+                                    {"previous_frame_overrun", causes.previous_frame_overrun},
+                                    {"unexplained", causes.unexplained}}},
+          {"deadline_misses", log}};
+}
 
 }  // namespace
 
@@ -232,6 +270,15 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   }
   const int restarts_allowed = o.restarts >= 0 ? o.restarts : (o.realtime ? 3 : 0);
 
+  // The stall probe first, so that it watches the whole run (it ends at its duration bound if this process dies).
+  Process probe;
+  probe.name = "stall-probe";
+  const std::string probe_out = (work / "stall-probe.json").string();
+  if (o.realtime && o.stall_probe) {
+    probe.pid = spawn((bin / "helisim-stall-probe").string(),
+                      {"--duration", std::to_string(o.duration_s * 1.2 + 60.0), "--out", probe_out}, "/dev/null");
+    if (probe.pid < 0) err << "helisim run: warning: helisim-stall-probe did not start; misses are not classified\n";
+  }
   std::vector<Process> processes;
   const auto wall_start = std::chrono::steady_clock::now();
   auto since_start_s = [&] {
@@ -248,6 +295,7 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
     p.command.insert(p.command.end(), extra[s].begin(), extra[s].end());
     if (!start(p, work)) {
       for (auto& q : processes) stop(q);
+      if (probe.pid > 0) stop(probe);
       throw std::runtime_error("cannot start " + p.command.front());
     }
     processes.push_back(p);
@@ -340,6 +388,12 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   }
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   if (roudi.pid > 0) stop(roudi);
+  nlohmann::json stall_json;
+  if (probe.pid > 0) {
+    kill(probe.pid, SIGTERM);  // it writes its log and exits within a period
+    if (!wait_for(probe, std::chrono::seconds(3))) stop(probe);
+    stall_json = read_json(probe_out);
+  }
 
   nlohmann::json services = nlohmann::json::object();
   bool ok = true;
@@ -379,6 +433,7 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
                             {"shared_memory", o.shared_memory},
                             {"interrupted", interrupted.load()},
                             {"ok", ok}};
+  if (!stall_json.is_null()) summary["platform"] = classify_deadline_misses(d, stall_json);
   if (services.contains("controller") && services["controller"].contains("tracking")) {
     summary["tracking"] = services["controller"]["tracking"];
     summary["off_axis"] = services["controller"].value("off_axis", nlohmann::json::object());
@@ -390,6 +445,14 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
         << wall_s << " s wall (loop real-time factor " << summary["real_time_factor"].get<double>() << "), "
         << summary["frames"].get<long long>() << " frames, " << summary["deadline_misses"].get<long long>()
         << " deadline misses\n";
+    if (summary.contains("platform") && summary["platform"].contains("deadline_miss_causes")) {
+      const auto& c = summary["platform"]["deadline_miss_causes"];
+      out << "  deadline misses by cause: " << c["platform_stall"].get<long long>() << " platform stall, "
+          << c["previous_frame_overrun"].get<long long>() << " previous frame overran, "
+          << c["unexplained"].get<long long>() << " unexplained; platform stalls over 10 ms: "
+          << summary["platform"]["stalls_over_10ms"].get<long long>() << " (longest "
+          << summary["platform"]["longest_stall_ms"].get<double>() << " ms)\n";
+    }
     for (auto& [name, s] : services.items())
       out << "  " << name << ": exit " << s["exit_code"].get<int>() << ", frames " << s.value("frames_done", s.value("frames", 0LL))
           << (s.value("failure", std::string()).empty() ? "" : ", " + s.value("failure", std::string())) << "\n";

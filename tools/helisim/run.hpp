@@ -37,6 +37,9 @@ struct RunOptions {
   std::string terrain = "builtin:flat";     ///< terrain spec for helisim-terrain (docs/terrain.md)
   std::string terrain_backend = "embree";   ///< embree or octomap
   std::string controller;  ///< controller service law: hover, nn, inversion; empty: the scenario's (hover)
+  /// Real time: run helisim-stall-probe beside the services and split the deadline misses by cause
+  /// (libs/realtime/stalls.hpp): the platform's stalls, or helisim's own.
+  bool stall_probe = true;
 };
 
 /// Bad options: exit status 2.

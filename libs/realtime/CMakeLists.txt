@@ -1,0 +1,2 @@
+add_library(helisim_realtime src/stalls.cpp)
+target_include_directories(helisim_realtime PUBLIC include)
