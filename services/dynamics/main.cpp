@@ -48,6 +48,10 @@ struct DynamicsOptions {
   bool ground_effect = true;
   long long seed = -1;  ///< turbulence seed; -1: from the run id
   int spin_us = 1000;   ///< real time: busy-wait this long before each frame's deadline (0: sleep to it)
+  /// Lockstep: the recorder only observes, so a frame may advance while it is up to this many frames behind (it
+  /// catches up in batches on the CPU the others leave idle; the last frame waits for it). Within the writers'
+  /// history (topics.hpp: 1024 samples, 64 over shared memory), so it never loses a sample.
+  int observer_lag_frames = 32;
 };
 
 helisim_msg_ServiceId service_id(const std::string& name) {
@@ -153,6 +157,9 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"embree", "octomap"}));
   app.add_flag("!--no-ground-effect", d.ground_effect, "thrust out of ground effect at any height");
   app.add_option("--seed", d.seed, "seed of the turbulence (default: from --run-id)");
+  app.add_option("--observer-lag-frames", d.observer_lag_frames,
+                 "lockstep: frames the recorder may finish behind the others (0: every frame waits for it)")
+      ->check(CLI::Range(0, 60));
   app.add_option("--spin-us", d.spin_us, "real time: busy-wait this many us before each frame deadline")
       ->check(CLI::Range(0, 5000));
   app.add_option("--startup-timeout", d.startup_timeout_s, "longest wait for the services to appear [s]")
@@ -249,6 +256,11 @@ int main(int argc, char** argv) {
     clock_gettime(CLOCK_MONOTONIC, &start);
     const double wall_start = monotonic_s();
     long long k = 0, last_published = 0;
+    // Frames service s may finish behind frame k: the recorder up to --observer-lag-frames, except at the end.
+    auto lag_allowed = [&](int s) -> unsigned long long {
+      return s == helisim_msg_SERVICE_RECORDER && k < frames ? static_cast<unsigned long long>(d.observer_lag_frames)
+                                                            : 0ULL;
+    };
     unsigned long long resent = 0;
     constexpr double kResendAfter_s = 0.5;
     helisim::terrain::RotorGroundEffect ground;
@@ -342,7 +354,7 @@ int main(int argc, char** argv) {
         }
         bool all_done = true;
         for (int s : required)
-          all_done = all_done && done_any[s] && done_frame[s] >= static_cast<unsigned long long>(k);
+          all_done = all_done && done_any[s] && done_frame[s] + lag_allowed(s) >= static_cast<unsigned long long>(k);
         const bool controller_ok = !required.count(helisim_msg_SERVICE_CONTROLLER) || command_now;
         if (lockstep ? (all_done && controller_ok) : command_now) break;
         const double remaining = wait_until - monotonic_s();
@@ -352,7 +364,8 @@ int main(int argc, char** argv) {
       if (lockstep) {
         std::string missing;
         for (int s : required)
-          if (!done_any[s] || done_frame[s] < static_cast<unsigned long long>(k)) missing += " " + service_name(s);
+          if (!done_any[s] || done_frame[s] + lag_allowed(s) < static_cast<unsigned long long>(k))
+            missing += " " + service_name(s);
         if (required.count(helisim_msg_SERVICE_CONTROLLER) && !command_now) missing += " (no command)";
         if (!missing.empty()) {
           failure = "frame " + std::to_string(k) + ": not finished within " + std::to_string(d.frame_timeout_s) +
