@@ -220,7 +220,8 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
   const dds::Writer<helisim_msg_FrameDone> done(p, t.frame_done, t.qos.done);
   HealthReporter health(p, t, id, o.run_id);
   double previous_arrival = -1.0;
-  unsigned long long frames = 0, skipped = 0, last_frame = 0, history_skipped = 0;
+  unsigned long long frames = 0, skipped = 0, last_frame = 0, history_skipped = 0, deadline_misses = 0;
+  const bool realtime = o.mode == "realtime";
   long long stop_frame = -1;
   std::atomic<long long> clock_frame{-1};
   double last_activity = monotonic_s(), first_answer_s = -1.0;
@@ -254,7 +255,10 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
       // A reactive service's period jitter is that of its input's arrivals (meaningful in real time).
       const double period_error_us = previous_arrival < 0.0 ? 0.0 : std::abs((start - previous_arrival) * 1e6 - 1e4);
       previous_arrival = start;
-      health.frame(sample.stamp, period_error_us, processing_us, false, skipped);
+      // Real time: an answer that took longer than a frame period missed its frame's deadline.
+      const bool missed = realtime && processing_us > 1e4;
+      deadline_misses += missed ? 1 : 0;
+      health.frame(sample.stamp, period_error_us, processing_us, missed, skipped);
       if (frames == 0) first_answer_s = monotonic_s();
       ++frames;
       last_frame = sample.stamp.frame;
@@ -289,6 +293,7 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
   const std::lock_guard<std::mutex> lock(busy);
   return {{"frames_done", frames}, {"last_frame", last_frame}, {"skipped", skipped}, {"completed", completed},
           {"history_skipped", history_skipped}, {"processing_us", latency_us.summary()},
+          {"deadline_misses", deadline_misses},
           {"joined_after_s", first_answer_s < 0.0 ? -1.0 : first_answer_s - o.started_s},
           {"realtime_warning", o.realtime_warning}};
 }

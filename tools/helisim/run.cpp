@@ -433,11 +433,13 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
                             {"shared_memory", o.shared_memory},
                             {"interrupted", interrupted.load()},
                             {"ok", ok}};
-  // Frames a service did not answer (the dynamics: frames that started more than a period late).
+  // Per service, frames missed: the dynamics' frames that started more than a period late; another service's frames
+  // it did not answer, or answered more than a period after the frame arrived.
   nlohmann::json unanswered = nlohmann::json::object();
   for (auto& [name, sv] : services.items())
     unanswered[name] = name == "dynamics" ? sv.value("deadline_misses", 0LL)
-                                          : summary["frames"].get<long long>() - sv.value("frames_done", 0LL);
+                                          : summary["frames"].get<long long>() - sv.value("frames_done", 0LL) +
+                                                sv.value("deadline_misses", 0LL);
   summary["missed_frames"] = unanswered;
   summary["late_commands"] = d.value("late_commands", 0LL);  // real time: actuators(k) not in within half a frame
   if (!stall_json.is_null()) summary["platform"] = classify_deadline_misses(d, stall_json);
