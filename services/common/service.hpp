@@ -236,7 +236,9 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
       if (sample.run_id != o.run_id) continue;
       // A service that (re)joins a running frame gets the writers' history first: frames the dynamics has long
       // passed are skipped, not answered (answering them would only feed old samples into the service's state).
-      if (static_cast<long long>(sample.stamp.frame) + kLateJoinFrames < clock_frame.load()) {
+      // Once it has answered a frame it answers every later one, however late (a stall of the machine must not
+      // turn into missed frames).
+      if (frames == 0 && static_cast<long long>(sample.stamp.frame) + kLateJoinFrames < clock_frame.load()) {
         ++history_skipped;
         continue;
       }
