@@ -1,9 +1,11 @@
 // The robustness table of issue 6: the Figure 8.3 experiment (pitch-rate doublets, noise, bias, gusts) flown with
 // inversion-model errors (scale of the diagonal-only model), extra plant delay the controller does not know about,
 // and payload, each with the NN off and on. Prints a markdown table of the RMS rate-tracking error [rad/s].
-// Usage: nn_robustness [duration_s=60] [seed=1]
+// Usage: nn_robustness [duration_s=60] [seed=1] [KEY=VALUE ...] (gamma_w, gamma_v, kappa, dead_zone, u_input, rate_p|q|r)
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <string>
 
 #include "helisim/nn_control/nn_experiment.hpp"
 
@@ -19,7 +21,36 @@ int main(int argc, char** argv) {
   const Environment env = default_environment(model);
   const TrimResult hover = trim(model, env, TrimTarget{0.0, 0.0, 0.0, 0.0, 10.0});
   const LinearModel linear = linearize(model, env, hover.state, hover.controls);
-  const NnControllerConfig config = make_nn_controller_config(hover, linear);
+  NnControllerConfig config = make_nn_controller_config(hover, linear);
+  // KEY=VALUE arguments after the seed change the controller's NN settings (for the tuning studies of docs/nn_control.md).
+  for (int i = 3; i < argc; ++i) {
+    const std::string a = argv[i];
+    const auto eq = a.find('=');
+    const std::string key = a.substr(0, eq);
+    char* end = nullptr;
+    const double v = eq == std::string::npos ? NAN : std::strtod(a.c_str() + eq + 1, &end);
+    if (!std::isfinite(v) || *end != '\0') {
+      std::fprintf(stderr, "nn_robustness: argument '%s': expected KEY=NUMBER\n", argv[i]);
+      return 2;
+    }
+    if (key == "gamma_w") config.gamma_w = v;
+    else if (key == "gamma_v") config.gamma_v = v;
+    else if (key == "kappa") config.kappa = v;
+    else if (key == "dead_zone") config.adaptation_dead_zone_rad_s = v;
+    else if (key == "u_input") config.pseudo_control_input = v != 0.0;
+    else if (key == "rate_p") config.axis_learning_rate[0] = v;
+    else if (key == "rate_q") config.axis_learning_rate[1] = v;
+    else if (key == "rate_r") config.axis_learning_rate[2] = v;
+    else {
+      std::fprintf(stderr, "nn_robustness: unknown key '%s' (gamma_w, gamma_v, kappa, dead_zone, u_input, rate_p|q|r)\n",
+                   key.c_str());
+      return 2;
+    }
+  }
+  if (const std::string why = check_nn_controller_config(config); !why.empty()) {
+    std::fprintf(stderr, "nn_robustness: %s\n", why.c_str());
+    return 2;
+  }
 
   struct Case {
     const char* name;

@@ -4,11 +4,13 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
 #include "helisim/hover_control/hover_controller.hpp"
 #include "helisim/nn_control/nn_experiment.hpp"
+#include "helisim/nn_control/pch_loop_model.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
 #include "parameters.hpp"
 #include "service.hpp"
@@ -63,10 +65,16 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"hover", "nn", "inversion"}));
   app.add_option("--inversion-error", inversion_error, "none, or fig8.3 (diagonal only, x5) for nn/inversion")
       ->check(CLI::IsMember({"none", "fig8.3"}));
-  double output_filter_s = 0.05;
+  double output_filter_s = -1.0, pch_delay_s = -1.0, pch_lag_s = -1.0;
   app.add_option("--output-filter", output_filter_s,
-                 "nn/inversion: roll-off of the moment commands [s] (the actuators of this loop are ideal)")
-      ->check(CLI::Range(0.0, 1.0));
+                 "nn/inversion: roll-off of the moment commands [s]; default 0.05 with ideal actuators, 0 with servos")
+      ->check(CLI::Range(-1.0, 1.0));
+  app.add_option("--pch-delay", pch_delay_s,
+                 "nn/inversion: pure delay of the hedge's actuator model [s]; default the [actuators] servo delay "
+                 "plus the gyro's latency and filter group delay")
+      ->check(CLI::Range(-1.0, 0.3));
+  app.add_option("--pch-lag", pch_lag_s, "nn/inversion: lag of the hedge's actuator model [s]; default the servo's")
+      ->check(CLI::Range(-1.0, 1.0));
   app.add_flag("--pitch-doublets", pitch_doublets, "nn/inversion: the Figure 8.3 pitch-rate doublets as the command");
   app.add_option("--input", inputs, "scripted input on top: step|doublet:CH:AMP:START:WIDTH, sine:..., chirp:...");
   return service_main("helisim-controller", app, argc, argv, [&]() -> int {
@@ -97,7 +105,14 @@ int main(int argc, char** argv) {
     helisim::NnControllerConfig nn_config;
     if (nn_law) nn_config = helisim::make_nn_controller_config(trim, hover_linear);
     if (nn_law && inversion_error == "fig8.3") nn_config.model = helisim::inversion_model_from_linear(hover_linear, true, 5.0);
-    nn_config.output_filter_s = output_filter_s;
+    // The hedge's model of the loop (PCH, Johnson & Calise 2000) from the same parameter file the dynamics and the
+    // sensors fly: servo delay and lag of the cyclic channel, and the gyro's latency and Bessel group delay, since
+    // the rate the controller sees lags the rate the actuators produced by that much.
+    const helisim::SimulationSections sections = load_sections(params, overrides, dt_s);
+    const helisim::PchLoopModel loop = helisim::pch_loop_model(sections.actuators, sections.sensors);
+    nn_config.output_filter_s = output_filter_s >= 0.0 ? output_filter_s : loop.output_filter_s;
+    nn_config.actuator_delay_s = pch_delay_s >= 0.0 ? pch_delay_s : loop.delay_s;
+    nn_config.actuator_time_constant_s = pch_lag_s >= 0.0 ? pch_lag_s : loop.time_constant_s;
     helisim::NnControllerState nn_state = helisim::initial_nn_controller_state(nn_config);
     helisim::nn_set_enabled(nn_state, law == "nn");
     helisim::NnSetpoint nn_setpoint;

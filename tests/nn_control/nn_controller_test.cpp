@@ -5,8 +5,11 @@
 
 #include <cmath>
 #include <limits>
+#include <random>
 
 #include "helisim/nn_control/nn_experiment.hpp"
+#include "helisim/nn_control/pch_loop_model.hpp"
+#include "helisim/nn_control/waypoints.hpp"
 
 #include "allocation_counter.hpp"
 
@@ -91,14 +94,14 @@ TEST(NnController, Figure83NnHalvesThePitchRateErrorOfAWrongInversionModel) {
               on.tracking_rms_rad_s[1], on.tracking_rms_rad_s[2]);
   std::printf("off-axis RMS [rad/s] p r: NN off %.4f %.4f, NN on %.4f %.4f; |W| %.2f |V| %.2f\n", off.rate_rms_rad_s[0],
               off.rate_rms_rad_s[2], on.rate_rms_rad_s[0], on.rate_rms_rad_s[2], on.max_w_norm, on.max_v_norm);
-  // The issue's requirement: the NN cuts the pitch-rate error at least in half (measured ratio about 0.35-0.45 over
-  // seeds 1-3; the bound is the requirement itself, not a fit).
+  // The issue's requirement: the NN cuts the pitch-rate error at least in half (measured ratio 0.38 at seed 1; the
+  // bound is the requirement itself, not a fit).
   EXPECT_LT(on.tracking_rms_rad_s[1], 0.5 * off.tracking_rms_rad_s[1]);
   // Off-axis: the commanded pitch-rate doublet has RMS 0.2 / sqrt(2) = 0.14 rad/s. With the NN the true roll rate
   // must stay below that (cross-coupling compensated rather than amplified), and no axis may track worse with the NN.
-  // The yaw rate is not held to it: its RMS (about 0.45 rad/s) is the heading-hold reference wandering with the
-  // sideslip of the RCAH drift (N_v ~ 1 1/(m s)), which the rate loop follows (yaw tracking RMS ~0.1 rad/s); it must
-  // still be well below the NN-off yaw response (about 1.3 rad/s).
+  // The yaw rate is not held to it: its RMS (about 0.4 rad/s) is the heading-hold reference wandering with the
+  // sideslip of the RCAH drift (N_v ~ 1 1/(m s)), which the rate loop follows (yaw tracking RMS ~0.07 rad/s); it must
+  // still be well below the NN-off yaw response (about 1.1 rad/s).
   const double command_rms = o.doublet_amplitude_rad_s / std::sqrt(2.0);
   EXPECT_LT(on.rate_rms_rad_s[0], command_rms);
   EXPECT_LT(on.rate_rms_rad_s[2], 0.5 * off.rate_rms_rad_s[2]);
@@ -218,6 +221,182 @@ TEST(NnController, NnCanBeSwitchedOffAndResetAtRunTime) {
   EXPECT_EQ(s.v, initial_nn_controller_state(h.config).v);
 }
 
+TEST(NnController, NnDoesNotHurtANearlyRightInversionModel) {
+  // Issue 6: with the diagonal model x1 and x2 the NN used to multiply the pitch error by 8.8 and 1.9. The cause was
+  // the adaptation gain, not the inversion: the NN's output reaches the plant through the true/assumed control power
+  // g (about 4.4 at x1 for pitch, the flybar carrying most of it), so its effective learning rate is g Gamma_W, and
+  // Gamma_W = 200 with U among the inputs rang at x1 (roll error 1.0 rad/s). Requirement: the NN must not make
+  // tracking worse in pitch at x1, x2 (ratio <= 1; measured 0.88 and 0.50), and must still halve it at x5.
+  const Hover& h = hover();
+  for (double scale : {1.0, 2.0}) {
+    NnExperimentOptions o;
+    o.model_scale = scale;
+    o.duration_s = 40.0;  // 35 s of doublets, about four periods
+    o.nn_enabled = false;
+    const NnExperimentResult off = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, h.config, o);
+    o.nn_enabled = true;
+    const NnExperimentResult on = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, h.config, o);
+    ASSERT_TRUE(off.finite && on.finite) << "x" << scale;
+    std::printf("diagonal x%.0f: q RMS NN off %.4f, on %.4f; p off %.4f on %.4f\n", scale, off.tracking_rms_rad_s[1],
+                on.tracking_rms_rad_s[1], off.tracking_rms_rad_s[0], on.tracking_rms_rad_s[0]);
+    EXPECT_LE(on.tracking_rms_rad_s[1], off.tracking_rms_rad_s[1]) << "x" << scale;
+    // Roll: the ringing of the old gains was 10x the NN-off error; allow the noise-level difference of 50 %.
+    EXPECT_LE(on.tracking_rms_rad_s[0], 1.5 * off.tracking_rms_rad_s[0]) << "x" << scale;
+  }
+}
+
+TEST(NnController, PerAxisLearningRateZeroFreezesThatAxisOutput) {
+  // axis_learning_rate scales zeta_i, the error signal of output i: 0 must leave column i of W at its start (zero),
+  // so that output's U_ad stays zero, while the others learn.
+  const Hover& h = hover();
+  NnControllerConfig c = h.config;
+  c.axis_learning_rate = Eigen::Vector3d(1.0, 0.0, 1.0);
+  NnControllerState s = initial_nn_controller_state(c);
+  NnMeasurement m = nn_measurement_from_state(h.trim_result.state);
+  NnSetpoint sp;
+  sp.position_ned_m = m.position_ned_m;
+  m.rate_rad_s = Eigen::Vector3d(0.05, 0.1, -0.05);  // errors in every axis
+  for (int k = 0; k < 50; ++k) nn_control_update(c, s, m, sp, 0.01);
+  EXPECT_EQ(s.w.col(1).norm(), 0.0);
+  EXPECT_GT(s.w.col(0).norm(), 0.0);
+  EXPECT_GT(s.w.col(2).norm(), 0.0);
+  // A dead zone wider than the error: no adaptation at all.
+  c.axis_learning_rate.setOnes();
+  c.adaptation_dead_zone_rad_s = 1.0;
+  NnControllerState d = initial_nn_controller_state(c);
+  for (int k = 0; k < 50; ++k) nn_control_update(c, d, m, sp, 0.01);
+  EXPECT_EQ(d.w.norm(), 0.0);
+}
+
+TEST(NnController, PchLoopModelAddsServoAndGyroDelays) {
+  // Defaults of the R-50's tables: gyro latency 10 ms behind a 10 Hz Bessel (group delay 1.36165 / (2 pi 10) =
+  // 21.7 ms), servo delay 30 ms and lag 50 ms when the actuators are on (actuators/servo.hpp, sensors/sensor.cpp).
+  actuators::ActuatorSuiteConfig a;
+  sensors::SensorSuiteConfig z = sensors::r50_sensor_defaults();
+  const double tau_g = 1.36165 / (2.0 * M_PI * z.gyro.filter_cutoff_hz);
+  PchLoopModel ideal = pch_loop_model(a, z);
+  EXPECT_NEAR(ideal.delay_s, z.gyro.latency_s + tau_g, 1e-12);  // sums of the inputs: rounding only
+  EXPECT_EQ(ideal.time_constant_s, 0.0);
+  EXPECT_EQ(ideal.output_filter_s, 0.05);
+  a.enabled = true;
+  const PchLoopModel servo = pch_loop_model(a, z);
+  EXPECT_NEAR(servo.delay_s, a.servo[1].delay_s + z.gyro.latency_s + tau_g, 1e-12);
+  EXPECT_EQ(servo.time_constant_s, a.servo[1].time_constant_s);
+  EXPECT_EQ(servo.output_filter_s, 0.0);
+  a.servo[1].order = actuators::LagOrder::kSecond;
+  EXPECT_NEAR(pch_loop_model(a, z).time_constant_s, 2.0 * a.servo[1].damping_ratio / a.servo[1].natural_frequency_rad_s,
+              1e-12);
+}
+
+TEST(NnController, PchWithTheLoopDelayRestoresTheFigure83Result) {
+  // The DDS loop's finding in-process: 30 ms of extra delay the hedge does not know about (the gyro's latency and
+  // filter) erodes the NN's benefit; the same delay in the PCH model restores it. Requirement as above: q halved
+  // with the delay hedged.
+  const Hover& h = hover();
+  NnExperimentOptions o;
+  o.actuator_delay_s = 0.05;  // 20 ms servo + 30 ms sensor-side, all of it in the hedge (pch_model_error = 1)
+  o.duration_s = 40.0;
+  o.nn_enabled = false;
+  const NnExperimentResult off = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, h.config, o);
+  o.nn_enabled = true;
+  const NnExperimentResult on = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, h.config, o);
+  ASSERT_TRUE(off.finite && on.finite);
+  std::printf("50 ms delay, hedged: q RMS NN off %.4f, on %.4f\n", off.tracking_rms_rad_s[1], on.tracking_rms_rad_s[1]);
+  EXPECT_LT(on.tracking_rms_rad_s[1], 0.5 * off.tracking_rms_rad_s[1]);
+}
+
+TEST(Waypoints, SequencingNeedsAnUninterruptedHoldInsideTheRadius) {
+  WaypointConfig c;
+  c.count = 2;
+  c.waypoints[0].position_ned_m = Eigen::Vector3d(10, 0, -10);
+  c.waypoints[1].position_ned_m = Eigen::Vector3d(10, 10, -10);
+  c.waypoints[1].heading_rad = 1.0;
+  c.acceptance_radius_m = 0.5, c.hold_s = 1.0, c.heading_tolerance_rad = 0.1;
+  ASSERT_EQ(check_waypoint_config(c), "");
+  WaypointState s = initial_waypoint_state(c);
+  const double dt = 0.01;
+  double t = 0.0;
+  auto fly = [&](const Eigen::Vector3d& x, double psi, double seconds) {
+    NnSetpoint sp;
+    for (int k = 0; k < std::lround(seconds / dt); ++k, t += dt) sp = waypoint_step(c, s, x, psi, t);
+    return sp;
+  };
+  EXPECT_EQ(fly(Eigen::Vector3d(0, 0, -10), 0.0, 1.0).position_ned_m, c.waypoints[0].position_ned_m);
+  // Inside for 0.6 s, out, inside again: the hold restarts, so the waypoint is reached 1 s after the second entry.
+  fly(Eigen::Vector3d(10.3, 0, -10), 0.0, 0.6);
+  fly(Eigen::Vector3d(11, 0, -10), 0.0, 0.5);
+  EXPECT_EQ(s.active, 0);
+  const double entry = t;
+  const NnSetpoint next = fly(Eigen::Vector3d(10, 0.2, -10), 0.0, 1.5);
+  EXPECT_EQ(s.active, 1);
+  EXPECT_NEAR(s.reached_at_s[0], entry + c.hold_s, 1.5 * dt);  // the hold, to a sample either way
+  EXPECT_NEAR(s.max_hold_error_m[0], 0.2, 1e-12);
+  EXPECT_EQ(next.mode, NnMode::kPosition);
+  EXPECT_EQ(next.position_ned_m, c.waypoints[1].position_ned_m);
+  // In position but with the heading 0.3 rad off: not reached; at the heading: reached, then held.
+  fly(c.waypoints[1].position_ned_m, 0.7, 2.0);
+  EXPECT_EQ(s.active, 1);
+  fly(c.waypoints[1].position_ned_m, 1.0, 1.2);
+  EXPECT_TRUE(waypoints_done(c, s));
+  EXPECT_EQ(fly(Eigen::Vector3d(0, 0, 0), 0.0, 0.1).position_ned_m, c.waypoints[1].position_ned_m);
+  // Bad input.
+  const long rejected = s.rejected;
+  waypoint_step(c, s, Eigen::Vector3d(std::numeric_limits<double>::quiet_NaN(), 0, 0), 0.0, t);
+  EXPECT_EQ(s.rejected, rejected + 1);
+  WaypointConfig bad = c;
+  bad.count = 0;
+  EXPECT_NE(check_waypoint_config(bad), "");
+  bad = c;
+  bad.acceptance_radius_m = 0.0;
+  EXPECT_NE(check_waypoint_config(bad), "");
+}
+
+TEST(Waypoints, TheNonlinearModelFliesASquareWithinTheRadius) {
+  // Four waypoints 6 m apart at 10 m, each with a new heading, on the nonlinear model with the true inversion model,
+  // sensor noise and gusts of the Figure 8.3 experiment (seeded). Each must be reached (0.5 m, 0.1 rad, held 2 s).
+  const Hover& h = hover();
+  WaypointConfig c;
+  const Eigen::Vector3d start = h.trim_result.state.segment<3>(sx::north);
+  const double legs[4][4] = {{6, 0, 0, 0.0}, {6, 6, -1, M_PI / 2}, {0, 6, -1, M_PI}, {0, 0, 0, -M_PI / 2}};
+  c.count = 4;
+  for (int i = 0; i < 4; ++i) {
+    c.waypoints[i].position_ned_m = start + Eigen::Vector3d(legs[i][0], legs[i][1], legs[i][2]);
+    c.waypoints[i].heading_rad = legs[i][3];
+  }
+  WaypointState w = initial_waypoint_state(c);
+  NnControllerState s = initial_nn_controller_state(h.config);
+  StateVector x = h.trim_result.state;
+  std::mt19937 rng(11);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  Environment env = h.env;
+  Eigen::Vector3d gust = Eigen::Vector3d::Zero();
+  const double dt = 0.01;
+  double t = 0.0;
+  for (; t < 120.0 && !waypoints_done(c, w); t += dt) {
+    NnMeasurement m = nn_measurement_from_state(x);
+    for (int i = 0; i < 3; ++i) {  // the experiment's noise levels (nn_experiment.hpp defaults)
+      m.rate_rad_s[i] += 0.01 * gauss(rng);
+      m.euler_rad[i] += 0.003 * gauss(rng);
+      m.velocity_body_m_s[i] += 0.05 * gauss(rng);
+      m.position_ned_m[i] += 0.05 * gauss(rng);
+    }
+    // First-order Gauss-Markov gusts, 0.5 m/s RMS per axis, tau 1 s (the experiment's, nn_experiment.cpp).
+    const double a = std::exp(-dt / 1.0);
+    for (int i = 0; i < 3; ++i) gust[i] = a * gust[i] + 0.5 * std::sqrt(1.0 - a * a) * gauss(rng);
+    env.gust_body_m_s = gust;
+    const NnSetpoint sp = waypoint_step(c, w, m.position_ned_m, m.euler_rad[2], t);
+    const ControlVector u = nn_control_update(h.config, s, m, sp, dt);
+    step_rk4(h.model, u, env, dt, 1, x);
+    ASSERT_TRUE(x.allFinite()) << "at " << t << " s";
+  }
+  for (int i = 0; i < c.count; ++i)
+    std::printf("waypoint %d: first inside %.2f s, reached %.2f s, max error in hold %.3f m\n", i, w.first_inside_s[i],
+                w.reached_at_s[i], w.max_hold_error_m[i]);
+  ASSERT_TRUE(waypoints_done(c, w)) << "at waypoint " << w.active;
+  // Speed limit 3 m/s, 6-8.5 m legs: each leg is at least 2-3 s; a 120 s budget is ten times the leg times plus holds.
+  for (int i = 0; i < c.count; ++i) EXPECT_LE(w.max_hold_error_m[i], c.acceptance_radius_m);
+}
+
 TEST(NnController, UpdateAllocatesNothing) {
   const Hover& h = hover();
   NnControllerConfig c = h.config;
@@ -232,6 +411,10 @@ TEST(NnController, UpdateAllocatesNothing) {
     sp.mode = k < 100 ? NnMode::kRate : (k < 200 ? NnMode::kVelocity : NnMode::kPosition);
     nn_control_update(c, s, m, sp, 0.01);
   }
+  WaypointConfig wc;
+  wc.count = 2;
+  WaypointState ws = initial_waypoint_state(wc);
+  for (int k = 0; k < 300; ++k) nn_control_update(c, s, m, waypoint_step(wc, ws, m.position_ned_m, 0.0, 0.01 * k), 0.01);
   EXPECT_EQ(g_allocations - before, 0);
   int* volatile probe = new int(1);  // the counter works in this binary
   delete probe;

@@ -112,6 +112,9 @@ std::string check_nn_controller_config(const NnControllerConfig& c) {
   if ((c.kp_1_s.array() <= 0.0).any()) why << "kp_1_s must be > 0; ";
   if ((c.ki_1_s2.array() < 0.0).any()) why << "ki_1_s2 must be >= 0; ";
   if (c.gamma_w < 0 || c.gamma_v < 0 || c.kappa < 0) why << "gamma_w, gamma_v, kappa must be >= 0; ";
+  if (!c.axis_learning_rate.allFinite() || (c.axis_learning_rate.array() < 0.0).any())
+    why << "axis_learning_rate must be >= 0; ";
+  if (!(c.adaptation_dead_zone_rad_s >= 0.0)) why << "adaptation_dead_zone_rad_s must be >= 0; ";
   if (!(c.control_authority_rad > 0)) why << "control_authority_rad must be > 0; ";
   if (c.actuator_delay_s < 0 || c.actuator_time_constant_s < 0 || c.output_filter_s < 0) why << "actuator model must be >= 0; ";
   if (!c.input_scale.allFinite() || (c.input_scale.array() <= 0.0).any()) why << "input_scale must be > 0; ";
@@ -175,6 +178,14 @@ ControlVector nn_control_update(const NnControllerConfig& c, NnControllerState& 
     Eigen::Vector3d att_err = s.attitude_ref_rad - m.euler_rad;
     att_err[2] = std::remainder(att_err[2], 2.0 * M_PI);
     omega_cmd = sp.rate_rad_s + c.attitude_gain_1_s.cwiseProduct(att_err);
+    if (c.rate_mode_lateral_velocity_hold && sp.rate_rad_s[0] == 0.0) {
+      // Lateral ground velocity in the heading frame -> roll reference (right roll accelerates to the right).
+      const double dv_y = spsi * v_ned[0] - cp * v_ned[1];  // 0 - v_y
+      const double unclamped = c.velocity_gain_rad_m_s * dv_y + c.velocity_ki_rad_m * s.velocity_integral_m[1];
+      if (std::abs(unclamped) < c.max_tilt_rad) s.velocity_integral_m[1] += dt_s * dv_y;
+      s.attitude_ref_rad[0] = c.trim_attitude_rad[0] + clamp(unclamped, c.max_tilt_rad);
+      omega_cmd[0] = c.tilt_gain_1_s * (s.attitude_ref_rad[0] - phi);
+    }
     s.height_ref_down_m = sp.position_ned_m[2];
   } else {
     Eigen::Vector3d v_cmd = sp.velocity_ned_m_s;
@@ -212,7 +223,8 @@ ControlVector nn_control_update(const NnControllerConfig& c, NnControllerState& 
 
   // NN forward pass (Fig. 8.2) on states and the last pseudo-control (U depends on U_ad: no algebraic loop).
   NnInputVector xbar;
-  xbar << c.bias_v, omega, phi, theta, m.velocity_body_m_s, s.pseudo_control;
+  xbar << c.bias_v, omega, phi, theta, m.velocity_body_m_s,
+      c.pseudo_control_input ? s.pseudo_control : Eigen::Vector3d::Zero();
   xbar = xbar.cwiseQuotient(c.input_scale);
   const Eigen::Matrix<double, kNnHidden, 1> z = s.v.transpose() * xbar;
   Eigen::Matrix<double, kNnHidden + 1, 1> sigma;
@@ -246,19 +258,19 @@ ControlVector nn_control_update(const NnControllerConfig& c, NnControllerState& 
   const Eigen::Vector3d delayed = s.delay_line[(s.delay_head - n + kNnMaxDelaySteps) % kNnMaxDelaySteps];
   s.delay_head = (s.delay_head + 1) % kNnMaxDelaySteps;
   if (c.actuator_time_constant_s > 0.0)
-    s.actuator_estimate += std::min(1.0, dt_s / c.actuator_time_constant_s) * (delayed - s.actuator_estimate);
+    s.actuator_estimate += (1.0 - std::exp(-dt_s / c.actuator_time_constant_s)) * (delayed - s.actuator_estimate);
   else
     s.actuator_estimate = delayed;
   s.hedge = c.model.b * (delta_cmd - s.actuator_estimate);
 
   // Weight update (Kim & Calise 1997 with e-modification), forward Euler.
-  if (s.nn_enabled) {
+  if (s.nn_enabled && s.rate_error_rad_s.norm() >= c.adaptation_dead_zone_rad_s) {
     Eigen::Vector3d zeta;
     double e_norm2 = 0.0;
     for (int i = 0; i < 3; ++i) {
       double p12, p22;
       lyapunov_pb(c.kp_1_s[i], c.ki_1_s2[i], p12, p22);
-      zeta[i] = p12 * s.rate_error_integral_rad[i] + p22 * s.rate_error_rad_s[i];
+      zeta[i] = c.axis_learning_rate[i] * (p12 * s.rate_error_integral_rad[i] + p22 * s.rate_error_rad_s[i]);
       e_norm2 += s.rate_error_integral_rad[i] * s.rate_error_integral_rad[i] +
                  s.rate_error_rad_s[i] * s.rate_error_rad_s[i];
     }

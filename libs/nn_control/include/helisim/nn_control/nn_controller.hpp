@@ -87,16 +87,31 @@ struct NnControllerConfig {
   Eigen::Vector3d ki_1_s2 = Eigen::Vector3d(6.0, 6.0, 2.0);          ///< Ki of Eq. 8.3 [1/s^2]
   /// Attitude hold: omega_cmd += k (attitude_ref - attitude) with attitude_ref integrating the rate command [1/s].
   Eigen::Vector3d attitude_gain_1_s = Eigen::Vector3d(0.3, 0.3, 0.3);
+  /// Off-axis hold of the rate mode while the pilot commands no roll rate: the roll reference comes from a lateral
+  /// ground-velocity hold (heading frame, velocity_gain_rad_m_s and velocity_ki_rad_m, clamped to max_tilt_rad),
+  /// flown at tilt_gain_1_s, so that the hover does not drift sideways into the sideslip that yaws the R-50 through
+  /// its tail rotor and fin (N_v). false: the plain attitude hold of the pilot's integrated rate.
+  bool rate_mode_lateral_velocity_hold = false;
   ///@}
 
   /// @name Neural network (Fig. 8.2) and its update law.
   ///@{
-  double gamma_w = 200.0;      ///< Gamma_W (scalar times identity)
+  double gamma_w = 70.0;       ///< Gamma_W (scalar times identity, times axis_learning_rate per output)
   double gamma_v = 2.0;       ///< Gamma_V
   double kappa = 0.02;        ///< e-modification gain
   double activation = 1.0;    ///< a in sigma(z) = 1 / (1 + exp(-a z))
   double bias_v = 1.0;        ///< bias input of the hidden layer
   double bias_w = 1.0;        ///< bias entry of the output layer
+  /// Per-axis learning rates: the error signal zeta_i of axis p, q, r is multiplied by these (Gamma_W and Gamma_V
+  /// diagonal per NN output; 1 = the scalar law).
+  Eigen::Vector3d axis_learning_rate = Eigen::Vector3d(0.5, 1.0, 3.0);
+  /// Dead zone of the adaptation (Lavretsky & Wise 2013, Sec. 11.2): no weight update while |omega~| [rad/s] is below
+  /// this, so that sensor noise alone does not train the NN. 0: none.
+  double adaptation_dead_zone_rad_s = 0.0;
+  /// Whether the pseudo-control U is among the NN inputs (Calise's fixed-point form). With U an input the loop
+  /// U_k = a - U_ad(U_k-1) contracts only while the true/assumed control-power ratio g is in (0, 2) (Calise & Rysdyk
+  /// 1998); false: states and bias only.
+  bool pseudo_control_input = false;
   double max_weight_norm = 50.0;     ///< backstop: |W|, |V| (Frobenius) clamped to this, and counted
   double initial_v_spread = 0.1;     ///< V starts uniform in +- this (deterministic, breaks the symmetry); W at 0
   unsigned initial_v_seed = 1;
