@@ -11,6 +11,7 @@
 #include "helisim/hover_control/hover_controller.hpp"
 #include "helisim/nn_control/nn_experiment.hpp"
 #include "helisim/nn_control/pch_loop_model.hpp"
+#include "helisim/nn_control/waypoints.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
 #include "parameters.hpp"
 #include "service.hpp"
@@ -34,6 +35,34 @@ helisim::HoverMeasurement measurement(const helisim_msg_SensorSample& s) {
   m.phi = phi, m.theta = theta, m.psi = psi;
   m.north = s.gps_position_ned_m[0], m.east = s.gps_position_ned_m[1], m.down = s.gps_position_ned_m[2];
   return m;
+}
+
+/// "north,east,altitude,heading;..." [m, m, m above ground, rad] into config.waypoints; returns the count. Throws
+/// std::invalid_argument naming the waypoint and why.
+int parse_waypoints(const std::string& text, helisim::WaypointConfig& config) {
+  std::stringstream list(text);
+  std::string item;
+  int n = 0;
+  while (std::getline(list, item, ';')) {
+    if (n >= helisim::kMaxWaypoints) throw std::invalid_argument("--waypoints: more than 32");
+    std::stringstream fields(item);
+    std::string f;
+    double v[4];
+    int k = 0;
+    while (std::getline(fields, f, ',')) {
+      char* end = nullptr;
+      if (k >= 4 || (v[k] = std::strtod(f.c_str(), &end), end == f.c_str() || *end != '\0') || !std::isfinite(v[k]))
+        throw std::invalid_argument("--waypoints: waypoint " + std::to_string(n) + " '" + item +
+                                    "': expected north,east,altitude,heading");
+      ++k;
+    }
+    if (k != 4)
+      throw std::invalid_argument("--waypoints: waypoint " + std::to_string(n) + " '" + item + "': 4 numbers needed");
+    config.waypoints[n].position_ned_m = Eigen::Vector3d(v[0], v[1], -v[2]);
+    config.waypoints[n].heading_rad = v[3];
+    ++n;
+  }
+  return n;
 }
 
 }  // namespace
@@ -76,6 +105,14 @@ int main(int argc, char** argv) {
   app.add_option("--pch-lag", pch_lag_s, "nn/inversion: lag of the hedge's actuator model [s]; default the servo's")
       ->check(CLI::Range(-1.0, 1.0));
   app.add_flag("--pitch-doublets", pitch_doublets, "nn/inversion: the Figure 8.3 pitch-rate doublets as the command");
+  std::string waypoints_text;
+  helisim::WaypointConfig waypoints;
+  app.add_option("--waypoints", waypoints_text,
+                 "nn/inversion: fly through 'north,east,altitude,heading;...' [m, m, m, rad] (position mode)");
+  app.add_option("--waypoint-radius", waypoints.acceptance_radius_m, "acceptance radius [m]")->check(CLI::Range(1e-3, 100.0));
+  app.add_option("--waypoint-hold", waypoints.hold_s, "time to stay inside it [s]")->check(CLI::Range(0.0, 600.0));
+  app.add_option("--heading-tolerance", waypoints.heading_tolerance_rad, "heading tolerance of a waypoint [rad]")
+      ->check(CLI::Range(1e-3, 3.2));
   app.add_option("--input", inputs, "scripted input on top: step|doublet:CH:AMP:START:WIDTH, sine:..., chirp:...");
   return service_main("helisim-controller", app, argc, argv, [&]() -> int {
     std::vector<helisim::InputSignal> signals;
@@ -84,6 +121,11 @@ int main(int argc, char** argv) {
       const std::string why = helisim::parse_input_signal(spec, s);
       if (!why.empty()) throw std::invalid_argument("--input: " + why);
       signals.push_back(s);
+    }
+    if (!waypoints_text.empty()) {
+      waypoints.count = parse_waypoints(waypoints_text, waypoints);
+      const std::string why = helisim::check_waypoint_config(waypoints);
+      if (!why.empty()) throw std::invalid_argument("--waypoints: " + why);
     }
     const helisim::Model model = helisim::build_model(load_parameter_set(params, overrides));
     const helisim::Environment env = helisim::default_environment(model);
@@ -99,6 +141,7 @@ int main(int argc, char** argv) {
     helisim::HoverControllerState state = helisim::initial_hover_controller_state(*design);
     if (!controller.empty()) law = controller;
     const bool nn_law = law == "nn" || law == "inversion";
+    if (waypoints.count > 0 && !nn_law) throw std::invalid_argument("--waypoints: need --controller nn or inversion");
     // Linearized only for the NN laws: the hover law's start-up is unchanged.
     const helisim::LinearModel hover_linear =
         nn_law ? helisim::linearize(model, env, trim.state, trim.controls) : helisim::LinearModel{};
@@ -113,10 +156,17 @@ int main(int argc, char** argv) {
     nn_config.output_filter_s = output_filter_s >= 0.0 ? output_filter_s : loop.output_filter_s;
     nn_config.actuator_delay_s = pch_delay_s >= 0.0 ? pch_delay_s : loop.delay_s;
     nn_config.actuator_time_constant_s = pch_lag_s >= 0.0 ? pch_lag_s : loop.time_constant_s;
+    // Waypoint flight with roll adaptation rings: over DDS (GPS 10 Hz, 50 ms latency) the position loop and the NN's
+    // roll output settle into a 12 s lateral limit cycle of +-0.3 rad (docs/nn_control.md); roll adapts only in the
+    // rate mode.
+    if (waypoints.count > 0) nn_config.axis_learning_rate[0] = 0.0;
     helisim::NnControllerState nn_state = helisim::initial_nn_controller_state(nn_config);
     helisim::nn_set_enabled(nn_state, law == "nn");
     helisim::NnSetpoint nn_setpoint;
     nn_setpoint.position_ned_m = Eigen::Vector3d(0.0, 0.0, -altitude_m);
+    helisim::WaypointState waypoint_state = helisim::initial_waypoint_state(waypoints);
+    double max_w_norm = 0.0, max_v_norm = 0.0;
+    long non_finite_weights = 0;
     const helisim::NnExperimentOptions doublets;  // the Figure 8.3 command schedule
     // Tracking of the controller's own filtered command by the measured rate (sensor data), from the first doublet.
     Eigen::Vector3d track_sum2 = Eigen::Vector3d::Zero(), rate_sum2 = Eigen::Vector3d::Zero();
@@ -148,7 +198,13 @@ int main(int argc, char** argv) {
                            const double t_s = s.stamp.sim_time_s;
                            nn_setpoint.rate_rad_s[1] =
                                pitch_doublets ? helisim::nn_experiment_pitch_command(doublets, t_s) : 0.0;
+                           if (waypoints.count > 0)
+                             nn_setpoint = helisim::waypoint_step(waypoints, waypoint_state, m.position_ned_m,
+                                                                  m.euler_rad[2], t_s);
                            u = helisim::nn_control_update(nn_config, nn_state, m, nn_setpoint, dt_s);
+                           const double nw = nn_state.w.norm(), nv = nn_state.v.norm();
+                           if (!std::isfinite(nw) || !std::isfinite(nv)) ++non_finite_weights;
+                           max_w_norm = std::max(max_w_norm, nw), max_v_norm = std::max(max_v_norm, nv);
                            if (t_s >= doublets.doublet_start_s && m.rate_rad_s.allFinite()) {
                              track_sum2 += (nn_state.rate_ref_rad_s - m.rate_rad_s).cwiseAbs2();
                              rate_sum2 += m.rate_rad_s.cwiseAbs2();
@@ -183,8 +239,22 @@ int main(int argc, char** argv) {
                            {"r_rms", std::sqrt(track_sum2[2] / n)}, {"samples", track_count},
                            {"note", "measured rate vs the controller's filtered command, rad/s"}};
       stats["off_axis"] = {{"p_rms", std::sqrt(rate_sum2[0] / n)}, {"r_rms", std::sqrt(rate_sum2[2] / n)}};
-      stats["nn"] = {{"w_norm", nn_state.w.norm()}, {"v_norm", nn_state.v.norm()},
-                     {"weight_clamps", nn_state.weight_clamps}};
+      stats["nn"] = {{"w_norm", nn_state.w.norm()}, {"v_norm", nn_state.v.norm()}, {"max_w_norm", max_w_norm},
+                     {"max_v_norm", max_v_norm}, {"weight_clamps", nn_state.weight_clamps},
+                     {"non_finite_weights", non_finite_weights},
+                     {"rejected_measurements", nn_state.rejected_measurements},
+                     {"pch_delay_s", nn_config.actuator_delay_s}, {"pch_lag_s", nn_config.actuator_time_constant_s},
+                     {"output_filter_s", nn_config.output_filter_s}};
+      if (waypoints.count > 0) {
+        nlohmann::json list = nlohmann::json::array();
+        for (int i = 0; i < waypoints.count; ++i)
+          list.push_back({{"first_inside_s", waypoint_state.first_inside_s[i]},
+                          {"reached_at_s", waypoint_state.reached_at_s[i]},
+                          {"max_hold_error_m", waypoint_state.max_hold_error_m[i]}});
+        stats["waypoints"] = {{"reached", waypoint_state.active}, {"count", waypoints.count},
+                              {"radius_m", waypoints.acceptance_radius_m}, {"hold_s", waypoints.hold_s},
+                              {"list", list}};
+      }
     }
     write_summary(o.summary_path, stats);
     return stats["completed"].get<bool>() ? 0 : 4;

@@ -127,6 +127,11 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   } else if (!o.inputs_set) {
     throw RunInputError("--scenario '" + o.scenario + "': not read (internal)");
   }
+  if (!o.waypoints.empty()) {  // waypoint sequencing is the NN controller's outer loop
+    if (o.controller.empty()) o.controller = "nn";
+    if (o.controller != "nn" && o.controller != "inversion")
+      throw RunInputError("[controller] waypoints: need --controller nn or inversion, not '" + o.controller + "'");
+  }
   for (const auto& w : o.without)
     if (w != "sensors" && w != "terrain" && w != "controller" && w != "recorder")
       throw RunInputError("--without '" + w + "': one of sensors, terrain, controller, recorder");
@@ -208,6 +213,11 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
                                {"--descend-to", std::to_string(o.descend_to_m), "--descent-rate",
                                 std::to_string(o.descent_rate_m_s), "--descent-start", std::to_string(o.descent_start_s)});
   if (!o.controller.empty()) extra["controller"].insert(extra["controller"].end(), {"--controller", o.controller});
+  if (!o.waypoints.empty()) {
+    extra["controller"].insert(extra["controller"].end(),
+                               {"--waypoints", o.waypoints, "--waypoint-radius",
+                                std::to_string(o.waypoint_radius_m), "--waypoint-hold", std::to_string(o.waypoint_hold_s)});
+  }
   if (o.scenario == "builtin:nn-doublets")  // Figure 8.3: pitch-rate doublets, inversion model diagonal x 5
     extra["controller"].insert(extra["controller"].end(), {"--inversion-error", "fig8.3", "--pitch-doublets"});
   if (wanted("recorder")) {
@@ -379,9 +389,12 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
                             {"shared_memory", o.shared_memory},
                             {"interrupted", interrupted.load()},
                             {"ok", ok}};
+  if (services.contains("controller") && services["controller"].contains("waypoints"))
+    summary["waypoints"] = services["controller"]["waypoints"];
   if (services.contains("controller") && services["controller"].contains("tracking")) {
     summary["tracking"] = services["controller"]["tracking"];
     summary["off_axis"] = services["controller"].value("off_axis", nlohmann::json::object());
+    summary["nn"] = services["controller"].value("nn", nlohmann::json::object());
   }
   if (o.json) {
     out << summary.dump(2) << "\n";

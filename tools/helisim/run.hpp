@@ -37,6 +37,11 @@ struct RunOptions {
   std::string terrain = "builtin:flat";     ///< terrain spec for helisim-terrain (docs/terrain.md)
   std::string terrain_backend = "embree";   ///< embree or octomap
   std::string controller;  ///< controller service law: hover, nn, inversion; empty: the scenario's (hover)
+  /// [controller] waypoints: "north,east,altitude,heading;..." [m, m, m above the start's ground, rad] for the nn /
+  /// inversion law's waypoint sequencing; empty: none.
+  std::string waypoints;
+  double waypoint_radius_m = 0.5;   ///< acceptance radius [m]
+  double waypoint_hold_s = 2.0;     ///< time to stay inside it [s]
 };
 
 /// Bad options: exit status 2.

@@ -63,7 +63,8 @@ void apply_scenario_text(std::string_view content, const std::string& source, Ru
       {"run", {"duration_s", "mode", "seed"}},
       {"aircraft", {"params", "set"}},
       {"initial", {"altitude_m"}},
-      {"controller", {"descend_to_m", "descent_rate_m_s", "descent_start_s"}},
+      {"controller", {"descend_to_m", "descent_rate_m_s", "descent_start_s", "waypoints", "waypoint_radius_m",
+                      "waypoint_hold_s"}},
       {"inputs", {"signals"}},
       {"services", {"without", "config", "restarts", "launch"}},
       {"terrain", {"spec", "backend"}}};
@@ -100,6 +101,31 @@ void apply_scenario_text(std::string_view content, const std::string& source, Ru
       } else if (full == "controller.descent_start_s") {
         o.descent_start_s = number(source, node, full);
         if (o.descent_start_s < 0.0) fail(source, &node, full, "must be >= 0 s");
+      } else if (full == "controller.waypoints") {
+        // [[north_m, east_m, altitude_m, heading_rad], ...] -> "n,e,alt,psi;..." for the controller service.
+        const auto* list = node.as_array();
+        if (!list || list->empty() || list->size() > 32)
+          fail(source, &node, full, "must be an array of 1 to 32 [north_m, east_m, altitude_m, heading_rad]");
+        std::ostringstream w;
+        w.precision(17);
+        for (const auto& item : *list) {
+          const auto* wp = item.as_array();
+          if (!wp || wp->size() != 4) fail(source, &item, full, "each waypoint is [north_m, east_m, altitude_m, heading_rad]");
+          const double n = number(source, *wp->get(0), full), e = number(source, *wp->get(1), full),
+                       alt = number(source, *wp->get(2), full), psi = number(source, *wp->get(3), full);
+          if (std::abs(n) > 1e5 || std::abs(e) > 1e5) fail(source, &item, full, "north/east beyond 100 km");
+          if (alt < 0.0 || alt > 5000.0) fail(source, &item, full, "altitude_m must be in [0, 5000] m");
+          if (std::abs(psi) > 2.0 * M_PI) fail(source, &item, full, "heading_rad must be in [-2 pi, 2 pi]");
+          if (w.tellp() > 0) w << ';';
+          w << n << ',' << e << ',' << alt << ',' << psi;
+        }
+        o.waypoints = w.str();
+      } else if (full == "controller.waypoint_radius_m") {
+        o.waypoint_radius_m = number(source, node, full);
+        if (!(o.waypoint_radius_m > 0.0 && o.waypoint_radius_m <= 100.0)) fail(source, &node, full, "must be in (0, 100] m");
+      } else if (full == "controller.waypoint_hold_s") {
+        o.waypoint_hold_s = number(source, node, full);
+        if (!(o.waypoint_hold_s >= 0.0 && o.waypoint_hold_s <= 600.0)) fail(source, &node, full, "must be in [0, 600] s");
       } else if (full == "inputs.signals") {
         o.inputs = texts(source, node, full);
         for (const auto& spec : o.inputs) {
