@@ -263,11 +263,32 @@ def main():
     print(f"  Figure 8.3 over DDS: q_rms NN {q_nn:.3f} rad/s, inversion only {q_off:.3f} rad/s")
     check("Figure 8.3 over DDS: the NN halves the pitch-rate tracking error", q_nn <= 0.5 * q_off, tracking)
 
+    # Waypoint sequencing over DDS (issue 6): three waypoints with heading changes in Dryden turbulence, servo lag and
+    # delay, the NN law; each must be reached (1 m, 0.1 rad, held 1 s) and every hold stay inside the radius.
+    wp = os.path.join(tmp, "waypoints.toml")
+    with open(wp, "w") as f:
+        f.write("[run]\nduration_s = 60\nseed = 1\n\n[aircraft]\n"
+                "set = [\"actuators.enabled=true\", \"wind.turbulence.enabled=true\"]\n\n[controller]\n"
+                "waypoints = [[4.0, 0.0, 10.0, 0.0], [4.0, 4.0, 11.0, 1.5708], [0.0, 0.0, 10.0, 0.0]]\n"
+                "waypoint_radius_m = 1.0\nwaypoint_hold_s = 1.0\n")
+    r = run("--scenario", wp, "--out", os.path.join(tmp, "waypoints.h5"))
+    w = (json.loads(r.stdout) if r.returncode == 0 and r.stdout else {}).get("waypoints", {})
+    print(f"  waypoints over DDS: {w.get('reached')} of {w.get('count')}; "
+          f"{[(x['reached_at_s'], round(x['max_hold_error_m'], 3)) for x in w.get('list', [])]}")
+    check("waypoints over DDS: every waypoint reached within its radius",
+          w.get("reached") == 3 and all(x["max_hold_error_m"] <= 1.0 for x in w.get("list", [])), w)
+
     bad = os.path.join(tmp, "bad.toml")
     with open(bad, "w") as f:
         f.write("[run]\nduration_s = 5\n\n[initial]\naltitude = 3\n")
     r = subprocess.run([TOOL, "run", "--scenario", bad], capture_output=True, text=True, timeout=30)
     check("bad scenario: exit 2, file:line: key", r.returncode == 2 and f"{bad}:5: initial.altitude: unknown key" in r.stderr,
+          r.stderr)
+
+    with open(bad, "w") as f:
+        f.write("[run]\nduration_s = 5\n\n[controller]\nwaypoints = [[1.0, 2.0, 10.0]]\n")
+    r = subprocess.run([TOOL, "run", "--scenario", bad], capture_output=True, text=True, timeout=30)
+    check("bad waypoint: exit 2, file:line: key", r.returncode == 2 and f"{bad}:5: controller.waypoints:" in r.stderr,
           r.stderr)
 
     bad_xml = os.path.join(tmp, "bad.xml")
