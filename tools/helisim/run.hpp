@@ -40,6 +40,11 @@ struct RunOptions {
   /// Real time: run helisim-stall-probe beside the services and split the deadline misses by cause
   /// (libs/realtime/stalls.hpp): the platform's stalls, or helisim's own.
   bool stall_probe = true;
+  /// [controller] waypoints: "north,east,altitude,heading;..." [m, m, m above the start's ground, rad] for the nn /
+  /// inversion law's waypoint sequencing; empty: none.
+  std::string waypoints;
+  double waypoint_radius_m = 0.5;   ///< acceptance radius [m]
+  double waypoint_hold_s = 2.0;     ///< time to stay inside it [s]
 };
 
 /// Bad options: exit status 2.
