@@ -321,7 +321,10 @@ int main(int argc, char** argv) {
       clock_out.write(c);
 
       // Collect this frame's command and completions.
-      const double wait_until = monotonic_s() + (lockstep ? d.frame_timeout_s : 0.5 * d.dt_s);
+      // Frame 0 also waits out the services' first connections (a shared-memory subscriber that is still being
+      // connected, a controller designing its law): it has the startup bound, every later frame --frame-timeout.
+      const double frame_timeout_s = k == 0 ? std::max(d.frame_timeout_s, d.startup_timeout_s) : d.frame_timeout_s;
+      const double wait_until = monotonic_s() + (lockstep ? frame_timeout_s : 0.5 * d.dt_s);
       double resend_at = monotonic_s() + kResendAfter_s;
       bool command_now = false;
       for (;;) {
@@ -368,7 +371,7 @@ int main(int argc, char** argv) {
             missing += " " + service_name(s);
         if (required.count(helisim_msg_SERVICE_CONTROLLER) && !command_now) missing += " (no command)";
         if (!missing.empty()) {
-          failure = "frame " + std::to_string(k) + ": not finished within " + std::to_string(d.frame_timeout_s) +
+          failure = "frame " + std::to_string(k) + ": not finished within " + std::to_string(frame_timeout_s) +
                     " s by:" + missing;
           break;
         }
