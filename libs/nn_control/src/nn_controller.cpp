@@ -186,6 +186,14 @@ ControlVector nn_control_update(const NnControllerConfig& c, NnControllerState& 
       s.attitude_ref_rad[0] = c.trim_attitude_rad[0] + clamp(unclamped, c.max_tilt_rad);
       omega_cmd[0] = c.tilt_gain_1_s * (s.attitude_ref_rad[0] - phi);
     }
+    if (c.rate_mode_longitudinal_velocity_gain_rad_m_s > 0.0) {
+      // Longitudinal drift hold under the pilot's pitch command: the pitch attitude reference is biased nose down
+      // when drifting backwards (and up when forwards), flown at the attitude-hold gain, so that the doublets do not
+      // leave the R-50 in rearward flight, where it is directionally divergent.
+      const double dv_x = -(cp * v_ned[0] + spsi * v_ned[1]);  // 0 - v_x, heading frame
+      const double theta_bias = -clamp(c.rate_mode_longitudinal_velocity_gain_rad_m_s * dv_x, c.max_tilt_rad);
+      omega_cmd[1] += c.attitude_gain_1_s[1] * theta_bias;
+    }
     s.height_ref_down_m = sp.position_ned_m[2];
   } else {
     Eigen::Vector3d v_cmd = sp.velocity_ned_m_s;

@@ -82,7 +82,9 @@ struct NnControllerConfig {
 
   /// @name Inner loop (Eq. 8.2, 8.3), per axis p, q, r.
   ///@{
-  Eigen::Vector3d command_filter_s = Eigen::Vector3d(0.3, 0.3, 0.3);  ///< tau of the first-order command filter
+  /// tau of the first-order command filter. Yaw 0.1 s: its reference model must pull back harder than the x5 yaw
+  /// hedge (5x the tail rotor's undelivered acceleration) pushes; the excursion it allows is about tau x nu_h.
+  Eigen::Vector3d command_filter_s = Eigen::Vector3d(0.3, 0.3, 0.1);
   Eigen::Vector3d kp_1_s = Eigen::Vector3d(6.0, 6.0, 3.0);           ///< Kp of Eq. 8.3 [1/s]
   Eigen::Vector3d ki_1_s2 = Eigen::Vector3d(6.0, 6.0, 2.0);          ///< Ki of Eq. 8.3 [1/s^2]
   /// Attitude hold: omega_cmd += k (attitude_ref - attitude) with attitude_ref integrating the rate command [1/s].
@@ -92,6 +94,14 @@ struct NnControllerConfig {
   /// flown at tilt_gain_1_s, so that the hover does not drift sideways into the sideslip that yaws the R-50 through
   /// its tail rotor and fin (N_v). false: the plain attitude hold of the pilot's integrated rate.
   bool rate_mode_lateral_velocity_hold = false;
+  /// Longitudinal drift hold of the rate mode: theta_ref += -clamp(k (0 - v_x), max_tilt_rad), v_x the forward
+  /// ground velocity in the heading frame, flown at attitude_gain_1_s[1] on top of the pilot's pitch command
+  /// [rad per m/s; 0: off]. Why: the RCAH integrates the Figure 8.3 doublets (+-0.2 rad/s for 2 s) into +-0.4 rad of
+  /// pitch, i.e. about 8 m/s of velocity per doublet that only drag (X_u = -0.05 1/s) takes away; in rearward flight
+  /// the R-50 is directionally divergent (helisim linearize --speed -7: N_v = 2.0 1/(m s), real eigenvalue +2.1 1/s;
+  /// hover N_v = 0.96, stable), and with the x5 inversion the yaw loop keeps 1/5 of its gain: the heading swings
+  /// +-0.9 rad and the hedged yaw reference swings with it (docs/nn_control.md, "Yaw off-axis").
+  double rate_mode_longitudinal_velocity_gain_rad_m_s = 0.1;
   ///@}
 
   /// @name Neural network (Fig. 8.2) and its update law.
@@ -104,7 +114,7 @@ struct NnControllerConfig {
   double bias_w = 1.0;        ///< bias entry of the output layer
   /// Per-axis learning rates: the error signal zeta_i of axis p, q, r is multiplied by these (Gamma_W and Gamma_V
   /// diagonal per NN output; 1 = the scalar law).
-  Eigen::Vector3d axis_learning_rate = Eigen::Vector3d(0.5, 1.0, 3.0);
+  Eigen::Vector3d axis_learning_rate = Eigen::Vector3d(0.5, 1.0, 4.5);
   /// Dead zone of the adaptation (Lavretsky & Wise 2013, Sec. 11.2): no weight update while |omega~| [rad/s] is below
   /// this, so that sensor noise alone does not train the NN. 0: none.
   double adaptation_dead_zone_rad_s = 0.0;
