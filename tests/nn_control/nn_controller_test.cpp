@@ -97,13 +97,13 @@ TEST(NnController, Figure83NnHalvesThePitchRateErrorOfAWrongInversionModel) {
   // The requirement: the NN cuts the pitch-rate error at least in half (measured ratio 0.38 at seed 1; the
   // bound is the requirement itself, not a fit).
   EXPECT_LT(on.tracking_rms_rad_s[1], 0.5 * off.tracking_rms_rad_s[1]);
-  // Off-axis: the commanded pitch-rate doublet has RMS 0.2 / sqrt(2) = 0.14 rad/s. With the NN the true roll rate
-  // must stay below that (cross-coupling compensated rather than amplified), and no axis may track worse with the NN.
-  // The yaw rate is not held to it: its RMS (about 0.4 rad/s) is the heading-hold reference wandering with the
-  // sideslip of the RCAH drift (N_v ~ 1 1/(m s)), which the rate loop follows (yaw tracking RMS ~0.07 rad/s); it must
-  // still be well below the NN-off yaw response (about 1.1 rad/s).
+  // Off-axis: the commanded pitch-rate doublet has RMS 0.2 / sqrt(2) = 0.14 rad/s. With the NN the true roll and
+  // yaw rates must stay below that (cross-coupling compensated rather than amplified), and no axis may track worse
+  // with the NN. Yaw was 0.39 rad/s before the rate mode's longitudinal drift hold and the faster yaw reference model
+  // (the doublets drove the R-50 into rearward flight, where it is directionally divergent; docs/nn_control.md).
   const double command_rms = o.doublet_amplitude_rad_s / std::sqrt(2.0);
   EXPECT_LT(on.rate_rms_rad_s[0], command_rms);
+  EXPECT_LT(on.rate_rms_rad_s[2], command_rms);
   EXPECT_LT(on.rate_rms_rad_s[2], 0.5 * off.rate_rms_rad_s[2]);
   for (int i = 0; i < 3; ++i) EXPECT_LE(on.tracking_rms_rad_s[i], off.tracking_rms_rad_s[i]) << "axis " << i;
   // e-modification keeps the weights well inside the norm backstop, which must never act.
@@ -286,6 +286,32 @@ TEST(NnController, PchLoopModelAddsServoAndGyroDelays) {
   a.servo[1].order = actuators::LagOrder::kSecond;
   EXPECT_NEAR(pch_loop_model(a, z).time_constant_s, 2.0 * a.servo[1].damping_ratio / a.servo[1].natural_frequency_rad_s,
               1e-12);
+}
+
+TEST(NnController, YawOffAxisStaysSmallWithTheDdsLoopDelay) {
+  // The DDS loop's hedge delay (30 ms servo + 10 ms gyro latency + 21.7 ms Bessel group delay = 62 ms, all known to
+  // the hedge) at two seeds, 40 s. Measured true yaw-rate RMS with the NN: 0.19 and 0.16 rad/s; the pre-fix design
+  // (no drift hold, yaw command filter 0.3 s) gives 0.50 and 0.41 here. The bound 0.25 rad/s separates the two with
+  // margin on both sides (the target, <= ~0.15 rad/s, is for the 60 s DDS run, whose first 5 s are not
+  // counted; docs/nn_control.md). The roll rate must stay below the pitch command's RMS, and pitch must be halved.
+  const Hover& h = hover();
+  for (unsigned seed : {2u, 5u}) {
+    NnExperimentOptions o;
+    o.actuator_delay_s = 0.062;
+    o.duration_s = 40.0;
+    o.seed = seed;
+    o.nn_enabled = false;
+    const NnExperimentResult off = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, h.config, o);
+    o.nn_enabled = true;
+    const NnExperimentResult on = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, h.config, o);
+    ASSERT_TRUE(off.finite && on.finite) << "seed " << seed;
+    std::printf("seed %u, 62 ms: true p, r RMS with the NN %.4f %.4f; q ratio %.3f\n", seed, on.rate_rms_rad_s[0],
+                on.rate_rms_rad_s[2], on.tracking_rms_rad_s[1] / off.tracking_rms_rad_s[1]);
+    const double command_rms = o.doublet_amplitude_rad_s / std::sqrt(2.0);
+    EXPECT_LT(on.rate_rms_rad_s[2], 0.25) << "seed " << seed;
+    EXPECT_LT(on.rate_rms_rad_s[0], command_rms) << "seed " << seed;
+    EXPECT_LT(on.tracking_rms_rad_s[1], 0.5 * off.tracking_rms_rad_s[1]) << "seed " << seed;
+  }
 }
 
 TEST(NnController, PchWithTheLoopDelayRestoresTheFigure83Result) {

@@ -114,7 +114,7 @@ struct NnControllerConfig {
   double bias_w = 1.0;        ///< bias entry of the output layer
   /// Per-axis learning rates: the error signal zeta_i of axis p, q, r is multiplied by these (Gamma_W and Gamma_V
   /// diagonal per NN output; 1 = the scalar law).
-  Eigen::Vector3d axis_learning_rate = Eigen::Vector3d(0.5, 1.0, 4.5);
+  Eigen::Vector3d axis_learning_rate = Eigen::Vector3d(0.5, 1.0, 3.0);
   /// Dead zone of the adaptation (Lavretsky & Wise 2013, Sec. 11.2): no weight update while |omega~| [rad/s] is below
   /// this, so that sensor noise alone does not train the NN. 0: none.
   double adaptation_dead_zone_rad_s = 0.0;
