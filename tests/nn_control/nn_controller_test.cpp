@@ -94,7 +94,7 @@ TEST(NnController, Figure83NnHalvesThePitchRateErrorOfAWrongInversionModel) {
               on.tracking_rms_rad_s[1], on.tracking_rms_rad_s[2]);
   std::printf("off-axis RMS [rad/s] p r: NN off %.4f %.4f, NN on %.4f %.4f; |W| %.2f |V| %.2f\n", off.rate_rms_rad_s[0],
               off.rate_rms_rad_s[2], on.rate_rms_rad_s[0], on.rate_rms_rad_s[2], on.max_w_norm, on.max_v_norm);
-  // The requirement: the NN cuts the pitch-rate error at least in half (measured ratio 0.38 at seed 1; the
+  // The requirement: the NN cuts the pitch-rate error at least in half (measured ratio 0.19 at seed 1; the
   // bound is the requirement itself, not a fit).
   EXPECT_LT(on.tracking_rms_rad_s[1], 0.5 * off.tracking_rms_rad_s[1]);
   // Off-axis: the commanded pitch-rate doublet has RMS 0.2 / sqrt(2) = 0.14 rad/s. With the NN the true roll and
