@@ -115,6 +115,9 @@ std::string check_nn_controller_config(const NnControllerConfig& c) {
   if (!c.axis_learning_rate.allFinite() || (c.axis_learning_rate.array() < 0.0).any())
     why << "axis_learning_rate must be >= 0; ";
   if (!(c.adaptation_dead_zone_rad_s >= 0.0)) why << "adaptation_dead_zone_rad_s must be >= 0; ";
+  if (!(c.rate_mode_longitudinal_velocity_gain_rad_m_s >= 0.0) ||
+      !std::isfinite(c.rate_mode_longitudinal_velocity_gain_rad_m_s))
+    why << "rate_mode_longitudinal_velocity_gain_rad_m_s must be finite and >= 0; ";
   if (!(c.control_authority_rad > 0)) why << "control_authority_rad must be > 0; ";
   if (c.actuator_delay_s < 0 || c.actuator_time_constant_s < 0 || c.output_filter_s < 0) why << "actuator model must be >= 0; ";
   if (!c.input_scale.allFinite() || (c.input_scale.array() <= 0.0).any()) why << "input_scale must be > 0; ";
