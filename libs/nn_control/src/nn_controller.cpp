@@ -115,6 +115,9 @@ std::string check_nn_controller_config(const NnControllerConfig& c) {
   if (!c.axis_learning_rate.allFinite() || (c.axis_learning_rate.array() < 0.0).any())
     why << "axis_learning_rate must be >= 0; ";
   if (!(c.adaptation_dead_zone_rad_s >= 0.0)) why << "adaptation_dead_zone_rad_s must be >= 0; ";
+  if (!(c.rate_mode_longitudinal_velocity_gain_rad_m_s >= 0.0) ||
+      !std::isfinite(c.rate_mode_longitudinal_velocity_gain_rad_m_s))
+    why << "rate_mode_longitudinal_velocity_gain_rad_m_s must be finite and >= 0; ";
   if (!(c.control_authority_rad > 0)) why << "control_authority_rad must be > 0; ";
   if (c.actuator_delay_s < 0 || c.actuator_time_constant_s < 0 || c.output_filter_s < 0) why << "actuator model must be >= 0; ";
   if (!c.input_scale.allFinite() || (c.input_scale.array() <= 0.0).any()) why << "input_scale must be > 0; ";
@@ -185,6 +188,14 @@ ControlVector nn_control_update(const NnControllerConfig& c, NnControllerState& 
       if (std::abs(unclamped) < c.max_tilt_rad) s.velocity_integral_m[1] += dt_s * dv_y;
       s.attitude_ref_rad[0] = c.trim_attitude_rad[0] + clamp(unclamped, c.max_tilt_rad);
       omega_cmd[0] = c.tilt_gain_1_s * (s.attitude_ref_rad[0] - phi);
+    }
+    if (c.rate_mode_longitudinal_velocity_gain_rad_m_s > 0.0) {
+      // Longitudinal drift hold under the pilot's pitch command: the pitch attitude reference is biased nose down
+      // when drifting backwards (and up when forwards), flown at the attitude-hold gain, so that the doublets do not
+      // leave the R-50 in rearward flight, where it is directionally divergent.
+      const double dv_x = -(cp * v_ned[0] + spsi * v_ned[1]);  // 0 - v_x, heading frame
+      const double theta_bias = -clamp(c.rate_mode_longitudinal_velocity_gain_rad_m_s * dv_x, c.max_tilt_rad);
+      omega_cmd[1] += c.attitude_gain_1_s[1] * theta_bias;
     }
     s.height_ref_down_m = sp.position_ned_m[2];
   } else {
