@@ -54,6 +54,7 @@ Case hidden(hv::Effect e, unsigned seed, double rate_hz) {
   s.duration_s = 24.0;
   s.sample_hz = rate_hz;
   s.seed = seed;
+  hv::adapt_flight(e, s);
   c.result = validate_record(r50(), c.truth, s, r50());
   return c;
 }

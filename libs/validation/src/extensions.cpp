@@ -1,8 +1,10 @@
 #include "helisim/validation/extensions.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
+#include "helisim/flight_model/ground_effect.hpp"
 #include "helisim/flight_model/units.hpp"
 
 namespace helisim::validation {
@@ -34,7 +36,7 @@ const std::array<ExtensionParamInfo, kExtensionParamCount>& extension_param_tabl
       {"bias_p_rad_s", -0.2, 0.2, false, 0.0},
       {"bias_q_rad_s", -0.2, 0.2, false, 0.0},
       {"bias_r_rad_s", -0.2, 0.2, false, 0.0},
-      {"thrust_ratio", 0.8, 1.5, false, 1.0},
+      {"gain_ratio", 0.0, 3.0, false, 0.0},
       {"wind_north_m_s", -10.0, 10.0, false, 0.0},
       {"wind_east_m_s", -10.0, 10.0, false, 0.0},
   }};
@@ -52,7 +54,7 @@ const std::array<EffectInfo, kEffectCount>& effect_table() {
       {Effect::kInertia, "inertia", {ep::ix_kg_m2, ep::iy_kg_m2, ep::iz_kg_m2}, false},
       {Effect::kSensorFilter, "sensor_filter", {ep::sensor_cutoff_hz}, true},
       {Effect::kSensorBias, "sensor_bias", {ep::bias_p_rad_s, ep::bias_q_rad_s, ep::bias_r_rad_s}, true},
-      {Effect::kGroundEffect, "ground_effect", {ep::ground_effect_thrust_ratio}, false},
+      {Effect::kGroundEffect, "ground_effect", {ep::ground_effect_gain}, false},
       {Effect::kWind, "wind", {ep::wind_north_m_s, ep::wind_east_m_s}, false},
   }};
   return t;
@@ -112,7 +114,9 @@ PlantConfig build_plant(const ParameterSet& base, const ModelOptions& options, c
   PlantConfig c;
   c.model = build_model(apply_to_parameters(base, ext), options);
   c.env = default_environment(c.model);
-  c.env.ground_effect_thrust_ratio = ext[ep::ground_effect_thrust_ratio];
+  c.ground_effect_gain = ext[ep::ground_effect_gain];
+  c.rotor_radius_m = c.model.main_rotor.radius_m;
+  c.hub_above_cg_m = c.model.hub.above_m;
   c.env.wind_ned_m_s = Eigen::Vector3d(ext[ep::wind_north_m_s], ext[ep::wind_east_m_s], 0.0);
   c.dt_s = dt_s;
   c.delay_s = {ext[ep::delay_coll_mr_s], ext[ep::delay_b1_s], ext[ep::delay_a1_s], ext[ep::delay_coll_tr_s]};
@@ -124,6 +128,13 @@ PlantConfig build_plant(const ParameterSet& base, const ModelOptions& options, c
   c.sensor_time_constant_s = std::isfinite(fc) && fc > 0.0 ? 1.0 / (kTwoPi * fc) : 0.0;
   c.rate_bias_rad_s = Eigen::Vector3d(ext[ep::bias_p_rad_s], ext[ep::bias_q_rad_s], ext[ep::bias_r_rad_s]);
   return c;
+}
+
+double plant_ground_effect_ratio(const PlantConfig& c, double height_agl_m) {
+  if (!(c.ground_effect_gain > 0.0) || !std::isfinite(height_agl_m)) return 1.0;
+  // The image-source term (R/4z)^2 of Cheeseman-Bennett, from the flight model's hover ratio 1/(1 - (R/4z)^2).
+  const double image2 = 1.0 - 1.0 / ground_effect_thrust_ratio(height_agl_m + c.hub_above_cg_m, c.rotor_radius_m);
+  return 1.0 / (1.0 - std::min(c.ground_effect_gain * image2, 0.9));
 }
 
 void reset_plant(const PlantConfig&, PlantState& s, const StateVector& x, const ControlVector& command) {
@@ -158,7 +169,13 @@ void plant_step(const PlantConfig& c, PlantState& s, const ControlVector& comman
   ControlVector applied = s.actuator;
   applied[cx::coll_tr] += c.yaw_damper_gain * s.x[sx::r];
   s.last_applied = applied;
-  step_rk4(c.model, applied, c.env, c.dt_s, 1, s.x);
+  if (c.ground_effect_gain > 0.0 && std::isfinite(s.height_agl_m)) {
+    Environment env = c.env;
+    env.ground_effect_thrust_ratio = plant_ground_effect_ratio(c, s.height_agl_m);
+    step_rk4(c.model, applied, env, c.dt_s, 1, s.x);
+  } else {
+    step_rk4(c.model, applied, c.env, c.dt_s, 1, s.x);
+  }
   const Eigen::Vector3d rates = s.x.segment<3>(sx::p);
   if (c.sensor_time_constant_s > 1e-6) {
     const double a = std::exp(-c.dt_s / c.sensor_time_constant_s);

@@ -12,9 +12,11 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
                              const SyntheticSettings& s, std::string* error) {
   constexpr double kDt = 0.01;
   FlightRecord rec;
-  const PlantConfig plant = build_plant(truth_base, options, truth, kDt);
+  PlantConfig plant = build_plant(truth_base, options, truth, kDt);
   TrimTarget target;
-  target.altitude_m = 10.0;
+  target.altitude_m = s.height_agl_m;
+  // Trimmed in the ground effect of the start height; plant_step follows the height from there.
+  plant.env.ground_effect_thrust_ratio = plant_ground_effect_ratio(plant, s.height_agl_m);
   const TrimResult tr = trim(plant.model, plant.env, target);
   if (!tr.converged) {
     if (error) *error = "truth model does not trim: " + tr.message;
@@ -51,7 +53,8 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
   const int order[] = {cx::a1, cx::b1, cx::coll_tr, cx::coll_mr};
   const double slot = (s.duration_s - s.steady_s - 1.0) / ((s.doublets ? 4 : 0) + (s.sine_dwells ? 4 : 0));
   for (int c : order) {
-    const double a = amp[c] * s.excitation_scale * (0.7 + 0.6 * uni(rng));
+    const double a = amp[c] * s.excitation_scale * (c == cx::coll_mr ? s.collective_excitation_scale : 1.0) *
+                     (0.7 + 0.6 * uni(rng));
     if (s.doublets) {
       InputSignal d;
       d.kind = InputSignal::Kind::kDoublet;
@@ -115,10 +118,11 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
       for (int c = 0; c < kChannelCount; ++c)
         if (rec.present[c]) rec.output[c].push_back(y[c]);
     }
+    st.height_agl_m = -st.x[sx::down];
     plant_step(plant, st, cmd);
     if (!st.x.allFinite() || st.x.segment<3>(sx::p).cwiseAbs().maxCoeff() > 3.0 ||
-        std::abs(st.x[sx::phi]) > 0.8 || std::abs(st.x[sx::theta]) > 0.8) {
-      if (error) *error = "the synthetic flight left the hover envelope (|rate| > 3 rad/s or |attitude| > 0.8 rad) at " + std::to_string(tk) + " s";
+        std::abs(st.x[sx::phi]) > 0.8 || std::abs(st.x[sx::theta]) > 0.8 || -st.x[sx::down] < 0.2) {
+      if (error) *error = "the synthetic flight left the hover envelope (|rate| > 3 rad/s, |attitude| > 0.8 rad or CG below 0.2 m) at " + std::to_string(tk) + " s";
       return FlightRecord{};
     }
   }
@@ -156,7 +160,7 @@ ExtensionValues draw_effect(Effect effect, const ParameterSet& base, std::mt1993
     case Effect::kSensorBias:
       for (int i = 0; i < 3; ++i) v[ep::bias_p_rad_s + i] = sign() * range(0.01, 0.03);
       break;
-    case Effect::kGroundEffect: v[ep::ground_effect_thrust_ratio] = range(1.05, 1.15); break;
+    case Effect::kGroundEffect: v[ep::ground_effect_gain] = range(0.6, 1.5); break;
     case Effect::kWind: {
       const double speed = range(2.0, 5.0), dir = range(0.0, 6.283185307179586);
       v[ep::wind_north_m_s] = speed * std::cos(dir);
@@ -166,6 +170,12 @@ ExtensionValues draw_effect(Effect effect, const ParameterSet& base, std::mt1993
     default: break;
   }
   return v;
+}
+
+void adapt_flight(Effect effect, SyntheticSettings& s) {
+  if (effect != Effect::kGroundEffect) return;
+  s.height_agl_m = 0.6;
+  s.collective_excitation_scale = 3.0;
 }
 
 }  // namespace helisim::validation

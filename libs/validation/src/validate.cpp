@@ -59,6 +59,8 @@ struct Prepared {
   std::array<double, 9> sigma{};                       // noise level per channel
   std::array<std::vector<double>, 3> rate_slope;       // d/dt of the measured rates (smoothed), for the filter inverse
   Eigen::Vector3d ground_velocity_ned = Eigen::Vector3d::Zero();
+  std::vector<double> height_agl_m;                    // measured CG height above ground (empty without h_agl)
+  double height0_agl_m = std::numeric_limits<double>::infinity();  // its start mean
   double psi0 = 0.0;
   int residual_count = 0;
 };
@@ -136,6 +138,11 @@ Prepared prepare(const FlightRecord& r, const ValidationOptions& o) {
   }
   for (int a = 0; a < 3; ++a)
     if (p.rate_slope[a].empty()) p.rate_slope[a].assign(p.n, 0.0);
+  if (r.present[ch::h_agl]) {
+    p.height0_agl_m = start_mean(r.output[ch::h_agl]);
+    p.height_agl_m.resize(p.n);
+    for (int k = 0; k < p.n; ++k) p.height_agl_m[k] = interpolate(r.time_s, r.output[ch::h_agl], p.t[k] + 0.25 * p.dt);
+  }
   // Ground velocity at the start, for the trim target.
   const double phi0 = p.y0[6], th0 = p.y0[7];
   p.psi0 = r.present[ch::psi] ? p.y0[8] : 0.0;
@@ -222,7 +229,9 @@ bool replay(const Prepared& p, const ParameterSet& base, const ModelOptions& opt
             const ValidationOptions& o, double* residuals, ReplayOutput* out) {
   // Two plant steps per grid step: the recorded commands of a 100 Hz record are all used, and RK4 stays accurate
   // on the fast yaw and control-rotor modes.
-  const PlantConfig cfg = build_plant(base, options, ext, 0.5 * p.dt);
+  PlantConfig cfg = build_plant(base, options, ext, 0.5 * p.dt);
+  // Trimmed in the ground effect of the start height; the steps follow the measured height.
+  cfg.env.ground_effect_thrust_ratio = plant_ground_effect_ratio(cfg, p.height0_agl_m);
   TrimTarget target;
   target.heading_rad = p.psi0;
   const double cp = std::cos(p.psi0), sp = std::sin(p.psi0);
@@ -277,6 +286,7 @@ bool replay(const Prepared& p, const ParameterSet& base, const ModelOptions& opt
       if (out) out->y[j][k] = model_dev;
     }
     ControlVector cmd;
+    if (!p.height_agl_m.empty()) s.height_agl_m = p.height_agl_m[k];
     for (int i = 0; i < kControlCount; ++i) cmd[i] = tr.controls[i] + p.du[i][k];
     plant_step(cfg, s, cmd);
     for (int i = 0; i < kControlCount; ++i) cmd[i] = tr.controls[i] + p.du_mid[i][k];
@@ -364,7 +374,7 @@ std::vector<std::vector<double>> starts_for(Effect e, const ExtensionValues& nom
         s.push_back({nominal[ep::ix_kg_m2] * f, nominal[ep::iy_kg_m2] * f, nominal[ep::iz_kg_m2] * f});
       return s;
     }
-    case Effect::kGroundEffect: return {{1.03}, {1.08}, {1.15}};
+    case Effect::kGroundEffect: return {{0.3}, {0.8}, {1.5}, {2.5}};
     case Effect::kWind: return {{1.0, 0.0}, {-1.0, 0.0}, {0.0, 1.0}, {0.0, -1.0}, {3.0, 0.0}, {-3.0, 0.0}};
     default: return {};
   }
@@ -441,20 +451,50 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
   for (int j = 0; j < k; ++j) f.ext[f.params[j]] = t[f.params[j]].lower + std::clamp(s[j], 0.0, 1.0) * (t[f.params[j]].upper - t[f.params[j]].lower);
   f.cost = 2.0 * summary.final_cost / nres;
 
-  // Covariance of the scaled parameters, times the residual variance (the residuals are not exactly unit noise).
+  // Covariance with correlated residuals (Morelli & Klein 1997, J. Guidance 20(6), "Accounting for the effects of
+  // colored residuals in output-error parameter estimation"): Cov = M^-1 [sum_i sum_j J_i R(i - j) J_j^T] M^-1,
+  // M = J^T J, with R the residual autocorrelation of each channel up to a segment's length (the segments restart
+  // from measured states, so the correlation ends there), Bartlett-tapered so that the middle term stays positive.
+  // With white residuals it is sigma^2 M^-1, the usual Cramer-Rao form.
   f.sigma.assign(k, kNaN);
-  ceres::Covariance::Options co;
-  co.algorithm_type = ceres::DENSE_SVD;
-  co.null_space_rank = -1;
-  co.min_reciprocal_condition_number = 1e-12;
-  ceres::Covariance covariance(co);
-  std::vector<std::pair<const double*, const double*>> blocks = {{s.data(), s.data()}};
-  if (covariance.Compute(blocks, &problem)) {
-    std::vector<double> c(k * k);
-    covariance.GetCovarianceBlock(s.data(), s.data(), c.data());
-    const double s2 = 2.0 * summary.final_cost / std::max(1, nres - k);
-    for (int j = 0; j < k; ++j)
-      if (c[j * k + j] >= 0) f.sigma[j] = std::sqrt(c[j * k + j] * s2) * (t[f.params[j]].upper - t[f.params[j]].lower);
+  {
+    double cost_eval = 0.0;
+    std::vector<double> e;
+    ceres::CRSMatrix jac;
+    ceres::Problem::EvaluateOptions eo;
+    eo.apply_loss_function = false;
+    if (problem.Evaluate(eo, &cost_eval, &e, nullptr, &jac) && static_cast<int>(e.size()) == nres) {
+      Eigen::MatrixXd jd = Eigen::MatrixXd::Zero(nres, k);
+      for (int r = 0; r < jac.num_rows; ++r)
+        for (int q = jac.rows[r]; q < jac.rows[r + 1]; ++q) jd(r, jac.cols[q]) = jac.values[q];
+      const Eigen::MatrixXd m = jd.transpose() * jd;
+      Eigen::MatrixXd w = Eigen::MatrixXd::Zero(k, k);
+      const Prepared& pp = *pr.prep;
+      const int n = pp.n, lags = std::min(pp.segment, n - 1);
+      const int channels = static_cast<int>(pp.compared.size());
+      for (int c = 0; c < channels; ++c) {
+        const int o = c * n;
+        for (int l = 0; l <= lags; ++l) {
+          double rl = 0.0;
+          for (int t = 0; t + l < n; ++t) rl += e[o + t] * e[o + t + l];
+          rl /= n;
+          const double taper = 1.0 - static_cast<double>(l) / (lags + 1);
+          Eigen::MatrixXd a = jd.block(o, 0, n - l, k).transpose() * jd.block(o + l, 0, n - l, k);
+          if (l == 0) w += rl * a;
+          else w += taper * rl * (a + a.transpose());
+        }
+      }
+      // The trim residuals: each its own variance.
+      for (int i = channels * n; i < nres; ++i) w += e[i] * e[i] * jd.row(i).transpose() * jd.row(i);
+      Eigen::JacobiSVD<Eigen::MatrixXd> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      const Eigen::VectorXd sv = svd.singularValues();
+      if (k > 0 && sv[0] > 0.0 && sv[k - 1] > 1e-12 * sv[0]) {
+        const Eigen::MatrixXd minv = svd.matrixV() * sv.cwiseInverse().asDiagonal() * svd.matrixU().transpose();
+        const Eigen::MatrixXd cov = minv * w * minv;
+        for (int j = 0; j < k; ++j)
+          if (cov(j, j) >= 0) f.sigma[j] = std::sqrt(cov(j, j)) * (t[f.params[j]].upper - t[f.params[j]].lower);
+      }
+    }
   }
   f.replays = pr.replays;
   return f;
@@ -748,6 +788,31 @@ ValidationResult validate(const FlightRecord& record, const ParameterSet& base, 
   candidates.erase(std::remove_if(candidates.begin(), candidates.end(),
                                   [](Effect e) { return effect_info(e).sensor_side; }),
                    candidates.end());
+  // Ground effect is a function of the height above ground: without a height channel, or without height changes
+  // near the ground, it is a collective trim offset by another name, and is not fitted.
+  if (std::find(candidates.begin(), candidates.end(), Effect::kGroundEffect) != candidates.end()) {
+    std::string why;
+    if (prep.height_agl_m.empty()) {
+      why = "the record has no h_agl channel (height above ground)";
+    } else {
+      // The image term (R/4z)^2 of Cheeseman-Bennett along the record: its spread is what tells the effect apart.
+      ExtensionValues probe_ext = ext;
+      probe_ext[ep::ground_effect_gain] = 1.0;
+      const PlantConfig probe = build_plant(base, options, probe_ext, prep.dt);
+      double lo = 1e9, hi = -1e9;
+      for (double h : prep.height_agl_m) {
+        const double image2 = 1.0 - 1.0 / plant_ground_effect_ratio(probe, h);
+        lo = std::min(lo, image2), hi = std::max(hi, image2);
+      }
+      // 0.5 % of thrust for k = 1: about the trim-collective resolution of a 2 s steady start.
+      if (hi < 0.005) why = "the record never comes near the ground (hub above 3 rotor radii)";
+      else if (hi - lo < 0.005) why = "the height above ground hardly changes (ground effect varies by " + fmt(100 * (hi - lo), 2) + " % of thrust): indistinguishable from a collective trim offset";
+    }
+    if (!why.empty()) {
+      result.not_identifiable_effects.push_back({"ground_effect", why});
+      candidates.erase(std::remove(candidates.begin(), candidates.end(), Effect::kGroundEffect), candidates.end());
+    }
+  }
 
   // 4. Greedy forward selection on BIC with a minimum gain.
   std::vector<Effect> selected;
@@ -816,6 +881,73 @@ ValidationResult validate(const FlightRecord& record, const ParameterSet& base, 
     current = *best;
     // Combinations are searched only when the effects so far leave more than noise.
     if (current.cost <= settings.unexplained_cost) break;
+  }
+  // Swap step: a greedy pick can take an effect that mimics the true one (an actuator lag for the delays), and the
+  // pair it then builds leaves more than noise. Each accepted effect is replaced by each of the best other
+  // single-fit candidates and the set refitted; the set of lowest BIC is kept.
+  if (!selected.empty() && current.cost > settings.unexplained_cost) {
+    std::vector<Fit> ranked = singles;
+    std::sort(ranked.begin(), ranked.end(), [](const Fit& a, const Fit& b) { return a.cost < b.cost; });
+    std::vector<std::vector<Effect>> sets;
+    std::vector<ExtensionValues> starts;
+    for (std::size_t i = 0; i < selected.size(); ++i) {
+      int tried = 0;
+      for (const Fit& c : ranked) {
+        const Effect e = c.effects.back();
+        if (std::find(selected.begin(), selected.end(), e) != selected.end()) continue;
+        if (tried++ >= settings.combination_candidates) break;
+        std::vector<Effect> set = selected;
+        set[i] = e;
+        ExtensionValues start = current.ext;
+        for (int j : effect_info(selected[i]).params) start[j] = ext[j];
+        for (int j : effect_info(e).params) start[j] = c.ext[j];
+        sets.push_back(set);
+        starts.push_back(start);
+      }
+    }
+    std::vector<Fit> fits(sets.size());
+    std::atomic<std::size_t> next{0};
+    auto worker = [&]() {
+      for (std::size_t i = next++; i < sets.size(); i = next++) fits[i] = fit_effects(pr, sets[i], starts[i], false);
+    };
+    {
+      std::vector<std::thread> pool;
+      for (int w = 1; w < settings.threads; ++w) pool.emplace_back(worker);
+      worker();
+      for (auto& t : pool) t.join();
+    }
+    const Fit* best = nullptr;
+    double best_bic = bic(current.cost, nres, static_cast<int>(current.params.size()));
+    for (const Fit& f : fits) {
+      replays += f.replays;
+      const double b = bic(f.cost, nres, static_cast<int>(f.params.size()));
+      if (b < best_bic) best_bic = b, best = &f;
+    }
+    if (best) {
+      // The swapped set's steps: its effects in the order of their single fits, each one's cost as it entered.
+      std::vector<Effect> order = best->effects;
+      auto single_cost = [&](Effect e) {
+        for (const Fit& s1 : singles)
+          if (s1.effects.back() == e) return s1.cost;
+        return baseline;
+      };
+      std::sort(order.begin(), order.end(), [&](Effect a, Effect b) { return single_cost(a) < single_cost(b); });
+      steps.clear();
+      double before_cost = baseline;
+      int k_before = 0;
+      for (std::size_t i = 0; i < order.size(); ++i) {
+        Fit stage = *best;
+        if (i + 1 < order.size())
+          for (const Fit& s1 : singles)
+            if (s1.effects.back() == order[i]) stage = s1;
+        const int k_after = k_before + static_cast<int>(effect_info(order[i]).params.size());
+        steps.push_back({stage, before_cost, order[i], bic(before_cost, nres, k_before) - bic(stage.cost, nres, k_after)});
+        before_cost = stage.cost;
+        k_before = k_after;
+      }
+      selected = order;
+      current = *best;
+    }
   }
   result.replays = replays;
 

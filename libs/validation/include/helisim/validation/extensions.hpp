@@ -18,12 +18,17 @@
 /// - `sensor_filter`: first-order low-pass on the rate gyros, p_m' = 2 pi f_c (p - p_m) (the anti-aliasing filter the
 ///                    thesis found, Sec. 7.2).
 /// - `sensor_bias`:   p_m = p + b_p, q_m = q + b_q, r_m = r + b_r.
-/// - `ground_effect`: T_IGE / T_OGE as a constant thrust ratio (Environment::ground_effect_thrust_ratio).
+/// - `ground_effect`: T_IGE / T_OGE = 1 / (1 - k (R / 4z)^2), Cheeseman & Bennett (1955, ARC R&M 3021) with a fitted
+///                    image strength k (k = 1 is their source model, 0 no ground), z the hub height above ground from
+///                    the record's height channel (PlantState::height_agl_m plus the hub above the CG). Below z = R/2
+///                    the ratio is held (flight_model/ground_effect.hpp). A function of height, so that it is told apart
+///                    from a collective trim offset by the height excursions near the ground.
 /// - `wind`:          steady wind, north and east components.
 ///
 /// SI everywhere; parameter keys end in their unit.
 
 #include <array>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -52,7 +57,7 @@ enum : int {
   ix_kg_m2, iy_kg_m2, iz_kg_m2,
   sensor_cutoff_hz,
   bias_p_rad_s, bias_q_rad_s, bias_r_rad_s,
-  ground_effect_thrust_ratio,
+  ground_effect_gain,
   wind_north_m_s, wind_east_m_s,
   kCount
 };
@@ -100,7 +105,14 @@ struct PlantConfig {
   double yaw_damper_gain = 0.0; ///< rad of coll_tr per rad/s of r, already signed for damping
   double sensor_time_constant_s = 0.0;  ///< 1/(2 pi f_c), 0 without filter
   Eigen::Vector3d rate_bias_rad_s = Eigen::Vector3d::Zero();
+  double ground_effect_gain = 0.0;  ///< k of T_IGE/T_OGE = 1/(1 - k (R/4z)^2); 0 without ground effect
+  double rotor_radius_m = 0.0;      ///< main rotor R
+  double hub_above_cg_m = 0.0;      ///< z = height_agl_m + this
 };
+
+/// T_IGE / T_OGE of the plant at a CG height above ground: 1 / (1 - k (R / 4z)^2), z = height_agl_m + hub above CG;
+/// 1 when the height is not finite or k = 0.
+double plant_ground_effect_ratio(const PlantConfig& config, double height_agl_m);
 
 /// Sign of the yaw-rate response to tail-rotor collective of a model at a state: sign(dr'/dcoll_tr).
 double yaw_control_sign(const Model& model, const Environment& env, const StateVector& x, const ControlVector& u);
@@ -118,6 +130,9 @@ struct PlantState {
   ControlVector actuator = ControlVector::Zero();        ///< applied controls after the lag [rad]
   Eigen::Vector3d filtered_rates = Eigen::Vector3d::Zero();  ///< rate-gyro filter state [rad/s]
   ControlVector last_applied = ControlVector::Zero();   ///< what the rotor saw in the last step
+  /// CG height above ground [m] for the ground effect, set by the caller before each step (measured in a replay,
+  /// true in a simulation); +inf: out of ground effect.
+  double height_agl_m = std::numeric_limits<double>::infinity();
 };
 
 /// Steady state: every history entry and the actuator hold `command`, the filter holds the rates of x.

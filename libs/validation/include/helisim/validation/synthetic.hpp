@@ -24,6 +24,8 @@ struct SyntheticSettings {
   bool doublets = true;
   bool sine_dwells = true;
   double excitation_scale = 1.0;
+  double height_agl_m = 10.0;   ///< CG height above the ground of the hover (ground effect records fly low)
+  double collective_excitation_scale = 1.0;  ///< extra factor on the collective doublet and dwell
   std::uint32_t seed = 1;
 };
 
@@ -35,8 +37,14 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
 /// A hidden effect of a seeded random size, from the ranges the tests and the batch use:
 /// time_delay 0.03-0.15 s per channel (the thesis measured 0.03-0.1 s after its fixes, Sec. 7.2); actuator_lag 0.04-0.15 s; yaw_damper 0.05-0.2 rad/(rad/s); payload 5-15 kg,
 /// 0-0.08 m aft, 0-0.2 m down; hinge_offset x1.5-2.5; flybar_mixing k_MR, k_beta x0.6-0.8 or x1.2-1.4;
-/// inertia x1.3-1.8 each; sensor_filter 2-8 Hz; sensor_bias +-0.01-0.03 rad/s each; ground_effect 1.05-1.15;
+/// inertia x1.3-1.8 each; sensor_filter 2-8 Hz; sensor_bias +-0.01-0.03 rad/s each; ground_effect image gain 0.6-1.5
+/// (fly it low: adapt_flight);
 /// wind 2-5 m/s from any direction.
 ExtensionValues draw_effect(Effect effect, const ParameterSet& base, std::mt19937& rng);
+
+/// How a record with this effect hidden is flown. ground_effect: a low hover, CG 0.6 m above ground (hub 1.16 m,
+/// z = 0.76 R: T_IGE/T_OGE = 1.12 for k = 1) with collective doublets and dwells three times as large, so that the
+/// height moves by about +-0.1 m and the thrust ratio with it; the others unchanged (10 m, out of ground effect).
+void adapt_flight(Effect effect, SyntheticSettings& settings);
 
 }  // namespace helisim::validation

@@ -101,6 +101,11 @@ struct Trace {
   std::vector<double> measured, before, after;  ///< deviations from the record's start, on the grid
 };
 
+/// A candidate the record cannot identify (and so was not fitted), with the reason.
+struct UnidentifiableEffect {
+  std::string name, reason;
+};
+
 struct ValidationResult {
   std::string verdict;   ///< explained | no_significant_discrepancy | unexplained | not_identifiable
   std::string message;   ///< why, in words
@@ -109,6 +114,7 @@ struct ValidationResult {
   ExtensionValues extension{};                    ///< the extended model
   ParameterSet extended_parameters;              ///< the parameter-level part, Appendix A units
   std::vector<CandidateFit> candidates;          ///< every vehicle-side candidate alone, best first
+  std::vector<UnidentifiableEffect> not_identifiable_effects;  ///< candidates left out: the record cannot show them
   std::vector<ChannelCost> channels;
   std::vector<AxisResponse> axes;
   Compatibility compatibility;
