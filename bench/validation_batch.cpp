@@ -148,8 +148,9 @@ int main(int argc, char** argv) {
     std::string verdict;
   };
   std::vector<std::pair<int, int>> jobs_list;
-  for (std::size_t c = 0; c < cases.size(); ++c)
-    for (int b = 0; b < batch; ++b) jobs_list.push_back({static_cast<int>(c), b});
+  // Interleaved (record b of every case before record b + 1), so that a batch cut short covers every case alike.
+  for (int b = 0; b < batch; ++b)
+    for (std::size_t c = 0; c < cases.size(); ++c) jobs_list.push_back({static_cast<int>(c), b});
   std::vector<Outcome> outcomes(jobs_list.size());
   std::atomic<std::size_t> next{0};
   std::mutex log_mutex;
@@ -172,7 +173,13 @@ int main(int argc, char** argv) {
       std::string err;
       const auto rec = hv::generate_record(*model_base, {}, ext, sb, &err);
       Outcome& o = outcomes[i];
-      if (!err.empty()) continue;
+      if (!err.empty()) {
+        if (verbose) {
+          std::lock_guard<std::mutex> lock(log_mutex);
+          std::fprintf(stderr, "%s record %d: not generated: %s\n", cs.name.c_str(), b, err.c_str());
+        }
+        continue;
+      }
       o.valid = true;
       hv::ValidationOptions vo;
       vo.threads = 1;
@@ -202,8 +209,9 @@ int main(int argc, char** argv) {
       o.detected = found == static_cast<int>(cs.hidden.size()) && found > 0;
       if (verbose) {
         std::lock_guard<std::mutex> lock(log_mutex);
-        std::fprintf(stderr, "%s record %d (%.0f Hz): %s, cost %.2f -> %.2f, %.1f s\n", cs.name.c_str(), b, sb.sample_hz,
-                     res.verdict.c_str(), res.baseline_cost, res.final_cost, o.seconds);
+        std::fprintf(stderr, "%s record %d (%.0f Hz): %s, cost %.2f -> %.2f, %.1f s, detected %d, false %d\n",
+                     cs.name.c_str(), b, sb.sample_hz, res.verdict.c_str(), res.baseline_cost, res.final_cost,
+                     o.seconds, o.detected ? 1 : 0, o.false_findings);
         for (const auto& f : res.findings) {
           std::fprintf(stderr, "   %s gain %.3f:", f.name.c_str(), f.gain);
           for (std::size_t q = 0; q < f.parameters.size(); ++q) {

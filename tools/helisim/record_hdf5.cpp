@@ -2,6 +2,9 @@
 
 #include <hdf5.h>
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <vector>
 
@@ -25,7 +28,7 @@ herr_t find_truth(hid_t, const char* name, const H5L_info_t*, void* out) {
 
 }  // namespace
 
-validation::FlightRecord read_record_hdf5(const std::string& path) {
+validation::FlightRecord read_record_hdf5(const std::string& path, double hub_above_cg_m) {
   namespace hv = helisim::validation;
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
@@ -54,13 +57,30 @@ validation::FlightRecord read_record_hdf5(const std::string& path) {
   H5Tclose(mem);
   if (space >= 0) H5Sclose(space);
   if (ds >= 0) H5Dclose(ds);
-  H5Fclose(file);
+  if (n <= 0 || rc < 0) H5Fclose(file);
   if (n <= 0) throw std::runtime_error(path + ": table '" + table + "' is empty");
   if (rc < 0)
     throw std::runtime_error(path + ": table '" + table +
                              "' lacks sim_time_s, velocity_body_m_s, rates_body_rad_s, euler_rad or controls_applied_rad");
+  // Optional: the hub height above the terrain (the recorder writes it since the terrain issue), read alone.
+  std::vector<double> hub(rows.size(), std::numeric_limits<double>::quiet_NaN());
+  bool have_hub = false;
+  {
+    const hid_t ds2 = H5Dopen2(file, table.c_str(), H5P_DEFAULT);
+    const hid_t one = H5Tcreate(H5T_COMPOUND, sizeof(double));
+    H5Tinsert(one, "hub_height_agl_m", 0, H5T_NATIVE_DOUBLE);
+    have_hub = ds2 >= 0 && H5Dread(ds2, one, H5S_ALL, H5S_ALL, H5P_DEFAULT, hub.data()) >= 0;
+    H5Tclose(one);
+    if (ds2 >= 0) H5Dclose(ds2);
+  }
+  H5Fclose(file);
   hv::FlightRecord r;
   for (int c = hv::ch::u; c <= hv::ch::psi; ++c) r.present[c] = true;
+  // h_agl is the CG's height: the hub's minus the hub above the CG. Absent when any sample has no terrain below.
+  if (have_hub && std::all_of(hub.begin(), hub.end(), [](double h) { return std::isfinite(h); })) {
+    r.present[hv::ch::h_agl] = true;
+    for (double h : hub) r.output[hv::ch::h_agl].push_back(h - hub_above_cg_m);
+  }
   for (const auto& s : rows) {
     r.time_s.push_back(s.t);
     for (int i = 0; i < 4; ++i) r.input_rad[i].push_back(s.controls[i]);

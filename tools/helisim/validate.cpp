@@ -52,6 +52,9 @@ json result_json(const hv::ValidationResult& r, const ParameterSet& base) {
     if (!t[i].from_model && r.extension[i] != nominal[i] && i != hv::ep::payload_mass_kg &&
         i != hv::ep::payload_cg_shift_aft_m && i != hv::ep::payload_cg_shift_down_m)
       wrappers[t[i].key] = number_or_null(r.extension[i]);
+  // Candidates the record cannot show (ground effect without height changes near the ground), with the reason.
+  json unidentifiable = json::object();
+  for (const auto& u : r.not_identifiable_effects) unidentifiable[u.name] = u.reason;
   json candidates = json::array();
   for (const auto& c : r.candidates)
     candidates.push_back({{"effect", c.name}, {"cost", c.cost}, {"gain", c.gain}, {"delta_bic", c.delta_bic}});
@@ -85,6 +88,7 @@ json result_json(const hv::ValidationResult& r, const ParameterSet& base) {
           {"final", {{"cost", r.final_cost}, {"trim_offset", named(r.trim_offset_after)}}},
           {"findings", findings},
           {"candidates", candidates},
+          {"not_identifiable_effects", unidentifiable},
           {"extended_params", {{"parameters", changed}, {"wrappers", wrappers}}},
           {"compatibility", compat},
           {"frequency_domain", axes},
@@ -137,7 +141,7 @@ int validate_command(const ValidateOptions& o, const ParameterSet& params, const
   hv::RecordParse parse;
   if (hdf5) {
     try {
-      parse.record = read_record_hdf5(o.data);
+      parse.record = read_record_hdf5(o.data, build_model(params, model_options).hub.above_m);
     } catch (const std::runtime_error& e) {
       throw ValidateInputError(e.what());
     }

@@ -451,11 +451,12 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
   for (int j = 0; j < k; ++j) f.ext[f.params[j]] = t[f.params[j]].lower + std::clamp(s[j], 0.0, 1.0) * (t[f.params[j]].upper - t[f.params[j]].lower);
   f.cost = 2.0 * summary.final_cost / nres;
 
-  // Covariance with correlated residuals (Morelli & Klein 1997, J. Guidance 20(6), "Accounting for the effects of
-  // colored residuals in output-error parameter estimation"): Cov = M^-1 [sum_i sum_j J_i R(i - j) J_j^T] M^-1,
-  // M = J^T J, with R the residual autocorrelation of each channel up to a segment's length (the segments restart
-  // from measured states, so the correlation ends there), Bartlett-tapered so that the middle term stays positive.
-  // With white residuals it is sigma^2 M^-1, the usual Cramer-Rao form.
+  // Covariance with correlated residuals: the residuals of a segment share the error of its re-initialised state,
+  // across channels and in time, and the segments are independent. So the segment is the block of a cluster-robust
+  // ("sandwich") covariance, Cov = M^-1 [S/(S-1) sum_s g_s g_s^T] M^-1, M = J^T J, g_s = J_s^T e_s the score of
+  // segment s over every channel (Liang & Zeger 1986, Biometrika 73; the linearised delete-one-segment jackknife;
+  // Morelli & Klein 1997, J. Guidance 20(6), for why white-noise Cramer-Rao bounds of output error are too small).
+  // With white residuals it tends to sigma^2 M^-1.
   f.sigma.assign(k, kNaN);
   {
     double cost_eval = 0.0;
@@ -470,22 +471,19 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
       const Eigen::MatrixXd m = jd.transpose() * jd;
       Eigen::MatrixXd w = Eigen::MatrixXd::Zero(k, k);
       const Prepared& pp = *pr.prep;
-      const int n = pp.n, lags = std::min(pp.segment, n - 1);
-      const int channels = static_cast<int>(pp.compared.size());
-      for (int c = 0; c < channels; ++c) {
-        const int o = c * n;
-        for (int l = 0; l <= lags; ++l) {
-          double rl = 0.0;
-          for (int t = 0; t + l < n; ++t) rl += e[o + t] * e[o + t + l];
-          rl /= n;
-          const double taper = 1.0 - static_cast<double>(l) / (lags + 1);
-          Eigen::MatrixXd a = jd.block(o, 0, n - l, k).transpose() * jd.block(o + l, 0, n - l, k);
-          if (l == 0) w += rl * a;
-          else w += taper * rl * (a + a.transpose());
-        }
+      const int n = pp.n, channels = static_cast<int>(pp.compared.size());
+      int blocks = 0;
+      for (int s0 = 0; s0 < n; s0 += pp.segment, ++blocks) {
+        Eigen::VectorXd g = Eigen::VectorXd::Zero(k);
+        for (int c = 0; c < channels; ++c)
+          for (int t = s0; t < std::min(n, s0 + pp.segment); ++t) g += jd.row(c * n + t).transpose() * e[c * n + t];
+        w += g * g.transpose();
       }
-      // The trim residuals: each its own variance.
-      for (int i = channels * n; i < nres; ++i) w += e[i] * e[i] * jd.row(i).transpose() * jd.row(i);
+      if (blocks > 1) w *= static_cast<double>(blocks) / (blocks - 1);
+      // The six trim residuals share the steady start: one block.
+      Eigen::VectorXd g = Eigen::VectorXd::Zero(k);
+      for (int i = channels * n; i < nres; ++i) g += jd.row(i).transpose() * e[i];
+      w += g * g.transpose();
       Eigen::JacobiSVD<Eigen::MatrixXd> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
       const Eigen::VectorXd sv = svd.singularValues();
       if (k > 0 && sv[0] > 0.0 && sv[k - 1] > 1e-12 * sv[0]) {
