@@ -59,6 +59,10 @@ add_executable(validation_record_writer validation/record_writer.cpp)
 target_link_libraries(validation_record_writer PRIVATE helisim_validation)
 add_test(NAME validate_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/validate_cli_test.py
          $<TARGET_FILE:helisim> $<TARGET_FILE:validation_record_writer>)
+# The recorder's HDF5 dataset end to end: a lockstep run with the avionics box, validated against r50 (payload).
+add_test(NAME validate_hdf5_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/validate_hdf5_test.py
+         $<TARGET_FILE:helisim>)
+set_tests_properties(validate_hdf5_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 helisim_test(plant_no_allocation_test validation/plant_no_allocation_test.cpp helisim_validation helisim_analysis)
 # Long system tests run once, in the Release pass; the sanitizer pass skips them (tools/setup.sh: -LE release_only).
 set_tests_properties(netns_test validation_test PROPERTIES LABELS release_only)

@@ -129,7 +129,39 @@ TEST(Validation, FlybarMixing) { expect_found(hidden(hv::Effect::kFlybarMixing, 
 TEST(Validation, Inertia) { expect_found(hidden(hv::Effect::kInertia, 28, 100.0), hv::Effect::kInertia, 0.25, 0.0); }
 TEST(Validation, SensorBias) { expect_found(hidden(hv::Effect::kSensorBias, 29, 100.0), hv::Effect::kSensorBias, 0.0, 0.003); }
 TEST(Validation, SensorFilter) { expect_found(hidden(hv::Effect::kSensorFilter, 30, 100.0), hv::Effect::kSensorFilter, 0.3, 0.0); }  // 30 %: the kinematic fit's slopes come from +-0.08 s windows
-TEST(Validation, GroundEffect) { expect_found(hidden(hv::Effect::kGroundEffect, 31, 100.0), hv::Effect::kGroundEffect, 0.02, 0.0); }
+// Ground effect in a low hover (adapt_flight: CG 0.6 m up, collective doublets): the image gain k to 25 %, the
+// seeded batch's 90th percentile (docs/validation.md): k is seen through +-0.1 m of height, a few % of thrust.
+TEST(Validation, GroundEffect) { expect_found(hidden(hv::Effect::kGroundEffect, 31, 100.0), hv::Effect::kGroundEffect, 0.25, 0.0); }
+// Ground effect is a function of the height above ground: without h_agl, or hovering far above the ground, the tool
+// must say it cannot identify it, not fit it (a thrust ratio at constant height is a collective trim offset).
+TEST(Validation, GroundEffectNeedsHeightNearTheGround) {
+  std::mt19937 rng(33);
+  const auto truth = hv::draw_effect(hv::Effect::kGroundEffect, r50(), rng);
+  hv::SyntheticSettings s;
+  s.duration_s = 12.0;
+  s.seed = 33;
+  hv::ValidationOptions o;
+  o.candidates = {hv::Effect::kGroundEffect};
+  o.max_effects = 1;
+  auto reason = [](const hv::ValidationResult& r) {
+    for (const auto& u : r.not_identifiable_effects)
+      if (u.name == "ground_effect") return u.reason;
+    return std::string();
+  };
+  // At 10 m the hub is 7 rotor radii up: T_IGE/T_OGE - 1 < 0.2 % for any gain in the bounds.
+  const auto high = hv::generate_record(r50(), {}, truth, s);
+  const auto r_high = hv::validate(high, r50(), {}, o);
+  EXPECT_NE(reason(r_high).find("near the ground"), std::string::npos) << reason(r_high);
+  EXPECT_TRUE(r_high.findings.empty());
+  // Low, but without a height channel.
+  hv::adapt_flight(hv::Effect::kGroundEffect, s);
+  hv::FlightRecord low = hv::generate_record(r50(), {}, truth, s);
+  low.present[hv::ch::h_agl] = false;
+  low.output[hv::ch::h_agl].clear();
+  const auto r_low = hv::validate(low, r50(), {}, o);
+  EXPECT_NE(reason(r_low).find("h_agl"), std::string::npos) << reason(r_low);
+  EXPECT_TRUE(r_low.findings.empty());
+}
 TEST(Validation, Wind) { expect_found(hidden(hv::Effect::kWind, 32, 100.0), hv::Effect::kWind, 0.0, 0.5); }
 
 TEST(Validation, TwoEffectsDelayAndPayload) {
@@ -142,12 +174,10 @@ TEST(Validation, TwoEffectsDelayAndPayload) {
   s.seed = 41;
   const auto r = validate_record(r50(), truth, s, r50());
   ASSERT_NE(find(r, "payload"), nullptr);
-  // Beside a payload, a first-order lag can mimic the delays well enough to be taken first (greedy selection); then
-  // the cost left is above the noise and the verdict must say so: never "explained" with the wrong dynamic effect.
-  if (find(r, "time_delay") == nullptr) {
-    EXPECT_EQ(r.verdict, "unexplained");
-    return;
-  }
+  // Beside a payload, a first-order lag mimics the delays well enough to be taken first by the greedy selection; the
+  // swap step (each accepted effect replaced by each runner-up, the set of lowest BIC kept) must recover the delays.
+  ASSERT_NE(find(r, "time_delay"), nullptr);
+  EXPECT_EQ(find(r, "actuator_lag"), nullptr);
   EXPECT_EQ(r.verdict, "explained");
   EXPECT_NEAR(value(*find(r, "payload"), "mass_kg"), truth[hv::ep::payload_mass_kg], 0.2 * truth[hv::ep::payload_mass_kg]);
   // With a payload beside it the per-channel delays trade against each other; their mean is within 0.03 s.

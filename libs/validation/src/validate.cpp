@@ -381,7 +381,7 @@ std::vector<std::vector<double>> starts_for(Effect e, const ExtensionValues& nom
 }
 
 Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const ExtensionValues& start_from,
-                bool multi_start) {
+                bool multi_start, bool refine = true) {
   Problem pr = pr_in;
   pr.fixed = start_from;
   Fit f;
@@ -424,6 +424,17 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
           }
   }
 
+  if (!refine) {
+    // Screening only: the best of the grid of starts.
+    f.ext = start_from;
+    const auto& t = extension_param_table();
+    for (int j = 0; j < k; ++j)
+      f.ext[f.params[j]] = t[f.params[j]].lower + std::clamp(s[j], 0.0, 1.0) * (t[f.params[j]].upper - t[f.params[j]].lower);
+    f.cost = cost_at(s);
+    f.sigma.assign(k, kNaN);
+    f.replays = pr.replays;
+    return f;
+  }
   ceres::NumericDiffOptions nd;
   nd.relative_step_size = 2e-3;
   auto* functor = new ReplayFunctor{&pr, f.params};
@@ -847,13 +858,33 @@ ValidationResult validate(const FlightRecord& record, const ParameterSet& base, 
         for (const Fit& s : singles)
           if (s.effects.back() == e)
             for (int j : effect_info(e).params) start[j] = s.ext[j];
-        fits[i] = fit_effects(pr, set, start, round == 0);
+        // First round: every candidate screened on its grid of starts; Levenberg-Marquardt refines the best few.
+        fits[i] = fit_effects(pr, set, start, round == 0, round != 0);
       }
     };
     {
       std::vector<std::thread> pool;
       for (int w = 1; w < settings.threads; ++w) pool.emplace_back(worker);
       worker();
+      for (auto& t : pool) t.join();
+    }
+    if (round == 0) {
+      std::vector<std::size_t> order(fits.size());
+      std::iota(order.begin(), order.end(), 0);
+      std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return fits[a].cost < fits[b].cost; });
+      order.resize(std::min<std::size_t>(order.size(), static_cast<std::size_t>(std::max(1, settings.refine_candidates))));
+      std::atomic<std::size_t> next_refine{0};
+      auto refiner = [&]() {
+        for (std::size_t i = next_refine++; i < order.size(); i = next_refine++) {
+          const std::size_t q = order[i];
+          const int screened = fits[q].replays;
+          fits[q] = fit_effects(pr, fits[q].effects, fits[q].ext, false, true);
+          fits[q].replays += screened;
+        }
+      };
+      std::vector<std::thread> pool;
+      for (int w = 1; w < settings.threads; ++w) pool.emplace_back(refiner);
+      refiner();
       for (auto& t : pool) t.join();
     }
     for (const Fit& f : fits) replays += f.replays;

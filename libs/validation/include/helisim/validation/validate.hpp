@@ -43,6 +43,7 @@ struct ValidationOptions {
   double unexplained_cost = 4.0;///< final cost above this (noise level = 1) is not explained
   int max_effects = 2;          ///< vehicle-side effects combined at most
   int combination_candidates = 4;  ///< candidates tried as a second effect
+  int refine_candidates = 3;    ///< first round: all screened on their grid of starts, this many refined by LM
   int max_iterations = 12;      ///< Levenberg-Marquardt iterations per fit
   int threads = 2;              ///< candidate fits run in parallel on this many threads
   std::vector<Effect> candidates;  ///< empty: every effect
