@@ -43,6 +43,8 @@ def main():
             if effect not in current[1]:
                 continue
             for key, est, sg, truth in PARAM.findall(ln):
+                if effect == "sensor_filter" and key == "time_constant_s":
+                    continue  # the cutoff's other form; the log's truth lookup matches the actuator's key
                 est, sg, truth = float(est), float(sg), float(truth)
                 cases[current[0]]["err"][key].append(abs(est - truth) / max(abs(truth), 1e-3))
                 cases[current[0]]["cover"][key].append(bool(np.isfinite(sg) and abs(est - truth) <= 2 * sg))

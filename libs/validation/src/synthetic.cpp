@@ -175,7 +175,7 @@ ExtensionValues draw_effect(Effect effect, const ParameterSet& base, std::mt1993
 void adapt_flight(Effect effect, SyntheticSettings& s) {
   if (effect != Effect::kGroundEffect) return;
   s.height_agl_m = 0.6;
-  s.collective_excitation_scale = 3.0;
+  s.collective_excitation_scale = 2.5;
 }
 
 }  // namespace helisim::validation

@@ -43,7 +43,7 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
 ExtensionValues draw_effect(Effect effect, const ParameterSet& base, std::mt19937& rng);
 
 /// How a record with this effect hidden is flown. ground_effect: a low hover, CG 0.6 m above ground (hub 1.16 m,
-/// z = 0.76 R: T_IGE/T_OGE = 1.12 for k = 1) with collective doublets and dwells three times as large, so that the
+/// z = 0.76 R: T_IGE/T_OGE = 1.12 for k = 1) with collective doublets and dwells 2.5 times as large, so that the
 /// height moves by about +-0.1 m and the thrust ratio with it; the others unchanged (10 m, out of ground effect).
 void adapt_flight(Effect effect, SyntheticSettings& settings);
 
