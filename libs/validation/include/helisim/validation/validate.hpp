@@ -14,9 +14,15 @@
 ///    from the record's start added to the model's trim), so that unstable hover modes cannot diverge; unmeasured
 ///    states (control rotor) run on. Residuals (y_model - y_measured)/sigma_c per channel, with sigma_c the noise level
 ///    from the third differences of the record (E[(d^3 e)^2] = 20 sigma^2 for white noise), through a Huber
-///    transform. Fitted with Ceres (bounded Levenberg-Marquardt, numeric Jacobian, ceres::Covariance).
-/// 4. **Selection**: each candidate effect is fitted; BIC = N ln(J/N) + k ln N (Schwarz 1978) and a minimum cost
-///    reduction decide which are real; greedy forward selection adds a second effect when one does not explain it.
+///    transform. Fitted with Ceres (bounded Levenberg-Marquardt, numeric Jacobian). Covariance: cluster-robust with
+///    the segment as block, Cov = M^-1 [S/(S-1) sum_s g_s g_s^T] M^-1, M = J^T J, g_s = J_s^T e_s (Liang & Zeger 1986),
+///    because a segment's residuals share its re-initialisation error (Morelli & Klein 1997: white-noise bounds of
+///    output error are too small).
+/// 4. **Selection**: each candidate effect is screened on its grid of starts, the best `refine_candidates` refined;
+///    BIC = N ln(J/N) + k ln N (Schwarz 1978) and a minimum cost reduction decide which are real; greedy forward
+///    selection adds a second effect when one does not explain it, and a swap step replaces each accepted effect by
+///    each runner-up when the set still leaves more than noise (lowest BIC kept). ground_effect is not fitted (and
+///    listed in not_identifiable_effects) without h_agl or without height changes near the ground.
 /// 5. **Frequency domain**: Welch estimates (Hann windows, 50 % overlap) of H = G_xy/G_xx with coherence
 ///    gamma^2 = |G_xy|^2/(G_xx G_yy) per axis, beside the linearized model's response, the CIFER-style cost
 ///    J = 20/n sum W_gamma [(|H_m|_dB - |H_c|_dB)^2 + 0.01745 (angle H_m - angle H_c)_deg^2],
