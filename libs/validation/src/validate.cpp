@@ -909,12 +909,12 @@ ValidationResult validate(const FlightRecord& record, const ParameterSet& base, 
     selected.push_back(best->effects.back());
     current = *best;
     // Combinations are searched only when the effects so far leave more than noise.
-    if (current.cost <= settings.unexplained_cost) break;
+    if (current.cost <= settings.combination_cost) break;
   }
   // Swap step: a greedy pick can take an effect that mimics the true one (an actuator lag for the delays), and the
   // pair it then builds leaves more than noise. Each accepted effect is replaced by each of the best other
   // single-fit candidates and the set refitted; the set of lowest BIC is kept.
-  if (!selected.empty() && current.cost > settings.unexplained_cost) {
+  if (!selected.empty() && current.cost > settings.combination_cost) {
     std::vector<Fit> ranked = singles;
     std::sort(ranked.begin(), ranked.end(), [](const Fit& a, const Fit& b) { return a.cost < b.cost; });
     std::vector<std::vector<Effect>> sets;

@@ -48,6 +48,10 @@ struct ValidationOptions {
   double bic_threshold = 10.0;  ///< ... and lower the BIC by at least this much
   double unexplained_cost = 4.0;///< final cost above this (noise level = 1) is not explained
   int max_effects = 2;          ///< vehicle-side effects combined at most
+  /// A second effect is searched, and the swap step run, when the cost left is above this (the nominal records of the
+  /// seeded batch end at 0.8-1.4: noise plus the error of the re-initialised states; at 4, the first part's value, a
+  /// second effect behind a strong first one was never looked for).
+  double combination_cost = 1.5;
   int combination_candidates = 4;  ///< candidates tried as a second effect
   int refine_candidates = 3;    ///< first round: all screened on their grid of starts, this many refined by LM
   int max_iterations = 12;      ///< Levenberg-Marquardt iterations per fit
