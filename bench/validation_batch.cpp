@@ -3,6 +3,7 @@
 //
 //   validation_batch --write-csv FILE [--effect NAME|none] [--truth PRESET] [--seed N] [--rate HZ] [--duration S]
 //   validation_batch --batch N [--effect NAME|none|combinations|all] [--seed N] [--duration S] [--jobs N] [--json]
+//                    [--verbose] [--first B]   (records B..N-1 only: the same records as in the full batch)
 //
 // The batch prints, per case (each effect, nothing hidden, and with `all` three two-effect combinations): records
 // (alternately 100 and 10 Hz), detections (every hidden effect among the findings), false findings (other effects
@@ -55,7 +56,7 @@ double percentile(std::vector<double> v, double q) {
 
 int main(int argc, char** argv) {
   std::string csv, effect_name = "all", truth = "r50";
-  int batch = 0, jobs = 1;
+  int batch = 0, jobs = 1, first = 0;  // records first..batch-1 of each case
   bool json = false, verbose = false;
   unsigned seed = 1;
   double rate = 100.0, duration = 40.0;
@@ -78,6 +79,7 @@ int main(int argc, char** argv) {
     else if (a == "--jobs") jobs = std::max(1, std::stoi(next()));
     else if (a == "--json") json = true;
     else if (a == "--verbose") verbose = true;
+    else if (a == "--first") first = std::max(0, std::stoi(next()));
     else {
       std::cerr << "unknown option " << a << "\n";
       return 2;
@@ -149,7 +151,7 @@ int main(int argc, char** argv) {
   };
   std::vector<std::pair<int, int>> jobs_list;
   // Interleaved (record b of every case before record b + 1), so that a batch cut short covers every case alike.
-  for (int b = 0; b < batch; ++b)
+  for (int b = first; b < batch; ++b)
     for (std::size_t c = 0; c < cases.size(); ++c) jobs_list.push_back({static_cast<int>(c), b});
   std::vector<Outcome> outcomes(jobs_list.size());
   std::atomic<std::size_t> next{0};
