@@ -14,9 +14,15 @@
 ///    from the record's start added to the model's trim), so that unstable hover modes cannot diverge; unmeasured
 ///    states (control rotor) run on. Residuals (y_model - y_measured)/sigma_c per channel, with sigma_c the noise level
 ///    from the third differences of the record (E[(d^3 e)^2] = 20 sigma^2 for white noise), through a Huber
-///    transform. Fitted with Ceres (bounded Levenberg-Marquardt, numeric Jacobian, ceres::Covariance).
-/// 4. **Selection**: each candidate effect is fitted; BIC = N ln(J/N) + k ln N (Schwarz 1978) and a minimum cost
-///    reduction decide which are real; greedy forward selection adds a second effect when one does not explain it.
+///    transform. Fitted with Ceres (bounded Levenberg-Marquardt, numeric Jacobian). Covariance: cluster-robust with
+///    the segment as block, Cov = M^-1 [S/(S-1) sum_s g_s g_s^T] M^-1, M = J^T J, g_s = J_s^T e_s (Liang & Zeger 1986),
+///    because a segment's residuals share its re-initialisation error (Morelli & Klein 1997: white-noise bounds of
+///    output error are too small).
+/// 4. **Selection**: each candidate effect is screened on its grid of starts, the best `refine_candidates` refined;
+///    BIC = N ln(J/N) + k ln N (Schwarz 1978) and a minimum cost reduction decide which are real; greedy forward
+///    selection adds a second effect when one does not explain it, and a swap step replaces each accepted effect by
+///    each runner-up when the set still leaves more than noise (lowest BIC kept). ground_effect is not fitted (and
+///    listed in not_identifiable_effects) without h_agl or without height changes near the ground.
 /// 5. **Frequency domain**: Welch estimates (Hann windows, 50 % overlap) of H = G_xy/G_xx with coherence
 ///    gamma^2 = |G_xy|^2/(G_xx G_yy) per axis, beside the linearized model's response, the CIFER-style cost
 ///    J = 20/n sum W_gamma [(|H_m|_dB - |H_c|_dB)^2 + 0.01745 (angle H_m - angle H_c)_deg^2],
@@ -42,7 +48,12 @@ struct ValidationOptions {
   double bic_threshold = 10.0;  ///< ... and lower the BIC by at least this much
   double unexplained_cost = 4.0;///< final cost above this (noise level = 1) is not explained
   int max_effects = 2;          ///< vehicle-side effects combined at most
+  /// A second effect is searched, and the swap step run, when the cost left is above this (the nominal records of the
+  /// seeded batch end at 0.8-1.4: noise plus the error of the re-initialised states; at 4, the first part's value, a
+  /// second effect behind a strong first one was never looked for).
+  double combination_cost = 1.5;
   int combination_candidates = 4;  ///< candidates tried as a second effect
+  int refine_candidates = 3;    ///< first round: all screened on their grid of starts, this many refined by LM
   int max_iterations = 12;      ///< Levenberg-Marquardt iterations per fit
   int threads = 2;              ///< candidate fits run in parallel on this many threads
   std::vector<Effect> candidates;  ///< empty: every effect
@@ -101,6 +112,11 @@ struct Trace {
   std::vector<double> measured, before, after;  ///< deviations from the record's start, on the grid
 };
 
+/// A candidate the record cannot identify (and so was not fitted), with the reason.
+struct UnidentifiableEffect {
+  std::string name, reason;
+};
+
 struct ValidationResult {
   std::string verdict;   ///< explained | no_significant_discrepancy | unexplained | not_identifiable
   std::string message;   ///< why, in words
@@ -109,6 +125,7 @@ struct ValidationResult {
   ExtensionValues extension{};                    ///< the extended model
   ParameterSet extended_parameters;              ///< the parameter-level part, Appendix A units
   std::vector<CandidateFit> candidates;          ///< every vehicle-side candidate alone, best first
+  std::vector<UnidentifiableEffect> not_identifiable_effects;  ///< candidates left out: the record cannot show them
   std::vector<ChannelCost> channels;
   std::vector<AxisResponse> axes;
   Compatibility compatibility;
