@@ -108,8 +108,8 @@ def main():
     # rejoins within 2 s; the restarted recorder's file has every frame (the writers' 10 s of history covers the gap)
     # and the killed one's file stays readable.
     rt_path = os.path.join(tmp, "faults.h5")
-    proc = subprocess.Popen([TOOL, "run", "--json", "--realtime", "--scenario", "builtin:hover", "--duration", "20",
-                             "--restart-delay", "3", "--out", rt_path], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    proc = subprocess.Popen([TOOL, "run", "--json", "--realtime", "--stall-probe", "--scenario", "builtin:hover",
+                             "--duration", "20", "--restart-delay", "3", "--out", rt_path], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
     time.sleep(5.0)
     subprocess.run(["pkill", "-9", "-P", str(proc.pid), "-f", "helisim-controller"], capture_output=True)

@@ -363,7 +363,7 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--set", run_opts.overrides, "NAME=VALUE overrides");
   run_cmd->add_option("--domain", run_opts.domain, "DDS domain id")->check(CLI::Range(0, 230));
   run_cmd->add_flag("--stall-probe,!--no-stall-probe", run_opts.stall_probe,
-                    "real time: measure the platform's stalls beside the run and split deadline misses by cause");
+                    "real time: measure the platform's stalls beside the run and split deadline misses by cause (perturbs jitter)");
   run_cmd->add_flag("--shm", run_opts.shared_memory, "iceoryx shared memory between the services (starts iox-roudi)");
   run_cmd->add_option("--config", run_opts.config, "Cyclone DDS XML for every service (a lab: deploy/lab/)");
   run_cmd->add_option("--restart", run_opts.restarts,

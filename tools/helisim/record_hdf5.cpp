@@ -26,6 +26,12 @@ herr_t find_truth(hid_t, const char* name, const H5L_info_t*, void* out) {
   return 0;
 }
 
+/// Row k takes the controls of row k+1 (the command applied over [t_k, t_k+1)).
+void rows_controls_from_next_row(std::vector<TruthSample>& rows) {
+  for (std::size_t k = 0; k + 1 < rows.size(); ++k)
+    for (int i = 0; i < 4; ++i) rows[k].controls[i] = rows[k + 1].controls[i];
+}
+
 }  // namespace
 
 validation::FlightRecord read_record_hdf5(const std::string& path, double hub_above_cg_m) {
@@ -81,6 +87,13 @@ validation::FlightRecord read_record_hdf5(const std::string& path, double hub_ab
     r.present[hv::ch::h_agl] = true;
     for (double h : hub) r.output[hv::ch::h_agl].push_back(h - hub_above_cg_m);
   }
+  // Frame order (docs/runtime.md): truth(k) carries the command applied over [t_k-1, t_k); the one applied from
+  // t_k on is in truth(k+1). Row k of the record takes that one, so the last truth row, whose command is not
+  // recorded, is dropped.
+  if (rows.size() < 2) throw std::runtime_error(path + ": table '" + table + "' has fewer than two rows");
+  rows_controls_from_next_row(rows);
+  rows.pop_back();
+  if (r.present[hv::ch::h_agl]) r.output[hv::ch::h_agl].pop_back();
   for (const auto& s : rows) {
     r.time_s.push_back(s.t);
     for (int i = 0; i < 4; ++i) r.input_rad[i].push_back(s.controls[i]);

@@ -39,7 +39,9 @@ struct RunOptions {
   std::string controller;  ///< controller service law: hover, nn, inversion; empty: the scenario's (hover)
   /// Real time: run helisim-stall-probe beside the services and split the deadline misses by cause
   /// (libs/realtime/stalls.hpp): the platform's stalls, or helisim's own.
-  bool stall_probe = true;
+  /// Off by default: its 1 kHz timer on every vCPU perturbs what it measures (frame-start jitter p99 0.07-0.74 ms
+  /// without it, 1.8-2.1 ms with it, in alternating 90 s runs on this VM).
+  bool stall_probe = false;
   /// [controller] waypoints: "north,east,altitude,heading;..." [m, m, m above the start's ground, rad] for the nn /
   /// inversion law's waypoint sequencing; empty: none.
   std::string waypoints;
