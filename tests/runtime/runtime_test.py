@@ -126,8 +126,11 @@ def main():
     check("the others keep running: sensors and terrain answered every frame",
           all(services.get(n, {}).get("frames_done") == 2001 for n in ["sensors", "terrain"]),
           {n: services.get(n, {}).get("frames_done") for n in services})
-    # 3 s without a controller = 300 frames on the safe command (less the stale limit); 100 frames of margin.
-    check("dynamics: the safe command while commands are stale", 200 <= d.get("stale_frames", 0) <= 400, d)
+    # Without a controller from its death to its rejoin (3 s restart delay + the measured rejoin time, which is
+    # longer in the sanitizer build): 100 frames a second on the safe command, less the stale limit; 100 of margin.
+    down_s = 3.0 + faults.get("controller", {}).get("rejoined_after_s", 0.0)
+    check("dynamics: the safe command while commands are stale",
+          200 <= d.get("stale_frames", 0) <= 100 * down_s + 100, (down_s, d.get("stale_frames"), d))
     # The stall probe ran beside it: every deadline miss is logged and given one cause, and the counts add up.
     platform = s.get("platform", {})
     causes = platform.get("deadline_miss_causes", {})
