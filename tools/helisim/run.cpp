@@ -321,6 +321,7 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   std::vector<std::string> dataset_parts;
   std::vector<double> restart_at(processes.size(), -1.0);  // when a dead service is due to start again
   std::vector<std::size_t> pending_fault(processes.size(), 0);
+  std::vector<bool> reported_dead(processes.size(), false);  // this generation's death is in `faults` already
   // SIGINT or SIGTERM to `helisim run`: stop the dynamics first, which ends every other service through its clock.
   static std::atomic<bool> interrupted{false};
   struct sigaction sa {};
@@ -365,6 +366,7 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
           }
         }
         ++p.generation;
+        reported_dead[i] = false;
         nlohmann::json& fault = faults[pending_fault[i]];
         fault["restarted"] = start(p, work, more);
         fault["restarted_at_s"] = since_start_s();
@@ -372,8 +374,10 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
             << ")\n";
         continue;
       }
-      if (restart_at[i] >= 0.0 || p.exit_code == 0 || !wait_for(p, std::chrono::seconds(0))) continue;
+      if (reported_dead[i] || restart_at[i] >= 0.0 || p.exit_code == 0 || !wait_for(p, std::chrono::seconds(0)))
+        continue;
       if (p.exit_code == 0) continue;  // finished its last frame: the run is ending
+      reported_dead[i] = true;         // one report per death (a restart clears it)
       nlohmann::json fault = {{"service", p.name}, {"exit_code", p.exit_code}, {"at_s", since_start_s()},
                               {"generation", p.generation}, {"restarted", false}};
       err << "helisim run: " << p.name << " exited with " << p.exit_code
