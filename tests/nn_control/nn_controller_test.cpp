@@ -3,6 +3,8 @@
 // rejected input, run-time switching, and an update that allocates nothing (every operator new of this binary counted).
 #include <gtest/gtest.h>
 
+#include "hover_fixture.hpp"
+
 #include <cmath>
 #include <limits>
 #include <random>
@@ -18,18 +20,8 @@ using helisim::test::g_allocations;
 namespace helisim {
 namespace {
 
-struct Hover {
-  Model model = build_model(*preset("r50"));
-  Environment env = default_environment(model);
-  TrimResult trim_result = trim(model, env, TrimTarget{0.0, 0.0, 0.0, 0.0, 10.0});
-  LinearModel linear = linearize(model, env, trim_result.state, trim_result.controls);
-  NnControllerConfig config = make_nn_controller_config(trim_result, linear);
-};
-
-const Hover& hover() {
-  static const Hover h;
-  return h;
-}
+using test::Hover;
+using test::hover;
 
 TEST(NnController, InversionModelIsTheRateRowsOfTheLinearization) {
   const Hover& h = hover();
@@ -83,10 +75,7 @@ TEST(NnController, ExactInversionOfTheLinearRateModel) {
 TEST(NnController, Figure83NnHalvesThePitchRateErrorOfAWrongInversionModel) {
   const Hover& h = hover();
   NnExperimentOptions o;  // diag x 5, noise, bias, lag 50 ms, delay 20 ms, 0.5 m/s gusts, seed 1, 60 s
-  o.nn_enabled = false;
-  const NnExperimentResult off = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, h.config, o);
-  o.nn_enabled = true;
-  const NnExperimentResult on = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, h.config, o);
+  const auto [off, on] = test::fly_off_and_on(h, h.config, o);
   ASSERT_TRUE(off.finite);
   ASSERT_TRUE(on.finite);
   std::printf("tracking RMS [rad/s] p q r: NN off %.4f %.4f %.4f, NN on %.4f %.4f %.4f\n", off.tracking_rms_rad_s[0],
@@ -123,10 +112,7 @@ TEST(NnController, WithIdealActuatorsTheRollOffKeepsTheNnUseful) {
   o.gyro_bias_rad_s.setZero(), o.attitude_bias_rad.setZero();
   o.gust_rms_m_s = 0.0;
   o.actuator_time_constant_s = 1e-6, o.actuator_delay_s = 0.0;
-  o.nn_enabled = false;
-  const NnExperimentResult off = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, c, o);
-  o.nn_enabled = true;
-  const NnExperimentResult on = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, c, o);
+  const auto [off, on] = test::fly_off_and_on(h, c, o);
   ASSERT_TRUE(off.finite && on.finite);
   std::printf("ideal actuators, 0.05 s roll-off: q RMS NN off %.4f, on %.4f\n", off.tracking_rms_rad_s[1],
               on.tracking_rms_rad_s[1]);
@@ -232,10 +218,7 @@ TEST(NnController, NnDoesNotHurtANearlyRightInversionModel) {
     NnExperimentOptions o;
     o.model_scale = scale;
     o.duration_s = 40.0;  // 35 s of doublets, about four periods
-    o.nn_enabled = false;
-    const NnExperimentResult off = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, h.config, o);
-    o.nn_enabled = true;
-    const NnExperimentResult on = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, h.config, o);
+    const auto [off, on] = test::fly_off_and_on(h, h.config, o);
     ASSERT_TRUE(off.finite && on.finite) << "x" << scale;
     std::printf("diagonal x%.0f: q RMS NN off %.4f, on %.4f; p off %.4f on %.4f\n", scale, off.tracking_rms_rad_s[1],
                 on.tracking_rms_rad_s[1], off.tracking_rms_rad_s[0], on.tracking_rms_rad_s[0]);
@@ -300,10 +283,7 @@ TEST(NnController, YawOffAxisStaysSmallWithTheDdsLoopDelay) {
     o.actuator_delay_s = 0.062;
     o.duration_s = 40.0;
     o.seed = seed;
-    o.nn_enabled = false;
-    const NnExperimentResult off = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, h.config, o);
-    o.nn_enabled = true;
-    const NnExperimentResult on = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, h.config, o);
+    const auto [off, on] = test::fly_off_and_on(h, h.config, o);
     ASSERT_TRUE(off.finite && on.finite) << "seed " << seed;
     std::printf("seed %u, 62 ms: true p, r RMS with the NN %.4f %.4f; q ratio %.3f\n", seed, on.rate_rms_rad_s[0],
                 on.rate_rms_rad_s[2], on.tracking_rms_rad_s[1] / off.tracking_rms_rad_s[1]);
@@ -322,10 +302,7 @@ TEST(NnController, PchWithTheLoopDelayRestoresTheFigure83Result) {
   NnExperimentOptions o;
   o.actuator_delay_s = 0.05;  // 20 ms servo + 30 ms sensor-side, all of it in the hedge (pch_model_error = 1)
   o.duration_s = 40.0;
-  o.nn_enabled = false;
-  const NnExperimentResult off = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, h.config, o);
-  o.nn_enabled = true;
-  const NnExperimentResult on = run_nn_experiment(h.model, h.env, h.trim_result, h.linear, h.config, o);
+  const auto [off, on] = test::fly_off_and_on(h, h.config, o);
   ASSERT_TRUE(off.finite && on.finite);
   std::printf("50 ms delay, hedged: q RMS NN off %.4f, on %.4f\n", off.tracking_rms_rad_s[1], on.tracking_rms_rad_s[1]);
   EXPECT_LT(on.tracking_rms_rad_s[1], 0.5 * off.tracking_rms_rad_s[1]);

@@ -2,6 +2,8 @@
 // position mode flying a square through it on the nonlinear model with noise and gusts.
 #include <gtest/gtest.h>
 
+#include "hover_fixture.hpp"
+
 #include <cmath>
 #include <limits>
 #include <random>
@@ -11,18 +13,8 @@
 namespace helisim {
 namespace {
 
-struct Hover {
-  Model model = build_model(*preset("r50"));
-  Environment env = default_environment(model);
-  TrimResult trim_result = trim(model, env, TrimTarget{0.0, 0.0, 0.0, 0.0, 10.0});
-  LinearModel linear = linearize(model, env, trim_result.state, trim_result.controls);
-  NnControllerConfig config = make_nn_controller_config(trim_result, linear);
-};
-
-const Hover& hover() {
-  static const Hover h;
-  return h;
-}
+using test::Hover;
+using test::hover;
 
 TEST(Waypoints, SequencingNeedsAnUninterruptedHoldInsideTheRadius) {
   WaypointConfig c;
