@@ -21,6 +21,7 @@
 #include "helisim/disturbances/wind.hpp"
 #include "helisim/flight_model/kinematics.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
+#include "helisim/realtime/clock.hpp"
 #include "helisim/realtime/stalls.hpp"
 #include "helisim/terrain/rotor_ground_effect.hpp"
 #include "helisim/terrain_io/terrain_io.hpp"
@@ -115,23 +116,10 @@ bool valid_command(const helisim_msg_ActuatorCommand& c) {
   return helisim::check_controls(u).empty();
 }
 
-void sleep_until(const timespec& deadline) {
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &deadline, nullptr) == EINTR) {
-  }
-}
-
-timespec add_ns(timespec t, long long ns) {
-  long long total = t.tv_nsec + ns;
-  long long carry = total / 1000000000LL, rest = total % 1000000000LL;
-  if (rest < 0) rest += 1000000000LL, --carry;  // a negative offset borrows a second
-  t.tv_sec += carry;
-  t.tv_nsec = rest;
-  return t;
-}
-
-double seconds_between(const timespec& a, const timespec& b) {
-  return double(b.tv_sec - a.tv_sec) + 1e-9 * double(b.tv_nsec - a.tv_nsec);
-}
+using helisim::realtime::add_ns;
+using helisim::realtime::seconds_between;
+using helisim::realtime::sleep_until;
+using helisim::realtime::to_seconds;
 
 }  // namespace
 
@@ -293,8 +281,8 @@ int main(int argc, char** argv) {
         if (frame_missed) {
           ++deadline_misses;
           if (miss_log.size() < miss_log.capacity())
-            miss_log.push_back({static_cast<unsigned long long>(k), seconds_between(timespec{}, deadline),
-                                seconds_between(timespec{}, now), sched_getcpu(), previous_work_s});
+            miss_log.push_back({static_cast<unsigned long long>(k), to_seconds(deadline),
+                                to_seconds(now), sched_getcpu(), previous_work_s});
         }
       }
       const double published_at = monotonic_s();

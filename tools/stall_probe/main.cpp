@@ -20,20 +20,16 @@
 #include <thread>
 #include <vector>
 
+#include "helisim/realtime/clock.hpp"
 #include "helisim/realtime/stalls.hpp"
 
 namespace {
 
 std::atomic<bool> stop{false};
 
-double to_s(const timespec& t) { return double(t.tv_sec) + 1e-9 * double(t.tv_nsec); }
-
-timespec plus_ns(timespec t, long long ns) {
-  long long total = t.tv_nsec + ns;
-  t.tv_sec += total / 1000000000LL;
-  t.tv_nsec = total % 1000000000LL;
-  return t;
-}
+using helisim::realtime::add_ns;
+using helisim::realtime::sleep_until;
+using helisim::realtime::to_seconds;
 
 struct ThreadResult {
   std::string warning;
@@ -50,16 +46,15 @@ void probe(helisim::realtime::StallRecorder& recorder, long long period_ns, doub
   if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) != 0) result.warning += "SCHED_FIFO not available; ";
   timespec next{};
   clock_gettime(CLOCK_MONOTONIC, &next);
-  const double end_s = to_s(next) + duration_s;
+  const double end_s = to_seconds(next) + duration_s;
   while (!stop.load(std::memory_order_relaxed)) {
-    next = plus_ns(next, period_ns);
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr) == EINTR) {
-    }
+    next = add_ns(next, period_ns);
+    sleep_until(next);
     timespec now{};
     clock_gettime(CLOCK_MONOTONIC, &now);
-    recorder.wake(to_s(next), to_s(now));
-    if (to_s(now) >= end_s) break;
-    if (to_s(now) - to_s(next) > 1e-9 * double(period_ns)) next = now;  // after a stall: the next period from now
+    recorder.wake(to_seconds(next), to_seconds(now));
+    if (to_seconds(now) >= end_s) break;
+    if (to_seconds(now) - to_seconds(next) > 1e-9 * double(period_ns)) next = now;  // after a stall: the next period from now
   }
 }
 
@@ -121,8 +116,8 @@ int main(int argc, char** argv) {
                                  {"p999", r.late_quantile_s(0.999) * 1e6}, {"max", r.max_late_s() * 1e6}}}});
   }
   const nlohmann::json j = {{"period_us", period_us}, {"threshold_us", threshold_us}, {"priority", priority},
-                            {"started_s", to_s(started)}, {"ended_s", to_s(ended)},
-                            {"duration_s", to_s(ended) - to_s(started)}, {"warning", warning}, {"cpus", cpus},
+                            {"started_s", to_seconds(started)}, {"ended_s", to_seconds(ended)},
+                            {"duration_s", to_seconds(ended) - to_seconds(started)}, {"warning", warning}, {"cpus", cpus},
                             {"stalls", stalls}};
   if (!warning.empty()) std::fprintf(stderr, "helisim-stall-probe: warning: %s\n", warning.c_str());
   if (out.empty()) {
