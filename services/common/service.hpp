@@ -24,6 +24,7 @@
 #include <signal.h>
 #include <string>
 #include <sys/mman.h>
+#include <thread>
 #include <unistd.h>
 #include <vector>
 
@@ -230,8 +231,17 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
   In sample;
   Out result;
   // Answers everything waiting: compute, publish, frame_done, health. No allocation (preallocated statistics).
+  helisim_msg_FrameClock tick{};
+  // The dynamics' newest frame, as far as this service has heard (the clock reader keeps only the latest).
+  auto read_clock = [&] {
+    if (!clock.take_latest(tick) || tick.run_id != o.run_id) return false;
+    clock_frame.store(std::max(clock_frame.load(), static_cast<long long>(tick.stamp.frame)));
+    if (tick.stopping) stop_frame = static_cast<long long>(tick.stamp.frame);
+    return true;
+  };
   auto drain = [&] {
     const std::lock_guard<std::mutex> lock(busy);
+    if (frames == 0) read_clock();  // the late-join rule below needs the clock's frame
     while (in.take(&sample, 1) == 1) {
       if (sample.run_id != o.run_id) continue;
       // A service that (re)joins a running frame gets the writers' history first: frames the dynamics has long
@@ -267,28 +277,26 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
       last_activity = monotonic_s();
     }
   };
-  // Inputs are answered on the receiving thread; this thread watches the clock, the end and the idle bound.
-  // Over iceoryx shared memory Cyclone 0.10 does not release the chunks a sample taken inside a listener held
-  // (TOO_MANY_CHUNKS_HELD_IN_PARALLEL): there this thread drains the input after a waitset wake-up instead.
+  // Inputs are answered on the receiving thread; this thread looks at the clock, the end and the idle bound every
+  // kWatchPeriod (it is not woken by every clock sample: in lockstep that would be thousands of wake-ups a second
+  // for nothing). Over iceoryx shared memory Cyclone 0.10 does not release the chunks a sample taken inside a
+  // listener held (TOO_MANY_CHUNKS_HELD_IN_PARALLEL): there this thread drains the input after a waitset wake-up.
+  constexpr auto kWatchPeriod = std::chrono::milliseconds(5);
   std::unique_ptr<dds::DataAvailableListener> listener;
   dds::WaitSet waitset(p);
-  waitset.attach(clock);
   if (in.shared_memory())
     waitset.attach(in);
   else
     listener = std::make_unique<dds::DataAvailableListener>(in, drain);
   bool completed = false;
   for (;;) {
-    waitset.wait(std::chrono::milliseconds(50));
-    helisim_msg_FrameClock c{};
-    const bool ticked = clock.take_latest(c) && c.run_id == o.run_id;
-    if (ticked) clock_frame.store(std::max(clock_frame.load(), static_cast<long long>(c.stamp.frame)));
+    if (listener)
+      std::this_thread::sleep_for(kWatchPeriod);  // a waitset with nothing attached does not wait
+    else
+      waitset.wait(kWatchPeriod);
     drain();  // anything that arrived before the listener was attached
     const std::lock_guard<std::mutex> lock(busy);
-    if (ticked) {
-      last_activity = monotonic_s();
-      if (c.stopping) stop_frame = static_cast<long long>(c.stamp.frame);
-    }
+    if (read_clock()) last_activity = monotonic_s();
     completed = stop_frame >= 0 && frames > 0 && last_frame >= static_cast<unsigned long long>(stop_frame);
     if (completed || monotonic_s() - last_activity > o.idle_timeout_s || stop_requested().load()) break;
   }

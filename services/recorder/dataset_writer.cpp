@@ -212,6 +212,9 @@ struct DatasetWriter::Impl {
     std::string name;
     Id dataset;
     Id memory_type;
+    /// Transfer properties: a type-conversion buffer of one chunk. HDF5's default (1 MiB, allocated and cleared
+    /// on every H5Dwrite that converts the padded record to the packed file type) cost more than the write.
+    Id transfer;
     std::size_t record_size = 0;
     std::size_t chunk_rows = 0;
     std::uint64_t rows_written = 0;
@@ -248,7 +251,7 @@ struct DatasetWriter::Impl {
     Id file_space = checked(H5Dget_space(t.dataset.get()), where);
     check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start, nullptr, count, nullptr), where);
     Id memory_space = checked(H5Screate_simple(1, count, nullptr), where);
-    check(H5Dwrite(t.dataset.get(), t.memory_type.get(), memory_space.get(), file_space.get(), H5P_DEFAULT, data),
+    check(H5Dwrite(t.dataset.get(), t.memory_type.get(), memory_space.get(), file_space.get(), t.transfer.get(), data),
           where);
     t.rows_written += n;
   }
@@ -421,6 +424,9 @@ TableHandle DatasetWriter::add_table(const std::string& name, const TableSchema&
                                    dcpl.get(), H5P_DEFAULT),
                         where + ": creating the dataset");
   }
+  t.transfer = checked(H5Pcreate(H5P_DATASET_XFER), where);
+  check(H5Pset_buffer(t.transfer.get(), options.chunk_rows * record_size, nullptr, nullptr),
+        where + ": setting the conversion buffer");
   t.buffer.resize(options.chunk_rows * record_size);
   impl_->tables.push_back(std::move(t));
   return TableHandle{impl_->id, static_cast<std::uint32_t>(impl_->tables.size() - 1)};
@@ -463,6 +469,14 @@ void DatasetWriter::flush() {
     for (auto& t : impl_->tables) impl_->write_buffer(t);
     check(H5Fflush(impl_->file.get(), H5F_SCOPE_GLOBAL), "flushing '" + impl_->path + "'");
   });
+}
+
+void DatasetWriter::flush_complete_chunks() {
+  if (!is_open()) throw DatasetError("flush_complete_chunks: the writer of '" + path() + "' is closed");
+  impl_->check_writable("flush_complete_chunks");
+  QuietErrors quiet;
+  // append() writes a table's buffer as soon as it fills a chunk: what is buffered is the partial chunk.
+  impl_->writing([&] { check(H5Fflush(impl_->file.get(), H5F_SCOPE_GLOBAL), "flushing '" + impl_->path + "'"); });
 }
 
 void DatasetWriter::close() {

@@ -149,9 +149,9 @@ struct Metadata {
 /// How a table is stored.
 struct TableOptions {
   std::size_t chunk_rows = 1024;  ///< rows per HDF5 chunk, and per write: rows are buffered up to a chunk boundary
-  /// 0-9, with the shuffle filter; 0, or deflate missing from libhdf5: uncompressed. Level 1 costs CPU (about
-  /// 12 us per 264-byte row, 80 us when flushing every 100 rows, which recompresses the partial chunk) for a file
-  /// ~25 % smaller on float data.
+  /// 0-9, with the shuffle filter; 0, or deflate missing from libhdf5: uncompressed. Level 1 costs CPU (a chunk
+  /// is compressed at every write that touches it: flush() of a partly filled chunk recompresses it, see
+  /// flush_complete_chunks()) for a file ~25 % smaller on float data.
   int gzip_level = 1;
 };
 
@@ -207,6 +207,12 @@ class DatasetWriter {
 
   /// Writes every buffered row of every table and flushes HDF5's metadata (H5Fflush) to the operating system.
   void flush();
+
+  /// Like flush(), but each table's last, partly filled chunk stays buffered: the file gets every complete chunk
+  /// and the metadata that makes them readable (H5Fflush). Every chunk is then compressed once, instead of once
+  /// per flush() that finds it partly filled; a crash loses at most chunk_rows rows per table (the recorder gets
+  /// them back from the writers' DDS history).
+  void flush_complete_chunks();
 
   /// flush(), then closes the file; a second close() does nothing. The handles are released even if it throws.
   /// After an earlier write error, close() only releases the handles (the buffered rows are not written).

@@ -1,6 +1,8 @@
 // helisim-recorder: subscribes every topic and writes one HDF5 dataset per run (dataset_writer.hpp): one compound
 // table per topic, named after it ("helisim_truth", ...), each row `frame`, `sim_time_s`, `receive_wall_time_s`, then
 // the topic's fields; the parameters, scenario, software version and seed as attributes. Never overwrites a file.
+#include <malloc.h>
+
 #include <fstream>
 #include <sstream>
 
@@ -13,6 +15,8 @@ namespace {
 using helisim::recorder::DatasetWriter;
 using helisim::recorder::TableHandle;
 using helisim::recorder::TableSchema;
+
+constexpr std::size_t kFlushFrames = 100;  ///< the file is flushed every second of frames
 
 #define ROW_HEADER                 \
   std::uint64_t frame;             \
@@ -126,6 +130,10 @@ int main(int argc, char** argv) {
   app.add_option("--params", params, "parameter file or preset, for the metadata");
   app.add_option("--seed", seed, "seed, for the metadata");
   return service_main("helisim-recorder", app, argc, argv, [&]() -> int {
+    // zlib allocates and clears its ~300 KB of state for every chunk it compresses: keep freed memory in the heap
+    // (glibc would return it to the system, and every chunk would fault it back in page by page).
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, 256 << 20);
     const std::string path = helisim::recorder::next_free_path(out);
     helisim::recorder::Metadata meta;
     meta.text = {{"software", "helisim 0.1.0"},     {"scenario", scenario}, {"mode", o.mode},
@@ -182,14 +190,24 @@ int main(int argc, char** argv) {
     F(environment_schema, EnvironmentRow, air_density_kg_m3);
     TableSchema done_schema = header_schema<DoneRow>();
     F(done_schema, DoneRow, service);
-    const TableHandle truth_table = writer.add_table("helisim_truth", truth_schema, sizeof(TruthRow));
-    const TableHandle sensor_table = writer.add_table("helisim_sensors", sensor_schema, sizeof(SensorRow));
-    const TableHandle ranging_table = writer.add_table("helisim_ranging", ranging_schema, sizeof(RangingRow));
-    const TableHandle actuator_table = writer.add_table("helisim_actuators", actuator_schema, sizeof(ActuatorRow));
-    const TableHandle clock_table = writer.add_table("helisim_frame_clock", clock_schema, sizeof(ClockRow));
-    const TableHandle done_table = writer.add_table("helisim_frame_done", done_schema, sizeof(DoneRow));
+    // One chunk holds the rows of one flush period (kFlushFrames frames): a flush then writes whole chunks, and
+    // never recompresses a partly filled chunk of older rows (with 1024-row chunks that cost more CPU than the
+    // rest of the recorder together).
+    const helisim::recorder::TableOptions per_frame{kFlushFrames};
+    const helisim::recorder::TableOptions per_service_frame{kFlushFrames * 4};  // frame_done: one row per service
+    const TableHandle truth_table = writer.add_table("helisim_truth", truth_schema, sizeof(TruthRow), per_frame);
+    const TableHandle sensor_table =
+        writer.add_table("helisim_sensors", sensor_schema, sizeof(SensorRow), per_frame);
+    const TableHandle ranging_table =
+        writer.add_table("helisim_ranging", ranging_schema, sizeof(RangingRow), per_frame);
+    const TableHandle actuator_table =
+        writer.add_table("helisim_actuators", actuator_schema, sizeof(ActuatorRow), per_frame);
+    const TableHandle clock_table =
+        writer.add_table("helisim_frame_clock", clock_schema, sizeof(ClockRow), per_frame);
+    const TableHandle done_table =
+        writer.add_table("helisim_frame_done", done_schema, sizeof(DoneRow), per_service_frame);
     const TableHandle environment_table =
-        writer.add_table("helisim_environment", environment_schema, sizeof(EnvironmentRow));
+        writer.add_table("helisim_environment", environment_schema, sizeof(EnvironmentRow), per_frame);
     unsigned long long copied_rows = 0;
     std::string continue_warning;
     const auto continue_table = [&](auto row_type, TableHandle table, const char* name, const TableSchema& schema) {
@@ -222,11 +240,9 @@ int main(int argc, char** argv) {
     HealthReporter health(p, t, helisim_msg_SERVICE_RECORDER, o.run_id);
     double previous_arrival = -1.0;
     helisim::dds::WaitSet waitset(p);
+    // Woken by the frame's truth only: the frame's other samples are taken with it or with the next truth (every
+    // reader keeps its history), so the recorder wakes once a frame instead of once a sample.
     waitset.attach(truth);
-    waitset.attach(sensors);
-    waitset.attach(ranging);
-    waitset.attach(actuators);
-    waitset.attach(clock);
 
     unsigned long long clock_rows = 0;
     long long last_clock = -1;
@@ -234,8 +250,10 @@ int main(int argc, char** argv) {
     long long stop_frame = -1;
     double last_activity = monotonic_s(), first_truth_s = -1.0;
     bool any = copied_truth >= 0;
+    // The newest frame of each stream that ends with the last frame: the run is recorded when all have it.
+    long long newest_sensors = -1, newest_ranging = -1, newest_actuators = -1;
     for (;;) {
-      waitset.wait(std::chrono::milliseconds(50));
+      waitset.wait(std::chrono::milliseconds(10));
       bool got = false;
       helisim_msg_VehicleTruth s;
       while (truth.take(&s, 1) == 1) {
@@ -263,9 +281,10 @@ int main(int argc, char** argv) {
         ++rows, ++truth_rows, got = any = true;
         if (first_truth_s < 0.0) first_truth_s = monotonic_s();
         last_truth = s.stamp.frame;
-        // Every second of frames reaches the file: a recorder killed now loses at most that, and its successor gets
-        // it back from the writers' 10 s of history (topics.hpp).
-        if (s.stamp.frame % 100 == 0) writer.flush();
+        // Every second, the complete chunks (a second of rows each) reach the file: a recorder killed now loses at
+        // most the last two seconds, and its successor gets them back from the writers' 10 s of history
+        // (topics.hpp).
+        if (s.stamp.frame % kFlushFrames == 0) writer.flush_complete_chunks();
         publish_done(done_out, helisim_msg_SERVICE_RECORDER, s.stamp, o.run_id);
         const double now = monotonic_s();
         health.frame(s.stamp, previous_arrival < 0.0 ? 0.0 : std::abs((now - previous_arrival) * 1e6 - 1e4), 0.0,
@@ -285,6 +304,7 @@ int main(int argc, char** argv) {
         copy(r.gps_velocity_ned_m_s, ss.gps_velocity_ned_m_s);
         r.gps_valid = ss.gps_valid ? 1 : 0;
         writer.append_record(sensor_table, r);
+        newest_sensors = std::max(newest_sensors, static_cast<long long>(ss.stamp.frame));
         ++rows, got = true;
       }
       helisim_msg_Ranging rs;
@@ -296,6 +316,7 @@ int main(int argc, char** argv) {
         copy(r.range_m, rs.range_m);
         for (int i = 0; i < 8; ++i) r.valid[i] = rs.valid[i] ? 1 : 0;
         writer.append_record(ranging_table, r);
+        newest_ranging = std::max(newest_ranging, static_cast<long long>(rs.stamp.frame));
         ++rows, got = true;
       }
       helisim_msg_ActuatorCommand as;
@@ -306,6 +327,7 @@ int main(int argc, char** argv) {
         r.coll_mr_rad = as.coll_mr_rad, r.b1_rad = as.b1_rad, r.a1_rad = as.a1_rad, r.coll_tr_rad = as.coll_tr_rad;
         r.source = static_cast<std::uint32_t>(as.source);
         writer.append_record(actuator_table, r);
+        newest_actuators = std::max(newest_actuators, static_cast<long long>(as.stamp.frame));
         ++rows, got = true;
       }
       helisim_msg_FrameClock cs;
@@ -344,9 +366,15 @@ int main(int argc, char** argv) {
         ++rows;
       }
       if (got) last_activity = monotonic_s();
-      // After the last frame: drain what is still in flight (the last commands), then close.
+      // After the last frame: drain what is still in flight (the last commands), then close. Quickly when every
+      // running producer's last frame is in (a stream with no writer has none to wait for), else after 0.3 s idle.
       const double idle = monotonic_s() - last_activity;
-      if (stop_frame >= 0 && any && last_truth >= static_cast<unsigned long long>(stop_frame) && idle > 0.3) break;
+      const auto has_last = [&](long long newest, int writers) { return writers == 0 || newest >= stop_frame; };
+      const bool last_frame_in = stop_frame >= 0 && any && last_truth >= static_cast<unsigned long long>(stop_frame);
+      const bool streams_in = has_last(newest_sensors, sensors.matched_writers()) &&
+                              has_last(newest_ranging, ranging.matched_writers()) &&
+                              has_last(newest_actuators, actuators.matched_writers());
+      if (last_frame_in && idle > (streams_in ? 0.02 : 0.3)) break;
       if (idle > o.idle_timeout_s || stop_requested().load()) break;
     }
     writer.close();

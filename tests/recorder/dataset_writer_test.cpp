@@ -633,6 +633,31 @@ TEST_F(DatasetWriterTest, AWriteErrorIsReportedNotIgnored) {
   std::cout << "the write error: " << message.substr(0, 400) << "\n";
 }
 
+// flush_complete_chunks() puts the complete chunks in the file (readable while it is open) and keeps the partly
+// filled last chunk buffered; flush() then writes that too.
+TEST_F(DatasetWriterTest, FlushCompleteChunksWritesWholeChunksAndKeepsThePartialOneBuffered) {
+  const std::string path = file("chunks.h5");
+  DatasetWriter w = DatasetWriter::create(path, sample_metadata());
+  const TableHandle state = w.add_table("state", state_schema(), sizeof(StateRecord), TableOptions{100, 1});
+  for (std::size_t i = 0; i < 250; ++i) w.append_record(state, state_row(i));
+  w.flush_complete_chunks();
+  const auto rows_in_file = [&] {
+    // In this process HDF5 shares the writer's open file: the reader must not ask for locking either.
+    H5 access(H5Pcreate(H5P_FILE_ACCESS));
+    H5Pset_file_locking(access.id, false, true);
+    H5 f(H5Fopen(path.c_str(), H5F_ACC_RDONLY, access.id));
+    EXPECT_GE(f.id, 0) << "open for reading while written";
+    H5 type(state_memory_type());
+    return f.id < 0 ? std::vector<StateRecord>{} : read_table<StateRecord>(f.id, "state", type.id);
+  };
+  EXPECT_TRUE(states_match(rows_in_file(), 200)) << "two complete chunks of 100 rows";
+  EXPECT_EQ(w.rows(state), 250u) << "the 50 rows of the third chunk are still buffered, not lost";
+  w.flush();
+  EXPECT_TRUE(states_match(rows_in_file(), 250)) << "flush() writes the partial chunk";
+  w.close();
+  EXPECT_TRUE(states_match(rows_in_file(), 250));
+}
+
 // A crash right after flush(): the child writes, flushes, lets the parent read the open file (with the C API and
 // h5py), buffers a few more rows and _exit()s without closing. Every flushed row is there; the unflushed ones not.
 TEST_F(DatasetWriterTest, AFileFlushedButNeverClosedIsReadableWithEveryFlushedRow) {

@@ -8,6 +8,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -40,6 +41,7 @@ struct Process {
   std::string summary_path;
   std::vector<std::string> command;  ///< launch prefix, program, arguments (without --summary)
   int generation = 0;                ///< 0: the first process; n: the n-th restart
+  double cpu_user_s = 0.0, cpu_system_s = 0.0;  ///< CPU time of the processes reaped (every generation)
 };
 
 fs::path executable_dir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
@@ -67,8 +69,11 @@ bool wait_for(Process& p, std::chrono::duration<double> timeout) {
   const auto until = std::chrono::steady_clock::now() + timeout;
   while (p.exit_code < 0) {
     int status = 0;
-    const pid_t r = waitpid(p.pid, &status, WNOHANG);
+    struct rusage usage {};
+    const pid_t r = wait4(p.pid, &status, WNOHANG, &usage);
     if (r == p.pid) {
+      p.cpu_user_s += usage.ru_utime.tv_sec + 1e-6 * usage.ru_utime.tv_usec;
+      p.cpu_system_s += usage.ru_stime.tv_sec + 1e-6 * usage.ru_stime.tv_usec;
       p.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
       return true;
     }
@@ -415,6 +420,8 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
     nlohmann::json s = read_json(p.summary_path);
     s["exit_code"] = p.exit_code;
     s["restarts"] = p.generation;
+    // Whole-process CPU time (every thread, DDS's included; all generations), from wait4.
+    s["process_cpu_s"] = {{"user", p.cpu_user_s}, {"system", p.cpu_system_s}};
     ok = ok && p.exit_code == 0;
     services[p.name] = s;
   }
