@@ -129,6 +129,8 @@ int main(int argc, char** argv) {
   app.add_option("--scenario", scenario, "scenario name, for the metadata");
   app.add_option("--params", params, "parameter file or preset, for the metadata");
   app.add_option("--seed", seed, "seed, for the metadata");
+  int gzip_level = 1;
+  app.add_option("--gzip-level", gzip_level, "gzip level of every table, 0-9 (0: uncompressed)")->check(CLI::Range(0, 9));
   return service_main("helisim-recorder", app, argc, argv, [&]() -> int {
     // zlib allocates and clears its ~300 KB of state for every chunk it compresses: keep freed memory in the heap
     // (glibc would return it to the system, and every chunk would fault it back in page by page).
@@ -193,8 +195,8 @@ int main(int argc, char** argv) {
     // One chunk holds the rows of one flush period (kFlushFrames frames): a flush then writes whole chunks, and
     // never recompresses a partly filled chunk of older rows (with 1024-row chunks that cost more CPU than the
     // rest of the recorder together).
-    const helisim::recorder::TableOptions per_frame{kFlushFrames};
-    const helisim::recorder::TableOptions per_service_frame{kFlushFrames * 4};  // frame_done: one row per service
+    const helisim::recorder::TableOptions per_frame{kFlushFrames, gzip_level};
+    const helisim::recorder::TableOptions per_service_frame{kFlushFrames * 4, gzip_level};  // frame_done: 4 a frame
     const TableHandle truth_table = writer.add_table("helisim_truth", truth_schema, sizeof(TruthRow), per_frame);
     const TableHandle sensor_table =
         writer.add_table("helisim_sensors", sensor_schema, sizeof(SensorRow), per_frame);

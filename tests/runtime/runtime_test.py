@@ -64,10 +64,14 @@ def main():
         act = f["helisim_actuators"][:]
         check("every command recorded", len(act) == 1001, len(act))
 
-    r = run("--duration", "10", "--seed", "7", "--out", b_path)
+    # The second run stores its tables uncompressed (--compression 0): the storage changes, not the data.
+    r = run("--duration", "10", "--seed", "7", "--out", b_path, "--compression", "0")
     ta, tb = truth(a_path), truth(b_path)
     fields = [n for n in ta.dtype.names if n != "receive_wall_time_s"]
     check("same seed, bit-identical truth", r.returncode == 0 and all(np.array_equal(ta[n], tb[n]) for n in fields))
+    with h5py.File(a_path, "r") as fa, h5py.File(b_path, "r") as fb:
+        filters = (fa["helisim_truth"].compression, fb["helisim_truth"].compression)
+    check("--compression 0: uncompressed tables (default gzip)", filters == ("gzip", None), filters)
 
     if os.path.exists("/usr/bin/iox-roudi"):
         c_path = os.path.join(tmp, "shm.h5")

@@ -357,6 +357,9 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--controller", run_opts.controller, "controller law: hover, nn, inversion (NN off)")
       ->check(CLI::IsMember({"hover", "nn", "inversion"}));
   run_cmd->add_option("--out", run_opts.out, "HDF5 dataset (never overwritten)");
+  run_cmd->add_option("--compression", run_opts.compression,
+                      "gzip level of the dataset's tables, 0-9 (0: none, a file about 2x larger, lockstep ~15 % faster)")
+      ->check(CLI::Range(0, 9));
   run_cmd->add_flag("--json", run_opts.json, "machine-readable summary");
   run_cmd->add_option("--without", run_opts.without, "leave a service to an outside DDS participant (repeatable)");
   run_cmd->add_option("--params", run_opts.params, "parameter file or preset");

@@ -267,7 +267,7 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
     fs::path path = o.out.empty() ? fs::path("out") / "helisim-run.h5" : fs::path(o.out);
     if (path.has_parent_path()) fs::create_directories(path.parent_path());
     extra["recorder"] = {"--out", path.string(), "--seed", std::to_string(o.seed), "--scenario", o.scenario,
-                         "--params", o.params};
+                         "--params", o.params, "--gzip-level", std::to_string(o.compression)};
   }
   extra["terrain"] = {"--terrain", o.terrain, "--backend", o.terrain_backend, "--seed", std::to_string(o.seed)};
   std::vector<std::string> dynamics_args = model_args;

@@ -15,6 +15,7 @@ struct RunOptions {
   bool realtime = false;  ///< default lockstep: deterministic, as fast as the machine allows
   long seed = 1;
   std::string out;        ///< dataset path; default out/helisim-run.h5 (never overwritten: .1, .2, ... appended)
+  int compression = 1;    ///< gzip level of the dataset's tables (0: uncompressed)
   bool json = false;
   std::vector<std::string> without;  ///< services left to an outside DDS participant
   std::string params = "r50";
