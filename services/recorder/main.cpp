@@ -242,9 +242,16 @@ int main(int argc, char** argv) {
     HealthReporter health(p, t, helisim_msg_SERVICE_RECORDER, o.run_id);
     double previous_arrival = -1.0;
     helisim::dds::WaitSet waitset(p);
-    // Woken by the frame's truth only: the frame's other samples are taken with it or with the next truth (every
-    // reader keeps its history), so the recorder wakes once a frame instead of once a sample.
+    // Lockstep: woken by the frame's truth only; the frame's other samples are taken with it or with the next truth
+    // (every reader keeps its history), so the recorder wakes once a frame instead of once a sample. Real time:
+    // woken by every sample, so that a row's receive_wall_time_s is when it arrived (within the wake-up latency).
     waitset.attach(truth);
+    if (o.mode == "realtime") {
+      waitset.attach(sensors);
+      waitset.attach(ranging);
+      waitset.attach(actuators);
+      waitset.attach(clock);
+    }
 
     unsigned long long clock_rows = 0;
     long long last_clock = -1;
