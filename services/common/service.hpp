@@ -213,6 +213,8 @@ inline std::string enter_realtime(const ServiceOptions& o, int priority) {
 /// marks as the last, or when no input came for the idle timeout (the dynamics is gone). Returns the statistics.
 /// A sample more than this many frames behind the clock is history from before the service joined.
 inline constexpr long long kLateJoinFrames = 2;
+/// The longest a starting service waits for the clock's first sample before it answers its input [s].
+inline constexpr double kClockWait_s = 2.0;
 
 template <class In, class Out, class Compute>
 nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dds::Participant& p, const Topics& t,
@@ -241,7 +243,13 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
   };
   auto drain = [&] {
     const std::lock_guard<std::mutex> lock(busy);
-    if (frames == 0) read_clock();  // the late-join rule below needs the clock's frame
+    if (frames == 0) {
+      // The late-join rule below needs the clock's frame. A restarted service may receive the input's history
+      // before the clock's sample: the input then waits in its reader (this thread's next look, within 5 ms, takes
+      // it). Bounded, for a dynamics that publishes no clock: after kClockWait_s from the start it answers anyway.
+      read_clock();
+      if (clock_frame.load() < 0 && monotonic_s() - o.started_s < kClockWait_s) return;
+    }
     while (in.take(&sample, 1) == 1) {
       if (sample.run_id != o.run_id) continue;
       // A service that (re)joins a running frame gets the writers' history first: frames the dynamics has long

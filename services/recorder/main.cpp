@@ -261,6 +261,9 @@ int main(int argc, char** argv) {
     bool any = copied_truth >= 0;
     // The newest frame of each stream that ends with the last frame: the run is recorded when all have it.
     long long newest_sensors = -1, newest_ranging = -1, newest_actuators = -1;
+    // A frame's answer that came again (a restarted service answers the last frames of its predecessor) is not
+    // written twice: the row kept is the first, the one the other services used.
+    unsigned long long repeated_rows = 0;
     for (;;) {
       waitset.wait(std::chrono::milliseconds(10));
       bool got = false;
@@ -303,6 +306,10 @@ int main(int argc, char** argv) {
       helisim_msg_SensorSample ss;
       while (sensors.take(&ss, 1) == 1) {
         if (ss.run_id != o.run_id || static_cast<long long>(ss.stamp.frame) <= copied_sensors) continue;
+        if (static_cast<long long>(ss.stamp.frame) <= newest_sensors) {  // answered again by a restarted service
+          ++repeated_rows;
+          continue;
+        }
         SensorRow r{};
         fill_header(r, ss.stamp);
         copy(r.gyro_rad_s, ss.gyro_rad_s);
@@ -319,6 +326,10 @@ int main(int argc, char** argv) {
       helisim_msg_Ranging rs;
       while (ranging.take(&rs, 1) == 1) {
         if (rs.run_id != o.run_id || static_cast<long long>(rs.stamp.frame) <= copied_ranging) continue;
+        if (static_cast<long long>(rs.stamp.frame) <= newest_ranging) {  // answered again by a restarted service
+          ++repeated_rows;
+          continue;
+        }
         RangingRow r{};
         fill_header(r, rs.stamp);
         r.height_agl_m = rs.height_agl_m;
@@ -331,6 +342,10 @@ int main(int argc, char** argv) {
       helisim_msg_ActuatorCommand as;
       while (actuators.take(&as, 1) == 1) {
         if (as.run_id != o.run_id || static_cast<long long>(as.stamp.frame) <= copied_actuators) continue;
+        if (static_cast<long long>(as.stamp.frame) <= newest_actuators) {  // answered again by a restarted service
+          ++repeated_rows;
+          continue;
+        }
         ActuatorRow r{};
         fill_header(r, as.stamp);
         r.coll_mr_rad = as.coll_mr_rad, r.b1_rad = as.b1_rad, r.a1_rad = as.a1_rad, r.coll_tr_rad = as.coll_tr_rad;
@@ -391,6 +406,7 @@ int main(int argc, char** argv) {
     nlohmann::json stats = {{"service", "recorder"},     {"dataset", path},          {"rows", rows},
                             {"frames_done", truth_rows},  {"last_frame", last_truth}, {"completed", completed},
                             {"continues_from", continue_from}, {"copied_rows", copied_rows},
+                            {"repeated_rows", repeated_rows},
                             {"continue_warning", continue_warning},
                             {"joined_after_s", first_truth_s < 0.0 ? -1.0 : first_truth_s - o.started_s}};
     write_summary(o.summary_path, stats);

@@ -399,6 +399,14 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
       faults.push_back(fault);
     }
   }
+  // The dynamics is the clock, so it is not restarted: killed, it ends the run. The others notice no frame for
+  // their idle timeout and end on their own.
+  if (dynamics.exit_code > 128 && !stopping) {
+    faults.push_back({{"service", "dynamics"}, {"exit_code", dynamics.exit_code}, {"at_s", since_start_s()},
+                      {"generation", 0}, {"restarted", false}});
+    err << "helisim run: dynamics exited with " << dynamics.exit_code << " (signal " << dynamics.exit_code - 128
+        << ") at " << since_start_s() << " s; not restarted (it is the clock): the run ends\n";
+  }
   for (auto& p : processes) {
     if (!wait_for(p, std::chrono::seconds(10))) {
       err << "helisim run: " << p.name << " did not exit within 10 s of the end; stopping it\n";
