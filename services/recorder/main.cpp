@@ -192,24 +192,20 @@ int main(int argc, char** argv) {
     F(environment_schema, EnvironmentRow, air_density_kg_m3);
     TableSchema done_schema = header_schema<DoneRow>();
     F(done_schema, DoneRow, service);
-    // One chunk holds the rows of one flush period (kFlushFrames frames): a flush then writes whole chunks, and
-    // never recompresses a partly filled chunk of older rows (with 1024-row chunks that cost more CPU than the
-    // rest of the recorder together).
-    const helisim::recorder::TableOptions per_frame{kFlushFrames, gzip_level};
-    const helisim::recorder::TableOptions per_service_frame{kFlushFrames * 4, gzip_level};  // frame_done: 4 a frame
-    const TableHandle truth_table = writer.add_table("helisim_truth", truth_schema, sizeof(TruthRow), per_frame);
-    const TableHandle sensor_table =
-        writer.add_table("helisim_sensors", sensor_schema, sizeof(SensorRow), per_frame);
-    const TableHandle ranging_table =
-        writer.add_table("helisim_ranging", ranging_schema, sizeof(RangingRow), per_frame);
-    const TableHandle actuator_table =
-        writer.add_table("helisim_actuators", actuator_schema, sizeof(ActuatorRow), per_frame);
-    const TableHandle clock_table =
-        writer.add_table("helisim_frame_clock", clock_schema, sizeof(ClockRow), per_frame);
-    const TableHandle done_table =
-        writer.add_table("helisim_frame_done", done_schema, sizeof(DoneRow), per_service_frame);
-    const TableHandle environment_table =
-        writer.add_table("helisim_environment", environment_schema, sizeof(EnvironmentRow), per_frame);
+    // One chunk holds the rows of one flush period (kFlushFrames frames; frame_done has a row per service and
+    // frame): a flush then writes whole chunks, and never recompresses a partly filled chunk of older rows (with
+    // 1024-row chunks that cost more CPU than the rest of the recorder together).
+    const auto add_table = [&](const char* name, const TableSchema& schema, std::size_t row_size,
+                               std::size_t rows_per_frame = 1) {
+      return writer.add_table(name, schema, row_size, {kFlushFrames * rows_per_frame, gzip_level});
+    };
+    const TableHandle truth_table = add_table("helisim_truth", truth_schema, sizeof(TruthRow));
+    const TableHandle sensor_table = add_table("helisim_sensors", sensor_schema, sizeof(SensorRow));
+    const TableHandle ranging_table = add_table("helisim_ranging", ranging_schema, sizeof(RangingRow));
+    const TableHandle actuator_table = add_table("helisim_actuators", actuator_schema, sizeof(ActuatorRow));
+    const TableHandle clock_table = add_table("helisim_frame_clock", clock_schema, sizeof(ClockRow));
+    const TableHandle done_table = add_table("helisim_frame_done", done_schema, sizeof(DoneRow), 4);
+    const TableHandle environment_table = add_table("helisim_environment", environment_schema, sizeof(EnvironmentRow));
     unsigned long long copied_rows = 0;
     std::string continue_warning;
     const auto continue_table = [&](auto row_type, TableHandle table, const char* name, const TableSchema& schema) {
