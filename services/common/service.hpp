@@ -232,7 +232,6 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
   std::mutex busy;  // the listener's thread and this one both drain the input
   In sample;
   Out result;
-  // Answers everything waiting: compute, publish, frame_done, health. No allocation (preallocated statistics).
   helisim_msg_FrameClock tick{};
   // The dynamics' newest frame, as far as this service has heard (the clock reader keeps only the latest).
   auto read_clock = [&] {
@@ -241,6 +240,7 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
     if (tick.stopping) stop_frame = static_cast<long long>(tick.stamp.frame);
     return true;
   };
+  // Answers everything waiting: compute, publish, frame_done, health. No allocation (preallocated statistics).
   auto drain = [&] {
     const std::lock_guard<std::mutex> lock(busy);
     if (frames == 0) {

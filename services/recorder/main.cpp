@@ -257,9 +257,20 @@ int main(int argc, char** argv) {
     bool any = copied_truth >= 0;
     // The newest frame of each stream that ends with the last frame: the run is recorded when all have it.
     long long newest_sensors = -1, newest_ranging = -1, newest_actuators = -1;
-    // A frame's answer that came again (a restarted service answers the last frames of its predecessor) is not
-    // written twice: the row kept is the first, the one the other services used.
     unsigned long long repeated_rows = 0;
+    // Whether a frame's answer is to be written: it is not in the earlier recorder's file (`copied`), and it is not
+    // an answer again to a frame already written (a restarted service answers the last frames of its predecessor;
+    // the row kept is the first, the one the other services used). Advances `newest` when it is written.
+    const auto new_answer = [&](unsigned long long frame, long long copied, long long& newest) {
+      const auto f = static_cast<long long>(frame);
+      if (f <= copied) return false;
+      if (f <= newest) {
+        ++repeated_rows;
+        return false;
+      }
+      newest = f;
+      return true;
+    };
     for (;;) {
       waitset.wait(std::chrono::milliseconds(10));
       bool got = false;
@@ -301,11 +312,7 @@ int main(int argc, char** argv) {
       }
       helisim_msg_SensorSample ss;
       while (sensors.take(&ss, 1) == 1) {
-        if (ss.run_id != o.run_id || static_cast<long long>(ss.stamp.frame) <= copied_sensors) continue;
-        if (static_cast<long long>(ss.stamp.frame) <= newest_sensors) {  // answered again by a restarted service
-          ++repeated_rows;
-          continue;
-        }
+        if (ss.run_id != o.run_id || !new_answer(ss.stamp.frame, copied_sensors, newest_sensors)) continue;
         SensorRow r{};
         fill_header(r, ss.stamp);
         copy(r.gyro_rad_s, ss.gyro_rad_s);
@@ -316,38 +323,27 @@ int main(int argc, char** argv) {
         copy(r.gps_velocity_ned_m_s, ss.gps_velocity_ned_m_s);
         r.gps_valid = ss.gps_valid ? 1 : 0;
         writer.append_record(sensor_table, r);
-        newest_sensors = std::max(newest_sensors, static_cast<long long>(ss.stamp.frame));
         ++rows, got = true;
       }
       helisim_msg_Ranging rs;
       while (ranging.take(&rs, 1) == 1) {
-        if (rs.run_id != o.run_id || static_cast<long long>(rs.stamp.frame) <= copied_ranging) continue;
-        if (static_cast<long long>(rs.stamp.frame) <= newest_ranging) {  // answered again by a restarted service
-          ++repeated_rows;
-          continue;
-        }
+        if (rs.run_id != o.run_id || !new_answer(rs.stamp.frame, copied_ranging, newest_ranging)) continue;
         RangingRow r{};
         fill_header(r, rs.stamp);
         r.height_agl_m = rs.height_agl_m;
         copy(r.range_m, rs.range_m);
         for (int i = 0; i < 8; ++i) r.valid[i] = rs.valid[i] ? 1 : 0;
         writer.append_record(ranging_table, r);
-        newest_ranging = std::max(newest_ranging, static_cast<long long>(rs.stamp.frame));
         ++rows, got = true;
       }
       helisim_msg_ActuatorCommand as;
       while (actuators.take(&as, 1) == 1) {
-        if (as.run_id != o.run_id || static_cast<long long>(as.stamp.frame) <= copied_actuators) continue;
-        if (static_cast<long long>(as.stamp.frame) <= newest_actuators) {  // answered again by a restarted service
-          ++repeated_rows;
-          continue;
-        }
+        if (as.run_id != o.run_id || !new_answer(as.stamp.frame, copied_actuators, newest_actuators)) continue;
         ActuatorRow r{};
         fill_header(r, as.stamp);
         r.coll_mr_rad = as.coll_mr_rad, r.b1_rad = as.b1_rad, r.a1_rad = as.a1_rad, r.coll_tr_rad = as.coll_tr_rad;
         r.source = static_cast<std::uint32_t>(as.source);
         writer.append_record(actuator_table, r);
-        newest_actuators = std::max(newest_actuators, static_cast<long long>(as.stamp.frame));
         ++rows, got = true;
       }
       helisim_msg_FrameClock cs;
