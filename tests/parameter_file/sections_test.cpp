@@ -38,9 +38,10 @@ enabled = true
 start_s = 5.0
 length_m = 20.0
 amplitude_ned_m_s = [0.0, 0.0, -2.0]
-[rotor_speed]
-enabled = true
-engine_max_power_w = 8000.0
+[ground_effect]
+image_gain = 1.5
+[model]
+flapping = "first-order"
 )";
 
 TEST(Sections, ValuesLandInTheConfigs) {
@@ -60,8 +61,8 @@ TEST(Sections, ValuesLandInTheConfigs) {
   EXPECT_TRUE(s.actuators.yaw_damper.enabled);
   EXPECT_TRUE(s.wind.turbulence.enabled);
   EXPECT_DOUBLE_EQ(s.wind.gusts[0].amplitude_ned_m_s[2], -2.0);
-  EXPECT_TRUE(s.rotor_speed.enabled);
-  EXPECT_DOUBLE_EQ(s.rotor_speed.engine_max_power_w, 8000.0);
+  EXPECT_DOUBLE_EQ(s.ground_effect.image_gain, 1.5);
+  EXPECT_EQ(s.model.flapping, FlappingModel::kFirstOrder);
   // Untouched keys keep the R-50 defaults.
   EXPECT_DOUBLE_EQ(s.sensors.accel.noise_density, sensors::r50_sensor_defaults().accel.noise_density);
 }
@@ -93,6 +94,25 @@ TEST(Sections, ErrorsNameFileLineKeyReason) {
   expect_error("[sensors.gps_position]\nsample_rate_hz = 500\n", 0, "sensors.gps_position.sample_rate_hz",
                "above the simulation rate");
   expect_error("[wind\n", 1, "", "not valid TOML");
+  expect_error("[model]\nflapping = \"wobbly\"\n", 2, "model.flapping", "quasi-steady");
+  expect_error("[ground_effect]\nimage_gain = 4\n", 2, "ground_effect.image_gain", "must be in");
+  // The rotor speed is not a state of the flight model: its table is refused, not parsed and left unused.
+  expect_error("WT = 120\n[rotor_speed]\nenabled = true\n", 2, "rotor_speed", "not flown");
+}
+
+TEST(Sections, TheWrittenTablesReadBackToTheSameValues) {
+  const auto load = parse_sections(kFile, "test.toml");
+  ASSERT_FALSE(load.error) << load.error->message();
+  const std::string text = to_sections_text(load.sections);
+  const auto again = parse_sections(text, "written.toml");
+  ASSERT_FALSE(again.error) << again.error->message() << "\n" << text;
+  EXPECT_EQ(to_sections_text(again.sections), text);
+  EXPECT_DOUBLE_EQ(again.sections.actuators.servo[3].delay_s, 0.05);
+  EXPECT_EQ(again.sections.sensors.gyro.failures[0].kind, sensors::FailureKind::kStuck);
+  EXPECT_DOUBLE_EQ(again.sections.wind.gusts[0].amplitude_ned_m_s[2], -2.0);
+  EXPECT_EQ(again.sections.model.flapping, FlappingModel::kFirstOrder);
+  // The defaults write nothing.
+  EXPECT_EQ(to_sections_text(SimulationSections{}), "");
 }
 
 TEST(Sections, DottedOverrides) {
@@ -107,6 +127,9 @@ TEST(Sections, DottedOverrides) {
   ASSERT_TRUE(e);
   EXPECT_EQ(e->key, "sensors.gyro.latency_s");
   EXPECT_TRUE(apply_section_override(s, "WT=3"));  // not a section key
+  const auto refused = apply_section_override(s, "rotor_speed.enabled=true");
+  ASSERT_TRUE(refused);
+  EXPECT_NE(refused->reason.find("not flown"), std::string::npos);
 }
 
 TEST(Sections, EveryKeyIsListed) {

@@ -460,11 +460,11 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
 }
 
 void step_rk4(const Model& model, const ControlVector& u, const Environment& env, double dt_s, int substeps,
-              StateVector& x) {
+              StateVector& x, ModelOutputs* first_stage) {
   const double h = dt_s / substeps;
   StateVector k1, k2, k3, k4, tmp;
   for (int i = 0; i < substeps; ++i) {
-    derivatives(model, x, u, env, k1);
+    derivatives(model, x, u, env, k1, i == 0 ? first_stage : nullptr);
     tmp = x + 0.5 * h * k1;
     derivatives(model, tmp, u, env, k2);
     tmp = x + 0.5 * h * k2;

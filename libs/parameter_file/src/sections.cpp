@@ -14,7 +14,7 @@ namespace {
 
 using sensors::Vec3;
 
-enum class Kind { kNumber, kBool, kVec3, kOrder };
+enum class Kind { kNumber, kBool, kVec3, kOrder, kFlapping };
 
 struct Binding {
   Kind kind;
@@ -26,6 +26,8 @@ struct Binding {
 using Bindings = std::map<std::string, Binding>;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr const char* kRotorSpeedRefused =
+    "not flown: the flight model keeps the rotor speed constant (thesis Section 3; docs/plant.md); remove the table";
 
 void bind_triad(Bindings& b, const std::string& p, sensors::TriadConfig& t, const char* unit) {
   b[p + ".enabled"] = {Kind::kBool, &t.enabled, 0, 0, "-"};
@@ -40,6 +42,7 @@ void bind_triad(Bindings& b, const std::string& p, sensors::TriadConfig& t, cons
   b[p + ".misalignment_rad"] = {Kind::kVec3, &t.misalignment_rad, -0.2, 0.2, "rad"};
   b[p + ".range"] = {Kind::kNumber, &t.range, 0, kInf, unit};
   b[p + ".resolution"] = {Kind::kNumber, &t.resolution, 0, kInf, unit};
+  b[p + ".lowpass_cutoff_hz"] = {Kind::kNumber, &t.lowpass_cutoff_hz, 0, 1e6, "Hz (0: none)"};
   b[p + ".filter_enabled"] = {Kind::kBool, &t.filter_enabled, 0, 0, "-"};
   b[p + ".filter_cutoff_hz"] = {Kind::kNumber, &t.filter_cutoff_hz, 0, kInf, "Hz"};
   b[p + ".sample_rate_hz"] = {Kind::kNumber, &t.sample_rate_hz, 0, kInf, "Hz"};
@@ -86,27 +89,30 @@ Bindings bindings(SimulationSections& s) {
   b["wind.roughness_m"] = {Kind::kNumber, &w.steady.roughness_m, 1e-6, 0.9, "m"};
   b["wind.turbulence.enabled"] = {Kind::kBool, &w.turbulence.enabled, 0, 0, "-"};
   b["wind.turbulence.w20_m_s"] = {Kind::kNumber, &w.turbulence.w20_m_s, 0, 100, "m/s"};
-  b["wind.turbulence.span_m"] = {Kind::kNumber, &w.turbulence.span_m, 0.01, 100, "m"};
+  // No span_m: the Dryden rate gusts p, q, r it scales are not flown (Environment carries the linear gust only).
   b["wind.turbulence.min_airspeed_m_s"] = {Kind::kNumber, &w.turbulence.min_airspeed_m_s, 0.01, 100, "m/s"};
-  auto& r = s.rotor_speed;
-  b["rotor_speed.enabled"] = {Kind::kBool, &r.enabled, 0, 0, "-"};
-  b["rotor_speed.nominal_rad_s"] = {Kind::kNumber, &r.nominal_rad_s, 1, 1e4, "rad/s"};
-  b["rotor_speed.inertia_kg_m2"] = {Kind::kNumber, &r.inertia_kg_m2, 1e-3, 1e4, "kg m^2"};
-  b["rotor_speed.engine_max_power_w"] = {Kind::kNumber, &r.engine_max_power_w, 1, 1e7, "W"};
-  b["rotor_speed.engine_time_constant_s"] = {Kind::kNumber, &r.engine_time_constant_s, 1e-3, 10, "s"};
-  b["rotor_speed.governor_enabled"] = {Kind::kBool, &r.governor_enabled, 0, 0, "-"};
-  b["rotor_speed.governor_kp_per_rad_s"] = {Kind::kNumber, &r.governor_kp_per_rad_s, 0, 100, "1/(rad/s)"};
-  b["rotor_speed.governor_ki_per_rad"] = {Kind::kNumber, &r.governor_ki_per_rad, 0, 100, "1/rad"};
-  b["rotor_speed.fixed_throttle"] = {Kind::kNumber, &r.fixed_throttle, 0, 1, "-"};
+  auto& g = s.ground_effect;
+  b["ground_effect.enabled"] = {Kind::kBool, &g.enabled, 0, 0, "-"};
+  b["ground_effect.image_gain"] = {Kind::kNumber, &g.image_gain, 0, 3, "-"};
+  b["ground_effect.clamp_height_ratio"] = {Kind::kNumber, &g.clamp_height_ratio, 0.26, 2, "- (z/R)"};
+  b["ground_effect.forward_speed_washout"] = {Kind::kBool, &g.forward_speed_washout, 0, 0, "-"};
+  auto& m = s.model;
+  b["model.control_rotor"] = {Kind::kBool, &m.control_rotor, 0, 0, "-"};
+  b["model.flapping"] = {Kind::kFlapping, &m.flapping, 0, 0, "- (\"quasi-steady\" or \"first-order\")"};
+  b["model.thesis_climb_power"] = {Kind::kBool, &m.thesis_climb_power, 0, 0, "-"};
   return b;
 }
 
 std::string format_default(const Binding& b) {
   std::ostringstream o;
+  o.precision(17);
   switch (b.kind) {
     case Kind::kNumber: o << *static_cast<double*>(b.target); break;
     case Kind::kBool: o << (*static_cast<bool*>(b.target) ? "true" : "false"); break;
     case Kind::kOrder: o << static_cast<int>(*static_cast<actuators::LagOrder*>(b.target)); break;
+    case Kind::kFlapping:
+      o << (*static_cast<FlappingModel*>(b.target) == FlappingModel::kFirstOrder ? "\"first-order\"" : "\"quasi-steady\"");
+      break;
     case Kind::kVec3: {
       const auto& v = *static_cast<Vec3*>(b.target);
       o << "[" << v[0] << ", " << v[1] << ", " << v[2] << "]";
@@ -132,7 +138,7 @@ struct Parser {
 
   std::optional<ParameterError> leaf(const std::string& key, const toml::node& n) {
     const auto it = b.find(key);
-    if (it == b.end()) return error(n, key, "unknown key (docs/sensors.md lists the [sensors], [actuators], [wind] keys)");
+    if (it == b.end()) return error(n, key, "unknown key (`helisim params --keys` lists every key)");
     const Binding& d = it->second;
     const auto in_range = [&](double v) { return std::isfinite(v) ? (v >= d.lo && v <= d.hi) : (d.hi == kInf && v == kInf); };
     const auto range_text = [&] {
@@ -150,6 +156,13 @@ struct Parser {
         if (!v) return error(n, key, "must be a number");
         if (!in_range(*v)) return error(n, key, range_text());
         *static_cast<double*>(d.target) = *v;
+        return std::nullopt;
+      }
+      case Kind::kFlapping: {
+        const auto v = n.value<std::string>();
+        if (!v || (*v != "quasi-steady" && *v != "first-order"))
+          return error(n, key, "must be \"quasi-steady\" or \"first-order\"");
+        *static_cast<FlappingModel*>(d.target) = *v == "first-order" ? FlappingModel::kFirstOrder : FlappingModel::kQuasiSteady;
         return std::nullopt;
       }
       case Kind::kOrder: {
@@ -285,8 +298,6 @@ struct Parser {
       return ParameterError{source, 0, "actuators." + e.substr(0, e.find(':')), e.substr(e.find(':') + 2)};
     if (auto e = disturbances::validate(s.wind); !e.empty())
       return ParameterError{source, 0, "wind." + e.substr(0, e.find(':')), e.substr(e.find(':') + 2)};
-    if (auto e = powertrain::validate(s.rotor_speed); !e.empty())
-      return ParameterError{source, 0, "rotor_speed." + e.substr(0, e.find(':')), e.substr(e.find(':') + 2)};
     return std::nullopt;
   }
 };
@@ -294,7 +305,8 @@ struct Parser {
 }  // namespace
 
 bool is_section_name(std::string_view name) {
-  return name == "sensors" || name == "actuators" || name == "wind" || name == "rotor_speed";
+  return name == "model" || name == "sensors" || name == "actuators" || name == "wind" || name == "ground_effect" ||
+         name == "rotor_speed";
 }
 
 SectionLoad parse_sections(std::string_view text, const std::string& source, double dt_s) {
@@ -311,6 +323,10 @@ SectionLoad parse_sections(std::string_view text, const std::string& source, dou
   for (const auto& [k, v] : table) {
     const std::string name(k.str());
     if (!is_section_name(name)) continue;
+    if (name == "rotor_speed") {
+      load.error = p.error(v, name, kRotorSpeedRefused);
+      return load;
+    }
     const auto* t = v.as_table();
     if (!t) {
       load.error = p.error(v, name, "must be a table ([" + name + "])");
@@ -340,8 +356,9 @@ std::optional<ParameterError> apply_section_override(SimulationSections& s, std:
   }
   Parser p{s, bindings(s), "--set"};
   const std::string top = key.substr(0, key.find('.'));
+  if (top == "rotor_speed") return ParameterError{"--set", 0, key, kRotorSpeedRefused};
   if (!is_section_name(top) || !t[top].as_table())
-    return ParameterError{"--set", 0, key, "not a sensors., actuators., wind. or rotor_speed. key"};
+    return ParameterError{"--set", 0, key, "not a model., sensors., actuators., wind. or ground_effect. key"};
   if (auto e = p.walk(top, *t[top].as_table())) {
     e->line = 0;
     return e;
@@ -356,6 +373,102 @@ std::vector<std::string> section_keys() {
   for (const auto& [k, v] : b) out.push_back(k + "  [" + v.unit + "]  default " + format_default(v));
   out.push_back("sensors.<channel>.failures  [[array of tables]]  kind, start_s, duration_s, bias_jump, extra_latency_s");
   out.push_back("wind.gusts  [[array of tables]]  start_s, length_m, amplitude_ned_m_s");
+  return out;
+}
+
+namespace {
+
+std::string toml_number(double v) {
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  std::ostringstream o;
+  o.precision(17);
+  o << v;
+  std::string t = o.str();
+  if (t.find_first_of(".eEn") == std::string::npos) t += ".0";
+  return t;
+}
+
+std::string toml_vec3(const Vec3& v) {
+  return "[" + toml_number(v[0]) + ", " + toml_number(v[1]) + ", " + toml_number(v[2]) + "]";
+}
+
+std::string value_text(const Binding& b) {
+  switch (b.kind) {
+    case Kind::kNumber: return toml_number(*static_cast<double*>(b.target));
+    case Kind::kVec3: return toml_vec3(*static_cast<Vec3*>(b.target));
+    default: return format_default(b);
+  }
+}
+
+bool same_value(const Binding& a, const Binding& b) { return value_text(a) == value_text(b); }
+
+}  // namespace
+
+std::string to_sections_text(const SimulationSections& given) {
+  SimulationSections s = given, defaults;
+  const Bindings now = bindings(s), before = bindings(defaults);
+  // Table name -> "leaf = value" lines, tables sorted so that a table precedes its sub-tables.
+  std::map<std::string, std::vector<std::string>> tables;
+  for (const auto& [key, binding] : now) {
+    if (same_value(binding, before.at(key))) continue;
+    const auto dot = key.rfind('.');
+    tables[key.substr(0, dot)].push_back(key.substr(dot + 1) + " = " + value_text(binding));
+  }
+  std::ostringstream o;
+  for (const auto& [table, lines] : tables) {
+    o << "\n[" << table << "]\n";
+    for (const auto& l : lines) o << l << "\n";
+  }
+  static const char* kinds[] = {"", "stuck", "dropout", "bias_jump", "latency_spike"};
+  const std::pair<const char*, const sensors::TriadConfig*> channels[] = {
+      {"gyro", &s.sensors.gyro}, {"accel", &s.sensors.accel}, {"ahrs", &s.sensors.ahrs},
+      {"mag", &s.sensors.mag}, {"gps_position", &s.sensors.gps_position}, {"gps_velocity", &s.sensors.gps_velocity}};
+  for (const auto& [name, triad] : channels)
+    for (const auto& f : triad->failures) {
+      if (f.kind == sensors::FailureKind::kNone) continue;
+      o << "\n[[sensors." << name << ".failures]]\nkind = \"" << kinds[static_cast<int>(f.kind)] << "\"\n"
+        << "start_s = " << toml_number(f.start_s) << "\nduration_s = " << toml_number(f.duration_s) << "\n";
+      if (f.kind == sensors::FailureKind::kBiasJump) o << "bias_jump = " << toml_vec3(f.bias_jump) << "\n";
+      if (f.kind == sensors::FailureKind::kLatencySpike) o << "extra_latency_s = " << toml_number(f.extra_latency_s) << "\n";
+    }
+  for (const auto& g : s.wind.gusts) {
+    if (!(g.length_m > 0.0)) continue;
+    o << "\n[[wind.gusts]]\nstart_s = " << toml_number(g.start_s) << "\nlength_m = " << toml_number(g.length_m)
+      << "\namplitude_ned_m_s = "
+      << toml_vec3(Vec3(g.amplitude_ned_m_s[0], g.amplitude_ned_m_s[1], g.amplitude_ned_m_s[2])) << "\n";
+  }
+  return o.str();
+}
+
+std::vector<SectionKey> section_key_list() {
+  SimulationSections s;
+  const Bindings b = bindings(s);
+  std::vector<SectionKey> out;
+  for (const auto& [key, d] : b) {
+    SectionKey k{key, value_text(d), ""};
+    switch (d.kind) {
+      case Kind::kBool: k.other_value = *static_cast<bool*>(d.target) ? "false" : "true"; break;
+      case Kind::kOrder: k.other_value = *static_cast<actuators::LagOrder*>(d.target) == actuators::LagOrder::kSecond ? "1" : "2"; break;
+      case Kind::kFlapping: k.other_value = "\"first-order\""; break;
+      case Kind::kNumber: {
+        const double v = *static_cast<double*>(d.target);
+        // Inside the bounds, away from the default: a tenth of the way from the default to a bound.
+        double other = std::isfinite(v) ? (v != 0.0 ? v * 0.8 : 0.1 * std::min(d.hi, 1.0)) : 1.0;
+        if (other < d.lo || other > d.hi) other = std::isfinite(d.hi) ? 0.5 * (v + d.hi) : v + 1.0;
+        k.other_value = toml_number(other);
+        break;
+      }
+      case Kind::kVec3: {
+        const Vec3 v = *static_cast<Vec3*>(d.target);
+        const double lo = std::isfinite(d.lo) ? d.lo : -1.0, hi = std::isfinite(d.hi) ? d.hi : 1.0;
+        Vec3 other = v + Vec3(0.1, -0.05, 0.07) * std::min(1.0, hi - lo);
+        other = other.cwiseMax(lo).cwiseMin(hi);
+        k.other_value = toml_vec3(other);
+        break;
+      }
+    }
+    out.push_back(k);
+  }
   return out;
 }
 

@@ -70,9 +70,23 @@ std::string validate(const TriadConfig& c, double dt_s) {
   if (!(c.latency_s >= 0.0)) return "latency_s: must be >= 0";
   if (c.latency_s * c.sample_rate_hz > kLatencyCapacity - 4)
     return "latency_s: more than " + std::to_string(kLatencyCapacity - 4) + " samples of the buffer";
+  if (!(c.lowpass_cutoff_hz >= 0.0) || !std::isfinite(c.lowpass_cutoff_hz))
+    return "lowpass_cutoff_hz: must be a finite number >= 0 (0: none)";
   if (c.filter_enabled && !(c.filter_cutoff_hz > 0.0 && c.filter_cutoff_hz < 0.45 / dt_s))
     return "filter_cutoff_hz: must be in (0, 0.45 / dt) (" + std::to_string(0.45 / dt_s) + " Hz)";
   return {};
+}
+
+void reset_response(const TriadConfig& c, ResponseState& s, const Vec3& x0) {
+  s.lowpass = distort(c, x0) + c.bias;
+}
+
+Vec3 response(const TriadConfig& c, ResponseState& s, const Vec3& x, double dt_s) {
+  const Vec3 r = distort(c, x) + c.bias;
+  if (!(c.lowpass_cutoff_hz > 0.0)) return s.lowpass = r;
+  const double a = std::exp(-2.0 * kPi * c.lowpass_cutoff_hz * dt_s);
+  s.lowpass = a * s.lowpass + (1.0 - a) * r;
+  return s.lowpass;
 }
 
 void reset(const TriadConfig& c, TriadState& s, std::uint64_t seed, const Vec3& x0, double t0_s, double dt_s) {
@@ -82,7 +96,8 @@ void reset(const TriadConfig& c, TriadState& s, std::uint64_t seed, const Vec3& 
   s.gm_bias = c.bias_instability * normal3(s.rng);  // stationary start
   s.filter_coefficients = bessel2_lowpass(c.filter_cutoff_hz, dt_s);
   s.filter_dt_s = dt_s;
-  const Vec3 m0 = distort(c, x0) + c.bias + s.turn_on_bias;
+  reset_response(c, s.response, x0);
+  const Vec3 m0 = s.response.lowpass + s.turn_on_bias;
   s.filter.settle(s.filter_coefficients, m0);
   s.last_input = x0;
   s.t0_s = t0_s;
@@ -120,10 +135,10 @@ TriadReading update(const TriadConfig& c, TriadState& s, const Vec3& x_in, doubl
     s.filter_dt_s = dt;
   }
 
-  // Analog part, every call: distortion, bias, white noise, anti-aliasing filter.
-  Vec3 bias = c.bias + s.turn_on_bias + s.walk_bias + s.gm_bias;
+  // Analog part, every call: the deterministic response, then the random biases, white noise, anti-aliasing filter.
+  Vec3 bias = s.turn_on_bias + s.walk_bias + s.gm_bias;
   for_active(c, s, FailureKind::kBiasJump, t, [&](const FailureEvent& e) { bias += e.bias_jump; });
-  Vec3 m = distort(c, x) + bias;
+  Vec3 m = response(c, s.response, x, dt) + bias;
   if (c.noise_density > 0.0) m += (c.noise_density / std::sqrt(dt)) * normal3(s.rng);
   if (c.bias_random_walk > 0.0) s.walk_bias += (c.bias_random_walk * std::sqrt(dt)) * normal3(s.rng);
   if (c.bias_instability > 0.0) {

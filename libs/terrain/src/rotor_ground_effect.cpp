@@ -13,7 +13,7 @@ Eigen::Vector3d hub_position_ned(const Model& model, const StateVector& x) {
 }
 
 RotorGroundEffect terrain_ground_effect_ratio(const Model& model, const Environment& env, const Terrain& terrain,
-                                              const StateVector& x, double vi, const GroundEffectOptions& options) {
+                                              const StateVector& x, double vi, const GroundEffectConfig& options) {
   RotorGroundEffect out;
   const double radius = model.main_rotor.radius_m;
   const HeightReading h = height_above_terrain(terrain, hub_position_ned(model, x), 10.0 * radius);
@@ -31,7 +31,7 @@ RotorGroundEffect terrain_ground_effect_ratio(const Model& model, const Environm
 }
 
 GroundEffectTrim trim_in_ground_effect(const Model& model, const Environment& env, TrimTarget target,
-                                       const Terrain& terrain, double height_agl_m, const GroundEffectOptions& options) {
+                                       const Terrain& terrain, double height_agl_m, const GroundEffectConfig& options) {
   GroundEffectTrim out;
   // The terrain under the target position (the trim state sits at north = east = 0).
   const Eigen::Vector3d probe(0.0, 0.0, terrain.bounds().min_ned_m.z() - 1.0);

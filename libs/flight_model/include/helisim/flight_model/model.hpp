@@ -132,9 +132,11 @@ Environment default_environment(const Model& model);
 void derivatives(const Model& model, const StateVector& x, const ControlVector& u, const Environment& env,
                  StateVector& xdot, ModelOutputs* outputs = nullptr);
 
-/// One fixed step of classic RK4 of length dt_s (split into `substeps` equal parts). No heap allocation.
+/// One fixed step of classic RK4 of length dt_s (split into `substeps` equal parts). `first_stage`, when given,
+/// receives the outputs of the first evaluation, f(x(t), u): the forces and rotor states at the step's start.
+/// No heap allocation.
 void step_rk4(const Model& model, const ControlVector& u, const Environment& env, double dt_s, int substeps,
-              StateVector& x);
+              StateVector& x, ModelOutputs* first_stage = nullptr);
 
 /// Which states are dynamic under the model's options, in the thesis's table order
 /// (u, w, q, theta, beta_c_cr, v, p, phi, r, beta_s_cr), then a1s, b1s for first-order flapping.

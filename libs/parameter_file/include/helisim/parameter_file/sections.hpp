@@ -1,7 +1,11 @@
 #pragma once
 /// @file sections.hpp
-/// The parameter file's tables beside the Appendix A names: [sensors], [actuators] and [wind], in SI units with the
-/// unit in each key's name (the flight-model parser skips these tables):
+/// The parameter file's tables beside the Appendix A names: [model], [sensors], [actuators], [wind] and
+/// [ground_effect], in SI units with the unit in each key's name (the flight-model parser skips these tables):
+///
+///     [model]
+///     control_rotor = true          # false: no Hiller control rotor (Section 5.7)
+///     flapping = "quasi-steady"     # or "first-order" (the 10-DOF model)
 ///
 ///     [sensors.gyro]
 ///     noise_density = 8.7e-4        # rad/s/sqrt(Hz)
@@ -24,7 +28,11 @@
 ///     start_s = 5.0
 ///     length_m = 20.0
 ///     amplitude_ned_m_s = [0.0, 0.0, -2.0]
+///     [ground_effect]
+///     enabled = true
+///     image_gain = 1.0              # Cheeseman-Bennett image strength k
 ///
+/// A [rotor_speed] table is refused: the flight model keeps the rotor speed constant (docs/plant.md).
 /// Every key, its unit, bounds and default is listed by section_keys() (docs/sensors.md has the table). Errors name
 /// the source, line, key and reason, as the flight-model parser's do. No file I/O.
 
@@ -35,17 +43,19 @@
 
 #include "helisim/actuators/actuators.hpp"
 #include "helisim/disturbances/wind.hpp"
+#include "helisim/flight_model/ground_effect.hpp"
+#include "helisim/flight_model/model.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
-#include "helisim/powertrain/rotor_speed.hpp"
 #include "helisim/sensors/sensor.hpp"
 
 namespace helisim {
 
 struct SimulationSections {
+  ModelOptions model;                        ///< [model]: control rotor, flapping
   sensors::SensorSuiteConfig sensors = sensors::r50_sensor_defaults();
-  actuators::ActuatorSuiteConfig actuators;
-  disturbances::WindConfig wind;
-  powertrain::RotorSpeedConfig rotor_speed;  ///< [rotor_speed]: engine and governor, off by default
+  actuators::ActuatorSuiteConfig actuators;  ///< [actuators]: off by default
+  disturbances::WindConfig wind;             ///< [wind]: still air by default
+  GroundEffectConfig ground_effect;          ///< [ground_effect]: Cheeseman-Bennett, on by default
 };
 
 struct SectionLoad {
@@ -53,18 +63,29 @@ struct SectionLoad {
   std::optional<ParameterError> error;
 };
 
-/// True for the top-level table names this file handles ("sensors", "actuators", "wind", "rotor_speed").
+/// True for the top-level table names this file handles ("model", "sensors", "actuators", "wind", "ground_effect",
+/// and "rotor_speed", which it refuses).
 bool is_section_name(std::string_view name);
 
-/// Parses the [sensors], [actuators] and [wind] tables of a parameter file's text over the defaults; the rest of the
-/// file (Appendix A names) is ignored here. Checks every channel with validate(..., dt_s).
+/// Parses the tables of a parameter file's text over the defaults; the rest of the file (Appendix A names) is left to
+/// parse_parameter_text. Checks every channel with validate(..., dt_s).
 SectionLoad parse_sections(std::string_view text, const std::string& source, double dt_s = 0.01);
 
 /// Applies one dotted override, e.g. "sensors.gyro.latency_s=0.02" or "wind.turbulence.enabled=true".
 std::optional<ParameterError> apply_section_override(SimulationSections& s, std::string_view assignment,
                                                      double dt_s = 0.01);
 
-/// One line per key: "sensors.gyro.latency_s  number  [s]  default 0.01".
+/// One line per key: "sensors.gyro.latency_s  [s]  default 0.01".
 std::vector<std::string> section_keys();
+
+/// Every key as a dotted name with its default value as TOML text, and a different valid value (for the test that
+/// every key changes what the plant computes).
+struct SectionKey {
+  std::string name, default_value, other_value;
+};
+std::vector<SectionKey> section_key_list();
+
+/// The tables of `s` that differ from the defaults, as parameter-file text that parse_sections() reads back to `s`.
+std::string to_sections_text(const SimulationSections& s);
 
 }  // namespace helisim

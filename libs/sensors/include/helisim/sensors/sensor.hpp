@@ -5,8 +5,10 @@
 ///
 /// Every channel runs the same chain, called once per simulation step dt at sim time t with the true value x:
 ///
-///     analog:   m = (I + diag(s)) (I - [eps x]) x + b + n,     n ~ N(0, N^2 / dt)   (white, density N)
-///               b = b_fixed + b_turn-on + b_walk + b_gm,  b_walk(t + dt) = b_walk(t) + K sqrt(dt) N(0, 1)
+///     response: r = LP1((I + diag(s)) (I - [eps x]) x + b_fixed)   (the deterministic part: response() below)
+///               LP1 a first-order low-pass at lowpass_cutoff_hz (exact zero-order-hold step; none when 0)
+///     analog:   m = r + b + n,     n ~ N(0, N^2 / dt)   (white, density N)
+///               b = b_turn-on + b_walk + b_gm,  b_walk(t + dt) = b_walk(t) + K sqrt(dt) N(0, 1)
 ///               b_gm(t + dt) = a b_gm(t) + sigma_b sqrt(1 - a^2) N(0, 1),  a = exp(-dt / T_c)   (bias instability)
 ///               m_f = Bessel2(m)                                            (anti-aliasing, bessel.hpp)
 ///     ADC:      at t_n = t_0 + n / f_s:  y_n = quantize(clamp(m_f + e_n, -range, range), LSB),  e_n ~ N(0, sigma_s^2)
@@ -63,6 +65,7 @@ struct TriadConfig {
   Vec3 misalignment_rad = Vec3::Zero();        ///< eps [rad]
   double range = std::numeric_limits<double>::infinity();  ///< full scale, +- [unit]
   double resolution = 0.0;                     ///< LSB [unit]; 0: no quantization
+  double lowpass_cutoff_hz = 0.0;              ///< first-order low-pass of the response [Hz]; 0: none
   bool filter_enabled = false;                 ///< 2nd-order Bessel anti-aliasing
   double filter_cutoff_hz = 10.0;              ///< its -3 dB frequency [Hz]
   double sample_rate_hz = 100.0;               ///< f_s [Hz] (at most the rate update() is called at)
@@ -77,8 +80,14 @@ struct TriadReading {
   double sample_time_s = 0.0;  ///< when the output value was sampled
 };
 
+/// State of a channel's deterministic response (the low-pass).
+struct ResponseState {
+  Vec3 lowpass = Vec3::Zero();
+};
+
 struct TriadState {
   helisim::random::NormalRng rng;
+  ResponseState response;
   Vec3 turn_on_bias = Vec3::Zero();
   Vec3 walk_bias = Vec3::Zero();
   Vec3 gm_bias = Vec3::Zero();
@@ -101,6 +110,13 @@ struct TriadState {
 
 /// Empty if usable when called every dt_s, else "key: reason".
 std::string validate(const TriadConfig& c, double dt_s);
+
+/// The channel's deterministic response at rest at x0 (the low-pass settled).
+void reset_response(const TriadConfig& c, ResponseState& s, const Vec3& x0);
+
+/// One step of the deterministic response r = LP1((I + diag(s)) (I - [eps x]) x + b_fixed): what a noise-free,
+/// unsampled channel reads. update() runs it first; `helisim validate` replays records against it. No allocation.
+Vec3 response(const TriadConfig& c, ResponseState& s, const Vec3& x, double dt_s);
 
 /// Seeds the channel's stream, draws the turn-on bias, settles the filter at x0 and takes the first sample at t0.
 void reset(const TriadConfig& c, TriadState& s, std::uint64_t seed, const Vec3& x0, double t0_s, double dt_s);

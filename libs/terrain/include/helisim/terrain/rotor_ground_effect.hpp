@@ -29,7 +29,7 @@ Eigen::Vector3d hub_position_ned(const Model& model, const StateVector& x);
 /// No heap allocation.
 RotorGroundEffect terrain_ground_effect_ratio(const Model& model, const Environment& env, const Terrain& terrain,
                                               const StateVector& x, double induced_velocity_m_s,
-                                              const GroundEffectOptions& options = {});
+                                              const GroundEffectConfig& options = {});
 
 struct GroundEffectTrim {
   TrimResult trim;
@@ -44,6 +44,6 @@ struct GroundEffectTrim {
 /// surface below the origin.
 GroundEffectTrim trim_in_ground_effect(const Model& model, const Environment& env, TrimTarget target,
                                        const Terrain& terrain, double height_agl_m,
-                                       const GroundEffectOptions& options = {});
+                                       const GroundEffectConfig& options = {});
 
 }  // namespace helisim::terrain

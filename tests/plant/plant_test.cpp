@@ -1,0 +1,261 @@
+// The plant (libs/plant): each part it composes checked at an analytic point of the whole vehicle -- a pure delay
+// seen at the rotor to the step, a servo lag's exponential, the yaw damper's increment, hover in a steady wind equal
+// to forward flight in still air (Galilean invariance), Cheeseman-Bennett's ratio over the terrain and over the
+// analytic flat ground, the gyros' deterministic response -- and its faults counted and replaced by their documented
+// safe values.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "helisim/flight_model/ground_effect.hpp"
+#include "helisim/plant/plant.hpp"
+#include "helisim/terrain/mesh.hpp"
+
+namespace helisim::plant {
+namespace {
+
+VehicleConfig r50() { return *preset_vehicle("r50"); }
+
+/// A servo that only delays: no lag, no rate limit, limits at +-1 rad.
+void ideal_servos(VehicleConfig& c) {
+  c.sections.actuators.enabled = true;
+  for (auto& s : c.sections.actuators.servo) {
+    s.order = actuators::LagOrder::kNone;
+    s.delay_s = 0.0;
+    s.rate_limit_rad_s = 0.0;
+    s.min_rad = -1.0;
+    s.max_rad = 1.0;
+  }
+}
+
+struct Flight {
+  PlantModel model;
+  PlantTrim trimmed;
+  PlantState state;
+};
+
+Flight hover(const VehicleConfig& c, double altitude_m = 10.0, const terrain::Terrain* ground = nullptr) {
+  Flight f;
+  f.model = build_plant(c, 0.01, ground);
+  TrimTarget target;
+  target.altitude_m = altitude_m;
+  f.trimmed = trim(f.model, target);
+  EXPECT_TRUE(f.trimmed.trim.converged) << f.trimmed.trim.message;
+  reset(f.model, f.state, f.trimmed.trim.state, f.trimmed.trim.controls, 7);
+  return f;
+}
+
+TEST(Plant, BareIsTheAirframeStepByStep) {
+  // The bare plant adds nothing to the flight model's RK4 step: the same state to the last bit over 2 s.
+  VehicleConfig c = r50();
+  c.sections.actuators.enabled = true;             // all switched off by bare
+  c.sections.wind.steady.speed_20ft_m_s = 5.0;
+  PlantModel m = build_plant(c, 0.01, nullptr, true);
+  const TrimResult t = helisim::trim(m.airframe, m.still_air, TrimTarget{});
+  ASSERT_TRUE(t.converged);
+  PlantState s;
+  reset(m, s, t.state, t.controls, 1);
+  StateVector x = t.state;
+  for (int k = 0; k < 200; ++k) {
+    ControlVector u = t.controls;
+    u[cx::b1] += k >= 50 && k < 100 ? 0.01 : 0.0;
+    step(m, s, u);
+    step_rk4(m.airframe, u, m.still_air, 0.01, 1, x);
+  }
+  EXPECT_EQ((s.x - x).cwiseAbs().maxCoeff(), 0.0);
+}
+
+TEST(Plant, ADelayReachesTheRotorExactlyThatLate) {
+  // delay_s = 0.2 on b1: a step of the command at t = 1 s is at the rotor from t = 1.2 s, not a step before.
+  VehicleConfig c = r50();
+  ideal_servos(c);
+  c.sections.actuators.servo[cx::b1].delay_s = 0.2;
+  Flight f = hover(c);
+  const double trim_b1 = f.trimmed.trim.controls[cx::b1];
+  for (int k = 0; k < 150; ++k) {
+    ControlVector u = f.trimmed.trim.controls;
+    if (k >= 100) u[cx::b1] += 0.01;
+    step(f.model, f.state, u);
+    // s.rotor is what flew over [t_k, t_k+1): the command of step k - 20.
+    EXPECT_DOUBLE_EQ(f.state.rotor[cx::b1], trim_b1 + (k >= 120 ? 0.01 : 0.0)) << "step " << k;
+    EXPECT_DOUBLE_EQ(f.state.rotor[cx::a1], f.trimmed.trim.controls[cx::a1]);
+  }
+}
+
+TEST(Plant, AFirstOrderServoIsItsExponential) {
+  // tau = 0.08 s on coll_mr: a held step c reaches c (1 - exp(-k dt / tau)) at step k (exact zero-order hold).
+  VehicleConfig c = r50();
+  ideal_servos(c);
+  c.sections.actuators.servo[cx::coll_mr].order = actuators::LagOrder::kFirst;
+  c.sections.actuators.servo[cx::coll_mr].time_constant_s = 0.08;
+  Flight f = hover(c);
+  const double u0 = f.trimmed.trim.controls[cx::coll_mr];
+  for (int k = 1; k <= 50; ++k) {
+    ControlVector u = f.trimmed.trim.controls;
+    u[cx::coll_mr] += 0.01;
+    step(f.model, f.state, u);
+    EXPECT_NEAR(f.state.rotor[cx::coll_mr] - u0, 0.01 * (1.0 - std::exp(-k * 0.01 / 0.08)), 1e-15) << k;
+  }
+}
+
+TEST(Plant, TheYawDamperOpposesTheYawRate) {
+  // coll_TR at the rotor = command - K r (the R-50's N_coll_TR > 0), within the authority.
+  VehicleConfig c = r50();
+  c.sections.actuators.yaw_damper.enabled = true;
+  c.sections.actuators.yaw_damper.gain_rad_per_rad_s = 0.05;
+  Flight f = hover(c);
+  EXPECT_EQ(f.model.yaw_rate_feedback_sign, 1.0);
+  f.state.x[sx::r] = 0.3;
+  step(f.model, f.state, f.trimmed.trim.controls);
+  EXPECT_DOUBLE_EQ(f.state.rotor[cx::coll_tr], f.trimmed.trim.controls[cx::coll_tr] - 0.05 * 0.3);
+  // It damps: the yaw rate decays faster than the airframe's own (Appendix D: N_r = -1.464 1/s).
+  Flight bare = hover(r50());
+  bare.state.x[sx::r] = 0.3;
+  f.state = PlantState();
+  reset(f.model, f.state, f.trimmed.trim.state, f.trimmed.trim.controls, 7);
+  f.state.x[sx::r] = 0.3;
+  for (int k = 0; k < 50; ++k) {
+    step(f.model, f.state, f.trimmed.trim.controls);
+    step(bare.model, bare.state, bare.trimmed.trim.controls);
+  }
+  EXPECT_LT(std::abs(f.state.x[sx::r]), 0.8 * std::abs(bare.state.x[sx::r]));
+}
+
+TEST(Plant, HoverInASteadyWindIsForwardFlightInStillAir) {
+  // Galilean invariance: holding position in a 6 m/s wind from the north (no shear) needs the controls and attitude
+  // of 6 m/s forward flight (heading north) in still air. An independent path: the airframe's own trim at 6 m/s.
+  VehicleConfig c = r50();
+  c.sections.wind.steady.speed_20ft_m_s = 6.0;
+  c.sections.wind.steady.shear = false;
+  c.sections.ground_effect.enabled = false;
+  const PlantModel m = build_plant(c, 0.01);
+  const PlantTrim in_wind = trim(m, TrimTarget{});
+  ASSERT_TRUE(in_wind.trim.converged);
+  EXPECT_NEAR(in_wind.env.wind_ned_m_s.x(), -6.0, 1e-12);  // from the north: blowing south
+  TrimTarget forward;
+  forward.forward_m_s = 6.0;
+  const TrimResult still = helisim::trim(m.airframe, m.still_air, forward);
+  ASSERT_TRUE(still.converged);
+  EXPECT_NEAR((in_wind.trim.controls - still.controls).cwiseAbs().maxCoeff(), 0.0, 1e-8);
+  EXPECT_NEAR(in_wind.trim.state[sx::theta], still.state[sx::theta], 1e-8);
+  EXPECT_NEAR(in_wind.trim.state[sx::u], 0.0, 1e-9);  // still over the ground
+  // And the plant holds it: the trim is an equilibrium of the plant's step (1 s, < 1 mm).
+  PlantState s;
+  reset(m, s, in_wind.trim.state, in_wind.trim.controls, 1);
+  for (int k = 0; k < 100; ++k) step(m, s, in_wind.trim.controls);
+  EXPECT_LT((s.x.segment<3>(sx::north) - in_wind.trim.state.segment<3>(sx::north)).norm(), 1e-3);
+}
+
+TEST(Plant, GroundEffectIsCheesemanBennettOverTerrainAndOverFlatGround) {
+  // Over builtin:flat (Embree) and over the analytic flat ground the hover trim at 1 m sees the same ratio,
+  // 1 / (1 - (R / 4z)^2) with the washout of the trim's air speed (zero in hover), z the hub's height.
+  terrain::BuiltinTerrain b;
+  ASSERT_EQ(terrain::parse_builtin("builtin:flat:extent_m=20", b), "");
+  const auto flat = terrain::make_embree_terrain(terrain::builtin_mesh(b));
+  const Flight analytic = hover(r50(), 1.0);
+  const Flight embree = hover(r50(), 1.0, flat.get());
+  const double radius = analytic.model.airframe.main_rotor.radius_m;
+  const double z = analytic.trimmed.ground.hub_height_agl_m;
+  EXPECT_NEAR(z, 1.0 + analytic.model.airframe.hub.above_m, 0.01 * analytic.model.airframe.hub.above_m);
+  const double image = radius / (4.0 * z);
+  EXPECT_NEAR(analytic.trimmed.ground.ratio, 1.0 / (1.0 - image * image), 1e-6);  // hover: washout 1 - O(u^2)
+  // Embree intersects in single precision: the hub's height to ~1e-7 m, the ratio to ~1e-8.
+  EXPECT_NEAR(embree.trimmed.ground.ratio, analytic.trimmed.ground.ratio, 1e-7);
+  EXPECT_NEAR((embree.trimmed.trim.controls - analytic.trimmed.trim.controls).cwiseAbs().maxCoeff(), 0.0, 1e-7);
+  // The trim holds only in ground effect: without it the 6 % thrust deficit sinks the hover by > 0.1 m in 1 s.
+  for (bool on : {true, false}) {
+    VehicleConfig c = r50();
+    c.sections.ground_effect.enabled = on;
+    const PlantModel m = build_plant(c, 0.01, flat.get());
+    PlantState s;
+    reset(m, s, embree.trimmed.trim.state, embree.trimmed.trim.controls, 1);
+    for (int k = 0; k < 100; ++k) step(m, s, embree.trimmed.trim.controls);
+    const double sink_m = s.x[sx::down] - embree.trimmed.trim.state[sx::down];
+    if (on) EXPECT_LT(std::abs(sink_m), 0.01);
+    else EXPECT_GT(sink_m, 0.1);
+  }
+  // The image gain scales the image term: k = 2 doubles (R/4z)^2.
+  VehicleConfig strong = r50();
+  strong.sections.ground_effect.image_gain = 2.0;
+  const PlantModel ms = build_plant(strong, 0.01);
+  const GroundReading g = ground_effect(ms, analytic.trimmed.trim.state, analytic.trimmed.env, 0.0);
+  EXPECT_NEAR(g.ratio, 1.0 / (1.0 - 2.0 * image * image), 1e-9);
+}
+
+TEST(Plant, AMeasuredHeightReplacesTheTerrain) {
+  // A record's height channel (validate's replays): z = that height plus the hub above the CG.
+  const Flight f = hover(r50(), 10.0);
+  StateVector x = f.trimmed.trim.state;
+  const GroundReading g = ground_effect(f.model, x, f.trimmed.env, 0.0, 1.0);
+  const double z = 1.0 + x[sx::down] - hub_position_ned(f.model.airframe, x).z();
+  EXPECT_NEAR(g.hub_height_agl_m, z, 1e-12);
+  EXPECT_NEAR(g.ratio, ground_effect_thrust_ratio(z, f.model.airframe.main_rotor.radius_m, g.airspeed_m_s,
+                                                  g.induced_velocity_m_s), 1e-15);
+}
+
+TEST(Plant, TheGyrosDeterministicResponseIsBiasAndFirstOrderLowPass) {
+  // [sensors.gyro] bias b and lowpass_cutoff_hz f_c: a rate step p0 reads b + p0 (1 - exp(-2 pi f_c t)) exactly.
+  VehicleConfig c = r50();
+  c.sections.sensors.gyro.bias = sensors::Vec3(0.01, -0.02, 0.03);
+  c.sections.sensors.gyro.lowpass_cutoff_hz = 4.0;
+  const PlantModel m = build_plant(c, 0.01, nullptr, true);
+  sensors::ResponseState s;
+  sensors::reset_response(m.config.sections.sensors.gyro, s, sensors::Vec3::Zero());
+  const double a = std::exp(-2.0 * M_PI * 4.0 * 0.01);
+  for (int k = 1; k <= 30; ++k) {
+    const sensors::Vec3 y = sensors::response(m.config.sections.sensors.gyro, s, sensors::Vec3(0.2, 0.0, 0.0), 0.01);
+    EXPECT_NEAR(y[0], 0.01 + 0.2 * (1.0 - std::pow(a, k)), 1e-15);
+    EXPECT_NEAR(y[1], -0.02, 1e-15);
+  }
+}
+
+TEST(Plant, FaultsAreCountedAndReplaced) {
+  Flight f = hover(r50());
+  ControlVector bad = f.trimmed.trim.controls;
+  bad[cx::a1] = std::nan("");
+  step(f.model, f.state, f.trimmed.trim.controls);
+  step(f.model, f.state, bad);
+  EXPECT_EQ(f.state.faults.rejected_commands, 1u);
+  EXPECT_EQ(f.state.command, f.trimmed.trim.controls);  // the last valid command flew
+  bad[cx::a1] = 1.5;                                    // beyond +-1 rad
+  step(f.model, f.state, bad);
+  EXPECT_EQ(f.state.faults.rejected_commands, 2u);
+  EXPECT_TRUE(f.state.rotor.allFinite());
+  step(f.model, f.state, f.trimmed.trim.controls, std::numeric_limits<double>::infinity());
+  EXPECT_EQ(f.state.faults.invalid_heights, 1u);
+  // A state driven non-finite keeps its last finite value and says so.
+  f.state.x[sx::u] = std::numeric_limits<double>::infinity();
+  f.state.prepared = false;
+  const StateVector before = f.state.x;
+  step(f.model, f.state, f.trimmed.trim.controls);
+  EXPECT_TRUE(f.state.diverged);
+  EXPECT_EQ(f.state.faults.nonfinite_states, 1u);
+  EXPECT_TRUE(f.state.x[sx::u] == before[sx::u]);
+}
+
+TEST(Plant, TurbulenceIsSeeded) {
+  VehicleConfig c = r50();
+  c.sections.wind.turbulence.enabled = true;
+  Flight a = hover(c), b = hover(c), other = hover(c);
+  reset(other.model, other.state, other.trimmed.trim.state, other.trimmed.trim.controls, 8);
+  for (int k = 0; k < 200; ++k) {
+    step(a.model, a.state, a.trimmed.trim.controls);
+    step(b.model, b.state, b.trimmed.trim.controls);
+    step(other.model, other.state, other.trimmed.trim.controls);
+  }
+  EXPECT_EQ((a.state.x - b.state.x).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_GT((a.state.x - other.state.x).cwiseAbs().maxCoeff(), 1e-4);
+}
+
+TEST(Plant, TrimBeyondAServoLimitFails) {
+  VehicleConfig c = r50();
+  c.sections.actuators.enabled = true;
+  c.sections.actuators.servo[cx::coll_mr].max_rad = 0.01;  // below the hover collective
+  const PlantModel m = build_plant(c, 0.01);
+  const PlantTrim t = trim(m, TrimTarget{});
+  EXPECT_FALSE(t.trim.converged);
+  EXPECT_NE(t.trim.message.find("coll_mr"), std::string::npos) << t.trim.message;
+}
+
+}  // namespace
+}  // namespace helisim::plant
