@@ -9,7 +9,7 @@ tool=${1:-build/bin/helisim}
 runs=${2:-5}
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
-configs=("loopback|" "shm|--shm" "no-recorder|--without recorder")
+configs=("loopback|" "shm|--shm" "no-recorder|--omit recorder")
 for r in $(seq "$runs"); do
   for c in "${configs[@]}"; do
     name=${c%%|*}

@@ -18,6 +18,7 @@ helisim_test(simulate_test analysis/simulate_test.cpp helisim_analysis)
 helisim_test(dataset_writer_test recorder/dataset_writer_test.cpp helisim_dataset_writer)
 helisim_test(hover_controller_test hover_control/hover_controller_test.cpp helisim_hover_control)
 helisim_test(stalls_test realtime/stalls_test.cpp helisim_realtime)
+helisim_test(frame_account_test realtime/frame_account_test.cpp helisim_realtime)
 
 # The command line, end to end: JSON contracts, exit statuses, bad input.
 add_test(NAME cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.py $<TARGET_FILE:helisim>)

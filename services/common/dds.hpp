@@ -6,12 +6,15 @@
 #include <dds/dds.h>
 #include <dds/ddsc/dds_loan_api.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <cstring>
 #include <functional>
 #include <stdexcept>
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace helisim::dds {
 
@@ -26,6 +29,46 @@ class Error : public std::runtime_error {
 inline dds_entity_t check(dds_entity_t e, const char* what) {
   if (e < 0) throw Error(what, e);
   return e;
+}
+
+/// A participant's identity on the network (the first 12 bytes of its entities' GUIDs).
+struct ParticipantKey {
+  dds_guid_t guid{};
+  bool operator==(const ParticipantKey& o) const { return std::memcmp(guid.v, o.guid.v, sizeof guid.v) == 0; }
+};
+
+/// The participants of the endpoints matched with `entity`: its writers' participants when `entity` is a reader
+/// (matched publications), its readers' when it is a writer.
+inline std::vector<ParticipantKey> matched_participants(dds_entity_t entity, bool reader) {
+  dds_instance_handle_t handles[64];
+  const dds_return_t n = reader ? dds_get_matched_publications(entity, handles, 64)
+                                : dds_get_matched_subscriptions(entity, handles, 64);
+  std::vector<ParticipantKey> keys;
+  for (dds_return_t i = 0; i < std::min<dds_return_t>(n, 64); ++i) {
+    dds_builtintopic_endpoint_t* e = reader ? dds_get_matched_publication_data(entity, handles[i])
+                                            : dds_get_matched_subscription_data(entity, handles[i]);
+    if (!e) continue;
+    keys.push_back({e->participant_key});
+    dds_builtintopic_free_endpoint(e);
+  }
+  return keys;
+}
+
+/// The QoS policy named by a DDS policy id (for the incompatible-QoS statuses).
+inline const char* qos_policy_name(uint32_t id) {
+  switch (id) {
+    case DDS_DURABILITY_QOS_POLICY_ID: return "durability";
+    case DDS_DEADLINE_QOS_POLICY_ID: return "deadline";
+    case DDS_LATENCYBUDGET_QOS_POLICY_ID: return "latency budget";
+    case DDS_OWNERSHIP_QOS_POLICY_ID: return "ownership";
+    case DDS_LIVELINESS_QOS_POLICY_ID: return "liveliness";
+    case DDS_RELIABILITY_QOS_POLICY_ID: return "reliability";
+    case DDS_DESTINATIONORDER_QOS_POLICY_ID: return "destination order";
+    case DDS_PRESENTATION_QOS_POLICY_ID: return "presentation";
+    case DDS_PARTITION_QOS_POLICY_ID: return "partition";
+    case DDS_DATA_REPRESENTATION_QOS_POLICY_ID: return "data representation";
+    default: return "another policy";
+  }
 }
 
 /// Owns one DDS entity handle; deleting it deletes its children.
@@ -158,6 +201,14 @@ class Writer {
     if (dds_get_publication_matched_status(entity_.get(), &s) < 0) return 0;
     return static_cast<int>(s.current_count);
   }
+  /// The participants of the matched readers.
+  std::vector<ParticipantKey> reader_participants() const { return matched_participants(entity_.get(), false); }
+  /// Readers that requested a QoS this writer does not offer (they never match), and the last policy at fault.
+  std::pair<uint32_t, uint32_t> incompatible_qos() const {
+    dds_offered_incompatible_qos_status_t s{};
+    if (dds_get_offered_incompatible_qos_status(entity_.get(), &s) < 0) return {0, 0};
+    return {s.total_count, s.last_policy_id};
+  }
   dds_entity_t get() const { return entity_.get(); }
 
  private:
@@ -182,6 +233,16 @@ class Reader {
     }
     return taken;
   }
+  /// Takes one valid sample with its sample info; false when none is waiting.
+  bool take(T& out, dds_sample_info_t& info) const {
+    for (;;) {
+      void* sample = &out;
+      const dds_return_t n = dds_take(entity_.get(), &sample, &info, 1, 1);
+      if (n < 0) throw Error("dds_take", n);
+      if (n == 0) return false;
+      if (info.valid_data) return true;
+    }
+  }
   /// Takes everything waiting and keeps the newest valid sample; false when nothing was waiting.
   bool take_latest(T& latest) const {
     T buffer;
@@ -198,6 +259,23 @@ class Reader {
     dds_subscription_matched_status_t s{};
     if (dds_get_subscription_matched_status(entity_.get(), &s) < 0) return 0;
     return static_cast<int>(s.current_count);
+  }
+  /// The participants of the matched writers.
+  std::vector<ParticipantKey> writer_participants() const { return matched_participants(entity_.get(), true); }
+  /// The participant of the matched writer that published a sample (its info's publication_handle); false when that
+  /// writer is no longer matched.
+  bool writer_participant(dds_instance_handle_t publication, ParticipantKey& key) const {
+    dds_builtintopic_endpoint_t* e = dds_get_matched_publication_data(entity_.get(), publication);
+    if (!e) return false;
+    key.guid = e->participant_key;
+    dds_builtintopic_free_endpoint(e);
+    return true;
+  }
+  /// Writers that offered a QoS this reader does not accept (they never match), and the last policy at fault.
+  std::pair<uint32_t, uint32_t> incompatible_qos() const {
+    dds_requested_incompatible_qos_status_t s{};
+    if (dds_get_requested_incompatible_qos_status(entity_.get(), &s) < 0) return {0, 0};
+    return {s.total_count, s.last_policy_id};
   }
   dds_entity_t get() const { return entity_.get(); }
 

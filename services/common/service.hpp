@@ -28,6 +28,8 @@
 #include <unistd.h>
 #include <vector>
 
+#include "errors.hpp"
+#include "registry.hpp"
 #include "topics.hpp"
 
 namespace helisim::runtime {
@@ -46,6 +48,9 @@ struct ServiceOptions {
   std::string mode = "lockstep";
   std::string summary_path;  ///< JSON summary written here on exit
   double idle_timeout_s = 5.0;  ///< no frame for this long: the run is over or the dynamics is gone; exit cleanly
+  /// Start-up: the longest the dynamics waits for every role to join; the others wait this long (plus the idle
+  /// timeout) for the first frame.
+  double join_timeout_s = 20.0;
   std::string config_path;   ///< Cyclone DDS XML (lab deployment: interfaces, peers, shared memory); empty: CYCLONEDDS_URI
   int realtime_priority = 45;  ///< SCHED_FIFO priority in real time; set before parsing (dynamics 50, recorder 40)
   std::string realtime_warning;  ///< filled at parse time: empty when memory is locked and SCHED_FIFO was granted
@@ -86,6 +91,9 @@ inline void add_service_options(CLI::App& app, ServiceOptions& o) {
   app.add_option("--mode", o.mode, "lockstep or realtime")->check(CLI::IsMember({"lockstep", "realtime"}));
   app.add_option("--summary", o.summary_path, "write a JSON summary here on exit");
   app.add_option("--idle-timeout", o.idle_timeout_s, "seconds without a frame before exiting")->check(CLI::Range(0.1, 600.0));
+  app.add_option("--join-timeout", o.join_timeout_s,
+                 "start-up: seconds the dynamics waits for every role to join (the others: for the first frame)")
+      ->check(CLI::Range(0.1, 600.0));
   app.add_option("--config", o.config_path, "Cyclone DDS XML configuration (deploy/lab/*.xml); default CYCLONEDDS_URI")
       ->check(CLI::ExistingFile);
   app.parse_complete_callback([&o] {
@@ -190,6 +198,29 @@ inline void publish_done(const dds::Writer<helisim_msg_FrameDone>& w, helisim_ms
   w.write(d);
 }
 
+/// This participant's announcement of its role (docs/contract.md, "Joining"); the dynamics fills in the run's mode,
+/// period, last frame and safe command.
+inline helisim_msg_ParticipantAnnouncement announcement(helisim_msg_ServiceId id, unsigned long long run_id) {
+  helisim_msg_ParticipantAnnouncement a{};
+  a.service = id;
+  a.contract_version = helisim_msg_CONTRACT_VERSION;
+  a.run_id = run_id;
+  a.pid = static_cast<int32_t>(getpid());
+  return a;
+}
+
+/// Publishes a participant's announcement once; it stays available to later readers while this object lives.
+class Announcer {
+ public:
+  Announcer(const dds::Participant& p, const Topics& t, const helisim_msg_ParticipantAnnouncement& a)
+      : writer_(p, t.participant, t.qos.participant) {
+    writer_.write(a);
+  }
+
+ private:
+  dds::Writer<helisim_msg_ParticipantAnnouncement> writer_;
+};
+
 inline void write_summary(const std::string& path, const nlohmann::json& j) {
   if (path.empty()) return;
   std::ofstream(path) << j.dump(2) << "\n";
@@ -222,6 +253,7 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
   const dds::Reader<helisim_msg_FrameClock> clock(p, t.frame_clock, t.qos.latest);
   const dds::Writer<helisim_msg_FrameDone> done(p, t.frame_done, t.qos.done);
   HealthReporter health(p, t, id, o.run_id);
+  const Announcer announcer(p, t, announcement(id, o.run_id));
   double previous_arrival = -1.0;
   unsigned long long frames = 0, skipped = 0, last_frame = 0, history_skipped = 0, deadline_misses = 0;
   const bool realtime = o.mode == "realtime";
@@ -272,11 +304,14 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
       publish_done(done, id, sample.stamp, o.run_id);
       const double processing_us = (monotonic_s() - start) * 1e6;
       latency_us.add(processing_us);
-      // A reactive service's period jitter is that of its input's arrivals (meaningful in real time).
-      const double period_error_us = previous_arrival < 0.0 ? 0.0 : std::abs((start - previous_arrival) * 1e6 - 1e4);
+      // A reactive service's period jitter is that of its input's arrivals (meaningful in real time), against the
+      // frame clock's period.
+      const double period_us = tick.dt_s * 1e6;
+      const double period_error_us =
+          previous_arrival < 0.0 || period_us <= 0.0 ? 0.0 : std::abs((start - previous_arrival) * 1e6 - period_us);
       previous_arrival = start;
       // Real time: an answer that took longer than a frame period missed its frame's deadline.
-      const bool missed = realtime && processing_us > 1e4;
+      const bool missed = realtime && period_us > 0.0 && processing_us > period_us;
       deadline_misses += missed ? 1 : 0;
       health.frame(sample.stamp, period_error_us, processing_us, missed, skipped);
       if (frames == 0) first_answer_s = monotonic_s();
@@ -306,7 +341,12 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
     const std::lock_guard<std::mutex> lock(busy);
     if (read_clock()) last_activity = monotonic_s();
     completed = stop_frame >= 0 && frames > 0 && last_frame >= static_cast<unsigned long long>(stop_frame);
-    if (completed || monotonic_s() - last_activity > o.idle_timeout_s || stop_requested().load()) break;
+    // Before the first frame the dynamics may still be waiting for the other roles to join; after a stopping clock
+    // the last frame's input has 1 s to come (none comes after a failed start-up).
+    const double idle_bound_s = stop_frame >= 0          ? std::min(1.0, o.idle_timeout_s)
+                                : clock_frame.load() < 0 ? o.join_timeout_s + o.idle_timeout_s
+                                                         : o.idle_timeout_s;
+    if (completed || monotonic_s() - last_activity > idle_bound_s || stop_requested().load()) break;
   }
   const std::lock_guard<std::mutex> lock(busy);
   return {{"frames_done", frames}, {"last_frame", last_frame}, {"skipped", skipped}, {"completed", completed},
@@ -316,7 +356,8 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
           {"realtime_warning", o.realtime_warning}};
 }
 
-/// Runs a service's main inside the error handling every service shares: bad options exit 2, DDS failures exit 3.
+/// Runs a service's main inside the error handling every service shares: bad options and InputError exit
+/// kExitBadInput, DDS failures kExitDds, any other exception kExitRunFailed; `body` returns the status otherwise.
 template <class Body>
 int service_main(const char* name, CLI::App& app, int argc, char** argv, Body body) {
   try {
@@ -325,16 +366,22 @@ int service_main(const char* name, CLI::App& app, int argc, char** argv, Body bo
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     app.exit(e);
-    return 2;
+    return kExitBadInput;
   }
   try {
     return body();
+  } catch (const std::invalid_argument& e) {  // InputError, and the libraries' checks of their input
+    std::fprintf(stderr, "%s: %s\n", name, e.what());
+    return kExitBadInput;
   } catch (const dds::Error& e) {
     std::fprintf(stderr, "%s: DDS: %s\n", name, e.what());
-    return 3;
+    return kExitDds;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "%s: %s\n", name, e.what());
-    return 2;
+    std::fprintf(stderr, "%s: failed: %s\n", name, e.what());
+    return kExitRunFailed;
+  } catch (...) {
+    std::fprintf(stderr, "%s: failed: an unknown exception\n", name);
+    return kExitRunFailed;
   }
 }
 

@@ -1,18 +1,9 @@
 #pragma once
 /// @file topics.hpp
-/// Every topic of the simulation in one place: its name, IDL type and QoS, and who publishes it. This is the contract
-/// an outside participant (a real sensor, a flight computer) implements to replace a service (the thesis's Fig. 6.3).
-///
-/// | topic                 | type              | publisher  | QoS                                              |
-/// |-----------------------|-------------------|------------|--------------------------------------------------|
-/// | helisim/frame_clock   | FrameClock        | dynamics   | reliable, keep last 1, transient local           |
-/// | helisim/truth         | VehicleTruth      | dynamics   | reliable, keep last 1024, transient local        |
-/// | helisim/sensors       | SensorSample      | sensors    | reliable, keep last 1024, transient local        |
-/// | helisim/ranging       | Ranging           | terrain    | reliable, keep last 1024, transient local        |
-/// | helisim/actuators     | ActuatorCommand   | controller | reliable, keep last 1024, transient local        |
-/// | helisim/environment   | EnvironmentSample | dynamics   | reliable, keep last 1024, transient local        |
-/// | helisim/frame_done    | FrameDone         | every one  | reliable, keep last 8 per service (keyed), t. l. |
-/// | helisim/health        | ServiceHealth     | every one  | best effort, keep last 1 per service (keyed)     |
+/// Every topic of the simulation in one place: its name, IDL type and QoS. This is the contract an outside participant
+/// (a real sensor, a flight computer) implements to play a role (the thesis's Fig. 6.3); who writes and reads each
+/// topic is in registry.hpp. docs/contract.md's topic table is generated from both (`helisim-contract --topics`) and
+/// a test keeps the two equal.
 ///
 /// Reliable with 1024 samples (10.24 s) of transient-local writer history: a reader that falls further behind than
 /// that loses the oldest samples (in lockstep none can, since no frame advances before every required service
@@ -24,6 +15,7 @@
 
 #include "actuators.h"
 #include "clock.h"
+#include "contract.h"
 #include "dds.hpp"
 #include "environment.h"
 #include "health.h"
@@ -42,6 +34,7 @@ inline constexpr const char* kActuators = "helisim/actuators";
 inline constexpr const char* kEnvironment = "helisim/environment";
 inline constexpr const char* kFrameDone = "helisim/frame_done";
 inline constexpr const char* kHealth = "helisim/health";
+inline constexpr const char* kParticipant = "helisim/participant";
 }  // namespace names
 
 /// Samples of history of the data topics: 10.24 s at 100 Hz; HELISIM_STREAM_HISTORY overrides it (`helisim run --shm`
@@ -52,19 +45,76 @@ inline int stream_history() {
   return n >= 1 && n <= 100000 ? n : 1024;
 }
 
-/// The QoS of each topic (the table above).
+/// Every QoS policy helisim sets on a topic's writers and readers; every other policy is the DDS default.
+struct QosSpec {
+  bool reliable;            ///< reliable, else best effort
+  int max_blocking_ms;      ///< reliable: the longest a write blocks on a full history [ms]
+  bool transient_local;     ///< transient local, else volatile
+  int depth;                ///< keep last `depth` samples per instance; 0: stream_history()
+  int writer_deadline_s;    ///< the deadline writers offer [s]; 0: infinite. Readers request none (infinite).
+};
+
+namespace qos_spec {
+// Transient local: a reader that matches a writer late (discovery is pairwise and takes its time) still gets what was
+// written before, so no service misses frame 0, and a restarted recorder gets back what it missed.
+inline constexpr QosSpec kStream{true, 200, true, 0, 0};
+inline constexpr QosSpec kLatest{true, 200, true, 1, 0};
+// Keyed by service. Kept off shared memory by the writers' deadline of an hour, which no run notices: Cyclone 0.10
+// leaks the iceoryx chunks of a keyed keep-last reader (TOO_MANY_CHUNKS_HELD_IN_PARALLEL after a minute or two).
+inline constexpr QosSpec kDone{true, 200, true, 8, 3600};
+inline constexpr QosSpec kHealth{false, 0, false, 1, 0};
+// Keyed by role; one announcement per participant, kept for readers that join later.
+inline constexpr QosSpec kParticipant{true, 200, true, 1, 0};
+}  // namespace qos_spec
+
+/// One topic of the contract.
+struct TopicSpec {
+  const char* name;
+  const dds_topic_descriptor_t* type;
+  QosSpec qos;
+  const char* what;  ///< one line: what a sample is
+};
+
+/// The topics, in the order of the contract's table.
+inline constexpr TopicSpec kTopics[] = {
+    {names::kParticipant, &helisim_msg_ParticipantAnnouncement_desc, qos_spec::kParticipant,
+     "a participant joins: its role, contract version, run id; the dynamics' also the mode, period and safe command"},
+    {names::kFrameClock, &helisim_msg_FrameClock_desc, qos_spec::kLatest,
+     "frame k has started (after truth(k)); stopping: the last frame"},
+    {names::kTruth, &helisim_msg_VehicleTruth_desc, qos_spec::kStream, "the vehicle's state at t_k"},
+    {names::kSensors, &helisim_msg_SensorSample_desc, qos_spec::kStream, "the sensors' answer to truth(k)"},
+    {names::kRanging, &helisim_msg_Ranging_desc, qos_spec::kStream, "the terrain's answer to truth(k)"},
+    {names::kActuators, &helisim_msg_ActuatorCommand_desc, qos_spec::kStream,
+     "the controller's answer to sensors(k): the command flown over [t_k, t_k+1)"},
+    {names::kEnvironment, &helisim_msg_EnvironmentSample_desc, qos_spec::kStream, "the air over [t_k, t_k+1)"},
+    {names::kFrameDone, &helisim_msg_FrameDone_desc, qos_spec::kDone, "a role has finished frame k"},
+    {names::kHealth, &helisim_msg_ServiceHealth_desc, qos_spec::kHealth, "a participant's health, once per 100 frames"},
+};
+
+/// The DDS QoS of a spec: for a topic's writers, or (`reader`) its readers, which request no deadline.
+inline void apply(const QosSpec& s, dds::Qos& q, bool reader) {
+  if (s.reliable)
+    q.reliable(std::chrono::milliseconds(s.max_blocking_ms));
+  else
+    q.best_effort();
+  if (s.transient_local)
+    q.transient_local();
+  else
+    q.volatile_durability();
+  q.keep_last(s.depth > 0 ? s.depth : stream_history());
+  if (!reader && s.writer_deadline_s > 0) q.deadline(std::chrono::seconds(s.writer_deadline_s));
+}
+
+/// The QoS of each topic (qos_spec): `done` for frame_done writers, `done_in` for its readers.
 struct TopicQos {
-  dds::Qos stream, latest, done, health, environment;
+  dds::Qos stream, latest, done, done_in, health, participant;
   TopicQos() {
-    // Transient local: a reader that matches a writer late (discovery is pairwise and takes its time) still gets
-    // what was written before, so no service misses frame 0, and a restarted recorder gets back what it missed.
-    stream.reliable(std::chrono::milliseconds(200)).keep_last(stream_history()).transient_local();
-    latest.reliable(std::chrono::milliseconds(200)).keep_last(1).transient_local();
-    // Keyed by service. Kept off shared memory (a deadline of an hour, which no run notices): Cyclone 0.10 leaks
-    // the iceoryx chunks of a keyed keep-last reader (TOO_MANY_CHUNKS_HELD_IN_PARALLEL after a minute or two).
-    done.reliable(std::chrono::milliseconds(200)).keep_last(8).transient_local().deadline(std::chrono::seconds(3600));
-    health.best_effort().keep_last(1).volatile_durability();
-    environment.reliable(std::chrono::milliseconds(200)).keep_last(1).transient_local();
+    apply(qos_spec::kStream, stream, false);
+    apply(qos_spec::kLatest, latest, false);
+    apply(qos_spec::kDone, done, false);
+    apply(qos_spec::kDone, done_in, true);
+    apply(qos_spec::kHealth, health, false);
+    apply(qos_spec::kParticipant, participant, false);
   }
 };
 
@@ -76,9 +126,10 @@ struct Topics {
         sensors(p, names::kSensors, &helisim_msg_SensorSample_desc, qos.stream),
         ranging(p, names::kRanging, &helisim_msg_Ranging_desc, qos.stream),
         actuators(p, names::kActuators, &helisim_msg_ActuatorCommand_desc, qos.stream),
-        environment(p, names::kEnvironment, &helisim_msg_EnvironmentSample_desc, qos.environment),
-        frame_done(p, names::kFrameDone, &helisim_msg_FrameDone_desc, qos.done),
-        health(p, names::kHealth, &helisim_msg_ServiceHealth_desc, qos.health) {}
+        environment(p, names::kEnvironment, &helisim_msg_EnvironmentSample_desc, qos.stream),
+        frame_done(p, names::kFrameDone, &helisim_msg_FrameDone_desc, qos.done_in),
+        health(p, names::kHealth, &helisim_msg_ServiceHealth_desc, qos.health),
+        participant(p, names::kParticipant, &helisim_msg_ParticipantAnnouncement_desc, qos.participant) {}
   TopicQos qos;
   dds::Topic<helisim_msg_FrameClock> frame_clock;
   dds::Topic<helisim_msg_VehicleTruth> truth;
@@ -88,6 +139,7 @@ struct Topics {
   dds::Topic<helisim_msg_EnvironmentSample> environment;
   dds::Topic<helisim_msg_FrameDone> frame_done;
   dds::Topic<helisim_msg_ServiceHealth> health;
+  dds::Topic<helisim_msg_ParticipantAnnouncement> participant;
 };
 
 }  // namespace helisim::runtime

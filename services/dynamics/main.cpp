@@ -1,19 +1,21 @@
 // helisim-dynamics: integrates the flight model (libs/flight_model) at 100 Hz, applies the latest valid actuator
 // command, publishes the truth state, and drives the frame clock.
 //
-// Frame k: publish truth(k) (the state at t_k) and clock(k); take actuators(k), computed from truth(k); integrate
-// over [t_k, t_k+1) with it. Lockstep: wait (bounded) for frame_done(k) of every required service. Real time: frames
-// start on absolute deadlines; the command for frame k is awaited until half a frame has passed, then the newest one
-// no older than --stale-frames is used, else the safe command (the hover trim's controls).
+// Start-up: announce the run (helisim/participant), then wait (bounded by --join-timeout) until every required role
+// has joined: announced with this run's id and contract version, and matched with the dynamics on every topic they
+// share. Frame k: publish truth(k) (the state at t_k) and clock(k); take actuators(k), computed from truth(k);
+// integrate over [t_k, t_k+1) with it. Lockstep: wait (bounded by --frame-timeout) until every required role has
+// answered frame k; a refused command flies the safe command. Real time: frames start on absolute deadlines; the
+// command for frame k is awaited until half a frame has passed, then the newest one no older than --stale-frames is
+// used, else the safe command (the hover trim's controls). docs/contract.md has the rules.
 #include <Eigen/Geometry>
 #include <sched.h>
 #include <sys/mman.h>
 #include <time.h>
 #include <unistd.h>
 
+#include <array>
 #include <fstream>
-#include <map>
-#include <set>
 #include <sstream>
 
 #include "helisim/analysis/analysis.hpp"
@@ -22,6 +24,7 @@
 #include "helisim/flight_model/kinematics.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
 #include "helisim/realtime/clock.hpp"
+#include "helisim/realtime/frame_account.hpp"
 #include "helisim/realtime/stalls.hpp"
 #include "helisim/terrain/rotor_ground_effect.hpp"
 #include "helisim/terrain_io/terrain_io.hpp"
@@ -33,6 +36,10 @@ namespace {
 using helisim::ControlVector;
 using helisim::StateVector;
 namespace sx = helisim::sx;
+using helisim::realtime::Commands;
+using helisim::realtime::Completions;
+using helisim::runtime::LockstepWait;
+using helisim::runtime::Role;
 
 struct DynamicsOptions {
   std::string params = "r50";
@@ -43,7 +50,6 @@ struct DynamicsOptions {
   int stale_frames = 3;
   double frame_timeout_s = 2.0;
   std::vector<std::string> required = {"sensors", "terrain", "controller", "recorder"};
-  double startup_timeout_s = 20.0;
   std::string terrain = "builtin:flat";    ///< the ground under the rotor, for ground effect (docs/terrain.md)
   std::string terrain_backend = "embree";
   bool ground_effect = true;
@@ -55,26 +61,18 @@ struct DynamicsOptions {
   int observer_lag_frames = 32;
 };
 
-helisim_msg_ServiceId service_id(const std::string& name) {
-  static const std::map<std::string, helisim_msg_ServiceId> ids = {{"sensors", helisim_msg_SERVICE_SENSORS},
-                                                                   {"terrain", helisim_msg_SERVICE_TERRAIN},
-                                                                   {"controller", helisim_msg_SERVICE_CONTROLLER},
-                                                                   {"recorder", helisim_msg_SERVICE_RECORDER}};
-  const auto it = ids.find(name);
-  if (it == ids.end()) throw std::invalid_argument("unknown service '" + name + "' in --required");
-  return it->second;
-}
-
-std::string service_name(int id) {
-  switch (id) {
-    case helisim_msg_SERVICE_SENSORS: return "sensors";
-    case helisim_msg_SERVICE_TERRAIN: return "terrain";
-    case helisim_msg_SERVICE_CONTROLLER: return "controller";
-    case helisim_msg_SERVICE_RECORDER: return "recorder";
-    default: return "dynamics";
+/// The roles named by --required (registry.hpp), each once.
+std::vector<const Role*> required_roles(const std::vector<std::string>& names) {
+  std::vector<const Role*> roles;
+  for (const auto& name : names) {
+    const Role* r = helisim::runtime::find_role(name);
+    if (!r || r->wait == LockstepWait::clock)
+      throw helisim::runtime::InputError("--required '" + name + "': one of " +
+                                         helisim::runtime::participant_role_names());
+    if (std::find(roles.begin(), roles.end(), r) == roles.end()) roles.push_back(r);
   }
+  return roles;
 }
-
 
 helisim_msg_VehicleTruth truth_sample(const helisim::Model& model, const helisim::Environment& env,
                                       const StateVector& x, const ControlVector& applied, unsigned long long frame,
@@ -116,6 +114,180 @@ bool valid_command(const helisim_msg_ActuatorCommand& c) {
   return helisim::check_controls(u).empty();
 }
 
+constexpr int kRoles = helisim_msg_SERVICE_RECORDER + 1;  ///< service ids are 0 .. kRoles - 1
+
+/// What the dynamics knows of each role (docs/contract.md, "Frames"): whether a frame waits for it, and what it has
+/// answered. Preallocated: the frame loop does not allocate.
+class RoleBook {
+ public:
+  RoleBook(const std::vector<const Role*>& required, const ControlVector& safe, long long observer_lag)
+      : commands_({safe[0], safe[1], safe[2], safe[3]}), observer_lag_(observer_lag) {
+    for (const Role* r : required) required_[r->id] = r;
+  }
+  bool required(int id) const { return id >= 0 && id < kRoles && required_[id]; }
+  bool controller_required() const { return required(helisim_msg_SERVICE_CONTROLLER); }
+  Completions* completions(int id) { return required(id) ? &done_[id] : nullptr; }
+  Commands& commands() { return commands_; }
+
+  /// Lockstep: frame k (of `last`) has been answered by every required role: frame_done(k) (an observer's up to its
+  /// lag before, except in the last frame) and, from the controller, a command for frame k, valid or refused.
+  bool finished(long long k, long long last) const { return missing(k, last).empty(); }
+  /// The roles frame k still waits for, e.g. " sensors controller (no command)"; empty when it waits for none.
+  std::string missing(long long k, long long last) const {
+    std::string m;
+    for (const Role* r : required_) {
+      if (!r) continue;
+      const long long lag = r->wait == LockstepWait::observer && k < last ? observer_lag_ : 0;
+      if (!done_[r->id].finished(k, lag)) m += " " + r->name;
+      if (r->answers_with_command && !commands_.answered(k)) m += " " + r->name + " (no command)";
+    }
+    return m;
+  }
+
+  /// Every role's account after `frames` frames were published.
+  nlohmann::json summary(long long frames) const {
+    nlohmann::json s = nlohmann::json::object();
+    for (const Role& r : helisim::runtime::roles()) {
+      if (r.wait == LockstepWait::clock) continue;
+      const helisim::realtime::RoleCounts& c = r.answers_with_command ? commands_.counts() : done_[r.id].counts();
+      s[r.name] = {{"required", required(r.id)},
+                   {"answered", c.answered},
+                   {"late", c.late},
+                   {"unanswered", required(r.id) ? std::max(0LL, frames - static_cast<long long>(c.answered)) : 0LL},
+                   {"rejected", c.rejected + (r.answers_with_command ? done_[r.id].counts().rejected : 0ULL)},
+                   {"repeated", c.repeated},
+                   {"stale", c.stale},
+                   {"safe", c.safe},
+                   {"frames_done", done_[r.id].counts().answered}};
+    }
+    return s;
+  }
+
+ private:
+  std::array<const Role*, kRoles> required_{};
+  std::array<Completions, kRoles> done_{};
+  Commands commands_;
+  long long observer_lag_;
+};
+
+/// A role's participant as the start-up check has seen it.
+struct Joined {
+  bool announced = false;
+  helisim_msg_ParticipantAnnouncement announcement{};
+  helisim::dds::ParticipantKey key;
+  unsigned long long other_run_id = 0;  ///< an announcement for the role from another run (ignored), for the message
+};
+
+/// The dynamics' own endpoints, for the start-up check of who is matched with them.
+struct Endpoints {
+  const helisim::dds::Writer<helisim_msg_VehicleTruth>& truth;
+  const helisim::dds::Writer<helisim_msg_FrameClock>& clock;
+  const helisim::dds::Writer<helisim_msg_EnvironmentSample>& environment;
+  const helisim::dds::Reader<helisim_msg_ActuatorCommand>& actuators;
+  const helisim::dds::Reader<helisim_msg_FrameDone>& frame_done;
+
+  /// Whether `key`'s participant is matched with the dynamics on `topic` (true when the dynamics has no endpoint
+  /// there); `why` gets the incompatible-QoS count of that endpoint when it is not.
+  template <class Endpoint>
+  static bool matched(const Endpoint& e, const helisim::dds::ParticipantKey& key, std::string& why) {
+    for (const auto& k : endpoint_participants(e))
+      if (k == key) return true;
+    const auto [count, policy] = e.incompatible_qos();
+    if (count > 0)
+      why = " (" + std::to_string(count) + " endpoint(s) with an incompatible QoS there, the last in its " +
+            helisim::dds::qos_policy_name(policy) + " policy)";
+    return false;
+  }
+  /// A topic the role reads (`role_reads`) is checked against the dynamics' writer, one it writes against the
+  /// dynamics' reader; a topic the dynamics does not write (or read) is not checked.
+  bool matched(const std::string& topic, bool role_reads, const helisim::dds::ParticipantKey& key,
+               std::string& why) const {
+    namespace n = helisim::runtime::names;
+    if (role_reads) {
+      if (topic == n::kTruth) return matched(truth, key, why);
+      if (topic == n::kFrameClock) return matched(clock, key, why);
+      if (topic == n::kEnvironment) return matched(environment, key, why);
+    } else {
+      if (topic == n::kActuators) return matched(actuators, key, why);
+      if (topic == n::kFrameDone) return matched(frame_done, key, why);
+    }
+    return true;
+  }
+
+ private:
+  template <class T>
+  static std::vector<helisim::dds::ParticipantKey> endpoint_participants(const helisim::dds::Writer<T>& w) {
+    return w.reader_participants();
+  }
+  template <class T>
+  static std::vector<helisim::dds::ParticipantKey> endpoint_participants(const helisim::dds::Reader<T>& r) {
+    return r.writer_participants();
+  }
+};
+
+/// What keeps `role` from having joined: "" when it has (announced with this run's id, and matched on every topic
+/// it shares with the dynamics).
+std::string join_problem(const Role& role, const Joined& j, const Endpoints& e) {
+  if (!j.announced)
+    return role.name + ": no announcement on " + helisim::runtime::names::kParticipant +
+           (j.other_run_id ? " (one for run id " + std::to_string(j.other_run_id) + " was ignored)" : "");
+  std::string problem;
+  for (const bool reads : {true, false})
+    for (const auto& topic : reads ? role.reads : role.writes) {
+      std::string why;
+      if (!e.matched(topic, reads, j.key, why))
+        problem += (problem.empty() ? "" : ", ") + std::string(reads ? "reading " : "writing ") + topic + why;
+    }
+  if (problem.empty()) return "";
+  return role.name + " (pid " + std::to_string(j.announcement.pid) + "): announced, not yet matched on " + problem;
+}
+
+/// Start-up (bounded by `timeout_s`): takes the announcements until every required role has joined. Returns the
+/// failure ("" once all have joined): a role that announced another contract version is refused at once, two
+/// participants in one role are refused, and at the timeout the roles still missing are named.
+std::string join(const std::vector<const Role*>& required, const Endpoints& e,
+                 const helisim::dds::Reader<helisim_msg_ParticipantAnnouncement>& announcements,
+                 unsigned long long run_id, double timeout_s, std::array<Joined, kRoles>& joined) {
+  using helisim::runtime::monotonic_s;
+  const double deadline = monotonic_s() + timeout_s;
+  for (;;) {
+    helisim_msg_ParticipantAnnouncement a;
+    dds_sample_info_t info;
+    while (announcements.take(a, info)) {
+      if (a.service < 0 || a.service >= kRoles || a.service == helisim_msg_SERVICE_DYNAMICS) continue;
+      Joined& j = joined[a.service];
+      const std::string name = helisim::runtime::role(a.service).name;
+      if (a.run_id != run_id) {
+        j.other_run_id = a.run_id;
+        continue;
+      }
+      if (a.contract_version != helisim_msg_CONTRACT_VERSION)
+        return "start-up: refused the " + name + " (pid " + std::to_string(a.pid) + "): it implements contract version " +
+               std::to_string(a.contract_version) + ", this run version " + std::to_string(helisim_msg_CONTRACT_VERSION);
+      helisim::dds::ParticipantKey key;
+      if (!announcements.writer_participant(info.publication_handle, key)) continue;  // gone already
+      if (j.announced && !(j.key == key))
+        return "start-up: two participants announce the " + name + " (pids " + std::to_string(j.announcement.pid) +
+               " and " + std::to_string(a.pid) + ")";
+      j.announced = true;
+      j.announcement = a;
+      j.key = key;
+    }
+    std::string missing;
+    for (const Role* r : required) {
+      const std::string problem = join_problem(*r, joined[r->id], e);
+      if (!problem.empty()) missing += (missing.empty() ? "" : "; ") + problem;
+    }
+    if (missing.empty()) return "";
+    if (monotonic_s() > deadline) {
+      std::ostringstream m;
+      m << "start-up: not every role joined within " << timeout_s << " s (--join-timeout): " << missing;
+      return m.str();
+    }
+    usleep(10000);
+  }
+}
+
 using helisim::realtime::add_ns;
 using helisim::realtime::seconds_between;
 using helisim::realtime::sleep_until;
@@ -137,9 +309,10 @@ int main(int argc, char** argv) {
   app.add_option("--altitude", d.altitude_m, "initial hover height of the CG [m]")->check(CLI::Range(0.0, 5000.0));
   app.add_option("--stale-frames", d.stale_frames, "a command older than this many frames is stale")
       ->check(CLI::Range(1, 1000));
-  app.add_option("--frame-timeout", d.frame_timeout_s, "lockstep: longest wait for a frame's services [s]")
+  app.add_option("--frame-timeout", d.frame_timeout_s, "lockstep: longest wait for a frame's answers [s]")
       ->check(CLI::Range(0.01, 60.0));
-  app.add_option("--required", d.required, "services a lockstep frame waits for");
+  app.add_option("--required", d.required,
+                 "roles that must join and that every lockstep frame waits for (" + participant_role_names() + ")");
   app.add_option("--terrain", d.terrain, "terrain under the rotor for ground effect (builtin:flat, FILE)");
   app.add_option("--terrain-backend", d.terrain_backend, "embree or octomap")
       ->check(CLI::IsMember({"embree", "octomap"}));
@@ -150,12 +323,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 60));
   app.add_option("--spin-us", d.spin_us, "real time: busy-wait this many us before each frame deadline")
       ->check(CLI::Range(0, 5000));
-  app.add_option("--startup-timeout", d.startup_timeout_s, "longest wait for the services to appear [s]")
-      ->check(CLI::Range(0.1, 600.0));
   return service_main("helisim-dynamics", app, argc, argv, [&]() -> int {
     const bool lockstep = o.mode == "lockstep";
-    std::set<int> required;
-    for (const auto& name : d.required) required.insert(service_id(name));
+    const std::vector<const Role*> required = required_roles(d.required);
 
     const helisim::Model model = helisim::build_model(load_parameter_set(d.params, d.overrides));
     helisim::Environment env = helisim::default_environment(model);  // the ground-effect ratio changes per frame
@@ -193,44 +363,40 @@ int main(int argc, char** argv) {
                                  d.altitude_m, 0.0);
 
     const std::string& rt_warning = o.realtime_warning;
+    const long long frames = std::llround(d.duration_s / d.dt_s);
 
     const helisim::dds::Participant p(o.domain);
     const Topics t(p);
     const helisim::dds::Writer<helisim_msg_VehicleTruth> truth_out(p, t.truth, t.qos.stream);
     const helisim::dds::Writer<helisim_msg_FrameClock> clock_out(p, t.frame_clock, t.qos.latest);
     const helisim::dds::Writer<helisim_msg_EnvironmentSample> environment_out(p, t.environment, t.qos.stream);
-    const helisim::dds::Reader<helisim_msg_ActuatorCommand> commands(p, t.actuators, t.qos.stream);
-    const helisim::dds::Reader<helisim_msg_FrameDone> done_in(p, t.frame_done, t.qos.done);
+    const helisim::dds::Reader<helisim_msg_ActuatorCommand> commands_in(p, t.actuators, t.qos.stream);
+    const helisim::dds::Reader<helisim_msg_FrameDone> done_in(p, t.frame_done, t.qos.done_in);
+    const helisim::dds::Reader<helisim_msg_ParticipantAnnouncement> announcements(p, t.participant, t.qos.participant);
     helisim::dds::WaitSet waitset(p);
-    waitset.attach(commands);
+    waitset.attach(commands_in);
     waitset.attach(done_in);
+    // The run as an outside participant needs it before frame 0: its id, mode, period, last frame, safe command.
+    helisim_msg_ParticipantAnnouncement own = announcement(helisim_msg_SERVICE_DYNAMICS, o.run_id);
+    own.mode = lockstep ? helisim_msg_MODE_LOCKSTEP : helisim_msg_MODE_REALTIME;
+    own.dt_s = d.dt_s;
+    own.last_frame = static_cast<unsigned long long>(frames);
+    for (int i = 0; i < 4; ++i) own.safe_command_rad[i] = safe_command[i];
+    const Announcer announcer(p, t, own);
 
-    // Start-up barrier (bounded): every required service has matched the truth and frame_done topics.
-    const double startup_deadline = monotonic_s() + d.startup_timeout_s;
-    const int truth_readers = int(required.count(helisim_msg_SERVICE_SENSORS) + required.count(helisim_msg_SERVICE_TERRAIN) +
-                                  required.count(helisim_msg_SERVICE_RECORDER));
-    while (truth_out.matched_readers() < truth_readers || done_in.matched_writers() < int(required.size()) ||
-           (required.count(helisim_msg_SERVICE_CONTROLLER) && commands.matched_writers() < 1)) {
-      if (monotonic_s() > startup_deadline) {
-        throw std::runtime_error("start-up: the required services did not appear within " +
-                                 std::to_string(d.startup_timeout_s) + " s (truth readers " +
-                                 std::to_string(truth_out.matched_readers()) + ", frame_done writers " +
-                                 std::to_string(done_in.matched_writers()) + ")");
-      }
-      usleep(10000);
-    }
+    std::array<Joined, kRoles> joined{};
+    const Endpoints endpoints{truth_out, clock_out, environment_out, commands_in, done_in};
+    std::string failure = join(required, endpoints, announcements, o.run_id, o.join_timeout_s, joined);
+    const double joined_after_s = monotonic_s() - o.started_s;
 
-    const long long frames = std::llround(d.duration_s / d.dt_s);
     StateVector x = trim.state;
     ControlVector applied = safe_command, rotor = safe_command;  // commanded; at the rotor (after the servos)
-    unsigned long long applied_frame = 0, rejected = 0, stale = 0, late = 0, deadline_misses = 0;
+    // The frame of the command flown over the last frame; truth(0)'s state is the trim the safe command holds.
+    unsigned long long command_frame = helisim_msg_COMMAND_FRAME_SAFE;
+    unsigned long long late = 0, deadline_misses = 0;
     Percentiles jitter_us(std::size_t(frames) + 1), latency_us(std::size_t(frames) + 1);
-    std::string failure;
-    helisim_msg_ActuatorCommand newest{};
-    bool have_command = false;
-    std::map<int, unsigned long long> done_frame;  // service -> newest frame it finished
-    for (int s : required) done_frame[s] = 0;
-    std::map<int, bool> done_any;
+    RoleBook book(required, safe_command, d.observer_lag_frames);
+    Commands& commands = book.commands();
 
     HealthReporter health(p, t, helisim_msg_SERVICE_DYNAMICS, o.run_id);
     double frame_jitter_us = 0.0;
@@ -243,17 +409,41 @@ int main(int argc, char** argv) {
     timespec start{};
     clock_gettime(CLOCK_MONOTONIC, &start);
     const double wall_start = monotonic_s();
-    long long k = 0, last_published = 0;
-    // Frames service s may finish behind frame k: the recorder up to --observer-lag-frames, except at the end.
-    auto lag_allowed = [&](int s) -> unsigned long long {
-      return s == helisim_msg_SERVICE_RECORDER && k < frames ? static_cast<unsigned long long>(d.observer_lag_frames)
-                                                            : 0ULL;
-    };
+    long long k = 0, last_published = -1;
     unsigned long long resent = 0;
     constexpr double kResendAfter_s = 0.5;
+    // When each recent truth was published (wall clock, as DDS source timestamps are): a frame_done written more
+    // than a period after its truth is late.
+    constexpr long long kPublished = 256;
+    std::array<double, kPublished> published_wall_s{};
+    double published_at = 0.0;
+    // Takes every answer waiting while the dynamics is at frame `current` (frame_account.hpp): commands, checked and
+    // counted; completions, counted per role.
+    auto take_answers = [&](long long current) {
+      helisim_msg_ActuatorCommand cmd;
+      dds_sample_info_t info;
+      while (commands_in.take(cmd, info)) {
+        if (cmd.run_id != o.run_id || !book.controller_required()) continue;
+        const bool was_answered = commands.answered(current);
+        commands.receive({static_cast<long long>(std::min<unsigned long long>(cmd.stamp.frame, 1ULL << 62)),
+                          {cmd.coll_mr_rad, cmd.b1_rad, cmd.a1_rad, cmd.coll_tr_rad}},
+                         valid_command(cmd), current);
+        if (!was_answered && commands.answered(current)) latency_us.add((monotonic_s() - published_at) * 1e6);
+      }
+      helisim_msg_FrameDone fd;
+      while (done_in.take(fd, info)) {
+        Completions* c = fd.run_id == o.run_id ? book.completions(fd.service) : nullptr;
+        if (!c) continue;
+        const long long f = static_cast<long long>(std::min<unsigned long long>(fd.stamp.frame, 1ULL << 62));
+        const bool late_done = !lockstep && f <= current &&
+                               (current - f >= kPublished ||
+                                1e-9 * static_cast<double>(info.source_timestamp) - published_wall_s[f % kPublished] > d.dt_s);
+        c->receive(fd.stamp.frame, current, late_done);
+      }
+    };
     helisim::terrain::RotorGroundEffect ground;
     double inflow_m_s = 0.0;  // <= 0: the ground-effect model takes the hover inflow
-    for (; k <= frames; ++k) {
+    for (; failure.empty() && k <= frames; ++k) {
       if (stop_requested().load()) {
         failure = "frame " + std::to_string(k) + ": stopped (SIGINT or SIGTERM)";
         break;
@@ -285,19 +475,20 @@ int main(int argc, char** argv) {
                                 to_seconds(now), sched_getcpu(), previous_work_s});
         }
       }
-      const double published_at = monotonic_s();
+      published_at = monotonic_s();
       // Ground effect of the terrain under the hub for [t_k, t_k+1), from the state at t_k and the last inflow.
       if (d.ground_effect) {
         ground = helisim::terrain::terrain_ground_effect_ratio(model, env, *terrain, x, inflow_m_s);
         env.ground_effect_thrust_ratio = ground.ratio;
       }
-      helisim_msg_VehicleTruth truth = truth_sample(model, env, x, rotor, k, d.dt_s, applied_frame);
+      helisim_msg_VehicleTruth truth = truth_sample(model, env, x, rotor, k, d.dt_s, command_frame);
       inflow_m_s = truth.inflow_mr_m_s;
       truth.ground_effect_thrust_ratio = env.ground_effect_thrust_ratio;
       truth.hub_height_agl_m = ground.hub_height_agl_m;
       truth.run_id = o.run_id;
-      truth.rejected_commands = rejected;
-      truth.stale_frames = stale;
+      truth.rejected_commands = commands.counts().rejected;
+      truth.stale_frames = commands.counts().safe;
+      published_wall_s[k % kPublished] = wall_time_s();
       truth_out.write(truth);
       last_published = k;
       helisim_msg_FrameClock c{};
@@ -308,13 +499,12 @@ int main(int argc, char** argv) {
       c.stopping = k == frames;
       clock_out.write(c);
 
-      // Collect this frame's command and completions.
-      // Frame 0 also waits out the services' first connections (a shared-memory subscriber that is still being
-      // connected, a controller designing its law): it has the startup bound, every later frame --frame-timeout.
-      const double frame_timeout_s = k == 0 ? std::max(d.frame_timeout_s, d.startup_timeout_s) : d.frame_timeout_s;
+      // This frame's answers. Lockstep: until every required role has answered frame k (bounded by --frame-timeout;
+      // frame 0 also waits out the first shared-memory connections, with the join bound). Real time: until the
+      // controller's command for frame k, at most half a frame.
+      const double frame_timeout_s = k == 0 ? std::max(d.frame_timeout_s, o.join_timeout_s) : d.frame_timeout_s;
       const double wait_until = monotonic_s() + (lockstep ? frame_timeout_s : 0.5 * d.dt_s);
       double resend_at = monotonic_s() + kResendAfter_s;
-      bool command_now = false;
       for (;;) {
         // Lockstep: a frame that is slow to finish gets its truth and clock again (the services answer a frame
         // once). This covers a sample lost while a subscriber's shared-memory connection was still being made.
@@ -324,58 +514,31 @@ int main(int argc, char** argv) {
           ++resent;
           resend_at = monotonic_s() + kResendAfter_s;
         }
-        helisim_msg_ActuatorCommand cmd;
-        while (commands.take(&cmd, 1) == 1) {
-          if (cmd.run_id != o.run_id) continue;
-          if (!valid_command(cmd)) {
-            ++rejected;
-            continue;
-          }
-          if (!have_command || cmd.stamp.frame >= newest.stamp.frame) newest = cmd, have_command = true;
-          if (cmd.stamp.frame == static_cast<unsigned long long>(k)) {
-            command_now = true;
-            latency_us.add((monotonic_s() - published_at) * 1e6);
-          }
-        }
-        helisim_msg_FrameDone fd;
-        while (done_in.take(&fd, 1) == 1) {
-          if (fd.run_id != o.run_id || !required.count(fd.service)) continue;
-          done_frame[fd.service] = std::max<unsigned long long>(done_frame[fd.service], fd.stamp.frame);
-          done_any[fd.service] = true;
-        }
-        bool all_done = true;
-        for (int s : required)
-          all_done = all_done && done_any[s] && done_frame[s] + lag_allowed(s) >= static_cast<unsigned long long>(k);
-        const bool controller_ok = !required.count(helisim_msg_SERVICE_CONTROLLER) || command_now;
-        if (lockstep ? (all_done && controller_ok) : command_now) break;
+        take_answers(k);
+        if (lockstep ? book.finished(k, frames) : !book.controller_required() || commands.answered(k)) break;
         const double remaining = wait_until - monotonic_s();
         if (remaining <= 0.0) break;
         waitset.wait(std::chrono::nanoseconds(std::llround(std::min(remaining, 0.05) * 1e9)));
       }
       if (lockstep) {
-        std::string missing;
-        for (int s : required)
-          if (!done_any[s] || done_frame[s] + lag_allowed(s) < static_cast<unsigned long long>(k))
-            missing += " " + service_name(s);
-        if (required.count(helisim_msg_SERVICE_CONTROLLER) && !command_now) missing += " (no command)";
+        const std::string missing = book.missing(k, frames);
         if (!missing.empty()) {
           failure = "frame " + std::to_string(k) + ": not finished within " + std::to_string(frame_timeout_s) +
                     " s by:" + missing;
           break;
         }
-      } else if (!command_now) {
+      } else if (book.controller_required() && !commands.answered(k)) {
         ++late;
       }
-      health.frame(c.stamp, frame_jitter_us, (monotonic_s() - published_at) * 1e6, frame_missed, rejected + stale);
+      health.frame(c.stamp, frame_jitter_us, (monotonic_s() - published_at) * 1e6, frame_missed,
+                   commands.counts().rejected + commands.counts().safe);
       if (k == frames) break;
-      // The command to apply over [t_k, t_k+1): the newest valid one, unless stale.
-      if (have_command && static_cast<long long>(newest.stamp.frame) >= k - d.stale_frames) {
-        applied << newest.coll_mr_rad, newest.b1_rad, newest.a1_rad, newest.coll_tr_rad;
-        applied_frame = newest.stamp.frame;
-      } else {
-        applied = safe_command;
-        ++stale;
-      }
+      // The command to fly over [t_k, t_k+1) (frame_account.hpp): actuators(k) when valid; in real time else the
+      // newest valid one up to --stale-frames old; else the safe command.
+      const Commands::Choice choice = commands.choose(k, lockstep, d.stale_frames);
+      applied << choice.command.u[0], choice.command.u[1], choice.command.u[2], choice.command.u[3];
+      command_frame = choice.flown == Commands::Flown::safe ? helisim_msg_COMMAND_FRAME_SAFE
+                                                             : static_cast<unsigned long long>(choice.command.frame);
       // What the rotor sees over [t_k, t_k+1): the servos' response to the command (the yaw damper feeds back r),
       // in the air of this frame (steady wind, discrete gusts, Dryden turbulence).
       const auto servo = helisim::actuators::step(sections.actuators, actuators,
@@ -405,38 +568,54 @@ int main(int argc, char** argv) {
     if (!failure.empty()) {
       // Tell every service the run is over, so that none waits for a frame that will not come.
       helisim_msg_FrameClock c{};
-      c.stamp = stamp(static_cast<unsigned long long>(last_published), d.dt_s, helisim_msg_FRAME_NONE);
+      c.stamp = stamp(static_cast<unsigned long long>(std::max(0LL, last_published)), d.dt_s, helisim_msg_FRAME_NONE);
       c.run_id = o.run_id;
       c.stopping = true;
       clock_out.write(c);
       std::fprintf(stderr, "helisim-dynamics: %s\n", failure.c_str());
     }
     const double wall = monotonic_s() - wall_start;
+    // Let the readers take the last samples before the participant goes (bounded), and count the answers that
+    // arrive meanwhile (real time: the last frames' late ones).
+    for (const double until = monotonic_s() + 0.1; monotonic_s() < until;) {
+      if (last_published >= 0) take_answers(last_published);
+      usleep(10000);
+    }
     nlohmann::json misses = nlohmann::json::array();
     for (const auto& m : miss_log)
       misses.push_back({{"frame", m.frame}, {"deadline_s", m.deadline_s}, {"woke_s", m.woke_s}, {"cpu", m.cpu},
                         {"previous_work_s", m.previous_work_s}});
+    nlohmann::json roles = book.summary(last_published + 1);
+    for (const Role* r : required) {
+      const Joined& j = joined[r->id];
+      roles[r->name]["pid"] = j.announced ? j.announcement.pid : 0;
+      roles[r->name]["joined"] = j.announced;
+    }
     nlohmann::json summary = {{"service", "dynamics"},
                               {"mode", o.mode},
+                              {"domain", o.domain},
+                              {"run_id", o.run_id},
+                              {"contract_version", helisim_msg_CONTRACT_VERSION},
                               {"frames", std::min<long long>(k, frames) + (failure.empty() ? 1 : 0)},
                               {"duration_s", d.duration_s},
                               {"wall_s", wall},
                               {"real_time_factor", wall > 0 ? d.duration_s / wall : 0.0},
+                              {"joined_after_s", joined_after_s},
                               {"deadline_misses", deadline_misses},
                               {"deadline_miss_log", misses},  // CLOCK_MONOTONIC [s]
                               {"period_s", d.dt_s},
                               {"jitter_us", jitter_us.summary()},
                               {"latency_us", latency_us.summary()},
-                              {"rejected_commands", rejected},
-                              {"stale_frames", stale},
+                              {"rejected_commands", commands.counts().rejected},
+                              {"stale_frames", commands.counts().safe},
+                              {"older_command_frames", commands.counts().stale},
                               {"late_commands", late},
                               {"resent_frames", resent},
+                              {"roles", roles},
                               {"completed", failure.empty()},
                               {"failure", failure},
                               {"realtime_warning", rt_warning}};
-    // Let the readers take the last samples before the participant goes (bounded).
-    usleep(100000);
     write_summary(o.summary_path, summary);
-    return failure.empty() ? 0 : 4;
+    return failure.empty() ? kExitOk : kExitRunFailed;
   });
 }

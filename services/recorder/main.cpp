@@ -236,6 +236,7 @@ int main(int argc, char** argv) {
     const helisim::dds::Reader<helisim_msg_EnvironmentSample> environment(p, t.environment, t.qos.stream);
     const helisim::dds::Writer<helisim_msg_FrameDone> done_out(p, t.frame_done, t.qos.done);
     HealthReporter health(p, t, helisim_msg_SERVICE_RECORDER, o.run_id);
+    const Announcer announcer(p, t, announcement(helisim_msg_SERVICE_RECORDER, o.run_id));
     double previous_arrival = -1.0;
     helisim::dds::WaitSet waitset(p);
     // Lockstep: woken by the frame's truth only; the frame's other samples are taken with it or with the next truth
@@ -391,7 +392,11 @@ int main(int argc, char** argv) {
                               has_last(newest_ranging, ranging.matched_writers()) &&
                               has_last(newest_actuators, actuators.matched_writers());
       if (last_frame_in && idle > (streams_in ? 0.02 : 0.3)) break;
-      if (idle > o.idle_timeout_s || stop_requested().load()) break;
+      // Before the first truth the dynamics may still be waiting for the roles to join; after a stopping clock with
+      // no frame to come (a failed start-up), 1 s.
+      if (idle > (stop_frame >= 0 ? std::min(1.0, o.idle_timeout_s) : any ? o.idle_timeout_s : o.join_timeout_s + o.idle_timeout_s) ||
+          stop_requested().load())
+        break;
     }
     writer.close();
     const bool completed = stop_frame >= 0 && any && last_truth >= static_cast<unsigned long long>(stop_frame);

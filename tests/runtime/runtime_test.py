@@ -86,10 +86,10 @@ def main():
     check("an existing dataset is never overwritten", r.returncode == 0 and s.get("dataset") == os.path.join(tmp, "a.1.h5")
           and len(truth(a_path)) == 1001, s.get("dataset"))
 
-    r = run("--duration", "3", "--without", "controller", "--out", os.path.join(tmp, "noctl.h5"))
+    r = run("--duration", "3", "--omit", "controller", "--out", os.path.join(tmp, "noctl.h5"))
     s = json.loads(r.stdout) if r.stdout else {}
     d = s.get("services", {}).get("dynamics", {})
-    check("no controller: the safe command, counted as stale", r.returncode == 0 and d.get("stale_frames") == 300, d)
+    check("--omit controller: the safe command every frame, counted", r.returncode == 0 and d.get("stale_frames") == 300, d)
 
     # SIGKILL the controller mid-run: the dynamics reports it within its bounded frame wait, everyone exits.
     env = dict(os.environ)

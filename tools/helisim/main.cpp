@@ -361,10 +361,23 @@ int main(int argc, char** argv) {
                       "gzip level of the dataset's tables, 0-9 (0: none, a file about 2x larger, lockstep ~15 % faster)")
       ->check(CLI::Range(0, 9));
   run_cmd->add_flag("--json", run_opts.json, "machine-readable summary");
-  run_cmd->add_option("--without", run_opts.without, "leave a service to an outside DDS participant (repeatable)");
+  run_cmd->add_option("--without", run_opts.without,
+                      "leave a role to an outside DDS participant, which start-up and lockstep wait for exactly as for "
+                      "the service (repeatable; docs/contract.md)");
+  run_cmd->add_option("--omit", run_opts.omit,
+                      "leave a role unplayed: nothing starts or is waited for (the controller's: the safe command)");
+  run_cmd->add_option("--join-timeout", run_opts.join_timeout_s,
+                      "start-up: seconds to wait for every role to join (the error names the missing ones)")
+      ->check(CLI::Range(0.1, 600.0));
+  run_cmd->add_option("--frame-timeout", run_opts.frame_timeout_s,
+                      "lockstep: seconds a frame waits for its answers before the run ends")
+      ->check(CLI::Range(0.01, 60.0));
   run_cmd->add_option("--params", run_opts.params, "parameter file or preset");
   run_cmd->add_option("--set", run_opts.overrides, "NAME=VALUE overrides");
-  run_cmd->add_option("--domain", run_opts.domain, "DDS domain id")->check(CLI::Range(0, 230));
+  run_cmd->add_option("--domain", run_opts.domain,
+                      "DDS domain id; default 1, or the lowest free one above it when another helisim run on this "
+                      "machine holds it (the run names it on stderr at the start and in the summary)")
+      ->check(CLI::Range(0, helisim::cli::kMaxDomain));
   run_cmd->add_flag("--stall-probe,!--no-stall-probe", run_opts.stall_probe,
                     "real time: measure the platform's stalls beside the run and split deadline misses by cause (perturbs jitter)");
   run_cmd->add_flag("--shm", run_opts.shared_memory, "iceoryx shared memory between the services (starts iox-roudi)");
@@ -414,6 +427,9 @@ int main(int argc, char** argv) {
         if (run_cmd->count("--controller")) from_file.controller = run_opts.controller;
         if (run_cmd->count("--out")) from_file.out = run_opts.out;
         if (run_cmd->count("--without")) from_file.without = run_opts.without;
+        if (run_cmd->count("--omit")) from_file.omit = run_opts.omit;
+        from_file.join_timeout_s = run_opts.join_timeout_s;
+        from_file.frame_timeout_s = run_opts.frame_timeout_s;
         if (run_cmd->count("--params")) from_file.params = run_opts.params;
         if (run_cmd->count("--set")) from_file.overrides = run_opts.overrides;
         if (run_cmd->count("--domain")) from_file.domain = run_opts.domain;

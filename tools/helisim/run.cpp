@@ -1,5 +1,7 @@
-// `helisim run`: starts the five services as separate processes on one DDS domain, runs the scenario, stops
-// everything cleanly (bounded waits, then SIGTERM, then SIGKILL), and prints the summary.
+// `helisim run`: starts the services as separate processes on one DDS domain, runs the scenario, stops
+// everything cleanly (bounded waits, then SIGTERM, then SIGKILL), and prints the summary. run_command's steps:
+// check the options, lease a domain and prepare the DDS configuration, build the service command lines from the role
+// registry (services/common/registry.hpp), start, supervise, collect the summary, print it.
 #include "run.hpp"
 
 #include "helisim/parameter_file/sections.hpp"
@@ -8,8 +10,10 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/file.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -25,6 +29,7 @@
 #include <thread>
 
 #include "helisim/terrain_io/terrain_io.hpp"
+#include "registry.hpp"
 
 extern char** environ;
 
@@ -33,6 +38,8 @@ namespace helisim::cli {
 namespace {
 
 namespace fs = std::filesystem;
+using helisim::runtime::LockstepWait;
+using helisim::runtime::Role;
 
 struct Process {
   std::string name;
@@ -154,9 +161,8 @@ nlohmann::json classify_deadline_misses(const nlohmann::json& dynamics, const nl
           {"deadline_misses", log}};
 }
 
-}  // namespace
-
-int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
+/// Step 1: the options checked, with the built-in scenario's settings applied. Throws RunInputError.
+RunOptions checked_options(const RunOptions& given) {
   RunOptions o = given;
   if (o.scenario.rfind("builtin:", 0) == 0) {
     if (o.scenario != "builtin:default" && o.scenario != "builtin:hover" && o.scenario != "builtin:nn-doublets")
@@ -164,9 +170,9 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
                           "': built-in scenarios are builtin:default, builtin:hover and builtin:nn-doublets");
     if (o.scenario == "builtin:default") o.inputs = kDefaultInputs;
     if (o.scenario == "builtin:nn-doublets" && o.controller.empty()) o.controller = "nn";
-  // Figure 8.3's conditions besides the sensors' noise and bias: servo lag and delay, and Dryden turbulence.
-  if (o.scenario == "builtin:nn-doublets")
-    o.overrides.insert(o.overrides.begin(), {"actuators.enabled=true", "wind.turbulence.enabled=true"});
+    // Figure 8.3's conditions besides the sensors' noise and bias: servo lag and delay, and Dryden turbulence.
+    if (o.scenario == "builtin:nn-doublets")
+      o.overrides.insert(o.overrides.begin(), {"actuators.enabled=true", "wind.turbulence.enabled=true"});
   } else if (!o.inputs_set) {
     throw RunInputError("--scenario '" + o.scenario + "': not read (internal)");
   }
@@ -175,9 +181,16 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
     if (o.controller != "nn" && o.controller != "inversion")
       throw RunInputError("[controller] waypoints: need --controller nn or inversion, not '" + o.controller + "'");
   }
+  for (const auto* list : {&o.without, &o.omit})
+    for (const auto& w : *list) {
+      const Role* r = helisim::runtime::find_role(w);
+      if (!r || r->wait == LockstepWait::clock)
+        throw RunInputError(std::string(list == &o.without ? "--without '" : "--omit '") + w + "': one of " +
+                            helisim::runtime::participant_role_names());
+    }
   for (const auto& w : o.without)
-    if (w != "sensors" && w != "terrain" && w != "controller" && w != "recorder")
-      throw RunInputError("--without '" + w + "': one of sensors, terrain, controller, recorder");
+    if (std::find(o.omit.begin(), o.omit.end(), w) != o.omit.end())
+      throw RunInputError("'" + w + "' is given to both --without (an outside participant) and --omit (nobody)");
   // A bad terrain fails here with its reason (exit 2) rather than as a service that never appears.
   try {
     helisim::terrain::parse_backend(o.terrain_backend);
@@ -194,8 +207,80 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
     const auto sections = parse_sections(text.str(), o.params);
     if (sections.error) throw RunInputError(sections.error->message());
   }
-  const fs::path bin = executable_dir();
-  Process roudi;
+  if (!o.config.empty() && !fs::is_regular_file(o.config))
+    throw RunInputError("--config '" + o.config + "': no such file");
+  return o;
+}
+
+/// How a role is played in this run.
+enum class Played { service, outside, nobody };
+
+Played played(const RunOptions& o, const std::string& role) {
+  if (std::find(o.omit.begin(), o.omit.end(), role) != o.omit.end()) return Played::nobody;
+  if (std::find(o.without.begin(), o.without.end(), role) != o.without.end()) return Played::outside;
+  return Played::service;
+}
+
+/// A DDS domain held by this run: one lock file per domain (flock, released when the process ends), so that two
+/// runs on one machine never share a domain. The lock's descriptor is not inherited by the services.
+class DomainLease {
+ public:
+  DomainLease() = default;
+  DomainLease(const DomainLease&) = delete;
+  DomainLease& operator=(const DomainLease&) = delete;
+  ~DomainLease() {
+    if (fd_ >= 0) close(fd_);
+  }
+  /// `requested` >= 0: that domain, or RunInputError naming the run that holds it; else the lowest free one from
+  /// kDefaultDomain.
+  void take(int requested) {
+    const fs::path dir = fs::temp_directory_path() / "helisim-domains";
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    fs::permissions(dir, fs::perms::all | fs::perms::sticky_bit, ec);
+    for (int d = requested >= 0 ? requested : kDefaultDomain; d <= (requested >= 0 ? requested : kMaxDomain); ++d) {
+      const std::string path = (dir / ("domain-" + std::to_string(d) + ".lock")).string();
+      const int fd = open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+      if (fd < 0) continue;
+      if (flock(fd, LOCK_EX | LOCK_NB) == 0) {
+        const std::string pid = std::to_string(getpid()) + "\n";
+        if (ftruncate(fd, 0) == 0 && write(fd, pid.data(), pid.size()) < 0) {
+        }
+        fd_ = fd, domain_ = d;
+        return;
+      }
+      std::ifstream in(path);
+      std::string holder;
+      std::getline(in, holder);
+      close(fd);
+      if (requested >= 0)
+        throw RunInputError("--domain " + std::to_string(d) + ": in use by another helisim run on this machine (pid " +
+                            holder + ")");
+    }
+    throw std::runtime_error("no free DDS domain between " + std::to_string(kDefaultDomain) + " and " +
+                             std::to_string(kMaxDomain));
+  }
+  int domain() const { return domain_; }
+
+ private:
+  int fd_ = -1, domain_ = -1;
+};
+
+/// A run id no other run shares (time and process id, mixed), below 2^63: samples of other runs are ignored by it.
+unsigned long long new_run_id() {
+  timespec now{};
+  clock_gettime(CLOCK_REALTIME, &now);
+  unsigned long long z = static_cast<unsigned long long>(now.tv_sec) * 1000000000ULL + now.tv_nsec +
+                         (static_cast<unsigned long long>(getpid()) << 40);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;  // splitmix64's finalizer
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  z ^= z >> 31;
+  return (z >> 1) | 1ULL;
+}
+
+/// Step 2: the DDS configuration every participant of the run uses (CYCLONEDDS_URI, set for the services), and
+/// iox-roudi for --shm (started here when none runs; `roudi` then owns it). Returns the configuration's URI.
+std::string prepare_dds(const RunOptions& o, Process& roudi) {
   roudi.name = "iox-roudi";
   if (o.shared_memory) {
     // iceoryx's broker: use a running one, else start one for this run (and stop it after). The services start
@@ -226,104 +311,94 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
     const fs::path config = fs::path(HELISIM_DEPLOY_DIR) / "cyclonedds-local.xml";
     setenv("CYCLONEDDS_URI", ("file://" + config.string()).c_str(), 1);
   }
-  const int domain = o.domain >= 0 ? o.domain : 1 + static_cast<int>(getpid() % 200);
-  const unsigned long long run_id = 1000003ULL * static_cast<unsigned long long>(o.seed) + 17ULL;
-  const fs::path work = fs::temp_directory_path() / ("helisim-run-" + std::to_string(getpid()));
-  fs::create_directories(work);
+  return o.config.empty() ? std::getenv("CYCLONEDDS_URI") : "file://" + fs::absolute(o.config).string();
+}
 
-  std::string dataset;
+/// Step 3: the command line of every service the run starts (registry order, the dynamics, which is the clock,
+/// last), each with its launch prefix; the dynamics requires every role that is played, in-house or outside.
+std::vector<Process> service_commands(const RunOptions& o, int domain, unsigned long long run_id) {
+  const fs::path bin = executable_dir();
   std::vector<std::string> common = {"--domain", std::to_string(domain), "--run-id", std::to_string(run_id),
-                                     "--mode", o.realtime ? "realtime" : "lockstep"};
+                                     "--mode", o.realtime ? "realtime" : "lockstep",
+                                     "--join-timeout", std::to_string(o.join_timeout_s)};
+  if (!o.config.empty()) common.insert(common.end(), {"--config", fs::absolute(o.config).string()});
   std::vector<std::string> model_args = {"--params", o.params};
   for (const auto& s : o.overrides) model_args.insert(model_args.end(), {"--set", s});
 
-  std::vector<std::string> required;
   std::map<std::string, std::vector<std::string>> extra;
-  auto wanted = [&](const std::string& s) {
-    for (const auto& w : o.without)
-      if (w == s) return false;
-    return true;
-  };
-  for (const std::string s : {"sensors", "terrain", "controller", "recorder"})
-    if (wanted(s)) required.push_back(s);
   extra["sensors"] = model_args;  // the [sensors] table of the parameter file; the run's seed
   extra["sensors"].insert(extra["sensors"].end(), {"--seed", std::to_string(o.seed)});
-  extra["controller"] = model_args;
-  extra["controller"].insert(extra["controller"].end(), {"--altitude", std::to_string(o.altitude_m)});
-  for (const auto& i : o.inputs) extra["controller"].insert(extra["controller"].end(), {"--input", i});
+  auto& controller = extra["controller"];
+  controller = model_args;
+  controller.insert(controller.end(), {"--altitude", std::to_string(o.altitude_m)});
+  for (const auto& i : o.inputs) controller.insert(controller.end(), {"--input", i});
   if (o.descend_to_m >= 0.0)
-    extra["controller"].insert(extra["controller"].end(),
-                               {"--descend-to", std::to_string(o.descend_to_m), "--descent-rate",
-                                std::to_string(o.descent_rate_m_s), "--descent-start", std::to_string(o.descent_start_s)});
-  if (!o.controller.empty()) extra["controller"].insert(extra["controller"].end(), {"--controller", o.controller});
-  if (!o.waypoints.empty()) {
-    extra["controller"].insert(extra["controller"].end(),
-                               {"--waypoints", o.waypoints, "--waypoint-radius",
-                                std::to_string(o.waypoint_radius_m), "--waypoint-hold", std::to_string(o.waypoint_hold_s)});
-  }
+    controller.insert(controller.end(), {"--descend-to", std::to_string(o.descend_to_m), "--descent-rate",
+                                         std::to_string(o.descent_rate_m_s), "--descent-start",
+                                         std::to_string(o.descent_start_s)});
+  if (!o.controller.empty()) controller.insert(controller.end(), {"--controller", o.controller});
+  if (!o.waypoints.empty())
+    controller.insert(controller.end(), {"--waypoints", o.waypoints, "--waypoint-radius",
+                                         std::to_string(o.waypoint_radius_m), "--waypoint-hold",
+                                         std::to_string(o.waypoint_hold_s)});
   if (o.scenario == "builtin:nn-doublets")  // Figure 8.3: pitch-rate doublets, inversion model diagonal x 5
-    extra["controller"].insert(extra["controller"].end(), {"--inversion-error", "fig8.3", "--pitch-doublets"});
-  if (wanted("recorder")) {
+    controller.insert(controller.end(), {"--inversion-error", "fig8.3", "--pitch-doublets"});
+  if (played(o, "recorder") == Played::service) {
     fs::path path = o.out.empty() ? fs::path("out") / "helisim-run.h5" : fs::path(o.out);
     if (path.has_parent_path()) fs::create_directories(path.parent_path());
     extra["recorder"] = {"--out", path.string(), "--seed", std::to_string(o.seed), "--scenario", o.scenario,
                          "--params", o.params, "--gzip-level", std::to_string(o.compression)};
   }
   extra["terrain"] = {"--terrain", o.terrain, "--backend", o.terrain_backend, "--seed", std::to_string(o.seed)};
-  std::vector<std::string> dynamics_args = model_args;
-  dynamics_args.insert(dynamics_args.end(), {"--terrain", o.terrain, "--terrain-backend", o.terrain_backend,
-                                             "--seed", std::to_string(o.seed)});
-  dynamics_args.insert(dynamics_args.end(), {"--altitude", std::to_string(o.altitude_m), "--duration",
-                                             std::to_string(o.duration_s), "--required"});
-  dynamics_args.insert(dynamics_args.end(), required.begin(), required.end());
-  if (required.empty()) dynamics_args.pop_back();
-  extra["dynamics"] = dynamics_args;
+  auto& dynamics = extra["dynamics"];
+  dynamics = model_args;
+  dynamics.insert(dynamics.end(), {"--terrain", o.terrain, "--terrain-backend", o.terrain_backend, "--seed",
+                                   std::to_string(o.seed), "--altitude", std::to_string(o.altitude_m), "--duration",
+                                   std::to_string(o.duration_s), "--frame-timeout", std::to_string(o.frame_timeout_s)});
+  std::vector<std::string> required;
+  for (const Role& r : helisim::runtime::roles())
+    if (r.wait != LockstepWait::clock && played(o, r.name) != Played::nobody) required.push_back(r.name);
+  if (!required.empty()) dynamics.push_back("--required");
+  dynamics.insert(dynamics.end(), required.begin(), required.end());
 
-  if (!o.config.empty()) {
-    if (!fs::is_regular_file(o.config)) throw RunInputError("--config '" + o.config + "': no such file");
-    common.insert(common.end(), {"--config", fs::absolute(o.config).string()});
-  }
-  const int restarts_allowed = o.restarts >= 0 ? o.restarts : (o.realtime ? 3 : 0);
-
-  // The stall probe first, so that it watches the whole run (it ends at its duration bound if this process dies).
-  Process probe;
-  probe.name = "stall-probe";
-  const std::string probe_out = (work / "stall-probe.json").string();
-  if (o.realtime && o.stall_probe) {
-    probe.pid = spawn((bin / "helisim-stall-probe").string(),
-                      {"--duration", std::to_string(o.duration_s * 1.2 + 60.0), "--out", probe_out}, "/dev/null");
-    if (probe.pid < 0) err << "helisim run: warning: helisim-stall-probe did not start; misses are not classified\n";
-  }
   std::vector<Process> processes;
-  const auto wall_start = std::chrono::steady_clock::now();
+  auto add = [&](const std::string& name) {
+    Process p;
+    p.name = name;
+    const auto prefix = o.launch.find(name);
+    if (prefix != o.launch.end()) p.command = prefix->second;
+    p.command.push_back((bin / ("helisim-" + name)).string());
+    p.command.insert(p.command.end(), common.begin(), common.end());
+    p.command.insert(p.command.end(), extra[name].begin(), extra[name].end());
+    processes.push_back(p);
+  };
+  for (const Role& r : helisim::runtime::roles())
+    if (r.wait != LockstepWait::clock && played(o, r.name) == Played::service) add(r.name);
+  add("dynamics");
+  return processes;
+}
+
+/// What supervision saw: the faults (a service that died, and its restart), the datasets of dead recorders.
+struct Supervision {
+  nlohmann::json faults = nlohmann::json::array();
+  std::vector<std::string> dataset_parts;
+  bool interrupted = false;
+};
+
+/// Step 5: supervises until the dynamics (the clock) ends. A service that dies is reported and, within the restart
+/// budget, started again; it rejoins the running frame (the late-join rule of services/common/service.hpp). A
+/// restarted recorder continues the dataset of the one before it (--continue-from). Bounded: lockstep fails a frame
+/// after --frame-timeout, so the dynamics ends by then; real time takes the duration.
+Supervision supervise(const RunOptions& o, std::vector<Process>& processes, const fs::path& work,
+                      const std::chrono::steady_clock::time_point& wall_start, std::ostream& err) {
   auto since_start_s = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   };
-  for (const std::string s : {"recorder", "sensors", "terrain", "controller", "dynamics"}) {
-    if (s != "dynamics" && !wanted(s)) continue;
-    Process p;
-    p.name = s;
-    const auto prefix = o.launch.find(s);
-    if (prefix != o.launch.end()) p.command = prefix->second;
-    p.command.push_back((bin / ("helisim-" + s)).string());
-    p.command.insert(p.command.end(), common.begin(), common.end());
-    p.command.insert(p.command.end(), extra[s].begin(), extra[s].end());
-    if (!start(p, work)) {
-      for (auto& q : processes) stop(q);
-      if (probe.pid > 0) stop(probe);
-      throw std::runtime_error("cannot start " + p.command.front());
-    }
-    processes.push_back(p);
-  }
-  // Supervision until the dynamics (the clock) ends: a service that dies is reported and, within the restart budget,
-  // started again; it rejoins the running frame (the late-join rule of services/common/service.hpp). A restarted
-  // recorder continues the dataset of the one before it (--continue-from). Bounded: lockstep fails a frame after
-  // 2 s, so the dynamics ends by then; real time takes the duration.
+  Supervision s;
   Process& dynamics = processes.back();
-  const double budget_s = 30.0 + (o.realtime ? o.duration_s * 1.2 : o.duration_s * 2.0);
-  nlohmann::json faults = nlohmann::json::array();
+  const int restarts_allowed = o.restarts >= 0 ? o.restarts : (o.realtime ? 3 : 0);
+  const double budget_s = 30.0 + o.join_timeout_s + (o.realtime ? o.duration_s * 1.2 : o.duration_s * 2.0);
   std::map<std::string, int> restarts_used;
-  std::vector<std::string> dataset_parts;
   std::vector<double> restart_at(processes.size(), -1.0);  // when a dead service is due to start again
   std::vector<std::size_t> pending_fault(processes.size(), 0);
   std::vector<bool> reported_dead(processes.size(), false);  // this generation's death is in `faults` already
@@ -367,12 +442,12 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
           const std::string earlier = read_json(p.summary_path).value("dataset", "");
           if (!earlier.empty()) {
             more = {"--continue-from", earlier};
-            dataset_parts.push_back(earlier);
+            s.dataset_parts.push_back(earlier);
           }
         }
         ++p.generation;
         reported_dead[i] = false;
-        nlohmann::json& fault = faults[pending_fault[i]];
+        nlohmann::json& fault = s.faults[pending_fault[i]];
         fault["restarted"] = start(p, work, more);
         fault["restarted_at_s"] = since_start_s();
         err << "helisim run: " << p.name << " restarted (" << restarts_used[p.name] << " of " << restarts_allowed
@@ -391,19 +466,19 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
       if (restarts_used[p.name] < restarts_allowed) {
         ++restarts_used[p.name];
         restart_at[i] = since_start_s() + o.restart_delay_s;
-        pending_fault[i] = faults.size();
+        pending_fault[i] = s.faults.size();
         err << "; restarting in " << o.restart_delay_s << " s\n";
       } else {
         err << "; not restarted (" << restarts_allowed << " restarts allowed)\n";
       }
-      faults.push_back(fault);
+      s.faults.push_back(fault);
     }
   }
   // The dynamics is the clock, so it is not restarted: killed, it ends the run. The others notice no frame for
   // their idle timeout and end on their own.
   if (dynamics.exit_code > 128 && !stopping) {
-    faults.push_back({{"service", "dynamics"}, {"exit_code", dynamics.exit_code}, {"at_s", since_start_s()},
-                      {"generation", 0}, {"restarted", false}});
+    s.faults.push_back({{"service", "dynamics"}, {"exit_code", dynamics.exit_code}, {"at_s", since_start_s()},
+                        {"generation", 0}, {"restarted", false}});
     err << "helisim run: dynamics exited with " << dynamics.exit_code << " (signal " << dynamics.exit_code - 128
         << ") at " << since_start_s() << " s; not restarted (it is the clock): the run ends\n";
   }
@@ -413,18 +488,18 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
       stop(p);
     }
   }
-  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  if (roudi.pid > 0) stop(roudi);
-  nlohmann::json stall_json;
-  if (probe.pid > 0) {
-    kill(probe.pid, SIGTERM);  // it writes its log and exits within a period
-    if (!wait_for(probe, std::chrono::seconds(3))) stop(probe);
-    stall_json = read_json(probe_out);
-  }
+  s.interrupted = interrupted.load();
+  return s;
+}
 
+/// Step 6: the run's summary from the services' own summaries, the dynamics' account of every role, the faults and
+/// the stall probe's log.
+nlohmann::json collect_summary(const RunOptions& o, const std::vector<Process>& processes, Supervision& sv,
+                               const fs::path& work, int domain, unsigned long long run_id,
+                               const std::string& dds_config, double wall_s, const nlohmann::json& stall_json) {
   nlohmann::json services = nlohmann::json::object();
   bool ok = true;
-  for (auto& p : processes) {
+  for (const auto& p : processes) {
     nlohmann::json s = read_json(p.summary_path);
     s["exit_code"] = p.exit_code;
     s["restarts"] = p.generation;
@@ -434,41 +509,61 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
     services[p.name] = s;
   }
   // How long each restarted service took to rejoin: from its restart to its first answered frame.
-  for (auto& f : faults) {
+  for (auto& f : sv.faults) {
     if (!f.value("restarted", false)) continue;
     const std::string name = f["service"];
     const int generation = f["generation"].get<int>() + 1;
     const fs::path summary = work / (name + "." + std::to_string(generation) + ".json");
-    const double joined = read_json(summary.string()).value("joined_after_s", -1.0);
-    f["rejoined_after_s"] = joined;
+    f["rejoined_after_s"] = read_json(summary.string()).value("joined_after_s", -1.0);
   }
   const nlohmann::json& d = services["dynamics"];
+  std::string dataset;
   if (services.contains("recorder")) dataset = services["recorder"].value("dataset", "");
-  if (!dataset.empty()) dataset_parts.push_back(dataset);
+  if (!dataset.empty()) sv.dataset_parts.push_back(dataset);
+  const long long frames = d.value("frames", 0LL);
+  // Every role, whoever plays it: the dynamics' account of its answers. An outside role that left more than
+  // kMaxUnansweredShare of the frames unanswered fails the run (an in-house one fails it by its exit status).
+  nlohmann::json roles = nlohmann::json::object();
+  const nlohmann::json accounts = d.value("roles", nlohmann::json::object());
+  for (const Role& r : helisim::runtime::roles()) {
+    if (r.wait == LockstepWait::clock) continue;
+    const Played how = played(o, r.name);
+    nlohmann::json role = accounts.value(r.name, nlohmann::json::object());
+    role["played_by"] = how == Played::service ? "helisim-" + r.name : how == Played::outside ? "outside" : "nobody";
+    const double share = frames > 0 ? role.value("unanswered", 0LL) / static_cast<double>(frames) : 0.0;
+    role["unanswered_share"] = share;
+    if (how == Played::outside && (share > kMaxUnansweredShare || !role.value("joined", false))) ok = false;
+    roles[r.name] = role;
+  }
   nlohmann::json summary = {{"mode", o.realtime ? "realtime" : "lockstep"},
                             {"scenario", o.scenario},
                             {"seed", o.seed},
+                            {"domain", domain},
+                            {"run_id", run_id},
+                            {"dds_config", dds_config},
+                            {"contract_version", d.value("contract_version", 0)},
                             {"duration_s", o.duration_s},
                             {"wall_s", wall_s},
                             {"real_time_factor", d.value("real_time_factor", 0.0)},
-                            {"frames", d.value("frames", 0)},
+                            {"frames", frames},
                             {"deadline_misses", d.value("deadline_misses", 0)},
                             {"jitter_us", d.value("jitter_us", nlohmann::json::object())},
                             {"latency_us", d.value("latency_us", nlohmann::json::object())},
+                            {"roles", roles},
+                            {"max_unanswered_share", kMaxUnansweredShare},
                             {"services", services},
                             {"dataset", dataset},
-                            {"dataset_parts", dataset_parts},
-                            {"faults", faults},
+                            {"dataset_parts", sv.dataset_parts},
+                            {"faults", sv.faults},
                             {"shared_memory", o.shared_memory},
-                            {"interrupted", interrupted.load()},
+                            {"interrupted", sv.interrupted},
                             {"ok", ok}};
   // Per service, frames missed: the dynamics' frames that started more than a period late; another service's frames
   // it did not answer, or answered more than a period after the frame arrived.
   nlohmann::json unanswered = nlohmann::json::object();
-  for (auto& [name, sv] : services.items())
-    unanswered[name] = name == "dynamics" ? sv.value("deadline_misses", 0LL)
-                                          : summary["frames"].get<long long>() - sv.value("frames_done", 0LL) +
-                                                sv.value("deadline_misses", 0LL);
+  for (auto& [name, s] : services.items())
+    unanswered[name] = name == "dynamics" ? s.value("deadline_misses", 0LL)
+                                          : frames - s.value("frames_done", 0LL) + s.value("deadline_misses", 0LL);
   summary["missed_frames"] = unanswered;
   summary["late_commands"] = d.value("late_commands", 0LL);  // real time: actuators(k) not in within half a frame
   if (!stall_json.is_null()) summary["platform"] = classify_deadline_misses(d, stall_json);
@@ -479,38 +574,105 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
     summary["off_axis"] = services["controller"].value("off_axis", nlohmann::json::object());
     summary["nn"] = services["controller"].value("nn", nlohmann::json::object());
   }
-  if (o.json) {
+  return summary;
+}
+
+/// Step 7: the summary as JSON, or as text.
+void print_summary(const nlohmann::json& summary, bool json, std::ostream& out) {
+  if (json) {
     out << summary.dump(2) << "\n";
-  } else {
-    out << "helisim run: " << summary["mode"].get<std::string>() << ", " << o.duration_s << " s simulated in "
-        << wall_s << " s wall (loop real-time factor " << summary["real_time_factor"].get<double>() << "), "
-        << summary["frames"].get<long long>() << " frames, " << summary["deadline_misses"].get<long long>()
-        << " deadline misses\n";
-    if (summary.contains("platform") && summary["platform"].contains("deadline_miss_causes")) {
-      const auto& c = summary["platform"]["deadline_miss_causes"];
-      out << "  deadline misses by cause: " << c["platform_stall"].get<long long>() << " platform stall, "
-          << c["previous_frame_overrun"].get<long long>() << " previous frame overran, "
-          << c["unexplained"].get<long long>() << " unexplained; platform stalls over 10 ms: "
-          << summary["platform"]["stalls_over_10ms"].get<long long>() << " (longest "
-          << summary["platform"]["longest_stall_ms"].get<double>() << " ms)\n";
-    }
-    for (auto& [name, s] : services.items())
-      out << "  " << name << ": exit " << s["exit_code"].get<int>() << ", frames " << s.value("frames_done", s.value("frames", 0LL))
-          << (s.value("failure", std::string()).empty() ? "" : ", " + s.value("failure", std::string())) << "\n";
-    for (const auto& f : faults)
-      out << "  fault: " << f["service"].get<std::string>() << " exited with " << f["exit_code"].get<int>() << " at "
-          << f["at_s"].get<double>() << " s" << (f.value("restarted", false) ? ", restarted, rejoined after " +
-                                                     std::to_string(f.value("rejoined_after_s", -1.0)) + " s" : "")
-          << "\n";
-    if (!dataset.empty()) out << "  dataset: " << dataset << "\n";
+    return;
   }
+  out << "helisim run: " << summary["mode"].get<std::string>() << ", " << summary["duration_s"].get<double>()
+      << " s simulated in " << summary["wall_s"].get<double>() << " s wall (loop real-time factor "
+      << summary["real_time_factor"].get<double>() << "), " << summary["frames"].get<long long>() << " frames, "
+      << summary["deadline_misses"].get<long long>() << " deadline misses; DDS domain "
+      << summary["domain"].get<int>() << ", run id " << summary["run_id"].get<unsigned long long>() << "\n";
+  if (summary.contains("platform") && summary["platform"].contains("deadline_miss_causes")) {
+    const auto& c = summary["platform"]["deadline_miss_causes"];
+    out << "  deadline misses by cause: " << c["platform_stall"].get<long long>() << " platform stall, "
+        << c["previous_frame_overrun"].get<long long>() << " previous frame overran, "
+        << c["unexplained"].get<long long>() << " unexplained; platform stalls over 10 ms: "
+        << summary["platform"]["stalls_over_10ms"].get<long long>() << " (longest "
+        << summary["platform"]["longest_stall_ms"].get<double>() << " ms)\n";
+  }
+  for (auto& [name, r] : summary["roles"].items())
+    out << "  role " << name << " (" << r["played_by"].get<std::string>() << "): answered "
+        << r.value("answered", 0ULL) << ", late " << r.value("late", 0ULL) << ", unanswered "
+        << r.value("unanswered", 0LL) << ", rejected " << r.value("rejected", 0ULL) << ", stale "
+        << r.value("stale", 0ULL) << ", safe " << r.value("safe", 0ULL) << "\n";
+  for (auto& [name, s] : summary["services"].items())
+    out << "  " << name << ": exit " << s["exit_code"].get<int>() << ", frames "
+        << s.value("frames_done", s.value("frames", 0LL))
+        << (s.value("failure", std::string()).empty() ? "" : ", " + s.value("failure", std::string())) << "\n";
+  for (const auto& f : summary["faults"])
+    out << "  fault: " << f["service"].get<std::string>() << " exited with " << f["exit_code"].get<int>() << " at "
+        << f["at_s"].get<double>() << " s"
+        << (f.value("restarted", false)
+                ? ", restarted, rejoined after " + std::to_string(f.value("rejoined_after_s", -1.0)) + " s"
+                : "")
+        << "\n";
+  if (!summary["dataset"].get<std::string>().empty()) out << "  dataset: " << summary["dataset"].get<std::string>() << "\n";
+}
+
+}  // namespace
+
+int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
+  const RunOptions o = checked_options(given);
+  DomainLease lease;
+  lease.take(o.domain);
+  Process roudi;
+  const std::string dds_config = prepare_dds(o, roudi);
+  const unsigned long long run_id = new_run_id();
+  std::vector<Process> processes = service_commands(o, lease.domain(), run_id);
+  // What an outside participant needs to join, before anything starts (docs/contract.md).
+  std::string outside;
+  for (const auto& w : o.without) outside += " " + w;
+  err << "helisim run: DDS domain " << lease.domain() << ", run id " << run_id << ", " << dds_config
+      << (outside.empty() ? "" : "; outside participants:" + outside) << "\n";
+
+  const fs::path work = fs::temp_directory_path() / ("helisim-run-" + std::to_string(getpid()));
+  fs::create_directories(work);
+  // Step 4: the stall probe first, so that it watches the whole run (it ends at its duration bound if this process
+  // dies); then the services, the dynamics last.
+  Process probe;
+  probe.name = "stall-probe";
+  const std::string probe_out = (work / "stall-probe.json").string();
+  if (o.realtime && o.stall_probe) {
+    probe.pid = spawn((executable_dir() / "helisim-stall-probe").string(),
+                      {"--duration", std::to_string(o.duration_s * 1.2 + 60.0), "--out", probe_out}, "/dev/null");
+    if (probe.pid < 0) err << "helisim run: warning: helisim-stall-probe did not start; misses are not classified\n";
+  }
+  const auto wall_start = std::chrono::steady_clock::now();
+  for (std::size_t i = 0; i < processes.size(); ++i) {
+    if (!start(processes[i], work)) {
+      for (std::size_t j = 0; j < i; ++j) stop(processes[j]);
+      if (probe.pid > 0) stop(probe);
+      if (roudi.pid > 0) stop(roudi);
+      throw std::runtime_error("cannot start " + processes[i].command.front());
+    }
+  }
+  Supervision sv = supervise(o, processes, work, wall_start, err);
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  if (roudi.pid > 0) stop(roudi);
+  nlohmann::json stall_json;
+  if (probe.pid > 0) {
+    kill(probe.pid, SIGTERM);  // it writes its log and exits within a period
+    if (!wait_for(probe, std::chrono::seconds(3))) stop(probe);
+    stall_json = read_json(probe_out);
+  }
+  const nlohmann::json summary =
+      collect_summary(o, processes, sv, work, lease.domain(), run_id, dds_config, wall_s, stall_json);
+  print_summary(summary, o.json, out);
   std::error_code ec;
   fs::remove_all(work, ec);
   // A service that refused its options or configuration (exit 2) makes the run's input bad: exit 2 as well.
   bool bad_input = false;
   for (const auto& p : processes) bad_input = bad_input || p.exit_code == 2;
   if (bad_input) err << "helisim run: a service rejected its input (see its message above)\n";
-  return bad_input ? 2 : ok ? 0 : 1;
+  const std::string failure = summary["services"]["dynamics"].value("failure", std::string());
+  if (!failure.empty()) err << "helisim run: " << failure << "\n";
+  return bad_input ? 2 : summary["ok"].get<bool>() ? 0 : 1;
 }
 
 }  // namespace helisim::cli

@@ -17,10 +17,11 @@ struct RunOptions {
   std::string out;        ///< dataset path; default out/helisim-run.h5 (never overwritten: .1, .2, ... appended)
   int compression = 1;    ///< gzip level of the dataset's tables (0: uncompressed)
   bool json = false;
-  std::vector<std::string> without;  ///< services left to an outside DDS participant
+  std::vector<std::string> without;  ///< roles left to an outside DDS participant, which lockstep waits for
+  std::vector<std::string> omit;     ///< roles nobody plays: not started, not waited for (the controller's: the safe command)
   std::string params = "r50";
   std::vector<std::string> overrides;
-  int domain = -1;        ///< DDS domain; default derived from the process id
+  int domain = -1;        ///< DDS domain; default the lowest from kDefaultDomain no other run on this machine holds
   double altitude_m = 10.0;          ///< initial hover height
   std::vector<std::string> inputs;   ///< scripted inputs on top of the controller (scenario files)
   bool inputs_set = false;           ///< a scenario file gave the inputs (else the built-in scenario's)
@@ -48,7 +49,15 @@ struct RunOptions {
   std::string waypoints;
   double waypoint_radius_m = 0.5;   ///< acceptance radius [m]
   double waypoint_hold_s = 2.0;     ///< time to stay inside it [s]
+  double join_timeout_s = 20.0;     ///< start-up: the longest the dynamics waits for every role to join [s]
+  double frame_timeout_s = 2.0;     ///< lockstep: the longest a frame waits for its answers [s]
 };
+
+/// The DDS domain of a run on a machine where no other helisim run holds it; the next free one otherwise.
+inline constexpr int kDefaultDomain = 1;
+inline constexpr int kMaxDomain = 230;
+/// An outside role that left more than this share of the frames unanswered fails the run (`ok` false).
+inline constexpr double kMaxUnansweredShare = 0.01;
 
 /// Bad options: exit status 2.
 struct RunInputError : std::runtime_error {

@@ -1,0 +1,109 @@
+// The frame rules of docs/contract.md as the dynamics applies them: which command a frame flies, and how each
+// role's answers are counted.
+#include "helisim/realtime/frame_account.hpp"
+
+#include <gtest/gtest.h>
+
+namespace {
+
+using helisim::realtime::Commands;
+using helisim::realtime::Completions;
+
+const std::array<double, 4> kSafe = {0.1, 0.2, 0.3, 0.4};
+
+Commands::Command command(long long frame, double value) { return {frame, {value, value, value, value}}; }
+
+TEST(Commands, LockstepFliesTheFramesOwnCommand) {
+  Commands c(kSafe);
+  c.receive(command(0, 0.5), true, 0);
+  EXPECT_TRUE(c.answered(0));
+  const auto choice = c.choose(0, true, 3);
+  EXPECT_EQ(choice.flown, Commands::Flown::current);
+  EXPECT_EQ(choice.command.frame, 0);
+  EXPECT_EQ(choice.command.u[0], 0.5);
+  EXPECT_EQ(c.counts().answered, 1u);
+  EXPECT_EQ(c.counts().late, 0u);
+}
+
+TEST(Commands, LockstepRefusedCommandFliesTheSafeCommandNeverAnOlderOne) {
+  Commands c(kSafe);
+  c.receive(command(0, 0.5), true, 0);
+  c.choose(0, true, 3);
+  c.receive(command(1, 0.7), false, 1);  // answered, refused
+  EXPECT_TRUE(c.answered(1));
+  const auto choice = c.choose(1, true, 3);
+  EXPECT_EQ(choice.flown, Commands::Flown::safe);
+  EXPECT_EQ(choice.command.frame, -1);
+  EXPECT_EQ(choice.command.u, kSafe);
+  EXPECT_EQ(c.counts().rejected, 1u);
+  EXPECT_EQ(c.counts().safe, 1u);
+  EXPECT_EQ(c.counts().stale, 0u);
+  EXPECT_EQ(c.counts().answered, 2u);
+}
+
+TEST(Commands, AFutureFrameIsRefusedAndDoesNotAnswer) {
+  Commands c(kSafe);
+  c.receive(command(5, 0.5), true, 2);
+  EXPECT_FALSE(c.answered(2));
+  EXPECT_FALSE(c.answered(5));
+  EXPECT_EQ(c.counts().rejected, 1u);
+  EXPECT_EQ(c.counts().answered, 0u);
+  EXPECT_EQ(c.choose(2, false, 3).flown, Commands::Flown::safe);
+}
+
+TEST(Commands, TheFirstAnswerToAFrameCountsLaterOnesAreRepeats) {
+  Commands c(kSafe);
+  c.receive(command(3, 0.5), true, 3);
+  c.receive(command(3, 0.9), true, 3);
+  c.receive(command(3, 0.9), false, 3);
+  EXPECT_EQ(c.choose(3, true, 3).command.u[0], 0.5);
+  EXPECT_EQ(c.counts().repeated, 2u);
+  EXPECT_EQ(c.counts().rejected, 0u);
+}
+
+TEST(Commands, RealTimeFliesAnOlderCommandUpToTheStaleLimitThenTheSafeOne) {
+  Commands c(kSafe);
+  c.receive(command(10, 0.5), true, 10);
+  EXPECT_EQ(c.choose(10, false, 3).flown, Commands::Flown::current);
+  for (long long k = 11; k <= 13; ++k) {
+    const auto choice = c.choose(k, false, 3);
+    EXPECT_EQ(choice.flown, Commands::Flown::older) << k;
+    EXPECT_EQ(choice.command.frame, 10);
+  }
+  EXPECT_EQ(c.choose(14, false, 3).flown, Commands::Flown::safe);
+  EXPECT_EQ(c.counts().stale, 3u);
+  EXPECT_EQ(c.counts().safe, 1u);
+  // Frame 12's answer arrives during frame 15: late, but the newest valid one.
+  c.receive(command(12, 0.6), true, 15);
+  EXPECT_EQ(c.counts().late, 1u);
+  EXPECT_EQ(c.choose(15, false, 3).command.frame, 12);
+}
+
+TEST(Commands, RealTimeRefusedCurrentFallsBackToTheNewestValid) {
+  Commands c(kSafe);
+  c.receive(command(0, 0.5), true, 0);
+  c.choose(0, false, 3);
+  c.receive(command(1, 2.0), false, 1);
+  const auto choice = c.choose(1, false, 3);
+  EXPECT_EQ(choice.flown, Commands::Flown::older);
+  EXPECT_EQ(choice.command.u[0], 0.5);
+}
+
+TEST(Completions, CountsEachFrameOnceAndRefusesFutureFrames) {
+  Completions d;
+  EXPECT_FALSE(d.finished(0));
+  d.receive(0, 0, false);
+  d.receive(0, 1, false);  // again
+  d.receive(7, 1, false);  // not yet published
+  d.receive(1, 1, true);
+  EXPECT_TRUE(d.finished(1));
+  EXPECT_FALSE(d.finished(2));
+  EXPECT_TRUE(d.finished(33, 32));  // an observer may lag
+  EXPECT_FALSE(d.finished(34, 32));
+  EXPECT_EQ(d.counts().answered, 2u);
+  EXPECT_EQ(d.counts().repeated, 1u);
+  EXPECT_EQ(d.counts().rejected, 1u);
+  EXPECT_EQ(d.counts().late, 1u);
+}
+
+}  // namespace
