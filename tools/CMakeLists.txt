@@ -5,6 +5,7 @@ target_link_libraries(helisim PRIVATE helisim_analysis helisim_parameter_file CL
                                       helisim_validation helisim_realtime HDF5::HDF5 helisim_service_common)
 target_compile_definitions(helisim PRIVATE HELISIM_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/helisim/plot.py"
                                           HELISIM_DEPLOY_DIR="${CMAKE_SOURCE_DIR}/deploy"
+                                          HELISIM_IDL_DIR="${CMAKE_SOURCE_DIR}/idl"
                                           HELISIM_VALIDATE_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/helisim/plot_validate.py")
 set_target_properties(helisim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HELISIM_BIN_DIR})
 

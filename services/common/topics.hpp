@@ -88,7 +88,8 @@ inline constexpr TopicSpec kTopics[] = {
      "the controller's answer to sensors(k): the command flown over [t_k, t_k+1)"},
     {names::kEnvironment, &helisim_msg_EnvironmentSample_desc, qos_spec::kStream, "the air over [t_k, t_k+1)"},
     {names::kFrameDone, &helisim_msg_FrameDone_desc, qos_spec::kDone, "a role has finished frame k"},
-    {names::kHealth, &helisim_msg_ServiceHealth_desc, qos_spec::kHealth, "a participant's health, once per 100 frames"},
+    {names::kHealth, &helisim_msg_ServiceHealth_desc, qos_spec::kHealth,
+     "a participant's health, once per 100 frames (every helisim service writes it; optional for others)"},
 };
 
 /// The DDS QoS of a spec: for a topic's writers, or (`reader`) its readers, which request no deadline.

@@ -18,6 +18,7 @@
 #include "helisim/analysis/analysis.hpp"
 #include "helisim/flight_model/units.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
+#include "contract_doc.hpp"
 #include "run.hpp"
 #include "scenario.hpp"
 #include "terrain_cmd.hpp"
@@ -391,6 +392,9 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--terrain-backend", run_opts.terrain_backend, "embree or octomap")
       ->check(CLI::IsMember({"embree", "octomap"}));
 
+  auto* contract_cmd = app.add_subcommand(
+      "contract", "print the participant contract's generated part (docs/contract.md): roles, topics, QoS, IDL");
+
   helisim::cli::ValidateOptions validate_opts;
   auto* validate_cmd = app.add_subcommand("validate", "model validation against a flight record: name what the model misses");
   add_common(validate_cmd, common);
@@ -453,6 +457,11 @@ int main(int argc, char** argv) {
       std::cerr << "helisim run: " << e.what() << "\n";
       return 1;
     }
+  }
+  if (*contract_cmd) {
+    unsetenv("HELISIM_STREAM_HISTORY");  // the contract's history, not this shell's shared-memory setting
+    std::cout << helisim::runtime::contract_doc(HELISIM_IDL_DIR);
+    return 0;
   }
   if (*range_cmd) return helisim::cli::run_range_command(range_opts, std::cout, std::cerr);
   try {
