@@ -30,13 +30,14 @@
 #include "contract.h"
 #include "sensors.h"
 
-/* The contract's QoS (docs/contract.md, "Topics and QoS"). */
-static dds_qos_t* qos(bool reliable, bool transient_local, int32_t depth, dds_duration_t deadline) {
+/* The contract's QoS (docs/contract.md, "QoS"): reliable and transient local throughout; keep last `depth` (0: keep
+ * all); the deadline (DDS_INFINITY: none). */
+static dds_qos_t* qos(int32_t depth, dds_duration_t deadline) {
   dds_qos_t* q = dds_create_qos();
-  dds_qset_reliability(q, reliable ? DDS_RELIABILITY_RELIABLE : DDS_RELIABILITY_BEST_EFFORT, DDS_MSECS(200));
-  dds_qset_durability(q, transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
-  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, depth);
-  if (deadline != DDS_INFINITY) dds_qset_deadline(q, deadline);
+  dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, DDS_MSECS(200));
+  dds_qset_durability(q, DDS_DURABILITY_TRANSIENT_LOCAL);
+  dds_qset_history(q, depth > 0 ? DDS_HISTORY_KEEP_LAST : DDS_HISTORY_KEEP_ALL, depth > 0 ? depth : 0);
+  dds_qset_deadline(q, deadline);
   return q;
 }
 
@@ -164,12 +165,13 @@ int main(int argc, char** argv) {
 
   /* Topics, readers and writers with the contract's names, types and QoS. */
   const dds_entity_t p = check(dds_create_participant((dds_domainid_t)domain, NULL, NULL), "participant");
-  dds_qos_t* stream = qos(true, true, 1024, DDS_INFINITY);
-  dds_qos_t* latest = qos(true, true, 1, DDS_INFINITY);
-  dds_qos_t* done = qos(true, true, 8, DDS_SECS(3600));
-  dds_qos_t* announce = qos(true, true, 1, DDS_INFINITY);
+  dds_qos_t* stream = qos(1024, DDS_INFINITY);
+  dds_qos_t* latest = qos(1, DDS_INFINITY);
+  dds_qos_t* done = qos(8, DDS_SECS(3600));
+  dds_qos_t* announce = qos(1, DDS_SECS(3600));
+  dds_qos_t* announce_in = qos(0, DDS_INFINITY);
   const dds_entity_t t_participant = check(
-      dds_create_topic(p, &helisim_msg_ParticipantAnnouncement_desc, "helisim/participant", announce, NULL), "topic");
+      dds_create_topic(p, &helisim_msg_ParticipantAnnouncement_desc, "helisim/participant", announce_in, NULL), "topic");
   const dds_entity_t t_clock =
       check(dds_create_topic(p, &helisim_msg_FrameClock_desc, "helisim/frame_clock", latest, NULL), "topic");
   const dds_entity_t t_sensors =
@@ -178,7 +180,7 @@ int main(int argc, char** argv) {
       check(dds_create_topic(p, &helisim_msg_ActuatorCommand_desc, "helisim/actuators", stream, NULL), "topic");
   const dds_entity_t t_done =
       check(dds_create_topic(p, &helisim_msg_FrameDone_desc, "helisim/frame_done", done, NULL), "topic");
-  const dds_entity_t announcements = check(dds_create_reader(p, t_participant, announce, NULL), "reader");
+  const dds_entity_t announcements = check(dds_create_reader(p, t_participant, announce_in, NULL), "reader");
   const dds_entity_t clock_in = check(dds_create_reader(p, t_clock, latest, NULL), "reader");
   const dds_entity_t sensors_in = check(dds_create_reader(p, t_sensors, stream, NULL), "reader");
   const dds_entity_t announce_out = check(dds_create_writer(p, t_participant, announce, NULL), "writer");
@@ -302,6 +304,7 @@ int main(int argc, char** argv) {
   dds_delete_qos(latest);
   dds_delete_qos(done);
   dds_delete_qos(announce);
+  dds_delete_qos(announce_in);
   free(replay.u);
   dds_delete(p);
   return completed ? 0 : 4;

@@ -138,6 +138,11 @@ class Qos {
     dds_qset_deadline(qos_, DDS_MSECS(period.count()));
     return *this;
   }
+  /// An infinite deadline, set explicitly (an entity takes the policies it does not set from its topic).
+  Qos& no_deadline() {
+    dds_qset_deadline(qos_, DDS_INFINITY);
+    return *this;
+  }
   Qos& liveliness_automatic(std::chrono::milliseconds lease) {
     dds_qset_liveliness(qos_, DDS_LIVELINESS_AUTOMATIC, DDS_MSECS(lease.count()));
     return *this;

@@ -2,11 +2,12 @@
 /// @file service.hpp
 /// What every helisim service shares: its command line, the frame protocol, timing statistics, its summary.
 ///
-/// Frame protocol (docs/runtime.md): in frame k the dynamics publishes truth(k) and clock(k); sensors and terrain
-/// answer truth(k) with sensors(k) and ranging(k); the controller answers sensors(k) with actuators(k); every service
-/// then publishes frame_done(k). The dynamics applies actuators(k) over [t_k, t_k+1): in lockstep it waits (bounded)
-/// for frame_done(k) of every required service; in real time it applies the newest command no older than the stale
-/// limit, else the documented safe command.
+/// Frame protocol (docs/contract.md): in frame k the dynamics publishes truth(k) and clock(k); sensors and terrain
+/// answer truth(k) with sensors(k) and ranging(k); the controller answers sensors(k) with actuators(k); every role
+/// then publishes frame_done(k). The dynamics flies actuators(k) over [t_k, t_k+1): in lockstep it waits (bounded)
+/// until every required role has answered frame k and flies the safe command for a refused command; in real time it
+/// flies the newest valid command no older than the stale limit, else the safe command. Every participant announces
+/// its role on helisim/participant when it joins.
 
 #include <CLI/CLI.hpp>
 

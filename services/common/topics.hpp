@@ -51,7 +51,10 @@ struct QosSpec {
   int max_blocking_ms;      ///< reliable: the longest a write blocks on a full history [ms]
   bool transient_local;     ///< transient local, else volatile
   int depth;                ///< keep last `depth` samples per instance; 0: stream_history()
-  int writer_deadline_s;    ///< the deadline writers offer [s]; 0: infinite. Readers request none (infinite).
+  /// The deadline writers offer [s]; 0: infinite. A finite one keeps a topic off iceoryx shared memory (Cyclone 0.10
+  /// carries only topics with an infinite deadline there); the readers of such a topic keep all samples, which keeps
+  /// them off it too, and request no deadline, so that a writer offering none still matches.
+  int writer_deadline_s;
 };
 
 namespace qos_spec {
@@ -63,8 +66,9 @@ inline constexpr QosSpec kLatest{true, 200, true, 1, 0};
 // leaks the iceoryx chunks of a keyed keep-last reader (TOO_MANY_CHUNKS_HELD_IN_PARALLEL after a minute or two).
 inline constexpr QosSpec kDone{true, 200, true, 8, 3600};
 inline constexpr QosSpec kHealth{false, 0, false, 1, 0};
-// Keyed by role; one announcement per participant, kept for readers that join later.
-inline constexpr QosSpec kParticipant{true, 200, true, 1, 0};
+// Keyed by role; one announcement per participant, kept for readers that join later (the dynamics starts last). Off
+// shared memory like frame_done: Cyclone 0.10 gives a reader that joins an iceoryx writer late none of its history.
+inline constexpr QosSpec kParticipant{true, 200, true, 1, 3600};
 }  // namespace qos_spec
 
 /// One topic of the contract.
@@ -102,13 +106,17 @@ inline void apply(const QosSpec& s, dds::Qos& q, bool reader) {
     q.transient_local();
   else
     q.volatile_durability();
-  q.keep_last(s.depth > 0 ? s.depth : stream_history());
+  if (reader && s.writer_deadline_s > 0)
+    q.keep_all().no_deadline();
+  else
+    q.keep_last(s.depth > 0 ? s.depth : stream_history());
   if (!reader && s.writer_deadline_s > 0) q.deadline(std::chrono::seconds(s.writer_deadline_s));
 }
 
-/// The QoS of each topic (qos_spec): `done` for frame_done writers, `done_in` for its readers.
+/// The QoS of each topic (qos_spec): `done` and `participant` for those topics' writers, `done_in` and `participant_in`
+/// for their readers.
 struct TopicQos {
-  dds::Qos stream, latest, done, done_in, health, participant;
+  dds::Qos stream, latest, done, done_in, health, participant, participant_in;
   TopicQos() {
     apply(qos_spec::kStream, stream, false);
     apply(qos_spec::kLatest, latest, false);
@@ -116,6 +124,7 @@ struct TopicQos {
     apply(qos_spec::kDone, done_in, true);
     apply(qos_spec::kHealth, health, false);
     apply(qos_spec::kParticipant, participant, false);
+    apply(qos_spec::kParticipant, participant_in, true);
   }
 };
 
@@ -130,7 +139,7 @@ struct Topics {
         environment(p, names::kEnvironment, &helisim_msg_EnvironmentSample_desc, qos.stream),
         frame_done(p, names::kFrameDone, &helisim_msg_FrameDone_desc, qos.done_in),
         health(p, names::kHealth, &helisim_msg_ServiceHealth_desc, qos.health),
-        participant(p, names::kParticipant, &helisim_msg_ParticipantAnnouncement_desc, qos.participant) {}
+        participant(p, names::kParticipant, &helisim_msg_ParticipantAnnouncement_desc, qos.participant_in) {}
   TopicQos qos;
   dds::Topic<helisim_msg_FrameClock> frame_clock;
   dds::Topic<helisim_msg_VehicleTruth> truth;

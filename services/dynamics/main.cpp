@@ -372,7 +372,7 @@ int main(int argc, char** argv) {
     const helisim::dds::Writer<helisim_msg_EnvironmentSample> environment_out(p, t.environment, t.qos.stream);
     const helisim::dds::Reader<helisim_msg_ActuatorCommand> commands_in(p, t.actuators, t.qos.stream);
     const helisim::dds::Reader<helisim_msg_FrameDone> done_in(p, t.frame_done, t.qos.done_in);
-    const helisim::dds::Reader<helisim_msg_ParticipantAnnouncement> announcements(p, t.participant, t.qos.participant);
+    const helisim::dds::Reader<helisim_msg_ParticipantAnnouncement> announcements(p, t.participant, t.qos.participant_in);
     helisim::dds::WaitSet waitset(p);
     waitset.attach(commands_in);
     waitset.attach(done_in);

@@ -232,7 +232,7 @@ int main(int argc, char** argv) {
     const helisim::dds::Reader<helisim_msg_ActuatorCommand> actuators(p, t.actuators, t.qos.stream);
     // The recorder keeps every clock sample (the other services need only the latest).
     const helisim::dds::Reader<helisim_msg_FrameClock> clock(p, t.frame_clock, t.qos.stream);
-    const helisim::dds::Reader<helisim_msg_FrameDone> done_in(p, t.frame_done, t.qos.stream);
+    const helisim::dds::Reader<helisim_msg_FrameDone> done_in(p, t.frame_done, t.qos.done_in);
     const helisim::dds::Reader<helisim_msg_EnvironmentSample> environment(p, t.environment, t.qos.stream);
     const helisim::dds::Writer<helisim_msg_FrameDone> done_out(p, t.frame_done, t.qos.done);
     HealthReporter health(p, t, helisim_msg_SERVICE_RECORDER, o.run_id);

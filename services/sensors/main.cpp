@@ -17,16 +17,16 @@ helisim::SimulationSections load_sections(const std::string& source, const std::
   helisim::SimulationSections s;
   if (!helisim::preset(source)) {
     std::ifstream in(source);
-    if (!in) throw std::invalid_argument(source + ": cannot be read");
+    if (!in) throw helisim::runtime::InputError(source + ": cannot be read");
     std::stringstream text;
     text << in.rdbuf();
     auto load = helisim::parse_sections(text.str(), source, dt_s);
-    if (load.error) throw std::invalid_argument(load.error->message());
+    if (load.error) throw helisim::runtime::InputError(load.error->message());
     s = load.sections;
   }
   for (const auto& a : overrides) {
     if (a.rfind("sensors.", 0) != 0) continue;  // Appendix A names are the flight model's
-    if (auto e = helisim::apply_section_override(s, a, dt_s)) throw std::invalid_argument(e->message());
+    if (auto e = helisim::apply_section_override(s, a, dt_s)) throw helisim::runtime::InputError(e->message());
   }
   return s;
 }

@@ -44,8 +44,7 @@ int main(int argc, char** argv) {
     try {
       terrain = ht::load_terrain(spec, ht::parse_backend(backend), resolution_m);
     } catch (const ht::TerrainInputError& e) {
-      std::fprintf(stderr, "helisim-terrain: %s\n", e.what());
-      return 2;
+      throw InputError(std::string("--terrain: ") + e.what());
     }
     ht::RangingConfig config = ht::default_ranging_config();
     config.update_rate_hz = rate_hz;

@@ -190,9 +190,19 @@ def main():
           and role.get("answered") == 1001 and role.get("safe") == 0, (rc, d.get("joined_after_s"), after_s, role))
     # Without it: a clear error within the join timeout.
     t0 = time.monotonic()
-    proc, _ = start_run("absent", "--without", "controller", "--join-timeout", "3")
+    proc, start = start_run("absent", "--without", "controller", "--join-timeout", "3")
+    # Meanwhile that run holds its domain: asking for it is refused, and another run takes the next free one.
+    taken = subprocess.run([TOOL, "run", "--duration", "1", "--domain", str(start["domain"]), "--out",
+                            os.path.join(TMP, "taken.h5")], capture_output=True, text=True, timeout=60)
+    other = subprocess.run([TOOL, "run", "--json", "--duration", "1", "--out", os.path.join(TMP, "other.h5")],
+                           capture_output=True, text=True, timeout=60)
+    other_domain = json.loads(other.stdout).get("domain") if other.stdout.strip() else None
     rc, s, err = finish(proc)
     elapsed = time.monotonic() - t0
+    check("a domain held by a run: --domain refused (exit 2), another run takes another domain and names it",
+          taken.returncode == 2 and f"--domain {start['domain']}: in use" in taken.stderr and other.returncode == 0
+          and other_domain is not None and other_domain != start["domain"]
+          and f"DDS domain {other_domain}," in other.stderr, (taken.stderr[-200:], other_domain, start))
     print(f"  no controller, --join-timeout 3: exit {rc} after {elapsed:.2f} s")
     check("no outside controller: exit 1 within the join timeout (+5 s), naming the controller",
           rc == 1 and elapsed < 8.0 and "controller: no announcement" in err and not s.get("ok", True),
