@@ -9,13 +9,13 @@ function(helisim_service name)
   set_target_properties(helisim-${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HELISIM_BIN_DIR})
 endfunction()
 
-helisim_service(dynamics helisim_realtime helisim_analysis helisim_parameter_file helisim_rotor_ground_effect helisim_terrain_io)
-helisim_service(sensors helisim_sensors helisim_parameter_file)
+helisim_service(dynamics helisim_realtime helisim_plant helisim_config_io helisim_terrain_io)
+helisim_service(sensors helisim_plant helisim_config_io)
 helisim_service(terrain Eigen3::Eigen helisim_terrain_io)
-helisim_service(controller helisim_hover_control helisim_nn_control helisim_parameter_file)
+helisim_service(controller helisim_hover_control helisim_nn_control helisim_plant helisim_config_io helisim_terrain_io)
 
 # The recorder's HDF5 layer (file I/O, so it lives with the service, not in libs/).
 add_library(helisim_dataset_writer recorder/dataset_writer.cpp)
 target_include_directories(helisim_dataset_writer PUBLIC recorder ${HDF5_INCLUDE_DIRS})
 target_link_libraries(helisim_dataset_writer PUBLIC ${HDF5_C_LIBRARIES})
-helisim_service(recorder helisim_dataset_writer helisim_parameter_file)
+helisim_service(recorder helisim_dataset_writer helisim_config_io)

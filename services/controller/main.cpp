@@ -1,6 +1,7 @@
 // helisim-controller: answers every sensor sample with an actuator command: the LQR hover / position-hold
-// controller of libs/hover_control (built on the linearized model), plus scripted inputs (step, doublet, sine, chirp)
-// on top. Sensor data only, never the truth.
+// controller of libs/hover_control (built on the linearized model), the NN-augmented inversion (libs/nn_control), or
+// open loop (the plant's own hover trim, libs/plant, as the dynamics trims it), plus scripted inputs (step,
+// doublet, sine, chirp) on top. Sensor data only, never the truth.
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -12,8 +13,9 @@
 #include "helisim/nn_control/nn_experiment.hpp"
 #include "helisim/nn_control/pch_loop_model.hpp"
 #include "helisim/nn_control/waypoints.hpp"
-#include "helisim/parameter_file/parameter_file.hpp"
-#include "parameters.hpp"
+#include "helisim/config_io/config_io.hpp"
+#include "helisim/plant/plant.hpp"
+#include "helisim/terrain_io/terrain_io.hpp"
 #include "service.hpp"
 
 namespace {
@@ -79,8 +81,15 @@ int main(int argc, char** argv) {
   app.add_option("--set", overrides, "NAME=VALUE overrides of the controller's model");
   app.add_option("--altitude", altitude_m, "hover height to hold [m]")->check(CLI::Range(0.0, 5000.0));
   app.add_option("--dt", dt_s, "frame period [s]")->check(CLI::Range(1e-4, 0.1));
-  app.add_option("--law", law, "hover (LQR position hold) or open-loop (trim controls)")
+  app.add_option("--law", law, "hover (LQR position hold) or open-loop (the plant's hover trim)")
       ->check(CLI::IsMember({"hover", "open-loop"}));
+  // Open loop flies the plant's trim: the controller trims the plant the dynamics flies (terrain, scenario wind).
+  std::string terrain_spec = "builtin:flat", terrain_backend = "embree", wind_from;
+  app.add_option("--terrain", terrain_spec, "open-loop: the terrain the plant is trimmed over");
+  app.add_option("--terrain-backend", terrain_backend, "open-loop: embree or octomap")
+      ->check(CLI::IsMember({"embree", "octomap"}));
+  app.add_option("--wind-from", wind_from, "open-loop: a scenario file whose [wind] table replaces the parameter file's")
+      ->check(CLI::ExistingFile);
   double descend_to_m = -1.0, descent_rate_m_s = 0.5, descent_start_s = 2.0;
   app.add_option("--descend-to", descend_to_m, "after --descent-start, descend at --descent-rate to this height [m]")
       ->check(CLI::Range(0.0, 5000.0));
@@ -89,9 +98,10 @@ int main(int argc, char** argv) {
   // The NN-augmented model inversion of libs/nn_control (thesis Ch. 8); "inversion" is the same with the NN off.
   std::string controller, inversion_error = "none";
   bool pitch_doublets = false;
-  app.add_option("--controller", controller, "hover (LQR), nn (inversion + NN, Ch. 8) or inversion (NN off); "
-                                             "overrides --law")
-      ->check(CLI::IsMember({"hover", "nn", "inversion"}));
+  app.add_option("--controller", controller,
+                 "hover (LQR), nn (inversion + NN, Ch. 8), inversion (NN off) or open-loop (the plant's trim); "
+                 "overrides --law")
+      ->check(CLI::IsMember({"hover", "nn", "inversion", "open-loop"}));
   app.add_option("--inversion-error", inversion_error, "none, or fig8.3 (diagonal only, x5) for nn/inversion")
       ->check(CLI::IsMember({"none", "fig8.3"}));
   double output_filter_s = -1.0, pch_delay_s = -1.0, pch_lag_s = -1.0;
@@ -127,19 +137,34 @@ int main(int argc, char** argv) {
       const std::string why = helisim::check_waypoint_config(waypoints);
       if (!why.empty()) throw std::invalid_argument("--waypoints: " + why);
     }
-    const helisim::Model model = helisim::build_model(load_parameter_set(params, overrides));
+    if (!controller.empty()) law = controller;
+    const helisim::VehicleConfig vehicle = helisim::config_io::load_vehicle({params, wind_from, overrides, dt_s});
+    const helisim::Model model = helisim::build_model(vehicle.airframe, vehicle.sections.model);
     const helisim::Environment env = helisim::default_environment(model);
     helisim::TrimTarget target;
     target.altitude_m = altitude_m;
     const helisim::TrimResult trim = helisim::trim(model, env, target);
-    if (!trim.converged) throw std::invalid_argument("no hover trim: " + trim.message);
+    if (!trim.converged) throw helisim::InputError("no hover trim: " + trim.message);
+    // Open loop: the controls that hold the plant's hover (steady wind, ground effect), the dynamics' own trim.
+    helisim::ControlVector open_loop_controls = trim.controls;
+    if (law == "open-loop") {
+      std::unique_ptr<helisim::terrain::Terrain> ground;
+      try {
+        ground = helisim::terrain::load_terrain(terrain_spec, helisim::terrain::parse_backend(terrain_backend));
+      } catch (const helisim::terrain::TerrainInputError& e) {
+        throw helisim::InputError(std::string("--terrain: ") + e.what());
+      }
+      const helisim::plant::PlantTrim hover =
+          helisim::plant::trim(helisim::plant::build_plant(vehicle, dt_s, ground.get()), target);
+      if (!hover.trim.converged) throw helisim::InputError("no hover trim of the plant: " + hover.trim.message);
+      open_loop_controls = hover.trim.controls;
+    }
     helisim::HoverControllerConfig config;
     config.dt_s = dt_s;
     std::string error;
     const auto design = helisim::design_hover_controller(model, env, trim, config, &error);
     if (!design) throw std::runtime_error("hover controller design failed: " + error);
     helisim::HoverControllerState state = helisim::initial_hover_controller_state(*design);
-    if (!controller.empty()) law = controller;
     const bool nn_law = law == "nn" || law == "inversion";
     if (waypoints.count > 0 && !nn_law) throw std::invalid_argument("--waypoints: need --controller nn or inversion");
     // Linearized only for the NN laws: the hover law's start-up is unchanged.
@@ -151,8 +176,7 @@ int main(int argc, char** argv) {
     // The hedge's model of the loop (PCH, Johnson & Calise 2000) from the same parameter file the dynamics and the
     // sensors fly: servo delay and lag of the cyclic channel, and the gyro's latency and Bessel group delay, since
     // the rate the controller sees lags the rate the actuators produced by that much.
-    const helisim::SimulationSections sections = load_sections(params, overrides, dt_s);
-    const helisim::PchLoopModel loop = helisim::pch_loop_model(sections.actuators, sections.sensors);
+    const helisim::PchLoopModel loop = helisim::pch_loop_model(vehicle.sections.actuators, vehicle.sections.sensors);
     nn_config.output_filter_s = output_filter_s >= 0.0 ? output_filter_s : loop.output_filter_s;
     nn_config.actuator_delay_s = pch_delay_s >= 0.0 ? pch_delay_s : loop.delay_s;
     nn_config.actuator_time_constant_s = pch_lag_s >= 0.0 ? pch_lag_s : loop.time_constant_s;
@@ -214,7 +238,7 @@ int main(int argc, char** argv) {
                            u = law == "hover"
                                                         ? helisim::hover_control_update(*design, state, measurement(s),
                                                                                         setpoint)
-                                                        : trim.controls;
+                                                        : open_loop_controls;
                          }
                          for (const auto& signal : signals) u[signal.channel] += signal.value(s.stamp.sim_time_s);
                          c.stamp = s.stamp;

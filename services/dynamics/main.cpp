@@ -1,5 +1,5 @@
-// helisim-dynamics: integrates the flight model (libs/flight_model) at 100 Hz, applies the latest valid actuator
-// command, publishes the truth state, and drives the frame clock.
+// helisim-dynamics: flies the plant (libs/plant: airframe, actuators, wind and ground effect over the terrain) at
+// 100 Hz, applies the latest valid actuator command, publishes the truth state, and drives the frame clock.
 //
 // Frame k: publish truth(k) (the state at t_k) and clock(k); take actuators(k), computed from truth(k); integrate
 // over [t_k, t_k+1) with it. Lockstep: wait (bounded) for frame_done(k) of every required service. Real time: frames
@@ -16,16 +16,12 @@
 #include <set>
 #include <sstream>
 
-#include "helisim/analysis/analysis.hpp"
-#include "helisim/actuators/actuators.hpp"
-#include "helisim/disturbances/wind.hpp"
+#include "helisim/config_io/config_io.hpp"
 #include "helisim/flight_model/kinematics.hpp"
-#include "helisim/parameter_file/parameter_file.hpp"
+#include "helisim/plant/plant.hpp"
 #include "helisim/realtime/clock.hpp"
 #include "helisim/realtime/stalls.hpp"
-#include "helisim/terrain/rotor_ground_effect.hpp"
 #include "helisim/terrain_io/terrain_io.hpp"
-#include "parameters.hpp"
 #include "service.hpp"
 
 namespace {
@@ -46,7 +42,7 @@ struct DynamicsOptions {
   double startup_timeout_s = 20.0;
   std::string terrain = "builtin:flat";    ///< the ground under the rotor, for ground effect (docs/terrain.md)
   std::string terrain_backend = "embree";
-  bool ground_effect = true;
+  std::string wind_from;  ///< a scenario file whose [wind] table replaces the parameter file's
   long long seed = -1;  ///< turbulence seed; -1: from the run id
   int spin_us = 1000;   ///< real time: busy-wait this long before each frame's deadline (0: sleep to it)
   /// Lockstep: the recorder only observes, so a frame may advance while it is up to this many frames behind (it
@@ -76,37 +72,35 @@ std::string service_name(int id) {
 }
 
 
-helisim_msg_VehicleTruth truth_sample(const helisim::Model& model, const helisim::Environment& env,
-                                      const StateVector& x, const ControlVector& applied, unsigned long long frame,
-                                      double dt, unsigned long long command_frame) {
-  StateVector xdot;
-  helisim::ModelOutputs out;
-  helisim::derivatives(model, x, applied, env, xdot, &out);
+/// The truth message of frame k from the plant's truth at t_k (the controls it reports flew over [t_k-1, t_k)).
+helisim_msg_VehicleTruth truth_sample(const helisim::plant::PlantTruth& p, unsigned long long frame, double dt,
+                                      unsigned long long command_frame) {
   helisim_msg_VehicleTruth t{};
   t.stamp = helisim::runtime::stamp(frame, dt, helisim_msg_FRAME_NED);
-  const Eigen::Matrix3d c_bn = helisim::body_from_ned(x.segment<3>(sx::phi));
-  const Eigen::Vector3d v_body = x.segment<3>(sx::u), v_ned = c_bn.transpose() * v_body;
-  const Eigen::Quaterniond q(c_bn);
+  const Eigen::Vector3d euler = p.x.segment<3>(sx::phi), v_body = p.x.segment<3>(sx::u);
+  const Eigen::Quaterniond q(helisim::body_from_ned(euler));
   for (int i = 0; i < 3; ++i) {
-    t.position_ned_m[i] = x[sx::north + i];
-    t.velocity_ned_m_s[i] = v_ned[i];
+    t.position_ned_m[i] = p.x[sx::north + i];
+    t.velocity_ned_m_s[i] = p.velocity_ned_m_s[i];
     t.velocity_body_m_s[i] = v_body[i];
-    t.euler_rad[i] = x[sx::phi + i];
-    t.rates_body_rad_s[i] = x[sx::p + i];
-    t.accel_body_m_s2[i] = out.force_body_n[i] / model.mass_kg;  // specific force: aerodynamic and rotor forces
+    t.euler_rad[i] = euler[i];
+    t.rates_body_rad_s[i] = p.x[sx::p + i];
+    t.accel_body_m_s2[i] = p.specific_force_body_m_s2[i];  // aerodynamic and rotor forces
   }
   t.quaternion_wxyz[0] = q.w();
   t.quaternion_wxyz[1] = q.x();
   t.quaternion_wxyz[2] = q.y();
   t.quaternion_wxyz[3] = q.z();
-  t.rotor_tilt_rad[0] = out.a1s_rad;
-  t.rotor_tilt_rad[1] = out.b1s_rad;
-  t.rotor_tilt_rad[2] = x[sx::beta_c_cr];
-  t.rotor_tilt_rad[3] = x[sx::beta_s_cr];
-  t.thrust_mr_n = out.thrust_mr_n;
-  t.inflow_mr_m_s = out.inflow_mr_m_s;
-  for (int i = 0; i < 4; ++i) t.controls_applied_rad[i] = applied[i];
+  t.rotor_tilt_rad[0] = p.outputs.a1s_rad;
+  t.rotor_tilt_rad[1] = p.outputs.b1s_rad;
+  t.rotor_tilt_rad[2] = p.x[sx::beta_c_cr];
+  t.rotor_tilt_rad[3] = p.x[sx::beta_s_cr];
+  t.thrust_mr_n = p.outputs.thrust_mr_n;
+  t.inflow_mr_m_s = p.outputs.inflow_mr_m_s;
+  for (int i = 0; i < 4; ++i) t.controls_applied_rad[i] = p.controls_applied[i];
   t.command_frame = command_frame;
+  t.ground_effect_thrust_ratio = p.ground.ratio;
+  t.hub_height_agl_m = p.ground.hub_height_agl_m;
   return t;
 }
 
@@ -143,7 +137,8 @@ int main(int argc, char** argv) {
   app.add_option("--terrain", d.terrain, "terrain under the rotor for ground effect (builtin:flat, FILE)");
   app.add_option("--terrain-backend", d.terrain_backend, "embree or octomap")
       ->check(CLI::IsMember({"embree", "octomap"}));
-  app.add_flag("!--no-ground-effect", d.ground_effect, "thrust out of ground effect at any height");
+  app.add_option("--wind-from", d.wind_from, "a scenario file whose [wind] table replaces the parameter file's")
+      ->check(CLI::ExistingFile);
   app.add_option("--seed", d.seed, "seed of the turbulence (default: from --run-id)");
   app.add_option("--observer-lag-frames", d.observer_lag_frames,
                  "lockstep: frames the recorder may finish behind the others (0: every frame waits for it)")
@@ -157,40 +152,25 @@ int main(int argc, char** argv) {
     std::set<int> required;
     for (const auto& name : d.required) required.insert(service_id(name));
 
-    const helisim::Model model = helisim::build_model(load_parameter_set(d.params, d.overrides));
-    helisim::Environment env = helisim::default_environment(model);  // the ground-effect ratio changes per frame
+    const helisim::VehicleConfig vehicle =
+        helisim::config_io::load_vehicle({d.params, d.wind_from, d.overrides, d.dt_s});
     std::unique_ptr<helisim::terrain::Terrain> terrain;
     try {
       terrain = helisim::terrain::load_terrain(d.terrain, helisim::terrain::parse_backend(d.terrain_backend));
     } catch (const helisim::terrain::TerrainInputError& e) {
-      throw std::invalid_argument(std::string("--terrain: ") + e.what());
+      throw helisim::InputError(std::string("--terrain: ") + e.what());
     }
+    const helisim::plant::PlantModel plant = helisim::plant::build_plant(vehicle, d.dt_s, terrain.get());
+    // The hover trim at the start, in the plant's steady air and in ground effect over the terrain.
     helisim::TrimTarget target;
     target.altitude_m = d.altitude_m;
-    // The hover trim at the start, in ground effect when the terrain is near: the ratio depends on the trim (hub
-    // height through the attitude, inflow), which trim_in_ground_effect iterates to a fixed point.
-    helisim::TrimResult trim = helisim::trim(model, env, target);
-    if (d.ground_effect) {
-      const helisim::terrain::HeightReading below =
-          helisim::terrain::height_above_terrain(*terrain, Eigen::Vector3d(0.0, 0.0, -d.altitude_m), 1e4);
-      if (below.valid) {
-        const auto in_ground_effect =
-            helisim::terrain::trim_in_ground_effect(model, env, target, *terrain, below.height_m);
-        if (in_ground_effect.trim.converged) trim = in_ground_effect.trim;
-      }
-    }
-    if (!trim.converged) throw std::invalid_argument("no hover trim: " + trim.message);
-    const ControlVector safe_command = trim.controls;  // the documented fallback: the hover trim's controls
-
-    // Servos and the yaw damper between the command and the rotor; wind, gusts and turbulence around it
-    // (the parameter file's [actuators] and [wind] tables; docs/sensors.md). Both off by default.
-    const helisim::SimulationSections sections = load_sections(d.params, d.overrides, d.dt_s);
-    helisim::actuators::ActuatorSuiteState actuators;
-    helisim::actuators::reset(sections.actuators, actuators,
-                              {trim.controls[0], trim.controls[1], trim.controls[2], trim.controls[3]});
-    helisim::disturbances::WindState wind;
-    helisim::disturbances::reset(sections.wind, wind, d.seed >= 0 ? static_cast<std::uint64_t>(d.seed) : o.run_id,
-                                 d.altitude_m, 0.0);
+    const helisim::plant::PlantTrim trimmed = helisim::plant::trim(plant, target);
+    if (!trimmed.trim.converged) throw helisim::InputError("no hover trim: " + trimmed.trim.message);
+    const ControlVector safe_command = trimmed.trim.controls;  // the documented fallback: the hover trim's controls
+    helisim::plant::PlantState vehicle_state;
+    helisim::plant::reset(plant, vehicle_state, trimmed.trim.state, trimmed.trim.controls,
+                          d.seed >= 0 ? static_cast<std::uint64_t>(d.seed) : o.run_id);
+    helisim::plant::PlantTruth plant_truth;
 
     const std::string& rt_warning = o.realtime_warning;
 
@@ -221,8 +201,7 @@ int main(int argc, char** argv) {
     }
 
     const long long frames = std::llround(d.duration_s / d.dt_s);
-    StateVector x = trim.state;
-    ControlVector applied = safe_command, rotor = safe_command;  // commanded; at the rotor (after the servos)
+    ControlVector applied = safe_command;
     unsigned long long applied_frame = 0, rejected = 0, stale = 0, late = 0, deadline_misses = 0;
     Percentiles jitter_us(std::size_t(frames) + 1), latency_us(std::size_t(frames) + 1);
     std::string failure;
@@ -251,8 +230,6 @@ int main(int argc, char** argv) {
     };
     unsigned long long resent = 0;
     constexpr double kResendAfter_s = 0.5;
-    helisim::terrain::RotorGroundEffect ground;
-    double inflow_m_s = 0.0;  // <= 0: the ground-effect model takes the hover inflow
     for (; k <= frames; ++k) {
       if (stop_requested().load()) {
         failure = "frame " + std::to_string(k) + ": stopped (SIGINT or SIGTERM)";
@@ -286,15 +263,10 @@ int main(int argc, char** argv) {
         }
       }
       const double published_at = monotonic_s();
-      // Ground effect of the terrain under the hub for [t_k, t_k+1), from the state at t_k and the last inflow.
-      if (d.ground_effect) {
-        ground = helisim::terrain::terrain_ground_effect_ratio(model, env, *terrain, x, inflow_m_s);
-        env.ground_effect_thrust_ratio = ground.ratio;
-      }
-      helisim_msg_VehicleTruth truth = truth_sample(model, env, x, rotor, k, d.dt_s, applied_frame);
-      inflow_m_s = truth.inflow_mr_m_s;
-      truth.ground_effect_thrust_ratio = env.ground_effect_thrust_ratio;
-      truth.hub_height_agl_m = ground.hub_height_agl_m;
+      // The air and the ground effect over [t_k, t_k+1), from the state at t_k; then the truth at t_k.
+      helisim::plant::prepare(plant, vehicle_state);
+      helisim::plant::truth(plant, vehicle_state, plant_truth);
+      helisim_msg_VehicleTruth truth = truth_sample(plant_truth, k, d.dt_s, applied_frame);
       truth.run_id = o.run_id;
       truth.rejected_commands = rejected;
       truth.stale_frames = stale;
@@ -376,28 +348,16 @@ int main(int argc, char** argv) {
         applied = safe_command;
         ++stale;
       }
-      // What the rotor sees over [t_k, t_k+1): the servos' response to the command (the yaw damper feeds back r),
-      // in the air of this frame (steady wind, discrete gusts, Dryden turbulence).
-      const auto servo = helisim::actuators::step(sections.actuators, actuators,
-                                                  {applied[0], applied[1], applied[2], applied[3]}, x[sx::r], d.dt_s);
-      rotor << servo[0], servo[1], servo[2], servo[3];
-      helisim::disturbances::WindInputs air;
-      air.time_s = static_cast<double>(k) * d.dt_s;
-      air.altitude_m = std::isfinite(ground.hub_height_agl_m) ? ground.hub_height_agl_m : -x[sx::down];
-      air.euler_rad = Eigen::Vector3d(x[sx::phi], x[sx::theta], x[sx::psi]);
-      air.airspeed_m_s =
-          (x.segment<3>(sx::u) - helisim::body_from_ned(air.euler_rad) * env.wind_ned_m_s).norm();
-      const helisim::disturbances::WindSample gusts = helisim::disturbances::step(sections.wind, wind, air, d.dt_s);
-      env.wind_ned_m_s = gusts.wind_ned_m_s;
-      env.gust_body_m_s = gusts.gust_body_m_s;
       helisim_msg_EnvironmentSample e{};
       e.stamp = stamp(static_cast<unsigned long long>(k), d.dt_s, helisim_msg_FRAME_NED);
-      for (int i = 0; i < 3; ++i) e.wind_ned_m_s[i] = env.wind_ned_m_s[i], e.gust_body_m_s[i] = env.gust_body_m_s[i];
-      e.air_density_kg_m3 = env.air_density_kg_m3;
+      for (int i = 0; i < 3; ++i)
+        e.wind_ned_m_s[i] = vehicle_state.env.wind_ned_m_s[i], e.gust_body_m_s[i] = vehicle_state.env.gust_body_m_s[i];
+      e.air_density_kg_m3 = vehicle_state.env.air_density_kg_m3;
       e.run_id = o.run_id;
       environment_out.write(e);
-      helisim::step_rk4(model, rotor, env, d.dt_s, 1, x);
-      if (!x.allFinite()) {
+      // The command through the servos and the yaw damper, the vehicle integrated to t_k+1 (libs/plant).
+      helisim::plant::advance(plant, vehicle_state, applied);
+      if (vehicle_state.diverged) {
         failure = "frame " + std::to_string(k) + ": the state is no longer finite";
         break;
       }
@@ -431,6 +391,10 @@ int main(int argc, char** argv) {
                               {"stale_frames", stale},
                               {"late_commands", late},
                               {"resent_frames", resent},
+                              {"plant_faults", {{"rejected_commands", vehicle_state.faults.rejected_commands},
+                                                {"nonfinite_states", vehicle_state.faults.nonfinite_states},
+                                                {"invalid_ground_effect", vehicle_state.faults.invalid_ground_effect},
+                                                {"invalid_heights", vehicle_state.faults.invalid_heights}}},
                               {"completed", failure.empty()},
                               {"failure", failure},
                               {"realtime_warning", rt_warning}};

@@ -7,7 +7,7 @@
 #include <sstream>
 
 #include "dataset_writer.hpp"
-#include "helisim/parameter_file/parameter_file.hpp"
+#include "helisim/config_io/config_io.hpp"
 #include "service.hpp"
 
 namespace {
@@ -104,13 +104,6 @@ long long copy_earlier_rows(DatasetWriter& writer, TableHandle table, const std:
   }
 }
 
-std::string parameters_text(const std::string& source) {
-  if (auto p = helisim::preset(source)) return helisim::to_parameter_text(*p, "preset " + source);
-  std::ifstream in(source);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
 
 }  // namespace
 
@@ -128,6 +121,11 @@ int main(int argc, char** argv) {
                  "a restarted recorder: the earlier recorder's file, whose rows the new file starts with (it is only read)");
   app.add_option("--scenario", scenario, "scenario name, for the metadata");
   app.add_option("--params", params, "parameter file or preset, for the metadata");
+  std::vector<std::string> overrides;
+  std::string wind_from;
+  app.add_option("--set", overrides, "the run's overrides, for the metadata (the resolved parameter file)");
+  app.add_option("--wind-from", wind_from, "the scenario whose [wind] table the run flies, for the metadata")
+      ->check(CLI::ExistingFile);
   app.add_option("--seed", seed, "seed, for the metadata");
   int gzip_level = 1;
   app.add_option("--gzip-level", gzip_level, "gzip level of every table, 0-9 (0: uncompressed)")->check(CLI::Range(0, 9));
@@ -139,7 +137,9 @@ int main(int argc, char** argv) {
     const std::string path = helisim::recorder::next_free_path(out);
     helisim::recorder::Metadata meta;
     meta.text = {{"software", "helisim 0.1.0"},     {"scenario", scenario}, {"mode", o.mode},
-                 {"parameters", parameters_text(params)}, {"parameter_source", params},
+                 {"parameters", helisim::to_vehicle_text(helisim::config_io::load_vehicle({params, wind_from, overrides}),
+                                                         "the vehicle of this run: " + params)},
+                 {"parameter_source", params},
                  {"run_id", std::to_string(o.run_id)}};
     meta.numbers = {{"seed", double(seed)}};
     if (!continue_from.empty()) meta.text.push_back({"continues_from", continue_from});

@@ -1,35 +1,13 @@
-// helisim-sensors: answers every truth sample with a sensor sample from libs/sensors (noise, bias and drift, scale
-// factor, misalignment, quantization, Bessel anti-aliasing, latency, sample rates, failures). Seeded from the run
-// seed and driven by sim time only, so lockstep runs are deterministic. The [sensors] table of the parameter file
-// (and --set sensors.KEY=VALUE) configures it.
-#include <fstream>
-#include <sstream>
-
-#include "helisim/parameter_file/sections.hpp"
-#include "helisim/sensors/sensor.hpp"
+// helisim-sensors: answers every truth sample with a sensor sample from the plant's output equation
+// (libs/plant measure(): libs/sensors' noise, bias and drift, scale factor, misalignment, quantization, low-pass and
+// Bessel anti-aliasing, latency, sample rates, failures). Seeded from the run seed and driven by sim time only, so
+// lockstep runs are deterministic. The [sensors] table of the parameter file (and --set sensors.KEY=VALUE)
+// configures it.
+#include "helisim/config_io/config_io.hpp"
+#include "helisim/plant/plant.hpp"
 #include "service.hpp"
 
 namespace {
-
-// The [sensors] table of a parameter file (a preset has none: the R-50 defaults), then the sensors.* overrides.
-helisim::SimulationSections load_sections(const std::string& source, const std::vector<std::string>& overrides,
-                                          double dt_s) {
-  helisim::SimulationSections s;
-  if (!helisim::preset(source)) {
-    std::ifstream in(source);
-    if (!in) throw std::invalid_argument(source + ": cannot be read");
-    std::stringstream text;
-    text << in.rdbuf();
-    auto load = helisim::parse_sections(text.str(), source, dt_s);
-    if (load.error) throw std::invalid_argument(load.error->message());
-    s = load.sections;
-  }
-  for (const auto& a : overrides) {
-    if (a.rfind("sensors.", 0) != 0) continue;  // Appendix A names are the flight model's
-    if (auto e = helisim::apply_section_override(s, a, dt_s)) throw std::invalid_argument(e->message());
-  }
-  return s;
-}
 
 helisim::sensors::Vec3 vec(const double* v) { return {v[0], v[1], v[2]}; }
 
@@ -46,18 +24,15 @@ int main(int argc, char** argv) {
   double dt_s = 0.01;
   add_service_options(app, o);
   app.add_option("--params", params, "parameter file or preset ([sensors] table)");
-  app.add_option("--set", overrides, "KEY=VALUE overrides (sensors.* keys; others are ignored here)");
+  app.add_option("--set", overrides, "NAME=VALUE and table.key=VALUE overrides (the vehicle's; sensors.* matter here)");
   app.add_option("--seed", seed, "seed of the run (default: from --run-id)");
   app.add_option("--dt", dt_s, "frame period [s]")->check(CLI::Range(1e-4, 0.1));
   return service_main("helisim-sensors", app, argc, argv, [&] {
-    const helisim::SimulationSections sections = load_sections(params, overrides, dt_s);
-    const hs::SensorSuiteConfig& config = sections.sensors;
+    const helisim::plant::PlantModel plant =
+        helisim::plant::build_plant(helisim::config_io::load_vehicle({params, "", overrides, dt_s}), dt_s);
     const std::uint64_t run_seed = seed >= 0 ? static_cast<std::uint64_t>(seed) : o.run_id;
-    hs::SensorSuiteState state;
-    bool started = false;
-    double previous_t = 0.0;
-    hs::Vec3 previous_rates = hs::Vec3::Zero();
-    unsigned long long nonfinite_truth = 0, gps_fixes = 0;
+    helisim::plant::SensorOutputState state;
+    unsigned long long gps_fixes = 0;
 
     const helisim::dds::Participant p(o.domain);
     const Topics t(p);
@@ -71,20 +46,8 @@ int main(int argc, char** argv) {
                          x.euler_rad = vec(s.euler_rad);
                          x.rates_body_rad_s = vec(s.rates_body_rad_s);
                          x.specific_force_body_m_s2 = vec(s.accel_body_m_s2);
-                         const double now = s.stamp.sim_time_s;
-                         // Frame step from the stamps (frames may be skipped in real time); the angular
-                         // acceleration for the lever arm by a backward difference of the rates.
-                         const double dt = started && now > previous_t ? now - previous_t : dt_s;
-                         x.angular_accel_body_rad_s2 =
-                             started ? ((x.rates_body_rad_s - previous_rates) / dt).eval() : hs::Vec3::Zero().eval();
-                         if (!x.rates_body_rad_s.allFinite()) ++nonfinite_truth;
-                         if (!started) {
-                           hs::reset(config, state, run_seed, x, now, dt);
-                           started = true;
-                         }
-                         const hs::SensorReadings m = hs::update(config, state, x, now, dt);
-                         previous_t = now;
-                         if (x.rates_body_rad_s.allFinite()) previous_rates = x.rates_body_rad_s;
+                         const hs::SensorReadings m =
+                             helisim::plant::measure(plant, state, x, s.stamp.sim_time_s, run_seed);
                          r.stamp = s.stamp;
                          r.stamp.frame_id = helisim_msg_FRAME_BODY;
                          for (int i = 0; i < 3; ++i) {
@@ -103,13 +66,14 @@ int main(int argc, char** argv) {
     stats["service"] = "sensors";
     stats["seed"] = run_seed;
     stats["gps_fixes"] = gps_fixes;
-    stats["nonfinite_truth"] = nonfinite_truth;
-    stats["dropped_samples"] = {{"gyro", state.gyro.dropped_samples},
-                                {"accel", state.accel.dropped_samples},
-                                {"ahrs", state.ahrs.dropped_samples},
-                                {"mag", state.mag.dropped_samples},
-                                {"gps_position", state.gps_position.dropped_samples},
-                                {"gps_velocity", state.gps_velocity.dropped_samples}};
+    stats["nonfinite_truth"] = state.nonfinite_truth;
+    const auto& suite = state.suite;
+    stats["dropped_samples"] = {{"gyro", suite.gyro.dropped_samples},
+                                {"accel", suite.accel.dropped_samples},
+                                {"ahrs", suite.ahrs.dropped_samples},
+                                {"mag", suite.mag.dropped_samples},
+                                {"gps_position", suite.gps_position.dropped_samples},
+                                {"gps_velocity", suite.gps_velocity.dropped_samples}};
     write_summary(o.summary_path, stats);
     return stats["completed"].get<bool>() ? 0 : 4;
   });

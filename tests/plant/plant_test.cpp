@@ -257,5 +257,107 @@ TEST(Plant, TrimBeyondAServoLimitFails) {
   EXPECT_NE(t.trim.message.find("coll_mr"), std::string::npos) << t.trim.message;
 }
 
+int position(const LinearModel& lin, const std::string& name) {
+  for (int i = 0; i < lin.states.count; ++i)
+    if (name == lin.states.name[i]) return i;
+  return -1;
+}
+
+TEST(PlantLinear, GroundEffectIsAHeightSpring) {
+  // Hover with the hub at z = R: d(w')/d(down) = -g T_IGE/T_OGE R^2 / (8 z^3) from d/dz of 1/(1 - R^2/(16 z^2)) at
+  // constant rotor thrust per ratio (Cheeseman-Bennett), the hover level (cos of the attitude ~ 1).
+  const PlantModel m0 = build_plant(r50(), 0.01);
+  const double radius = m0.airframe.main_rotor.radius_m, hub_above = m0.airframe.hub.above_m;
+  const Flight f = hover(r50(), radius - hub_above);
+  const LinearModel lin = linearize(f.model, f.trimmed);
+  const int w = position(lin, "w"), down = position(lin, "down");
+  ASSERT_GE(down, 0) << "the height is a state in ground effect";
+  const double z = f.trimmed.ground.hub_height_agl_m, g = f.model.airframe.gravity_m_s2;
+  const double expected = -g * f.trimmed.ground.ratio * radius * radius / (8.0 * z * z * z);
+  // 3 %: the fuselage download and the attitude's cosine also change with the inflow at the new thrust.
+  EXPECT_NEAR(lin.F(w, down), expected, 0.03 * std::abs(expected)) << "expected " << expected;
+  // Out of ground effect (10 m) there is no height state: the thesis's 10 states.
+  EXPECT_EQ(linearize(hover(r50()).model, hover(r50()).trimmed).states.count, 10);
+}
+
+TEST(PlantLinear, TheActuatorsExactResponseIsTheAirframesTimesTheirs) {
+  // A delay T and a servo lag tau on a1: p/a1 = (p/a1 of the bare airframe) e^{-jwT} / (1 + jw tau), exactly.
+  VehicleConfig c = r50();
+  ideal_servos(c);
+  c.sections.actuators.servo[cx::a1].delay_s = 0.1;
+  c.sections.actuators.servo[cx::a1].order = actuators::LagOrder::kFirst;
+  c.sections.actuators.servo[cx::a1].time_constant_s = 0.05;
+  const Flight with = hover(c), bare = hover(r50());
+  const int p = position(linearize(bare.model, bare.trimmed), "p");
+  const std::vector<double> w = log_frequencies(0.5, 50.0, 20);
+  const FrequencyResponse a = frequency_response(with.model, with.trimmed, cx::a1, p, w);
+  const FrequencyResponse b = frequency_response(bare.model, bare.trimmed, cx::a1, p, w);
+  for (std::size_t k = 0; k < w.size(); ++k) {
+    const double lag_db = -10.0 * std::log10(1.0 + std::pow(w[k] * 0.05, 2));
+    const double lag_deg = -std::atan(w[k] * 0.05) * 180.0 / M_PI, delay_deg = -w[k] * 0.1 * 180.0 / M_PI;
+    EXPECT_NEAR(a.gain_db[k], b.gain_db[k] + lag_db, 1e-6) << w[k];
+    // The unwrapped phases differ by the delay and the lag (to a multiple of 360 deg).
+    const double diff = a.phase_deg[k] - b.phase_deg[k] - lag_deg - delay_deg;
+    EXPECT_NEAR(std::remainder(diff, 360.0), 0.0, 1e-6) << w[k];
+  }
+}
+
+TEST(PlantLinear, TheLinearModelFollowsTheNonlinearPlant) {
+  // A small a1 doublet through a 0.02 s delay and a 0.05 s servo, with the yaw damper on: the linear model (Pade
+  // delay, servo and washout states) and the nonlinear plant agree on p to 3 % of its peak over 2 s. At 1 kHz, so
+  // that the plant's sampling (the servo's output held over a step, the delay line's steps) shifts the response by
+  // under a millisecond: at 100 Hz the half-step shift alone is 8 % of this doublet's peak.
+  VehicleConfig c = r50();
+  ideal_servos(c);
+  for (auto& s : c.sections.actuators.servo) {
+    s.delay_s = 0.02;
+    s.order = actuators::LagOrder::kFirst;
+    s.time_constant_s = 0.05;
+  }
+  c.sections.actuators.yaw_damper.enabled = true;
+  c.sections.actuators.yaw_damper.gain_rad_per_rad_s = 0.02;
+  c.sections.actuators.yaw_damper.washout_time_constant_s = 1.0;
+  constexpr double kDt = 0.001;
+  PlantModel m = build_plant(c, kDt);
+  TrimTarget target;
+  target.altitude_m = 10.0;
+  const PlantTrim t = trim(m, target);
+  ASSERT_TRUE(t.trim.converged);
+  PlantState state;
+  reset(m, state, t.trim.state, t.trim.controls, 7);
+  const LinearModel lin = linearize(m, t);
+  EXPECT_EQ(lin.states.count, 10 + 4 + 4 + 1);  // airframe, delays, servos, washout
+  const int p = position(lin, "p");
+  Eigen::VectorXd dx = Eigen::VectorXd::Zero(lin.states.count);
+  double peak = 0.0, worst = 0.0;
+  for (int k = 0; k < 2000; ++k) {
+    const double du = k >= 100 && k < 300 ? 0.005 : k >= 300 && k < 500 ? -0.005 : 0.0;
+    ControlVector u = t.trim.controls, dc = ControlVector::Zero();
+    u[cx::a1] += du;
+    dc[cx::a1] = du;
+    step(m, state, u);
+    auto rhs = [&](const Eigen::VectorXd& z) -> Eigen::VectorXd { return lin.F * z + lin.G * dc; };
+    const Eigen::VectorXd k1 = rhs(dx), k2 = rhs(dx + 0.5 * kDt * k1), k3 = rhs(dx + 0.5 * kDt * k2),
+                          k4 = rhs(dx + kDt * k3);
+    dx += kDt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4);
+    const double nonlinear = state.x[sx::p] - t.trim.state[sx::p];
+    peak = std::max(peak, std::abs(nonlinear));
+    worst = std::max(worst, std::abs(nonlinear - dx[p]));
+  }
+  EXPECT_GT(peak, 1e-3);
+  EXPECT_LT(worst, 0.03 * peak) << "peak " << peak;
+}
+
+TEST(PlantLinear, TheYawDamperShiftsTheYawPole) {
+  // r' = N_r r + N_c coll_TR with coll_TR = -K r: the yaw pole moves by -K N_c (Appendix D: N_c = +156.2 1/s^2).
+  VehicleConfig c = r50();
+  c.sections.actuators.yaw_damper.enabled = true;
+  c.sections.actuators.yaw_damper.gain_rad_per_rad_s = 0.002;
+  const Flight damped = hover(c), bare = hover(r50());
+  const LinearModel a = linearize(damped.model, damped.trimmed), b = linearize(bare.model, bare.trimmed);
+  const int r = position(b, "r");
+  EXPECT_NEAR(a.F(r, r), b.F(r, r) - 0.002 * b.G(r, cx::coll_tr), 1e-9);
+}
+
 }  // namespace
 }  // namespace helisim::plant

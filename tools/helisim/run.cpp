@@ -2,7 +2,7 @@
 // everything cleanly (bounded waits, then SIGTERM, then SIGKILL), and prints the summary.
 #include "run.hpp"
 
-#include "helisim/parameter_file/sections.hpp"
+#include "helisim/config_io/config_io.hpp"
 #include "helisim/realtime/stalls.hpp"
 
 #include <fcntl.h>
@@ -185,14 +185,11 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   } catch (const helisim::terrain::TerrainInputError& e) {
     throw RunInputError(std::string("terrain: ") + e.what());
   }
-  // The parameter file's [sensors]/[actuators]/[wind] tables before any process starts: a bad one is bad input.
-  if (!preset(o.params)) {
-    std::ifstream in(o.params);
-    if (!in) throw RunInputError(o.params + ": cannot be read");
-    std::stringstream text;
-    text << in.rdbuf();
-    const auto sections = parse_sections(text.str(), o.params);
-    if (sections.error) throw RunInputError(sections.error->message());
+  // The vehicle before any process starts: a bad parameter file, table, override or scenario wind is bad input.
+  try {
+    helisim::config_io::load_vehicle({o.params, o.wind_from, o.overrides});
+  } catch (const helisim::InputError& e) {
+    throw RunInputError(e.what());
   }
   const fs::path bin = executable_dir();
   Process roudi;
@@ -236,6 +233,8 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
                                      "--mode", o.realtime ? "realtime" : "lockstep"};
   std::vector<std::string> model_args = {"--params", o.params};
   for (const auto& s : o.overrides) model_args.insert(model_args.end(), {"--set", s});
+  // A scenario's [wind] table replaces the parameter file's, for every service that builds the vehicle.
+  if (!o.wind_from.empty()) model_args.insert(model_args.end(), {"--wind-from", fs::absolute(o.wind_from).string()});
 
   std::vector<std::string> required;
   std::map<std::string, std::vector<std::string>> extra;
@@ -256,6 +255,8 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
                                {"--descend-to", std::to_string(o.descend_to_m), "--descent-rate",
                                 std::to_string(o.descent_rate_m_s), "--descent-start", std::to_string(o.descent_start_s)});
   if (!o.controller.empty()) extra["controller"].insert(extra["controller"].end(), {"--controller", o.controller});
+  if (o.controller == "open-loop")  // it trims the plant the dynamics flies: the same terrain
+    extra["controller"].insert(extra["controller"].end(), {"--terrain", o.terrain, "--terrain-backend", o.terrain_backend});
   if (!o.waypoints.empty()) {
     extra["controller"].insert(extra["controller"].end(),
                                {"--waypoints", o.waypoints, "--waypoint-radius",
@@ -267,7 +268,8 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
     fs::path path = o.out.empty() ? fs::path("out") / "helisim-run.h5" : fs::path(o.out);
     if (path.has_parent_path()) fs::create_directories(path.parent_path());
     extra["recorder"] = {"--out", path.string(), "--seed", std::to_string(o.seed), "--scenario", o.scenario,
-                         "--params", o.params, "--gzip-level", std::to_string(o.compression)};
+                         "--gzip-level", std::to_string(o.compression)};
+    extra["recorder"].insert(extra["recorder"].end(), model_args.begin(), model_args.end());
   }
   extra["terrain"] = {"--terrain", o.terrain, "--backend", o.terrain_backend, "--seed", std::to_string(o.seed)};
   std::vector<std::string> dynamics_args = model_args;

@@ -20,6 +20,7 @@ struct RunOptions {
   std::vector<std::string> without;  ///< services left to an outside DDS participant
   std::string params = "r50";
   std::vector<std::string> overrides;
+  std::string wind_from;  ///< the scenario file when it has a [wind] table (it replaces the parameter file's)
   int domain = -1;        ///< DDS domain; default derived from the process id
   double altitude_m = 10.0;          ///< initial hover height
   std::vector<std::string> inputs;   ///< scripted inputs on top of the controller (scenario files)
@@ -37,7 +38,9 @@ struct RunOptions {
   double descent_start_s = 2.0;
   std::string terrain = "builtin:flat";     ///< terrain spec for helisim-terrain (docs/terrain.md)
   std::string terrain_backend = "embree";   ///< embree or octomap
-  std::string controller;  ///< controller service law: hover, nn, inversion; empty: the scenario's (hover)
+  /// Controller service law: hover, nn, inversion, open-loop (the plant's trim plus the scripted inputs); empty: the
+  /// scenario's (hover).
+  std::string controller;
   /// Real time: run helisim-stall-probe beside the services and split the deadline misses by cause
   /// (libs/realtime/stalls.hpp): the platform's stalls, or helisim's own.
   /// Off by default: its 1 kHz timer on every vCPU perturbs what it measures (frame-start jitter p99 0.07-0.74 ms
@@ -48,6 +51,9 @@ struct RunOptions {
   std::string waypoints;
   double waypoint_radius_m = 0.5;   ///< acceptance radius [m]
   double waypoint_hold_s = 2.0;     ///< time to stay inside it [s]
+  /// The keys a scenario file gave ("table.key", or "wind" for its [wind] table), with their lines: what a command
+  /// that cannot fly one refuses by name.
+  std::map<std::string, int> scenario_keys;
 };
 
 /// Bad options: exit status 2.

@@ -8,6 +8,7 @@
 #include <toml++/toml.h>
 
 #include "helisim/analysis/analysis.hpp"
+#include "helisim/parameter_file/sections.hpp"
 
 namespace helisim::cli {
 
@@ -63,8 +64,9 @@ void apply_scenario_text(std::string_view content, const std::string& source, Ru
       {"run", {"duration_s", "mode", "seed"}},
       {"aircraft", {"params", "set"}},
       {"initial", {"altitude_m"}},
-      {"controller", {"descend_to_m", "descent_rate_m_s", "descent_start_s", "waypoints", "waypoint_radius_m",
+      {"controller", {"law", "descend_to_m", "descent_rate_m_s", "descent_start_s", "waypoints", "waypoint_radius_m",
                       "waypoint_hold_s"}},
+      {"wind", {}},  // the parameter file's [wind] keys (parse_sections checks them)
       {"inputs", {"signals"}},
       {"services", {"without", "config", "restarts", "launch"}},
       {"terrain", {"spec", "backend"}}};
@@ -72,10 +74,20 @@ void apply_scenario_text(std::string_view content, const std::string& source, Ru
     const std::string table_name(table_key.str());
     const auto k = known.find(table_name);
     if (k == known.end() || !table_node.is_table())
-      fail(source, &table_node, table_name, "unknown table (run, aircraft, initial, controller, inputs, services, terrain)");
+      fail(source, &table_node, table_name,
+           "unknown table (run, aircraft, initial, controller, inputs, wind, services, terrain)");
+    if (table_name == "wind") {
+      // The weather of the scenario: the parameter file's [wind] keys, replacing its [wind] table in every service.
+      const SectionLoad wind = parse_sections(content, source);
+      if (wind.error) throw RunInputError(wind.error->message());
+      o.wind_from = source;
+      o.scenario_keys["wind"] = static_cast<int>(table_node.source().begin.line);
+      continue;
+    }
     for (const auto& [key, node] : *table_node.as_table()) {
       const std::string name(key.str()), full = table_name + "." + name;
       if (!k->second.count(name)) fail(source, &node, full, "unknown key");
+      o.scenario_keys[full] = static_cast<int>(node.source().begin.line);
       if (full == "run.duration_s") {
         o.duration_s = number(source, node, full);
         if (o.duration_s < 0.0 || o.duration_s > 1e6) fail(source, &node, full, "must be in [0, 1e6] s");
@@ -92,6 +104,10 @@ void apply_scenario_text(std::string_view content, const std::string& source, Ru
       } else if (full == "initial.altitude_m") {
         o.altitude_m = number(source, node, full);
         if (o.altitude_m < 0.0 || o.altitude_m > 5000.0) fail(source, &node, full, "must be in [0, 5000] m");
+      } else if (full == "controller.law") {
+        o.controller = text(source, node, full);
+        if (o.controller != "hover" && o.controller != "nn" && o.controller != "inversion" && o.controller != "open-loop")
+          fail(source, &node, full, "must be \"hover\", \"nn\", \"inversion\" or \"open-loop\"");
       } else if (full == "controller.descend_to_m") {
         o.descend_to_m = number(source, node, full);
         if (o.descend_to_m < 0.0 || o.descend_to_m > 5000.0) fail(source, &node, full, "must be in [0, 5000] m");

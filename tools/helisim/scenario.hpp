@@ -4,7 +4,9 @@
 //   [run]       duration_s = 30.0, mode = "lockstep" | "realtime", seed = 3
 //   [aircraft]  params = "r50" (preset or parameter file), set = ["E_MR=0.19", ...]
 //   [initial]   altitude_m = 10.0            (hover trim at that height)
-//   [inputs]    signals = ["doublet:b1:0.02:2:1", ...]   (on top of the hover controller)
+//   [inputs]    signals = ["doublet:b1:0.02:2:1", ...]   (on top of the controller)
+//   [controller] law = "hover" | "nn" | "inversion" | "open-loop", descent and waypoints
+//   [wind]      the parameter file's [wind] keys: the scenario's weather replaces the vehicle's [wind] table
 //   [services]  without = ["terrain", ...]   (roles left to outside DDS participants)
 //
 // Unknown tables or keys, wrong types and bad values are errors naming file, line and key (exit status 2).

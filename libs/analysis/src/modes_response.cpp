@@ -16,13 +16,14 @@ constexpr double kPi = 3.14159265358979323846;
 /// measure of how much each state takes part in the mode, so velocities, rates and angles compare directly.
 std::string classify(const std::complex<double>& eigenvalue, const Eigen::VectorXd& participation,
                      const StateSelection& s) {
-  double pitch = 0, roll = 0, yaw = 0, heave = 0, surge = 0, sway = 0, cr_lon = 0, cr_lat = 0, flap = 0;
+  double pitch = 0, roll = 0, yaw = 0, heave = 0, surge = 0, sway = 0, cr_lon = 0, cr_lat = 0, flap = 0, actuator = 0;
   for (int i = 0; i < s.count; ++i) {
     const std::string_view name = s.name[i];
     const double a = participation[i];
-    if (name == "u") surge += a;
+    if (s.index[i] < 0) actuator += a;  // a plant's servo, delay or damper state
+    else if (name == "u") surge += a;
     else if (name == "v") sway += a;
-    else if (name == "w") heave += a;
+    else if (name == "w" || name == "down") heave += a;
     else if (name == "q" || name == "theta") pitch += a;
     else if (name == "p" || name == "phi") roll += a;
     else if (name == "r") yaw += a;
@@ -33,9 +34,10 @@ std::string classify(const std::complex<double>& eigenvalue, const Eigen::Vector
   const bool oscillatory = std::abs(eigenvalue.imag()) > 1e-9;
   if (oscillatory && std::abs(eigenvalue) < 2.0)
     return surge + pitch >= sway + roll ? "longitudinal_oscillation" : "lateral_oscillation";
-  const double best = std::max({pitch, roll, yaw, heave, surge, sway, cr_lon, cr_lat, flap});
+  const double best = std::max({pitch, roll, yaw, heave, surge, sway, cr_lon, cr_lat, flap, actuator});
   const double cr = std::max(cr_lon, cr_lat);
   const double body = std::max(pitch, roll);
+  if (best == actuator) return "actuator";
   if (best == flap) return "flapping";
   // A control-rotor mode that shares itself with the body's pitch or roll is the coupled "body + control rotor" mode.
   if (cr > 0.1 && body > 0.1)
@@ -82,29 +84,36 @@ std::vector<double> log_frequencies(double lo, double hi, int count) {
   return f;
 }
 
-FrequencyResponse frequency_response(const LinearModel& linear, int control, int state_position,
-                                     const std::vector<double>& freq, double delay_s) {
+FrequencyResponse to_bode(const std::vector<double>& freq, const std::vector<std::complex<double>>& h) {
   FrequencyResponse out;
-  const int n = linear.states.count;
-  const Eigen::MatrixXcd f = linear.F.cast<std::complex<double>>();
-  const Eigen::VectorXcd b = linear.G.col(control).cast<std::complex<double>>();
   double previous_phase = 0.0;
   for (std::size_t k = 0; k < freq.size(); ++k) {
-    const std::complex<double> jw(0.0, freq[k]);
-    const Eigen::MatrixXcd a = jw * Eigen::MatrixXcd::Identity(n, n) - f;
-    const Eigen::VectorXcd x = a.partialPivLu().solve(b);
-    const std::complex<double> h = x[state_position] * std::exp(-jw * delay_s);
-    double phase = std::arg(h) * 180.0 / kPi;
+    double phase = std::arg(h[k]) * 180.0 / kPi;
     if (k > 0) {  // unwrap
       while (phase - previous_phase > 180.0) phase -= 360.0;
       while (phase - previous_phase < -180.0) phase += 360.0;
     }
     previous_phase = phase;
     out.freq_rad_s.push_back(freq[k]);
-    out.gain_db.push_back(20.0 * std::log10(std::max(std::abs(h), 1e-300)));
+    out.gain_db.push_back(20.0 * std::log10(std::max(std::abs(h[k]), 1e-300)));
     out.phase_deg.push_back(phase);
   }
   return out;
+}
+
+FrequencyResponse frequency_response(const LinearModel& linear, int control, int state_position,
+                                     const std::vector<double>& freq, double delay_s) {
+  const int n = linear.states.count;
+  const Eigen::MatrixXcd f = linear.F.cast<std::complex<double>>();
+  const Eigen::VectorXcd b = linear.G.col(control).cast<std::complex<double>>();
+  std::vector<std::complex<double>> h(freq.size());
+  for (std::size_t k = 0; k < freq.size(); ++k) {
+    const std::complex<double> jw(0.0, freq[k]);
+    const Eigen::MatrixXcd a = jw * Eigen::MatrixXcd::Identity(n, n) - f;
+    const Eigen::VectorXcd x = a.partialPivLu().solve(b);
+    h[k] = x[state_position] * std::exp(-jw * delay_s);
+  }
+  return to_bode(freq, h);
 }
 
 double InputSignal::value(double t) const {

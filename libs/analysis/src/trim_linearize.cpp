@@ -185,8 +185,16 @@ TrimResult trim(const Model& model, const Environment& env, const TrimTarget& ta
 }
 
 LinearModel linearize(const Model& model, const Environment& env, const StateVector& x0, const ControlVector& u0) {
+  return linearize(
+      analysis_states(model.options),
+      [&](const StateVector& x, const ControlVector& u, StateVector& xdot) { derivatives(model, x, u, env, xdot); },
+      x0, u0);
+}
+
+LinearModel linearize(const StateSelection& states, const DerivativeFunction& f, const StateVector& x0,
+                      const ControlVector& u0) {
   LinearModel lin;
-  lin.states = analysis_states(model.options);
+  lin.states = states;
   const int n = lin.states.count;
   lin.F.resize(n, n);
   lin.G.resize(n, kControlCount);
@@ -199,8 +207,8 @@ LinearModel linearize(const Model& model, const Environment& env, const StateVec
     StateVector xp = x0, xm = x0;
     xp[lin.states.index[j]] += h;
     xm[lin.states.index[j]] -= h;
-    derivatives(model, xp, u0, env, fp);
-    derivatives(model, xm, u0, env, fm);
+    f(xp, u0, fp);
+    f(xm, u0, fm);
     rows(fp, fm, h, lin.F.col(j));
   }
   for (int j = 0; j < kControlCount; ++j) {
@@ -208,8 +216,8 @@ LinearModel linearize(const Model& model, const Environment& env, const StateVec
     ControlVector up = u0, um = u0;
     up[j] += h;
     um[j] -= h;
-    derivatives(model, x0, up, env, fp);
-    derivatives(model, x0, um, env, fm);
+    f(x0, up, fp);
+    f(x0, um, fm);
     rows(fp, fm, h, lin.G.col(j));
   }
   return lin;

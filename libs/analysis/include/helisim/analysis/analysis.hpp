@@ -48,6 +48,14 @@ struct LinearModel {
 /// F and G by central differences about (x0, u0), Eq. 2.2: F_ij = (f_i(x0 + h e_j) - f_i(x0 - h e_j)) / 2h.
 LinearModel linearize(const Model& model, const Environment& env, const StateVector& x0, const ControlVector& u0);
 
+/// xdot = f(x, u) of a system whose states are the airframe's: derivatives() in a fixed environment, or a plant's
+/// airframe in air and ground effect that follow the state (libs/plant).
+using DerivativeFunction = std::function<void(const StateVector& x, const ControlVector& u, StateVector& xdot)>;
+
+/// The same central differences of any such f, over `states` (every entry an airframe state).
+LinearModel linearize(const StateSelection& states, const DerivativeFunction& f, const StateVector& x0,
+                      const ControlVector& u0);
+
 struct Mode {
   std::complex<double> eigenvalue;
   double damping = 0.0;         ///< -Re/|lambda|
@@ -65,6 +73,9 @@ struct FrequencyResponse {
 /// H(jw) = e_out^T (jw I - F)^-1 G e_in * exp(-jw delay), phase unwrapped from the lowest frequency.
 FrequencyResponse frequency_response(const LinearModel& linear, int control, int state_position,
                                      const std::vector<double>& freq_rad_s, double delay_s = 0.0);
+
+/// Gain [dB] and phase [deg] of complex responses H(j w_k), the phase unwrapped from the lowest frequency.
+FrequencyResponse to_bode(const std::vector<double>& freq_rad_s, const std::vector<std::complex<double>>& h);
 
 /// Logarithmically spaced frequencies.
 std::vector<double> log_frequencies(double lo_rad_s, double hi_rad_s, int count);

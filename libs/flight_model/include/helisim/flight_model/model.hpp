@@ -140,10 +140,13 @@ void step_rk4(const Model& model, const ControlVector& u, const Environment& env
 
 /// Which states are dynamic under the model's options, in the thesis's table order
 /// (u, w, q, theta, beta_c_cr, v, p, phi, r, beta_s_cr), then a1s, b1s for first-order flapping.
+/// A linear model's states may continue past the airframe's with states of its own (a plant's servo lags and delay
+/// approximations, libs/plant): those have index -1.
 struct StateSelection {
+  static constexpr int kCapacity = 32;
   int count = 0;
-  std::array<int, 12> index{};
-  std::array<const char*, 12> name{};
+  std::array<int, kCapacity> index{};          ///< position in StateVector, -1 for a state outside it
+  std::array<const char*, kCapacity> name{};
 };
 StateSelection analysis_states(const ModelOptions& options);
 

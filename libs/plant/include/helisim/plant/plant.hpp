@@ -171,4 +171,29 @@ struct PlantTrim {
 /// position limit fails the trim. target.altitude_m is the CG's height above the NED origin.
 PlantTrim trim(const PlantModel& model, const TrimTarget& target);
 
+/// xdot of the plant's airframe in its steady air as the state moves: the ground effect of the state's own hub height
+/// (v_i for the washout held at `induced_velocity_m_s`) and the steady wind at that height; gusts and turbulence,
+/// zero-mean, are left out. `u_rotor` are the controls at the rotor.
+void steady_derivatives(const PlantModel& model, const StateVector& x, const ControlVector& u_rotor,
+                        double induced_velocity_m_s, StateVector& xdot);
+
+/// The plant linearized about a trim, by central differences (Eq. 2.2) of steady_derivatives(), so the ground effect's
+/// dependence on attitude and the wind's shear are in F; with the hub within 4 R of the ground the height (`down`) is
+/// a state too, with the heave stiffness dT/dz of the ratio. With the actuators on, the commands reach the
+/// airframe through their linear chain, appended as states (index -1 in `states`):
+///   a pure delay T > 0 as its first-order Pade approximant e^{-sT} ~ (1 - sT/2) / (1 + sT/2)   ("delay_CH"),
+///   a first-order servo 1 / (1 + tau s) ("servo_CH"), a second-order one wn^2 / (s^2 + 2 zeta wn s + wn^2)
+///   ("servo_CH", "servo_rate_CH"), and the yaw damper's feedback -K sign r_hp into coll_TR with its washout state
+///   ("damper_washout").
+/// Rate and position limits, the damper's authority and free play are nonlinear and left out (small signals inside the
+/// limits; a linkage's dead band passes nothing to a small signal, so it is taken as centred on the trim). G is per rad
+/// of command. Without actuators F, G are the airframe's.
+LinearModel linearize(const PlantModel& model, const PlantTrim& trim);
+
+/// Frequency response of an airframe state (its position in analysis_states()) to a command channel, with the
+/// actuators' exact transfer functions (e^{-jwT} times the servo's lag) and the yaw damper's loop closed, about a
+/// trim, plus `extra_delay_s`. The airframe part is linearize()'s without the actuator states.
+FrequencyResponse frequency_response(const PlantModel& model, const PlantTrim& trim, int control, int state_position,
+                                     const std::vector<double>& freq_rad_s, double extra_delay_s = 0.0);
+
 }  // namespace helisim::plant
