@@ -1,6 +1,7 @@
 // helisim-recorder: subscribes every topic and writes one HDF5 dataset per run (dataset_writer.hpp): one compound
 // table per topic, named after it ("helisim_truth", ...), each row `frame`, `sim_time_s`, `receive_wall_time_s`, then
-// the topic's fields; the parameters, scenario, software version and seed as attributes. Never overwrites a file.
+// the topic's fields (recorder_rows.hpp declares them); the parameters, scenario, software version and seed as
+// attributes. Never overwrites a file.
 #include <malloc.h>
 
 #include <fstream>
@@ -8,101 +9,64 @@
 
 #include "dataset_writer.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
+#include "recorder_rows.hpp"
 #include "service.hpp"
 
 namespace {
 
+using helisim::recorder::ActuatorRow;
+using helisim::recorder::ClockRow;
 using helisim::recorder::DatasetWriter;
+using helisim::recorder::DoneRow;
+using helisim::recorder::EnvironmentRow;
+using helisim::recorder::RangingRow;
+using helisim::recorder::SensorRow;
 using helisim::recorder::TableHandle;
 using helisim::recorder::TableSchema;
+using helisim::recorder::TruthRow;
 
 constexpr std::size_t kFlushFrames = 100;  ///< the file is flushed every second of frames
 
-#define ROW_HEADER                 \
-  std::uint64_t frame;             \
-  double sim_time_s;               \
-  double receive_wall_time_s;
-
-struct TruthRow {
-  ROW_HEADER
-  double position_ned_m[3], velocity_ned_m_s[3], velocity_body_m_s[3], quaternion_wxyz[4], euler_rad[3];
-  double rates_body_rad_s[3], accel_body_m_s2[3], rotor_tilt_rad[4], thrust_mr_n, inflow_mr_m_s;
-  double controls_applied_rad[4];
-  std::uint64_t command_frame, rejected_commands, stale_frames;
-  double ground_effect_thrust_ratio, hub_height_agl_m;
-};
-struct SensorRow {
-  ROW_HEADER
-  double gyro_rad_s[3], accel_m_s2[3], euler_rad[3], mag_body[3], gps_position_ned_m[3], gps_velocity_ned_m_s[3];
-  std::uint8_t gps_valid;
-};
-struct RangingRow {
-  ROW_HEADER
-  double height_agl_m, range_m[8];
-  std::uint8_t valid[8];
-};
-struct ActuatorRow {
-  ROW_HEADER
-  double coll_mr_rad, b1_rad, a1_rad, coll_tr_rad;
-  std::uint32_t source;
-};
-struct ClockRow {
-  ROW_HEADER
-  double dt_s;
-  std::uint32_t mode;
-  std::uint8_t stopping;
-};
-struct EnvironmentRow {
-  ROW_HEADER
-  double wind_ned_m_s[3], gust_body_m_s[3], air_density_kg_m3;
-};
-struct DoneRow {
-  ROW_HEADER
-  std::uint32_t service;
-};
-
-#define F(schema, Row, member) HELISIM_SCHEMA_FIELD(schema, Row, member)
-
+/// A topic's table in the file, its row type `Row` declared in recorder_rows.hpp.
 template <class Row>
-TableSchema header_schema() {
-  TableSchema s;
-  F(s, Row, frame);
-  F(s, Row, sim_time_s);
-  F(s, Row, receive_wall_time_s);
-  return s;
-}
+struct Table {
+  TableSchema schema = Row::schema();
+  TableHandle handle{};
+  std::size_t rows_per_frame = 1;
+  long long copied = -1;  ///< the newest frame copied from the earlier recorder's file (-1: none)
 
-template <class Row>
-void fill_header(Row& row, const helisim_msg_Stamp& stamp) {
-  row.frame = stamp.frame;
-  row.sim_time_s = stamp.sim_time_s;
-  row.receive_wall_time_s = helisim::runtime::wall_time_s();
-}
-
-template <std::size_t N>
-void copy(double (&to)[N], const double (&from)[N]) {
-  for (std::size_t i = 0; i < N; ++i) to[i] = from[i];
-}
-
-/// A restarted recorder's new file starts with every row the earlier recorder's file holds (`from`, left as it was);
-/// returns the newest frame copied (-1: none), so that the DDS history received again is not written twice. An
-/// unreadable earlier file (a crash between flushes) is reported in `warning` and skipped: the history still arrives.
-template <class Row>
-long long copy_earlier_rows(DatasetWriter& writer, TableHandle table, const std::string& from, const std::string& name,
-                            const TableSchema& schema, unsigned long long& copied, std::string& warning) {
-  if (from.empty()) return -1;
-  try {
-    const std::vector<Row> rows = helisim::recorder::read_records<Row>(from, name, schema);
-    if (!rows.empty()) writer.append(table, rows.data(), rows.size());
-    copied += rows.size();
-    long long newest = -1;
-    for (const Row& r : rows) newest = std::max(newest, static_cast<long long>(r.frame));
-    return newest;
-  } catch (const helisim::recorder::DatasetError& e) {
-    warning += std::string(e.what()) + "; ";
-    return -1;
+  /// Adds the empty table to `writer`. One chunk holds the rows of one flush period (kFlushFrames frames): a flush
+  /// then writes whole chunks, and never recompresses a partly filled chunk of older rows (with 1024-row chunks that
+  /// cost more CPU than the rest of the recorder together).
+  void add(DatasetWriter& writer, int gzip_level) {
+    handle = writer.add_table(Row::kTable, schema, sizeof(Row), {kFlushFrames * rows_per_frame, gzip_level});
   }
-}
+
+  /// A restarted recorder's new file starts with every row the earlier recorder's file holds (`from`, left as it
+  /// was); `copied` becomes the newest frame copied, so that the DDS history received again is not written twice.
+  /// An unreadable earlier file (a crash between flushes) is reported in `warning` and skipped: the history still
+  /// arrives.
+  void copy_earlier_rows(DatasetWriter& writer, const std::string& from, unsigned long long& copied_rows,
+                         std::string& warning) {
+    if (from.empty()) return;
+    try {
+      const std::vector<Row> rows = helisim::recorder::read_records<Row>(from, Row::kTable, schema);
+      if (!rows.empty()) writer.append(handle, rows.data(), rows.size());
+      copied_rows += rows.size();
+      for (const Row& r : rows) copied = std::max(copied, static_cast<long long>(r.frame));
+    } catch (const helisim::recorder::DatasetError& e) {
+      warning += std::string(e.what()) + "; ";
+    }
+  }
+
+  /// Writes the row of `sample`, received now: built on the stack and copied into the table's chunk buffer (no
+  /// allocation per row).
+  void write(DatasetWriter& writer, const typename Row::Sample& sample) const {
+    Row r{};
+    r.fill(sample, helisim::runtime::wall_time_s());
+    writer.append_record(handle, r);
+  }
+};
 
 std::string parameters_text(const std::string& source) {
   if (auto p = helisim::preset(source)) return helisim::to_parameter_text(*p, "preset " + source);
@@ -147,79 +111,27 @@ int main(int argc, char** argv) {
     // Written now as well as at the end: if this recorder is killed, its successor learns the file to continue.
     write_summary(o.summary_path, {{"service", "recorder"}, {"dataset", path}, {"completed", false}});
 
-    TableSchema truth_schema = header_schema<TruthRow>();
-    F(truth_schema, TruthRow, position_ned_m);
-    F(truth_schema, TruthRow, velocity_ned_m_s);
-    F(truth_schema, TruthRow, velocity_body_m_s);
-    F(truth_schema, TruthRow, quaternion_wxyz);
-    F(truth_schema, TruthRow, euler_rad);
-    F(truth_schema, TruthRow, rates_body_rad_s);
-    F(truth_schema, TruthRow, accel_body_m_s2);
-    F(truth_schema, TruthRow, rotor_tilt_rad);
-    F(truth_schema, TruthRow, thrust_mr_n);
-    F(truth_schema, TruthRow, inflow_mr_m_s);
-    F(truth_schema, TruthRow, controls_applied_rad);
-    F(truth_schema, TruthRow, command_frame);
-    F(truth_schema, TruthRow, rejected_commands);
-    F(truth_schema, TruthRow, stale_frames);
-    F(truth_schema, TruthRow, ground_effect_thrust_ratio);
-    F(truth_schema, TruthRow, hub_height_agl_m);
-    TableSchema sensor_schema = header_schema<SensorRow>();
-    F(sensor_schema, SensorRow, gyro_rad_s);
-    F(sensor_schema, SensorRow, accel_m_s2);
-    F(sensor_schema, SensorRow, euler_rad);
-    F(sensor_schema, SensorRow, mag_body);
-    F(sensor_schema, SensorRow, gps_position_ned_m);
-    F(sensor_schema, SensorRow, gps_velocity_ned_m_s);
-    F(sensor_schema, SensorRow, gps_valid);
-    TableSchema ranging_schema = header_schema<RangingRow>();
-    F(ranging_schema, RangingRow, height_agl_m);
-    F(ranging_schema, RangingRow, range_m);
-    F(ranging_schema, RangingRow, valid);
-    TableSchema actuator_schema = header_schema<ActuatorRow>();
-    F(actuator_schema, ActuatorRow, coll_mr_rad);
-    F(actuator_schema, ActuatorRow, b1_rad);
-    F(actuator_schema, ActuatorRow, a1_rad);
-    F(actuator_schema, ActuatorRow, coll_tr_rad);
-    F(actuator_schema, ActuatorRow, source);
-    TableSchema clock_schema = header_schema<ClockRow>();
-    F(clock_schema, ClockRow, dt_s);
-    F(clock_schema, ClockRow, mode);
-    F(clock_schema, ClockRow, stopping);
-    TableSchema environment_schema = header_schema<EnvironmentRow>();
-    F(environment_schema, EnvironmentRow, wind_ned_m_s);
-    F(environment_schema, EnvironmentRow, gust_body_m_s);
-    F(environment_schema, EnvironmentRow, air_density_kg_m3);
-    TableSchema done_schema = header_schema<DoneRow>();
-    F(done_schema, DoneRow, service);
-    // One chunk holds the rows of one flush period (kFlushFrames frames; frame_done has a row per service and
-    // frame): a flush then writes whole chunks, and never recompresses a partly filled chunk of older rows (with
-    // 1024-row chunks that cost more CPU than the rest of the recorder together).
-    const auto add_table = [&](const char* name, const TableSchema& schema, std::size_t row_size,
-                               std::size_t rows_per_frame = 1) {
-      return writer.add_table(name, schema, row_size, {kFlushFrames * rows_per_frame, gzip_level});
+    Table<TruthRow> truth_table;
+    Table<SensorRow> sensor_table;
+    Table<RangingRow> ranging_table;
+    Table<ActuatorRow> actuator_table;
+    Table<ClockRow> clock_table;
+    Table<DoneRow> done_table;
+    done_table.rows_per_frame = 4;  // frame_done has a row per service and frame
+    Table<EnvironmentRow> environment_table;
+    const auto each_table = [&](auto f) {
+      f(truth_table);
+      f(sensor_table);
+      f(ranging_table);
+      f(actuator_table);
+      f(clock_table);
+      f(done_table);
+      f(environment_table);
     };
-    const TableHandle truth_table = add_table("helisim_truth", truth_schema, sizeof(TruthRow));
-    const TableHandle sensor_table = add_table("helisim_sensors", sensor_schema, sizeof(SensorRow));
-    const TableHandle ranging_table = add_table("helisim_ranging", ranging_schema, sizeof(RangingRow));
-    const TableHandle actuator_table = add_table("helisim_actuators", actuator_schema, sizeof(ActuatorRow));
-    const TableHandle clock_table = add_table("helisim_frame_clock", clock_schema, sizeof(ClockRow));
-    const TableHandle done_table = add_table("helisim_frame_done", done_schema, sizeof(DoneRow), 4);
-    const TableHandle environment_table = add_table("helisim_environment", environment_schema, sizeof(EnvironmentRow));
+    each_table([&](auto& table) { table.add(writer, gzip_level); });
     unsigned long long copied_rows = 0;
     std::string continue_warning;
-    const auto continue_table = [&](auto row_type, TableHandle table, const char* name, const TableSchema& schema) {
-      return copy_earlier_rows<decltype(row_type)>(writer, table, continue_from, name, schema, copied_rows,
-                                                   continue_warning);
-    };
-    const long long copied_truth = continue_table(TruthRow{}, truth_table, "helisim_truth", truth_schema);
-    const long long copied_sensors = continue_table(SensorRow{}, sensor_table, "helisim_sensors", sensor_schema);
-    const long long copied_ranging = continue_table(RangingRow{}, ranging_table, "helisim_ranging", ranging_schema);
-    const long long copied_actuators = continue_table(ActuatorRow{}, actuator_table, "helisim_actuators", actuator_schema);
-    const long long copied_clock = continue_table(ClockRow{}, clock_table, "helisim_frame_clock", clock_schema);
-    const long long copied_done = continue_table(DoneRow{}, done_table, "helisim_frame_done", done_schema);
-    const long long copied_environment =
-        continue_table(EnvironmentRow{}, environment_table, "helisim_environment", environment_schema);
+    each_table([&](auto& table) { table.copy_earlier_rows(writer, continue_from, copied_rows, continue_warning); });
     if (!continue_warning.empty())
       std::fprintf(stderr, "helisim-recorder: warning: --continue-from: %s\n", continue_warning.c_str());
     writer.flush();
@@ -251,10 +163,10 @@ int main(int argc, char** argv) {
 
     unsigned long long clock_rows = 0;
     long long last_clock = -1;
-    unsigned long long rows = 0, truth_rows = 0, last_truth = copied_truth >= 0 ? copied_truth : 0;
+    unsigned long long rows = 0, truth_rows = 0, last_truth = truth_table.copied >= 0 ? truth_table.copied : 0;
     long long stop_frame = -1;
     double last_activity = monotonic_s(), first_truth_s = -1.0;
-    bool any = copied_truth >= 0;
+    bool any = truth_table.copied >= 0;
     // The newest frame of each stream that ends with the last frame: the run is recorded when all have it.
     long long newest_sensors = -1, newest_ranging = -1, newest_actuators = -1;
     unsigned long long repeated_rows = 0;
@@ -276,27 +188,9 @@ int main(int argc, char** argv) {
       bool got = false;
       helisim_msg_VehicleTruth s;
       while (truth.take(&s, 1) == 1) {
-        if (s.run_id != o.run_id || static_cast<long long>(s.stamp.frame) <= copied_truth) continue;
+        if (s.run_id != o.run_id || static_cast<long long>(s.stamp.frame) <= truth_table.copied) continue;
         if (truth_rows > 0 && s.stamp.frame <= last_truth) continue;  // a frame the dynamics sent again
-        TruthRow r{};
-        fill_header(r, s.stamp);
-        copy(r.position_ned_m, s.position_ned_m);
-        copy(r.velocity_ned_m_s, s.velocity_ned_m_s);
-        copy(r.velocity_body_m_s, s.velocity_body_m_s);
-        copy(r.quaternion_wxyz, s.quaternion_wxyz);
-        copy(r.euler_rad, s.euler_rad);
-        copy(r.rates_body_rad_s, s.rates_body_rad_s);
-        copy(r.accel_body_m_s2, s.accel_body_m_s2);
-        copy(r.rotor_tilt_rad, s.rotor_tilt_rad);
-        r.thrust_mr_n = s.thrust_mr_n;
-        r.inflow_mr_m_s = s.inflow_mr_m_s;
-        copy(r.controls_applied_rad, s.controls_applied_rad);
-        r.command_frame = s.command_frame;
-        r.rejected_commands = s.rejected_commands;
-        r.stale_frames = s.stale_frames;
-        r.ground_effect_thrust_ratio = s.ground_effect_thrust_ratio;
-        r.hub_height_agl_m = s.hub_height_agl_m;
-        writer.append_record(truth_table, r);
+        truth_table.write(writer, s);
         ++rows, ++truth_rows, got = any = true;
         if (first_truth_s < 0.0) first_truth_s = monotonic_s();
         last_truth = s.stamp.frame;
@@ -312,38 +206,20 @@ int main(int argc, char** argv) {
       }
       helisim_msg_SensorSample ss;
       while (sensors.take(&ss, 1) == 1) {
-        if (ss.run_id != o.run_id || !new_answer(ss.stamp.frame, copied_sensors, newest_sensors)) continue;
-        SensorRow r{};
-        fill_header(r, ss.stamp);
-        copy(r.gyro_rad_s, ss.gyro_rad_s);
-        copy(r.accel_m_s2, ss.accel_m_s2);
-        copy(r.euler_rad, ss.euler_rad);
-        copy(r.mag_body, ss.mag_body);
-        copy(r.gps_position_ned_m, ss.gps_position_ned_m);
-        copy(r.gps_velocity_ned_m_s, ss.gps_velocity_ned_m_s);
-        r.gps_valid = ss.gps_valid ? 1 : 0;
-        writer.append_record(sensor_table, r);
+        if (ss.run_id != o.run_id || !new_answer(ss.stamp.frame, sensor_table.copied, newest_sensors)) continue;
+        sensor_table.write(writer, ss);
         ++rows, got = true;
       }
       helisim_msg_Ranging rs;
       while (ranging.take(&rs, 1) == 1) {
-        if (rs.run_id != o.run_id || !new_answer(rs.stamp.frame, copied_ranging, newest_ranging)) continue;
-        RangingRow r{};
-        fill_header(r, rs.stamp);
-        r.height_agl_m = rs.height_agl_m;
-        copy(r.range_m, rs.range_m);
-        for (int i = 0; i < 8; ++i) r.valid[i] = rs.valid[i] ? 1 : 0;
-        writer.append_record(ranging_table, r);
+        if (rs.run_id != o.run_id || !new_answer(rs.stamp.frame, ranging_table.copied, newest_ranging)) continue;
+        ranging_table.write(writer, rs);
         ++rows, got = true;
       }
       helisim_msg_ActuatorCommand as;
       while (actuators.take(&as, 1) == 1) {
-        if (as.run_id != o.run_id || !new_answer(as.stamp.frame, copied_actuators, newest_actuators)) continue;
-        ActuatorRow r{};
-        fill_header(r, as.stamp);
-        r.coll_mr_rad = as.coll_mr_rad, r.b1_rad = as.b1_rad, r.a1_rad = as.a1_rad, r.coll_tr_rad = as.coll_tr_rad;
-        r.source = static_cast<std::uint32_t>(as.source);
-        writer.append_record(actuator_table, r);
+        if (as.run_id != o.run_id || !new_answer(as.stamp.frame, actuator_table.copied, newest_actuators)) continue;
+        actuator_table.write(writer, as);
         ++rows, got = true;
       }
       helisim_msg_FrameClock cs;
@@ -351,34 +227,21 @@ int main(int argc, char** argv) {
         if (cs.run_id != o.run_id) continue;
         if (cs.stopping) stop_frame = static_cast<long long>(cs.stamp.frame);
         if (clock_rows > 0 && static_cast<long long>(cs.stamp.frame) <= last_clock) continue;  // sent again
-        if (static_cast<long long>(cs.stamp.frame) <= copied_clock) continue;
-        ClockRow r{};
-        fill_header(r, cs.stamp);
-        r.dt_s = cs.dt_s;
-        r.mode = static_cast<std::uint32_t>(cs.mode);
-        r.stopping = cs.stopping ? 1 : 0;
-        writer.append_record(clock_table, r);
+        if (static_cast<long long>(cs.stamp.frame) <= clock_table.copied) continue;
+        clock_table.write(writer, cs);
         ++clock_rows, last_clock = static_cast<long long>(cs.stamp.frame);
         ++rows, got = true;
       }
       helisim_msg_EnvironmentSample es;
       while (environment.take(&es, 1) == 1) {
-        if (es.run_id != o.run_id || static_cast<long long>(es.stamp.frame) <= copied_environment) continue;
-        EnvironmentRow r{};
-        fill_header(r, es.stamp);
-        copy(r.wind_ned_m_s, es.wind_ned_m_s);
-        copy(r.gust_body_m_s, es.gust_body_m_s);
-        r.air_density_kg_m3 = es.air_density_kg_m3;
-        writer.append_record(environment_table, r);
+        if (es.run_id != o.run_id || static_cast<long long>(es.stamp.frame) <= environment_table.copied) continue;
+        environment_table.write(writer, es);
         ++rows;
       }
       helisim_msg_FrameDone ds;
       while (done_in.take(&ds, 1) == 1) {
-        if (ds.run_id != o.run_id || static_cast<long long>(ds.stamp.frame) <= copied_done) continue;
-        DoneRow r{};
-        fill_header(r, ds.stamp);
-        r.service = static_cast<std::uint32_t>(ds.service);
-        writer.append_record(done_table, r);
+        if (ds.run_id != o.run_id || static_cast<long long>(ds.stamp.frame) <= done_table.copied) continue;
+        done_table.write(writer, ds);
         ++rows;
       }
       if (got) last_activity = monotonic_s();
