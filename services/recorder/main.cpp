@@ -4,6 +4,7 @@
 // attributes. Never overwrites a file.
 #include <malloc.h>
 
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -149,6 +150,7 @@ int main(int argc, char** argv) {
     const helisim::dds::Writer<helisim_msg_FrameDone> done_out(p, t.frame_done, t.qos.done);
     HealthReporter health(p, t, helisim_msg_SERVICE_RECORDER, o.run_id);
     double previous_arrival = -1.0;
+    double frame_period_us = -1.0;  // the clock's dt_s; unknown until its first sample
     helisim::dds::WaitSet waitset(p);
     // Lockstep: woken by the frame's truth only; the frame's other samples are taken with it or with the next truth
     // (every reader keeps its history), so the recorder wakes once a frame instead of once a sample. Real time:
@@ -199,9 +201,10 @@ int main(int argc, char** argv) {
         // (topics.hpp).
         if (s.stamp.frame % kFlushFrames == 0) writer.flush_complete_chunks();
         publish_done(done_out, helisim_msg_SERVICE_RECORDER, s.stamp, o.run_id);
+        // The period jitter is that of the truth's arrivals against the clock's frame period (0 until both known).
         const double now = monotonic_s();
-        health.frame(s.stamp, previous_arrival < 0.0 ? 0.0 : std::abs((now - previous_arrival) * 1e6 - 1e4), 0.0,
-                     false, 0);
+        const bool known = previous_arrival >= 0.0 && frame_period_us > 0.0;
+        health.frame(s.stamp, known ? std::abs((now - previous_arrival) * 1e6 - frame_period_us) : 0.0, 0.0, false, 0);
         previous_arrival = now;
       }
       helisim_msg_SensorSample ss;
@@ -225,6 +228,7 @@ int main(int argc, char** argv) {
       helisim_msg_FrameClock cs;
       while (clock.take(&cs, 1) == 1) {
         if (cs.run_id != o.run_id) continue;
+        if (std::isfinite(cs.dt_s) && cs.dt_s > 0.0) frame_period_us = cs.dt_s * 1e6;
         if (cs.stopping) stop_frame = static_cast<long long>(cs.stamp.frame);
         if (clock_rows > 0 && static_cast<long long>(cs.stamp.frame) <= last_clock) continue;  // sent again
         if (static_cast<long long>(cs.stamp.frame) <= clock_table.copied) continue;
