@@ -35,7 +35,7 @@ set_tests_properties(netns_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE SKIP_RETU
 helisim_test(terrain_test terrain/terrain_test.cpp helisim_terrain)
 target_include_directories(terrain_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 helisim_test(ranging_test terrain/ranging_test.cpp helisim_terrain)
-helisim_test(ground_effect_test terrain/ground_effect_test.cpp helisim_rotor_ground_effect)
+helisim_test(ground_effect_test flight_model/ground_effect_test.cpp helisim_flight_model)
 helisim_test(terrain_io_test terrain/terrain_io_test.cpp helisim_terrain_io)
 target_include_directories(terrain_io_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 # helisim range / trim --altitude-agl against an independent numpy model; bad terrain files exit 2.

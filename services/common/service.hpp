@@ -28,6 +28,7 @@
 #include <unistd.h>
 #include <vector>
 
+#include "frame_stamp.hpp"
 #include "topics.hpp"
 
 namespace helisim::runtime {
@@ -171,14 +172,6 @@ class HealthReporter {
   unsigned long long frames_ = 0, misses_ = 0, faults_ = 0;
   double max_jitter_ = 0.0;
 };
-
-inline helisim_msg_Stamp stamp(unsigned long long frame, double dt_s, helisim_msg_FrameId id) {
-  helisim_msg_Stamp s{};
-  s.frame = frame;
-  s.sim_time_s = static_cast<double>(frame) * dt_s;
-  s.frame_id = id;
-  return s;
-}
 
 inline void publish_done(const dds::Writer<helisim_msg_FrameDone>& w, helisim_msg_ServiceId service,
                          const helisim_msg_Stamp& s, unsigned long long run_id) {

@@ -17,11 +17,11 @@
 #include <sstream>
 
 #include "helisim/config_io/config_io.hpp"
-#include "helisim/flight_model/kinematics.hpp"
 #include "helisim/plant/plant.hpp"
 #include "helisim/realtime/clock.hpp"
 #include "helisim/realtime/stalls.hpp"
 #include "helisim/terrain_io/terrain_io.hpp"
+#include "plant_messages.hpp"
 #include "service.hpp"
 
 namespace {
@@ -71,38 +71,6 @@ std::string service_name(int id) {
   }
 }
 
-
-/// The truth message of frame k from the plant's truth at t_k (the controls it reports flew over [t_k-1, t_k)).
-helisim_msg_VehicleTruth truth_sample(const helisim::plant::PlantTruth& p, unsigned long long frame, double dt,
-                                      unsigned long long command_frame) {
-  helisim_msg_VehicleTruth t{};
-  t.stamp = helisim::runtime::stamp(frame, dt, helisim_msg_FRAME_NED);
-  const Eigen::Vector3d euler = p.x.segment<3>(sx::phi), v_body = p.x.segment<3>(sx::u);
-  const Eigen::Quaterniond q(helisim::body_from_ned(euler));
-  for (int i = 0; i < 3; ++i) {
-    t.position_ned_m[i] = p.x[sx::north + i];
-    t.velocity_ned_m_s[i] = p.velocity_ned_m_s[i];
-    t.velocity_body_m_s[i] = v_body[i];
-    t.euler_rad[i] = euler[i];
-    t.rates_body_rad_s[i] = p.x[sx::p + i];
-    t.accel_body_m_s2[i] = p.specific_force_body_m_s2[i];  // aerodynamic and rotor forces
-  }
-  t.quaternion_wxyz[0] = q.w();
-  t.quaternion_wxyz[1] = q.x();
-  t.quaternion_wxyz[2] = q.y();
-  t.quaternion_wxyz[3] = q.z();
-  t.rotor_tilt_rad[0] = p.outputs.a1s_rad;
-  t.rotor_tilt_rad[1] = p.outputs.b1s_rad;
-  t.rotor_tilt_rad[2] = p.x[sx::beta_c_cr];
-  t.rotor_tilt_rad[3] = p.x[sx::beta_s_cr];
-  t.thrust_mr_n = p.outputs.thrust_mr_n;
-  t.inflow_mr_m_s = p.outputs.inflow_mr_m_s;
-  for (int i = 0; i < 4; ++i) t.controls_applied_rad[i] = p.controls_applied[i];
-  t.command_frame = command_frame;
-  t.ground_effect_thrust_ratio = p.ground.ratio;
-  t.hub_height_agl_m = p.ground.hub_height_agl_m;
-  return t;
-}
 
 bool valid_command(const helisim_msg_ActuatorCommand& c) {
   ControlVector u;
@@ -266,8 +234,7 @@ int main(int argc, char** argv) {
       // The air and the ground effect over [t_k, t_k+1), from the state at t_k; then the truth at t_k.
       helisim::plant::prepare(plant, vehicle_state);
       helisim::plant::truth(plant, vehicle_state, plant_truth);
-      helisim_msg_VehicleTruth truth = truth_sample(plant_truth, k, d.dt_s, applied_frame);
-      truth.run_id = o.run_id;
+      helisim_msg_VehicleTruth truth = truth_message(plant_truth, k, d.dt_s, applied_frame, o.run_id);
       truth.rejected_commands = rejected;
       truth.stale_frames = stale;
       truth_out.write(truth);
@@ -348,13 +315,7 @@ int main(int argc, char** argv) {
         applied = safe_command;
         ++stale;
       }
-      helisim_msg_EnvironmentSample e{};
-      e.stamp = stamp(static_cast<unsigned long long>(k), d.dt_s, helisim_msg_FRAME_NED);
-      for (int i = 0; i < 3; ++i)
-        e.wind_ned_m_s[i] = vehicle_state.env.wind_ned_m_s[i], e.gust_body_m_s[i] = vehicle_state.env.gust_body_m_s[i];
-      e.air_density_kg_m3 = vehicle_state.env.air_density_kg_m3;
-      e.run_id = o.run_id;
-      environment_out.write(e);
+      environment_out.write(environment_message(vehicle_state.env, static_cast<unsigned long long>(k), d.dt_s, o.run_id));
       // The command through the servos and the yaw damper, the vehicle integrated to t_k+1 (libs/plant).
       helisim::plant::advance(plant, vehicle_state, applied);
       if (vehicle_state.diverged) {

@@ -5,13 +5,8 @@
 // configures it.
 #include "helisim/config_io/config_io.hpp"
 #include "helisim/plant/plant.hpp"
+#include "plant_messages.hpp"
 #include "service.hpp"
-
-namespace {
-
-helisim::sensors::Vec3 vec(const double* v) { return {v[0], v[1], v[2]}; }
-
-}  // namespace
 
 int main(int argc, char** argv) {
   using namespace helisim::runtime;
@@ -40,26 +35,9 @@ int main(int argc, char** argv) {
     const helisim::dds::Writer<helisim_msg_SensorSample> out(p, t.sensors, t.qos.stream);
     auto stats = react(o, helisim_msg_SERVICE_SENSORS, p, t, truth, out,
                        [&](const helisim_msg_VehicleTruth& s, helisim_msg_SensorSample& r) {
-                         hs::VehicleTruthInput x;
-                         x.position_ned_m = vec(s.position_ned_m);
-                         x.velocity_ned_m_s = vec(s.velocity_ned_m_s);
-                         x.euler_rad = vec(s.euler_rad);
-                         x.rates_body_rad_s = vec(s.rates_body_rad_s);
-                         x.specific_force_body_m_s2 = vec(s.accel_body_m_s2);
-                         const hs::SensorReadings m =
-                             helisim::plant::measure(plant, state, x, s.stamp.sim_time_s, run_seed);
-                         r.stamp = s.stamp;
-                         r.stamp.frame_id = helisim_msg_FRAME_BODY;
-                         for (int i = 0; i < 3; ++i) {
-                           r.gyro_rad_s[i] = m.gyro.value[i];
-                           r.accel_m_s2[i] = m.accel.value[i];
-                           r.euler_rad[i] = m.ahrs.value[i];
-                           r.mag_body[i] = m.mag.value[i];
-                           r.gps_position_ned_m[i] = m.gps_position.value[i];
-                           r.gps_velocity_ned_m_s[i] = m.gps_velocity.value[i];
-                         }
-                         // A GPS fix in this sample: a new, valid position arrived at this frame.
-                         r.gps_valid = m.gps_position.fresh && m.gps_position.valid;
+                         const hs::SensorReadings m = helisim::plant::measure(plant, state, sensor_input(s),
+                                                                              s.stamp.sim_time_s, run_seed);
+                         r = sensor_message(m, s.stamp, o.run_id);
                          if (r.gps_valid) ++gps_fixes;
                          return true;
                        });

@@ -10,6 +10,7 @@
 #include "helisim/flight_model/ground_effect.hpp"
 #include "helisim/plant/plant.hpp"
 #include "helisim/terrain/mesh.hpp"
+#include "helisim/terrain/terrain.hpp"
 
 namespace helisim::plant {
 namespace {
@@ -180,6 +181,32 @@ TEST(Plant, GroundEffectIsCheesemanBennettOverTerrainAndOverFlatGround) {
   const PlantModel ms = build_plant(strong, 0.01);
   const GroundReading g = ground_effect(ms, analytic.trimmed.trim.state, analytic.trimmed.env, 0.0);
   EXPECT_NEAR(g.ratio, 1.0 / (1.0 - 2.0 * image * image), 1e-9);
+}
+
+TEST(Plant, TrimCollectiveFallsWithHeightAboveGround) {
+  // Over builtin:flat, CG heights with the hub at z/R from ~0.6 to ~6: the collective rises with height, stays below
+  // the free-air one, and the rotor's thrust (the ratio times the rotor's own) equals the free-air trim's within the
+  // fuselage download's change (< 1 %, the download uses v_i).
+  terrain::BuiltinTerrain b;
+  ASSERT_EQ(terrain::parse_builtin("builtin:flat:extent_m=20", b), "");
+  const auto flat = terrain::make_embree_terrain(terrain::builtin_mesh(b));
+  VehicleConfig free_air = r50();
+  free_air.sections.ground_effect.enabled = false;
+  const Flight oge = hover(free_air, 10.0);
+  double previous = -1.0;
+  for (double h_agl : {0.5, 0.8, 1.0, 1.5, 2.0, 3.0, 5.0, 9.0}) {
+    const Flight f = hover(r50(), h_agl, flat.get());
+    const double z = f.trimmed.ground.hub_height_agl_m, r = f.model.airframe.main_rotor.radius_m;
+    EXPECT_NEAR(z, h_agl + f.model.airframe.hub.above_m, 0.01 * f.model.airframe.hub.above_m) << h_agl;
+    EXPECT_NEAR(f.trimmed.ground.ratio, ground_effect_thrust_ratio(z, r, f.trimmed.ground.airspeed_m_s,
+                                                                  f.trimmed.trim.outputs.inflow_mr_m_s), 1e-9);
+    const double coll = f.trimmed.trim.controls[cx::coll_mr];
+    EXPECT_GT(coll, previous) << "collective must rise with height, at " << h_agl << " m";
+    EXPECT_LT(coll, oge.trimmed.trim.controls[cx::coll_mr]);
+    EXPECT_NEAR(f.trimmed.trim.outputs.thrust_mr_n, oge.trimmed.trim.outputs.thrust_mr_n,
+                0.01 * oge.trimmed.trim.outputs.thrust_mr_n);
+    previous = coll;
+  }
 }
 
 TEST(Plant, AMeasuredHeightReplacesTheTerrain) {

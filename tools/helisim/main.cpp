@@ -1,5 +1,7 @@
-// helisim: the command line of the flight model — trim, trim tables, linearization and modes, frequency response,
-// nonlinear and linear time histories. Thin: parses options, reads files, calls libs/, formats output.
+// helisim: the command line of the vehicle -- trim, trim tables, linearization and modes, frequency response,
+// nonlinear and linear time histories, validation, and the distributed run. Thin: parses options, reads files, calls
+// libs/ (the one plant: libs/plant), formats output. Bad input exits 2 with file:line: key: reason; an internal error
+// exits 1 with its message.
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -10,6 +12,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -18,10 +21,13 @@
 #include "helisim/analysis/analysis.hpp"
 #include "helisim/flight_model/units.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
+#include "helisim/plant/plant.hpp"
 #include "run.hpp"
 #include "scenario.hpp"
+#include "simulate.hpp"
 #include "terrain_cmd.hpp"
 #include "validate.hpp"
+#include "vehicle_cli.hpp"
 
 #ifndef HELISIM_PLOT_SCRIPT
 #define HELISIM_PLOT_SCRIPT "tools/helisim/plot.py"
@@ -30,103 +36,65 @@
 namespace {
 
 using helisim::ControlVector;
+using helisim::InputError;
 using helisim::StateVector;
+using helisim::cli::VehicleOptions;
 using json = nlohmann::json;
 
-/// Bad input: reported with its reason, exit status 2, nothing written.
-struct InputError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
-struct CommonOptions {
-  std::string params = "r50";
-  std::vector<std::string> overrides;
-  bool json = false;
-  std::string units = "si";
-  bool no_control_rotor = false;
-  std::string flapping = "quasi-steady";
-  std::string plot;
-};
+/// The default height of a trim: 10 m whatever --units says (the ground effect depends on it).
+constexpr double kDefaultAltitude_m = 10.0;
 
 struct TrimOptions {
-  double speed = 0.0, sideslip = 0.0, climb = 0.0, altitude = 10.0, heading = 0.0;
+  double speed = 0.0, sideslip = 0.0, climb = 0.0, heading = 0.0;
+  double altitude = std::numeric_limits<double>::quiet_NaN();  ///< NaN: kDefaultAltitude_m
+  double altitude_agl = -1.0;  ///< >= 0: the CG this high above the terrain under the origin (replaces altitude)
 };
-
-void add_common(CLI::App* app, CommonOptions& o) {
-  app->add_option("--params", o.params, "parameter file or preset (r50, r50-avionics, r50-appendix-a)");
-  app->add_option("--set", o.overrides, "override NAME=VALUE in Appendix A units (repeatable)");
-  app->add_flag("--json", o.json, "machine-readable output");
-  app->add_option("--units", o.units, "si (default) or english (ft, ft/s: the thesis's units)")
-      ->check(CLI::IsMember({"si", "english"}));
-  app->add_flag("--no-control-rotor", o.no_control_rotor, "k_MR = 1, k_beta = 0, control-rotor states dropped");
-  app->add_option("--flapping", o.flapping, "quasi-steady (8-DOF, default) or first-order (10-DOF)")
-      ->check(CLI::IsMember({"quasi-steady", "first-order"}));
-  app->add_option("--plot", o.plot, "write a plot (PNG or SVG) with matplotlib");
-}
 
 void add_trim(CLI::App* app, TrimOptions& t) {
   app->add_option("--speed", t.speed, "forward speed over ground (m/s, ft/s with --units english)");
   app->add_option("--sideslip", t.sideslip, "sideward speed, positive right (m/s or ft/s)");
   app->add_option("--climb", t.climb, "climb rate, positive up (m/s or ft/s)");
-  app->add_option("--altitude", t.altitude, "height of the CG (m or ft)");
+  app->add_option("--altitude", t.altitude, "height of the CG above the NED origin (m or ft; default 10 m)")
+      ->check(CLI::Range(-1e5, 1e5));
+  app->add_option("--altitude-agl", t.altitude_agl,
+                  "height of the CG above the terrain under the origin, in its ground effect (m; replaces --altitude)")
+      ->check(CLI::Range(0.01, 1000.0));
   app->add_option("--heading", t.heading, "heading (rad)");
 }
 
-bool english(const CommonOptions& o) { return o.units == "english"; }
-double length_scale(const CommonOptions& o) { return english(o) ? 1.0 / helisim::units::kFoot : 1.0; }
+bool english(const VehicleOptions& o) { return o.units == "english"; }
+double length_scale(const VehicleOptions& o) { return english(o) ? 1.0 / helisim::units::kFoot : 1.0; }
 
-std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot be read");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-helisim::ParameterSet load_parameters(const CommonOptions& o) {
-  helisim::ParameterSet params;
-  if (auto p = helisim::preset(o.params)) {
-    params = *p;
-  } else {
-    const auto load = helisim::parse_parameter_text(read_file(o.params), o.params);
-    if (load.error) throw InputError(load.error->message());
-    params = load.params;
-  }
-  for (const auto& assignment : o.overrides) {
-    if (auto e = helisim::apply_override(params, assignment)) throw InputError(e->message());
-  }
-  if (auto e = helisim::validate_parameters(params, o.params)) throw InputError(e->message());
-  return params;
-}
-
-helisim::ModelOptions model_options(const CommonOptions& o) {
-  helisim::ModelOptions m;
-  m.control_rotor = !o.no_control_rotor;
-  m.flapping = o.flapping == "first-order" ? helisim::FlappingModel::kFirstOrder : helisim::FlappingModel::kQuasiSteady;
-  return m;
-}
-
-helisim::TrimTarget trim_target(const CommonOptions& o, const TrimOptions& t) {
-  for (double v : {t.speed, t.sideslip, t.climb, t.altitude, t.heading})
+helisim::TrimTarget trim_target(const VehicleOptions& o, const TrimOptions& t) {
+  for (double v : {t.speed, t.sideslip, t.climb, t.heading})
     if (!std::isfinite(v)) throw InputError("trim target: values must be finite");
+  if (std::isinf(t.altitude)) throw InputError("trim target: values must be finite");
   const double k = 1.0 / length_scale(o);
   helisim::TrimTarget target;
   target.forward_m_s = t.speed * k;
   target.sideward_m_s = t.sideslip * k;
   target.climb_m_s = t.climb * k;
-  target.altitude_m = t.altitude * k;
+  target.altitude_m = std::isnan(t.altitude) ? kDefaultAltitude_m : t.altitude * k;
   target.heading_rad = t.heading;
   if (std::hypot(target.forward_m_s, target.sideward_m_s) > 100.0 || std::abs(target.climb_m_s) > 30.0)
     throw InputError("trim target beyond the model's envelope (speed <= 100 m/s, |climb| <= 30 m/s)");
   return target;
 }
 
-/// Unit of each state for display: velocities scale with length.
-double state_scale(const CommonOptions& o, const std::string& name) {
-  return (name == "u" || name == "v" || name == "w") ? length_scale(o) : 1.0;
+/// The surface's height (up) under the origin, for --altitude-agl.
+double terrain_height_up_m(const helisim::terrain::Terrain& t) {
+  const Eigen::Vector3d probe(0.0, 0.0, t.bounds().min_ned_m.z() - 1.0);
+  const auto below = helisim::terrain::height_above_terrain(t, probe, t.bounds().max_ned_m.z() - probe.z() + 1.0);
+  if (!below.valid) throw InputError("--altitude-agl: no terrain below the trim position (0, 0)");
+  return -(probe.z() + below.height_m);
 }
 
-json state_json(const CommonOptions& o, const StateVector& x) {
+/// Unit of each state for display: velocities scale with length.
+double state_scale(const VehicleOptions& o, const std::string& name) {
+  return (name == "u" || name == "v" || name == "w" || name == "down") ? length_scale(o) : 1.0;
+}
+
+json state_json(const VehicleOptions& o, const StateVector& x) {
   static const char* names[] = {"u", "v", "w", "p", "q", "r", "phi", "theta", "psi", "north", "east", "down",
                                 "beta_c_cr", "beta_s_cr", "a1s", "b1s"};
   json j;
@@ -144,13 +112,17 @@ json controls_json(const ControlVector& u) {
   return j;
 }
 
-json trim_json(const CommonOptions& o, const helisim::TrimResult& t) {
+json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+json trim_json(const VehicleOptions& o, const helisim::plant::PlantTrim& p, const helisim::plant::PlantModel& m) {
+  const helisim::TrimResult& t = p.trim;
   json j;
   j["converged"] = t.converged;
   j["residual"] = t.residual;
   j["iterations"] = t.iterations;
   if (!t.message.empty()) j["message"] = t.message;
   j["units"] = o.units;
+  j["bare"] = o.bare;
   j["state"] = state_json(o, t.state);
   j["state"]["a1s"] = t.outputs.a1s_rad;
   j["state"]["b1s"] = t.outputs.b1s_rad;
@@ -165,10 +137,18 @@ json trim_json(const CommonOptions& o, const helisim::TrimResult& t) {
                 {"torque_mr", t.outputs.torque_mr_n_m * pw},
                 {"force_unit", english(o) ? "lb" : "N"},
                 {"power_unit", english(o) ? "ft*lb/s" : "W"}};
+  // The plant's steady air and ground at the trim (libs/plant trim()).
+  j["ground_effect"] = {{"thrust_ratio", p.ground.ratio},
+                        {"hub_height_agl_m", number_or_null(p.ground.hub_height_agl_m)},
+                        {"hub_height_over_radius", number_or_null(p.ground.hub_height_agl_m / m.airframe.main_rotor.radius_m)},
+                        {"terrain", o.terrain},
+                        {"passes", p.passes}};
+  j["wind_ned_m_s"] = {p.env.wind_ned_m_s.x(), p.env.wind_ned_m_s.y(), p.env.wind_ned_m_s.z()};
   return j;
 }
 
-void print_trim_text(const CommonOptions& o, const helisim::TrimResult& t) {
+void print_trim_text(const VehicleOptions& o, const helisim::plant::PlantTrim& p) {
+  const helisim::TrimResult& t = p.trim;
   const char* vu = english(o) ? "ft/s" : "m/s";
   std::cout << (t.converged ? "trim converged" : "TRIM FAILED") << " in " << t.iterations
             << " iterations, residual " << std::scientific << std::setprecision(2) << t.residual << std::fixed << "\n";
@@ -183,10 +163,14 @@ void print_trim_text(const CommonOptions& o, const helisim::TrimResult& t) {
             << t.state[helisim::sx::beta_c_cr] << "  beta_s_cr " << t.state[helisim::sx::beta_s_cr] << " rad\n";
   std::cout << "  main-rotor thrust " << t.outputs.thrust_mr_n << " N, power " << t.outputs.power_mr_w
             << " W; tail-rotor thrust " << t.outputs.thrust_tr_n << " N\n";
+  if (!o.bare)
+    std::cout << "  ground effect T_IGE/T_OGE " << std::setprecision(6) << p.ground.ratio << " (hub "
+              << std::setprecision(3) << p.ground.hub_height_agl_m << " m above " << o.terrain << "), wind "
+              << p.env.wind_ned_m_s.transpose() << " m/s NED\n";
 }
 
 /// F and G in the requested units: velocity rows scale by L, velocity columns by 1/L.
-void scale_linear(const CommonOptions& o, helisim::LinearModel& lin) {
+void scale_linear(const VehicleOptions& o, helisim::LinearModel& lin) {
   for (int i = 0; i < lin.states.count; ++i) {
     const double si = state_scale(o, lin.states.name[i]);
     for (int j = 0; j < lin.states.count; ++j) lin.F(i, j) *= si / state_scale(o, lin.states.name[j]);
@@ -225,44 +209,10 @@ void run_plot(const std::string& kind, const json& data, const std::string& out)
   if (rc != 0) std::cerr << "helisim: plotting failed (needs /usr/bin/python3 with matplotlib): " << out << "\n";
 }
 
-helisim::TrimResult require_trim(const helisim::Model& model, const helisim::Environment& env,
-                                 const helisim::TrimTarget& target) {
-  auto t = helisim::trim(model, env, target);
-  if (!t.converged) throw InputError("trim: " + t.message);
-  return t;
-}
-
 int control_index(const std::string& name) {
   for (int i = 0; i < helisim::kControlCount; ++i)
     if (name == helisim::control_names()[i]) return i;
   throw InputError("unknown input '" + name + "' (coll_mr, b1, a1, coll_tr)");
-}
-
-helisim::InputTable read_input_table(const std::string& path) {
-  std::istringstream in(read_file(path));
-  helisim::InputTable table;
-  std::string line;
-  int number = 0;
-  while (std::getline(in, line)) {
-    ++number;
-    if (line.empty() || line[0] == '#' || line.rfind("t,", 0) == 0 || line.rfind("t ", 0) == 0) continue;
-    std::replace(line.begin(), line.end(), ',', ' ');
-    std::istringstream fields(line);
-    double t = 0;
-    ControlVector d;
-    if (!(fields >> t >> d[0] >> d[1] >> d[2] >> d[3]))
-      throw InputError(path + ":" + std::to_string(number) + ": expected t, coll_mr, b1, a1, coll_tr");
-    if (!std::isfinite(t) || !d.allFinite())
-      throw InputError(path + ":" + std::to_string(number) + ": values must be finite");
-    if (!table.time_s.empty() && t <= table.time_s.back())
-      throw InputError(path + ":" + std::to_string(number) + ": time must increase");
-    if (d.cwiseAbs().maxCoeff() > 0.5)
-      throw InputError(path + ":" + std::to_string(number) + ": deviation beyond 0.5 rad");
-    table.time_s.push_back(t);
-    table.deviation.push_back(d);
-  }
-  if (table.time_s.empty()) throw InputError(path + ": no input rows");
-  return table;
 }
 
 std::vector<double> parse_range(const std::string& spec) {
@@ -287,36 +237,35 @@ std::vector<double> parse_range(const std::string& spec) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"helisim: R-50 flight model, trim, linearization, modes, frequency response and simulation"};
+  CLI::App app{"helisim: the R-50 -- trim, linearization, modes, frequency response, simulation, validation, runs"};
   app.require_subcommand(1);
-  CommonOptions common;
+  VehicleOptions common;
   TrimOptions trim_opts;
 
   auto* trim_cmd = app.add_subcommand("trim", "controls and attitudes that zero all forces and moments");
-  add_common(trim_cmd, common);
+  helisim::cli::add_vehicle_options(trim_cmd, common);
   add_trim(trim_cmd, trim_opts);
-  helisim::cli::TrimTerrainOptions trim_terrain;
-  helisim::cli::add_trim_terrain_options(trim_cmd, trim_terrain);
   helisim::cli::RangeOptions range_opts;
   auto* range_cmd = helisim::cli::add_range_command(app, range_opts);
 
   std::string speeds = "-20:20:5";
   std::string axis = "forward";
   auto* table_cmd = app.add_subcommand("trim-table", "trim over a range of speeds (Figure 7.1)");
-  add_common(table_cmd, common);
+  helisim::cli::add_vehicle_options(table_cmd, common);
   add_trim(table_cmd, trim_opts);
   table_cmd->add_option("--speeds", speeds, "START:STOP:STEP (m/s, ft/s with --units english)");
   table_cmd->add_option("--axis", axis, "forward (default) or sideward")->check(CLI::IsMember({"forward", "sideward"}));
 
-  auto* lin_cmd = app.add_subcommand("linearize", "F and G by central differences about a trim, with modes");
-  add_common(lin_cmd, common);
+  auto* lin_cmd = app.add_subcommand(
+      "linearize", "F and G by central differences about a trim, with modes (the actuators' lags and Pade delays)");
+  helisim::cli::add_vehicle_options(lin_cmd, common);
   add_trim(lin_cmd, trim_opts);
 
   std::string bode_input = "a1", bode_output = "p";
   double delay = 0.0, w_min = 0.1, w_max = 100.0;
   int points = 200;
-  auto* bode_cmd = app.add_subcommand("bode", "frequency response of the linear model");
-  add_common(bode_cmd, common);
+  auto* bode_cmd = app.add_subcommand("bode", "frequency response of the linear model (the actuators exactly)");
+  helisim::cli::add_vehicle_options(bode_cmd, common);
   add_trim(bode_cmd, trim_opts);
   bode_cmd->add_option("--input", bode_input, "coll_mr, b1, a1 or coll_tr");
   bode_cmd->add_option("--output", bode_output, "a state of the linear model (u, w, q, theta, ..., p, r)");
@@ -325,26 +274,31 @@ int main(int argc, char** argv) {
   bode_cmd->add_option("--wmax", w_max, "highest frequency (rad/s)")->check(CLI::PositiveNumber);
   bode_cmd->add_option("--points", points, "number of frequencies")->check(CLI::Range(2, 100000));
 
-  double duration = 20.0, dt = 0.01;
-  int substeps = 1;
-  std::vector<std::string> inputs;
-  std::string input_file, csv;
-  bool linear = false;
-  auto* sim_cmd = app.add_subcommand("simulate", "time history from trim");
-  add_common(sim_cmd, common);
+  helisim::cli::SimulateOptions sim;
+  auto* sim_cmd = app.add_subcommand("simulate", "time history of the whole plant from trim, in-process");
+  helisim::cli::add_vehicle_options(sim_cmd, common);
   add_trim(sim_cmd, trim_opts);
-  sim_cmd->add_option("--duration", duration, "simulated time (s)")->check(CLI::Range(0.0, 1e7));
-  sim_cmd->add_option("--dt", dt, "step (s), 0.01 for 100 Hz")->check(CLI::Range(1e-5, 0.1));
-  sim_cmd->add_option("--substeps", substeps, "RK4 sub-steps per step")->check(CLI::Range(1, 100));
-  sim_cmd->add_option("--input", inputs,
+  sim_cmd->add_option("--duration", sim.duration_s, "simulated time (s)")->check(CLI::Range(0.0, 1e7));
+  sim_cmd->add_option("--dt", sim.dt_s, "step (s), 0.01 for 100 Hz")->check(CLI::Range(1e-5, 0.1));
+  sim_cmd->add_option("--substeps", sim.substeps, "RK4 sub-steps per step")->check(CLI::Range(1, 100));
+  sim_cmd->add_option("--input", sim.inputs,
                       "step|doublet:CH:AMP_RAD:START_S:WIDTH_S, sine:CH:AMP:START:DURATION:FREQ_HZ, "
                       "chirp:CH:AMP:START:DURATION:F0_HZ:F1_HZ (repeatable)");
-  sim_cmd->add_option("--input-file", input_file, "CSV of input deviations: t, coll_mr, b1, a1, coll_tr");
-  sim_cmd->add_option("--csv", csv, "write t, coll_mr, b1, a1, coll_tr, u, v, w, p, q, r, phi, theta, psi (SI)");
-  sim_cmd->add_flag("--linear", linear, "integrate the linear perturbation model about the trim instead");
+  sim_cmd->add_option("--input-file", sim.input_file, "CSV of input deviations: t, coll_mr, b1, a1, coll_tr");
+  sim_cmd->add_option("--csv", sim.csv,
+                      "write t, coll_mr, b1, a1, coll_tr (the commands), u, v, w, p, q, r, phi, theta, psi (SI)");
+  sim_cmd->add_option("--out", sim.out, "HDF5 dataset with helisim run's tables (truth, actuators, environment[, sensors])");
+  sim_cmd->add_flag("--sensors", sim.sensors, "also the sensors' output equation (CSV columns, the dataset's sensors)");
+  sim_cmd->add_option("--seed", sim.seed, "seed of the turbulence and the sensors' noise");
+  sim_cmd->add_option("--scenario", sim.scenario,
+                      "a scenario file of helisim run: duration, seed, aircraft, initial height, inputs, wind, terrain")
+      ->check(CLI::ExistingFile);
+  sim_cmd->add_flag("--linear", sim.linear, "integrate the plant's linear model about the trim instead");
 
-  auto* params_cmd = app.add_subcommand("params", "print the resolved parameter set as a parameter file");
-  add_common(params_cmd, common);
+  bool list_keys = false;
+  auto* params_cmd = app.add_subcommand("params", "print the resolved vehicle as a parameter file");
+  helisim::cli::add_vehicle_options(params_cmd, common);
+  params_cmd->add_flag("--keys", list_keys, "list every key of the parameter file's tables with its unit and default");
 
   helisim::cli::RunOptions run_opts;
   bool lockstep_flag = false;
@@ -380,7 +334,7 @@ int main(int argc, char** argv) {
 
   helisim::cli::ValidateOptions validate_opts;
   auto* validate_cmd = app.add_subcommand("validate", "model validation against a flight record: name what the model misses");
-  add_common(validate_cmd, common);
+  helisim::cli::add_vehicle_options(validate_cmd, common);
   validate_cmd->add_option("--data", validate_opts.data, "flight record (CSV: t, coll_mr, b1, a1, coll_tr, u, ..., psi)")
       ->required();
   validate_cmd->add_option("--report", validate_opts.report_dir, "directory for plots and the extended parameter file");
@@ -440,16 +394,31 @@ int main(int argc, char** argv) {
   }
   if (*range_cmd) return helisim::cli::run_range_command(range_opts, std::cout, std::cerr);
   try {
-    const helisim::ParameterSet params = load_parameters(common);
-    const helisim::Model model = helisim::build_model(params, model_options(common));
-    const helisim::Environment env = helisim::default_environment(model);
-
+    if (*params_cmd && list_keys) {
+      for (const auto& k : helisim::section_keys()) std::cout << k << "\n";
+      return 0;
+    }
+    if (*sim_cmd) {
+      sim.target = trim_target(common, trim_opts);
+      if (sim_cmd->count("--altitude-agl")) sim.altitude_agl_m = trim_opts.altitude_agl;
+      helisim::cli::SimulateGiven given;
+      given.duration = sim_cmd->count("--duration") > 0;
+      given.seed = sim_cmd->count("--seed") > 0;
+      given.params = sim_cmd->count("--params") > 0;
+      given.overrides = sim_cmd->count("--set") > 0;
+      given.altitude = sim_cmd->count("--altitude") + sim_cmd->count("--altitude-agl") > 0;
+      given.terrain = sim_cmd->count("--terrain") > 0;
+      given.terrain_backend = sim_cmd->count("--terrain-backend") > 0;
+      return helisim::cli::simulate_command(sim, common, given, std::cout);
+    }
+    const helisim::VehicleConfig config = helisim::cli::load_config(common);
     if (*validate_cmd) {
       validate_opts.json = common.json;
       validate_opts.params_name = common.params;
       validate_opts.plot_script = HELISIM_VALIDATE_PLOT_SCRIPT;
       try {
-        return helisim::cli::validate_command(validate_opts, params, model_options(common), std::cout, std::cerr);
+        return helisim::cli::validate_command(validate_opts, config.airframe, config.sections.model, std::cout,
+                                              std::cerr);
       } catch (const helisim::cli::ValidateInputError& e) {
         throw InputError(e.what());
       }
@@ -459,44 +428,44 @@ int main(int argc, char** argv) {
         json out = json::object();
         for (int i = 0; i < helisim::kParamCount; ++i) {
           const auto& info = helisim::parameter_table()[i];
-          out[std::string(info.name)] = {{"value", params.values[i]}, {"unit", std::string(info.unit)}};
+          out[std::string(info.name)] = {{"value", config.airframe.values[i]}, {"unit", std::string(info.unit)}};
         }
+        out["tables"] = helisim::to_sections_text(config.sections);
         std::cout << out.dump(2) << "\n";
       } else {
-        std::cout << helisim::to_parameter_text(params, "helisim parameter set (" + common.params + ")");
+        std::cout << helisim::to_vehicle_text(config, "helisim vehicle (" + common.params + ")");
       }
       return 0;
     }
-    if (*trim_cmd && trim_cmd->count("--altitude-agl")) {  // in ground effect over terrain
-      json ground_effect;
-      helisim::TrimResult t;
-      try {
-        t = helisim::cli::trim_over_terrain(model, env, trim_target(common, trim_opts), trim_terrain, ground_effect);
-      } catch (const std::runtime_error& e) {
-        throw InputError(e.what());
-      }
-      json j = trim_json(common, t);
-      j["ground_effect"] = ground_effect;
-      if (common.json) std::cout << j.dump(2) << "\n";
-      else print_trim_text(common, t), std::cout << "  ground effect: " << ground_effect.dump() << "\n";
-      return t.converged ? 0 : 2;
-    }
+    helisim::cli::LoadedPlant loaded = helisim::cli::load_plant(common, config);
+    const helisim::plant::PlantModel& plant = loaded.model;
+    helisim::TrimTarget target = trim_target(common, trim_opts);
+    const bool agl = (trim_cmd->count("--altitude-agl") + table_cmd->count("--altitude-agl") +
+                      lin_cmd->count("--altitude-agl") + bode_cmd->count("--altitude-agl")) > 0;
+    if (agl) target.altitude_m = terrain_height_up_m(*loaded.terrain) + trim_opts.altitude_agl;
     if (*trim_cmd) {
-      const auto t = helisim::trim(model, env, trim_target(common, trim_opts));
-      if (common.json) std::cout << trim_json(common, t).dump(2) << "\n";
+      const auto t = helisim::plant::trim(plant, target);
+      json j = trim_json(common, t, plant);
+      if (agl) {
+        j["ground_effect"]["height_agl_m"] = trim_opts.altitude_agl;
+        j["ground_effect"]["terrain_height_m"] = terrain_height_up_m(*loaded.terrain);
+      }
+      if (common.json) std::cout << j.dump(2) << "\n";
       else print_trim_text(common, t);
-      return t.converged ? 0 : 2;
+      return t.trim.converged ? 0 : 2;
     }
     if (*table_cmd) {
       json rows = json::array();
       bool all = true;
-      for (double s : parse_range(speeds)) {
+      for (double v : parse_range(speeds)) {
         TrimOptions o = trim_opts;
-        (axis == "forward" ? o.speed : o.sideslip) = s;
-        const auto t = helisim::trim(model, env, trim_target(common, o));
-        all = all && t.converged;
-        json row = trim_json(common, t);
-        row["speed"] = s;
+        (axis == "forward" ? o.speed : o.sideslip) = v;
+        helisim::TrimTarget row_target = trim_target(common, o);
+        row_target.altitude_m = target.altitude_m;
+        const auto t = helisim::plant::trim(plant, row_target);
+        all = all && t.trim.converged;
+        json row = trim_json(common, t, plant);
+        row["speed"] = v;
         rows.push_back(row);
       }
       json out = {{"axis", axis}, {"units", common.units}, {"rows", rows}};
@@ -516,9 +485,10 @@ int main(int argc, char** argv) {
       run_plot("trim-table", out, common.plot);
       return all ? 0 : 2;
     }
-    const helisim::TrimResult t = require_trim(model, env, trim_target(common, trim_opts));
+    const helisim::plant::PlantTrim trimmed = helisim::plant::trim(plant, target);
+    if (!trimmed.trim.converged) throw InputError("trim: " + trimmed.trim.message);
     if (*lin_cmd) {
-      helisim::LinearModel lin = helisim::linearize(model, env, t.state, t.controls);
+      helisim::LinearModel lin = helisim::plant::linearize(plant, trimmed);
       const auto modes = helisim::modes(lin);
       scale_linear(common, lin);
       json states = json::array();
@@ -529,7 +499,7 @@ int main(int argc, char** argv) {
                   {"F", matrix_json(lin.F)},
                   {"G", matrix_json(lin.G)},
                   {"modes", modes_json(modes)},
-                  {"trim", trim_json(common, t)}};
+                  {"trim", trim_json(common, trimmed, plant)}};
       if (common.json) {
         std::cout << out.dump(2) << "\n";
       } else {
@@ -558,86 +528,39 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*bode_cmd) {
-      helisim::LinearModel lin = helisim::linearize(model, env, t.state, t.controls);
-      scale_linear(common, lin);
+      // The output is an airframe state; the response has the actuators' exact delays and lags.
+      const helisim::StateSelection airframe = helisim::plant::airframe_states(plant, trimmed);
       const int input = control_index(bode_input);
       int output = -1;
-      for (int i = 0; i < lin.states.count; ++i)
-        if (bode_output == lin.states.name[i]) output = i;
+      for (int i = 0; i < airframe.count; ++i)
+        if (bode_output == airframe.name[i]) output = i;
       if (output < 0) throw InputError("unknown output '" + bode_output + "' for this model's states");
       if (w_max <= w_min) throw InputError("--wmax must exceed --wmin");
-      const auto r = helisim::frequency_response(lin, input, output, helisim::log_frequencies(w_min, w_max, points), delay);
+      const auto r = helisim::plant::frequency_response(plant, trimmed, input, output,
+                                                        helisim::log_frequencies(w_min, w_max, points), delay);
+      // In the requested units: a velocity output per rad scales with length.
+      const double gain_offset_db = 20.0 * std::log10(state_scale(common, bode_output));
+      std::vector<double> gain_db = r.gain_db;
+      for (double& g : gain_db) g += gain_offset_db;
       json out = {{"input", bode_input}, {"output", bode_output}, {"delay_s", delay}, {"units", common.units},
-                  {"freq_rad_s", r.freq_rad_s}, {"gain_db", r.gain_db}, {"phase_deg", r.phase_deg}};
+                  {"freq_rad_s", r.freq_rad_s}, {"gain_db", gain_db}, {"phase_deg", r.phase_deg}};
       if (common.json) {
         std::cout << out.dump(2) << "\n";
       } else {
         std::cout << "freq_rad_s  gain_db  phase_deg   (" << bode_output << " / " << bode_input << ")\n";
         for (std::size_t k = 0; k < r.freq_rad_s.size(); k += std::max<std::size_t>(1, r.freq_rad_s.size() / 20))
-          std::cout << std::setw(10) << r.freq_rad_s[k] << std::setw(10) << r.gain_db[k] << std::setw(10)
+          std::cout << std::setw(10) << r.freq_rad_s[k] << std::setw(10) << gain_db[k] << std::setw(10)
                     << r.phase_deg[k] << "\n";
       }
       run_plot("bode", out, common.plot);
       return 0;
     }
-    if (*sim_cmd) {
-      std::vector<helisim::InputSignal> signals;
-      for (const auto& spec : inputs) {
-        helisim::InputSignal s;
-        const std::string why = helisim::parse_input_signal(spec, s);
-        if (!why.empty()) throw InputError("--input: " + why);
-        signals.push_back(s);
-      }
-      helisim::InputTable table;
-      if (!input_file.empty()) table = read_input_table(input_file);
-      helisim::SimulationSettings settings;
-      settings.duration_s = duration;
-      settings.dt_s = dt;
-      settings.substeps = substeps;
-      settings.linear = linear;
-      std::ofstream csv_out;
-      if (!csv.empty()) {
-        csv_out.open(csv);
-        if (!csv_out) throw InputError(csv + ": cannot be written");
-        csv_out << "t,coll_mr,b1,a1,coll_tr,u,v,w,p,q,r,phi,theta,psi\n" << std::setprecision(9);
-      }
-      std::function<void(const helisim::SimulationSample&)> sink;
-      if (csv_out.is_open()) {
-        sink = [&csv_out](const helisim::SimulationSample& s) {
-          csv_out << s.t_s;
-          for (int i = 0; i < helisim::kControlCount; ++i) csv_out << ',' << s.controls[i];
-          for (int i = 0; i <= helisim::sx::psi; ++i) csv_out << ',' << s.state[i];
-          csv_out << '\n';
-        };
-      }
-      const auto summary = helisim::simulate(model, env, t, signals, input_file.empty() ? nullptr : &table, settings, sink);
-      json out = {{"steps", summary.steps},
-                  {"duration_s", duration},
-                  {"linear", linear},
-                  {"diverged", summary.diverged},
-                  {"final_state", state_json(common, summary.final_state)},
-                  {"peak_excursion", state_json(common, summary.peak_deviation)},
-                  {"units", common.units}};
-      if (summary.diverged) out["diverged_at_s"] = summary.diverged_at_s;
-      if (!csv.empty()) out["csv"] = csv;
-      if (common.json) {
-        std::cout << out.dump(2) << "\n";
-      } else {
-        std::cout << "simulated " << summary.steps << " steps (" << duration << " s, " << (linear ? "linear" : "nonlinear")
-                  << ")" << (summary.diverged ? ", DIVERGED" : "") << "\n";
-        const auto& pk = out["peak_excursion"];
-        std::cout << std::setprecision(4) << "  peak excursion: u " << pk["u"].get<double>() << " v "
-                  << pk["v"].get<double>() << " w " << pk["w"].get<double>() << " ("
-                  << (english(common) ? "ft/s" : "m/s") << "), p " << pk["p"].get<double>() << " q "
-                  << pk["q"].get<double>() << " r " << pk["r"].get<double>() << " rad/s, phi " << pk["phi"].get<double>()
-                  << " theta " << pk["theta"].get<double>() << " psi " << pk["psi"].get<double>() << " rad\n";
-        if (!csv.empty()) std::cout << "  wrote " << csv << "\n";
-      }
-      return summary.diverged ? 1 : 0;
-    }
   } catch (const InputError& e) {
     std::cerr << "helisim: " << e.what() << "\n";
     return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "helisim: internal error: " << e.what() << "\n";
+    return 1;
   }
   return 0;
 }

@@ -4,7 +4,6 @@
 #include <iomanip>
 
 #include "helisim/terrain/ranging.hpp"
-#include "helisim/terrain/rotor_ground_effect.hpp"
 #include "helisim/terrain_io/terrain_io.hpp"
 
 namespace helisim::cli {
@@ -60,30 +59,6 @@ int run_range_command(const RangeOptions& o, std::ostream& out, std::ostream& er
     err << "helisim range: " << e.what() << "\n";
     return 2;
   }
-}
-
-void add_trim_terrain_options(CLI::App* trim_cmd, TrimTerrainOptions& o) {
-  trim_cmd->add_option("--altitude-agl", o.altitude_agl_m,
-                       "trim in ground effect with the CG this high above the terrain [m] (replaces --altitude)");
-  trim_cmd->add_option("--terrain", o.terrain, "terrain under the helicopter (default builtin:flat)");
-  trim_cmd->add_option("--terrain-backend", o.backend, "embree (default) or octomap")
-      ->check(CLI::IsMember({"embree", "octomap"}));
-}
-
-TrimResult trim_over_terrain(const Model& model, const Environment& env, const TrimTarget& target,
-                             const TrimTerrainOptions& o, json& ground_effect) {
-  if (!std::isfinite(o.altitude_agl_m) || o.altitude_agl_m <= 0.0 || o.altitude_agl_m > 1000.0)
-    throw terrain::TerrainInputError("--altitude-agl: must be in (0, 1000] m");
-  const auto t = terrain::load_terrain(o.terrain, terrain::parse_backend(o.backend), o.resolution_m);
-  const terrain::GroundEffectTrim g = terrain::trim_in_ground_effect(model, env, target, *t, o.altitude_agl_m);
-  ground_effect = {{"thrust_ratio", g.ground_effect.ratio},
-                   {"hub_height_agl_m", g.ground_effect.hub_height_agl_m},
-                   {"hub_height_over_radius", g.ground_effect.hub_height_agl_m / model.main_rotor.radius_m},
-                   {"height_agl_m", o.altitude_agl_m},
-                   {"terrain_height_m", g.terrain_height_up_m},
-                   {"terrain", o.terrain},
-                   {"passes", g.passes}};
-  return g.trim;
 }
 
 }  // namespace helisim::cli

@@ -108,17 +108,8 @@ std::complex<double> channel_response(const actuators::ActuatorSuiteConfig& act,
 
 LinearModel airframe_linear(const PlantModel& m, const PlantTrim& t) {
   const double vi = t.trim.outputs.inflow_mr_m_s;
-  // In ground effect the thrust depends on the height: the vertical position joins the states (the heave's spring),
-  // with the hub within 4 R of the ground (T_IGE/T_OGE - 1 > 0.4 %; above, the spring is slower than any mode).
-  StateSelection states = analysis_states(m.airframe.options);
-  const double z = t.ground.hub_height_agl_m, radius = m.airframe.main_rotor.radius_m;
-  if (m.config.sections.ground_effect.enabled && std::isfinite(z) && z < kHeightStateRadii * radius) {
-    states.index[states.count] = sx::down;
-    states.name[states.count] = "down";
-    ++states.count;
-  }
   return linearize(
-      states,
+      airframe_states(m, t),
       [&](const StateVector& x, const ControlVector& u, StateVector& xdot) { steady_derivatives(m, x, u, vi, xdot); },
       t.trim.state, t.trim.controls);
 }
@@ -130,6 +121,19 @@ int position_of_r(const StateSelection& s) {
 }
 
 }  // namespace
+
+StateSelection airframe_states(const PlantModel& m, const PlantTrim& t) {
+  // In ground effect the thrust depends on the height: the vertical position joins the states (the heave's spring),
+  // with the hub within 4 R of the ground (T_IGE/T_OGE - 1 > 0.4 %; above, the spring is slower than any mode).
+  StateSelection states = analysis_states(m.airframe.options);
+  const double z = t.ground.hub_height_agl_m, radius = m.airframe.main_rotor.radius_m;
+  if (m.config.sections.ground_effect.enabled && std::isfinite(z) && z < kHeightStateRadii * radius) {
+    states.index[states.count] = sx::down;
+    states.name[states.count] = "down";
+    ++states.count;
+  }
+  return states;
+}
 
 void steady_derivatives(const PlantModel& m, const StateVector& x, const ControlVector& u, double vi, StateVector& xdot) {
   Environment env = m.still_air;

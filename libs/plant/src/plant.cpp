@@ -165,7 +165,7 @@ void advance(const PlantModel& m, PlantState& s, const ControlVector& command) {
   const ControlVector rotor(u[0], u[1], u[2], u[3]);
   const StateVector before = s.x;
   ModelOutputs first;
-  step_rk4(m.airframe, rotor, s.env, m.dt_s, 1, s.x, &first);
+  step_rk4(m.airframe, rotor, s.env, m.dt_s, m.rk4_substeps, s.x, &first);
   if (s.x.allFinite()) {
     s.inflow_m_s = first.inflow_mr_m_s;
   } else {

@@ -45,6 +45,7 @@ struct PlantModel {
   VehicleConfig config;    ///< what it was built from (bare: with actuators, wind and ground effect switched off)
   Model airframe;          ///< SI flight model of config.airframe and config.sections.model
   double dt_s = 0.01;      ///< the step
+  int rk4_substeps = 1;    ///< RK4 sub-steps per step (the actuators and the air step once per step)
   bool bare = false;       ///< the thesis's bare airframe
   /// Terrain under the vehicle for the ground effect (not owned; must outlive the plant). nullptr: flat ground at
   /// NED down = 0.
@@ -177,6 +178,9 @@ PlantTrim trim(const PlantModel& model, const TrimTarget& target);
 void steady_derivatives(const PlantModel& model, const StateVector& x, const ControlVector& u_rotor,
                         double induced_velocity_m_s, StateVector& xdot);
 
+/// The airframe's states of the plant's linear model about a trim: analysis_states(), and `down` in ground effect.
+StateSelection airframe_states(const PlantModel& model, const PlantTrim& trim);
+
 /// The plant linearized about a trim, by central differences (Eq. 2.2) of steady_derivatives(), so the ground effect's
 /// dependence on attitude and the wind's shear are in F; with the hub within 4 R of the ground the height (`down`) is
 /// a state too, with the heave stiffness dT/dz of the ratio. With the actuators on, the commands reach the
@@ -190,7 +194,7 @@ void steady_derivatives(const PlantModel& model, const StateVector& x, const Con
 /// of command. Without actuators F, G are the airframe's.
 LinearModel linearize(const PlantModel& model, const PlantTrim& trim);
 
-/// Frequency response of an airframe state (its position in analysis_states()) to a command channel, with the
+/// Frequency response of an airframe state (its position in airframe_states()) to a command channel, with the
 /// actuators' exact transfer functions (e^{-jwT} times the servo's lag) and the yaw damper's loop closed, about a
 /// trim, plus `extra_delay_s`. The airframe part is linearize()'s without the actuator states.
 FrequencyResponse frequency_response(const PlantModel& model, const PlantTrim& trim, int control, int state_position,
