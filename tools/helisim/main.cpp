@@ -55,7 +55,13 @@ void add_trim(CLI::App* app, TrimOptions& t) {
   app->add_option("--sideslip", t.sideslip, "sideward speed, positive right (m/s or ft/s)");
   app->add_option("--climb", t.climb, "climb rate, positive up (m/s or ft/s)");
   app->add_option("--altitude", t.altitude, "height of the CG above the NED origin (m or ft; default 10 m)")
-      ->check(CLI::Range(-1e5, 1e5));
+      ->check(CLI::Validator(
+          [](std::string& v) {
+            char* end = nullptr;
+            const double x = std::strtod(v.c_str(), &end);
+            return std::isfinite(x) && std::abs(x) <= 1e5 ? std::string() : "must be a finite height within 100 km";
+          },
+          "HEIGHT"));
   app->add_option("--altitude-agl", t.altitude_agl,
                   "height of the CG above the terrain under the origin, in its ground effect (m; replaces --altitude)")
       ->check(CLI::Range(0.01, 1000.0));
