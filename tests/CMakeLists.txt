@@ -71,3 +71,7 @@ helisim_test(plant_no_allocation_test validation/plant_no_allocation_test.cpp he
 set_tests_properties(netns_test validation_test validate_hdf5_test PROPERTIES LABELS release_only)
 # The vehicle every command flies (libs/plant), at analytic points; and the one loader of its configuration.
 helisim_test(plant_test plant/plant_test.cpp helisim_plant)
+# The plant through the command line: a parameter file's delay flies in simulate; simulate --scenario and
+# run --lockstep record the same truth; what simulate cannot fly is refused.
+add_test(NAME plant_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plant/plant_cli_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(plant_cli_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)

@@ -233,8 +233,10 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
                                      "--mode", o.realtime ? "realtime" : "lockstep"};
   std::vector<std::string> model_args = {"--params", o.params};
   for (const auto& s : o.overrides) model_args.insert(model_args.end(), {"--set", s});
-  // A scenario's [wind] table replaces the parameter file's, for every service that builds the vehicle.
-  if (!o.wind_from.empty()) model_args.insert(model_args.end(), {"--wind-from", fs::absolute(o.wind_from).string()});
+  // A scenario's [wind] table replaces the parameter file's: in the dynamics (which flies it), in an open-loop
+  // controller (which flies the plant's trim) and in the recorder's metadata.
+  std::vector<std::string> wind_args;
+  if (!o.wind_from.empty()) wind_args = {"--wind-from", fs::absolute(o.wind_from).string()};
 
   std::vector<std::string> required;
   std::map<std::string, std::vector<std::string>> extra;
@@ -248,6 +250,7 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   extra["sensors"] = model_args;  // the [sensors] table of the parameter file; the run's seed
   extra["sensors"].insert(extra["sensors"].end(), {"--seed", std::to_string(o.seed)});
   extra["controller"] = model_args;
+  extra["controller"].insert(extra["controller"].end(), wind_args.begin(), wind_args.end());
   extra["controller"].insert(extra["controller"].end(), {"--altitude", std::to_string(o.altitude_m)});
   for (const auto& i : o.inputs) extra["controller"].insert(extra["controller"].end(), {"--input", i});
   if (o.descend_to_m >= 0.0)
@@ -270,9 +273,11 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
     extra["recorder"] = {"--out", path.string(), "--seed", std::to_string(o.seed), "--scenario", o.scenario,
                          "--gzip-level", std::to_string(o.compression)};
     extra["recorder"].insert(extra["recorder"].end(), model_args.begin(), model_args.end());
+    extra["recorder"].insert(extra["recorder"].end(), wind_args.begin(), wind_args.end());
   }
   extra["terrain"] = {"--terrain", o.terrain, "--backend", o.terrain_backend, "--seed", std::to_string(o.seed)};
   std::vector<std::string> dynamics_args = model_args;
+  dynamics_args.insert(dynamics_args.end(), wind_args.begin(), wind_args.end());
   dynamics_args.insert(dynamics_args.end(), {"--terrain", o.terrain, "--terrain-backend", o.terrain_backend,
                                              "--seed", std::to_string(o.seed)});
   dynamics_args.insert(dynamics_args.end(), {"--altitude", std::to_string(o.altitude_m), "--duration",
