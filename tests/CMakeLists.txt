@@ -16,6 +16,7 @@ helisim_test(linearize_test analysis/linearize_test.cpp helisim_analysis)
 helisim_test(reference_tables_test analysis/reference_tables_test.cpp helisim_analysis helisim_parameter_file)
 helisim_test(simulate_test analysis/simulate_test.cpp helisim_analysis)
 helisim_test(dataset_writer_test recorder/dataset_writer_test.cpp helisim_dataset_writer)
+helisim_test(recorder_rows_test recorder/recorder_rows_test.cpp helisim_dataset_writer helisim_msgs)
 helisim_test(hover_controller_test hover_control/hover_controller_test.cpp helisim_hover_control)
 helisim_test(stalls_test realtime/stalls_test.cpp helisim_realtime)
 helisim_test(frame_account_test realtime/frame_account_test.cpp helisim_realtime)
@@ -40,7 +41,7 @@ set_tests_properties(netns_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE SKIP_RETU
 helisim_test(terrain_test terrain/terrain_test.cpp helisim_terrain)
 target_include_directories(terrain_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 helisim_test(ranging_test terrain/ranging_test.cpp helisim_terrain)
-helisim_test(ground_effect_test terrain/ground_effect_test.cpp helisim_rotor_ground_effect)
+helisim_test(ground_effect_test flight_model/ground_effect_test.cpp helisim_flight_model)
 helisim_test(terrain_io_test terrain/terrain_io_test.cpp helisim_terrain_io)
 target_include_directories(terrain_io_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 # helisim range / trim --altitude-agl against an independent numpy model; bad terrain files exit 2.
@@ -76,3 +77,7 @@ helisim_test(plant_no_allocation_test validation/plant_no_allocation_test.cpp he
 set_tests_properties(netns_test validation_test validate_hdf5_test PROPERTIES LABELS release_only)
 # The vehicle every command flies (libs/plant), at analytic points; and the one loader of its configuration.
 helisim_test(plant_test plant/plant_test.cpp helisim_plant)
+# The plant through the command line: a parameter file's delay flies in simulate; simulate --scenario and
+# run --lockstep record the same truth; what simulate cannot fly is refused.
+add_test(NAME plant_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plant/plant_cli_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(plant_cli_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)

@@ -3,13 +3,14 @@
 /// The one input-error type of the services and their exit statuses (docs/contract.md, "Exit status").
 #include <stdexcept>
 
+#include "helisim/parameter_file/vehicle.hpp"
+
 namespace helisim::runtime {
 
-/// Bad input: an option, a file or a configuration a service refuses. service_main reports it and exits
-/// kExitBadInput; nothing has run. (std::invalid_argument, which the libraries' checks throw, counts as bad input too.)
-struct InputError : std::invalid_argument {
-  using std::invalid_argument::invalid_argument;
-};
+/// Bad input: an option, a file or a configuration a service refuses ("file:line: key: reason"). service_main
+/// reports it and exits kExitBadInput; nothing has run. The one input-error type of helisim (the libraries'
+/// helisim::InputError); std::invalid_argument, which some libraries' checks throw, counts as bad input too.
+using InputError = helisim::InputError;
 
 /// The exit statuses of every service (docs/contract.md, "Exit status").
 inline constexpr int kExitOk = 0;

@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "errors.hpp"
+#include "frame_stamp.hpp"
 #include "registry.hpp"
 #include "topics.hpp"
 
@@ -180,14 +181,6 @@ class HealthReporter {
   unsigned long long frames_ = 0, misses_ = 0, faults_ = 0;
   double max_jitter_ = 0.0;
 };
-
-inline helisim_msg_Stamp stamp(unsigned long long frame, double dt_s, helisim_msg_FrameId id) {
-  helisim_msg_Stamp s{};
-  s.frame = frame;
-  s.sim_time_s = static_cast<double>(frame) * dt_s;
-  s.frame_id = id;
-  return s;
-}
 
 inline void publish_done(const dds::Writer<helisim_msg_FrameDone>& w, helisim_msg_ServiceId service,
                          const helisim_msg_Stamp& s, unsigned long long run_id) {
@@ -371,7 +364,10 @@ int service_main(const char* name, CLI::App& app, int argc, char** argv, Body bo
   }
   try {
     return body();
-  } catch (const std::invalid_argument& e) {  // InputError, and the libraries' checks of their input
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "%s: %s\n", name, e.what());
+    return kExitBadInput;
+  } catch (const std::invalid_argument& e) {  // the libraries' checks of their input
     std::fprintf(stderr, "%s: %s\n", name, e.what());
     return kExitBadInput;
   } catch (const dds::Error& e) {

@@ -4,7 +4,7 @@
 // registry (services/common/registry.hpp), start, supervise, collect the summary, print it.
 #include "run.hpp"
 
-#include "helisim/parameter_file/sections.hpp"
+#include "helisim/config_io/config_io.hpp"
 #include "helisim/realtime/stalls.hpp"
 
 #include <fcntl.h>
@@ -198,14 +198,11 @@ RunOptions checked_options(const RunOptions& given) {
   } catch (const helisim::terrain::TerrainInputError& e) {
     throw RunInputError(std::string("terrain: ") + e.what());
   }
-  // The parameter file's [sensors]/[actuators]/[wind] tables before any process starts: a bad one is bad input.
-  if (!preset(o.params)) {
-    std::ifstream in(o.params);
-    if (!in) throw RunInputError(o.params + ": cannot be read");
-    std::stringstream text;
-    text << in.rdbuf();
-    const auto sections = parse_sections(text.str(), o.params);
-    if (sections.error) throw RunInputError(sections.error->message());
+  // The vehicle before any process starts: a bad parameter file, table, override or scenario wind is bad input.
+  try {
+    helisim::config_io::load_vehicle({o.params, o.wind_from, o.overrides});
+  } catch (const helisim::InputError& e) {
+    throw RunInputError(e.what());
   }
   if (!o.config.empty() && !fs::is_regular_file(o.config))
     throw RunInputError("--config '" + o.config + "': no such file");
@@ -324,12 +321,17 @@ std::vector<Process> service_commands(const RunOptions& o, int domain, unsigned 
   if (!o.config.empty()) common.insert(common.end(), {"--config", fs::absolute(o.config).string()});
   std::vector<std::string> model_args = {"--params", o.params};
   for (const auto& s : o.overrides) model_args.insert(model_args.end(), {"--set", s});
+  // A scenario's [wind] table replaces the parameter file's: in the dynamics (which flies it), in an open-loop
+  // controller (which flies the plant's trim) and in the recorder's metadata.
+  std::vector<std::string> wind_args;
+  if (!o.wind_from.empty()) wind_args = {"--wind-from", fs::absolute(o.wind_from).string()};
 
   std::map<std::string, std::vector<std::string>> extra;
   extra["sensors"] = model_args;  // the [sensors] table of the parameter file; the run's seed
   extra["sensors"].insert(extra["sensors"].end(), {"--seed", std::to_string(o.seed)});
   auto& controller = extra["controller"];
   controller = model_args;
+  controller.insert(controller.end(), wind_args.begin(), wind_args.end());
   controller.insert(controller.end(), {"--altitude", std::to_string(o.altitude_m)});
   for (const auto& i : o.inputs) controller.insert(controller.end(), {"--input", i});
   if (o.descend_to_m >= 0.0)
@@ -337,6 +339,8 @@ std::vector<Process> service_commands(const RunOptions& o, int domain, unsigned 
                                          std::to_string(o.descent_rate_m_s), "--descent-start",
                                          std::to_string(o.descent_start_s)});
   if (!o.controller.empty()) controller.insert(controller.end(), {"--controller", o.controller});
+  if (o.controller == "open-loop")  // it trims the plant the dynamics flies: the same terrain
+    controller.insert(controller.end(), {"--terrain", o.terrain, "--terrain-backend", o.terrain_backend});
   if (!o.waypoints.empty())
     controller.insert(controller.end(), {"--waypoints", o.waypoints, "--waypoint-radius",
                                          std::to_string(o.waypoint_radius_m), "--waypoint-hold",
@@ -347,11 +351,14 @@ std::vector<Process> service_commands(const RunOptions& o, int domain, unsigned 
     fs::path path = o.out.empty() ? fs::path("out") / "helisim-run.h5" : fs::path(o.out);
     if (path.has_parent_path()) fs::create_directories(path.parent_path());
     extra["recorder"] = {"--out", path.string(), "--seed", std::to_string(o.seed), "--scenario", o.scenario,
-                         "--params", o.params, "--gzip-level", std::to_string(o.compression)};
+                         "--gzip-level", std::to_string(o.compression)};
+    extra["recorder"].insert(extra["recorder"].end(), model_args.begin(), model_args.end());
+    extra["recorder"].insert(extra["recorder"].end(), wind_args.begin(), wind_args.end());
   }
   extra["terrain"] = {"--terrain", o.terrain, "--backend", o.terrain_backend, "--seed", std::to_string(o.seed)};
   auto& dynamics = extra["dynamics"];
   dynamics = model_args;
+  dynamics.insert(dynamics.end(), wind_args.begin(), wind_args.end());
   dynamics.insert(dynamics.end(), {"--terrain", o.terrain, "--terrain-backend", o.terrain_backend, "--seed",
                                    std::to_string(o.seed), "--altitude", std::to_string(o.altitude_m), "--duration",
                                    std::to_string(o.duration_s), "--frame-timeout", std::to_string(o.frame_timeout_s)});
