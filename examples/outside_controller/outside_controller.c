@@ -186,6 +186,11 @@ int main(int argc, char** argv) {
   const dds_entity_t announce_out = check(dds_create_writer(p, t_participant, announce, NULL), "writer");
   const dds_entity_t actuators_out = check(dds_create_writer(p, t_actuators, stream, NULL), "writer");
   const dds_entity_t done_out = check(dds_create_writer(p, t_done, done, NULL), "writer");
+  dds_delete_qos(stream); /* the entities keep copies */
+  dds_delete_qos(latest);
+  dds_delete_qos(done);
+  dds_delete_qos(announce);
+  dds_delete_qos(announce_in);
 
   /* 1. Join: the dynamics' announcement first. */
   helisim_msg_ParticipantAnnouncement run;
@@ -201,6 +206,8 @@ int main(int argc, char** argv) {
   if (!found) {
     fprintf(stderr, "helisim-example-controller: no dynamics announced a run on domain %ld within %g s\n", domain,
             join_timeout_s);
+    free(replay.u);
+    dds_delete(p);
     return 4;
   }
   helisim_msg_ParticipantAnnouncement me;
@@ -215,6 +222,7 @@ int main(int argc, char** argv) {
     fprintf(stderr, "helisim-example-controller: refused: the run implements contract version %u, this controller %lu\n",
             run.contract_version, contract_version);
     dds_sleepfor(DDS_SECS(1)); /* the dynamics reads the announcement, and refuses too */
+    free(replay.u);
     dds_delete(p);
     return 2;
   }
@@ -300,11 +308,6 @@ int main(int argc, char** argv) {
     }
   }
   dds_sleepfor(DDS_MSECS(100)); /* the last samples reach their readers before the participant goes */
-  dds_delete_qos(stream);
-  dds_delete_qos(latest);
-  dds_delete_qos(done);
-  dds_delete_qos(announce);
-  dds_delete_qos(announce_in);
   free(replay.u);
   dds_delete(p);
   return completed ? 0 : 4;

@@ -8,14 +8,12 @@
 // answered frame k; a refused command flies the safe command. Real time: frames start on absolute deadlines; the
 // command for frame k is awaited until half a frame has passed, then the newest one no older than --stale-frames is
 // used, else the safe command (the hover trim's controls). docs/contract.md has the rules.
-#include <Eigen/Geometry>
 #include <sched.h>
 #include <sys/mman.h>
 #include <time.h>
 #include <unistd.h>
 
 #include <array>
-#include <fstream>
 #include <sstream>
 
 #include "helisim/config_io/config_io.hpp"
@@ -30,8 +28,6 @@
 namespace {
 
 using helisim::ControlVector;
-using helisim::StateVector;
-namespace sx = helisim::sx;
 using helisim::realtime::Commands;
 using helisim::realtime::Completions;
 using helisim::runtime::LockstepWait;

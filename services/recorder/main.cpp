@@ -108,7 +108,13 @@ int main(int argc, char** argv) {
                  {"run_id", std::to_string(o.run_id)}};
     meta.numbers = {{"seed", double(seed)}};
     if (!continue_from.empty()) meta.text.push_back({"continues_from", continue_from});
-    DatasetWriter writer = DatasetWriter::create(path, meta);
+    DatasetWriter writer = [&] {  // a file that cannot be created is bad input (--out)
+      try {
+        return DatasetWriter::create(path, meta);
+      } catch (const helisim::recorder::DatasetError& e) {
+        throw InputError(std::string("--out: ") + e.what());
+      }
+    }();
     // Written now as well as at the end: if this recorder is killed, its successor learns the file to continue.
     write_summary(o.summary_path, {{"service", "recorder"}, {"dataset", path}, {"completed", false}});
 

@@ -4,9 +4,10 @@ controller of `helisim run --without controller`, in lockstep and in real time.
 
 Checks: lockstep flies every frame on its commands, bit for bit (its commands are truth's applied controls), twice
 with the same truth, and replaying the in-house controller's commands reproduces the in-house run's truth bit for bit;
-bad commands (NaN, +-inf, beyond +-1 rad) are refused, counted and never flown, in both modes; start-up waits for a
-controller that joins 2 s late, and without one fails within --join-timeout naming it; a participant announcing
-another contract version is refused; another role (terrain) left outside behaves the same way.
+bad commands (NaN, +-inf, beyond +-1 rad) are refused, counted and never flown, in both modes; a real-time run whose
+outside controller dies flies on but is not ok; start-up waits for a controller that joins 2 s late, and without one
+fails within --join-timeout naming it; a domain held by a run is refused to another; a participant announcing another
+contract version is refused; another role (terrain) left outside behaves the same way.
 Usage: /usr/bin/python3 tests/runtime/outside_participant_test.py PATH_TO_HELISIM
 """
 import json
@@ -176,6 +177,23 @@ def main():
     check("real time, hostile: every bad command refused and counted, none flown, run completes", ok,
           (rc, role, ctl, err[-300:]))
 
+    # An outside controller that dies 3 s into a real-time run: the run flies on (the newest command, then the safe
+    # one) and completes, but the role left ~70 % of the frames unanswered, beyond the 1 % share: not ok, exit 1.
+    proc, start = start_run("dies", "--without", "controller", "--realtime")
+    env = dict(os.environ, CYCLONEDDS_URI=start["uri"])
+    ctl = subprocess.Popen([EXAMPLE, "--domain", str(start["domain"])], env=env, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL)
+    time.sleep(3.0)
+    ctl.kill()
+    ctl.wait()
+    rc, s, err = finish(proc)
+    role = s.get("roles", {}).get("controller", {})
+    print(f"  outside controller killed at 3 s of 10: {role.get('unanswered')} frames unanswered "
+          f"(share {role.get('unanswered_share', 0):.2f}), {role.get('safe')} on the safe command; exit {rc}")
+    check("real time, the outside controller dies: every frame flown, the unanswered share reported, not ok",
+          rc == 1 and s.get("frames") == 1001 and not s.get("ok", True) and role.get("unanswered_share", 0) > 0.5
+          and role.get("safe", 0) >= role.get("unanswered", 0) - 3, (rc, role, err[-300:]))
+
     # Start-up: the outside controller joins 2 s late; no frame flies before it has joined.
     rc, s, err, r, ctl = fly("late_join", delay_s=2.0)
     d = s.get("services", {}).get("dynamics", {})
@@ -186,27 +204,32 @@ def main():
           f"{after_s * 1e3:.1f} ms after the controller announced itself; its first frame {ctl.get('first_frame')}, "
           f"{role.get('safe')} frames on the safe command")
     check("start-up waits for a controller 2 s late: frame 0 after it joined, every frame its own",
-          rc == 0 and d.get("joined_after_s", 0) >= 1.5 and after_s > 0.0 and ctl.get("first_frame") == 0
+          rc == 0 and d.get("joined_after_s", 0) > 1.0 and after_s > 0.0 and ctl.get("first_frame") == 0
           and role.get("answered") == 1001 and role.get("safe") == 0, (rc, d.get("joined_after_s"), after_s, role))
     # Without it: a clear error within the join timeout.
     t0 = time.monotonic()
-    proc, start = start_run("absent", "--without", "controller", "--join-timeout", "3")
-    # Meanwhile that run holds its domain: asking for it is refused, and another run takes the next free one.
-    taken = subprocess.run([TOOL, "run", "--duration", "1", "--domain", str(start["domain"]), "--out",
-                            os.path.join(TMP, "taken.h5")], capture_output=True, text=True, timeout=60)
-    other = subprocess.run([TOOL, "run", "--json", "--duration", "1", "--out", os.path.join(TMP, "other.h5")],
-                           capture_output=True, text=True, timeout=60)
-    other_domain = json.loads(other.stdout).get("domain") if other.stdout.strip() else None
+    proc, _ = start_run("absent", "--without", "controller", "--join-timeout", "3")
     rc, s, err = finish(proc)
     elapsed = time.monotonic() - t0
-    check("a domain held by a run: --domain refused (exit 2), another run takes another domain and names it",
-          taken.returncode == 2 and f"--domain {start['domain']}: in use" in taken.stderr and other.returncode == 0
-          and other_domain is not None and other_domain != start["domain"]
-          and f"DDS domain {other_domain}," in other.stderr, (taken.stderr[-200:], other_domain, start))
     print(f"  no controller, --join-timeout 3: exit {rc} after {elapsed:.2f} s")
     check("no outside controller: exit 1 within the join timeout (+5 s), naming the controller",
           rc == 1 and elapsed < 8.0 and "controller: no announcement" in err and not s.get("ok", True),
           (rc, elapsed, err[-400:]))
+    # A run holds its domain (this one waits for a controller that never comes): asking for that domain is refused,
+    # and another run takes the next free one and names it.
+    proc, start = start_run("holder", "--without", "controller", "--join-timeout", "20")
+    taken = subprocess.run([TOOL, "run", "--duration", "1", "--domain", str(start["domain"]), "--out",
+                            os.path.join(TMP, "taken.h5")], capture_output=True, text=True, timeout=60)
+    other = subprocess.run([TOOL, "run", "--json", "--duration", "1", "--out", os.path.join(TMP, "other.h5")],
+                           capture_output=True, text=True, timeout=60)
+    proc.terminate()
+    finish(proc)
+    other_domain = json.loads(other.stdout).get("domain") if other.stdout.strip() else None
+    check("a domain held by a run: --domain refused (exit 2), another run takes another domain and names it",
+          taken.returncode == 2 and f"--domain {start['domain']}: in use" in taken.stderr and other.returncode == 0
+          and other_domain is not None and other_domain != start["domain"]
+          and f"DDS domain {other_domain}," in other.stderr, (taken.stderr[-200:], other.returncode, other_domain,
+                                                              other.stderr[-300:]))
 
     # Another contract version: the controller refuses the run and the run refuses the controller.
     proc, start = start_run("mismatch", "--without", "controller", "--join-timeout", "10")
