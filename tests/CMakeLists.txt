@@ -75,3 +75,4 @@ helisim_test(plant_test plant/plant_test.cpp helisim_plant)
 # run --lockstep record the same truth; what simulate cannot fly is refused.
 add_test(NAME plant_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plant/plant_cli_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(plant_cli_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+helisim_test(plant_keys_test plant/plant_keys_test.cpp helisim_plant)

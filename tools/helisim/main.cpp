@@ -140,6 +140,7 @@ json trim_json(const VehicleOptions& o, const helisim::plant::PlantTrim& p, cons
                 {"thrust_tr", t.outputs.thrust_tr_n * f},
                 {"inflow_tr", t.outputs.inflow_tr_m_s * length_scale(o)},
                 {"power_mr", t.outputs.power_mr_w * pw},
+                {"power_tr", t.outputs.power_tr_w * pw},
                 {"torque_mr", t.outputs.torque_mr_n_m * pw},
                 {"force_unit", english(o) ? "lb" : "N"},
                 {"power_unit", english(o) ? "ft*lb/s" : "W"}};

@@ -36,6 +36,18 @@ std::optional<ParameterError> set_checked(ParameterSet& params, Param p, double 
   return std::nullopt;
 }
 
+/// SOL_TR is Appendix A's, but the model derives the tail rotor's solidity from B_TR, C_TR and R_TR: a value given
+/// explicitly is checked against them (within 1 %: Appendix A's own values differ by 0.7 %, rounding), not ignored.
+std::optional<ParameterError> check_tail_rotor_solidity(const ParameterSet& p, double given, const std::string& source,
+                                                        int line) {
+  const double derived = p[Param::B_TR] * p[Param::C_TR] / (3.14159265358979323846 * p[Param::R_TR]);
+  if (std::abs(given - derived) <= 0.01 * derived) return std::nullopt;
+  std::ostringstream why;
+  why << "the tail rotor's solidity is derived, B_TR*C_TR/(pi*R_TR) = " << derived
+      << " here: set the blades' number, chord and radius instead (or leave SOL_TR out)";
+  return ParameterError{source, line, "SOL_TR", why.str()};
+}
+
 std::string type_name(const toml::node& node) {
   std::ostringstream s;
   s << "a " << node.type();
@@ -95,6 +107,11 @@ ParameterLoad parse_parameter_text(std::string_view text, const std::string& sou
     }
   }
   load.error = validate_parameters(load.params, source);
+  if (!load.error) {
+    if (const toml::node* sol = table.get("SOL_TR"))
+      load.error = check_tail_rotor_solidity(load.params, load.params[Param::SOL_TR], source,
+                                             static_cast<int>(sol->source().begin.line));
+  }
   return load;
 }
 
@@ -115,6 +132,8 @@ std::optional<ParameterError> apply_override(ParameterSet& params, std::string_v
   const auto [ptr, ec] = std::from_chars(begin, end, value);
   if (text.empty() || ec != std::errc() || ptr != end)
     return ParameterError{source, 0, name, "value '" + text + "' is not a number"};
+  if (*param == Param::SOL_TR)
+    if (auto e = check_tail_rotor_solidity(params, value, source, 0)) return e;
   return set_checked(params, *param, value, source, 0, name);
 }
 
@@ -136,6 +155,7 @@ std::string to_parameter_text(const ParameterSet& p, const std::string& header_c
   if (!header_comment.empty()) s << "# " << header_comment << "\n";
   const auto& table = parameter_table();
   for (int i = 0; i < kParamCount; ++i) {
+    if (static_cast<Param>(i) == Param::SOL_TR) s << "# ";  // derived from B_TR, C_TR, R_TR: for the reader only
     s << table[i].name << " = " << std::setprecision(17) << p.values[i];
     // TOML needs a decimal point or exponent for floats; integers read back as numbers too.
     s << "  # " << table[i].unit << ", " << table[i].description << "\n";

@@ -60,12 +60,12 @@ namespace helisim {
   X(WL_TR, "in", -1e3, 1e3, "waterline of the tail-rotor hub")                                                 \
   X(R_TR, "ft", 0.05, 10.0, "tail-rotor radius")                                                               \
   X(A_TR, "1/rad", 0.5, 7.0, "tail-rotor blade lift-curve slope")                                              \
-  X(SOL_TR, "-", 0.0, 0.5, "tail-rotor solidity (informational; B_TR*C_TR/(pi*R_TR) is used)")                 \
+  X(SOL_TR, "-", 0.0, 0.5, "tail-rotor solidity (derived: B_TR*C_TR/(pi*R_TR); a value given must agree)")                 \
   X(RPM_TR, "rev/min", 100.0, 20000.0, "tail-rotor speed")                                                     \
   X(TWST_TR, "rad", -0.5, 0.5, "tail-rotor linear blade twist")                                                \
   X(B_TR, "-", 1.0, 8.0, "number of tail-rotor blades")                                                        \
   X(C_TR, "ft", 0.005, 2.0, "tail-rotor blade chord")                                                          \
-  X(CDO_TR, "-", 0.0, 0.1, "tail-rotor profile drag coefficient (not in Appendix A; CDO used)")                \
+  X(CDO_TR, "-", 0.0, 0.1, "tail-rotor profile drag coefficient (the tail-rotor power; not in Appendix A)")                \
   X(TR_INDUCED_SIGN, "-", -1.0, 1.0, "+1: momentum theory; -1: the thesis's tail rotor (induced flow adds, docs)") \
   X(R_CR, "ft", 0.05, 10.0, "control-rotor (flybar) radius")                                                   \
   X(LB_CR, "ft", 0.01, 10.0, "control-rotor paddle length")                                                    \
