@@ -1,5 +1,5 @@
 add_executable(flight_model_bench flight_model_bench.cpp)
-target_link_libraries(flight_model_bench PRIVATE helisim_analysis benchmark::benchmark benchmark::benchmark_main)
+target_link_libraries(flight_model_bench PRIVATE helisim_analysis helisim_plant benchmark::benchmark benchmark::benchmark_main)
 add_executable(dds_latency dds_latency.cpp)
 target_link_libraries(dds_latency PRIVATE helisim_service_common)
 add_executable(terrain_bench terrain_bench.cpp)

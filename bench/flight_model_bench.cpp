@@ -3,6 +3,8 @@
 #include <benchmark/benchmark.h>
 
 #include "helisim/analysis/analysis.hpp"
+#include "helisim/plant/plant.hpp"
+#include "helisim/terrain/mesh.hpp"
 
 namespace {
 
@@ -61,5 +63,38 @@ void BM_Modes(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(helisim::modes(lin));
 }
 BENCHMARK(BM_Modes)->Unit(benchmark::kMicrosecond);
+
+/// One 10 ms step of the plant (libs/plant) as the commands fly it: bare (the airframe's RK4 step and the plant's
+/// bookkeeping), and the whole plant over builtin:flat (Embree) with servos, yaw damper, sheared wind, Dryden turbulence
+/// and ground effect. BM_Step10ms beside them is the airframe alone.
+void plant_step(benchmark::State& state, bool bare) {
+  helisim::VehicleConfig c = *helisim::preset_vehicle("r50");
+  c.sections.actuators.enabled = true;
+  c.sections.actuators.yaw_damper.enabled = true;
+  c.sections.wind.steady.speed_20ft_m_s = 3.0;
+  c.sections.wind.turbulence.enabled = true;
+  helisim::terrain::BuiltinTerrain b;
+  helisim::terrain::parse_builtin("builtin:flat", b);
+  const auto flat = helisim::terrain::make_embree_terrain(helisim::terrain::builtin_mesh(b));
+  const helisim::plant::PlantModel m = helisim::plant::build_plant(c, 0.01, flat.get(), bare);
+  helisim::TrimTarget target;
+  target.altitude_m = 3.0;
+  const helisim::plant::PlantTrim t = helisim::plant::trim(m, target);
+  helisim::plant::PlantState s;
+  helisim::plant::reset(m, s, t.trim.state, t.trim.controls, 1);
+  helisim::ControlVector u = t.trim.controls;
+  long k = 0;
+  for (auto _ : state) {
+    u[helisim::cx::b1] = t.trim.controls[helisim::cx::b1] + 0.002 * std::sin(0.01 * static_cast<double>(k++));
+    helisim::plant::step(m, s, u);
+    benchmark::DoNotOptimize(s.x);
+    if (s.diverged || std::abs(s.x[helisim::sx::phi]) > 1.0) helisim::plant::reset(m, s, t.trim.state, t.trim.controls, 1);
+  }
+  state.counters["real_time_factor"] = benchmark::Counter(0.01, benchmark::Counter::kIsIterationInvariantRate);
+}
+void BM_PlantStepBare(benchmark::State& state) { plant_step(state, true); }
+void BM_PlantStepWhole(benchmark::State& state) { plant_step(state, false); }
+BENCHMARK(BM_PlantStepBare);
+BENCHMARK(BM_PlantStepWhole);
 
 }  // namespace

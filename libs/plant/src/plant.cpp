@@ -23,10 +23,12 @@ bool controls_valid(const ControlVector& u) {
 
 std::array<double, actuators::kChannels> as_array(const ControlVector& u) { return {u[0], u[1], u[2], u[3]}; }
 
-/// The air's velocity relative to the vehicle, body axes.
-double airspeed_m_s(const StateVector& x, const Environment& env) {
-  const Eigen::Vector3d euler(x[sx::phi], x[sx::theta], x[sx::psi]);
-  return (x.segment<3>(sx::u) - body_from_ned(euler) * env.wind_ned_m_s).norm();
+/// Body from NED at the state's attitude (3-2-1).
+Eigen::Matrix3d attitude(const StateVector& x) { return body_from_ned(Eigen::Vector3d(x[sx::phi], x[sx::theta], x[sx::psi])); }
+
+/// The air's speed relative to the vehicle (the mean wind's), body axes.
+double airspeed_m_s(const StateVector& x, const Eigen::Matrix3d& c_bn, const Environment& env) {
+  return (x.segment<3>(sx::u) - c_bn * env.wind_ned_m_s).norm();
 }
 
 /// Height for the wind's shear and turbulence scales: the hub above ground, or the CG above the origin without one.
@@ -61,6 +63,10 @@ PlantModel build_plant(const VehicleConfig& config, double dt_s, const terrain::
   if (auto e = sensors::validate(s.sensors, dt_s); !e.empty()) throw InputError("sensors." + e);
   m.airframe = build_model(m.config.airframe, s.model);
   m.still_air = default_environment(m.airframe);
+  bool gusts = false;
+  for (const auto& g : s.wind.gusts) gusts = gusts || g.length_m > 0.0;
+  m.wind_free = s.wind.steady.speed_20ft_m_s == 0.0 && s.wind.steady.vertical_m_s == 0.0 && !gusts &&
+                !s.wind.turbulence.enabled;
   // The yaw damper's sense: sign(dr'/dcoll_TR) about the origin, as validate's synthetic truth defines it.
   StateVector plus, minus;
   ControlVector up = ControlVector::Zero(), um = ControlVector::Zero();
@@ -73,17 +79,21 @@ PlantModel build_plant(const VehicleConfig& config, double dt_s, const terrain::
 }
 
 Eigen::Vector3d hub_position_ned(const Model& airframe, const StateVector& x) {
-  const Eigen::Vector3d euler(x[sx::phi], x[sx::theta], x[sx::psi]);
   const Eigen::Vector3d hub_body(-airframe.hub.aft_m, 0.0, -airframe.hub.above_m);
-  return x.segment<3>(sx::north) + body_from_ned(euler).transpose() * hub_body;
+  return x.segment<3>(sx::north) + attitude(x).transpose() * hub_body;
 }
 
-GroundReading ground_effect(const PlantModel& m, const StateVector& x, const Environment& env, double vi,
-                            double measured_cg_height_agl_m) {
+namespace {
+
+/// ground_effect() with the state's attitude already computed (one rotation per step).
+GroundReading ground_reading(const PlantModel& m, const StateVector& x, const Eigen::Matrix3d& c_bn,
+                             const Environment& env, double vi, double measured_cg_height_agl_m) {
   GroundReading g;
+  if (m.bare) return g;  // no ground: the thesis's airframe out of ground effect
   const double radius = m.airframe.main_rotor.radius_m;
   const double search_m = kGroundSearchRadii * radius;
-  const Eigen::Vector3d hub = hub_position_ned(m.airframe, x);
+  const Eigen::Vector3d hub_body(-m.airframe.hub.aft_m, 0.0, -m.airframe.hub.above_m);
+  const Eigen::Vector3d hub = x.segment<3>(sx::north) + c_bn.transpose() * hub_body;
   double z = kNaN;
   if (std::isfinite(measured_cg_height_agl_m)) {
     z = measured_cg_height_agl_m + (x[sx::down] - hub.z());  // the hub's height above the CG, attitude included
@@ -94,8 +104,7 @@ GroundReading ground_effect(const PlantModel& m, const StateVector& x, const Env
     z = -hub.z();  // flat ground at down = 0
   }
   if (std::isfinite(z) && z <= search_m) g.hub_height_agl_m = z;
-  const Eigen::Vector3d euler(x[sx::phi], x[sx::theta], x[sx::psi]);
-  const Eigen::Vector3d v_air = x.segment<3>(sx::u) - body_from_ned(euler) * env.wind_ned_m_s - env.gust_body_m_s;
+  const Eigen::Vector3d v_air = x.segment<3>(sx::u) - c_bn * env.wind_ned_m_s - env.gust_body_m_s;
   g.airspeed_m_s = std::hypot(v_air.x(), v_air.y());
   g.induced_velocity_m_s =
       vi > 0.0 ? vi
@@ -104,6 +113,13 @@ GroundReading ground_effect(const PlantModel& m, const StateVector& x, const Env
   g.ratio = ground_effect_thrust_ratio(g.hub_height_agl_m, radius, g.airspeed_m_s, g.induced_velocity_m_s,
                                        m.config.sections.ground_effect);
   return g;
+}
+
+}  // namespace
+
+GroundReading ground_effect(const PlantModel& m, const StateVector& x, const Environment& env, double vi,
+                            double measured_cg_height_agl_m) {
+  return ground_reading(m, x, attitude(x), env, vi, measured_cg_height_agl_m);
 }
 
 void reset(const PlantModel& m, PlantState& s, const StateVector& x0, const ControlVector& u0, std::uint64_t seed,
@@ -122,35 +138,38 @@ void reset(const PlantModel& m, PlantState& s, const StateVector& x0, const Cont
   ModelOutputs out;
   derivatives(m.airframe, x0, u0, s.env, xdot, &out);
   s.inflow_m_s = out.inflow_mr_m_s;
-  disturbances::reset(m.config.sections.wind, s.wind, seed, wind_altitude_m(s), airspeed_m_s(x0, s.env));
+  disturbances::reset(m.config.sections.wind, s.wind, seed, wind_altitude_m(s), airspeed_m_s(x0, attitude(x0), s.env));
   sensors::reset_response(m.config.sections.sensors.gyro, s.gyro, x0.segment<3>(sx::p));
   s.gyro_rad_s = s.gyro.lowpass;
 }
 
 void prepare(const PlantModel& m, PlantState& s, double measured_cg_height_agl_m) {
   if (s.prepared) return;
+  s.prepared = true;
+  if (m.bare) return;  // still air, no ground: the environment of reset() throughout
+  const Eigen::Matrix3d c_bn = attitude(s.x);
   // The ground effect from the state at t_k and the inflow of the last step's start, in the last step's air.
   double height = measured_cg_height_agl_m;
   if (!std::isnan(height) && !std::isfinite(height)) {
     ++s.faults.invalid_heights;
     height = kNaN;
   }
-  s.ground = ground_effect(m, s.x, s.env, s.inflow_m_s, height);
+  s.ground = ground_reading(m, s.x, c_bn, s.env, s.inflow_m_s, height);
   if (!(std::isfinite(s.ground.ratio) && s.ground.ratio >= 1.0)) {
     ++s.faults.invalid_ground_effect;
     s.ground.ratio = 1.0;
   }
   s.env.ground_effect_thrust_ratio = s.ground.ratio;
+  if (m.wind_free) return;  // still air: nothing to step
   // The air over [t_k, t_k+1): steady wind, gusts and turbulence at the hub's height.
   disturbances::WindInputs in;
   in.time_s = s.time_s;
   in.altitude_m = wind_altitude_m(s);
   in.euler_rad = Eigen::Vector3d(s.x[sx::phi], s.x[sx::theta], s.x[sx::psi]);
-  in.airspeed_m_s = airspeed_m_s(s.x, s.env);
+  in.airspeed_m_s = airspeed_m_s(s.x, c_bn, s.env);
   s.air = disturbances::step(m.config.sections.wind, s.wind, in, m.dt_s);
   s.env.wind_ned_m_s = s.air.wind_ned_m_s;
   s.env.gust_body_m_s = s.air.gust_body_m_s;
-  s.prepared = true;
 }
 
 void advance(const PlantModel& m, PlantState& s, const ControlVector& command) {
@@ -195,8 +214,7 @@ void truth(const PlantModel& m, const PlantState& s, PlantTruth& out) {
   StateVector xdot;
   derivatives(m.airframe, s.x, s.rotor, s.env, xdot, &out.outputs);
   out.specific_force_body_m_s2 = out.outputs.force_body_n / m.airframe.mass_kg;
-  const Eigen::Vector3d euler(s.x[sx::phi], s.x[sx::theta], s.x[sx::psi]);
-  out.velocity_ned_m_s = body_from_ned(euler).transpose() * s.x.segment<3>(sx::u);
+  out.velocity_ned_m_s = attitude(s.x).transpose() * s.x.segment<3>(sx::u);
 }
 
 sensors::VehicleTruthInput sensor_input(const PlantTruth& t) {

@@ -54,6 +54,7 @@ struct PlantModel {
   /// direction of rotation (+1 for the R-50, Appendix D: N_coll_TR = +156.2 1/s^2).
   double yaw_rate_feedback_sign = 1.0;
   Environment still_air;   ///< the airframe's air density, no wind
+  bool wind_free = true;   ///< the [wind] table is still air: the step skips the wind model
 };
 
 /// Builds the plant. `bare`: the thesis's bare airframe (actuators pass the command through, still air, no ground
