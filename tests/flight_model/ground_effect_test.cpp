@@ -76,7 +76,9 @@ TEST(GroundEffect, BadRatioInTheEnvironmentCountsAsNone) {
   u << 0.1, 0.0, 0.0, 0.07;
   derivatives(model, x, u, env, a);
   env.ground_effect_thrust_ratio = NAN;
-  derivatives(model, x, u, env, b);
+  ModelOutputs out;
+  derivatives(model, x, u, env, b, &out);
+  EXPECT_TRUE(out.ground_effect_ratio_replaced);  // reported, not silent
   EXPECT_TRUE(b.allFinite());
   EXPECT_EQ((a - b).cwiseAbs().maxCoeff(), 0.0);
 }

@@ -320,9 +320,8 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
   }
   // Ground effect (Cheeseman-Bennett, ground_effect.hpp): at the same power the rotor gives ratio times the thrust,
   // i.e. its induced velocity at that thrust falls by the ratio. A non-finite or non-positive ratio counts as 1.
-  const double ge_ratio = std::isfinite(env.ground_effect_thrust_ratio) && env.ground_effect_thrust_ratio > 0.0
-                              ? env.ground_effect_thrust_ratio
-                              : 1.0;
+  const bool ge_valid = std::isfinite(env.ground_effect_thrust_ratio) && env.ground_effect_thrust_ratio > 0.0;
+  const double ge_ratio = ge_valid ? env.ground_effect_thrust_ratio : 1.0;
   const double thrust = mrt.thrust_n * ge_ratio;
   const double vi = mrt.inflow_m_s;
   const double a1s = flap.a1s, b1s = flap.b1s;
@@ -452,6 +451,7 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
     out->power_tr_w = trt.thrust_n * (m.tail_rotor_induced_sign * trt.inflow_m_s - vr_tr) +
                       rho / 8.0 * tr.cd0 * tr.blades * tr.chord_m * tr.radius_m * std::pow(tr.tip_speed_m_s, 3);
     out->torque_mr_n_m = torque_mr;
+    out->ground_effect_ratio_replaced = !ge_valid;
     out->a1_mr_rad = a1_mr;
     out->b1_mr_rad = b1_mr;
     out->force_body_n = force;

@@ -117,6 +117,9 @@ struct ModelOutputs {
   double thrust_tr_n = 0, inflow_tr_m_s = 0;
   double power_mr_w = 0, power_tr_w = 0, torque_mr_n_m = 0;
   double a1_mr_rad = 0, b1_mr_rad = 0;  ///< main-rotor cyclic blade pitch after mixing (Eq. 5.16-5.17)
+  /// The environment's ground-effect ratio was not finite or not positive and was flown as 1 (the caller counts it:
+  /// the plant's PlantFaults::invalid_ground_effect, before it ever reaches here).
+  bool ground_effect_ratio_replaced = false;
   Eigen::Vector3d force_body_n = Eigen::Vector3d::Zero();   ///< aerodynamic + rotor forces (no gravity)
   Eigen::Vector3d moment_body_n_m = Eigen::Vector3d::Zero();
 };
