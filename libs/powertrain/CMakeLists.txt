@@ -1,2 +1,3 @@
 add_library(helisim_powertrain src/rotor_speed.cpp)
 target_include_directories(helisim_powertrain PUBLIC include)
+target_link_libraries(helisim_powertrain PUBLIC helisim_flight_model)

@@ -14,6 +14,7 @@
 #include "helisim/nn_control/pch_loop_model.hpp"
 #include "helisim/nn_control/waypoints.hpp"
 #include "helisim/config_io/config_io.hpp"
+#include "helisim/flight_model/kinematics.hpp"
 #include "helisim/plant/plant.hpp"
 #include "helisim/terrain_io/terrain_io.hpp"
 #include "service.hpp"
@@ -25,10 +26,7 @@ namespace {
 /// attitude, rates from the gyros, position from the GPS.
 helisim::HoverMeasurement measurement(const helisim_msg_SensorSample& s) {
   const double phi = s.euler_rad[0], theta = s.euler_rad[1], psi = s.euler_rad[2];
-  const Eigen::Matrix3d c_bn = (Eigen::AngleAxisd(-phi, Eigen::Vector3d::UnitX()) *
-                                Eigen::AngleAxisd(-theta, Eigen::Vector3d::UnitY()) *
-                                Eigen::AngleAxisd(-psi, Eigen::Vector3d::UnitZ()))
-                                   .toRotationMatrix();
+  const Eigen::Matrix3d c_bn = helisim::body_from_ned(Eigen::Vector3d(phi, theta, psi));
   const Eigen::Vector3d v_body =
       c_bn * Eigen::Vector3d(s.gps_velocity_ned_m_s[0], s.gps_velocity_ned_m_s[1], s.gps_velocity_ned_m_s[2]);
   helisim::HoverMeasurement m;

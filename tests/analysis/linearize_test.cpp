@@ -4,11 +4,11 @@
 #include <cmath>
 
 #include "helisim/analysis/analysis.hpp"
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 struct Fixture {
   Model model = build_model(*preset("r50"));

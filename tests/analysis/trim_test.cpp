@@ -6,6 +6,7 @@
 
 #include "helisim/analysis/analysis.hpp"
 #include "helisim/flight_model/units.hpp"
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim {
 namespace {
@@ -61,7 +62,7 @@ TEST(Trim, ClimbCostsTheMomentumTheoryPower) {
   const Model m = build_model(*preset("r50"));
   const TrimResult hover = trim_at(m, 0.0), climb = trim_at(m, 0.0, 0.0, 10.0);
   ASSERT_TRUE(hover.converged && climb.converged);
-  const double vc = 10.0 * units::kFoot, area = 3.14159265358979 * std::pow(m.main_rotor.radius_m, 2);
+  const double vc = 10.0 * units::kFoot, area = kPi * std::pow(m.main_rotor.radius_m, 2);
   const double rho = m.default_air_density_kg_m3;
   const double th = hover.outputs.thrust_mr_n, tc = climb.outputs.thrust_mr_n;
   const double ideal = tc * (vc / 2.0 + std::sqrt(vc * vc / 4.0 + tc / (2.0 * rho * area))) -

@@ -13,11 +13,11 @@
 
 #include "allocation_counter.hpp"
 #include "helisim/disturbances/wind.hpp"
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim::disturbances {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // In-place radix-2 FFT (the test's own, independent of the code under test).
 void fft(std::vector<std::complex<double>>& a) {

@@ -7,11 +7,11 @@
 
 #include "helisim/flight_model/model.hpp"
 #include "helisim/flight_model/units.hpp"
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 TEST(Model, LockNumbersAndControlRotorPoleMatchTheReferenceFacts) {
   const Model m = build_model(*preset("r50"));

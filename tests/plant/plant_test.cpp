@@ -11,6 +11,7 @@
 #include "helisim/plant/plant.hpp"
 #include "helisim/terrain/mesh.hpp"
 #include "helisim/terrain/terrain.hpp"
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim::plant {
 namespace {
@@ -228,7 +229,7 @@ TEST(Plant, TheGyrosDeterministicResponseIsBiasAndFirstOrderLowPass) {
   const PlantModel m = build_plant(c, 0.01, nullptr, true);
   sensors::ResponseState s;
   sensors::reset_response(m.config.sections.sensors.gyro, s, sensors::Vec3::Zero());
-  const double a = std::exp(-2.0 * M_PI * 4.0 * 0.01);
+  const double a = std::exp(-2.0 * kPi * 4.0 * 0.01);
   for (int k = 1; k <= 30; ++k) {
     const sensors::Vec3 y = sensors::response(m.config.sections.sensors.gyro, s, sensors::Vec3(0.2, 0.0, 0.0), 0.01);
     EXPECT_NEAR(y[0], 0.01 + 0.2 * (1.0 - std::pow(a, k)), 1e-15);
@@ -321,7 +322,7 @@ TEST(PlantLinear, TheActuatorsExactResponseIsTheAirframesTimesTheirs) {
   const FrequencyResponse b = frequency_response(bare.model, bare.trimmed, cx::a1, p, w);
   for (std::size_t k = 0; k < w.size(); ++k) {
     const double lag_db = -10.0 * std::log10(1.0 + std::pow(w[k] * 0.05, 2));
-    const double lag_deg = -std::atan(w[k] * 0.05) * 180.0 / M_PI, delay_deg = -w[k] * 0.1 * 180.0 / M_PI;
+    const double lag_deg = -std::atan(w[k] * 0.05) * 180.0 / kPi, delay_deg = -w[k] * 0.1 * 180.0 / kPi;
     EXPECT_NEAR(a.gain_db[k], b.gain_db[k] + lag_db, 1e-6) << w[k];
     // The unwrapped phases differ by the delay and the lag (to a multiple of 360 deg).
     const double diff = a.phase_deg[k] - b.phase_deg[k] - lag_deg - delay_deg;

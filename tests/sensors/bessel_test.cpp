@@ -6,11 +6,11 @@
 #include <cstdio>
 
 #include "helisim/sensors/bessel.hpp"
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim::sensors {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 std::complex<double> response(const Biquad& f, double w, double dt) {
   const std::complex<double> z1 = std::polar(1.0, -w * dt), z2 = z1 * z1;

@@ -11,11 +11,11 @@
 #include "allocation_counter.hpp"
 #include "helisim/random/normal.hpp"
 #include "helisim/sensors/sensor.hpp"
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim::sensors {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 TriadConfig clean(double rate_hz = 100.0) {
   TriadConfig c;

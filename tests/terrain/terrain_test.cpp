@@ -12,6 +12,7 @@
 
 #include "helisim/terrain/mesh.hpp"
 #include "helisim/terrain/terrain.hpp"
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim::terrain {
 namespace {
@@ -26,7 +27,7 @@ BuiltinTerrain builtin(const std::string& spec) {
 
 Eigen::Vector3d random_down_direction(std::mt19937& rng, double max_off_vertical_rad) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
-  const double t = max_off_vertical_rad * std::sqrt(u(rng)), p = 6.283185307179586 * u(rng);
+  const double t = max_off_vertical_rad * std::sqrt(u(rng)), p = kTwoPi * u(rng);
   return {std::sin(t) * std::cos(p), std::sin(t) * std::sin(p), std::cos(t)};
 }
 
@@ -90,7 +91,7 @@ TEST(Terrain, EmbreeAndOctomapAgreeWithinTheResolution) {
   const TriangleMesh mesh = builtin_mesh(b);
   const auto embree = make_embree_terrain(mesh);
   const auto octo = make_octomap_terrain(mesh_to_octree(mesh, kRes));
-  const double slope_max = 6.283185307179586 * 1.5 / 30.0 * std::sqrt(2.0);
+  const double slope_max = kTwoPi * 1.5 / 30.0 * std::sqrt(2.0);
   // Vertical offset of the voxel surface: rounding res/2 plus the change over half a voxel diagonal.
   const double vertical_error = 0.5 * kRes + slope_max * kRes / std::sqrt(2.0);
   std::mt19937 rng(3);

@@ -9,6 +9,7 @@
 
 #include "helisim/analysis/analysis.hpp"
 #include "helisim/parameter_file/sections.hpp"
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim::cli {
 
@@ -131,7 +132,7 @@ void apply_scenario_text(std::string_view content, const std::string& source, Ru
                        alt = number(source, *wp->get(2), full), psi = number(source, *wp->get(3), full);
           if (std::abs(n) > 1e5 || std::abs(e) > 1e5) fail(source, &item, full, "north/east beyond 100 km");
           if (alt < 0.0 || alt > 5000.0) fail(source, &item, full, "altitude_m must be in [0, 5000] m");
-          if (std::abs(psi) > 2.0 * M_PI) fail(source, &item, full, "heading_rad must be in [-2 pi, 2 pi]");
+          if (std::abs(psi) > kTwoPi) fail(source, &item, full, "heading_rad must be in [-2 pi, 2 pi]");
           if (w.tellp() > 0) w << ';';
           w << n << ',' << e << ',' << alt << ',' << psi;
         }

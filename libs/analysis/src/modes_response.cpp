@@ -5,12 +5,12 @@
 #include <string_view>
 
 #include "helisim/analysis/analysis.hpp"
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 /// Names a mode from its participation factors |v_k w_k| (right times left eigenvector entries): a scale-free
 /// measure of how much each state takes part in the mode, so velocities, rates and angles compare directly.

@@ -5,12 +5,13 @@
 #include <sstream>
 
 #include "helisim/analysis/analysis.hpp"
+#include "helisim/flight_model/constants.hpp"
+#include "helisim/flight_model/kinematics.hpp"
 
 namespace helisim {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 /// The trim problem: unknowns z = [theta, phi, coll_mr, b1, a1, coll_tr, (beta_c, beta_s), (a1s, b1s)] and
 /// residuals = the derivatives of u, v, w, p, q, r and of every rotor state, which must all vanish.
@@ -42,9 +43,7 @@ class TrimProblem {
                                 target_.forward_m_s * s + target_.sideward_m_s * c, -target_.climb_m_s);
     const double cf = std::cos(z[1]), sf = std::sin(z[1]), ct = std::cos(z[0]), st = std::sin(z[0]);
     const double cp = std::cos(target_.heading_rad), sp = std::sin(target_.heading_rad);
-    Eigen::Matrix3d c_bn;
-    c_bn << ct * cp, ct * sp, -st, sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct,
-        cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct;
+    const Eigen::Matrix3d c_bn = body_from_ned(cf, sf, ct, st, cp, sp);
     const Eigen::Vector3d v_body = c_bn * v_ned;
     x[sx::u] = v_body.x();
     x[sx::v] = v_body.y();

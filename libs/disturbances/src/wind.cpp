@@ -4,11 +4,11 @@
 #include <cmath>
 
 #include "helisim/flight_model/kinematics.hpp"
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim::disturbances {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 
 // One-step covariance of the unit-variance Dryden v/w cascade x1' = (-x1 + n)/T, x2' = (-x2 + x1)/T with
 // n of intensity q = T (so that y = sqrt(3) x1 + (1 - sqrt(3)) x2 has variance 1), beta = dt / T:
@@ -90,7 +90,6 @@ double one_minus_cosine(double x, double d, double amplitude) {
   return 0.5 * amplitude * (1.0 - std::cos(kPi * x / d));
 }
 
-Eigen::Matrix3d body_from_ned(const Eigen::Vector3d& e) { return helisim::body_from_ned(e); }
 
 std::string validate(const WindConfig& c) {
   const auto& s = c.steady;
@@ -171,7 +170,7 @@ WindSample step(const WindConfig& c, WindState& s, const WindInputs& in, double 
                                          sc.sigma_w_m_s * (r3 * x[3] + (1.0 - r3) * x[4]));
     const Eigen::Vector3d ned(ct * out.turbulence_m_s[0] - st * out.turbulence_m_s[1],
                               st * out.turbulence_m_s[0] + ct * out.turbulence_m_s[1], out.turbulence_m_s[2]);
-    out.gust_body_m_s = body_from_ned(in.euler_rad) * ned;
+    out.gust_body_m_s = helisim::body_from_ned(in.euler_rad) * ned;
     out.gust_p_rad_s = dryden_sigma_p_rad_s(sc, c.turbulence.span_m) * s.turbulence.p;
     // q, r: exact lags of the backward-difference derivatives of w_g, v_g (the first step has no previous sample).
     auto& tb = s.turbulence;

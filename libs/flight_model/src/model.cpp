@@ -4,12 +4,13 @@
 #include <sstream>
 
 #include "helisim/flight_model/units.hpp"
+#include "helisim/flight_model/constants.hpp"
+#include "helisim/flight_model/kinematics.hpp"
 
 namespace helisim {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 double sign_abs_square(double x) { return std::abs(x) * x; }
 
@@ -166,15 +167,6 @@ Environment default_environment(const Model& model) {
 }
 
 namespace {
-
-/// Body-from-NED rotation for 3-2-1 Euler angles, from their cosines and sines.
-Eigen::Matrix3d body_from_ned(double cf, double sf, double ct, double st, double cp, double sp) {
-  Eigen::Matrix3d c;
-  c << ct * cp, ct * sp, -st,
-      sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct,
-      cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct;
-  return c;
-}
 
 struct Flapping {
   double a1s, b1s;        // TPP tilt relative to the hub plane [rad]

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include <toml++/toml.h>
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim {
 
@@ -40,7 +41,7 @@ std::optional<ParameterError> set_checked(ParameterSet& params, Param p, double 
 /// explicitly is checked against them (within 1 %: Appendix A's own values differ by 0.7 %, rounding), not ignored.
 std::optional<ParameterError> check_tail_rotor_solidity(const ParameterSet& p, double given, const std::string& source,
                                                         int line) {
-  const double derived = p[Param::B_TR] * p[Param::C_TR] / (3.14159265358979323846 * p[Param::R_TR]);
+  const double derived = p[Param::B_TR] * p[Param::C_TR] / (kPi * p[Param::R_TR]);
   if (std::abs(given - derived) <= 0.01 * derived) return std::nullopt;
   std::ostringstream why;
   why << "the tail rotor's solidity is derived, B_TR*C_TR/(pi*R_TR) = " << derived

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include <toml++/toml.h>
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim {
 
@@ -60,8 +61,8 @@ Bindings bindings(SimulationSections& s) {
   bind_triad(b, "sensors.gps_velocity", z.gps_velocity, "m/s");
   b["sensors.imu_position_m"] = {Kind::kVec3, &z.imu_position_m, -10, 10, "m"};
   b["sensors.gps_antenna_m"] = {Kind::kVec3, &z.gps_antenna_m, -10, 10, "m"};
-  b["sensors.mag_declination_rad"] = {Kind::kNumber, &z.mag_declination_rad, -M_PI, M_PI, "rad"};
-  b["sensors.mag_inclination_rad"] = {Kind::kNumber, &z.mag_inclination_rad, -M_PI / 2, M_PI / 2, "rad"};
+  b["sensors.mag_declination_rad"] = {Kind::kNumber, &z.mag_declination_rad, -kPi, kPi, "rad"};
+  b["sensors.mag_inclination_rad"] = {Kind::kNumber, &z.mag_inclination_rad, -kPi / 2, kPi / 2, "rad"};
   auto& a = s.actuators;
   b["actuators.enabled"] = {Kind::kBool, &a.enabled, 0, 0, "-"};
   for (int i = 0; i < actuators::kChannels; ++i) {
@@ -83,7 +84,7 @@ Bindings bindings(SimulationSections& s) {
   b["actuators.yaw_damper.authority_rad"] = {Kind::kNumber, &a.yaw_damper.authority_rad, 0, 1, "rad"};
   auto& w = s.wind;
   b["wind.speed_20ft_m_s"] = {Kind::kNumber, &w.steady.speed_20ft_m_s, 0, 100, "m/s"};
-  b["wind.direction_from_rad"] = {Kind::kNumber, &w.steady.direction_from_rad, -2 * M_PI, 2 * M_PI, "rad"};
+  b["wind.direction_from_rad"] = {Kind::kNumber, &w.steady.direction_from_rad, -kTwoPi, kTwoPi, "rad"};
   b["wind.vertical_m_s"] = {Kind::kNumber, &w.steady.vertical_m_s, -50, 50, "m/s (down)"};
   b["wind.shear"] = {Kind::kBool, &w.steady.shear, 0, 0, "-"};
   b["wind.roughness_m"] = {Kind::kNumber, &w.steady.roughness_m, 1e-6, 0.9, "m"};

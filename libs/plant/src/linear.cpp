@@ -4,6 +4,7 @@
 #include <complex>
 
 #include "helisim/plant/plant.hpp"
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim::plant {
 
@@ -140,7 +141,7 @@ void steady_derivatives(const PlantModel& m, const StateVector& x, const Control
   const GroundReading g = ground_effect(m, x, env, vi);
   const double altitude = std::isfinite(g.hub_height_agl_m) ? g.hub_height_agl_m : -x[sx::down];
   const auto& w = m.config.sections.wind.steady;
-  const double toward = w.direction_from_rad + M_PI, speed = disturbances::shear_speed_m_s(w, altitude);
+  const double toward = w.direction_from_rad + kPi, speed = disturbances::shear_speed_m_s(w, altitude);
   env.wind_ned_m_s = Eigen::Vector3d(speed * std::cos(toward), speed * std::sin(toward), w.vertical_m_s);
   // The ground effect in the air of this state (the washout sees the air speed relative to this wind).
   env.ground_effect_thrust_ratio = ground_effect(m, x, env, vi).ratio;

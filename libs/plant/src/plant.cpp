@@ -5,6 +5,7 @@
 
 #include "helisim/flight_model/ground_effect.hpp"
 #include "helisim/flight_model/kinematics.hpp"
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim::plant {
 
@@ -38,7 +39,7 @@ double wind_altitude_m(const PlantState& s) {
 
 /// Steady wind (MIL-F-8785C shear profile) at a height, NED: the mean of the plant's air.
 Eigen::Vector3d steady_wind_ned(const disturbances::SteadyWindConfig& c, double altitude_m) {
-  const double toward = c.direction_from_rad + M_PI;
+  const double toward = c.direction_from_rad + kPi;
   const double w = disturbances::shear_speed_m_s(c, altitude_m);
   return Eigen::Vector3d(w * std::cos(toward), w * std::sin(toward), c.vertical_m_s);
 }

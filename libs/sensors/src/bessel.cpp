@@ -1,11 +1,11 @@
 #include "helisim/sensors/bessel.hpp"
 
 #include <cmath>
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim::sensors {
 
 Biquad bessel2_lowpass(double cutoff_hz, double dt_s) {
-  constexpr double kPi = 3.14159265358979323846;
   const double wc = 2.0 * kPi * cutoff_hz;
   const double w0 = wc / kBessel2CutoffRatio;
   const double k = wc / std::tan(0.5 * wc * dt_s);

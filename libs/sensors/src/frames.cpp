@@ -7,8 +7,6 @@
 
 namespace helisim::sensors {
 
-Eigen::Matrix3d body_from_ned(const Eigen::Vector3d& e) { return helisim::body_from_ned(e); }
-
 Eigen::Vector3d body_velocity_from_ned(const Eigen::Vector3d& e, const Eigen::Vector3d& v, const Eigen::Vector3d& b) {
   return body_from_ned(e) * v + b;
 }

@@ -5,12 +5,12 @@
 #include <cmath>
 
 #include "helisim/sensors/frames.hpp"
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim::sensors {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 bool active(const FailureEvent& f, FailureKind kind, double t) {
   return f.kind == kind && t >= f.start_s && t < f.start_s + f.duration_s;
@@ -201,7 +201,7 @@ TriadReading update(const TriadConfig& c, TriadState& s, const Vec3& x_in, doubl
 // ---------------------------------------------------------------------------------------------------------------
 
 SensorSuiteConfig r50_sensor_defaults() {
-  constexpr double kDeg = kPi / 180.0;
+  constexpr double kDeg = kDegree;
   constexpr double kG = 9.80665;
   SensorSuiteConfig c;
   // Rate gyros: 1990s automotive/tactical-boundary MEMS/quartz rate sensors (Systron Donner QRS-class inside

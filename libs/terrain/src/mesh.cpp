@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim::terrain {
 
@@ -66,7 +67,6 @@ Bounds mesh_bounds(const TriangleMesh& mesh) {
 }
 
 double BuiltinTerrain::height_up_m(double n, double e) const {
-  constexpr double kTwoPi = 6.283185307179586;
   if (name == "flat") return height_m;
   if (name == "slope") return grade * n;
   if (name == "hills") return amplitude_m * std::sin(kTwoPi * n / wavelength_m) * std::cos(kTwoPi * e / wavelength_m);

@@ -3,6 +3,8 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <stdexcept>
+#include "helisim/flight_model/constants.hpp"
+#include "helisim/flight_model/kinematics.hpp"
 
 namespace helisim::terrain {
 
@@ -29,7 +31,7 @@ RangingConfig default_ranging_config() {
     ch.name = layout[i].name;
     ch.position_body_m = layout[i].position;
     ch.direction_body = layout[i].direction;
-    ch.beam_half_angle_rad = 15.0 * 3.141592653589793 / 180.0;
+    ch.beam_half_angle_rad = 15.0 * kDegree;
     ch.rays = 16;
     ch.min_range_m = 0.2;
     ch.max_range_m = 10.0;
@@ -94,9 +96,7 @@ RangingState make_ranging_state(const RangingModel& model) {
 }
 
 Eigen::Matrix3d ned_from_body_euler(double phi, double theta, double psi) {
-  return (Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitY()) *
-          Eigen::AngleAxisd(phi, Eigen::Vector3d::UnitX()))
-      .toRotationMatrix();
+  return helisim::ned_from_body(Eigen::Vector3d(phi, theta, psi));
 }
 
 ChannelReading channel_true_range(const RangingModel& model, int c, const Terrain& terrain, const Eigen::Vector3d& cg,

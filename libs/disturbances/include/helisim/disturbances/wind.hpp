@@ -142,7 +142,5 @@ void reset(const WindConfig& c, WindState& s, std::uint64_t seed, double altitud
 /// Advances the turbulence by dt_s and returns the air at the end of the step. No heap allocation.
 WindSample step(const WindConfig& c, WindState& s, const WindInputs& in, double dt_s);
 
-/// Body-from-NED rotation for 3-2-1 Euler angles (the transpose of the thesis's Eq. 7.1 L_vb).
-Eigen::Matrix3d body_from_ned(const Eigen::Vector3d& euler_rad);
 
 }  // namespace helisim::disturbances

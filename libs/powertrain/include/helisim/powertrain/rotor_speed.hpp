@@ -19,12 +19,13 @@
 /// One-way for now: the flight model keeps its constant rotor speed.
 
 #include <string>
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim::powertrain {
 
 struct RotorSpeedConfig {
   bool enabled = false;
-  double nominal_rad_s = 870.0 * 3.14159265358979323846 / 30.0;  ///< Omega_0
+  double nominal_rad_s = 870.0 * kPi / 30.0;  ///< Omega_0
   double inertia_kg_m2 = 2.6;                                     ///< I_R
   double engine_max_power_w = 9000.0;                             ///< P_max
   double engine_time_constant_s = 0.1;                            ///< tau_e

@@ -12,10 +12,9 @@
 
 #include <Eigen/Core>
 
-namespace helisim::sensors {
+#include "helisim/flight_model/kinematics.hpp"  // L_bv of Eq. 7.1: helisim::body_from_ned
 
-/// L_bv of Eq. 7.1: body from vehicle-carried NED.
-Eigen::Matrix3d body_from_ned(const Eigen::Vector3d& euler_rad);
+namespace helisim::sensors {
 
 /// Eq. 7.2: body-axes velocity from the NED velocity, minus nothing, plus the bias b_v.
 Eigen::Vector3d body_velocity_from_ned(const Eigen::Vector3d& euler_rad, const Eigen::Vector3d& velocity_ned_m_s,
