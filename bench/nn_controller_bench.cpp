@@ -4,20 +4,14 @@
 
 #include <cmath>
 
-#include "helisim/nn_control/nn_controller.hpp"
+#include "helisim/nn_control/nn_experiment.hpp"
 
 namespace {
 
-struct Setup {
-  helisim::Model model = helisim::build_model(*helisim::preset("r50"));
-  helisim::Environment env = helisim::default_environment(model);
-  helisim::TrimResult trim = helisim::trim(model, env, helisim::TrimTarget{0.0, 0.0, 0.0, 0.0, 10.0});
-  helisim::LinearModel linear = helisim::linearize(model, env, trim.state, trim.controls);
-};
-
 void run(benchmark::State& state, bool nn) {
-  const Setup s;
-  helisim::NnControllerConfig c = helisim::make_nn_controller_config(s.trim, s.linear);
+  // Configured about the plant's hover trim and linearization (the bare R-50 airframe), as the experiment is.
+  const helisim::NnNominalHover s = helisim::nn_nominal_hover(*helisim::preset_vehicle("r50"), 10.0);
+  helisim::NnControllerConfig c = s.config;
   c.actuator_delay_s = 0.02, c.actuator_time_constant_s = 0.05;
   helisim::NnControllerState st = helisim::initial_nn_controller_state(c);
   helisim::nn_set_enabled(st, nn);

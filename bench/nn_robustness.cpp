@@ -1,6 +1,7 @@
-// The robustness table of issue 6: the Figure 8.3 experiment (pitch-rate doublets, noise, bias, gusts) flown with
-// inversion-model errors (scale of the diagonal-only model), extra plant delay the controller does not know about,
-// and payload, each with the NN off and on. Prints a markdown table of the RMS rate-tracking error [rad/s].
+// The robustness table of issue 6: the Figure 8.3 experiment (pitch-rate doublets, noise, bias, turbulence; the plant
+// of libs/plant) flown with inversion-model errors (scale of the diagonal-only model), extra servo delay the controller
+// does not know about, and payload, each with the NN off and on. Prints a markdown table of the RMS rate-tracking
+// error [rad/s].
 // Usage: nn_robustness [duration_s=60] [seed=1] [KEY=VALUE ...] (gamma_w, gamma_v, kappa, dead_zone, u_input, rate_p|q|r)
 #include <cmath>
 #include <cstdio>
@@ -17,11 +18,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "nn_robustness: duration_s must be in (10, 3600], got '%s'\n", argv[1]);
     return 2;
   }
-  const Model model = build_model(*preset("r50"));
-  const Environment env = default_environment(model);
-  const TrimResult hover = trim(model, env, TrimTarget{0.0, 0.0, 0.0, 0.0, 10.0});
-  const LinearModel linear = linearize(model, env, hover.state, hover.controls);
-  NnControllerConfig config = make_nn_controller_config(hover, linear);
+  const VehicleConfig vehicle = *preset_vehicle("r50");
+  const NnNominalHover nominal = nn_nominal_hover(vehicle, 10.0);
+  NnControllerConfig config = nominal.config;
   // KEY=VALUE arguments after the seed change the controller's NN settings (for the tuning studies of docs/nn_control.md).
   for (int i = 3; i < argc; ++i) {
     const std::string a = argv[i];
@@ -90,10 +89,10 @@ int main(int argc, char** argv) {
       o.model_scale = k.scale;
       o.quasi_steady_rotor = k.quasi_steady_rotor;
       o.payload_mass_ratio = k.payload;
-      // Unknown delay: the plant's delay grows, the PCH model keeps the nominal 20 ms.
+      // Unknown delay: the servos' delay grows, the PCH model keeps the nominal 20 ms.
       o.pch_model_error = o.actuator_delay_s / (o.actuator_delay_s + k.extra_delay_s);
       o.actuator_delay_s += k.extra_delay_s;
-      r[nn] = run_nn_experiment(model, env, hover, linear, config, o);
+      r[nn] = run_nn_experiment(vehicle, nominal, config, o);
     }
     std::printf("| %s |", k.name);
     for (int nn = 0; nn < 2; ++nn)

@@ -17,7 +17,7 @@ helisim_test(reference_tables_test analysis/reference_tables_test.cpp helisim_an
 helisim_test(simulate_test analysis/simulate_test.cpp helisim_analysis)
 helisim_test(dataset_writer_test recorder/dataset_writer_test.cpp helisim_dataset_writer)
 helisim_test(recorder_rows_test recorder/recorder_rows_test.cpp helisim_dataset_writer helisim_msgs)
-helisim_test(hover_controller_test hover_control/hover_controller_test.cpp helisim_hover_control)
+helisim_test(hover_controller_test hover_control/hover_controller_test.cpp helisim_hover_control helisim_plant)
 helisim_test(stalls_test realtime/stalls_test.cpp helisim_realtime)
 
 # The command line, end to end: JSON contracts, exit statuses, bad input.

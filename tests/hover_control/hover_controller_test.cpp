@@ -1,5 +1,6 @@
-// The hover controller: a stable discrete loop, position hold on the nonlinear model, rejected measurements, and an
-// update that allocates nothing. Every operator new in this binary is counted, as in no_allocation_test.cpp.
+// The hover controller: a stable discrete loop, position hold on the thesis's airframe (the bare plant, libs/plant),
+// rejected measurements, and an update that allocates nothing. Every operator new in this binary is counted, as in
+// no_allocation_test.cpp.
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
@@ -10,6 +11,7 @@
 #include <new>
 
 #include "helisim/hover_control/hover_controller.hpp"
+#include "helisim/plant/plant.hpp"
 
 #include "allocation_counter.hpp"
 
@@ -20,14 +22,24 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
+/// The thesis's airframe of a preset (the bare plant: no actuators, still air, no ground effect).
+plant::PlantModel bare_plant(const char* preset_name, const ModelOptions& options = {}) {
+  VehicleConfig v = *preset_vehicle(preset_name);
+  v.sections.model = options;
+  return plant::build_plant(v, 0.01, nullptr, true);
+}
+
+TrimResult plant_trim(const plant::PlantModel& p, const TrimTarget& target = {0.0, 0.0, 0.0, 0.0, 10.0}) {
+  return plant::trim(p, target).trim;
+}
+
 struct Aircraft {
   explicit Aircraft(const char* preset_name, TrimTarget target = {0.0, 0.0, 0.0, 0.0, 10.0},
                     const HoverControllerConfig& config = {})
-      : model(build_model(*preset(preset_name))), env(default_environment(model)), hover(trim(model, env, target)) {
-    design = design_hover_controller(model, env, hover, config, &error);
+      : plant(bare_plant(preset_name)), hover(plant_trim(plant, target)) {
+    design = design_hover_controller(plant.airframe, plant.still_air, hover, config, &error);
   }
-  Model model;
-  Environment env;
+  plant::PlantModel plant;
   TrimResult hover;
   std::string error;
   std::optional<HoverControllerDesign> design;
@@ -47,33 +59,35 @@ struct Flight {
   HoverControllerState state;
 };
 
-/// The nonlinear model (RK4, 100 Hz) with the controller in the loop and perfect measurements.
-Flight fly(const Model& model, const Environment& env, const HoverControllerDesign& design, StateVector x,
-        const HoverSetpoint& sp, double duration_s) {
+/// The plant (100 Hz) with the controller in the loop and perfect measurements (the plant's state).
+Flight fly(const plant::PlantModel& p, const HoverControllerDesign& design, const StateVector& x0,
+           const HoverSetpoint& sp, double duration_s) {
   Flight run;
   run.state = initial_hover_controller_state(design);
+  plant::PlantState s;
+  plant::reset(p, s, x0, design.trim_controls, 1);
   const int steps = static_cast<int>(std::lround(duration_s / design.config.dt_s));
-  auto errors = [&](const StateVector& s, double& pos, double& head) {
-    pos = Eigen::Vector3d(s[sx::north] - sp.north_m, s[sx::east] - sp.east_m, s[sx::down] - sp.down_m).norm();
-    head = std::abs(std::remainder(s[sx::psi] - sp.psi_rad, 2.0 * kPi));
+  auto errors = [&](const StateVector& x, double& pos, double& head) {
+    pos = Eigen::Vector3d(x[sx::north] - sp.north_m, x[sx::east] - sp.east_m, x[sx::down] - sp.down_m).norm();
+    head = std::abs(std::remainder(x[sx::psi] - sp.psi_rad, 2.0 * kPi));
   };
   for (int k = 0; k < steps; ++k) {
     double pos, head;
-    errors(x, pos, head);
+    errors(s.x, pos, head);
     if (pos > 0.1 || head > 0.02) run.settling_s = k * design.config.dt_s;
-    const ControlVector u = hover_control_update(design, run.state, measurement_from_state(x), sp);
+    const ControlVector u = hover_control_update(design, run.state, measurement_from_state(s.x), sp);
     run.max_control_excursion_rad =
         std::max(run.max_control_excursion_rad, (u - design.trim_controls).cwiseAbs().maxCoeff());
-    step_rk4(model, u, env, design.config.dt_s, 1, x);
-    if (!x.allFinite()) {
+    plant::step(p, s, u);
+    if (s.diverged) {
       run.finite = false;
       return run;
     }
   }
-  errors(x, run.position_error_m, run.heading_error_rad);
+  errors(s.x, run.position_error_m, run.heading_error_rad);
   for (int i = 0; i < design.rotor_count; ++i)
     run.rotor_estimate_error_rad =
-        std::max(run.rotor_estimate_error_rad, std::abs(run.state.rotor_estimate[i] - x[design.rotor_index[i]]));
+        std::max(run.rotor_estimate_error_rad, std::abs(run.state.rotor_estimate[i] - s.x[design.rotor_index[i]]));
   return run;
 }
 
@@ -114,7 +128,7 @@ TEST(HoverController, HoldsPositionAndHeadingOnTheNonlinearModel) {
     x[sx::down] += 0.5;
     x[sx::psi] += 0.1;
     x[sx::phi] += 0.05;
-    const Flight run = fly(a.model, a.env, *a.design, x, setpoint_at_trim(a.hover), 20.0);
+    const Flight run = fly(a.plant, *a.design, x, setpoint_at_trim(a.hover), 20.0);
     ASSERT_TRUE(run.finite) << name;
     // The linear loop settles into the 0.1 m / 0.02 rad band in about 9 s and its slowest pole is -0.35 1/s, so by
     // 20 s the linear prediction is a few millimetres: the bounds leave the nonlinearity (the 0.05 rad roll, the
@@ -142,7 +156,7 @@ TEST(HoverController, MovesToASetpointAtAnyHeadingAndAltitude) {
   sp.east_m -= 1.0;
   sp.down_m -= 1.0;
   sp.psi_rad += 0.3;
-  const Flight run = fly(a.model, a.env, *a.design, a.hover.state, sp, 30.0);
+  const Flight run = fly(a.plant, *a.design, a.hover.state, sp, 30.0);
   ASSERT_TRUE(run.finite);
   EXPECT_LT(run.position_error_m, 0.1);
   EXPECT_LT(run.heading_error_rad, 0.02);
@@ -157,10 +171,9 @@ TEST(HoverController, IntegralActionRemovesTheOffsetOfAModelError) {
   // integrators can find the new one. Without them the aircraft settles well away from the setpoint.
   const Aircraft design_aircraft("r50");
   ASSERT_TRUE(design_aircraft.design) << design_aircraft.error;
-  const Model flown = build_model(*preset("r50-avionics"));
-  const Environment env = default_environment(flown);
+  const plant::PlantModel flown = bare_plant("r50-avionics");
   const HoverSetpoint sp = setpoint_at_trim(design_aircraft.hover);
-  const Flight with = fly(flown, env, *design_aircraft.design, design_aircraft.hover.state, sp, 40.0);
+  const Flight with = fly(flown, *design_aircraft.design, design_aircraft.hover.state, sp, 40.0);
   ASSERT_TRUE(with.finite);
   EXPECT_LT(with.position_error_m, 0.1);
   EXPECT_LT(with.heading_error_rad, 0.02);
@@ -170,7 +183,7 @@ TEST(HoverController, IntegralActionRemovesTheOffsetOfAModelError) {
   const Aircraft p("r50", TrimTarget{0.0, 0.0, 0.0, 0.0, 10.0}, proportional);
   ASSERT_TRUE(p.design) << p.error;
   EXPECT_EQ(p.design->state_count, 14);
-  const Flight without = fly(flown, env, *p.design, p.hover.state, sp, 40.0);
+  const Flight without = fly(flown, *p.design, p.hover.state, sp, 40.0);
   ASSERT_TRUE(without.finite);
   EXPECT_GT(without.position_error_m, 0.3);  // about 0.7 m
 }
@@ -232,11 +245,10 @@ TEST(HoverController, UpdateAllocatesNothing) {
   for (bool first_order : {false, true}) {
     ModelOptions options;
     if (first_order) options.flapping = FlappingModel::kFirstOrder;
-    const Model model = build_model(*preset("r50"), options);
-    const Environment env = default_environment(model);
-    const TrimResult hover = trim(model, env, TrimTarget{0.0, 0.0, 0.0, 0.0, 10.0});
+    const plant::PlantModel p = bare_plant("r50", options);
+    const TrimResult hover = plant_trim(p);
     std::string error;
-    const auto design = design_hover_controller(model, env, hover, {}, &error);
+    const auto design = design_hover_controller(p.airframe, p.still_air, hover, {}, &error);
     ASSERT_TRUE(design) << error;
     HoverControllerState s = initial_hover_controller_state(*design);
     HoverMeasurement m = measurement_from_state(hover.state);
@@ -255,9 +267,10 @@ TEST(HoverController, UpdateAllocatesNothing) {
 }
 
 TEST(HoverController, DesignReportsWhyItFails) {
-  const Model model = build_model(*preset("r50"));
-  const Environment env = default_environment(model);
-  const TrimResult hover = trim(model, env, TrimTarget{0.0, 0.0, 0.0, 0.0, 10.0});
+  const plant::PlantModel p = bare_plant("r50");
+  const Model& model = p.airframe;
+  const Environment& env = p.still_air;
+  const TrimResult hover = plant_trim(p);
   std::string error;
 
   TrimResult not_converged = hover;
@@ -265,7 +278,7 @@ TEST(HoverController, DesignReportsWhyItFails) {
   EXPECT_FALSE(design_hover_controller(model, env, not_converged, {}, &error));
   EXPECT_NE(error.find("trim did not converge"), std::string::npos) << error;
 
-  const TrimResult cruise = trim(model, env, TrimTarget{5.0, 0.0, 0.0, 0.0, 10.0});
+  const TrimResult cruise = plant_trim(p, TrimTarget{5.0, 0.0, 0.0, 0.0, 10.0});
   ASSERT_TRUE(cruise.converged);
   EXPECT_FALSE(design_hover_controller(model, env, cruise, {}, &error));
   EXPECT_NE(error.find("not a hover trim"), std::string::npos) << error;
@@ -290,17 +303,16 @@ TEST(HoverController, DesignReportsWhyItFails) {
 
 TEST(HoverController, WorksWithoutTheControlRotor) {
   // Section 5.7's bare rotor: no unmeasured states, nothing to estimate.
-  const Model model = build_model(*preset("r50"), ModelOptions{false});
-  const Environment env = default_environment(model);
-  const TrimResult hover = trim(model, env, TrimTarget{0.0, 0.0, 0.0, 0.0, 10.0});
+  const plant::PlantModel p = bare_plant("r50", ModelOptions{false});
+  const TrimResult hover = plant_trim(p);
   std::string error;
-  const auto design = design_hover_controller(model, env, hover, {}, &error);
+  const auto design = design_hover_controller(p.airframe, p.still_air, hover, {}, &error);
   ASSERT_TRUE(design) << error;
   EXPECT_EQ(design->rotor_count, 0);
   StateVector x = hover.state;
   x[sx::north] += 1.0;
   x[sx::psi] += 0.1;
-  const Flight run = fly(model, env, *design, x, setpoint_at_trim(hover), 20.0);
+  const Flight run = fly(p, *design, x, setpoint_at_trim(hover), 20.0);
   ASSERT_TRUE(run.finite);
   EXPECT_LT(run.position_error_m, 0.1);
   EXPECT_LT(run.heading_error_rad, 0.02);

@@ -1,12 +1,11 @@
 // Waypoint sequencing (libs/nn_control/waypoints.hpp): the hold logic on scripted positions, and the NN controller's
-// position mode flying a square through it on the nonlinear model with noise and gusts.
+// position mode flying a square through it on the plant (libs/plant) with sensor noise and turbulence.
 #include <gtest/gtest.h>
 
 #include "hover_fixture.hpp"
 
 #include <cmath>
 #include <limits>
-#include <random>
 
 #include "helisim/nn_control/waypoints.hpp"
 
@@ -63,8 +62,9 @@ TEST(Waypoints, SequencingNeedsAnUninterruptedHoldInsideTheRadius) {
 }
 
 TEST(Waypoints, TheNonlinearModelFliesASquareWithinTheRadius) {
-  // Four waypoints 6 m apart at 10 m, each with a new heading, on the nonlinear model with the true inversion model,
-  // sensor noise and gusts of the Figure 8.3 experiment (seeded). Each must be reached (0.5 m, 0.1 rad, held 2 s).
+  // Four waypoints 6 m apart at 10 m, each with a new heading, flown on the plant with the true inversion model, the
+  // Figure 8.3 experiment's sensor noise (no bias) and turbulence (seeded), ideal actuators. Each must be reached
+  // (0.5 m, 0.1 rad, held 2 s).
   const Hover& h = hover();
   WaypointConfig c;
   const Eigen::Vector3d start = h.trim_result.state.segment<3>(sx::north);
@@ -74,31 +74,21 @@ TEST(Waypoints, TheNonlinearModelFliesASquareWithinTheRadius) {
     c.waypoints[i].position_ned_m = start + Eigen::Vector3d(legs[i][0], legs[i][1], legs[i][2]);
     c.waypoints[i].heading_rad = legs[i][3];
   }
+  NnExperimentOptions o;
+  o.gyro_bias_rad_s.setZero(), o.attitude_bias_rad.setZero();
+  o.actuator_time_constant_s = 0.0, o.actuator_delay_s = 0.0;
+  TrimTarget target;
+  target.altitude_m = 10.0;
+  NnPlantLoop loop(nn_experiment_vehicle(h.vehicle, o, target.altitude_m), target, o.dt_s, 11);
   WaypointState w = initial_waypoint_state(c);
   NnControllerState s = initial_nn_controller_state(h.config);
-  StateVector x = h.trim_result.state;
-  std::mt19937 rng(11);
-  std::normal_distribution<double> gauss(0.0, 1.0);
-  Environment env = h.env;
-  Eigen::Vector3d gust = Eigen::Vector3d::Zero();
-  const double dt = 0.01;
+  const double dt = o.dt_s;
   double t = 0.0;
   for (; t < 120.0 && !waypoints_done(c, w); t += dt) {
-    NnMeasurement m = nn_measurement_from_state(x);
-    for (int i = 0; i < 3; ++i) {  // the experiment's noise levels (nn_experiment.hpp defaults)
-      m.rate_rad_s[i] += 0.01 * gauss(rng);
-      m.euler_rad[i] += 0.003 * gauss(rng);
-      m.velocity_body_m_s[i] += 0.05 * gauss(rng);
-      m.position_ned_m[i] += 0.05 * gauss(rng);
-    }
-    // First-order Gauss-Markov gusts, 0.5 m/s RMS per axis, tau 1 s (the experiment's, nn_experiment.cpp).
-    const double a = std::exp(-dt / 1.0);
-    for (int i = 0; i < 3; ++i) gust[i] = a * gust[i] + 0.5 * std::sqrt(1.0 - a * a) * gauss(rng);
-    env.gust_body_m_s = gust;
+    const NnMeasurement m = loop.measure();
     const NnSetpoint sp = waypoint_step(c, w, m.position_ned_m, m.euler_rad[2], t);
-    const ControlVector u = nn_control_update(h.config, s, m, sp, dt);
-    step_rk4(h.model, u, env, dt, 1, x);
-    ASSERT_TRUE(x.allFinite()) << "at " << t << " s";
+    loop.step(nn_control_update(h.config, s, m, sp, dt));
+    ASSERT_FALSE(loop.state.diverged) << "at " << t << " s";
   }
   for (int i = 0; i < c.count; ++i)
     std::printf("waypoint %d: first inside %.2f s, reached %.2f s, max error in hold %.3f m\n", i, w.first_inside_s[i],

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "helisim/flight_model/kinematics.hpp"
+
 namespace helisim {
 namespace {
 
@@ -100,6 +102,15 @@ NnMeasurement nn_measurement_from_state(const StateVector& x) {
   m.rate_rad_s = Eigen::Vector3d(x[sx::p], x[sx::q], x[sx::r]);
   m.euler_rad = Eigen::Vector3d(x[sx::phi], x[sx::theta], x[sx::psi]);
   m.position_ned_m = Eigen::Vector3d(x[sx::north], x[sx::east], x[sx::down]);
+  return m;
+}
+
+NnMeasurement nn_measurement_from_readings(const sensors::SensorReadings& r) {
+  NnMeasurement m;
+  m.rate_rad_s = r.gyro.value;
+  m.euler_rad = r.ahrs.value;
+  m.position_ned_m = r.gps_position.value;
+  m.velocity_body_m_s = body_from_ned(r.ahrs.value) * r.gps_velocity.value;
   return m;
 }
 

@@ -40,6 +40,7 @@
 #include <string>
 
 #include "helisim/analysis/analysis.hpp"
+#include "helisim/sensors/sensor.hpp"
 
 namespace helisim {
 
@@ -178,6 +179,10 @@ struct NnMeasurement {
 
 /// Perfect sensors, for simulation.
 NnMeasurement nn_measurement_from_state(const StateVector& x);
+
+/// What the sensors read (libs/sensors, plant::measure): the gyros' rates, the AHRS's Euler angles, the GPS position,
+/// and the GPS NED velocity rotated into body axes with the AHRS's attitude (as the controller service does).
+NnMeasurement nn_measurement_from_readings(const sensors::SensorReadings& readings);
 
 struct NnSetpoint {
   NnMode mode = NnMode::kRate;
