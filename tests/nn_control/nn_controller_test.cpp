@@ -316,6 +316,57 @@ TEST(NnController, PchWithTheLoopDelayRestoresTheFigure83Result) {
   EXPECT_LT(on.tracking_rms_rad_s[1], 0.5 * off.tracking_rms_rad_s[1]);
 }
 
+TEST(NnController, ExperimentVehicleIsTheOptionsInThePlantsTables) {
+  // Each option of the experiment lands in the plant's configuration, and the sensors the controller reads in the
+  // loop return what the options say.
+  const Hover& h = hover();
+  NnExperimentOptions o;
+  o.payload_mass_ratio = 1.2;
+  const VehicleConfig v = nn_experiment_vehicle(h.vehicle, o, 10.0);
+  for (Param p : {Param::WT, Param::IX, Param::IY, Param::IZ})
+    EXPECT_DOUBLE_EQ(v.airframe[p], 1.2 * h.vehicle.airframe[p]) << parameter_table()[static_cast<int>(p)].name;
+  EXPECT_TRUE(v.sections.actuators.enabled);
+  for (const actuators::ServoConfig& servo : v.sections.actuators.servo) {
+    EXPECT_EQ(servo.order, actuators::LagOrder::kFirst);
+    EXPECT_EQ(servo.time_constant_s, o.actuator_time_constant_s);
+    EXPECT_EQ(servo.delay_s, o.actuator_delay_s);
+  }
+  // Turbulence: the mean of the three Dryden variances at the hub (10 m plus the hub's height above the CG) is the
+  // option's rms squared (rounding only: W20 is their common factor).
+  ASSERT_TRUE(v.sections.wind.turbulence.enabled);
+  const Model airframe = build_model(v.airframe, v.sections.model);
+  const disturbances::DrydenScales d =
+      disturbances::dryden_scales(10.0 + airframe.hub.above_m, v.sections.wind.turbulence.w20_m_s);
+  const double mean_variance =
+      (d.sigma_u_m_s * d.sigma_u_m_s + d.sigma_v_m_s * d.sigma_v_m_s + d.sigma_w_m_s * d.sigma_w_m_s) / 3.0;
+  EXPECT_NEAR(mean_variance, o.turbulence_rms_m_s * o.turbulence_rms_m_s, 1e-12);
+  NnExperimentOptions none = o;
+  none.actuator_time_constant_s = 0.0, none.actuator_delay_s = 0.0, none.turbulence_rms_m_s = 0.0;
+  const VehicleConfig ideal = nn_experiment_vehicle(h.vehicle, none, 10.0);
+  EXPECT_FALSE(ideal.sections.actuators.enabled);  // ideal actuators: the plant passes the command through
+  EXPECT_FALSE(ideal.sections.wind.turbulence.enabled);
+
+  // In the loop: gyro and AHRS read truth + bias + white noise of the option's sigma per sample. 1000 samples:
+  // the mean within 4 sigma / sqrt(n) of the bias, the standard deviation within 4 sigma / sqrt(2 n) of sigma.
+  NnPlantLoop loop(v, TrimTarget{0.0, 0.0, 0.0, 0.0, 10.0}, o.dt_s, 3);
+  const int n = 1000;
+  Eigen::Vector3d gyro_sum = Eigen::Vector3d::Zero(), gyro_sum2 = Eigen::Vector3d::Zero();
+  Eigen::Vector3d ahrs_sum = Eigen::Vector3d::Zero(), ahrs_sum2 = Eigen::Vector3d::Zero();
+  for (int k = 0; k < n; ++k) {
+    const NnMeasurement m = loop.measure();
+    const Eigen::Vector3d g = m.rate_rad_s - loop.truth.x.segment<3>(sx::p) - o.gyro_bias_rad_s;
+    const Eigen::Vector3d a = m.euler_rad - loop.truth.x.segment<3>(sx::phi) - o.attitude_bias_rad;
+    gyro_sum += g, gyro_sum2 += g.cwiseAbs2(), ahrs_sum += a, ahrs_sum2 += a.cwiseAbs2();
+    loop.step(loop.trim.trim.controls);
+  }
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_LT(std::abs(gyro_sum[i] / n), 4.0 * o.gyro_noise_rad_s / std::sqrt(n)) << "gyro " << i;
+    EXPECT_NEAR(std::sqrt(gyro_sum2[i] / n), o.gyro_noise_rad_s, 4.0 * o.gyro_noise_rad_s / std::sqrt(2.0 * n));
+    EXPECT_LT(std::abs(ahrs_sum[i] / n), 4.0 * o.attitude_noise_rad / std::sqrt(n)) << "ahrs " << i;
+    EXPECT_NEAR(std::sqrt(ahrs_sum2[i] / n), o.attitude_noise_rad, 4.0 * o.attitude_noise_rad / std::sqrt(2.0 * n));
+  }
+}
+
 TEST(NnController, UpdateAllocatesNothing) {
   const Hover& h = hover();
   NnControllerConfig c = h.config;
