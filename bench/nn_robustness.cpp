@@ -13,9 +13,14 @@
 int main(int argc, char** argv) {
   using namespace helisim;
   const double duration_s = argc > 1 ? std::atof(argv[1]) : 60.0;
-  const unsigned seed = argc > 2 ? static_cast<unsigned>(std::atoi(argv[2])) : 1u;
   if (!(duration_s > 10.0 && duration_s <= 3600.0)) {
     std::fprintf(stderr, "nn_robustness: duration_s must be in (10, 3600], got '%s'\n", argv[1]);
+    return 2;
+  }
+  char* seed_end = nullptr;
+  const unsigned long long seed = argc > 2 ? std::strtoull(argv[2], &seed_end, 10) : 1ull;
+  if (argc > 2 && (seed_end == argv[2] || *seed_end != '\0' || argv[2][0] == '-')) {
+    std::fprintf(stderr, "nn_robustness: seed must be a non-negative integer, got '%s'\n", argv[2]);
     return 2;
   }
   const VehicleConfig vehicle = *preset_vehicle("r50");
@@ -73,11 +78,13 @@ int main(int argc, char** argv) {
       {"x5, payload +20 % mass and inertia", true, 5.0, 0.0, 1.2},
       {"x5, payload +40 %", true, 5.0, 0.0, 1.4},
   };
-  std::printf("Figure 8.3 experiment, %.0f s, seed %u: RMS rate-tracking error [rad/s] (NN off | NN on); "
+  std::printf("Figure 8.3 experiment, %.0f s, seed %llu: RMS rate-tracking error [rad/s] (NN off | NN on); "
               "'div' = diverged (attitude > 1.2 rad)\n\n",
               duration_s, seed);
-  std::printf("| model error | p off | q off | r off | p on | q on | r on | q on/off |\n");
-  std::printf("|---|---|---|---|---|---|---|---|\n");
+  std::printf("| model error | p off | q off | r off | p on | q on | r on | q on/off | steps at a servo rate limit, off / on |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|\n");
+  long rate_limited = 0;
+  unsigned long long refused = 0;
   for (const Case& k : cases) {
     NnExperimentResult r[2];
     for (int nn = 0; nn < 2; ++nn) {
@@ -93,6 +100,8 @@ int main(int argc, char** argv) {
       o.pch_model_error = o.actuator_delay_s / (o.actuator_delay_s + k.extra_delay_s);
       o.actuator_delay_s += k.extra_delay_s;
       r[nn] = run_nn_experiment(vehicle, nominal, config, o);
+      rate_limited += r[nn].servo_rate_limited_steps;
+      refused += r[nn].plant_rejected_commands;
     }
     std::printf("| %s |", k.name);
     for (int nn = 0; nn < 2; ++nn)
@@ -103,9 +112,11 @@ int main(int argc, char** argv) {
           std::printf(" div %.0f s |", r[nn].diverged_at_s);
       }
     if (r[0].finite && r[1].finite)
-      std::printf(" %.2f |\n", r[1].tracking_rms_rad_s[1] / r[0].tracking_rms_rad_s[1]);
+      std::printf(" %.2f |", r[1].tracking_rms_rad_s[1] / r[0].tracking_rms_rad_s[1]);
     else
-      std::printf(" - |\n");
+      std::printf(" - |");
+    std::printf(" %ld / %ld |\n", r[0].servo_rate_limited_steps, r[1].servo_rate_limited_steps);
   }
+  std::printf("\nSteps with a servo at its rate limit: %ld; commands the plant refused: %llu\n", rate_limited, refused);
   return 0;
 }

@@ -94,9 +94,12 @@ TEST(NnController, Figure83NnHalvesThePitchRateErrorOfAWrongInversionModel) {
   EXPECT_LT(on.rate_rms_rad_s[2], command_rms);
   EXPECT_LT(on.rate_rms_rad_s[2], 0.5 * off.rate_rms_rad_s[2]);
   for (int i = 0; i < 3; ++i) EXPECT_LE(on.tracking_rms_rad_s[i], off.tracking_rms_rad_s[i]) << "axis " << i;
-  // e-modification keeps the weights well inside the norm backstop, which must never act.
+  // e-modification keeps the weights well inside the norm backstop, which must never act; neither the controller's
+  // authority nor the servos' 3 rad/s rate limit shapes the result (they act only when the NN rings, as at x0.5).
   EXPECT_EQ(on.weight_clamps, 0);
   EXPECT_EQ(on.saturated_steps, 0);
+  EXPECT_EQ(on.servo_rate_limited_steps, 0);
+  EXPECT_EQ(on.plant_rejected_commands, 0u);
 }
 
 TEST(NnController, WithIdealActuatorsTheRollOffKeepsTheNnUseful) {
@@ -138,7 +141,7 @@ TEST(NnController, WeightsAndErrorsStayBoundedOverThirtyMinutes) {
   // (parameter drift under noise would show as a growing error).
   EXPECT_LT(r.last_minute_tracking_rms_rad_s[1], 1.5 * r.tracking_rms_rad_s[1]);
   // Errors bounded: every rate error stays below 2 rad/s, ten times the doublet amplitude (the largest seen in
-  // 30 minutes is 0.31 rad/s, 1.1 with the experiment's former 1 s Gauss-Markov gusts; a diverging loop would exceed
+  // 30 minutes is 0.31 rad/s, 0.58 with the experiment's former 1 s Gauss-Markov gusts; a diverging loop would exceed
   // it within seconds).
   EXPECT_LT(r.peak_error_rad_s.maxCoeff(), 2.0);
 }
@@ -228,7 +231,7 @@ TEST(NnController, NnDoesNotHurtANearlyRightInversionModel) {
                 on.tracking_rms_rad_s[1], off.tracking_rms_rad_s[0], on.tracking_rms_rad_s[0]);
     EXPECT_LE(on.tracking_rms_rad_s[1], off.tracking_rms_rad_s[1]) << "x" << scale;
     // Roll: no ringing. The old gains rang at x1 with a roll error of 1.0 rad/s. What the NN costs roll at x1 now is
-    // its own (the drift hold's, docs/nn_control.md): 0.11-0.13 rad/s at seeds 1-5, 0.12 with no turbulence at all,
+    // its own (the drift hold's, docs/nn_control.md): 0.10-0.13 rad/s at seeds 1-5, 0.12 with no turbulence at all,
     // while the NN-off roll error is the disturbance's (0.046 rad/s without turbulence), so a ratio of the two
     // measured the turbulence rather than the NN. Bound: below the RMS of the commanded pitch rate,
     // 0.2 / sqrt(2) = 0.14 rad/s, a seventh of the ringing.
