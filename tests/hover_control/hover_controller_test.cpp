@@ -14,13 +14,13 @@
 #include "helisim/plant/plant.hpp"
 
 #include "allocation_counter.hpp"
+#include "helisim/flight_model/constants.hpp"
 
 using helisim::test::g_allocations;
 
 namespace helisim {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 /// The thesis's airframe of a preset (the bare plant: no actuators, still air, no ground effect).
 plant::PlantModel bare_plant(const char* preset_name, const ModelOptions& options = {}) {

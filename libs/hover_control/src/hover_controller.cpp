@@ -6,12 +6,13 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include "helisim/flight_model/constants.hpp"
+#include "helisim/flight_model/kinematics.hpp"
 
 namespace helisim {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kMaxHoverGroundSpeed_m_s = 0.05;
 
 double wrap_angle(double a) { return std::remainder(a, 2.0 * kPi); }
@@ -42,13 +43,6 @@ bool check_config(const HoverControllerConfig& c, std::string* error) {
     return fail(error, "max_rotor_tilt_rad must be finite and >= 0 (0: unweighted)");
   if (c.max_riccati_iterations < 1) return fail(error, "max_riccati_iterations must be at least 1");
   return true;
-}
-
-/// Earth-from-body rotation C_nb = Rz(psi) Ry(theta) Rx(phi), 3-2-1.
-Eigen::Matrix3d ned_from_body(double phi, double theta, double psi) {
-  return (Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitY()) *
-          Eigen::AngleAxisd(phi, Eigen::Vector3d::UnitX()))
-      .toRotationMatrix();
 }
 
 /// ZOH of xdot = F x + G w: exp([F G; 0 0] dt) = [Phi Gamma; 0 I].
@@ -131,7 +125,7 @@ std::optional<HoverControllerDesign> design_hover_controller(const Model& model,
     for (int i = 0; i < na; ++i) d.F(i, i_psi) = (fp[lin.states.index[i]] - fm[lin.states.index[i]]) / (2.0 * h);
   }
   const double phi0 = x0[sx::phi], theta0 = x0[sx::theta], psi0 = x0[sx::psi];
-  const Eigen::Matrix3d c_nb = ned_from_body(phi0, theta0, psi0);
+  const Eigen::Matrix3d c_nb = helisim::ned_from_body(Eigen::Vector3d(phi0, theta0, psi0));
   const int body[3] = {col(sx::u), col(sx::v), col(sx::w)};
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) d.F(i_north + r, body[c]) = c_nb(r, c);

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "helisim/flight_model/kinematics.hpp"
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim {
 namespace {
@@ -175,13 +176,8 @@ ControlVector nn_control_update(const NnControllerConfig& c, NnControllerState& 
   }
 
   // Velocity over ground, NED, from the body velocity (3-2-1 Euler angles).
-  const double cf = std::cos(phi), sf = std::sin(phi), ct = std::cos(theta), st = std::sin(theta);
-  const double cp = std::cos(psi), spsi = std::sin(psi);
-  Eigen::Matrix3d c_nb;
-  c_nb << ct * cp, sf * st * cp - cf * spsi, cf * st * cp + sf * spsi,  //
-      ct * spsi, sf * st * spsi + cf * cp, cf * st * spsi - sf * cp,   //
-      -st, sf * ct, cf * ct;
-  const Eigen::Vector3d v_ned = c_nb * m.velocity_body_m_s;
+  const Eigen::Vector3d v_ned = ned_from_body(m.euler_rad) * m.velocity_body_m_s;
+  const double cp = std::cos(psi), spsi = std::sin(psi);  // the heading frame of the outer loops
 
   // Outer loops -> rate command omega_cmd (and the down reference for the collective).
   Eigen::Vector3d omega_cmd;
@@ -190,7 +186,7 @@ ControlVector nn_control_update(const NnControllerConfig& c, NnControllerState& 
     // RCAH: the attitude reference integrates the commanded Euler rates (body rates to first order about hover).
     s.attitude_ref_rad += dt_s * sp.rate_rad_s;
     Eigen::Vector3d att_err = s.attitude_ref_rad - m.euler_rad;
-    att_err[2] = std::remainder(att_err[2], 2.0 * M_PI);
+    att_err[2] = std::remainder(att_err[2], kTwoPi);
     omega_cmd = sp.rate_rad_s + c.attitude_gain_1_s.cwiseProduct(att_err);
     if (c.rate_mode_lateral_velocity_hold && sp.rate_rad_s[0] == 0.0) {
       // Lateral ground velocity in the heading frame -> roll reference (right roll accelerates to the right).
@@ -232,7 +228,7 @@ ControlVector nn_control_update(const NnControllerConfig& c, NnControllerState& 
     s.attitude_ref_rad = Eigen::Vector3d(phi_cmd, theta_cmd, sp.heading_rad);
     omega_cmd[0] = c.tilt_gain_1_s * (phi_cmd - phi);
     omega_cmd[1] = c.tilt_gain_1_s * (theta_cmd - theta);
-    omega_cmd[2] = c.heading_gain_1_s * std::remainder(sp.heading_rad - psi, 2.0 * M_PI);
+    omega_cmd[2] = c.heading_gain_1_s * std::remainder(sp.heading_rad - psi, kTwoPi);
   }
   for (int i = 0; i < 3; ++i) omega_cmd[i] = clamp(omega_cmd[i], c.max_rate_cmd_rad_s);
 

@@ -1,6 +1,7 @@
 #include "helisim/nn_control/pch_loop_model.hpp"
 
 #include <cmath>
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim {
 
@@ -8,7 +9,7 @@ PchLoopModel pch_loop_model(const actuators::ActuatorSuiteConfig& a, const senso
   PchLoopModel m;
   const sensors::TriadConfig& gyro = z.gyro;
   m.delay_s = gyro.latency_s;
-  if (gyro.filter_enabled && gyro.filter_cutoff_hz > 0.0) m.delay_s += 1.36165 / (2.0 * M_PI * gyro.filter_cutoff_hz);
+  if (gyro.filter_enabled && gyro.filter_cutoff_hz > 0.0) m.delay_s += 1.36165 / (kTwoPi * gyro.filter_cutoff_hz);
   if (a.enabled) {
     const actuators::ServoConfig& servo = a.servo[1];  // b1, in cx order
     m.delay_s += servo.delay_s;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim {
 
@@ -40,7 +41,7 @@ NnSetpoint waypoint_step(const WaypointConfig& c, WaypointState& s, const Eigen:
   if (waypoints_done(c, s)) return sp;
 
   const double distance = (position_ned_m - target.position_ned_m).norm();
-  const double heading_error = std::abs(std::remainder(heading_rad - target.heading_rad, 2.0 * M_PI));
+  const double heading_error = std::abs(std::remainder(heading_rad - target.heading_rad, kTwoPi));
   if (distance <= c.acceptance_radius_m && heading_error <= c.heading_tolerance_rad) {
     if (s.inside_since_s < 0.0) s.inside_since_s = t_s, s.hold_error_m = 0.0;
     if (s.first_inside_s[s.active] < 0.0) s.first_inside_s[s.active] = t_s;
