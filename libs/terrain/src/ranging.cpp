@@ -127,14 +127,12 @@ bool ranging_step(const RangingModel& model, const Terrain& terrain, const Eigen
   if (t_s + 1e-9 < state.next_update_s) return false;
   // Fixed-rate schedule; a late frame does not shift the following updates, a gap of several periods skips them.
   state.next_update_s = std::max(state.next_update_s + model.period_s, t_s + 0.5 * model.period_s);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  std::normal_distribution<double> gauss(0.0, 1.0);
   for (int c = 0; c < kRangingChannels; ++c) {
     const ChannelConfig& ch = model.config.channels[c];
     ChannelReading reading = channel_true_range(model, c, terrain, cg_ned_m, ned_from_body);
     // Draw the same count of numbers every update, so one channel's outcome does not shift another's stream.
-    const double u_drop = unit(state.rng), u_false = unit(state.rng), u_false_range = unit(state.rng);
-    const double n = gauss(state.rng);
+    const double u_drop = state.rng.uniform(), u_false = state.rng.uniform(), u_false_range = state.rng.uniform();
+    const double n = state.rng.normal();
     if (u_drop < ch.dropout_probability) {
       reading.valid = false;
       reading.range_m = std::numeric_limits<double>::quiet_NaN();

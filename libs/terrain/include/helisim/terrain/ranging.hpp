@@ -10,15 +10,16 @@
 /// than min_range_m (transducer ring-down) or beyond max_range_m is invalid. Measurement model:
 ///   r_meas = r_true + n,  n ~ N(0, (sigma0 + k_sigma r_true)^2)     (range-growing noise)
 ///   with probability p_drop no echo (invalid), with probability p_false a false echo uniform in [min, max] range.
-/// The RNG is a seeded std::mt19937_64 in the state: the same seed gives the same readings.
+/// The RNG is a seeded helisim::random::NormalRng in the state (mt19937_64 with platform-independent uniforms and
+/// normals): the same seed gives the same readings on every platform.
 
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
-#include <random>
 #include <string>
 
 #include "helisim/terrain/terrain.hpp"
+#include "helisim/random/normal.hpp"
 
 namespace helisim::terrain {
 
@@ -80,7 +81,7 @@ struct RangingReading {
 
 /// Per-run state: the RNG and the last reading.
 struct RangingState {
-  std::mt19937_64 rng;
+  helisim::random::NormalRng rng;
   double next_update_s = 0.0;
   RangingReading reading;
 };
