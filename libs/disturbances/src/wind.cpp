@@ -127,6 +127,7 @@ void reset(const WindConfig& c, WindState& s, std::uint64_t seed, double, double
 
 WindSample step(const WindConfig& c, WindState& s, const WindInputs& in, double dt_s) {
   WindSample out;
+  if (!std::isfinite(in.airspeed_m_s) || !std::isfinite(in.altitude_m)) ++s.nonfinite_inputs;
   const double airspeed = std::isfinite(in.airspeed_m_s) ? in.airspeed_m_s : 0.0;
   const double h = std::isfinite(in.altitude_m) ? in.altitude_m : c.turbulence.min_altitude_m;
   // Turbulence axes: u toward where the mean wind blows, v to its right, w down.

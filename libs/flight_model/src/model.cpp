@@ -6,6 +6,7 @@
 #include "helisim/flight_model/units.hpp"
 #include "helisim/flight_model/constants.hpp"
 #include "helisim/flight_model/kinematics.hpp"
+#include "helisim/flight_model/check.hpp"
 
 namespace helisim {
 
@@ -86,6 +87,10 @@ double surface_force(double half_rho, const Model::Surface& s, double u, double 
 
 Model build_model(const ParameterSet& p, const ModelOptions& options) {
   using namespace units;
+  // The caller checks the values (parameter_file validate_parameters); a set that slipped past is a programming error.
+  HELISIM_CHECK(p[Param::WT] > 0.0 && p[Param::G] > 0.0 && p[Param::R_MR] > 0.0 && p[Param::R_TR] > 0.0 &&
+                    p[Param::E_MR] < 0.5 * p[Param::R_MR],
+                "build_model: a parameter set that validate_parameters() accepts");
   Model m;
   m.options = options;
   m.direction = p[Param::DIR];
@@ -453,6 +458,7 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
 
 void step_rk4(const Model& model, const ControlVector& u, const Environment& env, double dt_s, int substeps,
               StateVector& x, ModelOutputs* first_stage) {
+  HELISIM_CHECK(substeps >= 1 && dt_s > 0.0 && std::isfinite(dt_s), "step_rk4: a positive step and substeps >= 1");
   const double h = dt_s / substeps;
   StateVector k1, k2, k3, k4, tmp;
   for (int i = 0; i < substeps; ++i) {

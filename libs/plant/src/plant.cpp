@@ -6,6 +6,7 @@
 #include "helisim/flight_model/ground_effect.hpp"
 #include "helisim/flight_model/kinematics.hpp"
 #include "helisim/flight_model/constants.hpp"
+#include "helisim/flight_model/check.hpp"
 
 namespace helisim::plant {
 
@@ -174,6 +175,7 @@ void prepare(const PlantModel& m, PlantState& s, double measured_cg_height_agl_m
 }
 
 void advance(const PlantModel& m, PlantState& s, const ControlVector& command) {
+  HELISIM_CHECK(m.dt_s > 0.0 && m.rk4_substeps >= 1, "plant::advance: a plant from build_plant()");
   prepare(m, s);
   if (controls_valid(command)) {
     s.command = command;

@@ -114,6 +114,7 @@ struct WindState {
   TurbulenceState turbulence;
   std::array<double, kMaxGusts> gust_distance_m{};
   double time_s = 0.0;
+  unsigned long long nonfinite_inputs = 0;  ///< steps with a non-finite air speed or height: 0 m/s, the lowest height used
 };
 
 /// Where the vehicle is, as the wind needs it.
