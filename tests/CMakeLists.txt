@@ -14,7 +14,7 @@ helisim_test(parameter_file_test parameter_file/parameter_file_test.cpp helisim_
 helisim_test(trim_test analysis/trim_test.cpp helisim_analysis)
 helisim_test(linearize_test analysis/linearize_test.cpp helisim_analysis)
 helisim_test(reference_tables_test analysis/reference_tables_test.cpp helisim_analysis helisim_parameter_file)
-helisim_test(simulate_test analysis/simulate_test.cpp helisim_analysis)
+helisim_test(input_signal_test analysis/input_signal_test.cpp helisim_analysis)
 helisim_test(dataset_writer_test recorder/dataset_writer_test.cpp helisim_dataset_writer)
 helisim_test(recorder_rows_test recorder/recorder_rows_test.cpp helisim_dataset_writer helisim_msgs)
 helisim_test(hover_controller_test hover_control/hover_controller_test.cpp helisim_hover_control helisim_plant)

@@ -291,6 +291,85 @@ int position(const LinearModel& lin, const std::string& name) {
   return -1;
 }
 
+/// The bare plant flown from its trim with the commands of `command(k)`; the state at every step (t = 0 first).
+template <class Command>
+std::vector<StateVector> fly_bare(const Flight& f, int steps, Command command) {
+  PlantState s;
+  reset(f.model, s, f.trimmed.trim.state, f.trimmed.trim.controls, 1);
+  std::vector<StateVector> out{s.x};
+  for (int k = 0; k < steps; ++k) {
+    step(f.model, s, command(k));
+    out.push_back(s.x);
+  }
+  return out;
+}
+
+Flight bare_hover() {
+  Flight f;
+  f.model = build_plant(r50(), 0.01, nullptr, true);
+  f.trimmed = trim(f.model, TrimTarget{});
+  EXPECT_TRUE(f.trimmed.trim.converged);
+  return f;
+}
+
+class DoubletMatchesLinearModel : public ::testing::TestWithParam<std::pair<int, int>> {};
+
+TEST_P(DoubletMatchesLinearModel, WithinFivePercentOverTheFirstSecond) {
+  // A small doublet (0.25 s each way): the nonlinear bare plant and its linear model about the same trim agree within
+  // 5 % of the response's peak over the first second, in the axis the input drives. "Small": a thrust change of a
+  // few percent; the tail rotor gives 25 % of its hover thrust per 0.01 rad, so it gets 0.002 rad.
+  const auto [channel, state] = GetParam();
+  const double amplitude = channel == cx::coll_tr ? 0.002 : channel == cx::coll_mr ? 0.005 : 0.01;
+  const Flight f = bare_hover();
+  auto deviation = [&](int k) { return k >= 10 && k < 35 ? amplitude : k >= 35 && k < 60 ? -amplitude : 0.0; };
+  const auto nonlinear = fly_bare(f, 100, [&](int k) {
+    ControlVector u = f.trimmed.trim.controls;
+    u[channel] += deviation(k);
+    return u;
+  });
+  const LinearModel lin = linearize(f.model, f.trimmed);
+  int row = -1;
+  for (int i = 0; i < lin.states.count; ++i)
+    if (lin.states.index[i] == state) row = i;
+  ASSERT_GE(row, 0);
+  Eigen::VectorXd dx = Eigen::VectorXd::Zero(lin.states.count);
+  double peak = 0.0, worst = 0.0;
+  for (int k = 0; k < 100; ++k) {
+    ControlVector du = ControlVector::Zero();
+    du[channel] = deviation(k);
+    auto rhs = [&](const Eigen::VectorXd& z) -> Eigen::VectorXd { return lin.F * z + lin.G * du; };
+    const double h = 0.01;
+    const Eigen::VectorXd k1 = rhs(dx), k2 = rhs(dx + 0.5 * h * k1), k3 = rhs(dx + 0.5 * h * k2), k4 = rhs(dx + h * k3);
+    dx += h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4);
+    const double a = nonlinear[k + 1][state] - f.trimmed.trim.state[state];
+    peak = std::max(peak, std::abs(dx[row]));
+    worst = std::max(worst, std::abs(a - dx[row]));
+  }
+  EXPECT_GT(peak, 1e-3);  // the doublet excites the axis
+  EXPECT_LT(worst, 0.05 * peak) << "peak " << peak << " worst difference " << worst;
+}
+
+INSTANTIATE_TEST_SUITE_P(Axes, DoubletMatchesLinearModel,
+                         ::testing::Values(std::make_pair(int(cx::b1), int(sx::q)), std::make_pair(int(cx::a1), int(sx::p)),
+                                           std::make_pair(int(cx::coll_tr), int(sx::r)),
+                                           std::make_pair(int(cx::coll_mr), int(sx::w))));
+
+TEST(Plant, ControlSignsAreThePilotsConventions) {
+  const Flight f = bare_hover();
+  auto response = [&](int channel, int state) {
+    const auto x = fly_bare(f, 30, [&](int) {
+      ControlVector u = f.trimmed.trim.controls;
+      u[channel] += 0.01;
+      return u;
+    });
+    return x.back()[state] - f.trimmed.trim.state[state];
+  };
+  EXPECT_LT(response(cx::b1, sx::q), 0.0);       // forward cyclic pitches the nose down
+  EXPECT_GT(response(cx::a1, sx::p), 0.0);       // right cyclic rolls right
+  EXPECT_LT(response(cx::coll_mr, sx::w), 0.0);  // up collective climbs (w up is negative)
+  EXPECT_GT(response(cx::coll_tr, sx::r), 0.0);  // more tail-rotor pitch (pushes the tail left) yaws right
+}
+
 TEST(PlantLinear, GroundEffectIsAHeightSpring) {
   // Hover with the hub at z = R: d(w')/d(down) = -g T_IGE/T_OGE R^2 / (8 z^3) from d/dz of 1/(1 - R^2/(16 z^2)) at
   // constant rotor thrust per ratio (Cheeseman-Bennett), the hover level (cos of the attitude ~ 1).

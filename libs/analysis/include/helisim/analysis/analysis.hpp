@@ -1,7 +1,7 @@
 #pragma once
 /// @file analysis.hpp
 /// What a flight-dynamics engineer runs on the model: trim, linearization by central differences (Eq. 2.2),
-/// modes, frequency response, and time histories from trim. Every function works on copies of the state and calls
+/// modes, frequency response, and the scripted inputs of time histories (flown by libs/plant). Every function works on copies of the state and calls
 /// the one pure derivatives() function; nothing pauses or mutates a running simulation.
 
 #include <complex>
@@ -102,34 +102,5 @@ struct InputTable {
   std::vector<ControlVector, Eigen::aligned_allocator<ControlVector>> deviation;
   ControlVector value(double t_s) const;
 };
-
-struct SimulationSample {
-  double t_s;
-  ControlVector controls;  ///< absolute
-  StateVector state;
-};
-
-struct SimulationSettings {
-  double duration_s = 20.0;
-  double dt_s = 0.01;  ///< 100 Hz
-  int substeps = 1;
-  bool linear = false; ///< integrate the linear perturbation model about the trim instead
-};
-
-struct SimulationSummary {
-  long steps = 0;
-  long rejected_inputs = 0; ///< steps whose controls were non-finite or beyond +-1 rad: the last valid ones were held
-  bool diverged = false;   ///< a state became non-finite or left the model's validity (reported, not integrated on)
-  double diverged_at_s = 0.0;
-  StateVector final_state = StateVector::Zero();
-  StateVector peak_deviation = StateVector::Zero();  ///< max |x - x_trim|
-};
-
-/// Runs from the trim with the sum of the signals (and the table, if any) as control deviations. `sink` receives every
-/// sample (including t = 0) and may be empty. The nonlinear step allocates nothing.
-SimulationSummary simulate(const Model& model, const Environment& env, const TrimResult& trim,
-                           const std::vector<InputSignal>& signals, const InputTable* table,
-                           const SimulationSettings& settings,
-                           const std::function<void(const SimulationSample&)>& sink);
 
 }  // namespace helisim
