@@ -15,13 +15,13 @@
 #include <mutex>
 #include <thread>
 #include <chrono>
+#include <cstdint>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <iostream>
 #include <map>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -85,8 +85,8 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  const auto truth_base = helisim::preset(truth);
-  const auto model_base = helisim::preset("r50");
+  const auto truth_base = helisim::preset_vehicle(truth);
+  const auto model_base = helisim::preset_vehicle("r50");
   if (!truth_base) {
     std::cerr << "--truth: unknown preset " << truth << "\n";
     return 2;
@@ -109,14 +109,14 @@ int main(int argc, char** argv) {
   s.duration_s = duration;
   s.seed = seed;
   if (!csv.empty()) {
-    std::mt19937 rng(seed);
+    helisim::random::NormalRng rng(seed);
     hv::ExtensionValues ext = hv::nominal_extension(*truth_base);
     if (!none && effects.size() == 1) {
       ext = hv::draw_effect(effects[0], *truth_base, rng);
       hv::adapt_flight(effects[0], s);
     }
     std::string err;
-    const auto rec = hv::generate_record(*truth_base, {}, ext, s, &err);
+    const auto rec = hv::generate_record(*truth_base, ext, s, &err);
     if (!err.empty()) {
       std::cerr << err << "\n";
       return 1;
@@ -162,18 +162,18 @@ int main(int argc, char** argv) {
       const int b = jobs_list[i].second;
       int case_key = 0;
       for (hv::Effect e : cs.hidden) case_key = case_key * 16 + static_cast<int>(e) + 1;
-      std::mt19937 rng(seed * 1000 + b * 17 + case_key * 7919 + 3);
+      helisim::random::NormalRng rng(helisim::random::stream_seed(seed, static_cast<std::uint64_t>(b) * 4096 + case_key));
       hv::ExtensionValues ext = hv::nominal_extension(*model_base);
       for (hv::Effect e : cs.hidden) {
         const auto drawn = hv::draw_effect(e, *model_base, rng);
         for (int j : hv::effect_info(e).params) ext[j] = drawn[j];
       }
       hv::SyntheticSettings sb = s;
-      sb.seed = rng();
+      sb.seed = helisim::random::stream_seed(seed, static_cast<std::uint64_t>(b) * 4096 + case_key + 2048);
       sb.sample_hz = (b % 2 == 0) ? 100.0 : 10.0;
       for (hv::Effect e : cs.hidden) hv::adapt_flight(e, sb);
       std::string err;
-      const auto rec = hv::generate_record(*model_base, {}, ext, sb, &err);
+      const auto rec = hv::generate_record(*model_base, ext, sb, &err);
       Outcome& o = outcomes[i];
       if (!err.empty()) {
         if (verbose) {
@@ -186,7 +186,7 @@ int main(int argc, char** argv) {
       hv::ValidationOptions vo;
       vo.threads = 1;
       const auto t0 = std::chrono::steady_clock::now();
-      const auto res = hv::validate(rec, *model_base, {}, vo);
+      const auto res = hv::validate(rec, *model_base, vo);
       o.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       o.verdict = res.verdict;
       int found = 0;

@@ -65,8 +65,8 @@ add_test(NAME validate_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_
 add_test(NAME validate_hdf5_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/validate_hdf5_test.py
          $<TARGET_FILE:helisim>)
 set_tests_properties(validate_hdf5_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
-helisim_test(plant_no_allocation_test validation/plant_no_allocation_test.cpp helisim_validation helisim_analysis)
 # Long system tests run once, in the Release pass; the sanitizer pass skips them (tools/setup.sh: -LE release_only).
 set_tests_properties(netns_test validation_test validate_hdf5_test PROPERTIES LABELS release_only)
 # The vehicle every command flies (libs/plant), at analytic points; and the one loader of its configuration.
 helisim_test(plant_test plant/plant_test.cpp helisim_plant)
+helisim_test(plant_no_allocation_test plant/plant_no_allocation_test.cpp helisim_plant)

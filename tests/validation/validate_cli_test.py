@@ -1,8 +1,11 @@
-"""`helisim validate` end to end: the JSON contract, the report, the extended parameter file read back by --params,
-and bad records (exit status 2 with file:line:column, or a not_identifiable verdict).
+"""`helisim validate` end to end: the JSON contract, the report, the extended parameter file read back by --params
+(validating it again against the same record finds nothing, and `simulate` flies the delay it found), a
+configuration that cannot be replayed, and bad records (exit status 2 with file:line:column, or a not_identifiable
+verdict).
 
 Usage: validate_cli_test.py HELISIM RECORD_WRITER
 """
+import csv
 import json
 import os
 import subprocess
@@ -49,6 +52,71 @@ with tempfile.TemporaryDirectory() as tmp:
     # The extended parameter file is accepted by --params of every other command.
     q = run("trim", "--params", os.path.join(report, "extended_params.toml"), "--json")
     check(q.returncode == 0, f"trim --params extended_params.toml: {q.stderr}")
+    ext_text = open(os.path.join(report, "extended_params.toml")).read()
+    # The damper is a key of the configuration, not a comment.
+    check("[actuators.yaw_damper]" in ext_text and "gain_rad_per_rad_s = " in ext_text, "damper written as a key")
+    check(out["extended_params"]["tables"].get("actuators.yaw_damper.enabled") is True, "JSON names the damper's key")
+
+    # A delay and a yaw damper hidden together: found, written as keys, and the extended file then explains the same
+    # record (validate finds nothing more) with the first run's final cost as its baseline. Seed 1 draws a damper of
+    # 0.10 rad/(rad/s) behind a tail-rotor delay of 0.033 s: the plant's damper acts through the servo, and a high
+    # gain behind a long delay destabilises the yaw loop (the record of seed 12 leaves the hover envelope).
+    two = os.path.join(tmp, "delay_damper.csv")
+    subprocess.run([WRITER, two, "time_delay+yaw_damper", "r50", "1", "100", "24"], check=True)
+    truth = {l.split()[2]: float(l.split("=")[1]) for l in open(two) if l.startswith("# truth ")}
+    report2 = os.path.join(tmp, "report2")
+    first = json.loads(run("validate", "--data", two, "--json", "--report", report2).stdout)
+    names = [f["effect"] for f in first["findings"]]
+    check(first["verdict"] == "explained" and "time_delay" in names and "yaw_damper" in names,
+          f"delay + damper found: {first['verdict']} {names}")
+    extended = os.path.join(report2, "extended_params.toml")
+    ext_text = open(extended).read()
+    check("# Effects outside" not in ext_text, "no comment-only findings")
+    tables = first["extended_params"]["tables"]
+    for ch in ("coll_mr", "b1", "a1", "coll_tr"):
+        check(f"actuators.{ch}.delay_s" in tables, f"delay of {ch} is a key")
+    check(tables.get("actuators.enabled") is True, "actuators switched on")
+    # r50 has no actuators: the servos that carry the delay are ideal (no lag, rate limit or free play).
+    check(tables.get("actuators.b1.order") == 0 and tables.get("actuators.b1.rate_limit_rad_s") == 0.0,
+          f"ideal servos: {tables}")
+    delay = next((f for f in first["findings"] if f["effect"] == "time_delay"), None)
+    found_b1 = delay["parameters"]["delay_b1_s"] if delay else float("nan")
+    # 0.015 s: the unit test's tolerance for a delay at 100 Hz (1.5 samples).
+    check(abs(found_b1 - truth["delay_b1_s"]) < 0.015, f"delay_b1 {found_b1} vs truth {truth['delay_b1_s']}")
+    second = json.loads(run("validate", "--data", two, "--params", extended, "--json").stdout)
+    check(second["verdict"] == "no_significant_discrepancy",
+          f"validate --params extended: {second['verdict']} {[f['effect'] for f in second['findings']]}")
+    ratio = second["baseline"]["cost"] / first["final"]["cost"]
+    print(f"re-validation: first final cost {first['final']['cost']:.4f}, second baseline "
+          f"{second['baseline']['cost']:.4f}, ratio {ratio:.4f}, verdict {second['verdict']}")
+    # 10 %: the same plant replays the same record; only the file's rounding (17 digits) may differ.
+    check(abs(ratio - 1) < 0.10, f"second baseline within 10 % of the first final cost: ratio {ratio}")
+
+    # `simulate --params extended_params.toml` flies the found delay: the pitch rate answers a b1 doublet later by
+    # delay_b1_s than with r50 (the commands are the CSV's controls). Tolerance 0.02 s: the onset is seen at the
+    # 0.01 s step, and the delay line interpolates between the two samples around t - T_d.
+    def onset(params):
+        path = os.path.join(tmp, "sim.csv")
+        r = run("simulate", "--params", params, "--duration", "3", "--input", "doublet:b1:0.02:1.0:0.5", "--csv", path)
+        check(r.returncode == 0, f"simulate --params {params}: {r.stderr}")
+        rows = list(csv.DictReader(open(path)))
+        q0 = float(rows[0]["q"])
+        for row in rows:
+            if float(row["t"]) >= 1.0 and abs(float(row["q"]) - q0) > 1e-4:
+                return float(row["t"])
+        return float("nan")
+    shift = onset(extended) - onset("r50")
+    print(f"simulate: pitch-rate onset later by {shift:.3f} s with the extended file (found delay_b1_s "
+          f"{found_b1:.3f} s)")
+    check(abs(shift - found_b1) < 0.02, f"simulate flies the found delay: shift {shift}")
+
+    # A plant with turbulence cannot be replayed against a record: refused with file: key: reason, exit 2.
+    turbulent = os.path.join(tmp, "turbulent.toml")
+    with open(turbulent, "w") as fh:
+        fh.write("[wind.turbulence]\nenabled = true\n")
+    r = run("validate", "--data", two, "--params", turbulent)
+    check(r.returncode == 2, f"turbulence refused with exit 2, got {r.returncode}")
+    check(f"{turbulent}: wind.turbulence.enabled: " in r.stderr, f"file: key: reason in {r.stderr.strip()}")
 
     # The thesis's avionics box: a payload in a record of r50-avionics against r50.
     av = os.path.join(tmp, "avionics.csv")

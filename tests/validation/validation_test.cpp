@@ -6,7 +6,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <random>
 #include <string>
 
 #include "helisim/flight_model/units.hpp"
@@ -14,23 +13,24 @@
 #include "helisim/validation/validate.hpp"
 
 namespace hv = helisim::validation;
-using helisim::ParameterSet;
+using helisim::VehicleConfig;
+using Rng = helisim::random::NormalRng;
 
 namespace {
 
-ParameterSet r50() { return *helisim::preset("r50"); }
+VehicleConfig r50() { return *helisim::preset_vehicle("r50"); }
 
 struct Case {
   hv::ExtensionValues truth;
   hv::ValidationResult result;
 };
 
-hv::ValidationResult validate_record(const ParameterSet& truth_base, const hv::ExtensionValues& truth,
-                                     const hv::SyntheticSettings& s, const ParameterSet& model_base) {
+hv::ValidationResult validate_record(const VehicleConfig& truth_base, const hv::ExtensionValues& truth,
+                                     const hv::SyntheticSettings& s, const VehicleConfig& model_base) {
   std::string err;
-  const auto rec = hv::generate_record(truth_base, {}, truth, s, &err);
+  const auto rec = hv::generate_record(truth_base, truth, s, &err);
   EXPECT_TRUE(err.empty()) << err;
-  auto res = hv::validate(rec, model_base, {});
+  auto res = hv::validate(rec, model_base);
   std::printf("verdict %s baseline %.3f final %.3f replays %d\n", res.verdict.c_str(), res.baseline_cost,
               res.final_cost, res.replays);
   std::printf("  candidates:");
@@ -47,7 +47,7 @@ hv::ValidationResult validate_record(const ParameterSet& truth_base, const hv::E
 
 /// A hidden effect drawn with `seed`, flown for 24 s at `rate_hz`, validated against r50.
 Case hidden(hv::Effect e, unsigned seed, double rate_hz) {
-  std::mt19937 rng(seed);
+  Rng rng(seed);
   Case c;
   c.truth = hv::draw_effect(e, r50(), rng);
   hv::SyntheticSettings s;
@@ -89,6 +89,65 @@ void expect_found(const Case& c, hv::Effect e, double rel, double abs_tol) {
 }
 
 }  // namespace
+
+// Every effect is a key of the configuration, both ways: written into a parameter file and read back, its values
+// come out of nominal_extension() again (to the 17 digits the file keeps), and nothing written changes nothing.
+TEST(Validation, EffectsAreConfigurationKeysBothWays) {
+  for (const bool actuators_on : {false, true}) {
+    VehicleConfig base = r50();
+    base.sections.actuators.enabled = actuators_on;
+    const hv::ExtensionValues nominal = hv::nominal_extension(base);
+    EXPECT_EQ(helisim::to_vehicle_text(hv::apply_extension(base, nominal), ""), helisim::to_vehicle_text(base, ""));
+    EXPECT_EQ(nominal[hv::ep::ground_effect_gain], 1.0);  // [ground_effect] is on by default with k = 1
+    Rng rng(5);
+    for (const auto& info : hv::effect_table()) {
+      const hv::ExtensionValues ext = hv::draw_effect(info.effect, base, rng);
+      const VehicleConfig applied = hv::apply_extension(base, ext);
+      const auto load = helisim::parse_vehicle_text(helisim::to_vehicle_text(applied, info.name), info.name);
+      ASSERT_FALSE(load.error) << info.name << ": " << load.error->message();
+      const hv::ExtensionValues back = hv::nominal_extension(load.config);
+      if (info.effect == hv::Effect::kPayload) {
+        // A payload is the airframe's weight and CG: WT, FS_CG, WL_CG.
+        EXPECT_GT(load.config.airframe[helisim::Param::WT], base.airframe[helisim::Param::WT]) << actuators_on;
+        EXPECT_EQ(load.config.airframe[helisim::Param::WL_CG], applied.airframe[helisim::Param::WL_CG]);
+        continue;
+      }
+      // Equal to rounding (the wind goes through its speed and direction); +inf (no gyro low-pass) exactly.
+      auto same = [](double a, double b) { return a == b || std::abs(a - b) <= 1e-12 * std::abs(b); };
+      for (int j : info.params) EXPECT_TRUE(same(back[j], ext[j])) << info.name << " " << j << ": " << back[j];
+      // Nothing else moved.
+      for (const auto& other : hv::effect_table()) {
+        if (other.effect == info.effect || other.effect == hv::Effect::kPayload) continue;
+        for (int j : other.params) EXPECT_TRUE(same(back[j], nominal[j])) << info.name << " " << j << ": " << back[j];
+      }
+    }
+    // A delay on a vehicle without actuators flies on ideal servos: only the delay is added.
+    hv::ExtensionValues delay = nominal;
+    delay[hv::ep::delay_b1_s] = 0.1;
+    const VehicleConfig delayed = hv::apply_extension(base, delay);
+    const auto& servo = delayed.sections.actuators.servo[helisim::cx::b1];
+    EXPECT_EQ(servo.delay_s, 0.1);
+    if (!actuators_on) {
+      EXPECT_EQ(servo.order, helisim::actuators::LagOrder::kNone);
+      EXPECT_EQ(servo.rate_limit_rad_s, 0.0);
+      EXPECT_EQ(servo.min_rad, -1.0);
+      EXPECT_EQ(servo.max_rad, 1.0);
+    } else {
+      EXPECT_EQ(servo.order, base.sections.actuators.servo[helisim::cx::b1].order);  // the base's servo, delayed
+      EXPECT_EQ(servo.time_constant_s, base.sections.actuators.servo[helisim::cx::b1].time_constant_s);
+    }
+  }
+}
+
+// Turbulence is a random process: no record can be compared sample by sample with it, so validate refuses it.
+TEST(Validation, TurbulenceCannotBeReplayed) {
+  VehicleConfig base = r50();
+  EXPECT_EQ(hv::replay_refusal(base), "");
+  base.sections.wind.turbulence.enabled = true;
+  EXPECT_EQ(hv::replay_refusal(base).rfind("wind.turbulence.enabled: ", 0), 0u) << hv::replay_refusal(base);
+  hv::FlightRecord rec;
+  EXPECT_THROW(hv::validate(rec, base), helisim::InputError);
+}
 
 TEST(Validation, NothingHiddenIsNoSignificantDiscrepancy) {
   for (double rate : {100.0, 10.0}) {
@@ -135,7 +194,7 @@ TEST(Validation, GroundEffect) { expect_found(hidden(hv::Effect::kGroundEffect, 
 // Ground effect is a function of the height above ground: without h_agl, or hovering far above the ground, the tool
 // must say it cannot identify it, not fit it (a thrust ratio at constant height is a collective trim offset).
 TEST(Validation, GroundEffectNeedsHeightNearTheGround) {
-  std::mt19937 rng(33);
+  Rng rng(33);
   const auto truth = hv::draw_effect(hv::Effect::kGroundEffect, r50(), rng);
   hv::SyntheticSettings s;
   s.duration_s = 12.0;
@@ -149,23 +208,23 @@ TEST(Validation, GroundEffectNeedsHeightNearTheGround) {
     return std::string();
   };
   // At 10 m the hub is 7 rotor radii up: T_IGE/T_OGE - 1 < 0.2 % for any gain in the bounds.
-  const auto high = hv::generate_record(r50(), {}, truth, s);
-  const auto r_high = hv::validate(high, r50(), {}, o);
+  const auto high = hv::generate_record(r50(), truth, s);
+  const auto r_high = hv::validate(high, r50(), o);
   EXPECT_NE(reason(r_high).find("near the ground"), std::string::npos) << reason(r_high);
   EXPECT_TRUE(r_high.findings.empty());
   // Low, but without a height channel.
   hv::adapt_flight(hv::Effect::kGroundEffect, s);
-  hv::FlightRecord low = hv::generate_record(r50(), {}, truth, s);
+  hv::FlightRecord low = hv::generate_record(r50(), truth, s);
   low.present[hv::ch::h_agl] = false;
   low.output[hv::ch::h_agl].clear();
-  const auto r_low = hv::validate(low, r50(), {}, o);
+  const auto r_low = hv::validate(low, r50(), o);
   EXPECT_NE(reason(r_low).find("h_agl"), std::string::npos) << reason(r_low);
   EXPECT_TRUE(r_low.findings.empty());
 }
 TEST(Validation, Wind) { expect_found(hidden(hv::Effect::kWind, 32, 100.0), hv::Effect::kWind, 0.0, 0.5); }
 
 TEST(Validation, TwoEffectsDelayAndPayload) {
-  std::mt19937 rng(41);
+  Rng rng(41);
   hv::ExtensionValues truth = hv::draw_effect(hv::Effect::kTimeDelay, r50(), rng);
   const auto p = hv::draw_effect(hv::Effect::kPayload, r50(), rng);
   for (int j : hv::effect_info(hv::Effect::kPayload).params) truth[j] = p[j];
@@ -189,7 +248,7 @@ TEST(Validation, TwoEffectsDelayAndPayload) {
 }
 
 TEST(Validation, TwoEffectsYawDamperAndSensorBias) {
-  std::mt19937 rng(42);
+  Rng rng(42);
   hv::ExtensionValues truth = hv::draw_effect(hv::Effect::kYawDamper, r50(), rng);
   const auto b = hv::draw_effect(hv::Effect::kSensorBias, r50(), rng);
   for (int j : hv::effect_info(hv::Effect::kSensorBias).params) truth[j] = b[j];
@@ -213,7 +272,7 @@ TEST(Validation, ThesisAvionicsBoxIsAPayload) {
   s.duration_s = 24.0;
   s.sample_hz = 10.0;  // the thesis logged at 10 Hz
   s.seed = 7;
-  const ParameterSet avionics = *helisim::preset("r50-avionics");
+  const VehicleConfig avionics = *helisim::preset_vehicle("r50-avionics");
   const auto r = validate_record(avionics, hv::nominal_extension(avionics), s, r50());
   ASSERT_FALSE(r.findings.empty());
   EXPECT_EQ(r.findings[0].name, "payload");
@@ -223,7 +282,7 @@ TEST(Validation, ThesisAvionicsBoxIsAPayload) {
   EXPECT_NEAR(value(f, "cg_shift_aft_m"), 3.0 * kInch, 0.5 * kInch);
   EXPECT_NEAR(value(f, "cg_shift_down_m"), 7.0 * kInch, 2.5 * kInch);
   // The extended parameters are the avionics preset's weight and CG.
-  EXPECT_NEAR(r.extended_parameters[helisim::Param::WT], avionics[helisim::Param::WT], 2.5);  // lb: 10 %
+  EXPECT_NEAR(r.extended.airframe[helisim::Param::WT], avionics.airframe[helisim::Param::WT], 2.5);  // lb: 10 %
 }
 
 // ------------------------------------------------------------------------------------------------- bad records
@@ -253,45 +312,28 @@ TEST(Validation, UnusableRecordsAreNotIdentifiable) {
   s.duration_s = 24.0;
   s.sample_hz = 10.0;
   s.seed = 3;
-  const auto rec = hv::generate_record(r50(), {}, hv::nominal_extension(r50()), s);
+  const auto rec = hv::generate_record(r50(), hv::nominal_extension(r50()), s);
   // Too short.
   hv::FlightRecord short_rec = rec;
   short_rec.time_s.resize(20);
   for (auto& v : short_rec.input_rad) v.resize(20);
   for (auto& v : short_rec.output) if (!v.empty()) v.resize(20);
-  EXPECT_EQ(hv::validate(short_rec, r50(), {}).verdict, "not_identifiable");
+  EXPECT_EQ(hv::validate(short_rec, r50()).verdict, "not_identifiable");
   // A required channel missing.
   hv::FlightRecord no_q = rec;
   no_q.present[hv::ch::q] = false;
   no_q.output[hv::ch::q].clear();
-  const auto r_no_q = hv::validate(no_q, r50(), {});
+  const auto r_no_q = hv::validate(no_q, r50());
   EXPECT_EQ(r_no_q.verdict, "not_identifiable");
   EXPECT_NE(r_no_q.message.find("q"), std::string::npos);
   // NaN in a channel.
   hv::FlightRecord nan_rec = rec;
   nan_rec.output[hv::ch::p][50] = NAN;
-  EXPECT_EQ(hv::validate(nan_rec, r50(), {}).verdict, "not_identifiable");
+  EXPECT_EQ(hv::validate(nan_rec, r50()).verdict, "not_identifiable");
   // No excitation: the inputs held at their start.
   hv::FlightRecord still = rec;
   for (auto& v : still.input_rad) std::fill(v.begin(), v.end(), v.front());
-  const auto r_still = hv::validate(still, r50(), {});
+  const auto r_still = hv::validate(still, r50());
   EXPECT_EQ(r_still.verdict, "not_identifiable");
   EXPECT_TRUE(r_still.findings.empty());
-}
-TEST(Validation, DISABLED_Scratch) {
-  hv::SyntheticSettings s;
-  s.duration_s = 24.0;
-  s.sample_hz = 100;
-  s.seed = 11;
-  const auto rec = hv::generate_record(r50(), {}, hv::nominal_extension(r50()), s);
-  hv::ValidationOptions o;
-  o.candidates = {hv::Effect::kWind};
-  o.max_effects = 1;
-  if (getenv("GDT")) o.grid_dt_s = atof(getenv("GDT"));
-  if (getenv("SEG")) o.segment_s = atof(getenv("SEG"));
-  auto res = hv::validate(rec, r50(), {}, o);
-  std::printf("baseline %g final %g\n", res.baseline_cost, res.final_cost);
-  for (const auto& c : res.channels) std::printf("  %s %.3f -> %.3f\n", c.channel.c_str(), c.cost_before, c.cost_after);
-  for (const auto& t : res.trim_offset_before) std::printf("  trim %s %.5f\n", t.key.c_str(), t.value);
-  for (const auto& t : res.trim_offset_after) std::printf("  trim after %s %.5f\n", t.key.c_str(), t.value);
 }

@@ -448,8 +448,11 @@ int main(int argc, char** argv) {
       validate_opts.json = common.json;
       validate_opts.params_name = common.params;
       validate_opts.plot_script = HELISIM_VALIDATE_PLOT_SCRIPT;
+      validate_opts.overrides = common.overrides;
+      validate_opts.no_control_rotor = common.no_control_rotor;
+      if (validate_cmd->count("--flapping")) validate_opts.flapping = common.flapping;
       try {
-        return helisim::cli::validate_command(validate_opts, params, model_options(common), std::cout, std::cerr);
+        return helisim::cli::validate_command(validate_opts, std::cout, std::cerr);
       } catch (const helisim::cli::ValidateInputError& e) {
         throw InputError(e.what());
       }

@@ -1,5 +1,6 @@
-// `helisim validate --data FILE`: reads the record, runs libs/validation, prints the verdict (text or the JSON
-// contract of issue 5) and writes the report (plots and the extended parameter file).
+// `helisim validate --data FILE`: reads the record, runs libs/validation on the vehicle's configuration, prints the
+// verdict (text or the JSON contract of issue 5) and writes the report (plots and the extended configuration as a
+// complete parameter file).
 #include "validate.hpp"
 
 #include "record_hdf5.hpp"
@@ -8,11 +9,15 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iomanip>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <toml++/toml.h>
 
-#include "helisim/parameter_file/parameter_file.hpp"
+#include "helisim/config_io/config_io.hpp"
+#include "helisim/parameter_file/sections.hpp"
 #include "helisim/validation/validate.hpp"
 
 namespace helisim::cli {
@@ -30,7 +35,37 @@ json named(const std::vector<hv::NamedValue>& v) {
   return j;
 }
 
-json result_json(const hv::ValidationResult& r, const ParameterSet& base) {
+/// A TOML value as JSON (numbers, booleans, strings, arrays of them).
+json toml_json(const toml::node& n) {
+  if (auto v = n.as_boolean()) return v->get();
+  if (auto v = n.as_integer()) return static_cast<double>(v->get());
+  if (auto v = n.as_floating_point()) return number_or_null(v->get());
+  if (auto v = n.as_string()) return v->get();
+  json a = json::array();
+  if (auto arr = n.as_array())
+    for (const auto& e : *arr) a.push_back(toml_json(e));
+  return a;
+}
+
+/// Every table key of a configuration with its value: the defaults, overlaid with what to_sections_text() writes
+/// (the keys that differ from them). Arrays of tables (failures, gusts) are left out: validate changes none.
+std::map<std::string, json> table_values(const SimulationSections& s) {
+  std::map<std::string, json> out;
+  for (const auto& k : section_key_list())
+    out[k.name] = toml_json(*toml::parse("v = " + k.default_value).get("v"));
+  const toml::table t = toml::parse(to_sections_text(s));
+  std::function<void(const toml::table&, const std::string&)> walk = [&](const toml::table& tab, const std::string& prefix) {
+    for (const auto& [key, node] : tab) {
+      const std::string name = prefix + std::string(key.str());
+      if (auto sub = node.as_table()) walk(*sub, name + ".");
+      else if (!node.is_array_of_tables()) out[name] = toml_json(node);
+    }
+  };
+  walk(t, "");
+  return out;
+}
+
+json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
   json findings = json::array();
   for (const auto& f : r.findings)
     findings.push_back({{"effect", f.name},
@@ -43,15 +78,13 @@ json result_json(const hv::ValidationResult& r, const ParameterSet& base) {
                         {"evidence", f.evidence}});
   json changed = json::object();
   for (int i = 0; i < kParamCount; ++i)
-    if (r.extended_parameters.values[i] != base.values[i])
-      changed[std::string(parameter_table()[i].name)] = r.extended_parameters.values[i];
-  json wrappers = json::object();
-  const auto nominal = hv::nominal_extension(base);
-  const auto& t = hv::extension_param_table();
-  for (int i = 0; i < hv::kExtensionParamCount; ++i)
-    if (!t[i].from_model && r.extension[i] != nominal[i] && i != hv::ep::payload_mass_kg &&
-        i != hv::ep::payload_cg_shift_aft_m && i != hv::ep::payload_cg_shift_down_m)
-      wrappers[t[i].key] = number_or_null(r.extension[i]);
+    if (r.extended.airframe.values[i] != base.airframe.values[i])
+      changed[std::string(parameter_table()[i].name)] = r.extended.airframe.values[i];
+  // The table keys the extension changed, as dotted names (the parameter file's keys).
+  json tables = json::object();
+  const auto before = table_values(base.sections), after = table_values(r.extended.sections);
+  for (const auto& [key, value] : after)
+    if (before.at(key) != value) tables[key] = value;
   // Candidates the record cannot show (ground effect without height changes near the ground), with the reason.
   json unidentifiable = json::object();
   for (const auto& u : r.not_identifiable_effects) unidentifiable[u.name] = u.reason;
@@ -89,22 +122,11 @@ json result_json(const hv::ValidationResult& r, const ParameterSet& base) {
           {"findings", findings},
           {"candidates", candidates},
           {"not_identifiable_effects", unidentifiable},
-          {"extended_params", {{"parameters", changed}, {"wrappers", wrappers}}},
+          {"extended_params", {{"parameters", changed}, {"tables", tables}}},
           {"compatibility", compat},
           {"frequency_domain", axes},
           {"residual_count", r.residual_count},
           {"replays", r.replays}};
-}
-
-std::string parameter_file_text(const hv::ValidationResult& r, const std::string& source) {
-  std::ostringstream head;
-  head << "extended by helisim validate from " << source << " (" << r.verdict << ")";
-  std::string text = to_parameter_text(r.extended_parameters, head.str());
-  std::ostringstream tail;
-  tail << "\n# Effects outside Appendix A's parameters (helisim validate findings, not read by --params):\n";
-  for (const auto& f : r.findings)
-    for (const auto& p : f.parameters) tail << "#   " << f.name << "." << p.key << " = " << p.value << "\n";
-  return text + tail.str();
 }
 
 void write_report(const ValidateOptions& o, const hv::ValidationResult& r, const json& summary, std::ostream& err) {
@@ -113,7 +135,10 @@ void write_report(const ValidateOptions& o, const hv::ValidationResult& r, const
   fs::create_directories(o.report_dir, ec);
   if (ec) throw ValidateInputError(o.report_dir + ": cannot be created (" + ec.message() + ")");
   std::ofstream(o.report_dir + "/validation.json") << summary.dump(2) << "\n";
-  std::ofstream(o.report_dir + "/extended_params.toml") << parameter_file_text(r, o.data);
+  // The whole extended configuration, every finding a key that --params reads.
+  std::ofstream(o.report_dir + "/extended_params.toml")
+      << to_vehicle_text(r.extended, "extended by helisim validate from " + o.data + " over " + o.params_name + " (" +
+                                         r.verdict + ")");
   json plot = {{"t", r.grid_time_s}};
   json traces = json::array();
   for (const auto& t : r.traces)
@@ -134,14 +159,27 @@ void write_report(const ValidateOptions& o, const hv::ValidationResult& r, const
 
 }  // namespace
 
-int validate_command(const ValidateOptions& o, const ParameterSet& params, const ModelOptions& model_options,
-                     std::ostream& out, std::ostream& err) {
+int validate_command(const ValidateOptions& o, std::ostream& out, std::ostream& err) {
+  VehicleConfig vehicle;
+  try {
+    config_io::VehicleSource source;
+    source.params = o.params_name;
+    source.overrides = o.overrides;
+    vehicle = config_io::load_vehicle(source);
+  } catch (const InputError& e) {
+    throw ValidateInputError(e.what());
+  }
+  if (o.no_control_rotor) vehicle.sections.model.control_rotor = false;
+  if (!o.flapping.empty())
+    vehicle.sections.model.flapping = o.flapping == "first-order" ? FlappingModel::kFirstOrder : FlappingModel::kQuasiSteady;
+  if (const std::string why = hv::replay_refusal(vehicle); !why.empty())
+    throw ValidateInputError(o.params_name + ": " + why);
   const bool hdf5 = o.data.size() > 3 && (o.data.substr(o.data.size() - 3) == ".h5" ||
                                            (o.data.size() > 5 && o.data.substr(o.data.size() - 5) == ".hdf5"));
   hv::RecordParse parse;
   if (hdf5) {
     try {
-      parse.record = read_record_hdf5(o.data, build_model(params, model_options).hub.above_m);
+      parse.record = read_record_hdf5(o.data, build_model(vehicle.airframe, vehicle.sections.model).hub.above_m);
     } catch (const std::runtime_error& e) {
       throw ValidateInputError(e.what());
     }
@@ -160,8 +198,8 @@ int validate_command(const ValidateOptions& o, const ParameterSet& params, const
     m << ": " << parse.error->reason;
     throw ValidateInputError(m.str());
   }
-  const hv::ValidationResult r = hv::validate(parse.record, params, model_options);
-  const json summary = result_json(r, params);
+  const hv::ValidationResult r = hv::validate(parse.record, vehicle);
+  const json summary = result_json(r, vehicle);
   if (o.json) {
     out << summary.dump(2) << "\n";
   } else {

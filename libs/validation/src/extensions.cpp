@@ -1,44 +1,50 @@
 #include "helisim/validation/extensions.hpp"
 
-#include <algorithm>
 #include <cmath>
 #include <limits>
 
-#include "helisim/flight_model/ground_effect.hpp"
 #include "helisim/flight_model/units.hpp"
 
 namespace helisim::validation {
 
 namespace {
+
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kTwoPi = 6.283185307179586;
+
+/// True when any of the effect's values differs from the base's.
+bool differs(Effect e, const ExtensionValues& ext, const ExtensionValues& nominal) {
+  for (int j : effect_info(e).params)
+    if (ext[j] != nominal[j]) return true;
+  return false;
+}
+
 }  // namespace
 
 const std::array<ExtensionParamInfo, kExtensionParamCount>& extension_param_table() {
   // Bounds: what a small helicopter's avionics, servos and payloads plausibly do (Sec. 7.1-7.3 of the thesis).
   static const std::array<ExtensionParamInfo, kExtensionParamCount> t = {{
-      {"delay_coll_mr_s", 0.0, 0.4, false, 0.0},
-      {"delay_b1_s", 0.0, 0.4, false, 0.0},
-      {"delay_a1_s", 0.0, 0.4, false, 0.0},
-      {"delay_coll_tr_s", 0.0, 0.4, false, 0.0},
-      {"time_constant_s", 0.0, 0.3, false, 0.0},
-      {"gain_rad_per_rad_s", 0.0, 1.0, false, 0.0},
-      {"mass_kg", 0.0, 30.0, false, 0.0},
-      {"cg_shift_aft_m", -0.2, 0.2, false, 0.0},
-      {"cg_shift_down_m", -0.3, 0.3, false, 0.0},
-      {"hinge_offset_m", 0.0, 0.4, true, 0.0},
-      {"k_mr_ratio", 0.0, 1.5, true, 0.0},
-      {"k_beta_ratio", 0.0, 1.5, true, 0.0},
-      {"ix_kg_m2", 0.1, 20.0, true, 0.0},
-      {"iy_kg_m2", 0.1, 20.0, true, 0.0},
-      {"iz_kg_m2", 0.1, 20.0, true, 0.0},
-      {"cutoff_hz", 0.5, 50.0, false, kInf},
-      {"bias_p_rad_s", -0.2, 0.2, false, 0.0},
-      {"bias_q_rad_s", -0.2, 0.2, false, 0.0},
-      {"bias_r_rad_s", -0.2, 0.2, false, 0.0},
-      {"gain_ratio", 0.0, 3.0, false, 0.0},
-      {"wind_north_m_s", -10.0, 10.0, false, 0.0},
-      {"wind_east_m_s", -10.0, 10.0, false, 0.0},
+      {"delay_coll_mr_s", 0.0, 0.4},
+      {"delay_b1_s", 0.0, 0.4},
+      {"delay_a1_s", 0.0, 0.4},
+      {"delay_coll_tr_s", 0.0, 0.4},
+      {"time_constant_s", 0.0, 0.3},
+      {"gain_rad_per_rad_s", 0.0, 1.0},
+      {"mass_kg", 0.0, 30.0},
+      {"cg_shift_aft_m", -0.2, 0.2},
+      {"cg_shift_down_m", -0.3, 0.3},
+      {"hinge_offset_m", 0.0, 0.4},
+      {"k_mr_ratio", 0.0, 1.5},
+      {"k_beta_ratio", 0.0, 1.5},
+      {"ix_kg_m2", 0.1, 20.0},
+      {"iy_kg_m2", 0.1, 20.0},
+      {"iz_kg_m2", 0.1, 20.0},
+      {"cutoff_hz", 0.5, 50.0},
+      {"bias_p_rad_s", -0.2, 0.2},
+      {"bias_q_rad_s", -0.2, 0.2},
+      {"bias_r_rad_s", -0.2, 0.2},
+      {"gain_ratio", 0.0, 3.0},
+      {"wind_north_m_s", -10.0, 10.0},
+      {"wind_east_m_s", -10.0, 10.0},
   }};
   return t;
 }
@@ -71,120 +77,117 @@ bool find_effect(const std::string& name, Effect& out) {
   return false;
 }
 
-ExtensionValues nominal_extension(const ParameterSet& base) {
+ExtensionValues nominal_extension(const VehicleConfig& base) {
+  using namespace units;
   ExtensionValues v{};
-  const auto& t = extension_param_table();
-  for (int i = 0; i < kExtensionParamCount; ++i) v[i] = t[i].nominal;
-  v[ep::hinge_offset_m] = base[Param::E_MR] * units::kFoot;
-  v[ep::k_mr] = base[Param::K_MR];
-  v[ep::k_beta] = base[Param::K_BETA];
-  v[ep::ix_kg_m2] = base[Param::IX] * units::kSlugFoot2;
-  v[ep::iy_kg_m2] = base[Param::IY] * units::kSlugFoot2;
-  v[ep::iz_kg_m2] = base[Param::IZ] * units::kSlugFoot2;
+  const auto& a = base.sections.actuators;
+  if (a.enabled) {
+    double lag = 0.0;
+    for (int i = 0; i < kControlCount; ++i) {
+      v[ep::delay_coll_mr_s + i] = a.servo[i].delay_s;
+      if (a.servo[i].order == actuators::LagOrder::kFirst) lag += a.servo[i].time_constant_s / kControlCount;
+    }
+    v[ep::actuator_time_constant_s] = lag;
+  }
+  v[ep::yaw_damper_gain_rad_per_rad_s] = a.yaw_damper.enabled ? a.yaw_damper.gain_rad_per_rad_s : 0.0;
+  const ParameterSet& p = base.airframe;
+  v[ep::hinge_offset_m] = p[Param::E_MR] * kFoot;
+  v[ep::k_mr] = p[Param::K_MR];
+  v[ep::k_beta] = p[Param::K_BETA];
+  v[ep::ix_kg_m2] = p[Param::IX] * kSlugFoot2;
+  v[ep::iy_kg_m2] = p[Param::IY] * kSlugFoot2;
+  v[ep::iz_kg_m2] = p[Param::IZ] * kSlugFoot2;
+  const auto& gyro = base.sections.sensors.gyro;
+  v[ep::sensor_cutoff_hz] = gyro.lowpass_cutoff_hz > 0.0 ? gyro.lowpass_cutoff_hz : kInf;
+  for (int i = 0; i < 3; ++i) v[ep::bias_p_rad_s + i] = gyro.bias[i];
+  const auto& ge = base.sections.ground_effect;
+  v[ep::ground_effect_gain] = ge.enabled ? ge.image_gain : 0.0;
+  // The wind blows toward direction_from + pi.
+  const auto& w = base.sections.wind.steady;
+  v[ep::wind_north_m_s] = w.speed_20ft_m_s * std::cos(w.direction_from_rad + M_PI);
+  v[ep::wind_east_m_s] = w.speed_20ft_m_s * std::sin(w.direction_from_rad + M_PI);
   return v;
 }
 
-ParameterSet apply_to_parameters(const ParameterSet& base, const ExtensionValues& ext) {
+VehicleConfig apply_extension(const VehicleConfig& base, const ExtensionValues& ext) {
   using namespace units;
-  ParameterSet p = base;
-  // Payload: the combined weight and the shifted CG (Table 7.1), stations in inches, waterlines positive up.
-  p[Param::WT] = base[Param::WT] + ext[ep::payload_mass_kg] * base[Param::G] * kFoot / kPound;
-  p[Param::FS_CG] = base[Param::FS_CG] + ext[ep::payload_cg_shift_aft_m] / kInch;
-  p[Param::WL_CG] = base[Param::WL_CG] - ext[ep::payload_cg_shift_down_m] / kInch;
-  p[Param::E_MR] = ext[ep::hinge_offset_m] / kFoot;
-  p[Param::K_MR] = ext[ep::k_mr];
-  p[Param::K_BETA] = ext[ep::k_beta];
-  p[Param::IX] = ext[ep::ix_kg_m2] / kSlugFoot2;
-  p[Param::IY] = ext[ep::iy_kg_m2] / kSlugFoot2;
-  p[Param::IZ] = ext[ep::iz_kg_m2] / kSlugFoot2;
-  return p;
-}
-
-double yaw_control_sign(const Model& model, const Environment& env, const StateVector& x, const ControlVector& u) {
-  StateVector f_plus, f_minus;
-  ControlVector up = u, um = u;
-  up[cx::coll_tr] += 1e-4;
-  um[cx::coll_tr] -= 1e-4;
-  derivatives(model, x, up, env, f_plus);
-  derivatives(model, x, um, env, f_minus);
-  return f_plus[sx::r] - f_minus[sx::r] >= 0.0 ? 1.0 : -1.0;
-}
-
-PlantConfig build_plant(const ParameterSet& base, const ModelOptions& options, const ExtensionValues& ext, double dt_s) {
-  PlantConfig c;
-  c.model = build_model(apply_to_parameters(base, ext), options);
-  c.env = default_environment(c.model);
-  c.ground_effect_gain = ext[ep::ground_effect_gain];
-  c.rotor_radius_m = c.model.main_rotor.radius_m;
-  c.hub_above_cg_m = c.model.hub.above_m;
-  c.env.wind_ned_m_s = Eigen::Vector3d(ext[ep::wind_north_m_s], ext[ep::wind_east_m_s], 0.0);
-  c.dt_s = dt_s;
-  c.delay_s = {ext[ep::delay_coll_mr_s], ext[ep::delay_b1_s], ext[ep::delay_a1_s], ext[ep::delay_coll_tr_s]};
-  c.actuator_time_constant_s = ext[ep::actuator_time_constant_s];
-  // The damper opposes the yaw rate whatever the rotor's direction: its sign is that of -dr'/dcoll_tr.
-  const double sign = yaw_control_sign(c.model, c.env, StateVector::Zero(), ControlVector::Zero());
-  c.yaw_damper_gain = -sign * ext[ep::yaw_damper_gain_rad_per_rad_s];
-  const double fc = ext[ep::sensor_cutoff_hz];
-  c.sensor_time_constant_s = std::isfinite(fc) && fc > 0.0 ? 1.0 / (kTwoPi * fc) : 0.0;
-  c.rate_bias_rad_s = Eigen::Vector3d(ext[ep::bias_p_rad_s], ext[ep::bias_q_rad_s], ext[ep::bias_r_rad_s]);
+  const ExtensionValues nominal = nominal_extension(base);
+  VehicleConfig c = base;
+  auto& a = c.sections.actuators;
+  const bool delay = differs(Effect::kTimeDelay, ext, nominal), lag = differs(Effect::kActuatorLag, ext, nominal);
+  if ((delay || lag) && !a.enabled) {
+    a.enabled = true;
+    for (auto& s : a.servo) {
+      s.order = actuators::LagOrder::kNone;
+      s.rate_limit_rad_s = 0.0;
+      s.min_rad = -1.0;
+      s.max_rad = 1.0;
+      s.free_play_rad = 0.0;
+      s.delay_s = 0.0;
+    }
+  }
+  for (int i = 0; i < kControlCount; ++i) {
+    auto& s = a.servo[i];
+    if (delay) s.delay_s = ext[ep::delay_coll_mr_s + i];
+    if (lag) {
+      const double tau = ext[ep::actuator_time_constant_s];
+      s.order = tau > 0.0 ? actuators::LagOrder::kFirst : actuators::LagOrder::kNone;
+      if (tau > 0.0) s.time_constant_s = tau;
+    }
+  }
+  if (differs(Effect::kYawDamper, ext, nominal)) {
+    if (!a.yaw_damper.enabled) {
+      a.yaw_damper.enabled = true;
+      a.yaw_damper.authority_rad = 1.0;
+      a.yaw_damper.washout_time_constant_s = 0.0;
+    }
+    a.yaw_damper.gain_rad_per_rad_s = ext[ep::yaw_damper_gain_rad_per_rad_s];
+  }
+  ParameterSet& p = c.airframe;
+  if (differs(Effect::kPayload, ext, nominal)) {
+    // The combined weight and the shifted CG (Table 7.1), stations in inches, waterlines positive up.
+    p[Param::WT] += ext[ep::payload_mass_kg] * p[Param::G] * kFoot / kPound;
+    p[Param::FS_CG] += ext[ep::payload_cg_shift_aft_m] / kInch;
+    p[Param::WL_CG] -= ext[ep::payload_cg_shift_down_m] / kInch;
+  }
+  if (differs(Effect::kHingeOffset, ext, nominal)) p[Param::E_MR] = ext[ep::hinge_offset_m] / kFoot;
+  if (differs(Effect::kFlybarMixing, ext, nominal)) {
+    p[Param::K_MR] = ext[ep::k_mr];
+    p[Param::K_BETA] = ext[ep::k_beta];
+  }
+  if (differs(Effect::kInertia, ext, nominal)) {
+    p[Param::IX] = ext[ep::ix_kg_m2] / kSlugFoot2;
+    p[Param::IY] = ext[ep::iy_kg_m2] / kSlugFoot2;
+    p[Param::IZ] = ext[ep::iz_kg_m2] / kSlugFoot2;
+  }
+  auto& gyro = c.sections.sensors.gyro;
+  if (differs(Effect::kSensorFilter, ext, nominal)) {
+    const double fc = ext[ep::sensor_cutoff_hz];
+    gyro.lowpass_cutoff_hz = std::isfinite(fc) && fc > 0.0 ? fc : 0.0;
+  }
+  if (differs(Effect::kSensorBias, ext, nominal))
+    for (int i = 0; i < 3; ++i) gyro.bias[i] = ext[ep::bias_p_rad_s + i];
+  if (differs(Effect::kGroundEffect, ext, nominal)) {
+    const double k = ext[ep::ground_effect_gain];
+    c.sections.ground_effect.enabled = k > 0.0;
+    if (k > 0.0) c.sections.ground_effect.image_gain = k;
+  }
+  if (differs(Effect::kWind, ext, nominal)) {
+    // validate's wind is uniform: the same at every height.
+    auto& w = c.sections.wind.steady;
+    const double north = ext[ep::wind_north_m_s], east = ext[ep::wind_east_m_s];
+    w.speed_20ft_m_s = std::hypot(north, east);
+    w.direction_from_rad = w.speed_20ft_m_s > 0.0 ? std::atan2(east, north) + M_PI : 0.0;
+    w.shear = false;
+  }
   return c;
 }
 
-double plant_ground_effect_ratio(const PlantConfig& c, double height_agl_m) {
-  if (!(c.ground_effect_gain > 0.0) || !std::isfinite(height_agl_m)) return 1.0;
-  // The image-source term (R/4z)^2 of Cheeseman-Bennett, from the flight model's hover ratio 1/(1 - (R/4z)^2).
-  const double image2 = 1.0 - 1.0 / ground_effect_thrust_ratio(height_agl_m + c.hub_above_cg_m, c.rotor_radius_m);
-  return 1.0 / (1.0 - std::min(c.ground_effect_gain * image2, 0.9));
+std::string replay_refusal(const VehicleConfig& config) {
+  if (config.sections.wind.turbulence.enabled)
+    return "wind.turbulence.enabled: Dryden turbulence is a random process, so a record cannot be replayed against "
+           "it sample by sample; validate needs a deterministic plant (set it to false)";
+  return {};
 }
-
-void reset_plant(const PlantConfig&, PlantState& s, const StateVector& x, const ControlVector& command) {
-  s.x = x;
-  for (auto& h : s.history) h = command;
-  s.head = 0;
-  s.actuator = command;
-  s.last_applied = command;
-  s.filtered_rates = x.segment<3>(sx::p);
-}
-
-void plant_step(const PlantConfig& c, PlantState& s, const ControlVector& command) {
-  s.head = (s.head + 1) % kDelayCapacity;
-  s.history[s.head] = command;
-  // Delay line: linear interpolation between the stored commands around t - T_d.
-  ControlVector delayed;
-  for (int i = 0; i < kControlCount; ++i) {
-    const double lag_steps = std::min(c.delay_s[i] / c.dt_s, static_cast<double>(kDelayCapacity - 2));
-    const int whole = static_cast<int>(std::floor(lag_steps));
-    const double frac = lag_steps - whole;
-    const auto& newer = s.history[(s.head - whole + kDelayCapacity) % kDelayCapacity];
-    const auto& older = s.history[(s.head - whole - 1 + 2 * kDelayCapacity) % kDelayCapacity];
-    delayed[i] = (1.0 - frac) * newer[i] + frac * older[i];
-  }
-  // First-order actuator, exact discretisation for a command held over the step.
-  if (c.actuator_time_constant_s > 1e-6) {
-    const double a = std::exp(-c.dt_s / c.actuator_time_constant_s);
-    s.actuator = a * s.actuator + (1.0 - a) * delayed;
-  } else {
-    s.actuator = delayed;
-  }
-  ControlVector applied = s.actuator;
-  applied[cx::coll_tr] += c.yaw_damper_gain * s.x[sx::r];
-  s.last_applied = applied;
-  if (c.ground_effect_gain > 0.0 && std::isfinite(s.height_agl_m)) {
-    Environment env = c.env;
-    env.ground_effect_thrust_ratio = plant_ground_effect_ratio(c, s.height_agl_m);
-    step_rk4(c.model, applied, env, c.dt_s, 1, s.x);
-  } else {
-    step_rk4(c.model, applied, c.env, c.dt_s, 1, s.x);
-  }
-  const Eigen::Vector3d rates = s.x.segment<3>(sx::p);
-  if (c.sensor_time_constant_s > 1e-6) {
-    const double a = std::exp(-c.dt_s / c.sensor_time_constant_s);
-    s.filtered_rates = a * s.filtered_rates + (1.0 - a) * rates;
-  } else {
-    s.filtered_rates = rates;
-  }
-}
-
-Eigen::Vector3d measured_rates(const PlantConfig& c, const PlantState& s) { return s.filtered_rates + c.rate_bias_rad_s; }
 
 }  // namespace helisim::validation

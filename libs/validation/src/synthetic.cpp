@@ -1,29 +1,31 @@
 #include "helisim/validation/synthetic.hpp"
 
 #include <cmath>
-#include <random>
 
-#include "helisim/analysis/analysis.hpp"
 #include "helisim/hover_control/hover_controller.hpp"
+#include "helisim/plant/plant.hpp"
 
 namespace helisim::validation {
 
-FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions& options, const ExtensionValues& truth,
-                             const SyntheticSettings& s, std::string* error) {
+FlightRecord generate_record(const VehicleConfig& truth_base, const ExtensionValues& truth, const SyntheticSettings& s,
+                             std::string* error) {
   constexpr double kDt = 0.01;
   FlightRecord rec;
-  PlantConfig plant = build_plant(truth_base, options, truth, kDt);
-  TrimTarget target;
-  target.altitude_m = s.height_agl_m;
-  // Trimmed in the ground effect of the start height; plant_step follows the height from there.
-  plant.env.ground_effect_thrust_ratio = plant_ground_effect_ratio(plant, s.height_agl_m);
-  const TrimResult tr = trim(plant.model, plant.env, target);
-  if (!tr.converged) {
-    if (error) *error = "truth model does not trim: " + tr.message;
+  plant::PlantModel plant;
+  try {
+    plant = plant::build_plant(apply_extension(truth_base, truth), kDt);
+  } catch (const InputError& e) {
+    if (error) *error = std::string("truth configuration: ") + e.what();
     return rec;
   }
-  // The pilot: an LQR on the aircraft as it is without the hidden wrappers, softer than the default autopilot.
-  const Model pilot_model = build_model(apply_to_parameters(truth_base, truth), options);
+  TrimTarget target;
+  target.altitude_m = s.height_agl_m;  // over the flat ground at NED down = 0
+  const plant::PlantTrim tr = plant::trim(plant, target);
+  if (!tr.trim.converged) {
+    if (error) *error = "truth model does not trim: " + tr.trim.message;
+    return rec;
+  }
+  // The pilot: an LQR on the truth's airframe in the trim's air, softer than the default autopilot.
   HoverControllerConfig pc;
   pc.dt_s = kDt;
   // A low-bandwidth pilot (cheap states, dear controls), so that the loop tolerates the delays of Table 7.2.
@@ -38,13 +40,11 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
   pc.max_cyclic_rad = 0.01;
   pc.max_collective_rad = 0.02;
   pc.max_tail_rotor_rad = 0.03;
-  const auto design = design_hover_controller(pilot_model, plant.env, trim(pilot_model, plant.env, target), pc, error);
+  const auto design = design_hover_controller(plant.airframe, tr.env, tr.trim, pc, error);
   if (!design) return rec;
   HoverControllerState pilot = initial_hover_controller_state(*design);
 
-  std::mt19937 rng(s.seed);
-  std::uniform_real_distribution<double> uni(0.0, 1.0);
-  std::normal_distribution<double> gauss(0.0, 1.0);
+  random::NormalRng rng(random::stream_seed(s.seed, 0));
 
   // Excitation: per axis a doublet and a sine dwell, the axes one after another.
   std::vector<InputSignal> signals;
@@ -54,14 +54,14 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
   const double slot = (s.duration_s - s.steady_s - 1.0) / ((s.doublets ? 4 : 0) + (s.sine_dwells ? 4 : 0));
   for (int c : order) {
     const double a = amp[c] * s.excitation_scale * (c == cx::coll_mr ? s.collective_excitation_scale : 1.0) *
-                     (0.7 + 0.6 * uni(rng));
+                     (0.7 + 0.6 * rng.uniform());
     if (s.doublets) {
       InputSignal d;
       d.kind = InputSignal::Kind::kDoublet;
       d.channel = c;
       d.amplitude_rad = a;
       d.start_s = t;
-      d.width_s = std::min(0.3 + 0.5 * uni(rng), slot / 3.0);
+      d.width_s = std::min(0.3 + 0.5 * rng.uniform(), slot / 3.0);
       signals.push_back(d);
       t += slot;
     }
@@ -71,7 +71,7 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
       w.channel = c;
       w.amplitude_rad = 0.7 * a;
       w.start_s = t;
-      w.freq0_hz = 0.5 + 1.5 * uni(rng);
+      w.freq0_hz = 0.5 + 1.5 * rng.uniform();
       w.width_s = std::max(1.0, std::floor(0.7 * slot * w.freq0_hz) / w.freq0_hz);
       signals.push_back(w);
       t += slot;
@@ -79,28 +79,28 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
   }
 
   const double sig_rate = 0.005 * s.noise_scale, sig_att = 0.002 * s.noise_scale, sig_vel = 0.03 * s.noise_scale;
-  PlantState st;
-  reset_plant(plant, st, tr.state, tr.controls);
+  plant::PlantState st;
+  plant::reset(plant, st, tr.trim.state, tr.trim.controls, random::stream_seed(s.seed, 1));
   const int steps = static_cast<int>(std::round(s.duration_s / kDt));
   const int every = std::max(1, static_cast<int>(std::round(1.0 / (s.sample_hz * kDt))));
   for (int c = 0; c < kChannelCount; ++c) rec.present[c] = c <= ch::psi || c == ch::h_agl;
-  ControlVector cmd = tr.controls, pilot_cmd = tr.controls;
+  ControlVector cmd = tr.trim.controls, pilot_cmd = tr.trim.controls;
   // The pilot's hands: a first-order lag of 0.05 s on the loop's command (a human does not move at 100 Hz).
   const double hands = std::exp(-kDt / 0.05);
   const int preroll = static_cast<int>(std::round(s.preroll_s / kDt));
   for (int k = -preroll; k <= steps; ++k) {
     const double tk = k * kDt;
-    const Eigen::Vector3d rates = measured_rates(plant, st);
+    const Eigen::Vector3d& rates = st.gyro_rad_s;
     std::array<double, kChannelCount> y{};
-    y[ch::u] = st.x[sx::u] + sig_vel * gauss(rng);
-    y[ch::v] = st.x[sx::v] + sig_vel * gauss(rng);
-    y[ch::w] = st.x[sx::w] + sig_vel * gauss(rng);
-    y[ch::p] = rates[0] + sig_rate * gauss(rng);
-    y[ch::q] = rates[1] + sig_rate * gauss(rng);
-    y[ch::r] = rates[2] + sig_rate * gauss(rng);
-    y[ch::phi] = st.x[sx::phi] + sig_att * gauss(rng);
-    y[ch::theta] = st.x[sx::theta] + sig_att * gauss(rng);
-    y[ch::psi] = st.x[sx::psi] + sig_att * gauss(rng);
+    y[ch::u] = st.x[sx::u] + sig_vel * rng.normal();
+    y[ch::v] = st.x[sx::v] + sig_vel * rng.normal();
+    y[ch::w] = st.x[sx::w] + sig_vel * rng.normal();
+    y[ch::p] = rates[0] + sig_rate * rng.normal();
+    y[ch::q] = rates[1] + sig_rate * rng.normal();
+    y[ch::r] = rates[2] + sig_rate * rng.normal();
+    y[ch::phi] = st.x[sx::phi] + sig_att * rng.normal();
+    y[ch::theta] = st.x[sx::theta] + sig_att * rng.normal();
+    y[ch::psi] = st.x[sx::psi] + sig_att * rng.normal();
     y[ch::h_agl] = -st.x[sx::down];
     HoverMeasurement m;
     m.u = y[ch::u], m.v = y[ch::v], m.w = y[ch::w];
@@ -108,7 +108,7 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
     m.phi = y[ch::phi], m.theta = y[ch::theta], m.psi = y[ch::psi];
     m.north = st.x[sx::north], m.east = st.x[sx::east], m.down = st.x[sx::down];
     HoverSetpoint sp;
-    sp.down_m = tr.state[sx::down];
+    sp.down_m = tr.trim.state[sx::down];
     pilot_cmd = hands * pilot_cmd + (1.0 - hands) * hover_control_update(*design, pilot, m, sp);
     cmd = pilot_cmd;
     for (const auto& sig : signals) cmd[sig.channel] += sig.value(tk);
@@ -118,9 +118,8 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
       for (int c = 0; c < kChannelCount; ++c)
         if (rec.present[c]) rec.output[c].push_back(y[c]);
     }
-    st.height_agl_m = -st.x[sx::down];
-    plant_step(plant, st, cmd);
-    if (!st.x.allFinite() || st.x.segment<3>(sx::p).cwiseAbs().maxCoeff() > 3.0 ||
+    plant::step(plant, st, cmd);
+    if (st.diverged || st.x.segment<3>(sx::p).cwiseAbs().maxCoeff() > 3.0 ||
         std::abs(st.x[sx::phi]) > 0.8 || std::abs(st.x[sx::theta]) > 0.8 || -st.x[sx::down] < 0.2) {
       if (error) *error = "the synthetic flight left the hover envelope (|rate| > 3 rad/s, |attitude| > 0.8 rad or CG below 0.2 m) at " + std::to_string(tk) + " s";
       return FlightRecord{};
@@ -130,10 +129,12 @@ FlightRecord generate_record(const ParameterSet& truth_base, const ModelOptions&
   return rec;
 }
 
-ExtensionValues draw_effect(Effect effect, const ParameterSet& base, std::mt19937& rng) {
-  std::uniform_real_distribution<double> uni(0.0, 1.0);
-  auto range = [&](double lo, double hi) { return lo + (hi - lo) * uni(rng); };
-  auto sign = [&]() { return uni(rng) < 0.5 ? -1.0 : 1.0; };
+ExtensionValues draw_effect(Effect effect, const VehicleConfig& base, random::NormalRng& rng) {
+  auto range = [&](double lo, double hi) { return lo + (hi - lo) * rng.uniform(); };
+  auto either = [&](double lo1, double hi1, double lo2, double hi2) {
+    return rng.uniform() < 0.5 ? range(lo1, hi1) : range(lo2, hi2);
+  };
+  auto sign = [&]() { return rng.uniform() < 0.5 ? -1.0 : 1.0; };
   ExtensionValues v = nominal_extension(base);
   switch (effect) {
     case Effect::kTimeDelay:
@@ -148,8 +149,8 @@ ExtensionValues draw_effect(Effect effect, const ParameterSet& base, std::mt1993
       break;
     case Effect::kHingeOffset: v[ep::hinge_offset_m] *= range(1.5, 2.5); break;
     case Effect::kFlybarMixing:
-      v[ep::k_mr] *= uni(rng) < 0.5 ? range(0.6, 0.8) : range(1.2, 1.4);
-      v[ep::k_beta] *= uni(rng) < 0.5 ? range(0.6, 0.8) : range(1.2, 1.4);
+      v[ep::k_mr] *= either(0.6, 0.8, 1.2, 1.4);
+      v[ep::k_beta] *= either(0.6, 0.8, 1.2, 1.4);
       break;
     case Effect::kInertia:
       v[ep::ix_kg_m2] *= range(1.3, 1.8);
@@ -160,11 +161,12 @@ ExtensionValues draw_effect(Effect effect, const ParameterSet& base, std::mt1993
     case Effect::kSensorBias:
       for (int i = 0; i < 3; ++i) v[ep::bias_p_rad_s + i] = sign() * range(0.01, 0.03);
       break;
-    case Effect::kGroundEffect: v[ep::ground_effect_gain] = range(0.6, 1.5); break;
+    // Away from the base's k = 1 on both sides: weaker and stronger than the image source.
+    case Effect::kGroundEffect: v[ep::ground_effect_gain] = either(0.1, 0.4, 1.6, 2.5); break;
     case Effect::kWind: {
-      const double speed = range(2.0, 5.0), dir = range(0.0, 6.283185307179586);
-      v[ep::wind_north_m_s] = speed * std::cos(dir);
-      v[ep::wind_east_m_s] = speed * std::sin(dir);
+      const double speed = range(2.0, 5.0), toward = range(0.0, 2.0 * M_PI);
+      v[ep::wind_north_m_s] = speed * std::cos(toward);
+      v[ep::wind_east_m_s] = speed * std::sin(toward);
       break;
     }
     default: break;

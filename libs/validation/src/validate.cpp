@@ -4,32 +4,44 @@
 
 #include <algorithm>
 #include <atomic>
-#include <thread>
 #include <cmath>
 #include <complex>
 #include <limits>
-#include <memory>
 #include <numeric>
 #include <sstream>
-#include <cstdio>
-#include <cstdlib>
+#include <thread>
 
 #include <Eigen/Dense>
 
-#include "helisim/analysis/analysis.hpp"
+#include "helisim/flight_model/ground_effect.hpp"
+#include "helisim/plant/plant.hpp"
 
 namespace helisim::validation {
 
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kPi = 3.141592653589793;
 
 // Channels compared in the time domain, with the model state each one measures.
 constexpr int kCompared[] = {ch::u, ch::v, ch::w, ch::p, ch::q, ch::r, ch::phi, ch::theta, ch::psi};
 constexpr int kComparedState[] = {sx::u, sx::v, sx::w, sx::p, sx::q, sx::r, sx::phi, sx::theta, sx::psi};
 // Noise floors per compared channel: below these a sensor is not believed (m/s, rad/s, rad).
 constexpr double kNoiseFloor[] = {0.01, 0.01, 0.01, 0.002, 0.002, 0.002, 0.001, 0.001, 0.001};
+/// The replay's trim height when the record has no h_agl: trim's and simulate's default (hub 7 R above the ground).
+constexpr double kDefaultAltitudeM = 10.0;
+
+/// Runs f(0) ... f(n - 1) on `threads` threads (the caller's among them), each index once.
+template <class F>
+void parallel_for(int threads, std::size_t n, F&& f) {
+  std::atomic<std::size_t> next{0};
+  auto worker = [&]() {
+    for (std::size_t i = next++; i < n; i = next++) f(i);
+  };
+  std::vector<std::thread> pool;
+  for (int w = 1; w < threads && static_cast<std::size_t>(w) < n; ++w) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+}
 
 double interpolate(const std::vector<double>& t, const std::vector<double>& y, double tq) {
   if (tq <= t.front()) return y.front();
@@ -75,7 +87,7 @@ double noise_sigma(const std::vector<double>& y) {
   return std::sqrt(s / (y.size() - 3) / 20.0);
 }
 
-Prepared prepare(const FlightRecord& r, const ValidationOptions& o) {
+Prepared prepare_record(const FlightRecord& r, const ValidationOptions& o) {
   Prepared p;
   p.dt = o.grid_dt_s;
   const double t0 = r.time_s.front();
@@ -167,7 +179,8 @@ Eigen::Matrix3d euler_rate_matrix(double phi, double th) {
   return e;
 }
 
-Compatibility check_compatibility(const Prepared& p) {
+/// The kinematic fit of the gyros' bias and lag; cost_before at the base's gyro model `nominal` (b_p, b_q, b_r, tau).
+Compatibility check_compatibility(const Prepared& p, const Eigen::Vector4d& nominal) {
   Compatibility c;
   const bool have_psi = !p.dy[8].empty();
   const int nw = std::max(2, static_cast<int>(std::round(0.5 / p.dt)));
@@ -212,34 +225,57 @@ Compatibility check_compatibility(const Prepared& p) {
   for (int i = 0; i < 3; ++i) c.bias_rad_s[i] = x[i], c.bias_sigma_rad_s[i] = std::sqrt(cov(i, i));
   c.filter_time_constant_s = x[3];
   c.filter_sigma_s = std::sqrt(cov(3, 3));
-  c.cost_before = zz.squaredNorm() / m;
+  c.cost_before = (zz - h * nominal).squaredNorm() / m;
   c.cost_after = res.squaredNorm() / m;
   c.valid = true;
   return c;
 }
 
+/// Time constant of the gyros' first-order low-pass, 0 without one.
+double gyro_time_constant_s(double cutoff_hz) {
+  return std::isfinite(cutoff_hz) && cutoff_hz > 0.0 ? 1.0 / (2.0 * M_PI * cutoff_hz) : 0.0;
+}
+
 struct ReplayOutput {
   bool trimmed = false;
-  TrimResult trim;
+  plant::PlantTrim trim;
   std::array<std::vector<double>, 9> y;  // model deviations (filled when traces wanted)
 };
 
-/// Replays the record through the plant; writes prep.residual_count weighted residuals. Returns the trim result.
-bool replay(const Prepared& p, const ParameterSet& base, const ModelOptions& options, const ExtensionValues& ext,
-            const ValidationOptions& o, double* residuals, ReplayOutput* out) {
-  // Two plant steps per grid step: the recorded commands of a 100 Hz record are all used, and RK4 stays accurate
-  // on the fast yaw and control-rotor modes.
-  PlantConfig cfg = build_plant(base, options, ext, 0.5 * p.dt);
-  // Trimmed in the ground effect of the start height; the steps follow the measured height.
-  cfg.env.ground_effect_thrust_ratio = plant_ground_effect_ratio(cfg, p.height0_agl_m);
+/// The plant at the record's start: trimmed at its ground velocity and heading, at its start height above the flat
+/// ground (the height the ground effect sees there).
+plant::PlantTrim trim_at_start(const Prepared& p, const plant::PlantModel& m) {
   TrimTarget target;
   target.heading_rad = p.psi0;
   const double cp = std::cos(p.psi0), sp = std::sin(p.psi0);
   target.forward_m_s = p.ground_velocity_ned[0] * cp + p.ground_velocity_ned[1] * sp;
   target.sideward_m_s = -p.ground_velocity_ned[0] * sp + p.ground_velocity_ned[1] * cp;
   target.climb_m_s = -p.ground_velocity_ned[2];
-  target.altitude_m = 10.0;
-  const TrimResult tr = trim(cfg.model, cfg.env, target);
+  target.altitude_m = std::isfinite(p.height0_agl_m) ? p.height0_agl_m : kDefaultAltitudeM;
+  return plant::trim(m, target);
+}
+
+/// The gyros' scale-factor and misalignment matrix (I + S)(I - [eps x]) of the deterministic response, column by
+/// column (the response is linear in the rates).
+Eigen::Matrix3d gyro_distortion(const sensors::TriadConfig& gyro) {
+  sensors::TriadConfig c = gyro;
+  c.lowpass_cutoff_hz = 0.0;
+  c.bias.setZero();
+  Eigen::Matrix3d d;
+  sensors::ResponseState s;
+  for (int i = 0; i < 3; ++i) d.col(i) = sensors::response(c, s, Eigen::Vector3d::Unit(i), 1.0);
+  return d;
+}
+
+/// Replays the record through the plant of apply_extension(base, ext); writes prep.residual_count weighted
+/// residuals. Returns whether the plant trimmed.
+bool replay(const Prepared& p, const VehicleConfig& base, const ExtensionValues& ext, const ValidationOptions& o,
+            double* residuals, ReplayOutput* out) {
+  // Two plant steps per grid step: the recorded commands of a 100 Hz record are all used, and RK4 stays accurate
+  // on the fast yaw and control-rotor modes.
+  const plant::PlantModel m = plant::build_plant(apply_extension(base, ext), 0.5 * p.dt);
+  const plant::PlantTrim pt = trim_at_start(p, m);
+  const TrimResult& tr = pt.trim;
   const int nres = p.residual_count;
   if (!tr.converged) {
     for (int i = 0; i < nres; ++i) residuals[i] = 30.0;
@@ -248,12 +284,15 @@ bool replay(const Prepared& p, const ParameterSet& base, const ModelOptions& opt
   }
   if (out) {
     out->trimmed = true;
-    out->trim = tr;
+    out->trim = pt;
     for (int j : p.compared) out->y[j].assign(p.n, 0.0);
   }
-  const double tau = cfg.sensor_time_constant_s;
-  PlantState s;
-  reset_plant(cfg, s, tr.state, tr.controls);
+  const sensors::TriadConfig& gyro = m.config.sections.sensors.gyro;
+  const double tau = gyro_time_constant_s(gyro.lowpass_cutoff_hz);
+  const Eigen::Matrix3d undistort = gyro_distortion(gyro).inverse();
+  plant::PlantState s;
+  plant::reset(m, s, tr.state, tr.controls, 0, p.t.front());
+  const Eigen::Vector3d gyro_trim = s.gyro_rad_s;
   auto huber = [&](double r) {
     const double a = std::abs(r), d = o.huber_delta;
     if (a <= d) return r;
@@ -262,22 +301,27 @@ bool replay(const Prepared& p, const ParameterSet& base, const ModelOptions& opt
   const int nc = static_cast<int>(p.compared.size());
   for (int k = 0; k < p.n; ++k) {
     if (k % p.segment == 0) {
-      // Re-initialise the measured states: the model's trim plus the measured deviation (sensor model inverted).
+      // Re-initialise the measured states: the model's trim plus the measured deviation; the rates through the
+      // gyros' response inverted (its low-pass and distortion), the response's state at the measurement.
+      Eigen::Vector3d gyro_dev = Eigen::Vector3d::Zero(), rate_dev = Eigen::Vector3d::Zero();
       for (int j : p.compared) {
-        double dev = p.dy_smooth[j][k];
+        const double dev = p.dy_smooth[j][k];
         if (j >= 3 && j <= 5) {
-          s.filtered_rates[j - 3] = tr.state[kComparedState[j]] + dev;
-          dev += tau * p.rate_slope[j - 3][k];
+          gyro_dev[j - 3] = dev;
+          rate_dev[j - 3] = dev + tau * p.rate_slope[j - 3][k];
+        } else {
+          s.x[kComparedState[j]] = tr.state[kComparedState[j]] + dev;
         }
-        s.x[kComparedState[j]] = tr.state[kComparedState[j]] + dev;
       }
+      s.x.segment<3>(sx::p) = tr.state.segment<3>(sx::p) + undistort * rate_dev;
+      s.gyro.lowpass = gyro_trim + gyro_dev;
+      s.gyro_rad_s = s.gyro.lowpass;
       if (!p.dy_smooth[8].empty()) s.x[sx::psi] = tr.state[sx::psi] + p.dy_smooth[8][k];
     }
-    const Eigen::Vector3d rates_m = s.filtered_rates;
     for (int c = 0; c < nc; ++c) {
       const int j = p.compared[c];
       double model_dev;
-      if (j >= 3 && j <= 5) model_dev = rates_m[j - 3] - tr.state[kComparedState[j]];
+      if (j >= 3 && j <= 5) model_dev = s.gyro_rad_s[j - 3] - gyro_trim[j - 3];
       else model_dev = s.x[kComparedState[j]] - tr.state[kComparedState[j]];
       if (j == 8) model_dev = wrap_angle(model_dev);
       double r = (model_dev - p.dy[j][k]) / p.sigma[j];
@@ -285,15 +329,13 @@ bool replay(const Prepared& p, const ParameterSet& base, const ModelOptions& opt
       residuals[c * p.n + k] = huber(std::clamp(r, -1e3, 1e3));
       if (out) out->y[j][k] = model_dev;
     }
+    const double height = p.height_agl_m.empty() ? kNaN : p.height_agl_m[k];
     ControlVector cmd;
-    if (!p.height_agl_m.empty()) s.height_agl_m = p.height_agl_m[k];
     for (int i = 0; i < kControlCount; ++i) cmd[i] = tr.controls[i] + p.du[i][k];
-    plant_step(cfg, s, cmd);
+    plant::step(m, s, cmd, height);
     for (int i = 0; i < kControlCount; ++i) cmd[i] = tr.controls[i] + p.du_mid[i][k];
-    plant_step(cfg, s, cmd);
-    if (!s.x.allFinite()) {
-      reset_plant(cfg, s, tr.state, tr.controls);
-    }
+    plant::step(m, s, cmd, height);
+    if (s.diverged) plant::reset(m, s, tr.state, tr.controls, 0, s.time_s);
   }
   // Trim residuals: recorded start minus the model's trim, as steady_s of samples.
   const double wt = std::sqrt(static_cast<double>(p.steady)) / o.trim_sigma_rad;
@@ -322,33 +364,33 @@ struct Fit {
 
 struct Problem {
   const Prepared* prep;
-  const ParameterSet* base;
-  const ModelOptions* options;
+  const VehicleConfig* base;
   const ValidationOptions* settings;
   ExtensionValues fixed;  // the values of everything not being fitted
   mutable int replays = 0;
 };
+
+double physical(int param, double scaled_value) {
+  const auto& i = extension_param_table()[param];
+  return i.lower + std::clamp(scaled_value, 0.0, 1.0) * (i.upper - i.lower);
+}
+
+double scaled(int param, double value) {
+  const auto& i = extension_param_table()[param];
+  return std::clamp((value - i.lower) / (i.upper - i.lower), 0.0, 1.0);
+}
 
 struct ReplayFunctor {
   const Problem* pr;
   std::vector<int> params;
   bool operator()(double const* const* s, double* residuals) const {
     ExtensionValues ext = pr->fixed;
-    const auto& t = extension_param_table();
-    for (std::size_t j = 0; j < params.size(); ++j) {
-      const auto& info = t[params[j]];
-      ext[params[j]] = info.lower + std::clamp(s[0][j], 0.0, 1.0) * (info.upper - info.lower);
-    }
+    for (std::size_t j = 0; j < params.size(); ++j) ext[params[j]] = physical(params[j], s[0][j]);
     ++pr->replays;
-    replay(*pr->prep, *pr->base, *pr->options, ext, *pr->settings, residuals, nullptr);
+    replay(*pr->prep, *pr->base, ext, *pr->settings, residuals, nullptr);
     return true;
   }
 };
-
-double scaled(int param, double value) {
-  const auto& i = extension_param_table()[param];
-  return std::clamp((value - i.lower) / (i.upper - i.lower), 0.0, 1.0);
-}
 
 /// Starting points of each effect's parameters (physical values), the best of which seeds Levenberg-Marquardt.
 std::vector<std::vector<double>> starts_for(Effect e, const ExtensionValues& nominal) {
@@ -380,6 +422,85 @@ std::vector<std::vector<double>> starts_for(Effect e, const ExtensionValues& nom
   }
 }
 
+/// The grid search against local minima: the last effect's grid of starts (the others keep their values), then, for
+/// an effect of several parameters, two coordinate-wise passes over nine points of each one's range. Moves `s` to
+/// the best point found.
+void search_starts(const Problem& pr, const Fit& f, const ExtensionValues& start_from, std::vector<double>& s) {
+  const int k = static_cast<int>(f.params.size());
+  ReplayFunctor probe{&pr, f.params};
+  std::vector<double> res(pr.prep->residual_count);
+  auto cost_at = [&](const std::vector<double>& sv) {
+    const double* blocks[] = {sv.data()};
+    probe(blocks, res.data());
+    return mean_square(res);
+  };
+  const Effect e = f.effects.back();
+  double best = cost_at(s);
+  const int off = k - static_cast<int>(effect_info(e).params.size());
+  for (const auto& st : starts_for(e, start_from)) {
+    std::vector<double> trial = s;
+    for (std::size_t j = 0; j < st.size(); ++j) trial[off + j] = scaled(f.params[off + j], st[j]);
+    const double c = cost_at(trial);
+    if (c < best) best = c, s = trial;
+  }
+  if (k - off > 1)
+    for (int pass = 0; pass < 2; ++pass)
+      for (int j = off; j < k; ++j)
+        for (int g = 0; g <= 8; ++g) {
+          std::vector<double> trial = s;
+          trial[j] = (g + 0.5 * pass) / 8.5;
+          const double c = cost_at(trial);
+          if (c < best) best = c, s = trial;
+        }
+}
+
+/// Covariance with correlated residuals: the residuals of a segment share the error of its re-initialised state,
+/// across channels and in time, and the segments are independent. So the segment is the block of a cluster-robust
+/// ("sandwich") covariance, Cov = M^-1 [S/(S-1) sum_s g_s g_s^T] M^-1, M = J^T J, g_s = J_s^T e_s the score of
+/// segment s over every channel (Liang & Zeger 1986, Biometrika 73; the linearised delete-one-segment jackknife;
+/// Morelli & Klein 1997, J. Guidance 20(6), for why white-noise Cramer-Rao bounds of output error are too small).
+/// With white residuals it tends to sigma^2 M^-1. One-sigma per parameter in physical units; NaN when rank deficient.
+std::vector<double> cluster_sigma(ceres::Problem& problem, const Prepared& pp, const std::vector<int>& params) {
+  const int k = static_cast<int>(params.size()), nres = pp.residual_count;
+  std::vector<double> sigma(k, kNaN);
+  double cost_eval = 0.0;
+  std::vector<double> e;
+  ceres::CRSMatrix jac;
+  ceres::Problem::EvaluateOptions eo;
+  eo.apply_loss_function = false;
+  if (!problem.Evaluate(eo, &cost_eval, &e, nullptr, &jac) || static_cast<int>(e.size()) != nres) return sigma;
+  Eigen::MatrixXd jd = Eigen::MatrixXd::Zero(nres, k);
+  for (int r = 0; r < jac.num_rows; ++r)
+    for (int q = jac.rows[r]; q < jac.rows[r + 1]; ++q) jd(r, jac.cols[q]) = jac.values[q];
+  const Eigen::MatrixXd m = jd.transpose() * jd;
+  Eigen::MatrixXd w = Eigen::MatrixXd::Zero(k, k);
+  const int n = pp.n, channels = static_cast<int>(pp.compared.size());
+  int blocks = 0;
+  for (int s0 = 0; s0 < n; s0 += pp.segment, ++blocks) {
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(k);
+    for (int c = 0; c < channels; ++c)
+      for (int t = s0; t < std::min(n, s0 + pp.segment); ++t) g += jd.row(c * n + t).transpose() * e[c * n + t];
+    w += g * g.transpose();
+  }
+  if (blocks > 1) w *= static_cast<double>(blocks) / (blocks - 1);
+  // The six trim residuals share the steady start: one block.
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(k);
+  for (int i = channels * n; i < nres; ++i) g += jd.row(i).transpose() * e[i];
+  w += g * g.transpose();
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::VectorXd sv = svd.singularValues();
+  if (k > 0 && sv[0] > 0.0 && sv[k - 1] > 1e-12 * sv[0]) {
+    const Eigen::MatrixXd minv = svd.matrixV() * sv.cwiseInverse().asDiagonal() * svd.matrixU().transpose();
+    const Eigen::MatrixXd cov = minv * w * minv;
+    const auto& t = extension_param_table();
+    for (int j = 0; j < k; ++j)
+      if (cov(j, j) >= 0) sigma[j] = std::sqrt(cov(j, j)) * (t[params[j]].upper - t[params[j]].lower);
+  }
+  return sigma;
+}
+
+/// Fits the parameters of `effects` from `start_from`: the grid search first when `multi_start`, then bounded
+/// Levenberg-Marquardt when `refine` (screening only without: the best of the grid, no uncertainty).
 Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const ExtensionValues& start_from,
                 bool multi_start, bool refine = true) {
   Problem pr = pr_in;
@@ -392,53 +513,22 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
   const int nres = pr.prep->residual_count;
   std::vector<double> s(k);
   for (int j = 0; j < k; ++j) s[j] = scaled(f.params[j], start_from[f.params[j]]);
-
-  ReplayFunctor probe{&pr, f.params};
-  std::vector<double> res(nres);
-  auto cost_at = [&](const std::vector<double>& sv) {
-    const double* blocks[] = {sv.data()};
-    probe(blocks, res.data());
-    return mean_square(res);
-  };
-  if (multi_start) {
-    // The last effect's grid of starts (the others keep their values): a coarse search against local minima,
-    // then, for an effect of several parameters, two coordinate-wise passes over nine points of each one's range.
-    const Effect e = effects.back();
-    const auto starts = starts_for(e, start_from);
-    double best = cost_at(s);
-    const int off = k - static_cast<int>(effect_info(e).params.size());
-    for (const auto& st : starts) {
-      std::vector<double> trial = s;
-      for (std::size_t j = 0; j < st.size(); ++j) trial[off + j] = scaled(f.params[off + j], st[j]);
-      const double c = cost_at(trial);
-      if (c < best) best = c, s = trial;
-    }
-    if (k - off > 1)
-      for (int pass = 0; pass < 2; ++pass)
-        for (int j = off; j < k; ++j)
-          for (int g = 0; g <= 8; ++g) {
-            std::vector<double> trial = s;
-            trial[j] = (g + 0.5 * pass) / 8.5;
-            const double c = cost_at(trial);
-            if (c < best) best = c, s = trial;
-          }
-  }
-
+  if (multi_start) search_starts(pr, f, start_from, s);
+  f.ext = start_from;
   if (!refine) {
-    // Screening only: the best of the grid of starts.
-    f.ext = start_from;
-    const auto& t = extension_param_table();
-    for (int j = 0; j < k; ++j)
-      f.ext[f.params[j]] = t[f.params[j]].lower + std::clamp(s[j], 0.0, 1.0) * (t[f.params[j]].upper - t[f.params[j]].lower);
-    f.cost = cost_at(s);
+    for (int j = 0; j < k; ++j) f.ext[f.params[j]] = physical(f.params[j], s[j]);
+    std::vector<double> res(nres);
+    const double* blocks[] = {s.data()};
+    ReplayFunctor{&pr, f.params}(blocks, res.data());
+    f.cost = mean_square(res);
     f.sigma.assign(k, kNaN);
     f.replays = pr.replays;
     return f;
   }
   ceres::NumericDiffOptions nd;
   nd.relative_step_size = 2e-3;
-  auto* functor = new ReplayFunctor{&pr, f.params};
-  auto* cost = new ceres::DynamicNumericDiffCostFunction<ReplayFunctor, ceres::FORWARD>(functor, ceres::TAKE_OWNERSHIP, nd);
+  auto* cost = new ceres::DynamicNumericDiffCostFunction<ReplayFunctor, ceres::FORWARD>(
+      new ReplayFunctor{&pr, f.params}, ceres::TAKE_OWNERSHIP, nd);
   cost->AddParameterBlock(k);
   cost->SetNumResiduals(nres);
   ceres::Problem problem;
@@ -456,55 +546,9 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
   so.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
-
-  f.ext = start_from;
-  const auto& t = extension_param_table();
-  for (int j = 0; j < k; ++j) f.ext[f.params[j]] = t[f.params[j]].lower + std::clamp(s[j], 0.0, 1.0) * (t[f.params[j]].upper - t[f.params[j]].lower);
+  for (int j = 0; j < k; ++j) f.ext[f.params[j]] = physical(f.params[j], s[j]);
   f.cost = 2.0 * summary.final_cost / nres;
-
-  // Covariance with correlated residuals: the residuals of a segment share the error of its re-initialised state,
-  // across channels and in time, and the segments are independent. So the segment is the block of a cluster-robust
-  // ("sandwich") covariance, Cov = M^-1 [S/(S-1) sum_s g_s g_s^T] M^-1, M = J^T J, g_s = J_s^T e_s the score of
-  // segment s over every channel (Liang & Zeger 1986, Biometrika 73; the linearised delete-one-segment jackknife;
-  // Morelli & Klein 1997, J. Guidance 20(6), for why white-noise Cramer-Rao bounds of output error are too small).
-  // With white residuals it tends to sigma^2 M^-1.
-  f.sigma.assign(k, kNaN);
-  {
-    double cost_eval = 0.0;
-    std::vector<double> e;
-    ceres::CRSMatrix jac;
-    ceres::Problem::EvaluateOptions eo;
-    eo.apply_loss_function = false;
-    if (problem.Evaluate(eo, &cost_eval, &e, nullptr, &jac) && static_cast<int>(e.size()) == nres) {
-      Eigen::MatrixXd jd = Eigen::MatrixXd::Zero(nres, k);
-      for (int r = 0; r < jac.num_rows; ++r)
-        for (int q = jac.rows[r]; q < jac.rows[r + 1]; ++q) jd(r, jac.cols[q]) = jac.values[q];
-      const Eigen::MatrixXd m = jd.transpose() * jd;
-      Eigen::MatrixXd w = Eigen::MatrixXd::Zero(k, k);
-      const Prepared& pp = *pr.prep;
-      const int n = pp.n, channels = static_cast<int>(pp.compared.size());
-      int blocks = 0;
-      for (int s0 = 0; s0 < n; s0 += pp.segment, ++blocks) {
-        Eigen::VectorXd g = Eigen::VectorXd::Zero(k);
-        for (int c = 0; c < channels; ++c)
-          for (int t = s0; t < std::min(n, s0 + pp.segment); ++t) g += jd.row(c * n + t).transpose() * e[c * n + t];
-        w += g * g.transpose();
-      }
-      if (blocks > 1) w *= static_cast<double>(blocks) / (blocks - 1);
-      // The six trim residuals share the steady start: one block.
-      Eigen::VectorXd g = Eigen::VectorXd::Zero(k);
-      for (int i = channels * n; i < nres; ++i) g += jd.row(i).transpose() * e[i];
-      w += g * g.transpose();
-      Eigen::JacobiSVD<Eigen::MatrixXd> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
-      const Eigen::VectorXd sv = svd.singularValues();
-      if (k > 0 && sv[0] > 0.0 && sv[k - 1] > 1e-12 * sv[0]) {
-        const Eigen::MatrixXd minv = svd.matrixV() * sv.cwiseInverse().asDiagonal() * svd.matrixU().transpose();
-        const Eigen::MatrixXd cov = minv * w * minv;
-        for (int j = 0; j < k; ++j)
-          if (cov(j, j) >= 0) f.sigma[j] = std::sqrt(cov(j, j)) * (t[f.params[j]].upper - t[f.params[j]].lower);
-      }
-    }
-  }
+  f.sigma = cluster_sigma(problem, *pr.prep, f.params);
   f.replays = pr.replays;
   return f;
 }
@@ -528,7 +572,7 @@ Spectra welch(const std::vector<double>& x, const std::vector<double>& y, int fr
   while (len * 2 <= n / 2 && len * 2 * dt <= 20.0) len *= 2;
   if (len < 32) return s;
   std::vector<double> w(len);
-  for (int i = 0; i < len; ++i) w[i] = 0.5 - 0.5 * std::cos(2 * kPi * i / len);
+  for (int i = 0; i < len; ++i) w[i] = 0.5 - 0.5 * std::cos(2 * M_PI * i / len);
   const int bins = len / 2;
   std::vector<std::complex<double>> gxy(bins, 0.0);
   std::vector<double> gxx(bins, 0.0), gyy(bins, 0.0);
@@ -542,7 +586,7 @@ Spectra welch(const std::vector<double>& x, const std::vector<double>& y, int fr
       if (f < f_lo || f > f_hi) continue;
       std::complex<double> X = 0, Y = 0;
       for (int i = 0; i < len; ++i) {
-        const std::complex<double> e = std::polar(1.0, -2 * kPi * b * i / len);
+        const std::complex<double> e = std::polar(1.0, -2 * M_PI * b * i / len);
         X += w[i] * (x[start + i] - mx) * e;
         Y += w[i] * (y[start + i] - my) * e;
       }
@@ -562,29 +606,62 @@ Spectra welch(const std::vector<double>& x, const std::vector<double>& y, int fr
   return s;
 }
 
-/// Frequency response of an analysis state to a control of the extended plant, linearized about its trim, with
-/// the wrappers as transfer factors: delay exp(-jw T), actuator 1/(1 + jw tau), yaw damper as state feedback,
-/// gyro filter 1/(1 + jw tau_s) on the rates.
-std::vector<std::complex<double>> model_response(const PlantConfig& cfg, const TrimResult& tr, int control, int state,
-                                                 const std::vector<double>& freq_hz) {
-  const LinearModel lin = linearize(cfg.model, cfg.env, tr.state, tr.controls);
+/// Transfer function of a servo channel: its pure delay and its lag (first or second order); 1 with the actuators off.
+std::complex<double> servo_response(const actuators::ActuatorSuiteConfig& a, int channel, double w) {
+  if (!a.enabled) return 1.0;
+  const auto& s = a.servo[channel];
+  const std::complex<double> jw(0.0, w);
+  std::complex<double> h = std::exp(-jw * s.delay_s);
+  if (s.order == actuators::LagOrder::kFirst) h /= 1.0 + jw * s.time_constant_s;
+  if (s.order == actuators::LagOrder::kSecond) {
+    const double wn = s.natural_frequency_rad_s;
+    h *= wn * wn / (jw * jw + 2.0 * s.damping_ratio * wn * jw + wn * wn);
+  }
+  return h;
+}
+
+/// Frequency response of an analysis state to a control of the plant, linearized about its trim, with the plant's
+/// parts as transfer factors: the servos (delay, lag), the yaw damper as feedback of r into the tail-rotor servo's
+/// input (through its washout), and for a rate the gyros' response (distortion and first-order low-pass).
+std::vector<std::complex<double>> model_response(const plant::PlantModel& m, const plant::PlantTrim& pt, int control,
+                                                 int state, const std::vector<double>& freq_hz) {
+  const LinearModel lin = linearize(m.airframe, pt.env, pt.trim.state, pt.trim.controls);
   const int n = lin.states.count;
   int row = -1, r_col = -1;
+  std::array<int, 3> rate_rows{-1, -1, -1};
   for (int i = 0; i < n; ++i) {
     if (lin.states.index[i] == state) row = i;
     if (lin.states.index[i] == sx::r) r_col = i;
+    for (int a = 0; a < 3; ++a)
+      if (lin.states.index[i] == sx::p + a) rate_rows[a] = i;
   }
   std::vector<std::complex<double>> out;
   if (row < 0) return out;
-  Eigen::MatrixXd f = lin.F;
-  if (r_col >= 0) f.col(r_col) += lin.G.col(cx::coll_tr) * cfg.yaw_damper_gain;
+  const auto& act = m.config.sections.actuators;
+  const auto& damper = act.yaw_damper;
+  const auto& gyro = m.config.sections.sensors.gyro;
+  const bool rate = state == sx::p || state == sx::q || state == sx::r;
+  const Eigen::Matrix3d distortion = gyro_distortion(gyro);
+  const double tau_gyro = gyro_time_constant_s(gyro.lowpass_cutoff_hz);
   for (double fz : freq_hz) {
-    const double w = 2 * kPi * fz;
+    const double w = 2 * M_PI * fz;
     const std::complex<double> jw(0.0, w);
-    Eigen::MatrixXcd a = jw * Eigen::MatrixXcd::Identity(n, n) - f.cast<std::complex<double>>();
-    Eigen::VectorXcd x = a.partialPivLu().solve(lin.G.col(control).cast<std::complex<double>>());
-    std::complex<double> h = x[row] * std::exp(-jw * cfg.delay_s[control]) / (1.0 + jw * cfg.actuator_time_constant_s);
-    if (state == sx::p || state == sx::q || state == sx::r) h /= (1.0 + jw * cfg.sensor_time_constant_s);
+    Eigen::MatrixXcd a = jw * Eigen::MatrixXcd::Identity(n, n) - lin.F.cast<std::complex<double>>();
+    if (damper.enabled && r_col >= 0) {
+      // coll_TR' = coll_TR - K sign r_hp (the plant's damper, unclipped), through the tail-rotor servo.
+      std::complex<double> k = -damper.gain_rad_per_rad_s * m.yaw_rate_feedback_sign;
+      if (damper.washout_time_constant_s > 0.0)
+        k *= jw * damper.washout_time_constant_s / (1.0 + jw * damper.washout_time_constant_s);
+      a.col(r_col) -= lin.G.col(cx::coll_tr).cast<std::complex<double>>() * (k * servo_response(act, cx::coll_tr, w));
+    }
+    const Eigen::VectorXcd x =
+        a.partialPivLu().solve(lin.G.col(control).cast<std::complex<double>>()) * servo_response(act, control, w);
+    std::complex<double> h = x[row];
+    if (rate && rate_rows[0] >= 0 && rate_rows[1] >= 0 && rate_rows[2] >= 0) {
+      h = 0.0;
+      for (int b = 0; b < 3; ++b) h += distortion(state - sx::p, b) * x[rate_rows[b]];
+      h /= 1.0 + jw * tau_gyro;
+    }
     out.push_back(h);
   }
   return out;
@@ -604,7 +681,7 @@ double cifer_cost(const Spectra& m, const std::vector<std::complex<double>>& c, 
     if (m.coherence[i] < 0.6 || std::abs(c[i]) <= 0 || std::abs(m.h[i]) <= 0) continue;
     const double wg = std::pow(1.58 * (1.0 - std::exp(-m.coherence[i])), 2);
     const double dg = 20 * std::log10(std::abs(m.h[i]) / std::abs(c[i]));
-    const double dp = std::arg(m.h[i] / c[i]) * 180.0 / kPi;
+    const double dp = std::arg(m.h[i] / c[i]) * 180.0 / M_PI;
     j += wg * (dg * dg + 0.01745 * dp * dp);
     ++used;
   }
@@ -645,7 +722,7 @@ bool fit_first_order_delay(const std::vector<double>& freq_hz, const std::vector
   std::vector<std::complex<double>> hh;
   for (std::size_t i = 0; i < freq_hz.size(); ++i)
     if (freq_hz[i] <= 2.0 && coherence[i] >= 0.6 && std::abs(h[i]) > 0) {
-      w.push_back(2 * kPi * freq_hz[i]);
+      w.push_back(2 * M_PI * freq_hz[i]);
       hh.push_back(h[i]);
       weight.push_back(1.58 * (1.0 - std::exp(-coherence[i])));
     }
@@ -689,24 +766,13 @@ std::string fmt(double v, int precision = 3) {
   return s.str();
 }
 
-}  // namespace
+// ------------------------------------------------------------------------------------------------ validate's steps
 
-ValidationResult validate(const FlightRecord& record, const ParameterSet& base, const ModelOptions& options,
-                          const ValidationOptions& settings) {
-  ValidationResult result;
-  result.extension = nominal_extension(base);
-  result.extended_parameters = base;
-  if (const std::string why = check_record(record); !why.empty()) {
-    result.verdict = "not_identifiable";
-    result.message = why;
-    return result;
-  }
-  const Prepared prep = prepare(record, settings);
-  if (prep.n < prep.steady + 2 * prep.segment) {
-    result.verdict = "not_identifiable";
-    result.message = "record too short for the steady start and two output-error segments";
-    return result;
-  }
+/// Step 1: the record on the analysis grid. Empty when it can carry a verdict, else why not.
+std::string prepare_checked(const FlightRecord& record, const ValidationOptions& o, Prepared& prep) {
+  if (std::string why = check_record(record); !why.empty()) return why;
+  prep = prepare_record(record, o);
+  if (prep.n < prep.steady + 2 * prep.segment) return "record too short for the steady start and two output-error segments";
   // Excitation: the inputs after the steady start must move by more than a servo's resolution (0.002 rad).
   double excitation = 0;
   for (int i = 0; i < kControlCount; ++i) {
@@ -714,274 +780,262 @@ ValidationResult validate(const FlightRecord& record, const ParameterSet& base, 
     for (int k = prep.steady; k < prep.n; ++k) s += prep.du[i][k] * prep.du[i][k];
     excitation = std::max(excitation, std::sqrt(s / (prep.n - prep.steady)));
   }
-  if (excitation < 0.002) {
-    result.verdict = "not_identifiable";
-    result.message = "no excitation: the inputs never move more than 0.002 rad RMS from their start";
-    return result;
-  }
+  if (excitation < 0.002) return "no excitation: the inputs never move more than 0.002 rad RMS from their start";
+  return {};
+}
 
-  // 1. Data compatibility: sensor-side effects first.
-  const Compatibility comp = check_compatibility(prep);
-  result.compatibility = comp;
-  ExtensionValues ext = nominal_extension(base);
-  std::vector<Finding> findings;
-  if (comp.valid) {
-    const int m = comp.windows * (prep.dy[8].empty() ? 2 : 3);
-    auto add_sensor = [&](Effect e, int kpar, double cost_after) {
-      Finding f;
-      f.effect = e;
-      f.name = effect_info(e).name;
-      f.cost_before = comp.cost_before;
-      f.cost_after = cost_after;
-      f.gain = 1.0 - cost_after / comp.cost_before;
-      f.delta_bic = bic(comp.cost_before, m, 0) - bic(cost_after, m, kpar);
-      findings.push_back(f);
-      return &findings.back();
-    };
-    bool bias = false;
-    for (int i = 0; i < 3; ++i)
-      bias = bias || (std::abs(comp.bias_rad_s[i]) > 5 * comp.bias_sigma_rad_s[i] && std::abs(comp.bias_rad_s[i]) > 0.003);
-    const bool filter = comp.filter_time_constant_s > 5 * comp.filter_sigma_s && comp.filter_time_constant_s > 0.004;
-    // Split the cost reduction between the two by refitting with one of them only.
-    if (bias) {
-      ext[ep::bias_p_rad_s] = comp.bias_rad_s[0];
-      ext[ep::bias_q_rad_s] = comp.bias_rad_s[1];
-      ext[ep::bias_r_rad_s] = comp.bias_rad_s[2];
-      Finding* f = add_sensor(Effect::kSensorBias, 3, filter ? comp.cost_after : comp.cost_after);
-      const char* keys[] = {"bias_p_rad_s", "bias_q_rad_s", "bias_r_rad_s"};
-      for (int i = 0; i < 3; ++i) {
-        f->parameters.push_back({keys[i], comp.bias_rad_s[i]});
-        f->uncertainty.push_back({keys[i], comp.bias_sigma_rad_s[i]});
-      }
-      f->evidence = "data compatibility: the integrated Euler kinematics of the measured rates drift from the measured "
-                    "attitudes by a constant rate (p, q, r bias " + fmt(comp.bias_rad_s[0]) + ", " +
-                    fmt(comp.bias_rad_s[1]) + ", " + fmt(comp.bias_rad_s[2]) +
-                    " rad/s); a sensor-side effect, the vehicle model is not at fault";
-    }
-    if (filter) {
-      const double fc = 1.0 / (2 * kPi * comp.filter_time_constant_s);
-      ext[ep::sensor_cutoff_hz] = fc;
-      Finding* f = add_sensor(Effect::kSensorFilter, 1, comp.cost_after);
-      f->parameters.push_back({"cutoff_hz", fc});
-      f->uncertainty.push_back({"cutoff_hz", fc * comp.filter_sigma_s / comp.filter_time_constant_s});
-      f->parameters.push_back({"time_constant_s", comp.filter_time_constant_s});
-      f->uncertainty.push_back({"time_constant_s", comp.filter_sigma_s});
-      f->evidence = "data compatibility: the measured rates lag the rate of change of the measured attitudes by " +
-                    fmt(comp.filter_time_constant_s * 1000) + " ms (first-order gyro filter at " + fmt(fc) +
-                    " Hz); a sensor-side effect";
-    }
-    if (bias && filter) {
-      // Each sensor effect's own gain: the cost without the other.
-      findings[findings.size() - 2].cost_after = comp.cost_after;
-    }
+/// Step 2: data compatibility, the sensor side before any model is fitted. A gyro bias or lag that differs from the
+/// base's by more than 5 sigma (and 0.003 rad/s, 4 ms) is a finding, written into `ext`.
+Compatibility sensor_side(const Prepared& prep, const ExtensionValues& nominal, ExtensionValues& ext,
+                          std::vector<Finding>& findings) {
+  const double tau0 = gyro_time_constant_s(nominal[ep::sensor_cutoff_hz]);
+  const Compatibility comp = check_compatibility(
+      prep, Eigen::Vector4d(nominal[ep::bias_p_rad_s], nominal[ep::bias_q_rad_s], nominal[ep::bias_r_rad_s], tau0));
+  if (!comp.valid) return comp;
+  const int m = comp.windows * (prep.dy[8].empty() ? 2 : 3);
+  auto add_sensor = [&](Effect e, int kpar) {
+    Finding f;
+    f.effect = e;
+    f.name = effect_info(e).name;
+    f.cost_before = comp.cost_before;
+    // Each sensor effect is credited with the whole fit's cost (the two are fitted together).
+    f.cost_after = comp.cost_after;
+    f.gain = 1.0 - comp.cost_after / comp.cost_before;
+    f.delta_bic = bic(comp.cost_before, m, 0) - bic(comp.cost_after, m, kpar);
+    findings.push_back(f);
+    return &findings.back();
+  };
+  bool bias = false;
+  for (int i = 0; i < 3; ++i) {
+    const double d = std::abs(comp.bias_rad_s[i] - nominal[ep::bias_p_rad_s + i]);
+    bias = bias || (d > 5 * comp.bias_sigma_rad_s[i] && d > 0.003);
   }
-
-  // 2./3. Baseline output-error cost with the sensor model.
-  Problem pr{&prep, &base, &options, &settings, ext};
-  const int nres = prep.residual_count;
-  result.residual_count = nres;
-  std::vector<double> res(nres);
-  ReplayOutput before;
-  replay(prep, base, options, ext, settings, res.data(), &before);
-  const double baseline = mean_square(res);
-  result.baseline_cost = baseline;
-  if (!before.trimmed) {
-    result.verdict = "not_identifiable";
-    result.message = "the model does not trim at the record's initial condition";
-    return result;
+  const double dtau = std::abs(comp.filter_time_constant_s - tau0);
+  const bool filter = dtau > 5 * comp.filter_sigma_s && dtau > 0.004 && comp.filter_time_constant_s > 0.004;
+  if (bias) {
+    const char* keys[] = {"bias_p_rad_s", "bias_q_rad_s", "bias_r_rad_s"};
+    Finding* f = add_sensor(Effect::kSensorBias, 3);
+    for (int i = 0; i < 3; ++i) {
+      ext[ep::bias_p_rad_s + i] = comp.bias_rad_s[i];
+      f->parameters.push_back({keys[i], comp.bias_rad_s[i]});
+      f->uncertainty.push_back({keys[i], comp.bias_sigma_rad_s[i]});
+    }
+    f->evidence = "data compatibility: the integrated Euler kinematics of the measured rates drift from the measured "
+                  "attitudes by a constant rate (p, q, r bias " + fmt(comp.bias_rad_s[0]) + ", " +
+                  fmt(comp.bias_rad_s[1]) + ", " + fmt(comp.bias_rad_s[2]) +
+                  " rad/s); a sensor-side effect, the vehicle model is not at fault";
   }
+  if (filter) {
+    const double fc = 1.0 / (2 * M_PI * comp.filter_time_constant_s);
+    ext[ep::sensor_cutoff_hz] = fc;
+    Finding* f = add_sensor(Effect::kSensorFilter, 1);
+    f->parameters.push_back({"cutoff_hz", fc});
+    f->uncertainty.push_back({"cutoff_hz", fc * comp.filter_sigma_s / comp.filter_time_constant_s});
+    f->parameters.push_back({"time_constant_s", comp.filter_time_constant_s});
+    f->uncertainty.push_back({"time_constant_s", comp.filter_sigma_s});
+    f->evidence = "data compatibility: the measured rates lag the rate of change of the measured attitudes by " +
+                  fmt(comp.filter_time_constant_s * 1000) + " ms (first-order gyro filter at " + fmt(fc) +
+                  " Hz); a sensor-side effect";
+  }
+  return comp;
+}
 
-  std::vector<Effect> candidates = settings.candidates;
+/// The vehicle-side candidates to fit. Ground effect is a function of the height above ground: without a height
+/// channel, or without height changes near the ground, it is a collective trim offset by another name, and is not
+/// fitted (listed in `not_identifiable` with the reason).
+std::vector<Effect> vehicle_candidates(const Prepared& prep, const VehicleConfig& base, const ValidationOptions& o,
+                                       std::vector<UnidentifiableEffect>& not_identifiable) {
+  std::vector<Effect> candidates = o.candidates;
   if (candidates.empty())
     for (const auto& info : effect_table()) candidates.push_back(info.effect);
   candidates.erase(std::remove_if(candidates.begin(), candidates.end(),
                                   [](Effect e) { return effect_info(e).sensor_side; }),
                    candidates.end());
-  // Ground effect is a function of the height above ground: without a height channel, or without height changes
-  // near the ground, it is a collective trim offset by another name, and is not fitted.
-  if (std::find(candidates.begin(), candidates.end(), Effect::kGroundEffect) != candidates.end()) {
-    std::string why;
-    if (prep.height_agl_m.empty()) {
-      why = "the record has no h_agl channel (height above ground)";
-    } else {
-      // The image term (R/4z)^2 of Cheeseman-Bennett along the record: its spread is what tells the effect apart.
-      ExtensionValues probe_ext = ext;
-      probe_ext[ep::ground_effect_gain] = 1.0;
-      const PlantConfig probe = build_plant(base, options, probe_ext, prep.dt);
-      double lo = 1e9, hi = -1e9;
-      for (double h : prep.height_agl_m) {
-        const double image2 = 1.0 - 1.0 / plant_ground_effect_ratio(probe, h);
-        lo = std::min(lo, image2), hi = std::max(hi, image2);
-      }
-      // 0.5 % of thrust for k = 1: about the trim-collective resolution of a 2 s steady start.
-      if (hi < 0.005) why = "the record never comes near the ground (hub above 3 rotor radii)";
-      else if (hi - lo < 0.005) why = "the height above ground hardly changes (ground effect varies by " + fmt(100 * (hi - lo), 2) + " % of thrust): indistinguishable from a collective trim offset";
+  if (std::find(candidates.begin(), candidates.end(), Effect::kGroundEffect) == candidates.end()) return candidates;
+  std::string why;
+  if (prep.height_agl_m.empty()) {
+    why = "the record has no h_agl channel (height above ground)";
+  } else {
+    // The image term (R/4z)^2 of Cheeseman-Bennett (k = 1, hover) along the record: its spread tells the effect apart.
+    const Model airframe = build_model(base.airframe, base.sections.model);
+    double lo = 1e9, hi = -1e9;
+    for (double h : prep.height_agl_m) {
+      const double image2 =
+          1.0 - 1.0 / ground_effect_thrust_ratio(h + airframe.hub.above_m, airframe.main_rotor.radius_m);
+      lo = std::min(lo, image2), hi = std::max(hi, image2);
     }
-    if (!why.empty()) {
-      result.not_identifiable_effects.push_back({"ground_effect", why});
-      candidates.erase(std::remove(candidates.begin(), candidates.end(), Effect::kGroundEffect), candidates.end());
-    }
+    // 0.5 % of thrust for k = 1: about the trim-collective resolution of a 2 s steady start.
+    if (hi < 0.005) why = "the record never comes near the ground (hub above 3 rotor radii)";
+    else if (hi - lo < 0.005)
+      why = "the height above ground hardly changes (ground effect varies by " + fmt(100 * (hi - lo), 2) +
+            " % of thrust): indistinguishable from a collective trim offset";
   }
+  if (!why.empty()) {
+    not_identifiable.push_back({"ground_effect", why});
+    candidates.erase(std::remove(candidates.begin(), candidates.end(), Effect::kGroundEffect), candidates.end());
+  }
+  return candidates;
+}
 
-  // 4. Greedy forward selection on BIC with a minimum gain.
+/// An effect as it entered the model: the fit with it, the cost before it and its BIC gain.
+struct Step {
+  Fit fit;
+  double cost_before;
+  Effect added;
+  double dbic;
+};
+
+/// The state of the selection: the effects accepted, the current fit, every candidate's single fit, the steps.
+struct Selection {
   std::vector<Effect> selected;
   Fit current;
-  current.ext = ext;
-  current.cost = baseline;
-  int replays = 1;
   std::vector<Fit> singles;
-  struct Step { Fit fit; double cost_before; Effect added; double dbic; };
   std::vector<Step> steps;
-  for (int round = 0; round < settings.max_effects; ++round) {
-    std::vector<Fit> fits;
-    std::vector<Effect> trial;
+  int replays = 1;
+};
+
+std::vector<Fit> ranked_by_cost(std::vector<Fit> fits) {
+  std::sort(fits.begin(), fits.end(), [](const Fit& a, const Fit& b) { return a.cost < b.cost; });
+  return fits;
+}
+
+/// Step 3, screening: every candidate alone on its grid of starts. Refinement: Levenberg-Marquardt from the best
+/// `refine_candidates` of them.
+std::vector<Fit> screen_and_refine(const Problem& pr, const std::vector<Effect>& candidates, const ExtensionValues& ext,
+                                   const ValidationOptions& o) {
+  std::vector<Fit> fits(candidates.size());
+  parallel_for(o.threads, candidates.size(), [&](std::size_t i) { fits[i] = fit_effects(pr, {candidates[i]}, ext, true, false); });
+  std::vector<std::size_t> order(fits.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return fits[a].cost < fits[b].cost; });
+  order.resize(std::min<std::size_t>(order.size(), static_cast<std::size_t>(std::max(1, o.refine_candidates))));
+  parallel_for(o.threads, order.size(), [&](std::size_t i) {
+    const std::size_t q = order[i];
+    const int screened = fits[q].replays;
+    fits[q] = fit_effects(pr, fits[q].effects, fits[q].ext, false, true);
+    fits[q].replays += screened;
+  });
+  return fits;
+}
+
+/// A second (third, ...) effect: the best remaining single-fit candidates fitted jointly with the accepted ones,
+/// each from its single fit.
+std::vector<Fit> next_effect_fits(const Problem& pr, const Selection& sel, const ValidationOptions& o) {
+  std::vector<Effect> trial;
+  for (const Fit& f : ranked_by_cost(sel.singles))
+    if (std::find(sel.selected.begin(), sel.selected.end(), f.effects.back()) == sel.selected.end() &&
+        static_cast<int>(trial.size()) < o.combination_candidates)
+      trial.push_back(f.effects.back());
+  std::vector<Fit> fits(trial.size());
+  parallel_for(o.threads, trial.size(), [&](std::size_t i) {
+    const Effect e = trial[i];
+    std::vector<Effect> set = sel.selected;
+    set.push_back(e);
+    ExtensionValues start = sel.current.ext;
+    for (const Fit& s : sel.singles)
+      if (s.effects.back() == e)
+        for (int j : effect_info(e).params) start[j] = s.ext[j];
+    fits[i] = fit_effects(pr, set, start, false, true);
+  });
+  return fits;
+}
+
+/// Greedy forward selection on BIC with a minimum gain: the first round's candidates alone, then further effects
+/// while the cost left is above `combination_cost`.
+void forward_selection(const Problem& pr, const std::vector<Effect>& candidates, const ValidationOptions& o,
+                       double baseline, Selection& sel, std::vector<CandidateFit>& ranked) {
+  const int nres = pr.prep->residual_count;
+  for (int round = 0; round < o.max_effects; ++round) {
+    const std::vector<Fit> fits = round == 0 ? screen_and_refine(pr, candidates, sel.current.ext, o)
+                                             : next_effect_fits(pr, sel, o);
+    for (const Fit& f : fits) sel.replays += f.replays;
     if (round == 0) {
-      trial = candidates;
-    } else {
-      std::vector<Fit> ranked = singles;
-      std::sort(ranked.begin(), ranked.end(), [](const Fit& a, const Fit& b) { return a.cost < b.cost; });
-      for (const Fit& f : ranked)
-        if (std::find(selected.begin(), selected.end(), f.effects.back()) == selected.end() &&
-            static_cast<int>(trial.size()) < settings.combination_candidates)
-          trial.push_back(f.effects.back());
-    }
-    // The candidates are independent fits: two worker threads share them.
-    fits.resize(trial.size());
-    std::atomic<std::size_t> next{0};
-    auto worker = [&]() {
-      for (std::size_t i = next++; i < trial.size(); i = next++) {
-        const Effect e = trial[i];
-        std::vector<Effect> set = selected;
-        set.push_back(e);
-        ExtensionValues start = current.ext;
-        // A second-round fit starts from the first round's estimate of the new effect.
-        for (const Fit& s : singles)
-          if (s.effects.back() == e)
-            for (int j : effect_info(e).params) start[j] = s.ext[j];
-        // First round: every candidate screened on its grid of starts; Levenberg-Marquardt refines the best few.
-        fits[i] = fit_effects(pr, set, start, round == 0, round != 0);
-      }
-    };
-    {
-      std::vector<std::thread> pool;
-      for (int w = 1; w < settings.threads; ++w) pool.emplace_back(worker);
-      worker();
-      for (auto& t : pool) t.join();
-    }
-    if (round == 0) {
-      std::vector<std::size_t> order(fits.size());
-      std::iota(order.begin(), order.end(), 0);
-      std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return fits[a].cost < fits[b].cost; });
-      order.resize(std::min<std::size_t>(order.size(), static_cast<std::size_t>(std::max(1, settings.refine_candidates))));
-      std::atomic<std::size_t> next_refine{0};
-      auto refiner = [&]() {
-        for (std::size_t i = next_refine++; i < order.size(); i = next_refine++) {
-          const std::size_t q = order[i];
-          const int screened = fits[q].replays;
-          fits[q] = fit_effects(pr, fits[q].effects, fits[q].ext, false, true);
-          fits[q].replays += screened;
-        }
-      };
-      std::vector<std::thread> pool;
-      for (int w = 1; w < settings.threads; ++w) pool.emplace_back(refiner);
-      refiner();
-      for (auto& t : pool) t.join();
-    }
-    for (const Fit& f : fits) replays += f.replays;
-    if (round == 0) {
-      singles = fits;
+      sel.singles = fits;
       for (const Fit& f : fits)
-        result.candidates.push_back({effect_info(f.effects.back()).name, f.cost, 1.0 - f.cost / baseline,
-                                     bic(baseline, nres, 0) - bic(f.cost, nres, static_cast<int>(f.params.size()))});
-      std::sort(result.candidates.begin(), result.candidates.end(),
-                [](const CandidateFit& a, const CandidateFit& b) { return a.cost < b.cost; });
+        ranked.push_back({effect_info(f.effects.back()).name, f.cost, 1.0 - f.cost / baseline,
+                          bic(baseline, nres, 0) - bic(f.cost, nres, static_cast<int>(f.params.size()))});
+      std::sort(ranked.begin(), ranked.end(), [](const CandidateFit& a, const CandidateFit& b) { return a.cost < b.cost; });
     }
     const Fit* best = nullptr;
     for (const Fit& f : fits)
       if (!best || f.cost < best->cost) best = &f;
     if (!best) break;
-    const int k_before = static_cast<int>(current.params.size());
+    const int k_before = static_cast<int>(sel.current.params.size());
     const int k_after = static_cast<int>(best->params.size());
-    const double dbic = bic(current.cost, nres, k_before) - bic(best->cost, nres, k_after);
-    const double gain = 1.0 - best->cost / current.cost;
-    if (dbic < settings.bic_threshold || gain < settings.min_gain) break;
-    steps.push_back({*best, current.cost, best->effects.back(), dbic});
-    selected.push_back(best->effects.back());
-    current = *best;
+    const double dbic = bic(sel.current.cost, nres, k_before) - bic(best->cost, nres, k_after);
+    const double gain = 1.0 - best->cost / sel.current.cost;
+    if (dbic < o.bic_threshold || gain < o.min_gain) break;
+    sel.steps.push_back({*best, sel.current.cost, best->effects.back(), dbic});
+    sel.selected.push_back(best->effects.back());
+    sel.current = *best;
     // Combinations are searched only when the effects so far leave more than noise.
-    if (current.cost <= settings.combination_cost) break;
+    if (sel.current.cost <= o.combination_cost) break;
   }
-  // Swap step: a greedy pick can take an effect that mimics the true one (an actuator lag for the delays), and the
-  // pair it then builds leaves more than noise. Each accepted effect is replaced by each of the best other
-  // single-fit candidates and the set refitted; the set of lowest BIC is kept.
-  if (!selected.empty() && current.cost > settings.combination_cost) {
-    std::vector<Fit> ranked = singles;
-    std::sort(ranked.begin(), ranked.end(), [](const Fit& a, const Fit& b) { return a.cost < b.cost; });
-    std::vector<std::vector<Effect>> sets;
-    std::vector<ExtensionValues> starts;
-    for (std::size_t i = 0; i < selected.size(); ++i) {
-      int tried = 0;
-      for (const Fit& c : ranked) {
-        const Effect e = c.effects.back();
-        if (std::find(selected.begin(), selected.end(), e) != selected.end()) continue;
-        if (tried++ >= settings.combination_candidates) break;
-        std::vector<Effect> set = selected;
-        set[i] = e;
-        ExtensionValues start = current.ext;
-        for (int j : effect_info(selected[i]).params) start[j] = ext[j];
-        for (int j : effect_info(e).params) start[j] = c.ext[j];
-        sets.push_back(set);
-        starts.push_back(start);
-      }
-    }
-    std::vector<Fit> fits(sets.size());
-    std::atomic<std::size_t> next{0};
-    auto worker = [&]() {
-      for (std::size_t i = next++; i < sets.size(); i = next++) fits[i] = fit_effects(pr, sets[i], starts[i], false);
-    };
-    {
-      std::vector<std::thread> pool;
-      for (int w = 1; w < settings.threads; ++w) pool.emplace_back(worker);
-      worker();
-      for (auto& t : pool) t.join();
-    }
-    const Fit* best = nullptr;
-    double best_bic = bic(current.cost, nres, static_cast<int>(current.params.size()));
-    for (const Fit& f : fits) {
-      replays += f.replays;
-      const double b = bic(f.cost, nres, static_cast<int>(f.params.size()));
-      if (b < best_bic) best_bic = b, best = &f;
-    }
-    if (best) {
-      // The swapped set's steps: its effects in the order of their single fits, each one's cost as it entered.
-      std::vector<Effect> order = best->effects;
-      auto single_cost = [&](Effect e) {
-        for (const Fit& s1 : singles)
-          if (s1.effects.back() == e) return s1.cost;
-        return baseline;
-      };
-      std::sort(order.begin(), order.end(), [&](Effect a, Effect b) { return single_cost(a) < single_cost(b); });
-      steps.clear();
-      double before_cost = baseline;
-      int k_before = 0;
-      for (std::size_t i = 0; i < order.size(); ++i) {
-        Fit stage = *best;
-        if (i + 1 < order.size())
-          for (const Fit& s1 : singles)
-            if (s1.effects.back() == order[i]) stage = s1;
-        const int k_after = k_before + static_cast<int>(effect_info(order[i]).params.size());
-        steps.push_back({stage, before_cost, order[i], bic(before_cost, nres, k_before) - bic(stage.cost, nres, k_after)});
-        before_cost = stage.cost;
-        k_before = k_after;
-      }
-      selected = order;
-      current = *best;
-    }
-  }
-  result.replays = replays;
+}
 
-  // Findings from the final joint fit, each effect's cost as it entered.
-  for (const Step& st : steps) {
+/// Swap step: a greedy pick can take an effect that mimics the true one (an actuator lag for the delays), and the
+/// pair it then builds leaves more than noise. Each accepted effect is replaced by each of the best other single-fit
+/// candidates and the set refitted; the set of lowest BIC is kept, its steps in the order of their single fits.
+void swap_step(const Problem& pr, const ExtensionValues& ext, double baseline, const ValidationOptions& o,
+               Selection& sel) {
+  if (sel.selected.empty() || sel.current.cost <= o.combination_cost) return;
+  const int nres = pr.prep->residual_count;
+  const std::vector<Fit> ranked = ranked_by_cost(sel.singles);
+  std::vector<std::vector<Effect>> sets;
+  std::vector<ExtensionValues> starts;
+  for (std::size_t i = 0; i < sel.selected.size(); ++i) {
+    int tried = 0;
+    for (const Fit& c : ranked) {
+      const Effect e = c.effects.back();
+      if (std::find(sel.selected.begin(), sel.selected.end(), e) != sel.selected.end()) continue;
+      if (tried++ >= o.combination_candidates) break;
+      std::vector<Effect> set = sel.selected;
+      set[i] = e;
+      ExtensionValues start = sel.current.ext;
+      for (int j : effect_info(sel.selected[i]).params) start[j] = ext[j];
+      for (int j : effect_info(e).params) start[j] = c.ext[j];
+      sets.push_back(set);
+      starts.push_back(start);
+    }
+  }
+  std::vector<Fit> fits(sets.size());
+  parallel_for(o.threads, sets.size(), [&](std::size_t i) { fits[i] = fit_effects(pr, sets[i], starts[i], false); });
+  const Fit* best = nullptr;
+  double best_bic = bic(sel.current.cost, nres, static_cast<int>(sel.current.params.size()));
+  for (const Fit& f : fits) {
+    sel.replays += f.replays;
+    const double b = bic(f.cost, nres, static_cast<int>(f.params.size()));
+    if (b < best_bic) best_bic = b, best = &f;
+  }
+  if (!best) return;
+  std::vector<Effect> order = best->effects;
+  auto single_cost = [&](Effect e) {
+    for (const Fit& s1 : sel.singles)
+      if (s1.effects.back() == e) return s1.cost;
+    return baseline;
+  };
+  std::sort(order.begin(), order.end(), [&](Effect a, Effect b) { return single_cost(a) < single_cost(b); });
+  sel.steps.clear();
+  double before_cost = baseline;
+  int k_before = 0;
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    Fit stage = *best;
+    if (i + 1 < order.size())
+      for (const Fit& s1 : sel.singles)
+        if (s1.effects.back() == order[i]) stage = s1;
+    const int k_after = k_before + static_cast<int>(effect_info(order[i]).params.size());
+    sel.steps.push_back({stage, before_cost, order[i], bic(before_cost, nres, k_before) - bic(stage.cost, nres, k_after)});
+    before_cost = stage.cost;
+    k_before = k_after;
+  }
+  sel.selected = order;
+  sel.current = *best;
+}
+
+/// The vehicle-side findings: each effect's cost as it entered, its values and uncertainty from the final joint fit.
+void vehicle_findings(const Selection& sel, std::vector<Finding>& findings) {
+  const auto& t = extension_param_table();
+  for (const Step& st : sel.steps) {
     Finding f;
     f.effect = st.added;
     f.name = effect_info(st.added).name;
@@ -989,24 +1043,20 @@ ValidationResult validate(const FlightRecord& record, const ParameterSet& base, 
     f.cost_after = st.fit.cost;
     f.gain = 1.0 - st.fit.cost / st.cost_before;
     f.delta_bic = st.dbic;
-    const auto& t = extension_param_table();
     for (int j : effect_info(st.added).params) {
-      f.parameters.push_back({t[j].key, current.ext[j]});
+      f.parameters.push_back({t[j].key, sel.current.ext[j]});
       double sg = kNaN;
-      for (std::size_t q = 0; q < current.params.size(); ++q)
-        if (current.params[q] == j) sg = current.sigma[q];
+      for (std::size_t q = 0; q < sel.current.params.size(); ++q)
+        if (sel.current.params[q] == j) sg = sel.current.sigma[q];
       f.uncertainty.push_back({t[j].key, sg});
     }
     findings.push_back(f);
   }
-  result.extension = current.ext;
-  result.final_cost = current.cost;
-  result.extended_parameters = apply_to_parameters(base, current.ext);
+}
 
-  // Per-channel costs and traces, before and after.
-  ReplayOutput after;
-  std::vector<double> res_after(nres);
-  replay(prep, base, options, current.ext, settings, res_after.data(), &after);
+/// Per-channel costs and Theil coefficients, and the traces, before and after; the trim offsets.
+void channel_results(const Prepared& prep, const std::vector<double>& res_before, const ReplayOutput& before,
+                     const std::vector<double>& res_after, const ReplayOutput& after, ValidationResult& result) {
   result.grid_time_s = prep.t;
   for (std::size_t c = 0; c < prep.compared.size(); ++c) {
     const int j = prep.compared[c];
@@ -1015,7 +1065,10 @@ ValidationResult validate(const FlightRecord& record, const ParameterSet& base, 
     cc.theil_before = theil(prep.dy[j], before.y[j]);
     cc.theil_after = after.trimmed ? theil(prep.dy[j], after.y[j]) : kNaN;
     double sb = 0, sa = 0;
-    for (int k = 0; k < prep.n; ++k) sb += res[c * prep.n + k] * res[c * prep.n + k], sa += res_after[c * prep.n + k] * res_after[c * prep.n + k];
+    for (int k = 0; k < prep.n; ++k) {
+      sb += res_before[c * prep.n + k] * res_before[c * prep.n + k];
+      sa += res_after[c * prep.n + k] * res_after[c * prep.n + k];
+    }
     cc.cost_before = sb / prep.n;
     cc.cost_after = sa / prep.n;
     result.channels.push_back(cc);
@@ -1029,14 +1082,18 @@ ValidationResult validate(const FlightRecord& record, const ParameterSet& base, 
     v.push_back({trim_names[5], prep.y0[6] - tr.state[sx::phi]});
     return v;
   };
-  result.trim_offset_before = trim_offsets(before.trim);
-  if (after.trimmed) result.trim_offset_after = trim_offsets(after.trim);
+  result.trim_offset_before = trim_offsets(before.trim.trim);
+  if (after.trimmed) result.trim_offset_after = trim_offsets(after.trim.trim);
+}
 
-  // 5. Frequency domain per axis.
+/// Step 5: the frequency domain per axis, measured (Welch) beside the plant linearized before and after.
+void frequency_domain(const Prepared& prep, const VehicleConfig& base, const ExtensionValues& ext_before,
+                      const ReplayOutput& before, const ExtensionValues& ext_after, const ReplayOutput& after,
+                      ValidationResult& result) {
   struct AxisDef { int control; int channel; int state; };
   const AxisDef axes[] = {{cx::a1, 3, sx::p}, {cx::b1, 4, sx::q}, {cx::coll_tr, 5, sx::r}, {cx::coll_mr, 2, sx::w}};
-  const PlantConfig cfg_before = build_plant(base, options, ext, prep.dt);
-  const PlantConfig cfg_after = build_plant(base, options, current.ext, prep.dt);
+  const plant::PlantModel m_before = plant::build_plant(apply_extension(base, ext_before), 0.5 * prep.dt);
+  const plant::PlantModel m_after = plant::build_plant(apply_extension(base, ext_after), 0.5 * prep.dt);
   for (const AxisDef& a : axes) {
     if (prep.dy[a.channel].empty()) continue;
     const Spectra sp = welch(prep.du[a.control], prep.dy[a.channel], prep.steady, prep.dt, 0.1,
@@ -1047,36 +1104,36 @@ ValidationResult validate(const FlightRecord& record, const ParameterSet& base, 
     ar.output = channel_names()[kCompared[a.channel]];
     ar.freq_hz = sp.freq_hz;
     ar.coherence = sp.coherence;
-    const auto hb = model_response(cfg_before, before.trim, a.control, a.state, sp.freq_hz);
-    const auto ha = after.trimmed ? model_response(cfg_after, after.trim, a.control, a.state, sp.freq_hz) : hb;
+    const auto hb = model_response(m_before, before.trim, a.control, a.state, sp.freq_hz);
+    const auto ha = after.trimmed ? model_response(m_after, after.trim, a.control, a.state, sp.freq_hz) : hb;
     double ref = 0, refb = 0, refa = 0;
     for (std::size_t i = 0; i < sp.freq_hz.size(); ++i) {
       ar.gain_db.push_back(20 * std::log10(std::abs(sp.h[i])));
-      ref = unwrap_deg(std::arg(sp.h[i]) * 180 / kPi, ref);
+      ref = unwrap_deg(std::arg(sp.h[i]) * 180 / M_PI, ref);
       ar.phase_deg.push_back(ref);
       if (i < hb.size()) {
         ar.model_gain_db.push_back(20 * std::log10(std::abs(hb[i])));
-        refb = unwrap_deg(std::arg(hb[i]) * 180 / kPi, refb);
+        refb = unwrap_deg(std::arg(hb[i]) * 180 / M_PI, refb);
         ar.model_phase_deg.push_back(refb);
       }
       if (i < ha.size()) {
         ar.final_gain_db.push_back(20 * std::log10(std::abs(ha[i])));
-        refa = unwrap_deg(std::arg(ha[i]) * 180 / kPi, refa);
+        refa = unwrap_deg(std::arg(ha[i]) * 180 / M_PI, refa);
         ar.final_phase_deg.push_back(refa);
       }
     }
     ar.cifer_before = cifer_cost(sp, hb, &ar.coherent_bins);
     ar.cifer_after = cifer_cost(sp, ha, nullptr);
-    if (a.state != sx::w) {
-      std::vector<double> ones(sp.freq_hz.size(), 1.0);
+    if (a.state != sx::w)
       ar.fod_valid = fit_first_order_delay(sp.freq_hz, sp.h, sp.coherence, ar.fod_a_1_s, ar.fod_b, ar.fod_delay_s) &&
                      fit_first_order_delay(sp.freq_hz, hb, sp.coherence, ar.fod_model_a_1_s, ar.fod_model_b,
                                            ar.fod_model_delay_s);
-    }
     result.axes.push_back(ar);
   }
+}
 
-  // Evidence in words for the vehicle-side findings.
+/// The evidence in words for the vehicle-side findings.
+void write_evidence(const ValidationResult& result, std::vector<Finding>& findings) {
   for (Finding& f : findings) {
     if (effect_info(f.effect).sensor_side) continue;
     std::ostringstream ev;
@@ -1109,25 +1166,83 @@ ValidationResult validate(const FlightRecord& record, const ParameterSet& base, 
     }
     f.evidence = ev.str();
   }
+}
+
+/// The verdict: explained (findings, cost left below unexplained_cost), no_significant_discrepancy (none, baseline
+/// below it), else unexplained.
+void decide(const ValidationOptions& o, ValidationResult& result) {
+  const double baseline = result.baseline_cost;
+  if (result.findings.empty()) {
+    const bool fine = baseline <= o.unexplained_cost;
+    result.verdict = fine ? "no_significant_discrepancy" : "unexplained";
+    result.message = fine ? "the model matches the record to within the noise (cost " + fmt(baseline) + ")"
+                          : "the model misses the record (cost " + fmt(baseline) +
+                                ") and no candidate extension explains it";
+  } else if (result.final_cost <= o.unexplained_cost) {
+    result.verdict = "explained";
+    result.message = "cost " + fmt(baseline) + " -> " + fmt(result.final_cost);
+  } else {
+    result.verdict = "unexplained";
+    result.message = "the findings reduce the cost " + fmt(baseline) + " -> " + fmt(result.final_cost) +
+                     " but leave more than noise";
+  }
+}
+
+}  // namespace
+
+ValidationResult validate(const FlightRecord& record, const VehicleConfig& base, const ValidationOptions& settings) {
+  if (const std::string why = replay_refusal(base); !why.empty()) throw InputError(why);
+  ValidationResult result;
+  const ExtensionValues nominal = nominal_extension(base);
+  result.extension = nominal;
+  result.extended = base;
+  Prepared prep;
+  if (std::string why = prepare_checked(record, settings, prep); !why.empty()) {
+    result.verdict = "not_identifiable";
+    result.message = why;
+    return result;
+  }
+  ExtensionValues ext = nominal;
+  std::vector<Finding> findings;
+  result.compatibility = sensor_side(prep, nominal, ext, findings);
+
+  // Baseline output-error cost with the sensor model.
+  const Problem pr{&prep, &base, &settings, ext};
+  const int nres = prep.residual_count;
+  result.residual_count = nres;
+  std::vector<double> res_before(nres);
+  ReplayOutput before;
+  replay(prep, base, ext, settings, res_before.data(), &before);
+  const double baseline = mean_square(res_before);
+  result.baseline_cost = baseline;
+  if (!before.trimmed) {
+    result.verdict = "not_identifiable";
+    result.message = "the model does not trim at the record's initial condition";
+    return result;
+  }
+
+  const std::vector<Effect> candidates = vehicle_candidates(prep, base, settings, result.not_identifiable_effects);
+  Selection sel;
+  sel.current.ext = ext;
+  sel.current.cost = baseline;
+  forward_selection(pr, candidates, settings, baseline, sel, result.candidates);
+  swap_step(pr, ext, baseline, settings, sel);
+  result.replays = sel.replays;
+  vehicle_findings(sel, findings);
+  result.extension = sel.current.ext;
+  result.final_cost = sel.current.cost;
+  result.extended = apply_extension(base, sel.current.ext);
+
+  ReplayOutput after;
+  std::vector<double> res_after(nres);
+  replay(prep, base, sel.current.ext, settings, res_after.data(), &after);
+  channel_results(prep, res_before, before, res_after, after, result);
+  frequency_domain(prep, base, ext, before, sel.current.ext, after, result);
+  write_evidence(result, findings);
   std::stable_sort(findings.begin(), findings.end(),
                    [](const Finding& a, const Finding& b) { return a.delta_bic > b.delta_bic; });
   result.findings = findings;
-
-  const bool any = !findings.empty();
-  if (!any) {
-    result.verdict = baseline <= settings.unexplained_cost ? "no_significant_discrepancy" : "unexplained";
-    result.message = baseline <= settings.unexplained_cost
-                         ? "the model matches the record to within the noise (cost " + fmt(baseline) + ")"
-                         : "the model misses the record (cost " + fmt(baseline) +
-                               ") and no candidate extension explains it";
-  } else if (current.cost <= settings.unexplained_cost) {
-    result.verdict = "explained";
-    result.message = "cost " + fmt(baseline) + " -> " + fmt(current.cost);
-  } else {
-    result.verdict = "unexplained";
-    result.message = "the findings reduce the cost " + fmt(baseline) + " -> " + fmt(current.cost) +
-                     " but leave more than noise";
-  }
+  decide(settings, result);
   return result;
 }
 

@@ -2,12 +2,17 @@
 /// @file validate.hpp
 /// Model validation against flight data (the thesis's Chapter 7 as an algorithm). Pure: no file I/O.
 ///
+/// The model is the plant of a vehicle configuration (libs/plant: airframe, actuators, yaw damper, steady wind, ground
+/// effect, the gyros' deterministic response), stepped with plant::step at half the analysis grid, the record's height
+/// channel as the measured CG height for the ground effect; the candidate effects are keys of that configuration
+/// (extensions.hpp), and the result is a configuration (ValidationResult::extended).
+///
 /// 1. **Data compatibility** (flight-path reconstruction of the attitudes): over windows of 0.5 s the measured change
 ///    of the Euler angles must equal the integral of the Euler kinematics (3-2-1, e.g. Stevens & Lewis Eq. 1.4-4)
 ///    of the true rates, p = p_m + tau dp_m/dt - b (inverse of the first-order gyro filter, bias b). This is linear in
 ///    (b_p, b_q, b_r, tau), solved by least squares with covariance sigma^2 (H^T H)^-1: sensor_bias and sensor_filter
 ///    are sensor-side, told apart from the vehicle before any model is fitted.
-/// 2. **Trim at the record's start**: the extended model is trimmed at the ground velocity of the first `steady_s`
+/// 2. **Trim at the record's start**: the extended plant is trimmed (plant::trim) at the ground velocity of the first `steady_s`
 ///    seconds; the recorded controls and attitudes minus the model's trim are residuals (weighted as the
 ///    steady samples they average), and the model is driven by the recorded control deviations from their start.
 /// 3. **Output error on short segments**: every `segment_s` the measured states re-initialise the model (deviations
@@ -32,7 +37,7 @@
 #include <string>
 #include <vector>
 
-#include "helisim/flight_model/parameters.hpp"
+#include "helisim/parameter_file/vehicle.hpp"
 #include "helisim/validation/extensions.hpp"
 #include "helisim/validation/record.hpp"
 
@@ -99,11 +104,14 @@ struct AxisResponse {
   double fod_model_a_1_s = 0, fod_model_b = 0, fod_model_delay_s = 0;
 };
 
+/// The kinematic fit of the gyros' bias and first-order lag. A finding is made when the fit differs from the base
+/// configuration's [sensors.gyro] bias and lowpass_cutoff_hz by more than 5 sigma (and 0.003 rad/s, 4 ms).
 struct Compatibility {
   bool valid = false;
   double bias_rad_s[3] = {0, 0, 0}, bias_sigma_rad_s[3] = {0, 0, 0};
   double filter_time_constant_s = 0, filter_sigma_s = 0;
-  double cost_before = 0, cost_after = 0;  ///< mean squared attitude-increment residual [rad^2]
+  /// Mean squared attitude-increment residual [rad^2] with the base's gyro model and with the fitted one.
+  double cost_before = 0, cost_after = 0;
   int windows = 0;
 };
 
@@ -122,8 +130,8 @@ struct ValidationResult {
   std::string message;   ///< why, in words
   double baseline_cost = 0.0, final_cost = 0.0;  ///< mean squared weighted residual (1 = noise level)
   std::vector<Finding> findings;                 ///< by significance
-  ExtensionValues extension{};                    ///< the extended model
-  ParameterSet extended_parameters;              ///< the parameter-level part, Appendix A units
+  ExtensionValues extension{};                    ///< the extended model's values
+  VehicleConfig extended;                        ///< the extended configuration: apply_extension(base, extension)
   std::vector<CandidateFit> candidates;          ///< every vehicle-side candidate alone, best first
   std::vector<UnidentifiableEffect> not_identifiable_effects;  ///< candidates left out: the record cannot show them
   std::vector<ChannelCost> channels;
@@ -137,7 +145,8 @@ struct ValidationResult {
   int replays = 0;  ///< model replays spent (work measure)
 };
 
-ValidationResult validate(const FlightRecord& record, const ParameterSet& base, const ModelOptions& options,
-                          const ValidationOptions& settings = {});
+/// Validates `base` against the record. Throws InputError ("key: reason") when the configuration's plant cannot be
+/// replayed (replay_refusal()).
+ValidationResult validate(const FlightRecord& record, const VehicleConfig& base, const ValidationOptions& settings = {});
 
 }  // namespace helisim::validation
