@@ -448,6 +448,9 @@ int main(int argc, char** argv) {
       validate_opts.json = common.json;
       validate_opts.params_name = common.params;
       validate_opts.plot_script = HELISIM_VALIDATE_PLOT_SCRIPT;
+      // A record states its own units ("# units: english"), and the report draws the plots.
+      if (validate_cmd->count("--units") || validate_cmd->count("--plot"))
+        throw InputError("validate: --units and --plot do not apply (the record's '# units:' line; --report DIR)");
       validate_opts.overrides = common.overrides;
       validate_opts.no_control_rotor = common.no_control_rotor;
       if (validate_cmd->count("--flapping")) validate_opts.flapping = common.flapping;
