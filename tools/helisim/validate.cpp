@@ -16,7 +16,6 @@
 #include <sstream>
 #include <toml++/toml.h>
 
-#include "helisim/config_io/config_io.hpp"
 #include "helisim/parameter_file/sections.hpp"
 #include "helisim/validation/validate.hpp"
 
@@ -83,8 +82,10 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
   // The table keys the extension changed, as dotted names (the parameter file's keys).
   json tables = json::object();
   const auto before = table_values(base.sections), after = table_values(r.extended.sections);
-  for (const auto& [key, value] : after)
-    if (before.at(key) != value) tables[key] = value;
+  for (const auto& [key, value] : after) {
+    const auto was = before.find(key);
+    if (was == before.end() || was->second != value) tables[key] = value;
+  }
   // Candidates the record cannot show (ground effect without height changes near the ground), with the reason.
   json unidentifiable = json::object();
   for (const auto& u : r.not_identifiable_effects) unidentifiable[u.name] = u.reason;
@@ -159,19 +160,7 @@ void write_report(const ValidateOptions& o, const hv::ValidationResult& r, const
 
 }  // namespace
 
-int validate_command(const ValidateOptions& o, std::ostream& out, std::ostream& err) {
-  VehicleConfig vehicle;
-  try {
-    config_io::VehicleSource source;
-    source.params = o.params_name;
-    source.overrides = o.overrides;
-    vehicle = config_io::load_vehicle(source);
-  } catch (const InputError& e) {
-    throw ValidateInputError(e.what());
-  }
-  if (o.no_control_rotor) vehicle.sections.model.control_rotor = false;
-  if (!o.flapping.empty())
-    vehicle.sections.model.flapping = o.flapping == "first-order" ? FlappingModel::kFirstOrder : FlappingModel::kQuasiSteady;
+int validate_command(const ValidateOptions& o, const VehicleConfig& vehicle, std::ostream& out, std::ostream& err) {
   if (const std::string why = hv::replay_refusal(vehicle); !why.empty())
     throw ValidateInputError(o.params_name + ": " + why);
   const bool hdf5 = o.data.size() > 3 && (o.data.substr(o.data.size() - 3) == ".h5" ||

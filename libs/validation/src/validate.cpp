@@ -606,63 +606,38 @@ Spectra welch(const std::vector<double>& x, const std::vector<double>& y, int fr
   return s;
 }
 
-/// Transfer function of a servo channel: its pure delay and its lag (first or second order); 1 with the actuators off.
-std::complex<double> servo_response(const actuators::ActuatorSuiteConfig& a, int channel, double w) {
-  if (!a.enabled) return 1.0;
-  const auto& s = a.servo[channel];
-  const std::complex<double> jw(0.0, w);
-  std::complex<double> h = std::exp(-jw * s.delay_s);
-  if (s.order == actuators::LagOrder::kFirst) h /= 1.0 + jw * s.time_constant_s;
-  if (s.order == actuators::LagOrder::kSecond) {
-    const double wn = s.natural_frequency_rad_s;
-    h *= wn * wn / (jw * jw + 2.0 * s.damping_ratio * wn * jw + wn * wn);
-  }
-  return h;
-}
-
-/// Frequency response of an analysis state to a control of the plant, linearized about its trim, with the plant's
-/// parts as transfer factors: the servos (delay, lag), the yaw damper as feedback of r into the tail-rotor servo's
-/// input (through its washout), and for a rate the gyros' response (distortion and first-order low-pass).
+/// Frequency response of an analysis state to a command of the plant about its trim: plant::frequency_response (the
+/// airframe in the air and ground effect that follow the state, the servos' exact transfer functions, the yaw
+/// damper's loop closed), and for a rate the gyros' response on top (distortion and first-order low-pass).
 std::vector<std::complex<double>> model_response(const plant::PlantModel& m, const plant::PlantTrim& pt, int control,
                                                  int state, const std::vector<double>& freq_hz) {
-  const LinearModel lin = linearize(m.airframe, pt.env, pt.trim.state, pt.trim.controls);
-  const int n = lin.states.count;
-  int row = -1, r_col = -1;
-  std::array<int, 3> rate_rows{-1, -1, -1};
-  for (int i = 0; i < n; ++i) {
-    if (lin.states.index[i] == state) row = i;
-    if (lin.states.index[i] == sx::r) r_col = i;
-    for (int a = 0; a < 3; ++a)
-      if (lin.states.index[i] == sx::p + a) rate_rows[a] = i;
-  }
-  std::vector<std::complex<double>> out;
-  if (row < 0) return out;
-  const auto& act = m.config.sections.actuators;
-  const auto& damper = act.yaw_damper;
+  const StateSelection states = analysis_states(m.airframe.options);
+  auto position = [&](int s) {
+    for (int i = 0; i < states.count; ++i)
+      if (states.index[i] == s) return i;
+    return -1;
+  };
+  std::vector<double> w(freq_hz.size());
+  for (std::size_t k = 0; k < w.size(); ++k) w[k] = 2 * M_PI * freq_hz[k];
+  auto complex_response = [&](int s) {
+    const FrequencyResponse fr = plant::frequency_response(m, pt, control, position(s), w);
+    std::vector<std::complex<double>> h(w.size());
+    for (std::size_t k = 0; k < w.size(); ++k) h[k] = std::polar(std::pow(10.0, fr.gain_db[k] / 20.0), fr.phase_deg[k] * M_PI / 180.0);
+    return h;
+  };
+  if (position(state) < 0) return {};
+  if (state != sx::p && state != sx::q && state != sx::r) return complex_response(state);
   const auto& gyro = m.config.sections.sensors.gyro;
-  const bool rate = state == sx::p || state == sx::q || state == sx::r;
   const Eigen::Matrix3d distortion = gyro_distortion(gyro);
-  const double tau_gyro = gyro_time_constant_s(gyro.lowpass_cutoff_hz);
-  for (double fz : freq_hz) {
-    const double w = 2 * M_PI * fz;
-    const std::complex<double> jw(0.0, w);
-    Eigen::MatrixXcd a = jw * Eigen::MatrixXcd::Identity(n, n) - lin.F.cast<std::complex<double>>();
-    if (damper.enabled && r_col >= 0) {
-      // coll_TR' = coll_TR - K sign r_hp (the plant's damper, unclipped), through the tail-rotor servo.
-      std::complex<double> k = -damper.gain_rad_per_rad_s * m.yaw_rate_feedback_sign;
-      if (damper.washout_time_constant_s > 0.0)
-        k *= jw * damper.washout_time_constant_s / (1.0 + jw * damper.washout_time_constant_s);
-      a.col(r_col) -= lin.G.col(cx::coll_tr).cast<std::complex<double>>() * (k * servo_response(act, cx::coll_tr, w));
-    }
-    const Eigen::VectorXcd x =
-        a.partialPivLu().solve(lin.G.col(control).cast<std::complex<double>>()) * servo_response(act, control, w);
-    std::complex<double> h = x[row];
-    if (rate && rate_rows[0] >= 0 && rate_rows[1] >= 0 && rate_rows[2] >= 0) {
-      h = 0.0;
-      for (int b = 0; b < 3; ++b) h += distortion(state - sx::p, b) * x[rate_rows[b]];
-      h /= 1.0 + jw * tau_gyro;
-    }
-    out.push_back(h);
+  const double tau = gyro_time_constant_s(gyro.lowpass_cutoff_hz);
+  std::array<std::vector<std::complex<double>>, 3> rates;
+  for (int b = 0; b < 3; ++b)
+    if (distortion(state - sx::p, b) != 0.0) rates[b] = complex_response(sx::p + b);
+  std::vector<std::complex<double>> out(w.size(), 0.0);
+  for (std::size_t k = 0; k < w.size(); ++k) {
+    for (int b = 0; b < 3; ++b)
+      if (!rates[b].empty()) out[k] += distortion(state - sx::p, b) * rates[b][k];
+    out[k] /= 1.0 + std::complex<double>(0.0, w[k] * tau);
   }
   return out;
 }
