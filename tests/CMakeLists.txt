@@ -17,7 +17,7 @@ helisim_test(reference_tables_test analysis/reference_tables_test.cpp helisim_an
 helisim_test(simulate_test analysis/simulate_test.cpp helisim_analysis)
 helisim_test(dataset_writer_test recorder/dataset_writer_test.cpp helisim_dataset_writer)
 helisim_test(recorder_rows_test recorder/recorder_rows_test.cpp helisim_dataset_writer helisim_msgs)
-helisim_test(hover_controller_test hover_control/hover_controller_test.cpp helisim_hover_control)
+helisim_test(hover_controller_test hover_control/hover_controller_test.cpp helisim_hover_control helisim_plant)
 helisim_test(stalls_test realtime/stalls_test.cpp helisim_realtime)
 
 # The command line, end to end: JSON contracts, exit statuses, bad input.
@@ -75,3 +75,4 @@ helisim_test(plant_no_allocation_test plant/plant_no_allocation_test.cpp helisim
 # run --lockstep record the same truth; what simulate cannot fly is refused.
 add_test(NAME plant_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plant/plant_cli_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(plant_cli_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+helisim_test(plant_keys_test plant/plant_keys_test.cpp helisim_plant)

@@ -4,12 +4,13 @@
 #include <sstream>
 
 #include "helisim/flight_model/units.hpp"
+#include "helisim/flight_model/constants.hpp"
+#include "helisim/flight_model/kinematics.hpp"
 
 namespace helisim {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 double sign_abs_square(double x) { return std::abs(x) * x; }
 
@@ -167,15 +168,6 @@ Environment default_environment(const Model& model) {
 
 namespace {
 
-/// Body-from-NED rotation for 3-2-1 Euler angles, from their cosines and sines.
-Eigen::Matrix3d body_from_ned(double cf, double sf, double ct, double st, double cp, double sp) {
-  Eigen::Matrix3d c;
-  c << ct * cp, ct * sp, -st,
-      sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct,
-      cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct;
-  return c;
-}
-
 struct Flapping {
   double a1s, b1s;        // TPP tilt relative to the hub plane [rad]
   double a1s_dot, b1s_dot; // first-order dynamics (zero in the quasi-steady solution)
@@ -320,9 +312,8 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
   }
   // Ground effect (Cheeseman-Bennett, ground_effect.hpp): at the same power the rotor gives ratio times the thrust,
   // i.e. its induced velocity at that thrust falls by the ratio. A non-finite or non-positive ratio counts as 1.
-  const double ge_ratio = std::isfinite(env.ground_effect_thrust_ratio) && env.ground_effect_thrust_ratio > 0.0
-                              ? env.ground_effect_thrust_ratio
-                              : 1.0;
+  const bool ge_valid = std::isfinite(env.ground_effect_thrust_ratio) && env.ground_effect_thrust_ratio > 0.0;
+  const double ge_ratio = ge_valid ? env.ground_effect_thrust_ratio : 1.0;
   const double thrust = mrt.thrust_n * ge_ratio;
   const double vi = mrt.inflow_m_s;
   const double a1s = flap.a1s, b1s = flap.b1s;
@@ -452,6 +443,7 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
     out->power_tr_w = trt.thrust_n * (m.tail_rotor_induced_sign * trt.inflow_m_s - vr_tr) +
                       rho / 8.0 * tr.cd0 * tr.blades * tr.chord_m * tr.radius_m * std::pow(tr.tip_speed_m_s, 3);
     out->torque_mr_n_m = torque_mr;
+    out->ground_effect_ratio_replaced = !ge_valid;
     out->a1_mr_rad = a1_mr;
     out->b1_mr_rad = b1_mr;
     out->force_body_n = force;
