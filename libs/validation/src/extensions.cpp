@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 
+#include "helisim/flight_model/constants.hpp"
 #include "helisim/flight_model/units.hpp"
 
 namespace helisim::validation {
@@ -104,8 +105,8 @@ ExtensionValues nominal_extension(const VehicleConfig& base) {
   v[ep::ground_effect_gain] = ge.enabled ? ge.image_gain : 0.0;
   // The wind blows toward direction_from + pi.
   const auto& w = base.sections.wind.steady;
-  v[ep::wind_north_m_s] = w.speed_20ft_m_s * std::cos(w.direction_from_rad + M_PI);
-  v[ep::wind_east_m_s] = w.speed_20ft_m_s * std::sin(w.direction_from_rad + M_PI);
+  v[ep::wind_north_m_s] = w.speed_20ft_m_s * std::cos(w.direction_from_rad + kPi);
+  v[ep::wind_east_m_s] = w.speed_20ft_m_s * std::sin(w.direction_from_rad + kPi);
   return v;
 }
 
@@ -177,7 +178,7 @@ VehicleConfig apply_extension(const VehicleConfig& base, const ExtensionValues& 
     auto& w = c.sections.wind.steady;
     const double north = ext[ep::wind_north_m_s], east = ext[ep::wind_east_m_s];
     w.speed_20ft_m_s = std::hypot(north, east);
-    w.direction_from_rad = w.speed_20ft_m_s > 0.0 ? std::atan2(east, north) + M_PI : 0.0;
+    w.direction_from_rad = w.speed_20ft_m_s > 0.0 ? std::atan2(east, north) + kPi : 0.0;
     w.shear = false;
   }
   return c;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "helisim/flight_model/constants.hpp"
 #include "helisim/hover_control/hover_controller.hpp"
 #include "helisim/plant/plant.hpp"
 
@@ -164,7 +165,7 @@ ExtensionValues draw_effect(Effect effect, const VehicleConfig& base, random::No
     // Away from the base's k = 1 on both sides: weaker and stronger than the image source.
     case Effect::kGroundEffect: v[ep::ground_effect_gain] = either(0.1, 0.4, 1.6, 2.5); break;
     case Effect::kWind: {
-      const double speed = range(2.0, 5.0), toward = range(0.0, 2.0 * M_PI);
+      const double speed = range(2.0, 5.0), toward = range(0.0, kTwoPi);
       v[ep::wind_north_m_s] = speed * std::cos(toward);
       v[ep::wind_east_m_s] = speed * std::sin(toward);
       break;

@@ -13,6 +13,7 @@
 
 #include <Eigen/Dense>
 
+#include "helisim/flight_model/constants.hpp"
 #include "helisim/flight_model/ground_effect.hpp"
 #include "helisim/plant/plant.hpp"
 
@@ -233,7 +234,7 @@ Compatibility check_compatibility(const Prepared& p, const Eigen::Vector4d& nomi
 
 /// Time constant of the gyros' first-order low-pass, 0 without one.
 double gyro_time_constant_s(double cutoff_hz) {
-  return std::isfinite(cutoff_hz) && cutoff_hz > 0.0 ? 1.0 / (2.0 * M_PI * cutoff_hz) : 0.0;
+  return std::isfinite(cutoff_hz) && cutoff_hz > 0.0 ? 1.0 / (kTwoPi * cutoff_hz) : 0.0;
 }
 
 struct ReplayOutput {
@@ -572,7 +573,7 @@ Spectra welch(const std::vector<double>& x, const std::vector<double>& y, int fr
   while (len * 2 <= n / 2 && len * 2 * dt <= 20.0) len *= 2;
   if (len < 32) return s;
   std::vector<double> w(len);
-  for (int i = 0; i < len; ++i) w[i] = 0.5 - 0.5 * std::cos(2 * M_PI * i / len);
+  for (int i = 0; i < len; ++i) w[i] = 0.5 - 0.5 * std::cos(kTwoPi * i / len);
   const int bins = len / 2;
   std::vector<std::complex<double>> gxy(bins, 0.0);
   std::vector<double> gxx(bins, 0.0), gyy(bins, 0.0);
@@ -586,7 +587,7 @@ Spectra welch(const std::vector<double>& x, const std::vector<double>& y, int fr
       if (f < f_lo || f > f_hi) continue;
       std::complex<double> X = 0, Y = 0;
       for (int i = 0; i < len; ++i) {
-        const std::complex<double> e = std::polar(1.0, -2 * M_PI * b * i / len);
+        const std::complex<double> e = std::polar(1.0, -kTwoPi * b * i / len);
         X += w[i] * (x[start + i] - mx) * e;
         Y += w[i] * (y[start + i] - my) * e;
       }
@@ -618,11 +619,11 @@ std::vector<std::complex<double>> model_response(const plant::PlantModel& m, con
     return -1;
   };
   std::vector<double> w(freq_hz.size());
-  for (std::size_t k = 0; k < w.size(); ++k) w[k] = 2 * M_PI * freq_hz[k];
+  for (std::size_t k = 0; k < w.size(); ++k) w[k] = kTwoPi * freq_hz[k];
   auto complex_response = [&](int s) {
     const FrequencyResponse fr = plant::frequency_response(m, pt, control, position(s), w);
     std::vector<std::complex<double>> h(w.size());
-    for (std::size_t k = 0; k < w.size(); ++k) h[k] = std::polar(std::pow(10.0, fr.gain_db[k] / 20.0), fr.phase_deg[k] * M_PI / 180.0);
+    for (std::size_t k = 0; k < w.size(); ++k) h[k] = std::polar(std::pow(10.0, fr.gain_db[k] / 20.0), fr.phase_deg[k] * kPi / 180.0);
     return h;
   };
   if (position(state) < 0) return {};
@@ -656,7 +657,7 @@ double cifer_cost(const Spectra& m, const std::vector<std::complex<double>>& c, 
     if (m.coherence[i] < 0.6 || std::abs(c[i]) <= 0 || std::abs(m.h[i]) <= 0) continue;
     const double wg = std::pow(1.58 * (1.0 - std::exp(-m.coherence[i])), 2);
     const double dg = 20 * std::log10(std::abs(m.h[i]) / std::abs(c[i]));
-    const double dp = std::arg(m.h[i] / c[i]) * 180.0 / M_PI;
+    const double dp = std::arg(m.h[i] / c[i]) * 180.0 / kPi;
     j += wg * (dg * dg + 0.01745 * dp * dp);
     ++used;
   }
@@ -697,7 +698,7 @@ bool fit_first_order_delay(const std::vector<double>& freq_hz, const std::vector
   std::vector<std::complex<double>> hh;
   for (std::size_t i = 0; i < freq_hz.size(); ++i)
     if (freq_hz[i] <= 2.0 && coherence[i] >= 0.6 && std::abs(h[i]) > 0) {
-      w.push_back(2 * M_PI * freq_hz[i]);
+      w.push_back(kTwoPi * freq_hz[i]);
       hh.push_back(h[i]);
       weight.push_back(1.58 * (1.0 - std::exp(-coherence[i])));
     }
@@ -801,7 +802,7 @@ Compatibility sensor_side(const Prepared& prep, const ExtensionValues& nominal, 
                   " rad/s); a sensor-side effect, the vehicle model is not at fault";
   }
   if (filter) {
-    const double fc = 1.0 / (2 * M_PI * comp.filter_time_constant_s);
+    const double fc = 1.0 / (kTwoPi * comp.filter_time_constant_s);
     ext[ep::sensor_cutoff_hz] = fc;
     Finding* f = add_sensor(Effect::kSensorFilter, 1);
     f->parameters.push_back({"cutoff_hz", fc});
@@ -1084,16 +1085,16 @@ void frequency_domain(const Prepared& prep, const VehicleConfig& base, const Ext
     double ref = 0, refb = 0, refa = 0;
     for (std::size_t i = 0; i < sp.freq_hz.size(); ++i) {
       ar.gain_db.push_back(20 * std::log10(std::abs(sp.h[i])));
-      ref = unwrap_deg(std::arg(sp.h[i]) * 180 / M_PI, ref);
+      ref = unwrap_deg(std::arg(sp.h[i]) * 180 / kPi, ref);
       ar.phase_deg.push_back(ref);
       if (i < hb.size()) {
         ar.model_gain_db.push_back(20 * std::log10(std::abs(hb[i])));
-        refb = unwrap_deg(std::arg(hb[i]) * 180 / M_PI, refb);
+        refb = unwrap_deg(std::arg(hb[i]) * 180 / kPi, refb);
         ar.model_phase_deg.push_back(refb);
       }
       if (i < ha.size()) {
         ar.final_gain_db.push_back(20 * std::log10(std::abs(ha[i])));
-        refa = unwrap_deg(std::arg(ha[i]) * 180 / M_PI, refa);
+        refa = unwrap_deg(std::arg(ha[i]) * 180 / kPi, refa);
         ar.final_phase_deg.push_back(refa);
       }
     }
