@@ -267,7 +267,7 @@ int main(int argc, char** argv) {
           ", \"records_with_false_findings\": " + std::to_string(false_records) +
           ", \"no_significant_discrepancy\": " + std::to_string(clean) +
           ", \"median_s\": " + std::to_string(percentile(times, 0.5)) + ", \"parameters\": {";
-    bool first = true;
+    bool first_param = true;
     for (const auto& [key, v] : errors) {
       const auto cv = cover[key];
       const double cov_frac = cv.second ? static_cast<double>(cv.first) / cv.second : NAN;
@@ -278,10 +278,10 @@ int main(int argc, char** argv) {
       if (key == "-") continue;
       char buf[256];
       std::snprintf(buf, sizeof buf, "%s\"%s\": {\"err50\": %.4f, \"err90\": %.4f, \"err_max\": %.4f, \"coverage_2sigma\": %.3f}",
-                    first ? "" : ", ", key.c_str(), percentile(v, 0.5), percentile(v, 0.9), percentile(v, 1.0),
+                    first_param ? "" : ", ", key.c_str(), percentile(v, 0.5), percentile(v, 0.9), percentile(v, 1.0),
                     std::isfinite(cov_frac) ? cov_frac : -1.0);
       js += buf;
-      first = false;
+      first_param = false;
     }
     js += "}}";
   }

@@ -143,9 +143,9 @@ Prepared prepare_record(const FlightRecord& r, const ValidationOptions& o) {
         a += phi * phi.transpose();
         b += phi * p.dy[j][q];
       }
-      const Eigen::Vector3d c = a.ldlt().solve(b);
-      p.dy_smooth[j][k] = c[0];
-      slope[k] = c[1];
+      const Eigen::Vector3d fit = a.ldlt().solve(b);
+      p.dy_smooth[j][k] = fit[0];
+      slope[k] = fit[1];
     }
     if (j >= 3 && j <= 5) p.rate_slope[j - 3] = slope;
   }
