@@ -423,9 +423,14 @@ int main(int argc, char** argv) {
       validate_opts.json = common.json;
       validate_opts.params_name = common.params;
       validate_opts.plot_script = HELISIM_VALIDATE_PLOT_SCRIPT;
+      // A record states its own units ("# units: english") and height (h_agl), the report draws the plots, and the
+      // configuration's plant is what is fitted.
+      for (const char* o : {"--units", "--plot", "--terrain", "--terrain-backend", "--bare"})
+        if (validate_cmd->count(o))
+          throw InputError(std::string("validate: ") + o +
+                           " does not apply (the record's '# units:' line and h_agl; --report DIR; the tables)");
       try {
-        return helisim::cli::validate_command(validate_opts, config.airframe, config.sections.model, std::cout,
-                                              std::cerr);
+        return helisim::cli::validate_command(validate_opts, config, std::cout, std::cerr);
       } catch (const helisim::cli::ValidateInputError& e) {
         throw InputError(e.what());
       }
