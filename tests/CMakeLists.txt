@@ -14,10 +14,10 @@ helisim_test(parameter_file_test parameter_file/parameter_file_test.cpp helisim_
 helisim_test(trim_test analysis/trim_test.cpp helisim_analysis)
 helisim_test(linearize_test analysis/linearize_test.cpp helisim_analysis)
 helisim_test(reference_tables_test analysis/reference_tables_test.cpp helisim_analysis helisim_parameter_file)
-helisim_test(simulate_test analysis/simulate_test.cpp helisim_analysis)
+helisim_test(input_signal_test analysis/input_signal_test.cpp helisim_analysis)
 helisim_test(dataset_writer_test recorder/dataset_writer_test.cpp helisim_dataset_writer)
 helisim_test(recorder_rows_test recorder/recorder_rows_test.cpp helisim_dataset_writer helisim_msgs)
-helisim_test(hover_controller_test hover_control/hover_controller_test.cpp helisim_hover_control)
+helisim_test(hover_controller_test hover_control/hover_controller_test.cpp helisim_hover_control helisim_plant)
 helisim_test(stalls_test realtime/stalls_test.cpp helisim_realtime)
 helisim_test(frame_account_test realtime/frame_account_test.cpp helisim_realtime)
 
@@ -72,12 +72,13 @@ add_test(NAME validate_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_
 add_test(NAME validate_hdf5_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/validate_hdf5_test.py
          $<TARGET_FILE:helisim>)
 set_tests_properties(validate_hdf5_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
-helisim_test(plant_no_allocation_test validation/plant_no_allocation_test.cpp helisim_validation helisim_analysis)
 # Long system tests run once, in the Release pass; the sanitizer pass skips them (tools/setup.sh: -LE release_only).
 set_tests_properties(netns_test validation_test validate_hdf5_test PROPERTIES LABELS release_only)
 # The vehicle every command flies (libs/plant), at analytic points; and the one loader of its configuration.
 helisim_test(plant_test plant/plant_test.cpp helisim_plant)
+helisim_test(plant_no_allocation_test plant/plant_no_allocation_test.cpp helisim_plant)
 # The plant through the command line: a parameter file's delay flies in simulate; simulate --scenario and
 # run --lockstep record the same truth; what simulate cannot fly is refused.
 add_test(NAME plant_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plant/plant_cli_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(plant_cli_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+helisim_test(plant_keys_test plant/plant_keys_test.cpp helisim_plant)

@@ -141,6 +141,7 @@ json trim_json(const VehicleOptions& o, const helisim::plant::PlantTrim& p, cons
                 {"thrust_tr", t.outputs.thrust_tr_n * f},
                 {"inflow_tr", t.outputs.inflow_tr_m_s * length_scale(o)},
                 {"power_mr", t.outputs.power_mr_w * pw},
+                {"power_tr", t.outputs.power_tr_w * pw},
                 {"torque_mr", t.outputs.torque_mr_n_m * pw},
                 {"force_unit", english(o) ? "lb" : "N"},
                 {"power_unit", english(o) ? "ft*lb/s" : "W"}};
@@ -447,9 +448,14 @@ int main(int argc, char** argv) {
       validate_opts.json = common.json;
       validate_opts.params_name = common.params;
       validate_opts.plot_script = HELISIM_VALIDATE_PLOT_SCRIPT;
+      // A record states its own units ("# units: english") and height (h_agl), the report draws the plots, and the
+      // configuration's plant is what is fitted.
+      for (const char* o : {"--units", "--plot", "--terrain", "--terrain-backend", "--bare"})
+        if (validate_cmd->count(o))
+          throw InputError(std::string("validate: ") + o +
+                           " does not apply (the record's '# units:' line and h_agl; --report DIR; the tables)");
       try {
-        return helisim::cli::validate_command(validate_opts, config.airframe, config.sections.model, std::cout,
-                                              std::cerr);
+        return helisim::cli::validate_command(validate_opts, config, std::cout, std::cerr);
       } catch (const helisim::cli::ValidateInputError& e) {
         throw InputError(e.what());
       }

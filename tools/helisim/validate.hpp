@@ -3,15 +3,16 @@
 #include <ostream>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
-#include "helisim/flight_model/model.hpp"
-#include "helisim/flight_model/parameters.hpp"
+#include "helisim/parameter_file/vehicle.hpp"
+
 
 namespace helisim::cli {
 
 struct ValidateOptions {
   std::string data;        ///< CSV flight record
-  std::string params_name; ///< for the report's parameter file header
+  std::string params_name; ///< where the configuration came from: error messages and the report's header
   bool json = false;
   std::string report_dir;  ///< plots and the extended parameter file
   std::string plot_script; ///< tools/helisim/plot_validate.py
@@ -22,8 +23,10 @@ struct ValidateInputError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Returns the exit status: 0 for a verdict (whatever it is), 2 for a bad record.
-int validate_command(const ValidateOptions& options, const ParameterSet& params, const ModelOptions& model_options,
-                     std::ostream& out, std::ostream& err);
+/// Reads the record and validates the vehicle's configuration against it. Returns the exit status: 0 for a verdict
+/// (whatever it is). Throws ValidateInputError for a bad record or a configuration whose plant cannot be replayed
+/// ("PARAMS: key: reason"): exit status 2.
+int validate_command(const ValidateOptions& options, const VehicleConfig& vehicle, std::ostream& out,
+                     std::ostream& err);
 
 }  // namespace helisim::cli

@@ -5,12 +5,12 @@
 #include <string_view>
 
 #include "helisim/analysis/analysis.hpp"
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 /// Names a mode from its participation factors |v_k w_k| (right times left eigenvector entries): a scale-free
 /// measure of how much each state takes part in the mode, so velocities, rates and angles compare directly.
@@ -203,66 +203,6 @@ ControlVector InputTable::value(double t) const {
   const std::size_t i = static_cast<std::size_t>(it - time_s.begin());
   const double a = (t - time_s[i - 1]) / (time_s[i] - time_s[i - 1]);
   return (1.0 - a) * deviation[i - 1] + a * deviation[i];
-}
-
-SimulationSummary simulate(const Model& model, const Environment& env, const TrimResult& trim,
-                           const std::vector<InputSignal>& signals, const InputTable* table,
-                           const SimulationSettings& settings,
-                           const std::function<void(const SimulationSample&)>& sink) {
-  SimulationSummary summary;
-  const long steps = static_cast<long>(std::llround(settings.duration_s / settings.dt_s));
-  auto controls_at = [&](double t) {
-    ControlVector u = trim.controls;
-    for (const InputSignal& s : signals) u[s.channel] += s.value(t);
-    if (table) u += table->value(t);
-    return u;
-  };
-  StateVector x = trim.state;
-  LinearModel lin;
-  Eigen::VectorXd dx;
-  if (settings.linear) {
-    lin = linearize(model, env, trim.state, trim.controls);
-    dx = Eigen::VectorXd::Zero(lin.states.count);
-  }
-  auto observe = [&](double t, const ControlVector& u) {
-    for (int i = 0; i < kStateCount; ++i)
-      summary.peak_deviation[i] = std::max(summary.peak_deviation[i], std::abs(x[i] - trim.state[i]));
-    if (sink) sink(SimulationSample{t, u, x});
-  };
-  observe(0.0, controls_at(0.0));
-  ControlVector last_valid = trim.controls;
-  for (long k = 0; k < steps; ++k) {
-    const double t = k * settings.dt_s;
-    ControlVector u = controls_at(t);
-    if (!check_controls(u).empty()) {  // never integrate a bad command: count it and hold the last valid one
-      ++summary.rejected_inputs;
-      u = last_valid;
-    }
-    last_valid = u;
-    if (settings.linear) {
-      const Eigen::VectorXd du = u - trim.controls;
-      const double h = settings.dt_s;
-      auto f = [&](const Eigen::VectorXd& s) -> Eigen::VectorXd { return lin.F * s + lin.G * du; };
-      const Eigen::VectorXd k1 = f(dx), k2 = f(dx + 0.5 * h * k1), k3 = f(dx + 0.5 * h * k2), k4 = f(dx + h * k3);
-      dx += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-      for (int i = 0; i < lin.states.count; ++i) x[lin.states.index[i]] = trim.state[lin.states.index[i]] + dx[i];
-    } else {
-      step_rk4(model, u, env, settings.dt_s, settings.substeps, x);
-    }
-    ++summary.steps;
-    const bool invalid = !x.allFinite() || std::abs(x[sx::theta]) > 1.4 || std::abs(x[sx::phi]) > 1.4 ||
-                         x.segment<3>(sx::u).norm() > 150.0;
-    if (invalid) {
-      summary.diverged = true;
-      summary.diverged_at_s = (k + 1) * settings.dt_s;
-      if (!x.allFinite()) break;
-      observe((k + 1) * settings.dt_s, controls_at((k + 1) * settings.dt_s));
-      break;
-    }
-    observe((k + 1) * settings.dt_s, controls_at((k + 1) * settings.dt_s));
-  }
-  summary.final_state = x;
-  return summary;
 }
 
 }  // namespace helisim

@@ -4,12 +4,14 @@
 #include <sstream>
 
 #include "helisim/flight_model/units.hpp"
+#include "helisim/flight_model/constants.hpp"
+#include "helisim/flight_model/kinematics.hpp"
+#include "helisim/flight_model/check.hpp"
 
 namespace helisim {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 double sign_abs_square(double x) { return std::abs(x) * x; }
 
@@ -85,6 +87,10 @@ double surface_force(double half_rho, const Model::Surface& s, double u, double 
 
 Model build_model(const ParameterSet& p, const ModelOptions& options) {
   using namespace units;
+  // The caller checks the values (parameter_file validate_parameters); a set that slipped past is a programming error.
+  HELISIM_CHECK(p[Param::WT] > 0.0 && p[Param::G] > 0.0 && p[Param::R_MR] > 0.0 && p[Param::R_TR] > 0.0 &&
+                    p[Param::E_MR] < 0.5 * p[Param::R_MR],
+                "build_model: a parameter set that validate_parameters() accepts");
   Model m;
   m.options = options;
   m.direction = p[Param::DIR];
@@ -166,15 +172,6 @@ Environment default_environment(const Model& model) {
 }
 
 namespace {
-
-/// Body-from-NED rotation for 3-2-1 Euler angles, from their cosines and sines.
-Eigen::Matrix3d body_from_ned(double cf, double sf, double ct, double st, double cp, double sp) {
-  Eigen::Matrix3d c;
-  c << ct * cp, ct * sp, -st,
-      sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct,
-      cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct;
-  return c;
-}
 
 struct Flapping {
   double a1s, b1s;        // TPP tilt relative to the hub plane [rad]
@@ -320,9 +317,8 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
   }
   // Ground effect (Cheeseman-Bennett, ground_effect.hpp): at the same power the rotor gives ratio times the thrust,
   // i.e. its induced velocity at that thrust falls by the ratio. A non-finite or non-positive ratio counts as 1.
-  const double ge_ratio = std::isfinite(env.ground_effect_thrust_ratio) && env.ground_effect_thrust_ratio > 0.0
-                              ? env.ground_effect_thrust_ratio
-                              : 1.0;
+  const bool ge_valid = std::isfinite(env.ground_effect_thrust_ratio) && env.ground_effect_thrust_ratio > 0.0;
+  const double ge_ratio = ge_valid ? env.ground_effect_thrust_ratio : 1.0;
   const double thrust = mrt.thrust_n * ge_ratio;
   const double vi = mrt.inflow_m_s;
   const double a1s = flap.a1s, b1s = flap.b1s;
@@ -452,6 +448,7 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
     out->power_tr_w = trt.thrust_n * (m.tail_rotor_induced_sign * trt.inflow_m_s - vr_tr) +
                       rho / 8.0 * tr.cd0 * tr.blades * tr.chord_m * tr.radius_m * std::pow(tr.tip_speed_m_s, 3);
     out->torque_mr_n_m = torque_mr;
+    out->ground_effect_ratio_replaced = !ge_valid;
     out->a1_mr_rad = a1_mr;
     out->b1_mr_rad = b1_mr;
     out->force_body_n = force;
@@ -461,6 +458,7 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
 
 void step_rk4(const Model& model, const ControlVector& u, const Environment& env, double dt_s, int substeps,
               StateVector& x, ModelOutputs* first_stage) {
+  HELISIM_CHECK(substeps >= 1 && dt_s > 0.0 && std::isfinite(dt_s), "step_rk4: a positive step and substeps >= 1");
   const double h = dt_s / substeps;
   StateVector k1, k2, k3, k4, tmp;
   for (int i = 0; i < substeps; ++i) {

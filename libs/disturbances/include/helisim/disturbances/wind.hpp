@@ -114,6 +114,7 @@ struct WindState {
   TurbulenceState turbulence;
   std::array<double, kMaxGusts> gust_distance_m{};
   double time_s = 0.0;
+  unsigned long long nonfinite_inputs = 0;  ///< steps with a non-finite air speed or height: 0 m/s, the lowest height used
 };
 
 /// Where the vehicle is, as the wind needs it.
@@ -142,7 +143,5 @@ void reset(const WindConfig& c, WindState& s, std::uint64_t seed, double altitud
 /// Advances the turbulence by dt_s and returns the air at the end of the step. No heap allocation.
 WindSample step(const WindConfig& c, WindState& s, const WindInputs& in, double dt_s);
 
-/// Body-from-NED rotation for 3-2-1 Euler angles (the transpose of the thesis's Eq. 7.1 L_vb).
-Eigen::Matrix3d body_from_ned(const Eigen::Vector3d& euler_rad);
 
 }  // namespace helisim::disturbances
