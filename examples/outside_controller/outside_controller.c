@@ -3,15 +3,19 @@
  *
  *   1. join: read the dynamics' announcement (helisim/participant) for the run id, the contract version and the safe
  *      command; announce itself as the controller; refuse a run of another contract version;
- *   2. every frame: answer sensors(k) with actuators(k), stamped with the sample's stamp, then frame_done(k);
+ *   2. every frame: answer sensors(k) with actuators(k), stamped with the sample's stamp, then frame_done(k); the
+ *      frame answered last, when its sensors come again (the dynamics resends a slow lockstep frame), gets the same
+ *      answer again;
  *   3. stop after answering the frame whose frame_clock says stopping.
  *
  * Laws: `hold` (a PD hover hold on the sensor data around the safe command) or `replay FILE` (the command of each
  * frame from a file: "frame coll_mr b1 a1 coll_tr" per line, numbers as C's strtod reads them, exactly). `--hostile N`
  * replaces every Nth command with a bad one: NaN, +inf, -inf, +1.5 rad, -2 rad in turn, on each channel in turn.
+ * `--drop-first N` ignores the first N sensor samples, as a subscriber whose connection was not yet made would miss
+ * them (the dynamics' resend must then carry the run on).
  *
  * Usage: helisim-example-controller --domain D [--run-id R] [--law hold|replay] [--replay FILE] [--hostile N]
- *                                   [--join-timeout S] [--contract-version V] [--summary FILE]
+ *                                   [--drop-first N] [--join-timeout S] [--contract-version V] [--summary FILE]
  * Exit status: 0 the run completed, 2 bad options or a refused contract version, 3 a DDS failure, 4 the run ended
  * without its last frame.
  */
@@ -123,7 +127,7 @@ static Replay read_replay(const char* path) {
 }
 
 int main(int argc, char** argv) {
-  long domain = -1, hostile = 0;
+  long domain = -1, hostile = 0, drop_first = 0;
   unsigned long long want_run_id = 0;
   const char *law = "hold", *replay_path = NULL, *summary_path = NULL;
   double join_timeout_s = 20.0;
@@ -133,6 +137,7 @@ int main(int argc, char** argv) {
                                           {"law", required_argument, 0, 'l'},
                                           {"replay", required_argument, 0, 'p'},
                                           {"hostile", required_argument, 0, 'h'},
+                                          {"drop-first", required_argument, 0, 'f'},
                                           {"join-timeout", required_argument, 0, 'j'},
                                           {"contract-version", required_argument, 0, 'v'},
                                           {"summary", required_argument, 0, 's'},
@@ -146,6 +151,7 @@ int main(int argc, char** argv) {
       case 'l': law = optarg; break;
       case 'p': replay_path = optarg; break;
       case 'h': hostile = strtol(optarg, &end, 10); break;
+      case 'f': drop_first = strtol(optarg, &end, 10); break;
       case 'j': join_timeout_s = strtod(optarg, &end); break;
       case 'v': contract_version = strtoul(optarg, &end, 10); break;
       case 's': summary_path = optarg; break;
@@ -156,6 +162,7 @@ int main(int argc, char** argv) {
   if (optind < argc) usage_error("unexpected argument");
   if (domain < 0 || domain > 230) usage_error("--domain: 0 to 230 (helisim run names its domain when it starts)");
   if (hostile < 0) usage_error("--hostile: N >= 1 (every Nth command bad), 0 for none");
+  if (drop_first < 0) usage_error("--drop-first: N >= 0 sensor samples");
   if (!(join_timeout_s > 0.0)) usage_error("--join-timeout: seconds > 0");
   const bool replay_law = strcmp(law, "replay") == 0;
   if (!replay_law && strcmp(law, "hold") != 0) usage_error("--law: hold or replay");
@@ -233,7 +240,9 @@ int main(int argc, char** argv) {
         "attach");
   Hold hold = {false, {0, 0, 0}, {0, 0, 0}};
   long long last_answered = -1, stop_frame = -1, first_frame = -1;
-  unsigned long long answered = 0, bad_sent[5] = {0, 0, 0, 0, 0}, replay_missing = 0;
+  unsigned long long answered = 0, answered_again = 0, dropped = 0, bad_sent[5] = {0, 0, 0, 0, 0}, replay_missing = 0;
+  helisim_msg_ActuatorCommand a;  /* the last answer, sent again when its frame comes again */
+  helisim_msg_FrameDone d;
   const double bad_values[5] = {NAN, INFINITY, -INFINITY, 1.5, -2.0};
   double last_activity = now_s();
   bool completed = false;
@@ -243,7 +252,18 @@ int main(int argc, char** argv) {
     void* sample = &s;
     dds_sample_info_t info;
     while (dds_take(sensors_in, &sample, &info, 1, 1) == 1) {
-      if (!info.valid_data || s.run_id != run.run_id || (long long)s.stamp.frame <= last_answered) continue;
+      if (!info.valid_data || s.run_id != run.run_id) continue;
+      if (dropped < (unsigned long long)drop_first) {
+        ++dropped;
+        continue;
+      }
+      if ((long long)s.stamp.frame == last_answered) { /* sent again: the same answer, not recomputed */
+        check(dds_write(actuators_out, &a), "write actuators");
+        check(dds_write(done_out, &d), "write frame_done");
+        ++answered_again;
+        continue;
+      }
+      if ((long long)s.stamp.frame < last_answered) continue;
       double u[4];
       if (replay_law) {
         if ((long)s.stamp.frame < replay.count) {
@@ -260,7 +280,6 @@ int main(int argc, char** argv) {
         u[n % 4] = bad_values[n % 5];
         ++bad_sent[n % 5];
       }
-      helisim_msg_ActuatorCommand a;
       memset(&a, 0, sizeof a);
       a.stamp = s.stamp; /* the frame answered, and its time */
       a.stamp.frame_id = helisim_msg_FRAME_NONE;
@@ -271,7 +290,6 @@ int main(int argc, char** argv) {
       a.source = replay_law ? helisim_msg_SOURCE_REPLAY : helisim_msg_SOURCE_CONTROLLER;
       a.run_id = run.run_id;
       check(dds_write(actuators_out, &a), "write actuators");
-      helisim_msg_FrameDone d;
       memset(&d, 0, sizeof d);
       d.stamp = a.stamp;
       d.service = helisim_msg_SERVICE_CONTROLLER;
@@ -297,11 +315,11 @@ int main(int argc, char** argv) {
     if (f) {
       fprintf(f,
               "{\"service\": \"example-controller\", \"law\": \"%s\", \"run_id\": %llu, \"contract_version\": %lu, "
-              "\"joined_wall_s\": %.6f, \"frames_done\": %llu, \"first_frame\": %lld, \"last_frame\": %lld, "
+              "\"joined_wall_s\": %.6f, \"frames_done\": %llu, \"answered_again\": %llu, \"dropped\": %llu, \"first_frame\": %lld, \"last_frame\": %lld, "
               "\"completed\": %s, "
               "\"replay_missing\": %llu, \"bad_sent\": {\"nan\": %llu, \"plus_inf\": %llu, \"minus_inf\": %llu, "
               "\"plus_1_5_rad\": %llu, \"minus_2_rad\": %llu}}\n",
-              law, (unsigned long long)run.run_id, contract_version, joined_wall_s, answered, first_frame, last_answered,
+              law, (unsigned long long)run.run_id, contract_version, joined_wall_s, answered, answered_again, dropped, first_frame, last_answered,
               completed ? "true" : "false", replay_missing, bad_sent[0], bad_sent[1], bad_sent[2], bad_sent[3],
               bad_sent[4]);
       fclose(f);

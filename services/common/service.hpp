@@ -258,6 +258,8 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
   std::mutex busy;  // the listener's thread and this one both drain the input
   In sample;
   Out result;
+  bool last_written = false;  // the newest frame's answer was published (compute returned true)
+  unsigned long long answered_again = 0;
   helisim_msg_FrameClock tick{};
   // The dynamics' newest frame, as far as this service has heard (the clock reader keeps only the latest).
   auto read_clock = [&] {
@@ -286,10 +288,21 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
         ++history_skipped;
         continue;
       }
-      if (frames > 0 && sample.stamp.frame <= last_frame) continue;  // a frame the dynamics sent again
+      // The dynamics sends a slow frame again (lockstep, every 0.5 s): the newest frame gets its answer again,
+      // unchanged and not recomputed (a reader whose shared-memory connection was still being made when the first
+      // answer went out gets it now; the service's state does not see the frame twice). Older frames are ignored.
+      if (frames > 0 && sample.stamp.frame <= last_frame) {
+        if (sample.stamp.frame == last_frame) {
+          if (last_written) out.write(result);
+          publish_done(done, id, sample.stamp, o.run_id);
+          ++answered_again;
+        }
+        continue;
+      }
       const double start = monotonic_s();
       result = Out{};
-      if (compute(sample, result)) {
+      last_written = compute(sample, result);
+      if (last_written) {
         result.run_id = o.run_id;
         out.write(result);
       } else {
@@ -344,7 +357,7 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
   }
   const std::lock_guard<std::mutex> lock(busy);
   return {{"frames_done", frames}, {"last_frame", last_frame}, {"skipped", skipped}, {"completed", completed},
-          {"history_skipped", history_skipped}, {"processing_us", latency_us.summary()},
+          {"history_skipped", history_skipped}, {"answered_again", answered_again}, {"processing_us", latency_us.summary()},
           {"deadline_misses", deadline_misses},
           {"joined_after_s", first_answer_s < 0.0 ? -1.0 : first_answer_s - o.started_s},
           {"realtime_warning", o.realtime_warning}};

@@ -198,7 +198,10 @@ int main(int argc, char** argv) {
       helisim_msg_VehicleTruth s;
       while (truth.take(&s, 1) == 1) {
         if (s.run_id != o.run_id || static_cast<long long>(s.stamp.frame) <= truth_table.copied) continue;
-        if (truth_rows > 0 && s.stamp.frame <= last_truth) continue;  // a frame the dynamics sent again
+        if (truth_rows > 0 && s.stamp.frame <= last_truth) {  // a frame the dynamics sent again: answered again
+          if (s.stamp.frame == last_truth) publish_done(done_out, helisim_msg_SERVICE_RECORDER, s.stamp, o.run_id);
+          continue;
+        }
         truth_table.write(writer, s);
         ++rows, ++truth_rows, got = any = true;
         if (first_truth_s < 0.0) first_truth_s = monotonic_s();

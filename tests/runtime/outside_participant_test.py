@@ -4,6 +4,7 @@ controller of `helisim run --without controller`, in lockstep and in real time.
 
 Checks: lockstep flies every frame on its commands, bit for bit (its commands are truth's applied controls), twice
 with the same truth, and replaying the in-house controller's commands reproduces the in-house run's truth bit for bit;
+a lost first sample is resent and answered again to the same truth;
 bad commands (NaN, +-inf, beyond +-1 rad) are refused, counted and never flown, in both modes; a real-time run whose
 outside controller dies flies on but is not ok; start-up waits for a controller that joins 2 s late, and without one
 fails within --join-timeout naming it; a domain held by a run is refused to another; a participant announcing another
@@ -112,6 +113,19 @@ def main():
     check("lockstep: two runs, bit-identical truth", ta is not None and tb is not None and same_truth(ta, tb),
           err_b[-300:])
 
+    # A lost sample: the example drops the first sensors(0) it receives, as a subscriber whose shared-memory
+    # connection is still being made misses it. The dynamics resends the slow frame 0 (every 0.5 s), the sensors
+    # service answers it again unchanged, and the run flies on to the same truth bit for bit.
+    rc_d, s_d, err_d, _, ctl_d = fly("dropped", "--drop-first", "1")
+    td = tables("dropped")[0] if rc_d == 0 else None
+    resent = s_d.get("services", {}).get("dynamics", {}).get("resent_frames")
+    again = s_d.get("services", {}).get("sensors", {}).get("answered_again")
+    print(f"  first sensors sample dropped: {resent} frame(s) resent, sensors answered again {again}, "
+          f"controller answered {ctl_d.get('frames_done')}")
+    check("lockstep, a lost first sample: resent, answered again, the same truth bit for bit",
+          td is not None and ta is not None and same_truth(ta, td) and (resent or 0) >= 1 and (again or 0) >= 1
+          and ctl_d.get("dropped") == 1 and ctl_d.get("frames_done") == 1001, (rc_d, resent, again, err_d[-300:]))
+
     # Against the in-house controller: replaying its commands frame by frame gives its truth bit for bit.
     ref = subprocess.run([TOOL, "run", "--json", "--duration", "10", "--seed", "7", "--out",
                           os.path.join(TMP, "inhouse.h5")], capture_output=True, text=True, timeout=180)
@@ -179,6 +193,7 @@ def main():
 
     # An outside controller that dies 3 s into a real-time run: the run flies on (the newest command, then the safe
     # one) and completes, but the role left ~70 % of the frames unanswered, beyond the 1 % share: not ok, exit 1.
+    # Every unanswered frame but the last (frame N flies no command) flew an older (<= --stale-frames) or the safe one.
     proc, start = start_run("dies", "--without", "controller", "--realtime")
     env = dict(os.environ, CYCLONEDDS_URI=start["uri"])
     ctl = subprocess.Popen([EXAMPLE, "--domain", str(start["domain"])], env=env, stdout=subprocess.DEVNULL,
@@ -192,7 +207,7 @@ def main():
           f"(share {role.get('unanswered_share', 0):.2f}), {role.get('safe')} on the safe command; exit {rc}")
     check("real time, the outside controller dies: every frame flown, the unanswered share reported, not ok",
           rc == 1 and s.get("frames") == 1001 and not s.get("ok", True) and role.get("unanswered_share", 0) > 0.5
-          and role.get("safe", 0) >= role.get("unanswered", 0) - 3, (rc, role, err[-300:]))
+          and role.get("safe", 0) + role.get("stale", 0) >= role.get("unanswered", 0) - 1, (rc, role, err[-300:]))
 
     # Start-up: the outside controller joins 2 s late; no frame flies before it has joined.
     rc, s, err, r, ctl = fly("late_join", delay_s=2.0)

@@ -80,7 +80,7 @@ def main():
         tc = truth(c_path) if r.returncode == 0 else ta[:0]
         check("shared memory (iceoryx): completes, the same truth as over loopback",
               r.returncode == 0 and s.get("shared_memory") and all(np.array_equal(ta[n], tc[n]) for n in fields),
-              (r.returncode, r.stderr[-300:]))
+              (r.returncode, r.stderr[-2000:]))
     r = run("--duration", "2", "--out", a_path)
     s = json.loads(r.stdout) if r.stdout else {}
     check("an existing dataset is never overwritten", r.returncode == 0 and s.get("dataset") == os.path.join(tmp, "a.1.h5")
