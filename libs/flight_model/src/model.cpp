@@ -47,8 +47,33 @@ ThrustInflow solve_thrust_inflow(double k, double w_blade, double w_r, double v_
     const double b = sign * k / f.two_rho_a, c = std::abs(k * w_blade) / f.two_rho_a;
     vi = 0.5 * (-b + std::sqrt(b * b + 4.0 * c));
   }
+  const double start = vi;
+  // Newton's method on the equation squared, P(v_i) = v_i^4 + 2 a v_i^2 - y^2 = 0 with a = vhat^2/2 and
+  // y = T/(2 rho A) (both affine in v_i): its roots with v_i^2 + a >= 0 are the roots of g, and a step needs no square
+  // root and one division. Two or three steps from the start above in the normal envelope.
+  {
+    const double y0 = k * w_blade / f.two_rho_a, y1 = sign * k / f.two_rho_a;  // y = y0 - y1 v_i
+    const double c2 = v_edge2 + w_r * w_r, c3 = -2.0 * sign * w_r;           // 2a = c2 + c3 v_i
+    for (int iteration = 0; iteration < 30; ++iteration) {
+      const double y = y0 - y1 * vi, vi2 = vi * vi;
+      const double p = vi2 * (vi2 + c2 + c3 * vi) - y * y;
+      const double dp = vi * (4.0 * vi2 + 2.0 * c2 + 3.0 * c3 * vi) + 2.0 * y1 * y;
+      if (!(std::abs(dp) > 1e-12)) break;
+      const double next = vi - p / dp;
+      if (!(next >= 0.0)) break;  // the inflow is non-negative: leave it to the safeguarded iteration on g
+      const double change = std::abs(next - vi);
+      vi = next;
+      // Quadratic convergence: once a step is below 1e-7 m/s, the error left after it is ~1e-14 m/s.
+      if (change <= 1e-7 * (1.0 + vi)) {
+        // A root of g only on the branch sqrt(a^2 + y^2) = v_i^2 + a >= 0.
+        if (vi * vi + 0.5 * (c2 + c3 * vi) >= 0.0) return {k * (w_blade - sign * vi), vi};
+        break;
+      }
+    }
+  }
+  vi = start;
   double g = 0.0, dg = 0.0;
-  // Newton's method: two or three steps from the start above in the normal envelope.
+  // Newton's method on g itself where the squared equation did not settle on g's branch.
   for (int iteration = 0; iteration < 30; ++iteration) {
     f(vi, g, dg);
     if (!(std::abs(dg) > 1e-12)) break;
