@@ -8,7 +8,7 @@ a lost first sample is resent and answered again to the same truth;
 bad commands (NaN, +-inf, beyond +-1 rad) are refused, counted and never flown, in both modes; a real-time run whose
 outside controller dies flies on but is not ok; start-up waits for a controller that joins 2 s late, and without one
 fails within --join-timeout naming it; a domain held by a run is refused to another; a participant announcing another
-contract version is refused; another role (terrain) left outside behaves the same way.
+contract version is refused; every other role (terrain, sensors, recorder) left outside behaves the same way.
 Usage: /usr/bin/python3 tests/runtime/outside_participant_test.py PATH_TO_HELISIM
 """
 import json
@@ -256,20 +256,26 @@ def main():
     r = subprocess.run([EXAMPLE, "--law", "hold"], capture_output=True, text=True, timeout=30)
     check("example: bad options exit 2", r.returncode == 2 and "--domain" in r.stderr, r.stderr)
 
-    # The same rules for another role: terrain left outside, played by hand by helisim-terrain (started 1 s late
-    # with the domain and run id the run names): the run waits for it, and the truth is the in-house run's.
-    proc, start = start_run("terrain_outside", "--without", "terrain")
-    time.sleep(1.0)
-    env = dict(os.environ, CYCLONEDDS_URI=start["uri"])
-    terrain = subprocess.run([os.path.join(BIN, "helisim-terrain"), "--domain", str(start["domain"]), "--run-id",
-                              str(start["run_id"]), "--seed", "7"], env=env, capture_output=True, text=True,
-                             timeout=180)
-    rc, s, err = finish(proc)
-    role = s.get("roles", {}).get("terrain", {})
-    check("terrain outside: waited for, every frame answered, the in-house run's truth bit for bit",
-          rc == 0 and terrain.returncode == 0 and role.get("played_by") == "outside" and role.get("answered") == 1001
-          and ref.returncode == 0 and same_truth(tables("inhouse")[0], tables("terrain_outside")[0]),
-          (rc, terrain.returncode, role, err[-300:]))
+    # The same rules for every other role: terrain, sensors and the recorder, each left outside and played by hand
+    # by its helisim service (started 1 s late with the domain and run id the run names): the run waits for it, every
+    # frame is answered, and the truth is the in-house run's bit for bit (the outside recorder's file has it).
+    for role_name in ("terrain", "sensors", "recorder"):
+        name = role_name + "_outside"
+        proc, start = start_run(name, "--without", role_name)
+        time.sleep(1.0)
+        env = dict(os.environ, CYCLONEDDS_URI=start["uri"])
+        extra = ["--out", os.path.join(TMP, name + ".h5")] if role_name == "recorder" else []
+        played = subprocess.run([os.path.join(BIN, "helisim-" + role_name), "--domain", str(start["domain"]),
+                                 "--run-id", str(start["run_id"]), "--seed", "7", *extra], env=env,
+                                capture_output=True, text=True, timeout=180)
+        rc, s, err = finish(proc)
+        role = s.get("roles", {}).get(role_name, {})
+        same = ref.returncode == 0 and played.returncode == 0 and same_truth(tables("inhouse")[0], tables(name)[0])
+        print(f"  {role_name} outside: exit {rc}, its exit {played.returncode}, answered {role.get('answered')}, "
+              f"unanswered {role.get('unanswered')}")
+        check(f"{role_name} outside: waited for, every frame answered, the in-house run's truth bit for bit",
+              rc == 0 and role.get("played_by") == "outside" and role.get("answered") == 1001 and same,
+              (rc, played.returncode, role, err[-300:], played.stderr[-300:]))
 
     failed = RESULTS.count(False)
     print(f"{len(RESULTS) - failed} passed, {failed} failed")
