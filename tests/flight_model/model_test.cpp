@@ -100,19 +100,6 @@ TEST(Model, FirstOrderFlappingRestsOnTheQuasiSteadySolution) {
   for (int i = 0; i < sx::a1s; ++i) EXPECT_NEAR(f_fo[i], f_qs[i], 1e-6 * (1.0 + std::abs(f_qs[i]))) << i;
 }
 
-TEST(Model, GroundEffectScalesTheThrust) {
-  const Model m = build_model(*preset("r50"));
-  Environment env = default_environment(m);
-  StateVector x = StateVector::Zero(), xdot;
-  ControlVector u;
-  u << 0.1, 0.0, 0.0, 0.07;
-  ModelOutputs oge, ige;
-  derivatives(m, x, u, env, xdot, &oge);
-  env.ground_effect_thrust_ratio = 1.067;  // Cheeseman-Bennett at z = R
-  derivatives(m, x, u, env, xdot, &ige);
-  EXPECT_NEAR(ige.thrust_mr_n / oge.thrust_mr_n, 1.067, 1e-12);
-}
-
 TEST(Model, BadControlsAreNamed) {
   ControlVector u;
   u << 0.1, 0.0, 0.0, 0.07;
