@@ -479,6 +479,33 @@ void DatasetWriter::flush_complete_chunks() {
   impl_->writing([&] { check(H5Fflush(impl_->file.get(), H5F_SCOPE_GLOBAL), "flushing '" + impl_->path + "'"); });
 }
 
+void DatasetWriter::sort_rows(TableHandle table, std::size_t key_offset) {
+  flush();
+  Impl::Table& t = impl_->table(table, "sort_rows");
+  if (key_offset + sizeof(std::uint64_t) > t.record_size)
+    throw DatasetError("sort_rows of table '" + t.name + "': the key is outside the record");
+  const std::size_t n = static_cast<std::size_t>(t.rows_written);
+  if (n < 2) return;
+  QuietErrors quiet;
+  impl_->writing([&] {
+    const std::string where = "sorting table '" + t.name + "' of '" + impl_->path + "'";
+    std::vector<unsigned char> rows(n * t.record_size);
+    check(H5Dread(t.dataset.get(), t.memory_type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, rows.data()), where);
+    const auto key = [&](std::size_t i) {
+      std::uint64_t k;
+      std::memcpy(&k, rows.data() + i * t.record_size + key_offset, sizeof k);
+      return k;
+    };
+    std::vector<std::size_t> order(n);
+    for (std::size_t i = 0; i < n; ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key(a) < key(b); });
+    std::vector<unsigned char> sorted(rows.size());
+    for (std::size_t i = 0; i < n; ++i)
+      std::memcpy(sorted.data() + i * t.record_size, rows.data() + order[i] * t.record_size, t.record_size);
+    check(H5Dwrite(t.dataset.get(), t.memory_type.get(), H5S_ALL, H5S_ALL, t.transfer.get(), sorted.data()), where);
+  });
+}
+
 void DatasetWriter::close() {
   if (!is_open()) return;
   QuietErrors quiet;

@@ -214,6 +214,11 @@ class DatasetWriter {
   /// them back from the writers' DDS history).
   void flush_complete_chunks();
 
+  /// Puts the rows of `table` in the order of the uint64 at byte `key_offset` of each record (stable: rows with one
+  /// key keep their order): flush(), then the whole table is read, sorted and written back in place. For a table
+  /// whose rows arrived out of order (the recorder calls it before close() only then).
+  void sort_rows(TableHandle table, std::size_t key_offset);
+
   /// flush(), then closes the file; a second close() does nothing. The handles are released even if it throws.
   /// After an earlier write error, close() only releases the handles (the buffered rows are not written).
   void close();

@@ -4,9 +4,12 @@
 // attributes. Never overwrites a file.
 #include <malloc.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <fstream>
 #include <sstream>
+#include <vector>
 
 #include "dataset_writer.hpp"
 #include "helisim/config_io/config_io.hpp"
@@ -27,6 +30,7 @@ using helisim::recorder::TableSchema;
 using helisim::recorder::TruthRow;
 
 constexpr std::size_t kFlushFrames = 100;  ///< the file is flushed every second of frames
+constexpr std::size_t kTrackedFrames = std::size_t{1} << 26;  ///< frames whose rows are kept once (7.7 days at 100 Hz)
 
 /// A topic's table in the file, its row type `Row` declared in recorder_rows.hpp.
 template <class Row>
@@ -35,6 +39,43 @@ struct Table {
   TableHandle handle{};
   std::size_t rows_per_frame = 1;
   long long copied = -1;  ///< the newest frame copied from the earlier recorder's file (-1: none)
+  long long newest = -1;  ///< the newest frame written
+  /// Frames written, by frame: a stream's samples can arrive out of order (a writer matched late delivers its
+  /// history after live samples), and every one of them is written once. 2^16 frames (11 min at 100 Hz) reserved.
+  std::vector<unsigned char> written = std::vector<unsigned char>(std::size_t{1} << 16, 0);
+  unsigned long long late_rows = 0;  ///< rows written after a newer frame's (the table is sorted at the end)
+
+  /// Whether the answer for `frame` is to be written: it is not in the earlier recorder's file (`copied`), and it
+  /// is not an answer again to a frame already written (a restarted service answers the last frames of its
+  /// predecessor; the row kept is the first, the one the other services used). Marks it written.
+  bool new_answer(unsigned long long frame, unsigned long long& repeated_rows) {
+    const auto f = static_cast<long long>(frame);
+    if (f <= copied) return false;
+    if (frame < written.size() && written[frame]) {
+      ++repeated_rows;
+      return false;
+    }
+    if (frame < kTrackedFrames) {  // a frame beyond is written as it comes (no answer lies that far ahead)
+      if (frame >= written.size()) written.resize(std::min<std::size_t>(kTrackedFrames, std::max<std::size_t>(frame + 1, 2 * written.size())), 0);
+      written[frame] = 1;
+    }
+    if (f < newest) ++late_rows;
+    newest = std::max(newest, f);
+    return true;
+  }
+
+  /// Frames in [0, last] neither written nor copied.
+  unsigned long long missing_frames(long long last) const {
+    unsigned long long missing = 0;
+    for (long long f = copied + 1; f <= last; ++f)
+      if (static_cast<std::size_t>(f) >= written.size() || !written[static_cast<std::size_t>(f)]) ++missing;
+    return missing;
+  }
+
+  /// Rows that came out of frame order are put in it before the file closes.
+  void sort_if_late(DatasetWriter& writer) const {
+    if (late_rows > 0) writer.sort_rows(handle, offsetof(Row, frame));
+  }
 
   /// Adds the empty table to `writer`. One chunk holds the rows of one flush period (kFlushFrames frames): a flush
   /// then writes whole chunks, and never recompresses a partly filled chunk of older rows (with 1024-row chunks that
@@ -176,22 +217,7 @@ int main(int argc, char** argv) {
     long long stop_frame = -1;
     double last_activity = monotonic_s(), first_truth_s = -1.0;
     bool any = truth_table.copied >= 0;
-    // The newest frame of each stream that ends with the last frame: the run is recorded when all have it.
-    long long newest_sensors = -1, newest_ranging = -1, newest_actuators = -1;
     unsigned long long repeated_rows = 0;
-    // Whether a frame's answer is to be written: it is not in the earlier recorder's file (`copied`), and it is not
-    // an answer again to a frame already written (a restarted service answers the last frames of its predecessor;
-    // the row kept is the first, the one the other services used). Advances `newest` when it is written.
-    const auto new_answer = [&](unsigned long long frame, long long copied, long long& newest) {
-      const auto f = static_cast<long long>(frame);
-      if (f <= copied) return false;
-      if (f <= newest) {
-        ++repeated_rows;
-        return false;
-      }
-      newest = f;
-      return true;
-    };
     for (;;) {
       waitset.wait(std::chrono::milliseconds(10));
       bool got = false;
@@ -219,19 +245,19 @@ int main(int argc, char** argv) {
       }
       helisim_msg_SensorSample ss;
       while (sensors.take(&ss, 1) == 1) {
-        if (ss.run_id != o.run_id || !new_answer(ss.stamp.frame, sensor_table.copied, newest_sensors)) continue;
+        if (ss.run_id != o.run_id || !sensor_table.new_answer(ss.stamp.frame, repeated_rows)) continue;
         sensor_table.write(writer, ss);
         ++rows, got = true;
       }
       helisim_msg_Ranging rs;
       while (ranging.take(&rs, 1) == 1) {
-        if (rs.run_id != o.run_id || !new_answer(rs.stamp.frame, ranging_table.copied, newest_ranging)) continue;
+        if (rs.run_id != o.run_id || !ranging_table.new_answer(rs.stamp.frame, repeated_rows)) continue;
         ranging_table.write(writer, rs);
         ++rows, got = true;
       }
       helisim_msg_ActuatorCommand as;
       while (actuators.take(&as, 1) == 1) {
-        if (as.run_id != o.run_id || !new_answer(as.stamp.frame, actuator_table.copied, newest_actuators)) continue;
+        if (as.run_id != o.run_id || !actuator_table.new_answer(as.stamp.frame, repeated_rows)) continue;
         actuator_table.write(writer, as);
         ++rows, got = true;
       }
@@ -264,9 +290,9 @@ int main(int argc, char** argv) {
       const double idle = monotonic_s() - last_activity;
       const auto has_last = [&](long long newest, int writers) { return writers == 0 || newest >= stop_frame; };
       const bool last_frame_in = stop_frame >= 0 && any && last_truth >= static_cast<unsigned long long>(stop_frame);
-      const bool streams_in = has_last(newest_sensors, sensors.matched_writers()) &&
-                              has_last(newest_ranging, ranging.matched_writers()) &&
-                              has_last(newest_actuators, actuators.matched_writers());
+      const bool streams_in = has_last(sensor_table.newest, sensors.matched_writers()) &&
+                              has_last(ranging_table.newest, ranging.matched_writers()) &&
+                              has_last(actuator_table.newest, actuators.matched_writers());
       if (last_frame_in && idle > (streams_in ? 0.02 : 0.3)) break;
       // Before the first truth the dynamics may still be waiting for the roles to join; after a stopping clock with
       // no frame to come (a failed start-up), 1 s.
@@ -274,12 +300,24 @@ int main(int argc, char** argv) {
           stop_requested().load())
         break;
     }
+    sensor_table.sort_if_late(writer);
+    ranging_table.sort_if_late(writer);
+    actuator_table.sort_if_late(writer);
     writer.close();
+    const long long last_frame = static_cast<long long>(last_truth);
+    const nlohmann::json late_rows = {{"sensors", sensor_table.late_rows},
+                                      {"ranging", ranging_table.late_rows},
+                                      {"actuators", actuator_table.late_rows}};
+    const nlohmann::json missing_frames = {{"sensors", sensor_table.missing_frames(last_frame)},
+                                           {"ranging", ranging_table.missing_frames(last_frame)},
+                                           {"actuators", actuator_table.missing_frames(last_frame)}};
     const bool completed = stop_frame >= 0 && any && last_truth >= static_cast<unsigned long long>(stop_frame);
     nlohmann::json stats = {{"service", "recorder"},     {"dataset", path},          {"rows", rows},
                             {"frames_done", truth_rows},  {"last_frame", last_truth}, {"completed", completed},
                             {"continues_from", continue_from}, {"copied_rows", copied_rows},
                             {"repeated_rows", repeated_rows},
+                            {"late_rows", late_rows},
+                            {"missing_frames", missing_frames},
                             {"continue_warning", continue_warning},
                             {"joined_after_s", first_truth_s < 0.0 ? -1.0 : first_truth_s - o.started_s}};
     write_summary(o.summary_path, stats);

@@ -731,5 +731,36 @@ TEST_F(DatasetWriterTest, AFileFlushedButNeverClosedIsReadableWithEveryFlushedRo
   EXPECT_EQ(run_h5py_check(path, "--expect-rows state=2500"), 0) << "h5py after the crash";
 }
 
+
+// Rows that arrived out of frame order (a late-matched writer's history after live samples) are put in order in
+// place: every row kept, rows with one key in their arrival order.
+TEST_F(DatasetWriterTest, SortRowsOrdersAWholeTableByItsKeyKeepingEveryRow) {
+  const std::string path = file("sorted.h5");
+  DatasetWriter w = DatasetWriter::create(path, sample_metadata());
+  const TableHandle ranges = w.add_table("ranges", range_schema(), sizeof(RangeRecord), TableOptions{100, 1});
+  // seq 150..249 first (live), then 0..149 (history), then a second row for seq 7: 251 rows over three chunks.
+  std::vector<RangeRecord> arrival;
+  for (std::size_t i = 150; i < 250; ++i) arrival.push_back(range_row(i));
+  for (std::size_t i = 0; i < 150; ++i) arrival.push_back(range_row(i));
+  RangeRecord again = range_row(7);
+  again.status = -12345;
+  arrival.push_back(again);
+  for (const auto& r : arrival) w.append_record(ranges, r);
+  w.sort_rows(ranges, offsetof(RangeRecord, seq));
+  EXPECT_THROW(w.sort_rows(ranges, sizeof(RangeRecord) - 4), DatasetError) << "a key outside the record";
+  w.close();
+  H5 f(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT));
+  ASSERT_GE(f.id, 0);
+  H5 type(range_memory_type());
+  const auto rows = read_table<RangeRecord>(f.id, "ranges", type.id);
+  ASSERT_EQ(rows.size(), 251u);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const std::size_t expected = i <= 7 ? i : i - 1;  // the second seq-7 row follows the first
+    EXPECT_EQ(rows[i].seq, range_row(expected).seq) << "row " << i;
+    EXPECT_EQ(rows[i].range[3], range_row(expected).range[3]) << "row " << i;
+  }
+  EXPECT_EQ(rows[7].status, range_row(7).status) << "stable: the first seq-7 row stays first";
+  EXPECT_EQ(rows[8].status, -12345);
+}
 }  // namespace
 }  // namespace helisim::recorder
