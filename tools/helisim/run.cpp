@@ -542,6 +542,18 @@ nlohmann::json collect_summary(const RunOptions& o, const std::vector<Process>& 
     if (how == Played::outside && (share > kMaxUnansweredShare || !role.value("joined", false))) ok = false;
     roles[r.name] = role;
   }
+  // The dataset's streams: in lockstep every frame of a played role's stream is in it, or the run failed to record.
+  nlohmann::json missing = nlohmann::json::object();
+  long long missing_total = 0;
+  if (services.contains("recorder")) {
+    const nlohmann::json m = services["recorder"].value("missing_frames", nlohmann::json::object());
+    for (const auto& [stream, role] : {std::pair{"sensors", "sensors"}, {"ranging", "terrain"}, {"actuators", "controller"}}) {
+      if (played(o, role) == Played::nobody) continue;
+      missing[stream] = m.value(stream, 0LL);
+      missing_total += m.value(stream, 0LL);
+    }
+  }
+  if (!o.realtime && missing_total > 0) ok = false;
   nlohmann::json summary = {{"mode", o.realtime ? "realtime" : "lockstep"},
                             {"scenario", o.scenario},
                             {"seed", o.seed},
@@ -561,6 +573,7 @@ nlohmann::json collect_summary(const RunOptions& o, const std::vector<Process>& 
                             {"services", services},
                             {"dataset", dataset},
                             {"dataset_parts", sv.dataset_parts},
+                            {"dataset_missing_frames", missing},
                             {"faults", sv.faults},
                             {"shared_memory", o.shared_memory},
                             {"interrupted", sv.interrupted},
@@ -620,6 +633,8 @@ void print_summary(const nlohmann::json& summary, bool json, std::ostream& out) 
                 : "")
         << "\n";
   if (!summary["dataset"].get<std::string>().empty()) out << "  dataset: " << summary["dataset"].get<std::string>() << "\n";
+  for (const auto& [stream, n] : summary["dataset_missing_frames"].items())
+    if (n.get<long long>() > 0) out << "  dataset: " << n.get<long long>() << " frames of " << stream << " missing\n";
 }
 
 }  // namespace
