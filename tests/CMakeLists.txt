@@ -15,12 +15,17 @@ helisim_test(trim_test analysis/trim_test.cpp helisim_analysis)
 helisim_test(linearize_test analysis/linearize_test.cpp helisim_analysis)
 helisim_test(reference_tables_test analysis/reference_tables_test.cpp helisim_analysis helisim_parameter_file)
 helisim_test(input_signal_test analysis/input_signal_test.cpp helisim_analysis)
+helisim_test(identification_test analysis/identification_test.cpp helisim_analysis)
+helisim_test(flight_test_test flight_test/flight_test_test.cpp helisim_flight_test helisim_parameter_file)
 helisim_test(dataset_writer_test recorder/dataset_writer_test.cpp helisim_dataset_writer)
 helisim_test(recorder_rows_test recorder/recorder_rows_test.cpp helisim_dataset_writer helisim_msgs)
 helisim_test(hover_controller_test hover_control/hover_controller_test.cpp helisim_hover_control helisim_plant)
 helisim_test(stalls_test realtime/stalls_test.cpp helisim_realtime)
 helisim_test(frame_account_test realtime/frame_account_test.cpp helisim_realtime)
 
+# helisim thesis: every table and figure of Chapters 5, 7 and 8 within its tolerance (reads the report).
+add_test(NAME thesis_report_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/thesis_report_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(thesis_report_test PROPERTIES LABELS release_only)
 # The command line, end to end: JSON contracts, exit statuses, bad input.
 add_test(NAME cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.py $<TARGET_FILE:helisim>)
 # An independent implementation of the linear algebra: eigenvalues and frequency responses with scipy.

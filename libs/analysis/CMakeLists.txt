@@ -1,3 +1,3 @@
-add_library(helisim_analysis src/trim_linearize.cpp src/modes_response.cpp)
+add_library(helisim_analysis src/trim_linearize.cpp src/modes_response.cpp src/identification.cpp)
 target_include_directories(helisim_analysis PUBLIC include)
 target_link_libraries(helisim_analysis PUBLIC helisim_flight_model)

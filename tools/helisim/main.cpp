@@ -27,6 +27,7 @@
 #include "scenario.hpp"
 #include "simulate.hpp"
 #include "terrain_cmd.hpp"
+#include "thesis.hpp"
 #include "validate.hpp"
 #include "vehicle_cli.hpp"
 
@@ -356,6 +357,11 @@ int main(int argc, char** argv) {
   auto* contract_cmd = app.add_subcommand(
       "contract", "print the participant contract's generated part (docs/contract.md): roles, topics, QoS, IDL");
 
+  std::string thesis_out = "thesis";
+  auto* thesis_cmd = app.add_subcommand(
+      "thesis", "regenerate the thesis's Chapter 5, 7 and 8 tables and figures with a report beside the printed values");
+  thesis_cmd->add_option("--out", thesis_out, "output directory (default ./thesis)");
+
   helisim::cli::ValidateOptions validate_opts;
   auto* validate_cmd = app.add_subcommand("validate", "model validation against a flight record: name what the model misses");
   helisim::cli::add_vehicle_options(validate_cmd, common);
@@ -425,6 +431,17 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (*range_cmd) return helisim::cli::run_range_command(range_opts, std::cout, std::cerr);
+  if (*thesis_cmd) {
+    try {
+      return helisim::cli::run_thesis(thesis_out);
+    } catch (const InputError& e) {
+      std::cerr << "helisim thesis: " << e.what() << "\n";
+      return 2;
+    } catch (const std::exception& e) {
+      std::cerr << "helisim thesis: " << e.what() << "\n";
+      return 1;
+    }
+  }
   try {
     if (*params_cmd && list_keys) {
       for (const auto& k : helisim::section_keys()) std::cout << k << "\n";

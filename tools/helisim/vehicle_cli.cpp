@@ -6,7 +6,7 @@
 namespace helisim::cli {
 
 void add_vehicle_options(CLI::App* app, VehicleOptions& o) {
-  app->add_option("--params", o.params, "parameter file or preset (r50, r50-avionics, r50-appendix-a)");
+  app->add_option("--params", o.params, "parameter file or preset (r50, r50-avionics, r50-appendix-a, r50-flight)");
   app->add_option("--set", o.overrides,
                   "override NAME=VALUE (Appendix A name, its units) or table.key=VALUE (e.g. actuators.b1.delay_s=0.1)");
   app->add_flag("--json", o.json, "machine-readable output");

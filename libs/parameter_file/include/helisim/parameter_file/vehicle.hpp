@@ -31,8 +31,14 @@ struct VehicleLoad {
   std::optional<ParameterError> error;
 };
 
-/// A preset ("r50", "r50-avionics", "r50-appendix-a") as a vehicle: its parameters and the default tables.
+/// A preset as a vehicle: "r50", "r50-avionics", "r50-appendix-a" (parameters with the default tables), or
+/// "r50-flight" (r50_flight_text()).
 std::optional<VehicleConfig> preset_vehicle(std::string_view name);
+
+/// The `r50-flight` preset as parameter-file text: `r50-avionics` with Chapter 7's findings as table keys (the
+/// measured delays of Table 7.2, the yaw-damper gyro, the rate gyro's Bessel anti-aliasing filter), each with its
+/// source in a comment.
+std::string_view r50_flight_text();
 
 /// Parses a parameter file's text: the Appendix A names over the base preset, then the tables over their defaults.
 VehicleLoad parse_vehicle_text(std::string_view text, const std::string& source, double dt_s = 0.01);
