@@ -20,6 +20,11 @@ def check(ok, what):
         failures.append(what)
 
 
+bad = subprocess.run([tool, "thesis", "--out", "/proc/helisim-thesis"], capture_output=True, text=True, timeout=60)
+check(bad.returncode == 2 and "--out" in bad.stderr, f"uncreatable --out: exit {bad.returncode}, {bad.stderr[-200:]}")
+bad = subprocess.run([tool, "thesis", "--no-such-option"], capture_output=True, text=True, timeout=60)
+check(bad.returncode == 2, f"unknown option: exit {bad.returncode}")
+
 with tempfile.TemporaryDirectory() as out:
     r = subprocess.run([tool, "thesis", "--out", out], capture_output=True, text=True, timeout=600)
     check(r.returncode == 0, f"helisim thesis exit {r.returncode}: {r.stderr[-500:]}")

@@ -210,13 +210,17 @@ json chapter8() {
 }  // namespace
 
 int run_thesis(const std::string& out_dir) {
-  std::filesystem::create_directories(out_dir);
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec || !std::filesystem::is_directory(out_dir)) throw InputError(out_dir + ": --out: cannot be created");
   json data;
   data["chapter5"] = chapter5();
   data["chapter7"] = chapter7();
   data["chapter8"] = chapter8();
   const std::string path = out_dir + "/thesis_data.json";
-  std::ofstream(path) << data.dump(1);
+  std::ofstream file(path);
+  if (!(file << data.dump(1))) throw InputError(path + ": --out: cannot be written");
+  file.close();
   const std::string cmd = "/usr/bin/python3 '" HELISIM_THESIS_SCRIPT "' '" + path + "' '" HELISIM_REFERENCE_DIR "' '" +
                           out_dir + "'";
   const int rc = std::system(cmd.c_str());

@@ -211,18 +211,7 @@ add("figure_8_3", "q tracking RMS ratio NN on / off", 0.5, ratio, "abs", 0.5,
 rows[-1][4] = max(0.0, ratio - 0.5) if math.isfinite(ratio) else float("nan")
 rows[-1][7] = "ok" if ratio <= 0.5 and on["finite"] else "FAIL"
 
-# ---- Files.
 os.makedirs(OUT, exist_ok=True)
-HEAD = ["table", "item", "printed", "helisim", "error", "tolerance", "kind", "status", "note"]
-with open(os.path.join(OUT, "report.csv"), "w", newline="") as f:
-    w = csv.writer(f)
-    w.writerow(HEAD)
-    w.writerows(rows)
-for tab in sorted({r[0] for r in rows}):
-    with open(os.path.join(OUT, f"{tab}.csv"), "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(HEAD)
-        w.writerows([r for r in rows if r[0] == tab])
 with open(os.path.join(OUT, "table_7_2_fits.csv"), "w", newline="") as f:
     w = csv.writer(f)
     w.writerow(["case", "axis", "minus_a", "b", "Td_s", "gain_b_over_a", "printed_minus_a", "printed_b",
@@ -273,6 +262,16 @@ f77 = c7["figure_7_7"]
 w = np.array(f77["freq_rad_s"])
 p = printed72["q"]
 h_fl = p["b"] * np.exp(-1j * w * p["Td_s"]) / (1j * w - p["minus_a"])
+# The delay that best puts helisim's Eq. 7.10 on the flight's phase (Table 7.2's fit) over the pitch dwells' band.
+band = (w >= 2 * np.pi * 0.5) & (w <= 2 * np.pi * 2.0)
+own = np.radians(f77["model_delay_phase_deg"]) + 0.31 * w
+flight_phase = np.unwrap(np.angle(h_fl))
+own = own + 2 * np.pi * np.round((flight_phase[band][0] - own[band][0]) / (2 * np.pi))
+best_delay = float(np.sum(w[band] * (own[band] - flight_phase[band])) / np.sum(w[band] ** 2))
+resid = float(np.degrees(np.sqrt(np.mean((own[band] - w[band] * best_delay - flight_phase[band]) ** 2))))
+add("figure_7_7", "delay on Eq. 7.10 best matching the flight phase, 0.5-2 Hz [s]", 0.31, best_delay, "finding",
+    note=f"against Table 7.2's fit (the flight's Bode points are not transcribed), rms phase residual {resid:.0f} deg: "
+         "docs/flight_test.md Finding 1")
 fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
 a1.semilogx(w, f77["model_delay_gain_db"], label="Eq. 7.10 + 0.31 s (helisim)")
 a1.semilogx(w, f77["r50_flight_gain_db"], label="r50-flight plant")
@@ -318,6 +317,19 @@ ax.set_xlabel("time [s]"), ax.set_ylabel("q [rad/s]"), ax.grid(True), ax.legend(
 ax.set_title("Figure 8.3: pitch-rate doublets, inversion model diagonal x5")
 fig.savefig(os.path.join(OUT, "figure_8_3_nn_doublets.png"), dpi=110), plt.close(fig)
 
+
+# ---- Files.
+os.makedirs(OUT, exist_ok=True)
+HEAD = ["table", "item", "printed", "helisim", "error", "tolerance", "kind", "status", "note"]
+with open(os.path.join(OUT, "report.csv"), "w", newline="") as f:
+    w = csv.writer(f)
+    w.writerow(HEAD)
+    w.writerows(rows)
+for tab in sorted({r[0] for r in rows}):
+    with open(os.path.join(OUT, f"{tab}.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(HEAD)
+        w.writerows([r for r in rows if r[0] == tab])
 
 def fmt(x):
     if x == "" or x is None:
