@@ -82,3 +82,5 @@ helisim_test(plant_no_allocation_test plant/plant_no_allocation_test.cpp helisim
 add_test(NAME plant_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plant/plant_cli_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(plant_cli_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 helisim_test(plant_keys_test plant/plant_keys_test.cpp helisim_plant)
+# Batch plans (issue 14): parsing, bad input, grids, lists and seeded draws, hashes, shards.
+helisim_test(plan_test batch/plan_test.cpp helisim_batch tomlplusplus::tomlplusplus)
