@@ -21,6 +21,7 @@
 #include "helisim/analysis/analysis.hpp"
 #include "helisim/flight_model/units.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
+#include "batch.hpp"
 #include "contract_doc.hpp"
 #include "helisim/plant/plant.hpp"
 #include "run.hpp"
@@ -353,6 +354,23 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--terrain-backend", run_opts.terrain_backend, "embree or octomap")
       ->check(CLI::IsMember({"embree", "octomap"}));
 
+  helisim::cli::BatchOptions batch_opts;
+  std::string merge_dir;
+  auto* batch_cmd = app.add_subcommand(
+      "batch", "the runs of a plan (sweeps, seeded draws) in parallel, with a manifest; resumable (docs/datasets.md)");
+  batch_cmd->add_option("plan", batch_opts.plan, "the plan (TOML)");
+  batch_cmd->add_option("--jobs", batch_opts.jobs, "runs at a time")->check(CLI::Range(1, 256));
+  batch_cmd->add_option("--out", batch_opts.out, "the batch's directory (default out/batch-PLAN)");
+  batch_cmd->add_flag("--resume", batch_opts.resume, "skip runs whose dataset is complete with the same configuration hash");
+  batch_cmd->add_option("--executor", batch_opts.executor, "passed to helisim run --executor (fused or dds)")
+      ->check(CLI::IsMember({"fused", "dds"}));
+  batch_cmd->add_option("--shard", batch_opts.shard, "I/N: the runs whose index is I modulo N (0 <= I < N)");
+  batch_cmd->add_flag_function(
+      "--progress,!--no-progress", [&](std::int64_t n) { batch_opts.progress = n > 0 ? 1 : 0; },
+      "progress bar (default when stdout is a terminal) or one JSON line per finished run");
+  auto* merge_cmd = batch_cmd->add_subcommand("merge", "build DIR/manifest.{csv,h5} from every shard's runs");
+  merge_cmd->add_option("dir", merge_dir, "the batch's directory")->required();
+
   auto* contract_cmd = app.add_subcommand(
       "contract", "print the participant contract's generated part (docs/contract.md): roles, topics, QoS, IDL");
 
@@ -416,6 +434,19 @@ int main(int argc, char** argv) {
       return 2;
     } catch (const std::exception& e) {
       std::cerr << "helisim run: " << e.what() << "\n";
+      return 1;
+    }
+  }
+  if (*merge_cmd) return helisim::cli::batch_merge_command(merge_dir, std::cout, std::cerr);
+  if (*batch_cmd) {
+    if (batch_opts.plan.empty()) {
+      std::cerr << "helisim batch: a plan is required (helisim batch PLAN.toml, or helisim batch merge DIR)\n";
+      return 2;
+    }
+    try {
+      return helisim::cli::batch_command(batch_opts, std::cout, std::cerr);
+    } catch (const std::exception& e) {
+      std::cerr << "helisim batch: " << e.what() << "\n";
       return 1;
     }
   }

@@ -624,6 +624,8 @@ void print_summary(const nlohmann::json& summary, bool json, std::ostream& out) 
 
 }  // namespace
 
+RunOptions check_run_options(const RunOptions& options) { return checked_options(options); }
+
 int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   const RunOptions o = checked_options(given);
   DomainLease lease;

@@ -70,6 +70,10 @@ struct RunInputError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// The options as run_command checks them before any process starts (built-in scenarios, roles, terrain, the
+/// vehicle); throws RunInputError.
+RunOptions check_run_options(const RunOptions& options);
+
 /// Runs the scenario; returns 0 when every service finished cleanly.
 int run_command(const RunOptions& options, std::ostream& out, std::ostream& err);
 

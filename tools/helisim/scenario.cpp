@@ -52,15 +52,7 @@ std::vector<std::string> texts(const std::string& source, const toml::node& node
 
 }  // namespace
 
-void apply_scenario_text(std::string_view content, const std::string& source, RunOptions& o) {
-  toml::table root;
-  try {
-    root = toml::parse(content, source);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream s;
-    s << source << ":" << e.source().begin.line << ": not valid TOML: " << e.description();
-    throw RunInputError(s.str());
-  }
+const std::map<std::string, std::set<std::string>>& scenario_tables() {
   static const std::map<std::string, std::set<std::string>> known = {
       {"run", {"duration_s", "mode", "seed"}},
       {"aircraft", {"params", "set"}},
@@ -71,6 +63,19 @@ void apply_scenario_text(std::string_view content, const std::string& source, Ru
       {"inputs", {"signals"}},
       {"services", {"without", "config", "restarts", "launch"}},
       {"terrain", {"spec", "backend"}}};
+  return known;
+}
+
+void apply_scenario_text(std::string_view content, const std::string& source, RunOptions& o) {
+  toml::table root;
+  try {
+    root = toml::parse(content, source);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream s;
+    s << source << ":" << e.source().begin.line << ": not valid TOML: " << e.description();
+    throw RunInputError(s.str());
+  }
+  const auto& known = scenario_tables();
   for (const auto& [table_key, table_node] : root) {
     const std::string table_name(table_key.str());
     const auto k = known.find(table_name);

@@ -10,12 +10,17 @@
 //   [services]  without = ["terrain", ...]   (roles left to outside DDS participants)
 //
 // Unknown tables or keys, wrong types and bad values are errors naming file, line and key (exit status 2).
+#include <map>
+#include <set>
 #include <string>
 #include <string_view>
 
 #include "run.hpp"
 
 namespace helisim::cli {
+
+/// The scenario's tables and their keys ([wind] takes the parameter file's [wind] keys).
+const std::map<std::string, std::set<std::string>>& scenario_tables();
 
 /// Applies the scenario's text onto `options` (the built-in defaults, or what the command line set already).
 /// Throws RunInputError with "file:line: key: reason".
