@@ -84,3 +84,7 @@ set_tests_properties(plant_cli_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 helisim_test(plant_keys_test plant/plant_keys_test.cpp helisim_plant)
 # Batch plans (issue 14): parsing, bad input, grids, lists and seeded draws, hashes, shards.
 helisim_test(plan_test batch/plan_test.cpp helisim_batch tomlplusplus::tomlplusplus)
+# helisim batch end to end: bad plans, a failing run, the progress bar, kill -9 and --resume, identical tables, a full
+# disk (tmpfs in a private mount namespace), shards and merge.
+add_test(NAME batch_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/batch/batch_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(batch_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)

@@ -435,6 +435,7 @@ hb::KeyCatalog key_catalog() {
 
 struct Child {
   pid_t pid = -1;
+  int attempt = 1;
   std::size_t run = 0;  ///< index into the runs being run
   std::chrono::steady_clock::time_point start;
 };
@@ -461,12 +462,20 @@ pid_t start_child(const std::vector<std::string>& args, const fs::path& out, con
   _exit(127);
 }
 
-std::string last_line(const std::string& text) {
+/// A failed run's reason: the first line of its stderr after `helisim run`'s start-up line, without Cyclone's
+/// timestamp prefix ("1797456073.208143 [1] ").
+std::string first_error_line(const std::string& text) {
   std::istringstream in(text);
-  std::string line, last;
-  while (std::getline(in, line))
-    if (!line.empty()) last = line;
-  return last;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line.rfind("helisim run: DDS domain", 0) == 0) continue;
+    const auto bracket = line.find("] ");
+    if (bracket != std::string::npos && !line.empty() && std::isdigit(static_cast<unsigned char>(line[0])) &&
+        line.find_first_not_of("0123456789. [") == bracket)
+      line = line.substr(bracket + 2);
+    return line;
+  }
+  return "no message";
 }
 
 std::string format_duration(double s) {
@@ -508,6 +517,45 @@ json key_figures(const json& summary, const fs::path& dataset) {
   f["max_tilt_rad"] = tilt;
   return f;
 }
+
+/// Empty when every frame 0..frames-1 is in each of the frame's tables (frame_done: once per answering service), else
+/// what is missing. A lockstep run computes every frame, but its recorder can lose the first frames of a stream whose
+/// writer it matched late (Cyclone then delivers the writer's history after live samples, and the recorder keeps
+/// only frames newer than the newest it wrote); such a dataset is not complete.
+std::string dataset_gaps(const fs::path& file, long long frames) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (f < 0) return "not readable";
+  std::string gaps;
+  for (const char* table : {"helisim_truth", "helisim_sensors", "helisim_ranging", "helisim_actuators",
+                            "helisim_frame_clock", "helisim_frame_done"}) {
+    const hid_t ds = H5Dopen2(f, table, H5P_DEFAULT);
+    std::vector<unsigned long long> rows;
+    if (ds >= 0) {
+      const hid_t space = H5Dget_space(ds);
+      rows.resize(static_cast<std::size_t>(std::max<hssize_t>(0, H5Sget_simple_extent_npoints(space))));
+      const hid_t mem = H5Tcreate(H5T_COMPOUND, sizeof(unsigned long long));
+      H5Tinsert(mem, "frame", 0, H5T_NATIVE_ULLONG);
+      if (!rows.empty() && H5Dread(ds, mem, H5S_ALL, H5S_ALL, H5P_DEFAULT, rows.data()) < 0) rows.clear();
+      H5Tclose(mem);
+      H5Sclose(space);
+      H5Dclose(ds);
+    }
+    const long long per_frame = std::string(table) == "helisim_frame_done" ? 4 : 1;
+    std::vector<int> seen(static_cast<std::size_t>(std::max(0LL, frames)), 0);
+    for (auto r : rows)
+      if (r < seen.size()) ++seen[r];
+    const auto whole = std::count(seen.begin(), seen.end(), per_frame);
+    if (whole != frames)
+      gaps += std::string(gaps.empty() ? "" : "; ") + table + " has " + std::to_string(whole) + " of " +
+              std::to_string(frames) + " frames";
+  }
+  H5Fclose(f);
+  return gaps;
+}
+
+/// Attempts of a run whose dataset came out incomplete (the recorder's late match is transient: the run is exact).
+constexpr int kMaxAttempts = 3;
 
 fs::path self_exe() { return fs::read_symlink("/proc/self/exe"); }
 
@@ -656,9 +704,18 @@ int batch_command(const BatchOptions& o, std::ostream& out, std::ostream& err) {
   if (bar) out << "helisim batch: " << runs.size() << " runs (" << skipped << " complete already) into " << dir.string()
                << ", " << o.jobs << " at a time\n";
   std::string run_exe = self_exe().string();
-  while ((next < todo.size() && !g_interrupted && !disk_full) || !children.empty()) {
-    while (children.size() < static_cast<std::size_t>(o.jobs) && next < todo.size() && !g_interrupted && !disk_full) {
-      const std::size_t i = todo[next++];
+  std::vector<std::pair<std::size_t, int>> retry;  // (run, attempt) of runs to run again
+  while (((next < todo.size() || !retry.empty()) && !g_interrupted && !disk_full) || !children.empty()) {
+    while (children.size() < static_cast<std::size_t>(o.jobs) && (next < todo.size() || !retry.empty()) &&
+           !g_interrupted && !disk_full) {
+      std::size_t i;
+      int attempt = 1;
+      if (!retry.empty()) {
+        std::tie(i, attempt) = retry.back();
+        retry.pop_back();
+      } else {
+        i = todo[next++];
+      }
       const auto& r = runs[i];
       const fs::path scenario = runs_dir / (r.id + ".toml");
       try {
@@ -673,6 +730,7 @@ int batch_command(const BatchOptions& o, std::ostream& out, std::ostream& err) {
       if (!o.executor.empty()) args.insert(args.end(), {"--executor", o.executor});
       Child c;
       c.run = i;
+      c.attempt = attempt;
       c.start = std::chrono::steady_clock::now();
       c.pid = start_child(args, runs_dir / ("." + r.id + ".out"), runs_dir / ("." + r.id + ".err"));
       if (c.pid < 0) throw std::runtime_error(std::string("fork: ") + std::strerror(errno));
@@ -718,9 +776,21 @@ int batch_command(const BatchOptions& o, std::ostream& out, std::ostream& err) {
       res.status = "pending";  // stopped by the interruption or the full disk: run again with --resume
     } else if (code == 0 && summary.value("ok", false) && fs::exists(tmp)) {
       try {
+        const std::string gaps = dataset_gaps(tmp, summary.value("frames", 0LL));
+        if (!gaps.empty() && c.attempt < kMaxAttempts) {
+          fs::remove(tmp);
+          fs::remove(out_file);
+          fs::remove(err_file);
+          retry.emplace_back(c.run, c.attempt + 1);
+          if (!bar)
+            out << json{{"id", r.id}, {"index", r.index}, {"status", "retry"}, {"attempt", c.attempt}, {"reason", gaps}}.dump()
+                << "\n" << std::flush;
+          continue;
+        }
+        if (!gaps.empty()) throw std::runtime_error("incomplete after " + std::to_string(c.attempt) + " attempts: " + gaps);
         res.figures = key_figures(summary, tmp);
         const json result = {{"id", r.id}, {"index", r.index}, {"config_hash", r.hash}, {"seed", r.seed},
-                             {"wall_time_s", wall}, {"figures", res.figures}};
+                             {"wall_time_s", wall}, {"attempts", c.attempt}, {"figures", res.figures}};
         if (!write_string_attributes(tmp, {{"batch_config", r.config}, {"batch_config_hash", r.hash},
                                            {"batch_run", r.id}, {"batch_result", result.dump()}}))
           throw std::runtime_error("cannot add the batch attributes");
@@ -733,7 +803,7 @@ int batch_command(const BatchOptions& o, std::ostream& out, std::ostream& err) {
       }
     } else {
       res.status = "failed";
-      res.reason = code == 0 ? "summary not ok" : "exit " + std::to_string(code) + ": " + last_line(err_text);
+      res.reason = code == 0 ? "summary not ok" : "exit " + std::to_string(code) + ": " + first_error_line(err_text);
     }
     if (res.status == "failed" && enospc) {
       disk_full = true;
@@ -759,7 +829,7 @@ int batch_command(const BatchOptions& o, std::ostream& out, std::ostream& err) {
       results[r.index] = res;
       save_manifest();
       if (!bar) {
-        json line = {{"id", r.id}, {"index", r.index}, {"status", res.status}, {"wall_time_s", wall},
+        json line = {{"id", r.id}, {"index", r.index}, {"status", res.status}, {"wall_time_s", wall}, {"attempts", c.attempt},
                      {"done", done}, {"total", todo.size()}, {"failed", failed}, {"config_hash", r.hash}};
         if (res.status == "complete") line["dataset"] = final_path.string();
         else line["reason"] = res.reason;
