@@ -88,3 +88,6 @@ helisim_test(plan_test batch/plan_test.cpp helisim_batch tomlplusplus::tomlplusp
 # disk (tmpfs in a private mount namespace), shards and merge.
 add_test(NAME batch_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/batch/batch_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(batch_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+# deploy/slurm/batch_array.sh on a real single-machine Slurm (munged, slurmctld, slurmd started by the test; root).
+add_test(NAME slurm_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/batch/slurm_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(slurm_test PROPERTIES TIMEOUT 400 RUN_SERIAL TRUE SKIP_RETURN_CODE 77 LABELS release_only)
