@@ -91,3 +91,6 @@ set_tests_properties(batch_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 # deploy/slurm/batch_array.sh on a real single-machine Slurm (munged, slurmctld, slurmd started by the test; root).
 add_test(NAME slurm_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/batch/slurm_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(slurm_test PROPERTIES TIMEOUT 400 RUN_SERIAL TRUE SKIP_RETURN_CODE 77 LABELS release_only)
+# docs/datasets.md's h5py example, run as written on a batch.
+add_test(NAME datasets_doc_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/batch/datasets_doc_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(datasets_doc_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
