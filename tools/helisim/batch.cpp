@@ -599,15 +599,30 @@ int batch_command(const BatchOptions& o, std::ostream& out, std::ostream& err) {
       plan.params = (plan_dir / plan.params).lexically_normal().string();
     all = hb::expand(plan, base_text, base_source, base_dir.lexically_normal().string(), executor);
     // Every run's configuration as `helisim run` will read it: a value a sweep gives out of range is bad input now.
+    // A scenario with a [wind] table is read again by the loader as a file: each is checked as one, in a scratch
+    // directory, and the messages name the plan's run instead.
+    char scratch_name[] = "/tmp/helisim-batch-check-XXXXXX";
+    if (!mkdtemp(scratch_name)) throw std::runtime_error(std::string("mkdtemp: ") + std::strerror(errno));
+    const fs::path scratch(scratch_name);
+    struct Scratch {
+      fs::path dir;
+      ~Scratch() {
+        std::error_code ec;
+        fs::remove_all(dir, ec);
+      }
+    } remove_scratch{scratch};
     for (const auto& r : all) {
       RunOptions ro;
+      const std::string file = (scratch / (r.id + ".toml")).string(), name = o.plan + " (" + r.id + ")";
       try {
-        apply_scenario_text(r.config, o.plan + " (" + r.id + ")", ro);
+        std::ofstream(file) << r.config;
+        apply_scenario_text(r.config, file, ro);
         check_run_options(ro);
       } catch (const RunInputError& e) {
-        std::string values;
+        std::string message = e.what(), values;
+        for (std::size_t at; (at = message.find(file)) != std::string::npos;) message.replace(at, file.size(), name);
         for (const auto& [k, v] : r.swept) values += (values.empty() ? "" : ", ") + k + " = " + hb::to_text(v);
-        throw BatchInputError(std::string(e.what()) + (values.empty() ? "" : " [" + values + "]"));
+        throw BatchInputError(message + (values.empty() ? "" : " [" + values + "]"));
       }
     }
     dir = o.out.empty() ? fs::path("out") / ("batch-" + fs::path(o.plan).stem().string()) : fs::path(o.out);
