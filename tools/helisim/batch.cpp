@@ -711,7 +711,7 @@ int batch_command(const BatchOptions& o, std::ostream& out, std::ostream& err) {
     const std::size_t total = todo.size();
     const double eta = done > 0 ? (total - done) * elapsed / done : kNaN;
     const int width = 30, filled = total ? static_cast<int>(width * done / total) : width;
-    out << "\r[" << std::string(filled, '#') << std::string(width - filled, '.') << "] " << done << "/" << total
+    out << "\r\033[K[" << std::string(filled, '#') << std::string(width - filled, '.') << "] " << done << "/" << total
         << " runs, " << failed << " failed, " << std::fixed << std::setprecision(1) << rate << " runs/min, ETA "
         << format_duration(eta) << ", " << children.size() << " running " << std::flush;
   };
