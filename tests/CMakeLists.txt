@@ -94,3 +94,6 @@ set_tests_properties(slurm_test PROPERTIES TIMEOUT 400 RUN_SERIAL TRUE SKIP_RETU
 # docs/datasets.md's h5py example, run as written on a batch.
 add_test(NAME datasets_doc_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/batch/datasets_doc_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(datasets_doc_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+# helisim batch summarize: the plots, and the recorded ground effect against Cheeseman-Bennett.
+add_test(NAME batch_summarize_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/batch/summarize_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(batch_summarize_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)

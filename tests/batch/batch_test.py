@@ -136,7 +136,7 @@ p.wait(timeout=120)
 os.close(master)
 text = screen.decode(errors="replace")
 check(p.returncode == 0, f"batch A: exit 0 (got {p.returncode})")
-check("\r[" in text and "6/6 runs, 0 failed" in text and "runs/min, ETA" in text,
+check("\r\x1b[K[" in text and "6/6 runs, 0 failed" in text and "runs/min, ETA" in text,
       f"a progress bar on a terminal: {text.splitlines()[-1] if text else ''!r}")
 A = manifest("A/manifest.csv")
 check(len(A) == 6 and all(x["status"] == "complete" for x in A), "batch A: 6 runs complete")

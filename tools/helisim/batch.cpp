@@ -878,7 +878,7 @@ int batch_merge_command(const std::string& dir_name, std::ostream& out, std::ost
   try {
     batch = json::parse(read_text(dir / "batch.json"));
   } catch (const std::exception& e) {
-    err << "helisim batch merge: " << (dir / "batch.json").string() << ": " << e.what() << "\n";
+    err << "helisim batch merge: " << e.what() << "\n";
     return 2;
   }
   const std::vector<Planned> planned = planned_from(batch);

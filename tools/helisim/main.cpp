@@ -4,6 +4,8 @@
 // exits 1 with its message.
 
 #include <CLI/CLI.hpp>
+#include <sys/wait.h>
+#include <unistd.h>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -31,6 +33,9 @@
 #include "validate.hpp"
 #include "vehicle_cli.hpp"
 
+#ifndef HELISIM_BATCH_SUMMARIZE_SCRIPT
+#define HELISIM_BATCH_SUMMARIZE_SCRIPT "tools/helisim/batch_summarize.py"
+#endif
 #ifndef HELISIM_PLOT_SCRIPT
 #define HELISIM_PLOT_SCRIPT "tools/helisim/plot.py"
 #endif
@@ -370,6 +375,11 @@ int main(int argc, char** argv) {
       "progress bar (default when stdout is a terminal) or one JSON line per finished run");
   auto* merge_cmd = batch_cmd->add_subcommand("merge", "build DIR/manifest.{csv,h5} from every shard's runs");
   merge_cmd->add_option("dir", merge_dir, "the batch's directory")->required();
+  std::string summarize_dir;
+  auto* summarize_cmd = batch_cmd->add_subcommand(
+      "summarize", "plots of DIR's complete runs into DIR/summary/: ground effect beside Cheeseman-Bennett, ranging per "
+                   "channel, tracking error (a JSON summary on stdout)");
+  summarize_cmd->add_option("dir", summarize_dir, "the batch's directory")->required();
 
   auto* contract_cmd = app.add_subcommand(
       "contract", "print the participant contract's generated part (docs/contract.md): roles, topics, QoS, IDL");
@@ -438,6 +448,19 @@ int main(int argc, char** argv) {
     }
   }
   if (*merge_cmd) return helisim::cli::batch_merge_command(merge_dir, std::cout, std::cerr);
+  if (*summarize_cmd) {
+    if (!std::filesystem::is_regular_file(std::filesystem::path(summarize_dir) / "manifest.csv")) {
+      std::cerr << "helisim batch summarize: " << summarize_dir << ": no manifest.csv (helisim batch --out DIR)\n";
+      return 2;
+    }
+    const pid_t pid = fork();
+    if (pid == 0) {
+      execl("/usr/bin/python3", "python3", HELISIM_BATCH_SUMMARIZE_SCRIPT, summarize_dir.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    int status = 0;
+    return pid > 0 && waitpid(pid, &status, 0) == pid && WIFEXITED(status) && WEXITSTATUS(status) == 0 ? 0 : 1;
+  }
   if (*batch_cmd) {
     if (batch_opts.plan.empty()) {
       std::cerr << "helisim batch: a plan is required (helisim batch PLAN.toml, or helisim batch merge DIR)\n";
