@@ -87,3 +87,18 @@ helisim_test(plant_no_allocation_test plant/plant_no_allocation_test.cpp helisim
 add_test(NAME plant_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plant/plant_cli_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(plant_cli_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 helisim_test(plant_keys_test plant/plant_keys_test.cpp helisim_plant)
+# Batch plans (issue 14): parsing, bad input, grids, lists and seeded draws, hashes, shards.
+helisim_test(plan_test batch/plan_test.cpp helisim_batch tomlplusplus::tomlplusplus)
+# helisim batch end to end: bad plans, a failing run, the progress bar, kill -9 and --resume, identical tables, a full
+# disk (tmpfs in a private mount namespace), shards and merge.
+add_test(NAME batch_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/batch/batch_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(batch_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+# deploy/slurm/batch_array.sh on a real single-machine Slurm (munged, slurmctld, slurmd started by the test; root).
+add_test(NAME slurm_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/batch/slurm_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(slurm_test PROPERTIES TIMEOUT 400 RUN_SERIAL TRUE SKIP_RETURN_CODE 77 LABELS release_only)
+# docs/datasets.md's h5py example, run as written on a batch.
+add_test(NAME datasets_doc_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/batch/datasets_doc_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(datasets_doc_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+# helisim batch summarize: the plots, and the recorded ground effect against Cheeseman-Bennett.
+add_test(NAME batch_summarize_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/batch/summarize_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(batch_summarize_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
