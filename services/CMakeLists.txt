@@ -1,7 +1,7 @@
 # One executable per service, each a thin wrapper: subscribe, call a library in libs/, publish.
 add_library(helisim_service_common INTERFACE)
 target_include_directories(helisim_service_common INTERFACE common)
-target_link_libraries(helisim_service_common INTERFACE helisim_msgs helisim_parameter_file CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(helisim_service_common INTERFACE helisim_msgs helisim_cores helisim_parameter_file CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 function(helisim_service name)
   add_executable(helisim-${name} ${name}/main.cpp)
@@ -9,10 +9,10 @@ function(helisim_service name)
   set_target_properties(helisim-${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HELISIM_BIN_DIR})
 endfunction()
 
-helisim_service(dynamics helisim_realtime helisim_plant helisim_config_io helisim_terrain_io)
-helisim_service(sensors helisim_plant helisim_config_io)
-helisim_service(terrain Eigen3::Eigen helisim_terrain_io)
-helisim_service(controller helisim_hover_control helisim_nn_control helisim_plant helisim_config_io helisim_terrain_io)
+helisim_service(dynamics helisim_realtime helisim_cores)
+helisim_service(sensors helisim_cores)
+helisim_service(terrain helisim_cores)
+helisim_service(controller helisim_cores)
 
 # The recorder's HDF5 layer (file I/O, so it lives with the service, not in libs/).
 add_library(helisim_dataset_writer recorder/dataset_writer.cpp)

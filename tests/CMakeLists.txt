@@ -32,6 +32,9 @@ set_tests_properties(runtime_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 # An outside controller written from docs/contract.md (examples/) flies lockstep and real time; start-up, refusals.
 add_test(NAME outside_participant_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/outside_participant_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(outside_participant_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+# The fused executor (one process, no DDS) records the distributed run's tables bit for bit; its refusals.
+add_test(NAME fused_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/fused_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(fused_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 # docs/contract.md's generated tables and IDL against the code (helisim contract).
 add_test(NAME contract_doc_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/contract_doc_test.py $<TARGET_FILE:helisim>)
 # The services as separate hosts: two network namespaces joined by veth, the lab XML (SKIP without root).

@@ -30,7 +30,7 @@
 #include <vector>
 
 #include "errors.hpp"
-#include "frame_stamp.hpp"
+#include "helisim/cores/frame_stamp.hpp"
 #include "registry.hpp"
 #include "topics.hpp"
 
@@ -57,6 +57,11 @@ struct ServiceOptions {
   int realtime_priority = 45;  ///< SCHED_FIFO priority in real time; set before parsing (dynamics 50, recorder 40)
   std::string realtime_warning;  ///< filled at parse time: empty when memory is locked and SCHED_FIFO was granted
   double started_s = 0.0;  ///< monotonic time when the options were parsed (the process's start, for rejoin times)
+  /// A reactive service announces itself only once its output writer has matched this many readers and its
+  /// frame_done writer `expect_done_readers` (bounded by the join timeout): a reader matched after the first answers
+  /// would receive them as history, after later frames.
+  int expect_output_readers = 0;
+  int expect_done_readers = 0;
 };
 
 inline std::string enter_realtime(const ServiceOptions& o, int priority);
@@ -98,6 +103,12 @@ inline void add_service_options(CLI::App& app, ServiceOptions& o) {
       ->check(CLI::Range(0.1, 600.0));
   app.add_option("--config", o.config_path, "Cyclone DDS XML configuration (deploy/lab/*.xml); default CYCLONEDDS_URI")
       ->check(CLI::ExistingFile);
+  app.add_option("--expect-readers", o.expect_output_readers,
+                 "announce once the output topic's writer has matched this many readers (bounded by --join-timeout)")
+      ->check(CLI::Range(0, 16));
+  app.add_option("--expect-done-readers", o.expect_done_readers,
+                 "announce once the frame_done writer has matched this many readers (bounded by --join-timeout)")
+      ->check(CLI::Range(0, 16));
   app.parse_complete_callback([&o] {
     o.started_s = monotonic_s();
     install_stop_handlers();
@@ -247,6 +258,10 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
   const dds::Reader<helisim_msg_FrameClock> clock(p, t.frame_clock, t.qos.latest);
   const dds::Writer<helisim_msg_FrameDone> done(p, t.frame_done, t.qos.done);
   HealthReporter health(p, t, id, o.run_id);
+  for (const double until = monotonic_s() + o.join_timeout_s; monotonic_s() < until && !stop_requested().load();) {
+    if (out.matched_readers() >= o.expect_output_readers && done.matched_readers() >= o.expect_done_readers) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
   const Announcer announcer(p, t, announcement(id, o.run_id));
   double previous_arrival = -1.0;
   unsigned long long frames = 0, skipped = 0, last_frame = 0, history_skipped = 0, deadline_misses = 0;

@@ -16,13 +16,10 @@
 #include <array>
 #include <sstream>
 
-#include "helisim/config_io/config_io.hpp"
-#include "helisim/plant/plant.hpp"
+#include "helisim/cores/cores.hpp"
 #include "helisim/realtime/clock.hpp"
 #include "helisim/realtime/frame_account.hpp"
 #include "helisim/realtime/stalls.hpp"
-#include "helisim/terrain_io/terrain_io.hpp"
-#include "plant_messages.hpp"
 #include "service.hpp"
 
 namespace {
@@ -64,12 +61,6 @@ std::vector<const Role*> required_roles(const std::vector<std::string>& names) {
     if (std::find(roles.begin(), roles.end(), r) == roles.end()) roles.push_back(r);
   }
   return roles;
-}
-
-bool valid_command(const helisim_msg_ActuatorCommand& c) {
-  ControlVector u;
-  u << c.coll_mr_rad, c.b1_rad, c.a1_rad, c.coll_tr_rad;
-  return helisim::check_controls(u).empty();
 }
 
 constexpr int kRoles = helisim_msg_SERVICE_RECORDER + 1;  ///< service ids are 0 .. kRoles - 1
@@ -286,25 +277,13 @@ int main(int argc, char** argv) {
     const bool lockstep = o.mode == "lockstep";
     const std::vector<const Role*> required = required_roles(d.required);
 
-    const helisim::VehicleConfig vehicle =
-        helisim::config_io::load_vehicle({d.params, d.wind_from, d.overrides, d.dt_s});
-    std::unique_ptr<helisim::terrain::Terrain> terrain;
-    try {
-      terrain = helisim::terrain::load_terrain(d.terrain, helisim::terrain::parse_backend(d.terrain_backend));
-    } catch (const helisim::terrain::TerrainInputError& e) {
-      throw helisim::InputError(std::string("--terrain: ") + e.what());
-    }
-    const helisim::plant::PlantModel plant = helisim::plant::build_plant(vehicle, d.dt_s, terrain.get());
-    // The hover trim at the start, in the plant's steady air and in ground effect over the terrain.
-    helisim::TrimTarget target;
-    target.altitude_m = d.altitude_m;
-    const helisim::plant::PlantTrim trimmed = helisim::plant::trim(plant, target);
-    if (!trimmed.trim.converged) throw helisim::InputError("no hover trim: " + trimmed.trim.message);
-    const ControlVector safe_command = trimmed.trim.controls;  // the documented fallback: the hover trim's controls
-    helisim::plant::PlantState vehicle_state;
-    helisim::plant::reset(plant, vehicle_state, trimmed.trim.state, trimmed.trim.controls,
-                          d.seed >= 0 ? static_cast<std::uint64_t>(d.seed) : o.run_id);
-    helisim::plant::PlantTruth plant_truth;
+    helisim::cores::DynamicsConfig dc;
+    dc.params = d.params, dc.overrides = d.overrides, dc.wind_from = d.wind_from, dc.dt_s = d.dt_s;
+    dc.altitude_m = d.altitude_m, dc.terrain = d.terrain, dc.terrain_backend = d.terrain_backend;
+    dc.seed = d.seed >= 0 ? static_cast<std::uint64_t>(d.seed) : o.run_id;
+    helisim::cores::DynamicsCore core(dc);
+    const ControlVector safe_command = core.safe_command();  // the documented fallback: the hover trim's controls
+    const helisim::plant::PlantState& vehicle_state = core.state();
 
     const std::string& rt_warning = o.realtime_warning;
     const long long frames = std::llround(d.duration_s / d.dt_s);
@@ -370,7 +349,7 @@ int main(int argc, char** argv) {
         const bool was_answered = commands.answered(current);
         commands.receive({static_cast<long long>(std::min<unsigned long long>(cmd.stamp.frame, 1ULL << 62)),
                           {cmd.coll_mr_rad, cmd.b1_rad, cmd.a1_rad, cmd.coll_tr_rad}},
-                         valid_command(cmd), current);
+                         helisim::cores::valid_command(cmd), current);
         if (!was_answered && commands.answered(current)) latency_us.add((monotonic_s() - published_at) * 1e6);
       }
       helisim_msg_FrameDone fd;
@@ -418,9 +397,7 @@ int main(int argc, char** argv) {
       }
       published_at = monotonic_s();
       // The air and the ground effect over [t_k, t_k+1), from the state at t_k; then the truth at t_k.
-      helisim::plant::prepare(plant, vehicle_state);
-      helisim::plant::truth(plant, vehicle_state, plant_truth);
-      helisim_msg_VehicleTruth truth = truth_message(plant_truth, k, d.dt_s, command_frame, o.run_id);
+      helisim_msg_VehicleTruth truth = core.truth(static_cast<unsigned long long>(k), command_frame, o.run_id);
       truth.rejected_commands = commands.counts().rejected;
       truth.stale_frames = commands.counts().safe;
       published_wall_s[k % kPublished] = wall_time_s();
@@ -474,10 +451,9 @@ int main(int argc, char** argv) {
       applied << choice.command.u[0], choice.command.u[1], choice.command.u[2], choice.command.u[3];
       command_frame = choice.flown == Commands::Flown::safe ? helisim_msg_COMMAND_FRAME_SAFE
                                                              : static_cast<unsigned long long>(choice.command.frame);
-      environment_out.write(environment_message(vehicle_state.env, static_cast<unsigned long long>(k), d.dt_s, o.run_id));
+      environment_out.write(core.environment(static_cast<unsigned long long>(k), o.run_id));
       // The command through the servos and the yaw damper, the vehicle integrated to t_k+1 (libs/plant).
-      helisim::plant::advance(plant, vehicle_state, applied);
-      if (vehicle_state.diverged) {
+      if (!core.advance(applied)) {
         failure = "frame " + std::to_string(k) + ": the state is no longer finite";
         break;
       }

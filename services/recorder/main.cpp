@@ -9,68 +9,10 @@
 #include <sstream>
 
 #include "dataset_writer.hpp"
-#include "helisim/config_io/config_io.hpp"
-#include "recorder_rows.hpp"
+#include "recording.hpp"
 #include "service.hpp"
 
-namespace {
-
-using helisim::recorder::ActuatorRow;
-using helisim::recorder::ClockRow;
-using helisim::recorder::DatasetWriter;
-using helisim::recorder::DoneRow;
-using helisim::recorder::EnvironmentRow;
-using helisim::recorder::RangingRow;
-using helisim::recorder::SensorRow;
-using helisim::recorder::TableHandle;
-using helisim::recorder::TableSchema;
-using helisim::recorder::TruthRow;
-
-constexpr std::size_t kFlushFrames = 100;  ///< the file is flushed every second of frames
-
-/// A topic's table in the file, its row type `Row` declared in recorder_rows.hpp.
-template <class Row>
-struct Table {
-  TableSchema schema = Row::schema();
-  TableHandle handle{};
-  std::size_t rows_per_frame = 1;
-  long long copied = -1;  ///< the newest frame copied from the earlier recorder's file (-1: none)
-
-  /// Adds the empty table to `writer`. One chunk holds the rows of one flush period (kFlushFrames frames): a flush
-  /// then writes whole chunks, and never recompresses a partly filled chunk of older rows (with 1024-row chunks that
-  /// cost more CPU than the rest of the recorder together).
-  void add(DatasetWriter& writer, int gzip_level) {
-    handle = writer.add_table(Row::kTable, schema, sizeof(Row), {kFlushFrames * rows_per_frame, gzip_level});
-  }
-
-  /// A restarted recorder's new file starts with every row the earlier recorder's file holds (`from`, left as it
-  /// was); `copied` becomes the newest frame copied, so that the DDS history received again is not written twice.
-  /// An unreadable earlier file (a crash between flushes) is reported in `warning` and skipped: the history still
-  /// arrives.
-  void copy_earlier_rows(DatasetWriter& writer, const std::string& from, unsigned long long& copied_rows,
-                         std::string& warning) {
-    if (from.empty()) return;
-    try {
-      const std::vector<Row> rows = helisim::recorder::read_records<Row>(from, Row::kTable, schema);
-      if (!rows.empty()) writer.append(handle, rows.data(), rows.size());
-      copied_rows += rows.size();
-      for (const Row& r : rows) copied = std::max(copied, static_cast<long long>(r.frame));
-    } catch (const helisim::recorder::DatasetError& e) {
-      warning += std::string(e.what()) + "; ";
-    }
-  }
-
-  /// Writes the row of `sample`, received now: built on the stack and copied into the table's chunk buffer (no
-  /// allocation per row).
-  void write(DatasetWriter& writer, const typename Row::Sample& sample) const {
-    Row r{};
-    r.fill(sample, helisim::runtime::wall_time_s());
-    writer.append_record(handle, r);
-  }
-};
-
-
-}  // namespace
+using helisim::recorder::kFlushFrames;
 
 int main(int argc, char** argv) {
   using namespace helisim::runtime;
@@ -92,6 +34,10 @@ int main(int argc, char** argv) {
   app.add_option("--wind-from", wind_from, "the scenario whose [wind] table the run flies, for the metadata")
       ->check(CLI::ExistingFile);
   app.add_option("--seed", seed, "seed, for the metadata");
+  std::vector<std::string> expect;
+  app.add_option("--expect", expect,
+                 "roles whose streams to match before announcing (sensors, terrain, controller): a run's frames start "
+                 "only after the recorder announced, so no early sample reaches it as history out of order");
   int gzip_level = 1;
   app.add_option("--gzip-level", gzip_level, "gzip level of every table, 0-9 (0: uncompressed)")->check(CLI::Range(0, 9));
   return service_main("helisim-recorder", app, argc, argv, [&]() -> int {
@@ -100,48 +46,32 @@ int main(int argc, char** argv) {
     mallopt(M_MMAP_THRESHOLD, 32 << 20);
     mallopt(M_TRIM_THRESHOLD, 256 << 20);
     const std::string path = helisim::recorder::next_free_path(out);
-    helisim::recorder::Metadata meta;
-    meta.text = {{"software", "helisim 0.1.0"},     {"scenario", scenario}, {"mode", o.mode},
-                 {"parameters", helisim::to_vehicle_text(helisim::config_io::load_vehicle({params, wind_from, overrides}),
-                                                         "the vehicle of this run: " + params)},
-                 {"parameter_source", params},
-                 {"run_id", std::to_string(o.run_id)}};
-    meta.numbers = {{"seed", double(seed)}};
-    if (!continue_from.empty()) meta.text.push_back({"continues_from", continue_from});
-    DatasetWriter writer = [&] {  // a file that cannot be created is bad input (--out)
+    helisim::recorder::RunDescription run;
+    run.scenario = scenario, run.params = params, run.wind_from = wind_from, run.mode = o.mode;
+    run.continue_from = continue_from, run.overrides = overrides, run.run_id = o.run_id, run.seed = seed;
+    const helisim::recorder::Metadata meta = helisim::recorder::run_metadata(run);
+    helisim::recorder::DatasetWriter file = [&] {  // a file that cannot be created is bad input (--out)
       try {
-        return DatasetWriter::create(path, meta);
+        return helisim::recorder::DatasetWriter::create(path, meta);
       } catch (const helisim::recorder::DatasetError& e) {
         throw InputError(std::string("--out: ") + e.what());
       }
     }();
     // Written now as well as at the end: if this recorder is killed, its successor learns the file to continue.
     write_summary(o.summary_path, {{"service", "recorder"}, {"dataset", path}, {"completed", false}});
-
-    Table<TruthRow> truth_table;
-    Table<SensorRow> sensor_table;
-    Table<RangingRow> ranging_table;
-    Table<ActuatorRow> actuator_table;
-    Table<ClockRow> clock_table;
-    Table<DoneRow> done_table;
-    done_table.rows_per_frame = 4;  // frame_done has a row per service and frame
-    Table<EnvironmentRow> environment_table;
-    const auto each_table = [&](auto f) {
-      f(truth_table);
-      f(sensor_table);
-      f(ranging_table);
-      f(actuator_table);
-      f(clock_table);
-      f(done_table);
-      f(environment_table);
-    };
-    each_table([&](auto& table) { table.add(writer, gzip_level); });
-    unsigned long long copied_rows = 0;
-    std::string continue_warning;
-    each_table([&](auto& table) { table.copy_earlier_rows(writer, continue_from, copied_rows, continue_warning); });
+    helisim::recorder::Recording rec(std::move(file), gzip_level, continue_from);
+    helisim::recorder::DatasetWriter& writer = rec.writer;
+    auto& truth_table = rec.truth;
+    auto& sensor_table = rec.sensors;
+    auto& ranging_table = rec.ranging;
+    auto& actuator_table = rec.actuators;
+    auto& clock_table = rec.clock;
+    auto& done_table = rec.done;
+    auto& environment_table = rec.environment;
+    const unsigned long long copied_rows = rec.copied_rows;
+    const std::string& continue_warning = rec.continue_warning;
     if (!continue_warning.empty())
       std::fprintf(stderr, "helisim-recorder: warning: --continue-from: %s\n", continue_warning.c_str());
-    writer.flush();
 
     const helisim::dds::Participant p(o.domain);
     const Topics t(p);
@@ -155,6 +85,15 @@ int main(int argc, char** argv) {
     const helisim::dds::Reader<helisim_msg_EnvironmentSample> environment(p, t.environment, t.qos.stream);
     const helisim::dds::Writer<helisim_msg_FrameDone> done_out(p, t.frame_done, t.qos.done);
     HealthReporter health(p, t, helisim_msg_SERVICE_RECORDER, o.run_id);
+    // Bounded: a role that never appears is the dynamics' to report (its join timeout names it).
+    const auto expected = [&](const char* role) { return std::find(expect.begin(), expect.end(), role) != expect.end(); };
+    const int done_writers = 1 + int(expected("sensors")) + int(expected("terrain")) + int(expected("controller"));
+    for (const double until = monotonic_s() + o.join_timeout_s; monotonic_s() < until && !stop_requested().load();) {
+      if ((!expected("sensors") || sensors.matched_writers() > 0) && (!expected("terrain") || ranging.matched_writers() > 0) &&
+          (!expected("controller") || actuators.matched_writers() > 0) && done_in.matched_writers() >= done_writers)
+        break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
     const Announcer announcer(p, t, announcement(helisim_msg_SERVICE_RECORDER, o.run_id));
     double previous_arrival = -1.0;
     double frame_period_us = -1.0;  // the clock's dt_s; unknown until its first sample
@@ -202,7 +141,7 @@ int main(int argc, char** argv) {
           if (s.stamp.frame == last_truth) publish_done(done_out, helisim_msg_SERVICE_RECORDER, s.stamp, o.run_id);
           continue;
         }
-        truth_table.write(writer, s);
+        truth_table.write(writer, s, wall_time_s());
         ++rows, ++truth_rows, got = any = true;
         if (first_truth_s < 0.0) first_truth_s = monotonic_s();
         last_truth = s.stamp.frame;
@@ -220,19 +159,19 @@ int main(int argc, char** argv) {
       helisim_msg_SensorSample ss;
       while (sensors.take(&ss, 1) == 1) {
         if (ss.run_id != o.run_id || !new_answer(ss.stamp.frame, sensor_table.copied, newest_sensors)) continue;
-        sensor_table.write(writer, ss);
+        sensor_table.write(writer, ss, wall_time_s());
         ++rows, got = true;
       }
       helisim_msg_Ranging rs;
       while (ranging.take(&rs, 1) == 1) {
         if (rs.run_id != o.run_id || !new_answer(rs.stamp.frame, ranging_table.copied, newest_ranging)) continue;
-        ranging_table.write(writer, rs);
+        ranging_table.write(writer, rs, wall_time_s());
         ++rows, got = true;
       }
       helisim_msg_ActuatorCommand as;
       while (actuators.take(&as, 1) == 1) {
         if (as.run_id != o.run_id || !new_answer(as.stamp.frame, actuator_table.copied, newest_actuators)) continue;
-        actuator_table.write(writer, as);
+        actuator_table.write(writer, as, wall_time_s());
         ++rows, got = true;
       }
       helisim_msg_FrameClock cs;
@@ -242,20 +181,20 @@ int main(int argc, char** argv) {
         if (cs.stopping) stop_frame = static_cast<long long>(cs.stamp.frame);
         if (clock_rows > 0 && static_cast<long long>(cs.stamp.frame) <= last_clock) continue;  // sent again
         if (static_cast<long long>(cs.stamp.frame) <= clock_table.copied) continue;
-        clock_table.write(writer, cs);
+        clock_table.write(writer, cs, wall_time_s());
         ++clock_rows, last_clock = static_cast<long long>(cs.stamp.frame);
         ++rows, got = true;
       }
       helisim_msg_EnvironmentSample es;
       while (environment.take(&es, 1) == 1) {
         if (es.run_id != o.run_id || static_cast<long long>(es.stamp.frame) <= environment_table.copied) continue;
-        environment_table.write(writer, es);
+        environment_table.write(writer, es, wall_time_s());
         ++rows;
       }
       helisim_msg_FrameDone ds;
       while (done_in.take(&ds, 1) == 1) {
         if (ds.run_id != o.run_id || static_cast<long long>(ds.stamp.frame) <= done_table.copied) continue;
-        done_table.write(writer, ds);
+        done_table.write(writer, ds, wall_time_s());
         ++rows;
       }
       if (got) last_activity = monotonic_s();

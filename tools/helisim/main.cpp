@@ -352,6 +352,10 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--terrain", run_opts.terrain, "terrain for helisim-terrain (default builtin:flat)");
   run_cmd->add_option("--terrain-backend", run_opts.terrain_backend, "embree or octomap")
       ->check(CLI::IsMember({"embree", "octomap"}));
+  run_cmd->add_option("--executor", run_opts.executor,
+                      "dds: one process per service over DDS (default); fused: the five roles in one process, no DDS "
+                      "(lockstep only; the same dataset)")
+      ->check(CLI::IsMember({"dds", "fused"}));
 
   auto* contract_cmd = app.add_subcommand(
       "contract", "print the participant contract's generated part (docs/contract.md): roles, topics, QoS, IDL");
@@ -376,6 +380,11 @@ int main(int argc, char** argv) {
 
   if (*run_cmd) {
     try {
+      if (run_opts.executor == "fused")
+        for (const char* option : {"--join-timeout", "--frame-timeout", "--restart-delay"})
+          if (run_cmd->count(option))
+            throw helisim::cli::RunInputError(std::string("--executor fused: ") + option +
+                                              " needs the distributed run (--executor dds)");
       if (run_opts.scenario.rfind("builtin:", 0) != 0) {
         // A scenario file, then whatever the command line gave explicitly on top.
         helisim::cli::RunOptions from_file;
@@ -406,6 +415,7 @@ int main(int argc, char** argv) {
         from_file.json = run_opts.json;
         from_file.shared_memory = run_opts.shared_memory;
         from_file.stall_probe = run_opts.stall_probe;
+        from_file.executor = run_opts.executor;
         run_opts = from_file;
       }
       if (!run_opts.config.empty() && !std::filesystem::is_regular_file(run_opts.config))

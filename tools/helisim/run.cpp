@@ -4,6 +4,8 @@
 // registry (services/common/registry.hpp), start, supervise, collect the summary, print it.
 #include "run.hpp"
 
+#include "fused.hpp"
+
 #include "helisim/config_io/config_io.hpp"
 #include "helisim/realtime/stalls.hpp"
 
@@ -354,8 +356,26 @@ std::vector<Process> service_commands(const RunOptions& o, int domain, unsigned 
                          "--gzip-level", std::to_string(o.compression)};
     extra["recorder"].insert(extra["recorder"].end(), model_args.begin(), model_args.end());
     extra["recorder"].insert(extra["recorder"].end(), wind_args.begin(), wind_args.end());
+    for (const char* role : {"sensors", "terrain", "controller"})
+      if (played(o, role) != Played::nobody) extra["recorder"].insert(extra["recorder"].end(), {"--expect", role});
   }
   extra["terrain"] = {"--terrain", o.terrain, "--backend", o.terrain_backend, "--seed", std::to_string(o.seed)};
+  // Each answering service announces once the played roles that read its answers and its frame_done are matched
+  // with it (services/common/service.hpp), so that none of them receives the first answers late, as history.
+  const std::map<std::string, const char*> output_topic = {{"sensors", helisim::runtime::names::kSensors},
+                                                           {"terrain", helisim::runtime::names::kRanging},
+                                                           {"controller", helisim::runtime::names::kActuators}};
+  for (const auto& [name, topic] : output_topic) {
+    int output_readers = 0, done_readers = 0;
+    for (const Role& r : helisim::runtime::roles()) {
+      if (r.wait != LockstepWait::clock && played(o, r.name) == Played::nobody) continue;
+      const auto reads = [&](const char* t) { return std::find(r.reads.begin(), r.reads.end(), t) != r.reads.end(); };
+      output_readers += reads(topic) ? 1 : 0;
+      done_readers += reads(helisim::runtime::names::kFrameDone) ? 1 : 0;
+    }
+    extra[name].insert(extra[name].end(), {"--expect-readers", std::to_string(output_readers),
+                                           "--expect-done-readers", std::to_string(done_readers)});
+  }
   auto& dynamics = extra["dynamics"];
   dynamics = model_args;
   dynamics.insert(dynamics.end(), wind_args.begin(), wind_args.end());
@@ -626,6 +646,7 @@ void print_summary(const nlohmann::json& summary, bool json, std::ostream& out) 
 
 int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   const RunOptions o = checked_options(given);
+  if (o.executor == "fused") return run_fused(o, new_run_id(), out, err);
   DomainLease lease;
   lease.take(o.domain);
   Process roudi;

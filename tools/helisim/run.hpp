@@ -57,6 +57,8 @@ struct RunOptions {
   std::map<std::string, int> scenario_keys;
   double join_timeout_s = 20.0;     ///< start-up: the longest the dynamics waits for every role to join [s]
   double frame_timeout_s = 2.0;     ///< lockstep: the longest a frame waits for its answers [s]
+  /// dds: one process per service over DDS; fused: the five roles' cores in this process, no DDS (fused.hpp).
+  std::string executor = "dds";
 };
 
 /// The DDS domain of a run on a machine where no other helisim run holds it; the next free one otherwise.

@@ -11,7 +11,7 @@
 
 #include "helisim/config_io/config_io.hpp"
 #include "helisim/flight_model/units.hpp"
-#include "plant_messages.hpp"
+#include "helisim/cores/plant_messages.hpp"
 #include "recorder_rows.hpp"
 #include "run.hpp"
 #include "scenario.hpp"

@@ -7,7 +7,7 @@
 #include <Eigen/Geometry>
 
 #include "environment.h"
-#include "frame_stamp.hpp"
+#include "helisim/cores/frame_stamp.hpp"
 #include "helisim/flight_model/kinematics.hpp"
 #include "helisim/plant/plant.hpp"
 #include "sensors.h"

@@ -1,0 +1,116 @@
+#pragma once
+/// @file recording.hpp
+/// A run's dataset as the recorder writes it, whichever executor feeds it (the recorder service over DDS, or
+/// `helisim run --executor fused` in one process): the file with the run's metadata, and one table per topic whose
+/// rows recorder_rows.hpp declares. Every second of frames the complete chunks reach the file.
+#include <algorithm>
+#include <string>
+#include <vector>
+
+#include "dataset_writer.hpp"
+#include "helisim/config_io/config_io.hpp"
+#include "recorder_rows.hpp"
+
+namespace helisim::recorder {
+
+inline constexpr std::size_t kFlushFrames = 100;  ///< the file is flushed every second of frames
+
+/// A topic's table in the file, its row type `Row` declared in recorder_rows.hpp.
+template <class Row>
+struct Table {
+  TableSchema schema = Row::schema();
+  TableHandle handle{};
+  std::size_t rows_per_frame = 1;
+  long long copied = -1;  ///< the newest frame copied from the earlier recorder's file (-1: none)
+
+  /// Adds the empty table to `writer`, a chunk holding the rows of `chunk_frames` frames. The recorder's chunk is its
+  /// flush period (kFlushFrames): a flush then writes whole chunks, and never recompresses a partly filled chunk of
+  /// older rows (with 1024-row chunks that cost more CPU than the rest of the recorder together).
+  void add(DatasetWriter& writer, int gzip_level, std::size_t chunk_frames) {
+    handle = writer.add_table(Row::kTable, schema, sizeof(Row), {chunk_frames * rows_per_frame, gzip_level});
+  }
+
+  /// A restarted recorder's new file starts with every row the earlier recorder's file holds (`from`, left as it
+  /// was); `copied` becomes the newest frame copied, so that the DDS history received again is not written twice.
+  /// An unreadable earlier file (a crash between flushes) is reported in `warning` and skipped: the history still
+  /// arrives.
+  void copy_earlier_rows(DatasetWriter& writer, const std::string& from, unsigned long long& copied_rows,
+                         std::string& warning) {
+    if (from.empty()) return;
+    try {
+      const std::vector<Row> rows = read_records<Row>(from, Row::kTable, schema);
+      if (!rows.empty()) writer.append(handle, rows.data(), rows.size());
+      copied_rows += rows.size();
+      for (const Row& r : rows) copied = std::max(copied, static_cast<long long>(r.frame));
+    } catch (const DatasetError& e) {
+      warning += std::string(e.what()) + "; ";
+    }
+  }
+
+  /// Writes the row of `sample`, taken at `receive_wall_time_s`: built on the stack and copied into the table's chunk
+  /// buffer (no allocation per row).
+  void write(DatasetWriter& writer, const typename Row::Sample& sample, double receive_wall_time_s) const {
+    Row r{};
+    r.fill(sample, receive_wall_time_s);
+    writer.append_record(handle, r);
+  }
+};
+
+/// What the root group's attributes record of the run.
+struct RunDescription {
+  std::string scenario = "builtin:default", params = "r50", wind_from, mode = "lockstep", continue_from;
+  std::vector<std::string> overrides;
+  unsigned long long run_id = 0;
+  long seed = 1;
+};
+
+/// The root group's attributes: software, scenario, mode, the resolved parameter file, its source, run id, seed.
+inline Metadata run_metadata(const RunDescription& d) {
+  Metadata meta;
+  meta.text = {{"software", "helisim 0.1.0"},
+               {"scenario", d.scenario},
+               {"mode", d.mode},
+               {"parameters", to_vehicle_text(config_io::load_vehicle({d.params, d.wind_from, d.overrides}),
+                                              "the vehicle of this run: " + d.params)},
+               {"parameter_source", d.params},
+               {"run_id", std::to_string(d.run_id)}};
+  meta.numbers = {{"seed", double(d.seed)}};
+  if (!d.continue_from.empty()) meta.text.push_back({"continues_from", d.continue_from});
+  return meta;
+}
+
+/// The file and its tables, created empty (an earlier recorder's rows copied in first when given), each chunked by
+/// `chunk_frames` frames of rows.
+struct Recording {
+  Recording(DatasetWriter w, int gzip_level, const std::string& continue_from,
+            std::size_t chunk_frames = kFlushFrames)
+      : writer(std::move(w)) {
+    done.rows_per_frame = 4;  // frame_done has a row per service and frame
+    each([&](auto& table) { table.add(writer, gzip_level, chunk_frames); });
+    each([&](auto& table) { table.copy_earlier_rows(writer, continue_from, copied_rows, continue_warning); });
+    writer.flush();
+  }
+  template <class F>
+  void each(F f) {
+    f(truth);
+    f(sensors);
+    f(ranging);
+    f(actuators);
+    f(clock);
+    f(done);
+    f(environment);
+  }
+
+  DatasetWriter writer;
+  Table<TruthRow> truth;
+  Table<SensorRow> sensors;
+  Table<RangingRow> ranging;
+  Table<ActuatorRow> actuators;
+  Table<ClockRow> clock;
+  Table<DoneRow> done;
+  Table<EnvironmentRow> environment;
+  unsigned long long copied_rows = 0;
+  std::string continue_warning;
+};
+
+}  // namespace helisim::recorder
