@@ -100,6 +100,74 @@ TEST(Model, FirstOrderFlappingRestsOnTheQuasiSteadySolution) {
   for (int i = 0; i < sx::a1s; ++i) EXPECT_NEAR(f_fo[i], f_qs[i], 1e-6 * (1.0 + std::abs(f_qs[i]))) << i;
 }
 
+TEST(Model, RotorSpeedScalesTheRotorAsMomentumTheorySays) {
+  // At rest with n = Omega / Omega_0 = 0.95: T = rho (n Omega R) R a B c / 4 (2/3 n Omega R theta - v_i) and
+  // v_i = sqrt(T / (2 rho A)) (Eq. 5.1-5.3 at the flown speed); the torque is P / (n Omega_0).
+  const Model m = build_model(*preset("r50"));
+  Environment env = default_environment(m);
+  env.rotor_speed_ratio = 0.95;
+  StateVector x = StateVector::Zero(), xdot;
+  ControlVector u;
+  u << 0.1, 0.0, 0.0, 0.07;
+  ModelOutputs out, nominal;
+  derivatives(m, x, u, env, xdot, &out);
+  derivatives(m, x, u, default_environment(m), xdot, &nominal);
+  const double rho = env.air_density_kg_m3, area = kPi * std::pow(m.main_rotor.radius_m, 2);
+  EXPECT_NEAR(out.inflow_mr_m_s, std::sqrt(out.thrust_mr_n / (2.0 * rho * area)), 1e-9);
+  const double w_blade = 2.0 / 3.0 * 0.95 * m.main_rotor.tip_speed_m_s * 0.1;
+  EXPECT_NEAR(out.thrust_mr_n, rho * 0.95 * m.main_rotor.thrust_slope_per_density * (w_blade - out.inflow_mr_m_s), 1e-6);
+  EXPECT_LT(out.thrust_mr_n, 0.95 * nominal.thrust_mr_n);  // between n and n^2 of the nominal thrust
+  EXPECT_GT(out.thrust_mr_n, 0.95 * 0.95 * nominal.thrust_mr_n);
+  EXPECT_NEAR(out.torque_mr_n_m, out.power_mr_w / (0.95 * m.main_rotor.omega_rad_s), 1e-12 * out.torque_mr_n_m);
+  EXPECT_NEAR(out.rotor_speed_rad_s, 0.95 * m.main_rotor.omega_rad_s, 1e-12);
+  EXPECT_NEAR(out.shaft_load_torque_n_m, (out.power_mr_w + out.power_tr_w) / out.rotor_speed_rad_s, 1e-9);
+}
+
+TEST(Model, RotationalGustsEnterAsTheRateRelativeToTheAir) {
+  // Forward flight at 10 m/s (the tail surfaces out of the wake, unstalled), 10-DOF so that the main rotor's flapping
+  // is a state. Small rates (1e-3 rad/s): what follows is exact to O(1e-6) of the terms.
+  ModelOptions o;
+  o.flapping = FlappingModel::kFirstOrder;
+  const Model m = build_model(*preset("r50"), o);
+  const Environment still = default_environment(m);
+  StateVector x = StateVector::Zero();
+  x[sx::u] = 10.0;
+  ControlVector u;
+  u << 0.1, 0.02, 0.0, 0.05;
+  const double h = 1e-3;
+  auto f = [&](int axis, double rate, double gust) {
+    StateVector y = x, xd;
+    y[sx::p + axis] += rate;
+    Environment e = still;
+    e.gust_rates_body_rad_s[axis] = gust;
+    derivatives(m, y, u, e, xd);
+    return xd;
+  };
+  const StateVector rest = f(0, 0, 0);
+  for (int axis = 0; axis < 3; ++axis) {
+    // The aerodynamic terms see rate - gust, the rotors' gyroscopic flap terms the rate: additive, so the body
+    // rotating with the air differs from the body at rest exactly as rotating through still air differs from the
+    // air rotating the other way about the body at rest.
+    const StateVector with_air = f(axis, h, h) - rest, through_still = f(axis, h, 0) - f(axis, 0, -h);
+    const StateVector gust = f(axis, 0, h) - rest;
+    EXPECT_LT((with_air - through_still).cwiseAbs().maxCoeff(), 1e-5 * gust.cwiseAbs().maxCoeff() / h) << axis;
+    EXPECT_GT(std::abs(gust[sx::p + axis]), 1e-6) << "the gust moves the body about axis " << axis;
+    // Heffley's flapping has no aerodynamic rate term: the main rotor's TPP does not see the gust.
+    EXPECT_EQ(gust[sx::a1s], 0.0) << axis;
+    EXPECT_EQ(gust[sx::b1s], 0.0) << axis;
+  }
+  // Yaw damping is all aerodynamic (tail rotor and fin): a gust r_g acts as -r, to the rounding of the differences.
+  const double n_r = (f(2, h, 0)[sx::r] - f(2, -h, 0)[sx::r]) / (2 * h);
+  const double n_rg = (f(2, 0, h)[sx::r] - f(2, 0, -h)[sx::r]) / (2 * h);
+  EXPECT_NEAR(n_rg, -n_r, 1e-6 * std::abs(n_r));
+  // The control rotor's aerodynamic cross terms lambda (c / Omega) p, -lambda (c / Omega) q (Tables 5.5-5.6:
+  // c / Omega = 0.0237): a roll gust p_g drives beta_c by -lambda (c / Omega) p_g.
+  const double c_over_omega = m.default_air_density_kg_m3 * m.cr.lock_number_per_density * m.cr.limited_extension / 16.0;
+  EXPECT_NEAR((f(0, 0, h)[sx::beta_c_cr] - rest[sx::beta_c_cr]) / h, -m.direction * c_over_omega, 1e-9);
+  EXPECT_NEAR((f(1, 0, h)[sx::beta_s_cr] - rest[sx::beta_s_cr]) / h, m.direction * c_over_omega, 1e-9);
+  EXPECT_NEAR(c_over_omega, 0.0237, 0.0002);
+}
+
 TEST(Model, BadControlsAreNamed) {
   ControlVector u;
   u << 0.1, 0.0, 0.0, 0.07;

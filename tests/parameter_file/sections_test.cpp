@@ -96,8 +96,8 @@ TEST(Sections, ErrorsNameFileLineKeyReason) {
   expect_error("[wind\n", 1, "", "not valid TOML");
   expect_error("[model]\nflapping = \"wobbly\"\n", 2, "model.flapping", "quasi-steady");
   expect_error("[ground_effect]\nimage_gain = 4\n", 2, "ground_effect.image_gain", "must be in");
-  // The rotor speed is not a state of the flight model: its table is refused, not parsed and left unused.
-  expect_error("WT = 120\n[rotor_speed]\nenabled = true\n", 2, "rotor_speed", "not flown");
+  expect_error("[rotor_speed]\nfailure_throttle = 1.5\n", 2, "rotor_speed.failure_throttle", "must be in");
+  expect_error("[rotor_speed]\nnominal_rad_s = 90\n", 2, "rotor_speed.nominal_rad_s", "unknown key");
 }
 
 TEST(Sections, TheWrittenTablesReadBackToTheSameValues) {
@@ -127,9 +127,8 @@ TEST(Sections, DottedOverrides) {
   ASSERT_TRUE(e);
   EXPECT_EQ(e->key, "sensors.gyro.latency_s");
   EXPECT_TRUE(apply_section_override(s, "WT=3"));  // not a section key
-  const auto refused = apply_section_override(s, "rotor_speed.enabled=true");
-  ASSERT_TRUE(refused);
-  EXPECT_NE(refused->reason.find("not flown"), std::string::npos);
+  EXPECT_FALSE(apply_section_override(s, "rotor_speed.governor_off_s=5"));
+  EXPECT_DOUBLE_EQ(s.rotor_speed.governor_off_s, 5.0);
 }
 
 TEST(Sections, EveryKeyIsListed) {

@@ -104,11 +104,15 @@ TEST(EveryKey, OfTheTablesChangesWhatThePlantComputes) {
     if (leaf == "natural_frequency_rad_s" || leaf == "damping_ratio") prerequisites.push_back(table + ".order=2");
     if (leaf == "filter_cutoff_hz") prerequisites.push_back(table + ".filter_enabled=true");
     if (leaf == "bias_correlation_time_s") prerequisites.push_back(table + ".bias_instability=0.01");
+    if (table == "rotor_speed" && leaf != "enabled") prerequisites.push_back("rotor_speed.enabled=true");
+    if (leaf == "failure_throttle") prerequisites.push_back("rotor_speed.governor_failure_s=1");
     if (leaf == "rate_limit_rad_s") value = "0.05";
     if (leaf == "range") value = "0.001";
     if (leaf == "latency_s") value = "0.03";
     if (leaf == "authority_rad") value = "0.00001";
     if (name == "wind.turbulence.min_airspeed_m_s") value = "10";
+    // Its default walks 1.7e-4 m/s^2 in the 3 s flight, a hundredth of the ADC's LSB (8 g / 4096): one LSB's worth.
+    if (name == "sensors.accel.bias_random_walk") value = "0.02";
     if (name == "ground_effect.clamp_height_ratio") value = "1.5";
     if (leaf == "min_rad" || leaf == "max_rad") {  // half the doublet's amplitude from the trim
       const auto ch = controls.find(table.substr(table.find('.') + 1));
@@ -130,7 +134,7 @@ TEST(EveryKey, OfTheTablesChangesWhatThePlantComputes) {
     EXPECT_GT(d, 0.0) << name << " = " << value << " (default " << key.default_value << ") changes nothing";
     ++tested;
   }
-  EXPECT_GT(tested, 150);  // 6 triads x 17 keys, 4 servos x 9, the damper, wind, ground effect, model
+  EXPECT_GT(tested, 160);  // 6 triads x 17 keys, 4 servos x 9, the damper, wind, ground effect, model, rotor speed
 }
 
 TEST(EveryKey, OfAppendixAChangesWhatThePlantComputesOrIsRefused) {

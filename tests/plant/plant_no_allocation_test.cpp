@@ -1,6 +1,7 @@
 // The plant's step allocates nothing (house rule: no heap allocation in a 100 Hz step), with every part switched on
 // that `helisim validate` fits and replays records against: servo delay and first-order lag on all four channels,
-// the yaw damper, steady wind, ground effect from a measured height, the gyros' bias and low-pass. It runs at 100 Hz
+// the yaw damper, steady wind, ground effect from a measured height, the gyros' bias and low-pass, and the rotor speed
+// with its governor switched off mid-run. It runs at 100 Hz
 // in the dynamics service, in `helisim simulate`, in the synthetic records and twice per grid step in every replay.
 // Every operator new of this binary is counted.
 #include <gtest/gtest.h>
@@ -37,6 +38,8 @@ TEST(PlantNoAllocation, ReplayStepWithEveryPartAllocatesNothing) {
   c.sections.ground_effect.image_gain = 1.5;
   c.sections.sensors.gyro.lowpass_cutoff_hz = 5.0;
   c.sections.sensors.gyro.bias = sensors::Vec3(0.01, -0.02, 0.015);
+  c.sections.rotor_speed.enabled = true;
+  c.sections.rotor_speed.governor_off_s = 3.0;
   const PlantModel m = build_plant(c, 0.01);
   TrimTarget target;
   target.altitude_m = 1.0;  // in ground effect
@@ -56,6 +59,8 @@ TEST(PlantNoAllocation, ReplayStepWithEveryPartAllocatesNothing) {
   EXPECT_FALSE(s.diverged);
   EXPECT_GT(std::abs(s.gyro_rad_s[0] - c.sections.sensors.gyro.bias[0]), 1e-4);
   EXPECT_GT(s.ground.ratio, 1.0);
+  EXPECT_NE(s.rotor_speed.omega_rad_s, m.config.sections.rotor_speed.nominal_rad_s);  // the drive was flown
+  EXPECT_FALSE(s.rotor_speed.governor_active);
 }
 
 }  // namespace

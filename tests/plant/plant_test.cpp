@@ -6,6 +6,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <limits>
+#include <utility>
 
 #include "helisim/flight_model/ground_effect.hpp"
 #include "helisim/plant/plant.hpp"
@@ -464,6 +467,162 @@ TEST(PlantLinear, TheYawDamperShiftsTheYawPole) {
   const LinearModel a = linearize(damped.model, damped.trimmed), b = linearize(bare.model, bare.trimmed);
   const int r = position(b, "r");
   EXPECT_NEAR(a.F(r, r), b.F(r, r) - 0.002 * b.G(r, cx::coll_tr), 1e-9);
+}
+
+// ---- Rotor speed as a state ([rotor_speed], libs/powertrain) ----
+
+VehicleConfig with_rotor_speed() {
+  VehicleConfig c = r50();
+  c.sections.rotor_speed.enabled = true;
+  c.sections.ground_effect.enabled = false;  // at 10 m: a still-air, out-of-ground-effect airframe plus the drive
+  return c;
+}
+
+TEST(PlantRotorSpeed, AtTheGovernorsEquilibriumTheFlightIsTheConstantSpeedOne) {
+  // Trimmed, the engine torque carries the rotors' load and the governor holds Omega_0: the airframe sees n = 1 and
+  // reacts Q_e - P_TR / Omega = P_MR / Omega, the constant-speed yaw moment, to rounding. Hover is unstable (the
+  // slow modes double in ~2 s), so rounding grows; 1e-9 over 3 s.
+  VehicleConfig a = with_rotor_speed(), b = a;
+  b.sections.rotor_speed.enabled = false;
+  Flight on = hover(a), off = hover(b);
+  EXPECT_EQ(on.trimmed.trim.controls, off.trimmed.trim.controls);  // the trim does not see the drive at all
+  for (int k = 0; k < 300; ++k) {
+    step(on.model, on.state, on.trimmed.trim.controls);
+    step(off.model, off.state, off.trimmed.trim.controls);
+  }
+  EXPECT_LT((on.state.x - off.state.x).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_NEAR(on.state.rotor_speed.omega_rad_s, on.model.airframe.main_rotor.omega_rad_s, 1e-9);
+}
+
+TEST(PlantRotorSpeed, AtTheStepTheFuselageReactsTheEngineTorqueNotTheRotors) {
+  // At t_0+ of a collective step the engine torque has not moved: the yaw acceleration differs from the rigid drive's
+  // by exactly -lambda dQ_MR I_x / (I_x I_z - I_xz^2) (Appendix B), dQ_MR the rotor's torque increment.
+  const Flight f = hover(with_rotor_speed());
+  const Model& m = f.model.airframe;
+  ControlVector u = f.trimmed.trim.controls;
+  Environment env = f.trimmed.env;
+  ModelOutputs before, after;
+  StateVector rigid, flown;
+  derivatives(m, f.trimmed.trim.state, u, env, rigid, &before);
+  u[cx::coll_mr] += 0.02;
+  derivatives(m, f.trimmed.trim.state, u, env, rigid, &after);
+  env.engine_torque_n_m = before.shaft_load_torque_n_m;
+  derivatives(m, f.trimmed.trim.state, u, env, flown);
+  const double det = m.ix * m.iz - m.ixz * m.ixz;
+  // dQ at the main shaft from the tail rotor is zero here (same tail-rotor state): only the main rotor's changed.
+  const double expected = -m.direction * (after.torque_mr_n_m - before.torque_mr_n_m) * m.ix / det;
+  EXPECT_GT(std::abs(expected), 0.1);  // rad/s^2: a torque step the yaw feels
+  EXPECT_NEAR(flown[sx::r] - rigid[sx::r], expected, 1e-9 * std::abs(expected));
+  // The other axes do not see the drive.
+  for (int i : {sx::u, sx::v, sx::w, sx::p, sx::q}) EXPECT_EQ(flown[i], rigid[i]) << i;
+}
+
+TEST(PlantRotorSpeed, ACollectiveStepDroopsTheRpmAsTheLinearisedDriveAndAirframeSay) {
+  // The reference: the airframe's Jacobian about the hover trim by central differences of derivatives() (at the
+  // trim's engine torque), with the rotor speed ratio n and the engine torque Q_e as inputs, closed with the
+  // linearised drive (rotor_speed.hpp):
+  //   I_R dOmega' = dQ_e - dQ_L,  dQ_L = dQ_L/dx dx + dQ_L/dn dn + dQ_L/du du   (the rotors' load at the shaft)
+  //   tau_e dQ_e' = (P_max / Omega_0) dth - (Q_0 / Omega_0) dOmega - dQ_e,   dth = -k_p dOmega + k_i z,   z' = -dOmega
+  // integrated by RK4 at 0.1 ms. The plant at 1 kHz (the split of drive and airframe, Omega held over a step, then
+  // shifts the response by < 1 ms); a 0.002 rad step, where the load's curvature is ~1 % of the increment. Omega
+  // agrees to 3 % of its peak over 3 s, and the yaw rate r over 1.5 s (2.6 yaw time constants 1/|N_r|): later the
+  // hover's unstable slow modes have tilted the body and the linear model drifts from the nonlinear one in r.
+  constexpr double kDt = 0.001, kStep = 0.002;
+  VehicleConfig c = with_rotor_speed();
+  PlantModel m = build_plant(c, kDt);
+  const PlantTrim t = trim(m, TrimTarget{0, 0, 0, 0, 10.0});
+  ASSERT_TRUE(t.trim.converged);
+  PlantState state;
+  reset(m, state, t.trim.state, t.trim.controls, 7);
+  const auto& rs = m.config.sections.rotor_speed;
+  const double omega0 = rs.nominal_rad_s, q0 = state.rotor_speed.engine_torque_n_m;
+  // Linear model: z = [x (16), dOmega, dQ_e, integral].
+  constexpr int kN = kStateCount + 3, kW = kStateCount, kQ = kStateCount + 1, kZ = kStateCount + 2;
+  Eigen::Matrix<double, kN, kN> a = Eigen::Matrix<double, kN, kN>::Zero();
+  Eigen::Matrix<double, kN, 1> b = Eigen::Matrix<double, kN, 1>::Zero();
+  Environment env = t.env;
+  env.engine_torque_n_m = q0;
+  auto eval = [&](const StateVector& x, const ControlVector& u, const Environment& e, StateVector& xd) {
+    ModelOutputs o;
+    derivatives(m.airframe, x, u, e, xd, &o);
+    return o.shaft_load_torque_n_m;
+  };
+  auto column = [&](auto perturb, double h, int col, bool input) {
+    StateVector xp = t.trim.state, xm = t.trim.state, dp, dm;
+    ControlVector up = t.trim.controls, um = t.trim.controls;
+    Environment ep = env, em = env;
+    perturb(xp, up, ep, h);
+    perturb(xm, um, em, -h);
+    const double qp = eval(xp, up, ep, dp), qm = eval(xm, um, em, dm);
+    const StateVector dx = (dp - dm) / (2 * h);
+    const double dq = (qp - qm) / (2 * h);
+    for (int i = 0; i < kStateCount; ++i) (input ? b[i] : a(i, col)) = dx[i];
+    (input ? b[kW] : a(kW, col)) = -dq / rs.inertia_kg_m2;
+  };
+  for (int j = 0; j < kStateCount; ++j)
+    column([j](StateVector& x, ControlVector&, Environment&, double h) { x[j] += h; }, 1e-6, j, false);
+  column([omega0](StateVector&, ControlVector&, Environment& e, double h) { e.rotor_speed_ratio += h / omega0; },
+         1e-4, kW, false);
+  column([](StateVector&, ControlVector&, Environment& e, double h) { e.engine_torque_n_m += h; }, 1e-3, kQ, false);
+  column([](StateVector&, ControlVector& u, Environment&, double h) { u[cx::coll_mr] += h; }, 1e-6, 0, true);
+  a(kW, kQ) += 1.0 / rs.inertia_kg_m2;
+  const double p_over_w = rs.engine_max_power_w / omega0, te = rs.engine_time_constant_s;
+  a(kQ, kW) = (-p_over_w * rs.governor_kp_per_rad_s - q0 / omega0) / te;
+  a(kQ, kQ) = -1.0 / te;
+  a(kQ, kZ) = p_over_w * rs.governor_ki_per_rad / te;
+  a(kZ, kW) = -1.0;
+  Eigen::Matrix<double, kN, 1> z = Eigen::Matrix<double, kN, 1>::Zero();
+  const double h = 1e-4;
+  double peak_w = 0, worst_w = 0, peak_r = 0, worst_r = 0;
+  for (int k = 0; k < 3000; ++k) {
+    ControlVector u = t.trim.controls;
+    u[cx::coll_mr] += kStep;
+    step(m, state, u);
+    for (int j = 0; j < 10; ++j) {
+      auto f = [&](const Eigen::Matrix<double, kN, 1>& y) -> Eigen::Matrix<double, kN, 1> { return a * y + b * kStep; };
+      const auto k1 = f(z), k2 = f(z + 0.5 * h * k1), k3 = f(z + 0.5 * h * k2), k4 = f(z + h * k3);
+      z += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+    }
+    const double dw = state.rotor_speed.omega_rad_s - omega0, dr = state.x[sx::r] - t.trim.state[sx::r];
+    peak_w = std::max(peak_w, std::abs(dw));
+    worst_w = std::max(worst_w, std::abs(dw - z[kW]));
+    if (k >= 1500) continue;
+    peak_r = std::max(peak_r, std::abs(dr));
+    worst_r = std::max(worst_r, std::abs(dr - z[sx::r]));
+  }
+  EXPECT_GT(peak_w, 0.01);  // rad/s: it droops
+  EXPECT_LT(worst_w, 0.03 * peak_w) << "peak droop " << peak_w;
+  EXPECT_LT(worst_r, 0.03 * peak_r) << "peak yaw rate " << peak_r;
+  std::printf("0.002 rad collective step: peak droop %.4f rad/s (linear model within %.5f), peak r %.4f rad/s "
+              "(within %.5f)\n", peak_w, worst_w, peak_r, worst_r);
+}
+
+TEST(PlantRotorSpeed, TheGovernorRecoversTheSpeedAndASwitchedOffOneDoesNot) {
+  // 0.02 rad of collective at 100 Hz: the PI governor brings Omega back to Omega_0 (no steady error); with the
+  // governor switched off at the step (scenario event), the held throttle settles where P_max th / Omega = Q_L(Omega),
+  // below Omega_0. The body held by nothing: the test runs 4 s, before the hover's slow modes matter.
+  auto fly = [](double off_s) {
+    VehicleConfig c = with_rotor_speed();
+    c.sections.rotor_speed.governor_off_s = off_s;
+    Flight f = hover(c);
+    double lowest = f.state.rotor_speed.omega_rad_s;
+    for (int k = 0; k < 400; ++k) {
+      ControlVector u = f.trimmed.trim.controls;
+      u[cx::coll_mr] += 0.02;
+      step(f.model, f.state, u);
+      lowest = std::min(lowest, f.state.rotor_speed.omega_rad_s);
+    }
+    return std::make_pair(lowest, f.state.rotor_speed.omega_rad_s);
+  };
+  const double omega0 = 870.0 * kPi / 30.0;
+  const auto [governed_low, governed_end] = fly(std::numeric_limits<double>::infinity());
+  const auto [held_low, held_end] = fly(0.0);
+  EXPECT_LT(governed_low, omega0 - 0.1);
+  EXPECT_LT(std::abs(governed_end - omega0), 0.2 * (omega0 - governed_low));  // recovering
+  EXPECT_LT(held_end, governed_end - (omega0 - governed_low));                 // no governor: it keeps drooping
+  std::printf("0.02 rad collective step at 100 Hz: governor on: lowest %.3f rad/s (droop %.3f rad/s, %.2f %%), at 4 s "
+              "%.3f; governor off: %.3f at 4 s\n", governed_low, omega0 - governed_low,
+              100 * (omega0 - governed_low) / omega0, governed_end, held_end);
 }
 
 }  // namespace

@@ -15,9 +15,8 @@ namespace {
 TEST(RotorSpeed, FreeWheelDeceleratesAtLoadOverInertia) {
   RotorSpeedConfig c;
   c.governor_enabled = false;
-  c.fixed_throttle = 0.0;
   RotorSpeedState s;
-  reset(c, s, 0.0);  // engine torque 0
+  reset(c, s, 0.0);  // engine torque 0, throttle 0
   const double q = 50.0, dt = 0.01;
   for (int k = 1; k <= 100; ++k) {
     const double w = step(c, s, q, dt);
@@ -28,13 +27,14 @@ TEST(RotorSpeed, FreeWheelDeceleratesAtLoadOverInertia) {
 
 TEST(RotorSpeed, FixedThrottleSettlesWherePowerBalances) {
   RotorSpeedConfig c;
-  c.governor_enabled = false;
-  c.fixed_throttle = 0.6;
+  c.governor_failure_s = 0.0;
+  c.failure_throttle = 0.6;
   RotorSpeedState s;
   reset(c, s, 60.0);
+  apply_events(c, s, 0.0);
   for (int k = 0; k < 20000; ++k) step(c, s, 60.0, 0.01);
   // throttle P_max / Omega = Q  ->  Omega* = 0.6 * 9000 / 60 = 90 rad/s.
-  EXPECT_NEAR(s.omega_rad_s, c.fixed_throttle * c.engine_max_power_w / 60.0, 1e-6);
+  EXPECT_NEAR(s.omega_rad_s, c.failure_throttle * c.engine_max_power_w / 60.0, 1e-6);
 }
 
 TEST(RotorSpeed, GovernorRecoversTheNominalSpeedAfterALoadStep) {
@@ -87,6 +87,23 @@ TEST(RotorSpeed, SmallLoadStepFollowsTheLinearizedClosedLoop) {
   EXPECT_LT(worst, 0.05 * peak);
   std::printf("0.5 N m step: peak droop %.5f rad/s, largest difference to the linear closed loop %.6f rad/s\n", peak,
               worst);
+}
+
+TEST(RotorSpeed, SwitchedOffTheGovernorHoldsTheThrottle) {
+  RotorSpeedConfig c;
+  c.governor_off_s = 1.0;
+  RotorSpeedState s;
+  reset(c, s, 50.0);
+  const double trim_throttle = s.throttle;
+  apply_events(c, s, 0.5);
+  for (int k = 0; k < 100; ++k) step(c, s, 50.0, 0.01);
+  EXPECT_TRUE(s.governor_active);
+  apply_events(c, s, 1.0);
+  EXPECT_FALSE(s.governor_active);
+  for (int k = 0; k < 20000; ++k) step(c, s, 55.0, 0.01);
+  EXPECT_DOUBLE_EQ(s.throttle, trim_throttle);
+  // Held throttle, constant load: Omega* = throttle P_max / Q.
+  EXPECT_NEAR(s.omega_rad_s, trim_throttle * c.engine_max_power_w / 55.0, 1e-6);
 }
 
 TEST(RotorSpeed, ThrottleSaturatesWithoutWindup) {

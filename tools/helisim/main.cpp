@@ -522,6 +522,9 @@ int main(int argc, char** argv) {
       run_plot("trim-table", out, common.plot);
       return all ? 0 : 2;
     }
+    if ((*lin_cmd || *bode_cmd) && plant.config.sections.rotor_speed.enabled)
+      throw InputError("rotor_speed.enabled: the linear model holds the rotor speed at its nominal value (an ideal "
+                       "governor); linearize the vehicle without [rotor_speed], or fly it with simulate");
     const helisim::plant::PlantTrim trimmed = helisim::plant::trim(plant, target);
     if (!trimmed.trim.converged) throw InputError("trim: " + trimmed.trim.message);
     if (*lin_cmd) {

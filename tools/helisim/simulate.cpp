@@ -138,6 +138,8 @@ int simulate_command(SimulateOptions o, VehicleOptions v, const SimulateGiven& g
   if (!o.input_file.empty()) table = read_input_table(o.input_file);
   const VehicleConfig config = load_config(v, wind_from, o.dt_s);
   LoadedPlant loaded = load_plant(v, config, o.dt_s);
+  if (o.linear && loaded.model.config.sections.rotor_speed.enabled)
+    throw InputError("--linear: the linear model holds the rotor speed constant; rotor_speed.enabled flies the plant");
   loaded.model.rk4_substeps = o.substeps;
   const plant::PlantModel& model = loaded.model;
   if (o.altitude_agl_m >= 0.0) {  // the CG above the terrain under the origin
@@ -189,6 +191,7 @@ int simulate_command(SimulateOptions o, VehicleOptions v, const SimulateGiven& g
   }
   plant::PlantState state;
   plant::reset(model, state, trim.state, trim.controls, static_cast<std::uint64_t>(o.seed));
+  double omega_min = state.rotor_speed.omega_rad_s, omega_max = omega_min;
   plant::PlantTruth truth;
   plant::SensorOutputState sensor_state;
   const bool need_truth = o.sensors || dataset.has_value();
@@ -260,6 +263,8 @@ int simulate_command(SimulateOptions o, VehicleOptions v, const SimulateGiven& g
     } else {
       plant::advance(model, state, u);
       x = state.x;
+      omega_min = std::min(omega_min, state.rotor_speed.omega_rad_s);
+      omega_max = std::max(omega_max, state.rotor_speed.omega_rad_s);
     }
     ++done;
     // Beyond the model's validity: reported and not integrated on.
@@ -288,6 +293,13 @@ int simulate_command(SimulateOptions o, VehicleOptions v, const SimulateGiven& g
                   {"ground_effect_ratio", trimmed.ground.ratio},
                   {"seed", o.seed},
                   {"units", v.units}};
+  if (model.config.sections.rotor_speed.enabled && !o.linear)
+    summary["rotor_speed"] = {{"nominal_rad_s", model.config.sections.rotor_speed.nominal_rad_s},
+                              {"min_rad_s", omega_min},
+                              {"max_rad_s", omega_max},
+                              {"final_rad_s", state.rotor_speed.omega_rad_s},
+                              {"final_throttle", state.rotor_speed.throttle},
+                              {"governor_active", state.rotor_speed.governor_active}};
   if (diverged) summary["diverged_at_s"] = diverged_at_s;
   if (!o.csv.empty()) summary["csv"] = o.csv;
   if (dataset) summary["dataset"] = dataset->path;
@@ -302,6 +314,13 @@ int simulate_command(SimulateOptions o, VehicleOptions v, const SimulateGiven& g
         << " q " << pk["q"].get<double>() << " r " << pk["r"].get<double>() << " rad/s, phi "
         << pk["phi"].get<double>() << " theta " << pk["theta"].get<double>() << " psi " << pk["psi"].get<double>()
         << " rad\n";
+    if (summary.contains("rotor_speed")) {
+      const auto& rs = summary["rotor_speed"];
+      out << "  rotor speed: nominal " << rs["nominal_rad_s"].get<double>() << " rad/s, min "
+          << rs["min_rad_s"].get<double>() << ", max " << rs["max_rad_s"].get<double>() << ", final "
+          << rs["final_rad_s"].get<double>() << (rs["governor_active"].get<bool>() ? "" : " (governor off)") << "
+";
+    }
     if (rejected) out << "  " << rejected << " inputs rejected (not finite or beyond +-1 rad): the last valid held\n";
     if (!o.csv.empty()) out << "  wrote " << o.csv << "\n";
     if (dataset) out << "  wrote " << dataset->path << "\n";

@@ -213,9 +213,8 @@ struct FlapCoefficients {
   double w_in, w_off, kc, db1dv;
 };
 
-/// The flap-rate and cross-coupling coefficients, which depend on the air density only.
-FlapCoefficients flap_coefficients(const Model& m, double rho) {
-  const double omega = m.main_rotor.omega_rad_s;
+/// The flap-rate and cross-coupling coefficients, which depend on the air density and the rotor speed.
+FlapCoefficients flap_coefficients(const Model& m, double rho, double omega) {
   const double gamma = rho * m.lock_number_per_density;                                  // Eq. 5.12
   const double omega_f = gamma * omega / 16.0 * (1.0 + 8.0 / 3.0 * m.hinge_offset_ratio);  // Eq. 5.11
   const double k2 = 0.75 * m.hinge_offset_ratio * omega / omega_f;                       // Eq. 5.10
@@ -225,11 +224,11 @@ FlapCoefficients flap_coefficients(const Model& m, double rho) {
   return {w_in, w_off, m.pitch_flap_k1 + k2, 0.0};                                        // Eq. 5.13
 }
 
-/// The dihedral derivative db1/dv of Eq. 5.7 at the given thrust.
-double dihedral(const Model& m, double rho, double thrust) {
+/// The dihedral derivative db1/dv of Eq. 5.7 at the given thrust and tip speed.
+double dihedral(const Model& m, double rho, double thrust, double tip_speed) {
   const Model::Rotor& mr = m.main_rotor;
-  const double ct = std::max(0.0, thrust / (rho * mr.disk_area_m2 * mr.tip_speed_m_s * mr.tip_speed_m_s));
-  return -2.0 / mr.tip_speed_m_s * (8.0 * ct / (mr.lift_slope * mr.solidity) + std::sqrt(ct / 2.0));
+  const double ct = std::max(0.0, thrust / (rho * mr.disk_area_m2 * tip_speed * tip_speed));
+  return -2.0 / tip_speed * (8.0 * ct / (mr.lift_slope * mr.solidity) + std::sqrt(ct / 2.0));
 }
 
 /// Wake function of the dihedral effect: 1 at low speed (the thesis: "for the R-50 flying at low speed, this variable
@@ -275,6 +274,9 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
   const double half_rho = 0.5 * rho;
   const double phi = x[sx::phi], theta = x[sx::theta], psi = x[sx::psi];
   const double p = x[sx::p], q = x[sx::q], r = x[sx::r];
+  // Rates relative to the air, for the aerodynamic terms; the rotors' gyroscopic flap terms take the body's rates.
+  const double p_air = p - env.gust_rates_body_rad_s.x(), q_air = q - env.gust_rates_body_rad_s.y(),
+               r_air = r - env.gust_rates_body_rad_s.z();
   const double cf = std::cos(phi), sf = std::sin(phi), ct = std::cos(theta), st = std::sin(theta);
   const Eigen::Matrix3d c_bn = body_from_ned(cf, sf, ct, st, std::cos(psi), std::sin(psi));
   const Eigen::Vector3d v_body(x[sx::u], x[sx::v], x[sx::w]);
@@ -288,9 +290,12 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
   const double b1_mr = m.cr.k_mr * ctl[cx::b1] - m.cr.k_beta * beta_c;
 
   // Main rotor: thrust and inflow (Eq. 5.1-5.6) coupled with the TPP tilt through w_r and the dihedral effect.
+  // The rotor speed flown: n = 1 multiplies exactly, so the constant-speed model is unchanged bit for bit.
+  const double n = env.rotor_speed_ratio;
   const Model::Rotor& mr = m.main_rotor;
-  const double k_mr = rho * mr.thrust_slope_per_density;
-  const double w_collective = 2.0 / 3.0 * mr.tip_speed_m_s * (ctl[cx::coll_mr] + 0.75 * mr.twist_rad);  // Eq. 5.3
+  const double omega = mr.omega_rad_s * n, tip = mr.tip_speed_m_s * n;
+  const double k_mr = rho * mr.thrust_slope_per_density * n;
+  const double w_collective = 2.0 / 3.0 * tip * (ctl[cx::coll_mr] + 0.75 * mr.twist_rad);  // Eq. 5.3
   const double v_edge2 = ua * ua + va * va;
   Flapping flap{};
   if (m.options.flapping == FlappingModel::kFirstOrder) {
@@ -298,13 +303,13 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
     flap.b1s = x[sx::b1s];
   }
   ThrustInflow mrt{};
-  FlapCoefficients fc = flap_coefficients(m, rho);
+  FlapCoefficients fc = flap_coefficients(m, rho, omega);
   const double f_wake = wake_function(m, ua, va);
   double w_r = 0.0;
   if (m.options.flapping == FlappingModel::kFirstOrder) {
     w_r = wa + (flap.a1s + m.shaft_tilt_rad) * ua - flap.b1s * va;  // Eq. 5.4
     mrt = solve_thrust_inflow(k_mr, w_r + w_collective, w_r, v_edge2, rho, mr.disk_area_m2, 0.0);
-    fc.db1dv = dihedral(m, rho, mrt.thrust_n);
+    fc.db1dv = dihedral(m, rho, mrt.thrust_n, tip);
     flap = flapping(m, fc, f_wake, ua, va, p, q, a1_mr, b1_mr, x);
   } else {
     // The quasi-steady TPP is affine in the dihedral derivative D = db1/dv (Eq. 5.14-5.15 are linear in it), and D is
@@ -320,12 +325,12 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
     const double w_r0 = wa + m.shaft_tilt_rad * ua;
     const double b = k_mr / (2.0 * rho * mr.disk_area_m2);
     const double c = std::abs(k_mr * (w_r0 + w_collective)) / (2.0 * rho * mr.disk_area_m2);
-    double d = dihedral(m, rho, k_mr * (w_r0 + w_collective - 0.5 * (-b + std::sqrt(b * b + 4.0 * c))));
+    double d = dihedral(m, rho, k_mr * (w_r0 + w_collective - 0.5 * (-b + std::sqrt(b * b + 4.0 * c))), tip);
     double d_before = d, previous_change = 0.0;
     for (int pass = 0; pass < 8; ++pass) {
       w_r = wa + (base.a1s + d * unit_a + m.shaft_tilt_rad) * ua - (base.b1s + d * unit_b) * va;  // Eq. 5.4
       mrt = solve_thrust_inflow(k_mr, w_r + w_collective, w_r, v_edge2, rho, mr.disk_area_m2, mrt.inflow_m_s);
-      double next = dihedral(m, rho, mrt.thrust_n);
+      double next = dihedral(m, rho, mrt.thrust_n, tip);
       if (pass == 1) {  // Aitken's extrapolation replaces the linear convergence (factor ~1e-4 in hover)
         const double d1 = d - d_before, d2 = next - d;
         if (std::abs(d1 - d2) > 1e-300 && std::abs(d2) < std::abs(d1)) next -= d2 * d2 / (d2 - d1);
@@ -352,9 +357,10 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
   Eigen::Vector3d force(-thrust * std::sin(a1s + m.shaft_tilt_rad), thrust * std::sin(b1s),
                         -thrust * std::cos(b1s) * std::cos(a1s + m.shaft_tilt_rad));
   // Hub moments (Eq. 5.37-5.38): thrust arm, hinge-offset stiffness (5.23) and cyclic-pitch moment (5.22).
-  const double hub_cyclic = rho * m.hub_cyclic_moment_per_density;
-  Eigen::Vector3d moment(force.y() * m.hub.above_m + m.hub_stiffness_n_m_rad * b1s + hub_cyclic * (a1_mr - lambda * a1s),
-                         force.z() * m.hub.aft_m - force.x() * m.hub.above_m + m.hub_stiffness_n_m_rad * a1s +
+  const double hub_cyclic = rho * m.hub_cyclic_moment_per_density * n * n;
+  const double hub_stiffness = m.hub_stiffness_n_m_rad * n * n;
+  Eigen::Vector3d moment(force.y() * m.hub.above_m + hub_stiffness * b1s + hub_cyclic * (a1_mr - lambda * a1s),
+                         force.z() * m.hub.aft_m - force.x() * m.hub.above_m + hub_stiffness * a1s +
                              hub_cyclic * (b1_mr + lambda * b1s),
                          0.0);
 
@@ -383,7 +389,7 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
     const double d_wake = ua / v_down * (m.hub.above_m - m.horizontal_tail.above_m) -
                           (m.horizontal_tail.aft_m - m.hub.aft_m - mr.radius_m);
     const double wake = (d_wake > 0.0 && d_wake < mr.radius_m) ? 2.0 * (1.0 - d_wake / mr.radius_m) : 0.0;
-    const double w_ht = wa - wake * vi + m.horizontal_tail.aft_m * q;
+    const double w_ht = wa - wake * vi + m.horizontal_tail.aft_m * q_air;
     const double z_ht = surface_force(half_rho, m.horizontal_tail_aero, ua, w_ht, ua * ua + va * va + w_ht * w_ht);
     force.z() += z_ht;
     moment.y() += z_ht * m.horizontal_tail.aft_m;
@@ -391,11 +397,12 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
 
   // Tail rotor: thrust along lambda * y (pull configuration), momentum inflow as the main rotor.
   const Model::Rotor& tr = m.tail_rotor;
-  const double v_tr = va - m.tail_rotor_hub.aft_m * r + m.tail_rotor_hub.above_m * p;
-  const double w_tr_edge = wa + m.tail_rotor_hub.aft_m * q;
+  const double tip_tr = tr.tip_speed_m_s * n;
+  const double v_tr = va - m.tail_rotor_hub.aft_m * r_air + m.tail_rotor_hub.above_m * p_air;
+  const double w_tr_edge = wa + m.tail_rotor_hub.aft_m * q_air;
   const double vr_tr = -lambda * v_tr;
-  const double w_blade_tr = vr_tr + 2.0 / 3.0 * tr.tip_speed_m_s * (ctl[cx::coll_tr] + 0.75 * tr.twist_rad);
-  const ThrustInflow trt = solve_thrust_inflow(rho * tr.thrust_slope_per_density, w_blade_tr, vr_tr,
+  const double w_blade_tr = vr_tr + 2.0 / 3.0 * tip_tr * (ctl[cx::coll_tr] + 0.75 * tr.twist_rad);
+  const ThrustInflow trt = solve_thrust_inflow(rho * tr.thrust_slope_per_density * n, w_blade_tr, vr_tr,
                                                ua * ua + w_tr_edge * w_tr_edge, rho, tr.disk_area_m2, 0.0,
                                                m.tail_rotor_induced_sign);
   const double y_tr = lambda * trt.thrust_n;
@@ -406,8 +413,8 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
   // Vertical fin in the tail-rotor wash.
   {
     // The wash blows away from the rotor's thrust; with the thesis's reversed induced velocity it reverses too.
-    const double v_vt = va + m.tail_rotor_induced_sign * lambda * trt.inflow_m_s - m.vertical_tail.aft_m * r +
-                        m.vertical_tail.above_m * p;
+    const double v_vt = va + m.tail_rotor_induced_sign * lambda * trt.inflow_m_s - m.vertical_tail.aft_m * r_air +
+                        m.vertical_tail.above_m * p_air;
     const double y_vt = surface_force(half_rho, m.vertical_tail_aero, ua, v_vt, ua * ua + v_vt * v_vt);
     force.y() += y_vt;
     moment.x() += y_vt * m.vertical_tail.above_m;
@@ -415,16 +422,20 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
   }
 
   // Main-rotor power and torque (Eq. 5.31-5.36); induced plus climb power as T (v_i - w_r).
-  const double power_profile = rho / 8.0 * mr.cd0 * mr.blades * mr.chord_m * mr.radius_m * mr.tip_speed_m_s *
-                               (mr.tip_speed_m_s * mr.tip_speed_m_s + 4.6 * v_edge2);
+  const double power_profile = rho / 8.0 * mr.cd0 * mr.blades * mr.chord_m * mr.radius_m * tip *
+                               (tip * tip + 4.6 * v_edge2);
   const double power_parasite = -(f_fus.x() * ua + f_fus.y() * va + f_fus.z() * w_fus);
   const Eigen::Vector3d v_ned = c_bn.transpose() * v_body;
   const double power_climb_thesis = m.options.thesis_climb_power ? m.mass_kg * m.gravity_m_s2 * v_ned.z() : 0.0;
   // Induced power T v_i at the ground-effect thrust uses the reduced induced velocity v_i / ratio (Cheeseman-Bennett's
   // constant-power premise); out of ground effect the ratio is 1 and this is T (v_i - w_r).
   const double power_mr = thrust * (vi / ge_ratio - w_r) + power_profile + power_parasite + power_climb_thesis;
-  const double torque_mr = power_mr / mr.omega_rad_s;
-  moment.z() += lambda * torque_mr;  // Eq. 5.39
+  const double torque_mr = power_mr / omega;
+  const double power_tr = trt.thrust_n * (m.tail_rotor_induced_sign * trt.inflow_m_s - vr_tr) +
+                          rho / 8.0 * tr.cd0 * tr.blades * tr.chord_m * tr.radius_m * tip_tr * tip_tr * tip_tr;
+  // Eq. 5.39 with a rigid drive; with the rotor speed a state the fuselage reacts what the drivetrain delivers.
+  const bool drive_flown = !std::isnan(env.engine_torque_n_m);
+  moment.z() += lambda * (drive_flown ? env.engine_torque_n_m - power_tr / omega : torque_mr);
 
   // Rigid body (Appendix B), body axes, flat earth.
   const double g = m.gravity_m_s2;
@@ -449,13 +460,12 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
 
   if (m.options.control_rotor) {
     // Eq. 5.57-5.58 with the gust terms 5.55-5.56 and the inputs 5.59; c = gamma_CR xi Omega / 16.
-    const double omega = mr.omega_rad_s;
     const double gamma_xi = rho * m.cr.lock_number_per_density * m.cr.limited_extension;
     const double c = gamma_xi * omega / 16.0;
     const double gust_scale = m.cr.theta0_rad / (gamma_xi * omega * m.cr.radius_m);
     const double d_beta_c = gust_scale * ua, d_beta_s = -gust_scale * va;
-    xdot[sx::beta_c_cr] = -c * (beta_c + m.cr.k_cr * ctl[cx::b1] - d_beta_c) - q + lambda * c / omega * p;
-    xdot[sx::beta_s_cr] = -c * (beta_s - m.cr.k_cr * ctl[cx::a1] - d_beta_s) - p - lambda * c / omega * q;
+    xdot[sx::beta_c_cr] = -c * (beta_c + m.cr.k_cr * ctl[cx::b1] - d_beta_c) - q + lambda * c / omega * p_air;
+    xdot[sx::beta_s_cr] = -c * (beta_s - m.cr.k_cr * ctl[cx::a1] - d_beta_s) - p - lambda * c / omega * q_air;
   }
   if (m.options.flapping == FlappingModel::kFirstOrder) {
     xdot[sx::a1s] = flap.a1s_dot;
@@ -470,9 +480,10 @@ void derivatives(const Model& m, const StateVector& x, const ControlVector& ctl,
     out->thrust_tr_n = trt.thrust_n;
     out->inflow_tr_m_s = trt.inflow_m_s;
     out->power_mr_w = power_mr;
-    out->power_tr_w = trt.thrust_n * (m.tail_rotor_induced_sign * trt.inflow_m_s - vr_tr) +
-                      rho / 8.0 * tr.cd0 * tr.blades * tr.chord_m * tr.radius_m * std::pow(tr.tip_speed_m_s, 3);
+    out->power_tr_w = power_tr;
     out->torque_mr_n_m = torque_mr;
+    out->rotor_speed_rad_s = omega;
+    out->shaft_load_torque_n_m = (power_mr + power_tr) / omega;
     out->ground_effect_ratio_replaced = !ge_valid;
     out->a1_mr_rad = a1_mr;
     out->b1_mr_rad = b1_mr;

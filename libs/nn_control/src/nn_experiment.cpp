@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+
+#include "helisim/flight_model/constants.hpp"
 
 namespace helisim {
 
@@ -42,6 +45,18 @@ VehicleConfig nn_experiment_vehicle(const VehicleConfig& nominal, const NnExperi
   s.sensors.ahrs.bias = o.attitude_bias_rad;
   s.sensors.gps_velocity.sample_noise_sigma.setConstant(o.velocity_noise_m_s);
   s.sensors.gps_position.sample_noise_sigma.setConstant(o.position_noise_m);
+  if (!o.gyro_bias_jump_rad_s.isZero())
+    s.sensors.gyro.failures[0] = {sensors::FailureKind::kBiasJump, o.gyro_bias_jump_s,
+                                  std::numeric_limits<double>::infinity(), o.gyro_bias_jump_rad_s, 0.0};
+  if (o.ahrs_estimator) {
+    const sensors::SensorSuiteConfig r50 = sensors::r50_sensor_defaults();
+    s.sensors.accel = r50.accel;
+    s.sensors.mag = r50.mag;
+    s.sensors.accel.sample_rate_hz = s.sensors.mag.sample_rate_hz = 1.0 / o.dt_s;
+    s.sensors.ahrs_filter = r50.ahrs_filter;
+    s.sensors.ahrs.sample_noise_sigma.setZero();
+    s.sensors.ahrs.bias.setZero();
+  }
 
   // Servos: the experiment's lag and delay on every channel, the R-50 servo's limits (servo.hpp defaults).
   s.actuators = actuators::ActuatorSuiteConfig{};
@@ -116,7 +131,8 @@ NnExperimentResult run_nn_experiment(const VehicleConfig& vehicle, const NnNomin
   const long last_minute = std::max(0L, steps - std::lround(60.0 / o.dt_s));
   long counted = 0, counted_last = 0;
   Eigen::Vector3d sum2 = Eigen::Vector3d::Zero(), sum2_rate = Eigen::Vector3d::Zero(),
-                  sum2_last = Eigen::Vector3d::Zero(), sum2_gust = Eigen::Vector3d::Zero();
+                  sum2_last = Eigen::Vector3d::Zero(), sum2_gust = Eigen::Vector3d::Zero(),
+                  sum2_attitude = Eigen::Vector3d::Zero();
   long k = 0;
   for (; k < steps; ++k) {
     const double t = k * o.dt_s;
@@ -137,6 +153,10 @@ NnExperimentResult run_nn_experiment(const VehicleConfig& vehicle, const NnNomin
       if (k >= last_minute) sum2_last += err.cwiseAbs2(), ++counted_last;
     }
     sum2_gust += loop.state.air.gust_body_m_s.cwiseAbs2();
+    Eigen::Vector3d attitude_error = m.euler_rad - x.segment<3>(sx::phi);
+    attitude_error[2] = std::remainder(attitude_error[2], 2.0 * kPi);
+    sum2_attitude += attitude_error.cwiseAbs2();
+    r.attitude_error_max_rad = r.attitude_error_max_rad.cwiseMax(attitude_error.cwiseAbs());
     r.max_w_norm = std::max(r.max_w_norm, s.w.norm());
     r.max_v_norm = std::max(r.max_v_norm, s.v.norm());
     r.max_roll_deviation_rad = std::max(r.max_roll_deviation_rad, std::abs(x[sx::phi] - trimmed[sx::phi]));
@@ -165,6 +185,7 @@ NnExperimentResult run_nn_experiment(const VehicleConfig& vehicle, const NnNomin
   }
   if (counted_last > 0) r.last_minute_tracking_rms_rad_s = (sum2_last / counted_last).cwiseSqrt();
   if (k > 0) r.turbulence_rms_m_s = (sum2_gust / static_cast<double>(k)).cwiseSqrt();
+  if (k > 0) r.attitude_error_rms_rad = (sum2_attitude / static_cast<double>(k)).cwiseSqrt();
   r.final_w_norm = s.w.norm();
   r.final_v_norm = s.v.norm();
   r.saturated_steps = s.saturated_steps;

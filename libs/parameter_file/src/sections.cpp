@@ -27,8 +27,6 @@ struct Binding {
 using Bindings = std::map<std::string, Binding>;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr const char* kRotorSpeedRefused =
-    "not flown: the flight model keeps the rotor speed constant (thesis Section 3; docs/plant.md); remove the table";
 
 void bind_triad(Bindings& b, const std::string& p, sensors::TriadConfig& t, const char* unit) {
   b[p + ".enabled"] = {Kind::kBool, &t.enabled, 0, 0, "-"};
@@ -59,6 +57,10 @@ Bindings bindings(SimulationSections& s) {
   bind_triad(b, "sensors.mag", z.mag, "- (unit field)");
   bind_triad(b, "sensors.gps_position", z.gps_position, "m");
   bind_triad(b, "sensors.gps_velocity", z.gps_velocity, "m/s");
+  b["sensors.ahrs.estimator"] = {Kind::kBool, &z.ahrs_filter.enabled, 0, 0, "- (false: the true attitude)"};
+  b["sensors.ahrs.accel_gain_rad_s"] = {Kind::kNumber, &z.ahrs_filter.accel_gain_rad_s, 0, 100, "rad/s"};
+  b["sensors.ahrs.mag_gain_rad_s"] = {Kind::kNumber, &z.ahrs_filter.mag_gain_rad_s, 0, 100, "rad/s"};
+  b["sensors.ahrs.bias_gain_rad_s2"] = {Kind::kNumber, &z.ahrs_filter.bias_gain_rad_s2, 0, 100, "1/s^2"};
   b["sensors.imu_position_m"] = {Kind::kVec3, &z.imu_position_m, -10, 10, "m"};
   b["sensors.gps_antenna_m"] = {Kind::kVec3, &z.gps_antenna_m, -10, 10, "m"};
   b["sensors.mag_declination_rad"] = {Kind::kNumber, &z.mag_declination_rad, -kPi, kPi, "rad"};
@@ -90,13 +92,24 @@ Bindings bindings(SimulationSections& s) {
   b["wind.roughness_m"] = {Kind::kNumber, &w.steady.roughness_m, 1e-6, 0.9, "m"};
   b["wind.turbulence.enabled"] = {Kind::kBool, &w.turbulence.enabled, 0, 0, "-"};
   b["wind.turbulence.w20_m_s"] = {Kind::kNumber, &w.turbulence.w20_m_s, 0, 100, "m/s"};
-  // No span_m: the Dryden rate gusts p, q, r it scales are not flown (Environment carries the linear gust only).
+  b["wind.turbulence.span_m"] = {Kind::kNumber, &w.turbulence.span_m, 0.1, 100, "m (b of the rate gusts)"};
   b["wind.turbulence.min_airspeed_m_s"] = {Kind::kNumber, &w.turbulence.min_airspeed_m_s, 0.01, 100, "m/s"};
   auto& g = s.ground_effect;
   b["ground_effect.enabled"] = {Kind::kBool, &g.enabled, 0, 0, "-"};
   b["ground_effect.image_gain"] = {Kind::kNumber, &g.image_gain, 0, 3, "-"};
   b["ground_effect.clamp_height_ratio"] = {Kind::kNumber, &g.clamp_height_ratio, 0.26, 2, "- (z/R)"};
   b["ground_effect.forward_speed_washout"] = {Kind::kBool, &g.forward_speed_washout, 0, 0, "-"};
+  auto& r = s.rotor_speed;
+  b["rotor_speed.enabled"] = {Kind::kBool, &r.enabled, 0, 0, "-"};
+  b["rotor_speed.inertia_kg_m2"] = {Kind::kNumber, &r.inertia_kg_m2, 0.01, 1000, "kg m^2 (at the main-rotor shaft)"};
+  b["rotor_speed.engine_max_power_w"] = {Kind::kNumber, &r.engine_max_power_w, 100, 1e6, "W"};
+  b["rotor_speed.engine_time_constant_s"] = {Kind::kNumber, &r.engine_time_constant_s, 1e-3, 10, "s"};
+  b["rotor_speed.governor_kp_per_rad_s"] = {Kind::kNumber, &r.governor_kp_per_rad_s, 0, 100, "1/(rad/s)"};
+  b["rotor_speed.governor_ki_per_rad"] = {Kind::kNumber, &r.governor_ki_per_rad, 0, 100, "1/rad"};
+  b["rotor_speed.governor_enabled"] = {Kind::kBool, &r.governor_enabled, 0, 0, "-"};
+  b["rotor_speed.governor_off_s"] = {Kind::kNumber, &r.governor_off_s, 0, kInf, "s (inf: never)"};
+  b["rotor_speed.governor_failure_s"] = {Kind::kNumber, &r.governor_failure_s, 0, kInf, "s (inf: never)"};
+  b["rotor_speed.failure_throttle"] = {Kind::kNumber, &r.failure_throttle, 0, 1, "- (throttle after the failure)"};
   auto& m = s.model;
   b["model.control_rotor"] = {Kind::kBool, &m.control_rotor, 0, 0, "-"};
   b["model.flapping"] = {Kind::kFlapping, &m.flapping, 0, 0, "- (\"quasi-steady\" or \"first-order\")"};
@@ -299,6 +312,8 @@ struct Parser {
       return ParameterError{source, 0, "actuators." + e.substr(0, e.find(':')), e.substr(e.find(':') + 2)};
     if (auto e = disturbances::validate(s.wind); !e.empty())
       return ParameterError{source, 0, "wind." + e.substr(0, e.find(':')), e.substr(e.find(':') + 2)};
+    if (auto e = powertrain::validate(s.rotor_speed); !e.empty())
+      return ParameterError{source, 0, "rotor_speed." + e.substr(0, e.find(':')), e.substr(e.find(':') + 2)};
     return std::nullopt;
   }
 };
@@ -324,10 +339,6 @@ SectionLoad parse_sections(std::string_view text, const std::string& source, dou
   for (const auto& [k, v] : table) {
     const std::string name(k.str());
     if (!is_section_name(name)) continue;
-    if (name == "rotor_speed") {
-      load.error = p.error(v, name, kRotorSpeedRefused);
-      return load;
-    }
     const auto* t = v.as_table();
     if (!t) {
       load.error = p.error(v, name, "must be a table ([" + name + "])");
@@ -357,9 +368,8 @@ std::optional<ParameterError> apply_section_override(SimulationSections& s, std:
   }
   Parser p{s, bindings(s), "--set"};
   const std::string top = key.substr(0, key.find('.'));
-  if (top == "rotor_speed") return ParameterError{"--set", 0, key, kRotorSpeedRefused};
   if (!is_section_name(top) || !t[top].as_table())
-    return ParameterError{"--set", 0, key, "not a model., sensors., actuators., wind. or ground_effect. key"};
+    return ParameterError{"--set", 0, key, "not a model., sensors., actuators., wind., ground_effect. or rotor_speed. key"};
   if (auto e = p.walk(top, *t[top].as_table())) {
     e->line = 0;
     return e;

@@ -58,12 +58,15 @@ PlantModel build_plant(const VehicleConfig& config, double dt_s, const terrain::
     m.config.sections.actuators = actuators::ActuatorSuiteConfig{};
     m.config.sections.wind = disturbances::WindConfig{};
     m.config.sections.ground_effect.enabled = false;
+    m.config.sections.rotor_speed.enabled = false;
   }
   const SimulationSections& s = m.config.sections;
   if (auto e = actuators::validate(s.actuators, dt_s); !e.empty()) throw InputError("actuators." + e);
   if (auto e = disturbances::validate(s.wind); !e.empty()) throw InputError("wind." + e);
   if (auto e = sensors::validate(s.sensors, dt_s); !e.empty()) throw InputError("sensors." + e);
+  if (auto e = powertrain::validate(s.rotor_speed); !e.empty()) throw InputError("rotor_speed." + e);
   m.airframe = build_model(m.config.airframe, s.model);
+  m.config.sections.rotor_speed.nominal_rad_s = m.airframe.main_rotor.omega_rad_s;
   m.still_air = default_environment(m.airframe);
   bool gusts = false;
   for (const auto& g : s.wind.gusts) gusts = gusts || g.length_m > 0.0;
@@ -140,6 +143,10 @@ void reset(const PlantModel& m, PlantState& s, const StateVector& x0, const Cont
   ModelOutputs out;
   derivatives(m.airframe, x0, u0, s.env, xdot, &out);
   s.inflow_m_s = out.inflow_mr_m_s;
+  if (m.config.sections.rotor_speed.enabled) {
+    powertrain::reset(m.config.sections.rotor_speed, s.rotor_speed, out.shaft_load_torque_n_m);
+    s.env.engine_torque_n_m = s.rotor_speed.engine_torque_n_m;
+  }
   disturbances::reset(m.config.sections.wind, s.wind, seed, wind_altitude_m(s), airspeed_m_s(x0, attitude(x0), s.env));
   sensors::reset_response(m.config.sections.sensors.gyro, s.gyro, x0.segment<3>(sx::p));
   s.gyro_rad_s = s.gyro.lowpass;
@@ -162,6 +169,11 @@ void prepare(const PlantModel& m, PlantState& s, double measured_cg_height_agl_m
     s.ground.ratio = 1.0;
   }
   s.env.ground_effect_thrust_ratio = s.ground.ratio;
+  if (const auto& rs = m.config.sections.rotor_speed; rs.enabled) {
+    powertrain::apply_events(rs, s.rotor_speed, s.time_s);
+    s.env.rotor_speed_ratio = s.rotor_speed.omega_rad_s / rs.nominal_rad_s;
+    s.env.engine_torque_n_m = s.rotor_speed.engine_torque_n_m;
+  }
   if (m.wind_free) return;  // still air: nothing to step
   // The air over [t_k, t_k+1): steady wind, gusts and turbulence at the hub's height.
   disturbances::WindInputs in;
@@ -172,6 +184,18 @@ void prepare(const PlantModel& m, PlantState& s, double measured_cg_height_agl_m
   s.air = disturbances::step(m.config.sections.wind, s.wind, in, m.dt_s);
   s.env.wind_ned_m_s = s.air.wind_ned_m_s;
   s.env.gust_body_m_s = s.air.gust_body_m_s;
+  if (!m.config.sections.wind.turbulence.enabled) return;
+  // The rate gusts are the frozen field's gradients along the path through the air (wind.hpp): p = dw/dy, the air's
+  // roll rate, and q = dw/dx, r = -dv/dx. A rigid rotation Omega of the air has dw/dx = -Omega_y and
+  // dv/dx = Omega_z, so the air's angular velocity about the path axes (x along the path, z down) is (p, -q, -r).
+  // The path: the horizontal velocity relative to the mean air; below the turbulence's floor speed, the heading.
+  const Eigen::Vector3d v_rel = c_bn.transpose() * s.x.segment<3>(sx::u) - s.env.wind_ned_m_s;
+  const double chi = std::hypot(v_rel.x(), v_rel.y()) > m.config.sections.wind.turbulence.min_airspeed_m_s
+                         ? std::atan2(v_rel.y(), v_rel.x())
+                         : s.x[sx::psi];
+  const double cc = std::cos(chi), sc = std::sin(chi), qa = -s.air.gust_q_rad_s, ra = -s.air.gust_r_rad_s;
+  const Eigen::Vector3d air_rates_ned(cc * s.air.gust_p_rad_s - sc * qa, sc * s.air.gust_p_rad_s + cc * qa, ra);
+  s.env.gust_rates_body_rad_s = c_bn * air_rates_ned;
 }
 
 void advance(const PlantModel& m, PlantState& s, const ControlVector& command) {
@@ -190,6 +214,8 @@ void advance(const PlantModel& m, PlantState& s, const ControlVector& command) {
   step_rk4(m.airframe, rotor, s.env, m.dt_s, m.rk4_substeps, s.x, &first);
   if (s.x.allFinite()) {
     s.inflow_m_s = first.inflow_mr_m_s;
+    if (m.config.sections.rotor_speed.enabled)
+      powertrain::step(m.config.sections.rotor_speed, s.rotor_speed, first.shaft_load_torque_n_m, m.dt_s);
   } else {
     ++s.faults.nonfinite_states;
     s.x = before;

@@ -226,10 +226,11 @@ SensorSuiteConfig r50_sensor_defaults() {
   c.accel.filter_cutoff_hz = 10.0;
   c.accel.sample_rate_hz = 100.0;
   c.accel.latency_s = 0.01;
-  // AHRS Euler angles (gyro-integrating, magnetometer-aided): 0.2 deg 1-sigma per sample, 100 Hz.
-  c.ahrs.sample_noise_sigma = Vec3::Constant(0.2 * kDeg);
+  // AHRS Euler angles: the complementary filter (ahrs.hpp) on the gyro, accelerometer and magnetometer outputs above,
+  // at 100 Hz; its errors are the filter's own (its inputs carry the sensors' noise, biases and latency), so the
+  // channel adds no noise and no latency of its own.
+  c.ahrs_filter.enabled = true;
   c.ahrs.sample_rate_hz = 100.0;
-  c.ahrs.latency_s = 0.01;
   // Magnetometer (unit field): 0.5% of the field 1-sigma, 20 Hz.
   c.mag.sample_noise_sigma = Vec3::Constant(0.005);
   c.mag.sample_rate_hz = 20.0;
@@ -280,6 +281,7 @@ void reset(const SensorSuiteConfig& c, SensorSuiteState& s, std::uint64_t seed, 
   reset(c.gyro, s.gyro, stream_seed(seed, 1), t.gyro, t0_s, dt_s);
   reset(c.accel, s.accel, stream_seed(seed, 2), t.accel, t0_s, dt_s);
   reset(c.ahrs, s.ahrs, stream_seed(seed, 3), t.ahrs, t0_s, dt_s);
+  reset(s.ahrs_filter, x0.euler_rad);
   reset(c.mag, s.mag, stream_seed(seed, 4), t.mag, t0_s, dt_s);
   reset(c.gps_position, s.gps_position, stream_seed(seed, 5), t.gps_position, t0_s, dt_s);
   reset(c.gps_velocity, s.gps_velocity, stream_seed(seed, 6), t.gps_velocity, t0_s, dt_s);
@@ -291,9 +293,14 @@ SensorReadings update(const SensorSuiteConfig& c, SensorSuiteState& s, const Veh
   SensorReadings r;
   r.gyro = update(c.gyro, s.gyro, t.gyro, t_s, dt_s);
   r.accel = update(c.accel, s.accel, t.accel, t_s, dt_s);
-  r.ahrs = update(c.ahrs, s.ahrs, t.ahrs, t_s, dt_s);
-  r.ahrs.value[2] = wrap_pi(r.ahrs.value[2]);
   r.mag = update(c.mag, s.mag, t.mag, t_s, dt_s);
+  // Each channel draws from its own stream, so the AHRS after the magnetometer changes no channel's numbers.
+  const Vec3 attitude = c.ahrs_filter.enabled
+                            ? update(c.ahrs_filter, s.ahrs_filter, r.gyro.value, r.gyro.valid, r.accel.value,
+                                     r.accel.valid, r.mag.value, r.mag.valid, magnetic_field_ned(c), dt_s)
+                            : t.ahrs;
+  r.ahrs = update(c.ahrs, s.ahrs, attitude, t_s, dt_s);
+  r.ahrs.value[2] = wrap_pi(r.ahrs.value[2]);
   r.gps_position = update(c.gps_position, s.gps_position, t.gps_position, t_s, dt_s);
   r.gps_velocity = update(c.gps_velocity, s.gps_velocity, t.gps_velocity, t_s, dt_s);
   return r;

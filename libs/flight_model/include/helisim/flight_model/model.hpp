@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <limits>
 #include <string>
 
 #include "helisim/flight_model/parameters.hpp"
@@ -68,7 +69,28 @@ struct Environment {
   double air_density_kg_m3 = 1.225;
   Eigen::Vector3d wind_ned_m_s = Eigen::Vector3d::Zero();     ///< steady wind, earth frame
   Eigen::Vector3d gust_body_m_s = Eigen::Vector3d::Zero();     ///< additional air velocity, body frame
+  /// The air's own angular velocity (rotational gusts), body axes [rad/s]. The aerodynamic terms see the body's rate
+  /// relative to the air, (p, q, r) - this: the horizontal tail (q), tail rotor (p, r, and q in its edgewise flow),
+  /// fin (p, r) and the control rotor's aerodynamic cross-rate terms (c / Omega) p, q (Eq. 5.57-5.58). The main
+  /// rotor's and the control rotor's -q, -p flap terms are the hub's inertial rotation and keep the body's rates
+  /// (docs/model.md, "Rotational gusts").
+  Eigen::Vector3d gust_rates_body_rad_s = Eigen::Vector3d::Zero();
+  /// The air's own angular velocity (rotational gusts), body axes [rad/s]. The aerodynamic terms see the body's rate
+  /// relative to the air, (p, q, r) - this: the horizontal tail (q), tail rotor (p, r, and q in its edgewise flow),
+  /// fin (p, r) and the control rotor's aerodynamic cross-rate terms (c / Omega) p, q (Eq. 5.57-5.58). The main
+  /// rotor's and the control rotor's -q, -p flap terms are the hub's inertial rotation and keep the body's rates
+  /// (docs/model.md, "Rotational gusts").
   double ground_effect_thrust_ratio = 1.0;                     ///< T_IGE/T_OGE, 1 out of ground effect
+  /// Rotor speed over its nominal value, n = Omega / Omega_0 (Appendix A RPM_MR); the tail rotor is geared to the main
+  /// rotor, Omega_TR = n Omega_TR,0. Everything the rotor speed sets scales with it: tip speeds and thrust slopes (n),
+  /// the flap frequencies (n), hub stiffness and cyclic moment (n^2), control-rotor rate c (n), profile power, and
+  /// Q = P / Omega. 1: the thesis's constant rotor speed.
+  double rotor_speed_ratio = 1.0;
+  /// The engine's torque at the main-rotor shaft [N m] when the rotor speed is a state (libs/powertrain). The
+  /// drivetrain is mounted on the fuselage, so the fuselage reacts the torque it delivers to the main rotor,
+  /// Q_e - P_TR / Omega (the tail rotor's share taken off at the gearbox), instead of the rotor's aerodynamic torque;
+  /// the two differ by I_R dOmega/dt. NaN: a rigid drive (constant speed), the fuselage reacts P_MR / Omega (Eq. 5.39).
+  double engine_torque_n_m = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// Immutable SI model derived once from a ParameterSet (the thesis's and Heffley's constants).
@@ -116,6 +138,8 @@ struct ModelOutputs {
   double thrust_mr_n = 0, inflow_mr_m_s = 0, a1s_rad = 0, b1s_rad = 0;
   double thrust_tr_n = 0, inflow_tr_m_s = 0;
   double power_mr_w = 0, power_tr_w = 0, torque_mr_n_m = 0;
+  double rotor_speed_rad_s = 0;       ///< main-rotor speed flown, n Omega_0
+  double shaft_load_torque_n_m = 0;   ///< (P_MR + P_TR) / Omega: the rotors' load at the main shaft (the powertrain's)
   double a1_mr_rad = 0, b1_mr_rad = 0;  ///< main-rotor cyclic blade pitch after mixing (Eq. 5.16-5.17)
   /// The environment's ground-effect ratio was not finite or not positive and was flown as 1 (the caller counts it:
   /// the plant's PlantFaults::invalid_ground_effect, before it ever reaches here).

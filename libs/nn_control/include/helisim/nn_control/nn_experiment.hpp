@@ -41,6 +41,13 @@ struct NnExperimentOptions {
   Eigen::Vector3d attitude_bias_rad = Eigen::Vector3d(0.005, -0.005, 0.0);
   double velocity_noise_m_s = 0.05;   ///< GPS velocity, NED (rotated into body axes with the AHRS attitude)
   double position_noise_m = 0.05;     ///< GPS position, NED
+  /// true: the attitude is the AHRS's complementary filter (sensors/ahrs.hpp, the R-50's gains) on this gyro and the
+  /// R-50's accelerometer and magnetometer (r50_sensor_defaults(), sampled every step); attitude_noise_rad and
+  /// attitude_bias_rad are then unused (the filter's errors replace them). false: the true attitude plus them.
+  bool ahrs_estimator = false;
+  /// A gyro failure: its bias jumps by this at gyro_bias_jump_s and stays ([[sensors.gyro.failures]] bias_jump).
+  Eigen::Vector3d gyro_bias_jump_rad_s = Eigen::Vector3d::Zero();
+  double gyro_bias_jump_s = 30.0;
   ///@}
   /// @name Servos ([actuators], all four channels alike): first-order lag and pure delay, with the R-50 servo's rate
   /// limit (3 rad/s) and position limits (+-0.5 rad), no free play, no yaw damper. Both 0: ideal actuators (the
@@ -68,6 +75,10 @@ struct NnExperimentResult {
   double max_height_deviation_m = 0.0;
   double max_w_norm = 0.0, max_v_norm = 0.0, final_w_norm = 0.0, final_v_norm = 0.0;
   Eigen::Vector3d last_minute_tracking_rms_rad_s = Eigen::Vector3d::Zero();
+  /// The controller's attitude (the AHRS output) against the truth over the whole run: RMS and largest |error| of
+  /// phi, theta, psi [rad].
+  Eigen::Vector3d attitude_error_rms_rad = Eigen::Vector3d::Zero();
+  Eigen::Vector3d attitude_error_max_rad = Eigen::Vector3d::Zero();
   long saturated_steps = 0, weight_clamps = 0, rejected = 0;
   Eigen::Vector3d turbulence_rms_m_s = Eigen::Vector3d::Zero();  ///< RMS of the Dryden velocity, body axes, over the run
   long servo_rate_limited_steps = 0;     ///< steps with a servo at its rate limit

@@ -32,7 +32,10 @@
 ///     enabled = true
 ///     image_gain = 1.0              # Cheeseman-Bennett image strength k
 ///
-/// A [rotor_speed] table is refused: the flight model keeps the rotor speed constant (docs/plant.md).
+///     [rotor_speed]
+///     enabled = true                # Omega a state: engine, PI governor, drivetrain inertia (libs/powertrain)
+///     governor_off_s = 5.0          # a scenario event: the governor switched off, the throttle held
+///
 /// Every key, its unit, bounds and default is listed by section_keys() (docs/sensors.md has the table). Errors name
 /// the source, line, key and reason, as the flight-model parser's do. No file I/O.
 
@@ -46,6 +49,7 @@
 #include "helisim/flight_model/ground_effect.hpp"
 #include "helisim/flight_model/model.hpp"
 #include "helisim/parameter_file/parameter_file.hpp"
+#include "helisim/powertrain/rotor_speed.hpp"
 #include "helisim/sensors/sensor.hpp"
 
 namespace helisim {
@@ -56,6 +60,9 @@ struct SimulationSections {
   actuators::ActuatorSuiteConfig actuators;  ///< [actuators]: off by default
   disturbances::WindConfig wind;             ///< [wind]: still air by default
   GroundEffectConfig ground_effect;          ///< [ground_effect]: Cheeseman-Bennett, on by default
+  /// [rotor_speed]: off by default (the thesis's constant rotor speed); nominal_rad_s is the airframe's RPM_MR, set
+  /// by the plant, not a key.
+  powertrain::RotorSpeedConfig rotor_speed;
 };
 
 struct SectionLoad {
@@ -64,7 +71,7 @@ struct SectionLoad {
 };
 
 /// True for the top-level table names this file handles ("model", "sensors", "actuators", "wind", "ground_effect",
-/// and "rotor_speed", which it refuses).
+/// "rotor_speed").
 bool is_section_name(std::string_view name);
 
 /// Parses the tables of a parameter file's text over the defaults; the rest of the file (Appendix A names) is left to

@@ -9,6 +9,9 @@
 ///       actuators: coll_TR += yaw damper(r);  servo delay, lag, rate and position limits, free play   (libs/actuators)
 ///         --> u_rotor over [t_k, t_k+1)
 ///       airframe: xdot = f(x, u_rotor, env), one RK4 step over [t_k, t_k+1)                         (libs/flight_model)
+///       rotor speed ([rotor_speed]): I_R Omega' = Q_e - (P_MR + P_TR) / Omega, engine lag, PI governor; the airframe
+///         flies Omega_k and the engine torque at t_k over the step, then Omega is stepped with the load at t_k
+///         (libs/powertrain)
 ///       env over the step: steady wind (MIL-F-8785C shear) + 1-cosine gusts + Dryden turbulence at the hub's
 ///         height above ground (libs/disturbances); T_IGE / T_OGE of the terrain under the hub (Cheeseman-Bennett,
 ///         flight_model/ground_effect.hpp)
@@ -102,6 +105,9 @@ struct PlantState {
   Environment env;               ///< what the airframe sees over [t_k, t_k+1) (after prepare)
   GroundReading ground;          ///< the ground effect over [t_k, t_k+1) (after prepare)
   double inflow_m_s = 0.0;       ///< main-rotor induced velocity at the start of the last step (for the washout)
+  /// Rotor speed, engine torque and governor ([rotor_speed] enabled): Omega at t_k. Stepped after the airframe with
+  /// the rotors' load torque at t_k; the airframe flies Omega_k and the engine torque at t_k over [t_k, t_k+1).
+  powertrain::RotorSpeedState rotor_speed;
   sensors::ResponseState gyro;   ///< the rate gyros' deterministic response
   Eigen::Vector3d gyro_rad_s = Eigen::Vector3d::Zero();  ///< its output at t_k [rad/s]
   PlantFaults faults;

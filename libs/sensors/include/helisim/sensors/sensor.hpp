@@ -32,6 +32,7 @@
 #include <string>
 
 #include "helisim/random/normal.hpp"
+#include "helisim/sensors/ahrs.hpp"
 #include "helisim/sensors/bessel.hpp"
 
 namespace helisim::sensors {
@@ -136,6 +137,9 @@ struct SensorSuiteConfig {
   Vec3 gps_antenna_m = Vec3::Zero();    ///< GPS antenna from the CG, body axes [m]
   double mag_declination_rad = 0.0;     ///< magnetic north east of true north [rad]
   double mag_inclination_rad = 1.05;    ///< field below the horizontal [rad] (~60 deg, mid-latitude N. America)
+  /// The AHRS's estimator (ahrs.hpp), fed by this suite's gyro, accelerometer and magnetometer outputs; its estimate is
+  /// what the `ahrs` channel's chain reads instead of the true attitude. Off here, on in the R-50's defaults.
+  AhrsFilterConfig ahrs_filter;
 };
 
 /// The R-50 defaults (docs/sensors.md gives each value's source).
@@ -152,6 +156,7 @@ struct VehicleTruthInput {
 
 struct SensorSuiteState {
   TriadState gyro, accel, ahrs, mag, gps_position, gps_velocity;
+  AhrsFilterState ahrs_filter;
 };
 
 struct SensorReadings {
