@@ -318,8 +318,7 @@ int simulate_command(SimulateOptions o, VehicleOptions v, const SimulateGiven& g
       const auto& rs = summary["rotor_speed"];
       out << "  rotor speed: nominal " << rs["nominal_rad_s"].get<double>() << " rad/s, min "
           << rs["min_rad_s"].get<double>() << ", max " << rs["max_rad_s"].get<double>() << ", final "
-          << rs["final_rad_s"].get<double>() << (rs["governor_active"].get<bool>() ? "" : " (governor off)") << "
-";
+          << rs["final_rad_s"].get<double>() << (rs["governor_active"].get<bool>() ? "" : " (governor off)") << "\n";
     }
     if (rejected) out << "  " << rejected << " inputs rejected (not finite or beyond +-1 rad): the last valid held\n";
     if (!o.csv.empty()) out << "  wrote " << o.csv << "\n";
