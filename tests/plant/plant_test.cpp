@@ -84,6 +84,39 @@ TEST(Plant, ADelayReachesTheRotorExactlyThatLate) {
   }
 }
 
+TEST(Plant, TheLinkageRotatesAndScalesTheCommands) {
+  // control_phase_deg = 30 and input_scale: the rotor gets b1' = s_b1 (b1 cos 30 - a1 sin 30),
+  // a1' = s_a1 (b1 sin 30 + a1 cos 30), coll' = s coll, with or without the servos; the trim command is the rotor's
+  // trim through the inverse, so the airframe trims where it did.
+  for (const bool servos : {false, true}) {
+    VehicleConfig c = r50();
+    if (servos) ideal_servos(c);
+    c.sections.actuators.control_phase_deg = 30.0;
+    c.sections.actuators.input_scale = {{1.1, 0.8, 1.2, 0.9}};
+    const Flight f = hover(c), plain = hover(r50());
+    for (int i = 0; i < kControlCount; ++i) {
+      EXPECT_NEAR(f.trimmed.rotor_controls[i], plain.trimmed.trim.controls[i], 1e-12) << i;
+      EXPECT_NEAR(f.state.rotor[i], plain.trimmed.trim.controls[i], 1e-12) << i;
+    }
+    Flight g = f;
+    ControlVector u = g.trimmed.trim.controls;
+    u[cx::b1] += 0.01;
+    step(g.model, g.state, u);
+    const double c30 = std::cos(30.0 * kPi / 180.0), s30 = std::sin(30.0 * kPi / 180.0);
+    EXPECT_NEAR(g.state.rotor[cx::b1] - f.trimmed.rotor_controls[cx::b1], 0.8 * 0.01 * c30, 1e-12);
+    EXPECT_NEAR(g.state.rotor[cx::a1] - f.trimmed.rotor_controls[cx::a1], 1.2 * 0.01 * s30, 1e-12);
+    EXPECT_NEAR(g.state.rotor[cx::coll_mr], f.trimmed.rotor_controls[cx::coll_mr], 1e-12);
+    // The linear model's G per rad of command is the airframe's through the linkage.
+    const LinearModel lf = linearize(f.model, f.trimmed), lp = linearize(plain.model, plain.trimmed);
+    const int n = lp.states.count;
+    for (int r = 0; r < n; ++r) {
+      EXPECT_NEAR(lf.G(r, cx::b1), 0.8 * c30 * lp.G(r, cx::b1) + 1.2 * s30 * lp.G(r, cx::a1),
+                  1e-6 * (1.0 + std::abs(lp.G(r, cx::b1)) + std::abs(lp.G(r, cx::a1)))) << r;
+      EXPECT_NEAR(lf.G(r, cx::coll_tr), 0.9 * lp.G(r, cx::coll_tr), 1e-6 * (1.0 + std::abs(lp.G(r, cx::coll_tr))));
+    }
+  }
+}
+
 TEST(Plant, AFirstOrderServoIsItsExponential) {
   // tau = 0.08 s on coll_mr: a held step c reaches c (1 - exp(-k dt / tau)) at step k (exact zero-order hold).
   VehicleConfig c = r50();

@@ -223,6 +223,75 @@ TEST(Validation, GroundEffectNeedsHeightNearTheGround) {
 }
 TEST(Validation, Wind) { expect_found(hidden(hv::Effect::kWind, 32, 100.0), hv::Effect::kWind, 0.0, 0.5); }
 
+// Issue 13: the model at Appendix A's literal E_MR = 0 (the listing's 0*2.25/12), the data from e = 2.25 in (r50).
+// A start at a multiple of a zero base never moves; the starts cover the whole range, so the hinge offset is found.
+// 20 % as the other single effects.
+TEST(Validation, ZeroBaseHingeOffsetIsFound) {
+  VehicleConfig model = r50();
+  model.airframe[helisim::Param::E_MR] = 0.0;
+  hv::SyntheticSettings s;
+  s.duration_s = 24.0;
+  s.sample_hz = 100.0;
+  s.seed = 41;
+  const auto r = validate_record(r50(), hv::nominal_extension(r50()), s, model);
+  ASSERT_FALSE(r.findings.empty());
+  EXPECT_EQ(r.findings[0].name, "hinge_offset");
+  EXPECT_EQ(r.verdict, "explained");
+  const double e = 2.25 * helisim::units::kInch;
+  EXPECT_NEAR(value(r.findings[0], "hinge_offset_m"), e, 0.2 * e);
+}
+
+// Issue 13: sine dwells in one cyclic axis (b1), the collective held: its delay cannot show, so it is null with the
+// reason, never the bound (0.4 s). No reported value lies at a bound of its range.
+TEST(Validation, DelayOfAnUnmovedChannelIsNull) {
+  hv::ExtensionValues truth = hv::nominal_extension(r50());
+  for (int i = 0; i < helisim::kControlCount; ++i) truth[hv::ep::delay_coll_mr_s + i] = 0.1;
+  hv::SyntheticSettings s;
+  s.duration_s = 24.0;
+  s.sample_hz = 100.0;
+  s.seed = 42;
+  s.doublets = false;
+  s.excited = {{false, true, false, false}};
+  s.held[helisim::cx::coll_mr] = true;
+  const auto r = validate_record(r50(), truth, s, r50());
+  const hv::Finding* f = find(r, "time_delay");
+  ASSERT_NE(f, nullptr);
+  EXPECT_TRUE(std::isnan(value(*f, "delay_coll_mr_s")));
+  bool listed = false;
+  for (const auto& u : f->not_identifiable)
+    if (u.parameter == "delay_coll_mr_s") listed = u.reason.find("never moves") != std::string::npos;
+  EXPECT_TRUE(listed);
+  EXPECT_NEAR(value(*f, "delay_b1_s"), 0.1, 0.015);  // the excited axis: 1.5 samples at 100 Hz
+  for (const auto& finding : r.findings)
+    for (const auto& p : finding.parameters) {
+      if (std::isnan(p.value)) continue;
+      for (const auto& info : hv::extension_param_table())
+        if (p.key == info.key) {
+          EXPECT_GT(p.value, info.lower) << p.key;
+          EXPECT_LT(p.value, info.upper) << p.key;
+        }
+    }
+}
+
+// Issue 13: a rigging error, the swashplate mixing rotated by 20 deg, is named control_phase with its angle (within
+// 2 deg: 10 %, as the other single effects' 20 % halved for a parameter that the cyclic responses show directly).
+TEST(Validation, ControlPhaseIsNamedWithItsAngle) {
+  hv::ExtensionValues truth = hv::nominal_extension(r50());
+  truth[hv::ep::control_phase_deg] = 20.0;
+  hv::SyntheticSettings s;
+  s.duration_s = 24.0;
+  s.sample_hz = 100.0;
+  s.seed = 43;
+  const auto r = validate_record(r50(), truth, s, r50());
+  ASSERT_FALSE(r.findings.empty());
+  EXPECT_EQ(r.findings[0].name, "control_phase");
+  EXPECT_EQ(r.verdict, "explained");
+  EXPECT_NEAR(value(r.findings[0], "control_phase_deg"), 20.0, 2.0);
+}
+
+TEST(Validation, InputScale) { expect_found(hidden(hv::Effect::kInputScale, 44, 100.0), hv::Effect::kInputScale, 0.1, 0.0); }
+TEST(Validation, SensorScale) { expect_found(hidden(hv::Effect::kSensorScale, 45, 100.0), hv::Effect::kSensorScale, 0.2, 0.0); }
+
 TEST(Validation, TwoEffectsDelayAndPayload) {
   Rng rng(41);
   hv::ExtensionValues truth = hv::draw_effect(hv::Effect::kTimeDelay, r50(), rng);

@@ -362,6 +362,8 @@ int main(int argc, char** argv) {
   validate_cmd->add_option("--data", validate_opts.data, "flight record (CSV: t, coll_mr, b1, a1, coll_tr, u, ..., psi)")
       ->required();
   validate_cmd->add_option("--report", validate_opts.report_dir, "directory for plots and the extended parameter file");
+  validate_cmd->add_flag("--suggest-test", validate_opts.suggest_test,
+                         "print the simulate --input line that separates the first finding from its alternatives");
 
   try {
     app.parse(argc, argv);

@@ -66,15 +66,36 @@ std::map<std::string, json> table_values(const SimulationSections& s) {
 
 json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
   json findings = json::array();
-  for (const auto& f : r.findings)
+  for (const auto& f : r.findings) {
+    json unknown = json::array();
+    for (const auto& u : f.not_identifiable) unknown.push_back({{"parameter", u.parameter}, {"reason", u.reason}});
+    json alternatives = json::array();
+    for (const auto& a : f.alternatives)
+      alternatives.push_back({{"effect", a.effect},
+                              {"cost", a.cost},
+                              {"delta_bic", a.delta_bic},
+                              {"parameters", named(a.parameters)},
+                              {"separating_input", a.separating_input},
+                              {"separation_sigma", a.separation}});
     findings.push_back({{"effect", f.name},
                         {"parameters", named(f.parameters)},
                         {"uncertainty", named(f.uncertainty)},
+                        {"not_identifiable", unknown},
+                        {"alternatives", alternatives},
                         {"cost_before", f.cost_before},
                         {"cost_after", f.cost_after},
                         {"gain", f.gain},
                         {"delta_bic", f.delta_bic},
                         {"evidence", f.evidence}});
+  }
+  json segments = json::array();
+  for (const auto& sg : r.residual.segments)
+    segments.push_back({{"start_s", sg.start_s}, {"end_s", sg.end_s}, {"cost", sg.cost}});
+  const json residual = {{"channels", r.residual.channels},
+                         {"peak_hz", r.residual.peak_hz},
+                         {"band_hz", {r.residual.band_low_hz, r.residual.band_high_hz}},
+                         {"segments", segments},
+                         {"evidence", r.residual.text}};
   json changed = json::object();
   for (int i = 0; i < kParamCount; ++i)
     if (r.extended.airframe.values[i] != base.airframe.values[i])
@@ -120,6 +141,7 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
           {"message", r.message},
           {"baseline", {{"cost", r.baseline_cost}, {"channels", channels}, {"trim_offset", named(r.trim_offset_before)}}},
           {"final", {{"cost", r.final_cost}, {"trim_offset", named(r.trim_offset_after)}}},
+          {"residual", residual},
           {"findings", findings},
           {"candidates", candidates},
           {"not_identifiable_effects", unidentifiable},
@@ -188,7 +210,12 @@ int validate_command(const ValidateOptions& o, const VehicleConfig& vehicle, std
     throw ValidateInputError(m.str());
   }
   const hv::ValidationResult r = hv::validate(parse.record, vehicle);
-  const json summary = result_json(r, vehicle);
+  json summary = result_json(r, vehicle);
+  // --suggest-test: the simulate inputs that separate each finding from its alternatives.
+  std::vector<std::string> suggested;
+  for (const auto& f : r.findings)
+    for (const auto& a : f.alternatives) suggested.push_back(a.separating_input);
+  if (o.suggest_test) summary["suggested_inputs"] = suggested;
   if (o.json) {
     out << summary.dump(2) << "\n";
   } else {
@@ -204,6 +231,16 @@ int validate_command(const ValidateOptions& o, const VehicleConfig& vehicle, std
     out << "  channel  Theil before  after\n";
     for (const auto& c : r.channels)
       out << "  " << std::setw(7) << c.channel << std::setw(12) << c.theil_before << std::setw(8) << c.theil_after << "\n";
+  }
+  if (o.suggest_test && !o.json) {
+    bool any = false;
+    for (const auto& f : r.findings)
+      for (const auto& a : f.alternatives) {
+        out << "# separates " << f.name << " from " << a.effect << " (responses " << a.separation
+            << " noise sigmas apart)\n--input " << a.separating_input << "\n";
+        any = true;
+      }
+    if (!any) out << "# no alternative within delta BIC 10 of a finding: no separating test needed\n";
   }
   if (!o.report_dir.empty()) write_report(o, r, summary, err);
   return 0;

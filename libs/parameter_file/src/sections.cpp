@@ -77,7 +77,9 @@ Bindings bindings(SimulationSections& s) {
     b[p + ".max_rad"] = {Kind::kNumber, &v.max_rad, -1, 1, "rad"};
     b[p + ".free_play_rad"] = {Kind::kNumber, &v.free_play_rad, 0, 0.2, "rad"};
     b[p + ".delay_s"] = {Kind::kNumber, &v.delay_s, 0, 2, "s"};
+    b[p + ".input_scale"] = {Kind::kNumber, &a.input_scale[i], 0.05, 20, "- (command to servo input)"};
   }
+  b["actuators.control_phase_deg"] = {Kind::kNumber, &a.control_phase_deg, -180, 180, "deg (cyclic rotated)"};
   b["actuators.yaw_damper.enabled"] = {Kind::kBool, &a.yaw_damper.enabled, 0, 0, "-"};
   b["actuators.yaw_damper.gain_rad_per_rad_s"] = {Kind::kNumber, &a.yaw_damper.gain_rad_per_rad_s, -1, 1, "rad/(rad/s)"};
   b["actuators.yaw_damper.washout_time_constant_s"] = {Kind::kNumber, &a.yaw_damper.washout_time_constant_s, 0, 1000, "s (0: none)"};

@@ -112,7 +112,15 @@ LinearModel airframe_linear(const PlantModel& m, const PlantTrim& t) {
   return linearize(
       airframe_states(m, t),
       [&](const StateVector& x, const ControlVector& u, StateVector& xdot) { steady_derivatives(m, x, u, vi, xdot); },
-      t.trim.state, t.trim.controls);
+      t.trim.state, t.rotor_controls);
+}
+
+Eigen::MatrixXd linkage_of(const actuators::ActuatorSuiteConfig& act) {
+  const actuators::LinkageMatrix l = actuators::linkage_matrix(act);
+  Eigen::MatrixXd out(kControlCount, kControlCount);
+  for (int i = 0; i < kControlCount; ++i)
+    for (int j = 0; j < kControlCount; ++j) out(i, j) = l[i][j];
+  return out;
 }
 
 int position_of_r(const StateSelection& s) {
@@ -172,8 +180,10 @@ LinearModel linearize(const PlantModel& m, const PlantTrim& t) {
   out.F.block(0, n, n, mc) = air.G * chain.c;
   out.F.block(n, 0, mc, n) = chain.b * mx;
   out.F.block(n, n, mc, mc) = chain.a;
-  out.G.topRows(n) = gd;
-  out.G.block(n, 0, mc, kControlCount) = chain.b;
+  // The commands reach the servos through the linkage.
+  const Eigen::MatrixXd link = linkage_of(act);
+  out.G.topRows(n) = gd * link;
+  out.G.block(n, 0, mc, kControlCount) = chain.b * link;
   for (int i = 0; i < mc; ++i) {
     out.states.index[n + i] = -1;
     out.states.name[n + i] = chain.names[i];
@@ -198,6 +208,7 @@ FrequencyResponse frequency_response(const PlantModel& m, const PlantTrim& t, in
   const auto& act = m.config.sections.actuators;
   const int n = air.states.count, r = position_of_r(air.states);
   const Eigen::MatrixXcd f = air.F.cast<std::complex<double>>(), g = air.G.cast<std::complex<double>>();
+  const Eigen::VectorXcd link = linkage_of(act).col(control).cast<std::complex<double>>();
   std::vector<std::complex<double>> h(freq.size());
   for (std::size_t k = 0; k < freq.size(); ++k) {
     const std::complex<double> s(0.0, freq[k]);
@@ -211,7 +222,7 @@ FrequencyResponse frequency_response(const PlantModel& m, const PlantTrim& t, in
       const std::complex<double> loop = -act.yaw_damper.gain_rad_per_rad_s * m.yaw_rate_feedback_sign * washout;
       a.col(r) -= g.col(cx::coll_tr) * d[cx::coll_tr] * loop;
     }
-    const Eigen::VectorXcd x = a.partialPivLu().solve(g.col(control) * d[control]);
+    const Eigen::VectorXcd x = a.partialPivLu().solve(g * d.asDiagonal() * link);
     h[k] = x[state_position] * std::exp(-s * extra_delay_s);
   }
   return to_bode(freq, h);

@@ -130,7 +130,8 @@ void reset(const PlantModel& m, PlantState& s, const StateVector& x0, const Cont
   s.time_s = t0_s;
   s.x = x0;
   s.command = u0;
-  s.rotor = u0;
+  const auto servo_in = actuators::linkage(m.config.sections.actuators, as_array(u0));
+  s.rotor = ControlVector(servo_in[0], servo_in[1], servo_in[2], servo_in[3]);
   actuators::reset(m.config.sections.actuators, s.actuators, as_array(u0));
   s.env = m.still_air;
   s.ground = ground_effect(m, x0, s.env, 0.0);
@@ -138,7 +139,7 @@ void reset(const PlantModel& m, PlantState& s, const StateVector& x0, const Cont
   s.env.wind_ned_m_s = steady_wind_ned(m.config.sections.wind.steady, wind_altitude_m(s));
   StateVector xdot;
   ModelOutputs out;
-  derivatives(m.airframe, x0, u0, s.env, xdot, &out);
+  derivatives(m.airframe, x0, s.rotor, s.env, xdot, &out);
   s.inflow_m_s = out.inflow_mr_m_s;
   disturbances::reset(m.config.sections.wind, s.wind, seed, wind_altitude_m(s), airspeed_m_s(x0, attitude(x0), s.env));
   sensors::reset_response(m.config.sections.sensors.gyro, s.gyro, x0.segment<3>(sx::p));
@@ -275,10 +276,16 @@ PlantTrim trim(const PlantModel& m, const TrimTarget& target) {
   out.passes = std::min(out.passes, 10);
   out.env = env;
   if (out.trim.converged) out.ground = ground_effect(m, out.trim.state, env, out.trim.outputs.inflow_mr_m_s);
+  if (out.trim.converged) {
+    // The airframe's trim is at the rotor; the command that holds it goes back through the linkage.
+    out.rotor_controls = out.trim.controls;
+    const auto command = actuators::linkage_inverse(m.config.sections.actuators, as_array(out.trim.controls));
+    out.trim.controls = ControlVector(command[0], command[1], command[2], command[3]);
+  }
   if (out.trim.converged && m.config.sections.actuators.enabled) {
     for (int i = 0; i < kControlCount; ++i) {
       const auto& servo = m.config.sections.actuators.servo[i];
-      const double u = out.trim.controls[i];
+      const double u = out.rotor_controls[i];
       if (u < servo.min_rad || u > servo.max_rad) {
         out.trim.converged = false;
         out.trim.message = std::string("trim control ") + control_names()[i] + " = " + std::to_string(u) +

@@ -24,10 +24,10 @@ bool differs(Effect e, const ExtensionValues& ext, const ExtensionValues& nomina
 const std::array<ExtensionParamInfo, kExtensionParamCount>& extension_param_table() {
   // Bounds: what a small helicopter's avionics, servos and payloads plausibly do (Sec. 7.1-7.3 of the thesis).
   static const std::array<ExtensionParamInfo, kExtensionParamCount> t = {{
-      {"delay_coll_mr_s", 0.0, 0.4},
-      {"delay_b1_s", 0.0, 0.4},
-      {"delay_a1_s", 0.0, 0.4},
-      {"delay_coll_tr_s", 0.0, 0.4},
+      {"delay_coll_mr_s", 0.0, 0.4, cx::coll_mr},
+      {"delay_b1_s", 0.0, 0.4, cx::b1},
+      {"delay_a1_s", 0.0, 0.4, cx::a1},
+      {"delay_coll_tr_s", 0.0, 0.4, cx::coll_tr},
       {"time_constant_s", 0.0, 0.3},
       {"gain_rad_per_rad_s", 0.0, 1.0},
       {"mass_kg", 0.0, 30.0},
@@ -46,6 +46,14 @@ const std::array<ExtensionParamInfo, kExtensionParamCount>& extension_param_tabl
       {"gain_ratio", 0.0, 3.0},
       {"wind_north_m_s", -10.0, 10.0},
       {"wind_east_m_s", -10.0, 10.0},
+      {"control_phase_deg", -45.0, 45.0},
+      {"input_scale_coll_mr", 0.5, 1.5, cx::coll_mr},
+      {"input_scale_b1", 0.5, 1.5, cx::b1},
+      {"input_scale_a1", 0.5, 1.5, cx::a1},
+      {"input_scale_coll_tr", 0.5, 1.5, cx::coll_tr},
+      {"scale_p", -0.3, 0.3},
+      {"scale_q", -0.3, 0.3},
+      {"scale_r", -0.3, 0.3},
   }};
   return t;
 }
@@ -63,6 +71,10 @@ const std::array<EffectInfo, kEffectCount>& effect_table() {
       {Effect::kSensorBias, "sensor_bias", {ep::bias_p_rad_s, ep::bias_q_rad_s, ep::bias_r_rad_s}, true},
       {Effect::kGroundEffect, "ground_effect", {ep::ground_effect_gain}, false},
       {Effect::kWind, "wind", {ep::wind_north_m_s, ep::wind_east_m_s}, false},
+      {Effect::kControlPhase, "control_phase", {ep::control_phase_deg}, false},
+      {Effect::kInputScale, "input_scale",
+       {ep::input_scale_coll_mr, ep::input_scale_b1, ep::input_scale_a1, ep::input_scale_coll_tr}, false},
+      {Effect::kSensorScale, "sensor_scale", {ep::gyro_scale_p, ep::gyro_scale_q, ep::gyro_scale_r}, false},
   }};
   return t;
 }
@@ -90,6 +102,8 @@ ExtensionValues nominal_extension(const VehicleConfig& base) {
     }
     v[ep::actuator_time_constant_s] = lag;
   }
+  v[ep::control_phase_deg] = a.control_phase_deg;
+  for (int i = 0; i < kControlCount; ++i) v[ep::input_scale_coll_mr + i] = a.input_scale[i];
   v[ep::yaw_damper_gain_rad_per_rad_s] = a.yaw_damper.enabled ? a.yaw_damper.gain_rad_per_rad_s : 0.0;
   const ParameterSet& p = base.airframe;
   v[ep::hinge_offset_m] = p[Param::E_MR] * kFoot;
@@ -101,6 +115,7 @@ ExtensionValues nominal_extension(const VehicleConfig& base) {
   const auto& gyro = base.sections.sensors.gyro;
   v[ep::sensor_cutoff_hz] = gyro.lowpass_cutoff_hz > 0.0 ? gyro.lowpass_cutoff_hz : kInf;
   for (int i = 0; i < 3; ++i) v[ep::bias_p_rad_s + i] = gyro.bias[i];
+  for (int i = 0; i < 3; ++i) v[ep::gyro_scale_p + i] = gyro.scale_factor[i];
   const auto& ge = base.sections.ground_effect;
   v[ep::ground_effect_gain] = ge.enabled ? ge.image_gain : 0.0;
   // The wind blows toward direction_from + pi.
@@ -136,6 +151,9 @@ VehicleConfig apply_extension(const VehicleConfig& base, const ExtensionValues& 
       if (tau > 0.0) s.time_constant_s = tau;
     }
   }
+  if (differs(Effect::kControlPhase, ext, nominal)) a.control_phase_deg = ext[ep::control_phase_deg];
+  if (differs(Effect::kInputScale, ext, nominal))
+    for (int i = 0; i < kControlCount; ++i) a.input_scale[i] = ext[ep::input_scale_coll_mr + i];
   if (differs(Effect::kYawDamper, ext, nominal)) {
     if (!a.yaw_damper.enabled) {
       a.yaw_damper.enabled = true;
@@ -168,6 +186,8 @@ VehicleConfig apply_extension(const VehicleConfig& base, const ExtensionValues& 
   }
   if (differs(Effect::kSensorBias, ext, nominal))
     for (int i = 0; i < 3; ++i) gyro.bias[i] = ext[ep::bias_p_rad_s + i];
+  if (differs(Effect::kSensorScale, ext, nominal))
+    for (int i = 0; i < 3; ++i) gyro.scale_factor[i] = ext[ep::gyro_scale_p + i];
   if (differs(Effect::kGroundEffect, ext, nominal)) {
     const double k = ext[ep::ground_effect_gain];
     c.sections.ground_effect.enabled = k > 0.0;

@@ -1,5 +1,6 @@
 #include "helisim/validation/synthetic.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "helisim/flight_model/constants.hpp"
@@ -52,8 +53,11 @@ FlightRecord generate_record(const VehicleConfig& truth_base, const ExtensionVal
   const double amp[] = {0.015, 0.012, 0.012, 0.02};  // rad: coll_mr, b1, a1, coll_tr
   double t = s.steady_s;
   const int order[] = {cx::a1, cx::b1, cx::coll_tr, cx::coll_mr};
-  const double slot = (s.duration_s - s.steady_s - 1.0) / ((s.doublets ? 4 : 0) + (s.sine_dwells ? 4 : 0));
+  int moved = 0;
+  for (int c = 0; c < kControlCount; ++c) moved += s.excited[c] && !s.held[c];
+  const double slot = (s.duration_s - s.steady_s - 1.0) / std::max(1, moved * ((s.doublets ? 1 : 0) + (s.sine_dwells ? 1 : 0)));
   for (int c : order) {
+    if (!s.excited[c] || s.held[c]) continue;
     const double a = amp[c] * s.excitation_scale * (c == cx::coll_mr ? s.collective_excitation_scale : 1.0) *
                      (0.7 + 0.6 * rng.uniform());
     if (s.doublets) {
@@ -113,6 +117,8 @@ FlightRecord generate_record(const VehicleConfig& truth_base, const ExtensionVal
     pilot_cmd = hands * pilot_cmd + (1.0 - hands) * hover_control_update(*design, pilot, m, sp);
     cmd = pilot_cmd;
     for (const auto& sig : signals) cmd[sig.channel] += sig.value(tk);
+    for (int i = 0; i < kControlCount; ++i)
+      if (s.held[i]) cmd[i] = tr.trim.controls[i];
     if (k >= 0 && k % every == 0) {
       rec.time_s.push_back(tk);
       for (int i = 0; i < kControlCount; ++i) rec.input_rad[i].push_back(cmd[i]);
@@ -170,6 +176,13 @@ ExtensionValues draw_effect(Effect effect, const VehicleConfig& base, random::No
       v[ep::wind_east_m_s] = speed * std::sin(toward);
       break;
     }
+    case Effect::kControlPhase: v[ep::control_phase_deg] = sign() * range(10.0, 30.0); break;
+    case Effect::kInputScale:
+      for (int i = 0; i < kControlCount; ++i) v[ep::input_scale_coll_mr + i] = either(0.7, 0.85, 1.15, 1.3);
+      break;
+    case Effect::kSensorScale:
+      for (int i = 0; i < 3; ++i) v[ep::gyro_scale_p + i] = sign() * range(0.08, 0.2);
+      break;
     default: break;
   }
   return v;

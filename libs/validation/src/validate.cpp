@@ -65,6 +65,7 @@ struct Prepared {
   std::array<std::vector<double>, kControlCount> du;   // input deviation from the start
   std::array<std::vector<double>, kControlCount> du_mid;  // ... half a grid step later (the plant steps at dt/2)
   ControlVector u0 = ControlVector::Zero();            // recorded controls at the start (mean)
+  std::array<double, kControlCount> input_rms{};       // RMS of each input's deviation after the steady start
   std::vector<int> compared;                           // index into kCompared of each present channel
   std::array<std::vector<double>, 9> dy;               // measured deviation from the start, per kCompared
   std::array<std::vector<double>, 9> dy_smooth;        // 5-point mean, for the re-initialisation
@@ -112,6 +113,11 @@ Prepared prepare_record(const FlightRecord& r, const ValidationOptions& o) {
       p.du[i][k] = interpolate(r.time_s, r.input_rad[i], p.t[k]) - p.u0[i];
       p.du_mid[i][k] = interpolate(r.time_s, r.input_rad[i], p.t[k] + 0.5 * p.dt) - p.u0[i];
     }
+  }
+  for (int i = 0; i < kControlCount; ++i) {
+    double sq = 0;
+    for (int k = p.steady; k < p.n; ++k) sq += p.du[i][k] * p.du[i][k];
+    p.input_rms[i] = p.n > p.steady ? std::sqrt(sq / (p.n - p.steady)) : 0.0;
   }
   for (int j = 0; j < 9; ++j) {
     const int c = kCompared[j];
@@ -393,8 +399,23 @@ struct ReplayFunctor {
   }
 };
 
-/// Starting points of each effect's parameters (physical values), the best of which seeds Levenberg-Marquardt.
+/// Below this RMS an input channel does not move (a servo's resolution, as the record's excitation check).
+constexpr double kMinInputRms = 0.002;
+
+/// Whether the record moves the control channel a parameter acts through (always, for one without a channel).
+bool excited(const Prepared& p, int param) {
+  const int c = extension_param_table()[param].channel;
+  return c < 0 || p.input_rms[c] >= kMinInputRms;
+}
+
+/// A point at `fraction` of a parameter's range.
+double in_range(int param, double fraction) { return physical(param, fraction); }
+
+/// Starting points of each effect's parameters (physical values), the best of which seeds Levenberg-Marquardt. They
+/// cover each parameter's whole physical range; multiples of the base are added only where the base is not zero (a
+/// base of 0, as Appendix A's literal E_MR = 0, is searched like any other).
 std::vector<std::vector<double>> starts_for(Effect e, const ExtensionValues& nominal) {
+  constexpr double kFractions[] = {0.05, 0.125, 0.25, 0.45, 0.75};
   switch (e) {
     case Effect::kTimeDelay: {
       std::vector<std::vector<double>> s;
@@ -405,12 +426,23 @@ std::vector<std::vector<double>> starts_for(Effect e, const ExtensionValues& nom
     case Effect::kYawDamper: return {{0.05}, {0.15}, {0.3}, {0.6}};
     case Effect::kPayload: return {{2.0, 0.0, 0.0}, {8.0, 0.02, 0.05}, {15.0, 0.05, 0.1}};
     case Effect::kHingeOffset: {
+      std::vector<std::vector<double>> s;
+      for (double f : kFractions) s.push_back({in_range(ep::hinge_offset_m, f)});
       const double e0 = nominal[ep::hinge_offset_m];
-      return {{e0 * 0.6}, {e0 * 1.4}, {e0 * 2.0}};
+      if (e0 > 0.0) s.insert(s.end(), {{e0 * 0.6}, {e0 * 1.4}, {e0 * 2.0}});
+      return s;
     }
-    case Effect::kFlybarMixing:
-      return {{nominal[ep::k_mr] * 0.8, nominal[ep::k_beta]}, {nominal[ep::k_mr] * 1.2, nominal[ep::k_beta]},
-              {nominal[ep::k_mr], nominal[ep::k_beta] * 0.8}, {nominal[ep::k_mr], nominal[ep::k_beta] * 1.2}};
+    case Effect::kFlybarMixing: {
+      std::vector<std::vector<double>> s;
+      const double k0 = nominal[ep::k_mr], b0 = nominal[ep::k_beta];
+      if (k0 > 0.0 && b0 > 0.0)
+        s = {{k0 * 0.8, b0}, {k0 * 1.2, b0}, {k0, b0 * 0.8}, {k0, b0 * 1.2}};
+      for (double f : {0.2, 0.5, 0.8}) s.push_back({in_range(ep::k_mr, f), in_range(ep::k_beta, f)});
+      return s;
+    }
+    case Effect::kControlPhase: return {{-30.0}, {-15.0}, {-5.0}, {5.0}, {15.0}, {30.0}};
+    case Effect::kInputScale: return {{0.7, 0.7, 0.7, 0.7}, {0.85, 0.85, 0.85, 0.85}, {1.15, 1.15, 1.15, 1.15}, {1.3, 1.3, 1.3, 1.3}};
+    case Effect::kSensorScale: return {{-0.15, -0.15, -0.15}, {-0.05, -0.05, -0.05}, {0.05, 0.05, 0.05}, {0.15, 0.15, 0.15}};
     case Effect::kInertia: {
       std::vector<std::vector<double>> s;
       for (double f : {0.7, 1.3, 1.8})
@@ -437,10 +469,17 @@ void search_starts(const Problem& pr, const Fit& f, const ExtensionValues& start
   };
   const Effect e = f.effects.back();
   double best = cost_at(s);
-  const int off = k - static_cast<int>(effect_info(e).params.size());
+  // The positions in f.params of the last effect's parameters (-1: left out, its channel never moves).
+  const std::vector<int>& own = effect_info(e).params;
+  std::vector<int> at(own.size(), -1);
+  int off = k;
+  for (std::size_t j = 0; j < own.size(); ++j)
+    for (int q = 0; q < k; ++q)
+      if (f.params[q] == own[j]) at[j] = q, off = std::min(off, q);
   for (const auto& st : starts_for(e, start_from)) {
     std::vector<double> trial = s;
-    for (std::size_t j = 0; j < st.size(); ++j) trial[off + j] = scaled(f.params[off + j], st[j]);
+    for (std::size_t j = 0; j < st.size(); ++j)
+      if (at[j] >= 0) trial[at[j]] = scaled(own[j], st[j]);
     const double c = cost_at(trial);
     if (c < best) best = c, s = trial;
   }
@@ -509,14 +548,15 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
   Fit f;
   f.effects = effects;
   for (Effect e : effects)
-    for (int j : effect_info(e).params) f.params.push_back(j);
+    for (int j : effect_info(e).params)
+      if (excited(*pr.prep, j)) f.params.push_back(j);
   const int k = static_cast<int>(f.params.size());
   const int nres = pr.prep->residual_count;
   std::vector<double> s(k);
   for (int j = 0; j < k; ++j) s[j] = scaled(f.params[j], start_from[f.params[j]]);
-  if (multi_start) search_starts(pr, f, start_from, s);
+  if (multi_start && k > 0) search_starts(pr, f, start_from, s);
   f.ext = start_from;
-  if (!refine) {
+  if (!refine || k == 0) {
     for (int j = 0; j < k; ++j) f.ext[f.params[j]] = physical(f.params[j], s[j]);
     std::vector<double> res(nres);
     const double* blocks[] = {s.data()};
@@ -827,6 +867,15 @@ std::vector<Effect> vehicle_candidates(const Prepared& prep, const VehicleConfig
   candidates.erase(std::remove_if(candidates.begin(), candidates.end(),
                                   [](Effect e) { return effect_info(e).sensor_side; }),
                    candidates.end());
+  // An effect that acts only through inputs the record never moves cannot show.
+  candidates.erase(std::remove_if(candidates.begin(), candidates.end(),
+                                  [&](Effect e) {
+                                    for (int j : effect_info(e).params)
+                                      if (excited(prep, j)) return false;
+                                    not_identifiable.push_back({effect_info(e).name, "none of its input channels moves"});
+                                    return true;
+                                  }),
+                   candidates.end());
   if (std::find(candidates.begin(), candidates.end(), Effect::kGroundEffect) == candidates.end()) return candidates;
   std::string why;
   if (prep.height_agl_m.empty()) {
@@ -1008,9 +1057,35 @@ void swap_step(const Problem& pr, const ExtensionValues& ext, double baseline, c
   sel.current = *best;
 }
 
+/// Why the record cannot determine parameter `j` of the final fit (empty when it can): its channel never moves, it
+/// ends at a bound, or its Fisher information is too small.
+std::string identifiability(const Prepared& prep, const Fit& fit, int j, const ValidationOptions& o) {
+  const auto& info = extension_param_table()[j];
+  if (!excited(prep, j))
+    return std::string("its input channel ") + control_names()[info.channel] + " never moves (RMS " +
+           fmt(prep.input_rms[info.channel], 2) + " rad after the steady start, below " + fmt(kMinInputRms) + " rad)";
+  int q = -1;
+  for (std::size_t i = 0; i < fit.params.size(); ++i)
+    if (fit.params[i] == j) q = static_cast<int>(i);
+  if (q < 0) return {};
+  const double range = info.upper - info.lower, v = fit.ext[j];
+  if (v - info.lower <= 1e-3 * range || info.upper - v <= 1e-3 * range)
+    return "the fit ends at a bound of its range [" + fmt(info.lower) + ", " + fmt(info.upper) + "]";
+  const double sg = fit.sigma[q];
+  if (!std::isfinite(sg)) return "Fisher information singular (the record's residuals do not change with it)";
+  if (sg > o.max_sigma_fraction * range)
+    return "Fisher information too small: one sigma " + fmt(sg) + " is more than " + fmt(100 * o.max_sigma_fraction, 2) +
+           " % of its range " + fmt(range);
+  return {};
+}
+
 /// The vehicle-side findings: each effect's cost as it entered, its values and uncertainty from the final joint fit.
-void vehicle_findings(const Selection& sel, std::vector<Finding>& findings) {
+/// A parameter the record cannot determine is NaN (null), listed in the finding's not_identifiable, and its value in
+/// the extended model goes back to the base's.
+void vehicle_findings(Selection& sel, const Prepared& prep, const ExtensionValues& nominal, const ValidationOptions& o,
+                      std::vector<Finding>& findings) {
   const auto& t = extension_param_table();
+  const Fit final_fit = sel.current;
   for (const Step& st : sel.steps) {
     Finding f;
     f.effect = st.added;
@@ -1020,10 +1095,18 @@ void vehicle_findings(const Selection& sel, std::vector<Finding>& findings) {
     f.gain = 1.0 - st.fit.cost / st.cost_before;
     f.delta_bic = st.dbic;
     for (int j : effect_info(st.added).params) {
-      f.parameters.push_back({t[j].key, sel.current.ext[j]});
+      const std::string why = identifiability(prep, final_fit, j, o);
+      if (!why.empty()) {
+        f.not_identifiable.push_back({t[j].key, why});
+        f.parameters.push_back({t[j].key, kNaN});
+        f.uncertainty.push_back({t[j].key, kNaN});
+        sel.current.ext[j] = nominal[j];
+        continue;
+      }
+      f.parameters.push_back({t[j].key, final_fit.ext[j]});
       double sg = kNaN;
-      for (std::size_t q = 0; q < sel.current.params.size(); ++q)
-        if (sel.current.params[q] == j) sg = sel.current.sigma[q];
+      for (std::size_t q = 0; q < final_fit.params.size(); ++q)
+        if (final_fit.params[q] == j) sg = final_fit.sigma[q];
       f.uncertainty.push_back({t[j].key, sg});
     }
     findings.push_back(f);
@@ -1144,6 +1227,159 @@ void write_evidence(const ValidationResult& result, std::vector<Finding>& findin
   }
 }
 
+/// How far two fitted models lie apart under a doublet on `channel` (amplitude as the synthetic records', at 1 s,
+/// 0.5 s each way, 5 s flown from each model's own trim): the RMS over time and compared channels of the difference
+/// of their responses, in units of the record's noise per channel.
+double doublet_separation(const Prepared& prep, const VehicleConfig& base, const ExtensionValues& a,
+                          const ExtensionValues& b, int channel, InputSignal& doublet) {
+  constexpr double kAmplitude[] = {0.015, 0.012, 0.012, 0.02};
+  doublet.kind = InputSignal::Kind::kDoublet;
+  doublet.channel = channel;
+  doublet.amplitude_rad = kAmplitude[channel];
+  doublet.start_s = 1.0;
+  doublet.width_s = 0.5;
+  const int steps = static_cast<int>(std::round(5.0 / prep.dt));
+  std::array<std::vector<double>, 9> ya, yb;
+  auto fly = [&](const ExtensionValues& ext, std::array<std::vector<double>, 9>& y) {
+    const plant::PlantModel m = plant::build_plant(apply_extension(base, ext), 0.5 * prep.dt);
+    const plant::PlantTrim pt = trim_at_start(prep, m);
+    if (!pt.trim.converged) return false;
+    plant::PlantState st;
+    plant::reset(m, st, pt.trim.state, pt.trim.controls, 0, 0.0);
+    const Eigen::Vector3d gyro0 = st.gyro_rad_s;
+    for (int j : prep.compared) y[j].assign(steps, 0.0);
+    for (int k = 0; k < steps; ++k) {
+      for (int j : prep.compared)
+        y[j][k] = (j >= 3 && j <= 5) ? st.gyro_rad_s[j - 3] - gyro0[j - 3]
+                                     : st.x[kComparedState[j]] - pt.trim.state[kComparedState[j]];
+      for (int half = 0; half < 2; ++half) {
+        ControlVector cmd = pt.trim.controls;
+        cmd[channel] += doublet.value(st.time_s);
+        plant::step(m, st, cmd);
+      }
+    }
+    return true;
+  };
+  if (!fly(a, ya) || !fly(b, yb)) return 0.0;
+  double sq = 0;
+  int count = 0;
+  for (int j : prep.compared)
+    for (int k = 0; k < steps; ++k, ++count) sq += std::pow((ya[j][k] - yb[j][k]) / prep.sigma[j], 2);
+  return count ? std::sqrt(sq / count) : 0.0;
+}
+
+/// The alternatives of the first vehicle-side finding: every other single-effect fit whose BIC is within
+/// `alternative_bic` of the finding's own single fit, with the doublet that separates the two best.
+void alternatives(const Problem& pr, const Prepared& prep, const Selection& sel, const ValidationOptions& o,
+                  std::vector<Finding>& findings) {
+  if (sel.steps.empty()) return;
+  const Effect first = sel.steps.front().added;
+  const Fit* own = nullptr;
+  for (const Fit& f : sel.singles)
+    if (f.effects.back() == first) own = &f;
+  Finding* finding = nullptr;
+  for (Finding& f : findings)
+    if (f.effect == first && !effect_info(f.effect).sensor_side) finding = &f;
+  if (!own || !finding) return;
+  const int nres = prep.residual_count;
+  const double own_bic = bic(own->cost, nres, static_cast<int>(own->params.size()));
+  const auto& t = extension_param_table();
+  for (const Fit& f : ranked_by_cost(sel.singles)) {
+    const Effect e = f.effects.back();
+    if (std::find(sel.selected.begin(), sel.selected.end(), e) != sel.selected.end()) continue;
+    const double d = bic(f.cost, nres, static_cast<int>(f.params.size())) - own_bic;
+    if (d >= o.alternative_bic) continue;
+    Alternative alt;
+    alt.effect = effect_info(e).name;
+    alt.cost = f.cost;
+    alt.delta_bic = d;
+    for (int j : effect_info(e).params) alt.parameters.push_back({t[j].key, excited(prep, j) ? f.ext[j] : kNaN});
+    std::array<double, kControlCount> sep{};
+    std::array<InputSignal, kControlCount> doublets;
+    parallel_for(o.threads, kControlCount, [&](std::size_t c) {
+      sep[c] = doublet_separation(prep, *pr.base, own->ext, f.ext, static_cast<int>(c), doublets[c]);
+    });
+    const int best = static_cast<int>(std::max_element(sep.begin(), sep.end()) - sep.begin());
+    const InputSignal& d0 = doublets[best];
+    alt.separation = sep[best];
+    alt.separating_input = std::string("doublet:") + control_names()[best] + ":" + fmt(d0.amplitude_rad) + ":" +
+                           fmt(d0.start_s) + ":" + fmt(d0.width_s);
+    finding->evidence += "; alternative " + alt.effect + " fits almost as well (cost " + fmt(alt.cost) +
+                         ", BIC higher by " + fmt(d, 3) + "): a " + control_names()[best] + " doublet separates " +
+                         finding->name + " from " + alt.effect + " (responses " + fmt(alt.separation, 3) +
+                         " noise sigmas apart)";
+    finding->alternatives.push_back(alt);
+  }
+}
+
+/// Where the residuals of the final model lie: the channels whose cost is above 2, the spectral peak of the worst
+/// one's residual (Welch, Hann windows of 256 grid points, 50 % overlap) and its half-power band, and the segments of
+/// largest cost (above twice the median).
+ResidualEvidence residual_evidence(const Prepared& prep, const std::vector<double>& res) {
+  ResidualEvidence ev;
+  const int n = prep.n, nc = static_cast<int>(prep.compared.size());
+  std::vector<std::pair<double, int>> by_cost;
+  for (int c = 0; c < nc; ++c) {
+    double sq = 0;
+    for (int k = 0; k < n; ++k) sq += res[c * n + k] * res[c * n + k];
+    by_cost.push_back({sq / n, c});
+  }
+  std::sort(by_cost.rbegin(), by_cost.rend());
+  for (const auto& [cost, c] : by_cost)
+    if (cost > 2.0 && ev.channels.size() < 3) ev.channels.push_back(channel_names()[kCompared[prep.compared[c]]]);
+  if (by_cost.empty()) return ev;
+  const int worst = by_cost.front().second;
+  int len = 256;
+  while (len > 32 && len > n / 2) len /= 2;
+  std::vector<double> psd(len / 2, 0.0);
+  for (int start = 0; start + len <= n; start += len / 2) {
+    double mean = 0;
+    for (int i = 0; i < len; ++i) mean += res[worst * n + start + i] / len;
+    for (int b = 1; b < len / 2; ++b) {
+      std::complex<double> x = 0;
+      for (int i = 0; i < len; ++i)
+        x += (0.5 - 0.5 * std::cos(kTwoPi * i / len)) * (res[worst * n + start + i] - mean) *
+             std::polar(1.0, -kTwoPi * b * i / len);
+      psd[b] += std::norm(x);
+    }
+  }
+  const int peak = static_cast<int>(std::max_element(psd.begin() + 1, psd.end()) - psd.begin());
+  int lo = peak, hi = peak;
+  while (lo > 1 && psd[lo - 1] >= 0.5 * psd[peak]) --lo;
+  while (hi + 1 < len / 2 && psd[hi + 1] >= 0.5 * psd[peak]) ++hi;
+  const double df = 1.0 / (len * prep.dt);
+  ev.peak_hz = peak * df;
+  ev.band_low_hz = (lo - 0.5) * df;
+  ev.band_high_hz = (hi + 0.5) * df;
+  std::vector<ResidualEvidence::Segment> segs;
+  for (int s0 = 0; s0 < n; s0 += prep.segment) {
+    const int s1 = std::min(n, s0 + prep.segment);
+    double sq = 0;
+    for (int c = 0; c < nc; ++c)
+      for (int k = s0; k < s1; ++k) sq += res[c * n + k] * res[c * n + k];
+    segs.push_back({prep.t[s0], prep.t[s1 - 1] + prep.dt, sq / (nc * (s1 - s0))});
+  }
+  std::vector<double> costs;
+  for (const auto& sg : segs) costs.push_back(sg.cost);
+  std::nth_element(costs.begin(), costs.begin() + costs.size() / 2, costs.end());
+  const double median = costs[costs.size() / 2];
+  std::sort(segs.begin(), segs.end(), [](const auto& a, const auto& b) { return a.cost > b.cost; });
+  for (const auto& sg : segs)
+    if (sg.cost > 2.0 * median && ev.segments.size() < 3) ev.segments.push_back(sg);
+  std::ostringstream t;
+  t << "residual in";
+  if (ev.channels.empty()) t << " no channel above twice the noise";
+  for (const auto& c : ev.channels) t << " " << c;
+  t << "; spectral peak of " << channel_names()[kCompared[prep.compared[worst]]] << " at " << fmt(ev.peak_hz) << " Hz (band "
+    << fmt(ev.band_low_hz) << "-" << fmt(ev.band_high_hz) << " Hz)";
+  if (!ev.segments.empty()) {
+    t << "; worst segments";
+    for (const auto& sg : ev.segments) t << " " << fmt(sg.start_s, 4) << "-" << fmt(sg.end_s, 4) << " s (cost " << fmt(sg.cost) << ")";
+  }
+  ev.text = t.str();
+  return ev;
+}
+
 /// The verdict: explained (findings, cost left below unexplained_cost), no_significant_discrepancy (none, baseline
 /// below it), else unexplained.
 void decide(const ValidationOptions& o, ValidationResult& result) {
@@ -1153,14 +1389,14 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
     result.verdict = fine ? "no_significant_discrepancy" : "unexplained";
     result.message = fine ? "the model matches the record to within the noise (cost " + fmt(baseline) + ")"
                           : "the model misses the record (cost " + fmt(baseline) +
-                                ") and no candidate extension explains it";
+                                ") and no candidate extension explains it; " + result.residual.text;
   } else if (result.final_cost <= o.unexplained_cost) {
     result.verdict = "explained";
     result.message = "cost " + fmt(baseline) + " -> " + fmt(result.final_cost);
   } else {
     result.verdict = "unexplained";
     result.message = "the findings reduce the cost " + fmt(baseline) + " -> " + fmt(result.final_cost) +
-                     " but leave more than noise";
+                     " but leave more than noise; " + result.residual.text;
   }
 }
 
@@ -1204,17 +1440,21 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   forward_selection(pr, candidates, settings, baseline, sel, result.candidates);
   swap_step(pr, ext, baseline, settings, sel);
   result.replays = sel.replays;
-  vehicle_findings(sel, findings);
+  const ExtensionValues fitted = sel.current.ext;
+  vehicle_findings(sel, prep, nominal, settings, findings);
   result.extension = sel.current.ext;
-  result.final_cost = sel.current.cost;
   result.extended = apply_extension(base, sel.current.ext);
 
   ReplayOutput after;
   std::vector<double> res_after(nres);
   replay(prep, base, sel.current.ext, settings, res_after.data(), &after);
+  // The parameters the record cannot determine went back to the base's: the cost is the model's as reported.
+  result.final_cost = sel.current.ext == fitted ? sel.current.cost : mean_square(res_after);
+  result.residual = residual_evidence(prep, res_after);
   channel_results(prep, res_before, before, res_after, after, result);
   frequency_domain(prep, base, ext, before, sel.current.ext, after, result);
   write_evidence(result, findings);
+  alternatives(pr, prep, sel, settings, findings);
   std::stable_sort(findings.begin(), findings.end(),
                    [](const Finding& a, const Finding& b) { return a.delta_bic > b.delta_bic; });
   result.findings = findings;

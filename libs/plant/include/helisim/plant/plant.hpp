@@ -160,7 +160,8 @@ sensors::SensorReadings measure(const PlantModel& model, SensorOutputState& stat
 
 /// The plant in steady flight at a target.
 struct PlantTrim {
-  TrimResult trim;
+  TrimResult trim;        ///< the airframe's trim; its controls are the commands (through the actuators' linkage)
+  ControlVector rotor_controls = ControlVector::Zero();  ///< the controls at the rotor (the airframe's trim)
   GroundReading ground;   ///< the ground effect at the trim
   Environment env;        ///< the air the trim is in: the steady wind at the hub's height, the ground effect
   int passes = 0;         ///< trim / ground-effect fixed-point passes
@@ -170,7 +171,7 @@ struct PlantTrim {
 /// above ground (gusts and turbulence have zero mean and are left out), in the ground effect of the terrain under the
 /// hub, iterated to a fixed point of trim and ratio (|change| < 1e-9, at most 10 passes). The actuators are at rest:
 /// a settled servo outputs its command, and the yaw damper adds nothing at r = 0; a trim control beyond a servo's
-/// position limit fails the trim. target.altitude_m is the CG's height above the NED origin.
+/// position limit fails the trim. trim.controls are the commands, L^-1 of the rotor's (actuators::linkage_inverse). target.altitude_m is the CG's height above the NED origin.
 PlantTrim trim(const PlantModel& model, const TrimTarget& target);
 
 /// xdot of the plant's airframe in its steady air as the state moves: the ground effect of the state's own hub height

@@ -18,6 +18,9 @@
 /// | `sensor_bias`   | bias_{p,q,r}_rad_s                          | [sensors.gyro] bias = [p, q, r]                      |
 /// | `ground_effect` | gain_ratio (the image strength k)           | [ground_effect] enabled, image_gain                  |
 /// | `wind`          | wind_north_m_s, wind_east_m_s               | [wind] speed_20ft_m_s, direction_from_rad, shear = false |
+/// | `control_phase` | control_phase_deg                           | [actuators] control_phase_deg (swashplate phasing)   |
+/// | `input_scale`   | input_scale_{coll_mr,b1,a1,coll_tr}         | [actuators.CH] input_scale (servo throw, gearing)    |
+/// | `sensor_scale`  | scale_{p,q,r}                               | [sensors.gyro] scale_factor = [p, q, r]              |
 ///
 /// When the base configuration has the actuators off, a found delay or lag flies on ideal servos (order 0, no rate
 /// limit, limits +-1 rad, no free play), so that only the found effect is added; a yaw damper that the base lacks gets
@@ -38,7 +41,7 @@ namespace helisim::validation {
 
 enum class Effect : int {
   kTimeDelay, kActuatorLag, kYawDamper, kPayload, kHingeOffset, kFlybarMixing, kInertia,
-  kSensorFilter, kSensorBias, kGroundEffect, kWind, kCount
+  kSensorFilter, kSensorBias, kGroundEffect, kWind, kControlPhase, kInputScale, kSensorScale, kCount
 };
 inline constexpr int kEffectCount = static_cast<int>(Effect::kCount);
 
@@ -56,15 +59,21 @@ enum : int {
   bias_p_rad_s, bias_q_rad_s, bias_r_rad_s,
   ground_effect_gain,
   wind_north_m_s, wind_east_m_s,
+  control_phase_deg,
+  input_scale_coll_mr, input_scale_b1, input_scale_a1, input_scale_coll_tr,
+  gyro_scale_p, gyro_scale_q, gyro_scale_r,
   kCount
 };
 }  // namespace ep
 inline constexpr int kExtensionParamCount = ep::kCount;
 
-/// A fitted parameter: its report key (ends in the unit) and the bounds of the fit.
+/// A fitted parameter: its report key (ends in the unit), the bounds of the fit (its whole physical range: the fit's
+/// starts are spread over it, whatever the base's value), and the control channel it acts through (-1: none), whose
+/// excitation decides whether the record can show it.
 struct ExtensionParamInfo {
   const char* key;
   double lower, upper;
+  int channel = -1;
 };
 
 struct EffectInfo {

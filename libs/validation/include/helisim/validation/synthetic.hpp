@@ -28,6 +28,10 @@ struct SyntheticSettings {
   double excitation_scale = 1.0;
   double height_agl_m = 10.0;   ///< CG height above the ground of the hover (ground effect records fly low)
   double collective_excitation_scale = 1.0;  ///< extra factor on the collective doublet and dwell
+  /// Excitation per channel (coll_mr, b1, a1, coll_tr): false leaves out its doublet and dwell.
+  std::array<bool, kControlCount> excited{{true, true, true, true}};
+  /// Channels held at the trim throughout (no pilot, no excitation: the record's input is constant).
+  std::array<bool, kControlCount> held{{false, false, false, false}};
   std::uint64_t seed = 1;
 };
 
@@ -41,7 +45,8 @@ FlightRecord generate_record(const VehicleConfig& truth_base, const ExtensionVal
 /// time_delay 0.03-0.15 s per channel (the thesis measured 0.03-0.1 s after its fixes, Sec. 7.2); actuator_lag 0.04-0.15 s; yaw_damper 0.05-0.2 rad/(rad/s); payload 5-15 kg,
 /// 0-0.08 m aft, 0-0.2 m down; hinge_offset x1.5-2.5; flybar_mixing k_MR, k_beta x0.6-0.8 or x1.2-1.4;
 /// inertia x1.3-1.8 each; sensor_filter 2-8 Hz; sensor_bias +-0.01-0.03 rad/s each; ground_effect image gain
-/// 0.1-0.4 or 1.6-2.5, away from the base's k = 1 (fly it low: adapt_flight); wind 2-5 m/s from any direction.
+/// 0.1-0.4 or 1.6-2.5, away from the base's k = 1 (fly it low: adapt_flight); wind 2-5 m/s from any direction;
+/// control_phase +-10-30 deg; input_scale x0.7-0.85 or x1.15-1.3 per channel; sensor_scale +-0.08-0.2 per axis.
 /// The other values are the base's (nominal_extension).
 ExtensionValues draw_effect(Effect effect, const VehicleConfig& base, random::NormalRng& rng);
 

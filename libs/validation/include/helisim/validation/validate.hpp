@@ -61,6 +61,9 @@ struct ValidationOptions {
   int refine_candidates = 3;    ///< first round: all screened on their grid of starts, this many refined by LM
   int max_iterations = 12;      ///< Levenberg-Marquardt iterations per fit
   int threads = 2;              ///< candidate fits run in parallel on this many threads
+  double alternative_bic = 10.0;///< single fits within this BIC of the first finding are listed as its alternatives
+  /// A parameter whose one sigma exceeds this fraction of its range is not identifiable (Fisher information too small).
+  double max_sigma_fraction = 0.25;
   std::vector<Effect> candidates;  ///< empty: every effect
 };
 
@@ -69,11 +72,32 @@ struct NamedValue {
   double value = 0.0;
 };
 
+/// A parameter the record cannot determine, and why: its input channel never moves, the Fisher information is too
+/// small (one sigma of the sandwich covariance above a quarter of its range, or the information matrix singular), or
+/// the fit ends at a bound of its range.
+struct NotIdentifiable {
+  std::string parameter, reason;
+};
+
+/// Another explanation of the same record that fits almost as well (BIC within `alternative_bic` of the finding's).
+struct Alternative {
+  std::string effect;
+  double cost = 0.0;
+  double delta_bic = 0.0;               ///< BIC of the alternative minus the finding's (>= 0 ... < alternative_bic)
+  std::vector<NamedValue> parameters;
+  /// The input that separates the two best (a doublet on the channel where the two fitted models' responses differ
+  /// most, in units of the record's noise), in `helisim simulate --input` form, and that difference.
+  std::string separating_input;
+  double separation = 0.0;              ///< RMS difference of the two models' responses to it [noise sigmas]
+};
+
 struct Finding {
   Effect effect = Effect::kTimeDelay;
   std::string name;
-  std::vector<NamedValue> parameters;   ///< estimates, keys ending in the unit
-  std::vector<NamedValue> uncertainty;  ///< one-sigma, NaN when the covariance is rank deficient
+  std::vector<NamedValue> parameters;   ///< estimates, keys ending in the unit; NaN when not identifiable
+  std::vector<NamedValue> uncertainty;  ///< one-sigma, NaN when the covariance is rank deficient or not identifiable
+  std::vector<NotIdentifiable> not_identifiable;
+  std::vector<Alternative> alternatives;
   double cost_before = 0.0, cost_after = 0.0, gain = 0.0;
   double delta_bic = 0.0;               ///< BIC before - after (significance)
   std::string evidence;
@@ -120,6 +144,18 @@ struct Trace {
   std::vector<double> measured, before, after;  ///< deviations from the record's start, on the grid
 };
 
+/// Where the residual is left: the channels that carry it, its spectral peak and the band around it (half the peak's
+/// power), and the segments with the largest cost.
+struct ResidualEvidence {
+  std::vector<std::string> channels;         ///< worst first (cost after above 2, at most 3)
+  double peak_hz = 0.0, band_low_hz = 0.0, band_high_hz = 0.0;
+  struct Segment {
+    double start_s = 0.0, end_s = 0.0, cost = 0.0;
+  };
+  std::vector<Segment> segments;             ///< worst first (at most 3, cost above twice the median)
+  std::string text;                          ///< in words
+};
+
 /// A candidate the record cannot identify (and so was not fitted), with the reason.
 struct UnidentifiableEffect {
   std::string name, reason;
@@ -134,6 +170,7 @@ struct ValidationResult {
   VehicleConfig extended;                        ///< the extended configuration: apply_extension(base, extension)
   std::vector<CandidateFit> candidates;          ///< every vehicle-side candidate alone, best first
   std::vector<UnidentifiableEffect> not_identifiable_effects;  ///< candidates left out: the record cannot show them
+  ResidualEvidence residual;                     ///< where the final model still misses the record
   std::vector<ChannelCost> channels;
   std::vector<AxisResponse> axes;
   Compatibility compatibility;
