@@ -1,0 +1,158 @@
+"""Seeded batch of independent records (tests/validation/independent_records.py) validated by `helisim validate`
+against the 8-DOF r50 model: per effect the records, detections (the hidden effect named), records with a false
+finding (an effect named that was not hidden), parameter error p50/p90 (relative) and the +-2 sigma coverage.
+Seeds are drawn per run (or --seed) and printed with every record, so a failing record can be re-run alone.
+
+Usage: independent_batch.py HELISIM [--records N] [--effects a,b] [--seed S] [--jobs J] [--duration S] [--check]
+--check: exit 1 unless every effect meets the issue's goals (no false finding, detection >= 90 %, +-2 sigma
+coverage >= 90 %; `vibration`, outside the vocabulary: unexplained in every record).
+"""
+import argparse
+import concurrent.futures
+import json
+import os
+import random
+import subprocess
+import sys
+import tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+GEN = os.path.join(HERE, "..", "tests", "validation", "independent_records.py")
+# What each generator effect is called in the fit's vocabulary, and its parameters: (fit key, truth getter).
+KEYS = {
+    "time_delay": [("delay_%s_s" % c, lambda t, i=i: t["delay_s"][i]) for i, c in enumerate(["coll_mr", "b1", "a1", "coll_tr"])],
+    "control_phase": [("control_phase_deg", lambda t: t["control_phase_deg"])],
+    "input_scale": [("input_scale_%s" % c, lambda t, i=i: t["input_scale"][i]) for i, c in enumerate(["coll_mr", "b1", "a1", "coll_tr"])],
+    "sensor_scale": [("scale_%s" % c, lambda t, i=i: t["gyro_scale"][i]) for i, c in enumerate("pqr")],
+    "sensor_bias": [("bias_%s_rad_s" % c, lambda t, i=i: t["gyro_bias_rad_s"][i]) for i, c in enumerate("pqr")],
+}
+# With the generator's second-order servos (--servo-wn > 0) a lag or a delay named for them is true, not false.
+SERVO_TRUE = {"actuator_lag", "time_delay"}
+
+
+def run_one(helisim, effect, seed, duration, tmp, extra):
+    csv = os.path.join(tmp, f"{effect}_{seed}.csv")
+    tj = os.path.join(tmp, f"{effect}_{seed}.json")
+    subprocess.run(["/usr/bin/python3", GEN, csv, "--seed", str(seed), "--effect", effect, "--duration", str(duration),
+                    "--truth-json", tj] + extra, check=True, capture_output=True)
+    out = subprocess.run([helisim, "validate", "--data", csv, "--params", "r50", "--json"], check=True,
+                         capture_output=True, text=True).stdout
+    return effect, seed, json.load(open(tj)), json.loads(out)
+
+
+def percentile(v, q):
+    if not v:
+        return float("nan")
+    v = sorted(v)
+    return v[min(len(v) - 1, int(round(q * (len(v) - 1))))]
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("helisim")
+    ap.add_argument("--records", type=int, default=10)
+    ap.add_argument("--effects", default="none,time_delay,control_phase,input_scale,sensor_scale,sensor_bias,vibration")
+    ap.add_argument("--seed", type=int)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--check", action="store_true")
+    ap.add_argument("--generator-args", default="", help="passed to the generator, e.g. '--gust-sigma 0'")
+    ap.add_argument("--raw", help="JSON lines: every record's truth, findings and verdict")
+    ap.add_argument("--from-raw", help="summarise a --raw file of an earlier run instead of running")
+    o = ap.parse_args()
+    servos = "--servo-wn 0" not in o.generator_args
+    if o.from_raw:
+        results = {}
+        for line in open(o.from_raw):
+            d = json.loads(line)
+            results.setdefault(d["effect"], []).append((d["seed"], d["truth"], {"findings": d["findings"], "verdict": d["verdict"]}))
+        return summarise(results, list(results), servos, o.check, None)
+    base = o.seed if o.seed is not None else random.SystemRandom().randrange(1, 10**6)
+    print(f"batch seed {base}", flush=True)
+    effects = o.effects.split(",")
+    work = [(e, base * 100 + i) for e in effects for i in range(o.records)]
+    results = {e: [] for e in effects}
+    with tempfile.TemporaryDirectory() as tmp, concurrent.futures.ThreadPoolExecutor(o.jobs) as pool:
+        futures = [pool.submit(run_one, o.helisim, e, s, o.duration, tmp, o.generator_args.split()) for e, s in work]
+        for f in concurrent.futures.as_completed(futures):
+            effect, seed, truth, r = f.result()
+            names = [x["effect"] for x in r["findings"]]
+            print(f"{effect} seed {seed}: {r['verdict']} cost {r['baseline']['cost']:.2f} -> {r['final']['cost']:.2f} "
+                  f"findings {names} residual {r['residual']['band_hz']} truth "
+                  + json.dumps({k: v for k, v in truth.items() if v not in (0.0, [0.0] * 3, [0.0] * 4, [1.0] * 4)}),
+                  flush=True)
+            results[effect].append((seed, truth, r))
+            if o.raw:
+                with open(o.raw, "a") as fh:
+                    fh.write(json.dumps({"effect": effect, "seed": seed, "truth": truth, "verdict": r["verdict"],
+                                         "baseline": r["baseline"]["cost"], "final": r["final"]["cost"],
+                                         "findings": r["findings"], "residual": r["residual"]}) + "\n")
+    return summarise(results, effects, servos, o.check, base)
+
+
+def summarise(results, effects, servos, check, base):
+    failed = []
+    print("\neffect          rec  det false  unexpl  parameter              err50   err90  cov2s")
+    all_in, all_n = 0, 0
+    for e in effects:
+        rs = results[e]
+        allowed = {e} | (SERVO_TRUE if servos else set())
+        det = sum(1 for _, _, r in rs if e in [x["effect"] for x in r["findings"]])
+        false = [s for s, _, r in rs if any(x["effect"] not in allowed for x in r["findings"])]
+        unexpl = sum(1 for _, _, r in rs if r["verdict"] == "unexplained")
+        rows = []
+        for key, get in KEYS.get(e, []):
+            errs, inside, n = [], 0, 0
+            for _, truth, r in rs:
+                for x in r["findings"]:
+                    if x["effect"] != e or x["parameters"].get(key) is None:
+                        continue
+                    est, sig, tv = x["parameters"][key], x["uncertainty"].get(key), get(truth)
+                    errs.append(abs(est - tv) / max(abs(tv), 1e-9))
+                    n += 1
+                    inside += sig is not None and abs(est - tv) <= 2 * sig
+            all_in += inside
+            all_n += n
+            rows.append((key, percentile(errs, 0.5), percentile(errs, 0.9), inside / n if n else float("nan")))
+        if not rows:
+            rows = [("-", float("nan"), float("nan"), float("nan"))]
+        for i, (key, e50, e90, cov) in enumerate(rows):
+            head = f"{e:15s} {len(rs):3d} {det if e not in ('none', 'vibration') else 0:4d} {len(false):5d} {unexpl:7d}" if i == 0 else " " * 35
+            print(f"{head}  {key:20s} {e50:7.3f} {e90:7.3f}  {cov:5.2f}")
+        if false:
+            failed.append(f"{e}: false findings in seeds {false}")
+        if e == "vibration" and unexpl < len(rs):
+            failed.append(f"vibration: {len(rs) - unexpl} of {len(rs)} records not unexplained")
+        if e in KEYS and det < 0.9 * len(rs):
+            failed.append(f"{e}: detected in {det} of {len(rs)}")
+    # A systematic floor beside the sandwich: sigma' = sqrt(sigma^2 + (f |estimate - base|)^2), the base the r50
+    # model's value (delays, phase, gyro scale and bias 0; input scales 1).
+    for floor in (0.05, 0.1, 0.2, 0.3):
+        fin, fn = 0, 0
+        for e in effects:
+            for key, get in KEYS.get(e, []):
+                base_value = 1.0 if key.startswith("input_scale") else 0.0
+                for _, truth, r in results[e]:
+                    for x in r["findings"]:
+                        if x["effect"] != e or x["parameters"].get(key) is None:
+                            continue
+                        est, sig = x["parameters"][key], x["uncertainty"].get(key)
+                        if sig is None:
+                            fn += 1
+                            continue
+                        sf = (sig ** 2 + (floor * abs(est - base_value)) ** 2) ** 0.5
+                        fin += abs(est - get(truth)) <= 2 * sf
+                        fn += 1
+        if fn:
+            print(f"coverage with a systematic floor of {floor:.2f} |estimate - base|: {fin} of {fn} ({fin / fn:.3f})")
+    cov = all_in / all_n if all_n else float("nan")
+    print(f"coverage of +-2 sigma over all estimated parameters: {all_in} of {all_n} ({cov:.3f})")
+    if all_n and cov < 0.9:
+        failed.append(f"+-2 sigma coverage {cov:.3f} < 0.9")
+    if failed:
+        print(f"NOT MET (batch seed {base}):\n  " + "\n  ".join(failed))
+    return 1 if (check and failed) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

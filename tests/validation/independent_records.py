@@ -1,0 +1,223 @@
+"""Flight records made outside the project: an independent generator for `helisim validate` (issue 13).
+
+It shares no code path with the fit. The aircraft is the thesis's printed linear hover model with the control rotor
+(Table 5.5 F, Table 5.6 G, 10 states, English units converted here to SI) about the printed hover trim (Table 5.1),
+plus the heading (psi' = r). Around it, written here from their definitions:
+  - the linkage: the cyclic commands rotated by `control_phase_deg` (b1' = b1 cos - a1 sin, a1' = b1 sin + a1 cos)
+    and each channel times `input_scale`;
+  - second-order servos (natural frequency 40 rad/s, damping 0.7) with a rate limit of 3 rad/s, and pure delays
+    (a buffer of 0.01 s steps);
+  - Dryden-like turbulence: first-order Gauss-Markov gusts (0.1 m/s, L/V = 1 s) that the airframe's velocity
+    derivatives see as air-relative velocity;
+  - the pilot: a discrete LQR on the same linear model (scipy), through a 0.05 s first-order lag of the hands, with
+    a doublet and a sine dwell per axis added to its command;
+  - the gyros: (1 + scale) * rate + bias + coloured noise (a first-order Gauss-Markov process, 0.001 rad/s, 0.3 s, beside white
+    noise); attitude and velocity noise white; an optional vibration pickup (a sine on p and q) outside the fit's
+    vocabulary.
+Zero-order hold at 100 Hz (scipy.linalg.expm of the augmented matrix); the record sampled at 100 Hz.
+
+Usage: independent_records.py OUT.csv --seed N [--effect NAME] [--duration S] [--truth-json FILE]
+NAME: none, time_delay, control_phase, input_scale, sensor_scale, sensor_bias, vibration (outside the vocabulary).
+The drawn truth is written as JSON (--truth-json) for the batch to compare with.
+"""
+import argparse
+import json
+import math
+import os
+import sys
+
+import numpy as np
+import scipy.linalg
+
+FT = 0.3048
+REF = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "reference")
+STATES = ["u", "w", "q", "theta", "beta_c_cr", "v", "p", "phi", "r", "beta_s_cr"]
+VELOCITIES = [0, 1, 5]  # u, w, v rows/columns in ft/s
+CHANNELS = ["coll_mr", "b1", "a1", "coll_tr"]
+EFFECTS = ["none", "time_delay", "control_phase", "input_scale", "sensor_scale", "sensor_bias", "vibration"]
+
+
+def read_table(name):
+    rows = []
+    with open(os.path.join(REF, name)) as f:
+        for line in f:
+            if line.startswith("#") or not line.strip():
+                continue
+            rows.append(line.strip().split(","))
+    header, body = rows[0], rows[1:]
+    return header[1:], [r[0] for r in body], np.array([[float(v) for v in r[1:]] for r in body])
+
+
+def thesis_model():
+    """Table 5.5/5.6 in SI, with psi appended: x = [u w q theta bc v p phi r bs psi]."""
+    _, _, f = read_table("table_5_5_F_hover_cr.csv")
+    _, _, g = read_table("table_5_6_G_hover_cr.csv")
+    s = np.ones(10)
+    s[VELOCITIES] = FT
+    f = (s[:, None] * f) / s[None, :]
+    g = s[:, None] * g
+    a = np.zeros((11, 11))
+    a[:10, :10] = f
+    a[10, 8] = 1.0  # psi' = r (hover, small angles)
+    b = np.zeros((11, 4))
+    b[:10, :] = g
+    trim = {}
+    with open(os.path.join(REF, "table_5_1_trim_hover.csv")) as fh:
+        for line in fh:
+            if line.startswith("hover_with_control_rotor"):
+                v = [float(x) for x in line.strip().split(",")[1:]]
+                trim = {"theta": v[0], "phi": v[1], "b1": v[2], "a1": v[3], "coll_mr": v[4], "coll_tr": v[5]}
+    return a, b, trim
+
+
+def discretize(a, b, dt):
+    n, m = a.shape[0], b.shape[1]
+    big = np.zeros((n + m, n + m))
+    big[:n, :n] = a
+    big[:n, n:] = b
+    e = scipy.linalg.expm(big * dt)
+    return e[:n, :n], e[:n, n:]
+
+
+def draw(effect, rng):
+    t = {"effect": effect, "delay_s": [0.0] * 4, "control_phase_deg": 0.0, "input_scale": [1.0] * 4,
+         "gyro_scale": [0.0] * 3, "gyro_bias_rad_s": [0.0] * 3, "vibration_hz": 0.0, "vibration_rad_s": 0.0}
+    sign = lambda: 1.0 if rng.uniform() < 0.5 else -1.0
+    if effect == "time_delay":
+        t["delay_s"] = list(rng.uniform(0.03, 0.15, 4))
+    elif effect == "control_phase":
+        t["control_phase_deg"] = sign() * rng.uniform(10.0, 30.0)
+    elif effect == "input_scale":
+        t["input_scale"] = [rng.choice([rng.uniform(0.7, 0.85), rng.uniform(1.15, 1.3)]) for _ in range(4)]
+    elif effect == "sensor_scale":
+        t["gyro_scale"] = [sign() * rng.uniform(0.08, 0.2) for _ in range(3)]
+    elif effect == "sensor_bias":
+        t["gyro_bias_rad_s"] = [sign() * rng.uniform(0.01, 0.03) for _ in range(3)]
+    elif effect == "vibration":
+        t["vibration_hz"] = rng.uniform(2.0, 4.0)
+        t["vibration_rad_s"] = rng.uniform(0.04, 0.08)
+    elif effect != "none":
+        raise SystemExit(f"independent_records.py: --effect: unknown effect '{effect}' (one of {', '.join(EFFECTS)})")
+    return t
+
+
+def simulate(truth, seed, duration_s, dt=0.01, gust_sigma=0.1, colour_sigma=0.001, servo_wn=40.0):
+    rng = np.random.default_rng(seed + 1000)
+    a, b, trim = thesis_model()
+    ad, bd = discretize(a, b, dt)
+    # The pilot: a discrete LQR on the model (cheap states, dear controls: a low-bandwidth pilot).
+    q = np.diag([1.0, 1.0, 2.0, 20.0, 0.0, 1.0, 2.0, 20.0, 2.0, 0.0, 10.0])
+    r = np.diag([400.0, 4000.0, 4000.0, 400.0])
+    p = scipy.linalg.solve_discrete_are(ad, bd, q, r)
+    k_lqr = np.linalg.solve(r + bd.T @ p @ bd, bd.T @ p @ ad)
+    # Excitation: per axis a doublet then a sine dwell, a1, b1, coll_tr, coll_mr in turn.
+    amp = {0: 0.015, 1: 0.012, 2: 0.012, 3: 0.02}
+    steady, slot = 3.0, (duration_s - 4.0) / 8.0
+    signals, t0 = [], steady
+    for c in (2, 1, 3, 0):
+        am = amp[c] * (0.7 + 0.6 * rng.uniform())
+        width = min(0.3 + 0.5 * rng.uniform(), slot / 3.0)
+        signals.append(("doublet", c, am, t0, width))
+        t0 += slot
+        f0 = 0.5 + 1.5 * rng.uniform()
+        signals.append(("sine", c, 0.7 * am, t0, max(1.0, math.floor(0.7 * slot * f0) / f0), f0))
+        t0 += slot
+
+    def excitation(tk):
+        u = np.zeros(4)
+        for s in signals:
+            tau = tk - s[3]
+            if s[0] == "doublet" and 0.0 <= tau < 2 * s[4]:
+                u[s[1]] += s[2] if tau < s[4] else -s[2]
+            if s[0] == "sine" and 0.0 <= tau < s[4]:
+                u[s[1]] += s[2] * math.sin(2 * math.pi * s[5] * tau)
+        return u
+
+    phase = math.radians(truth["control_phase_deg"])
+    link = np.diag([truth["input_scale"][0], truth["input_scale"][1], truth["input_scale"][2], truth["input_scale"][3]])
+    rot = np.eye(4)
+    rot[1, 1], rot[1, 2], rot[2, 1], rot[2, 2] = math.cos(phase), -math.sin(phase), math.sin(phase), math.cos(phase)
+    link = link @ rot
+    wn, zeta, rate_limit = servo_wn, 0.7, 3.0
+    delay_steps = [int(round(d / dt)) for d in truth["delay_s"]]
+    buffers = [[0.0] * (n + 1) for n in delay_steps]
+    servo_pos, servo_vel = np.zeros(4), np.zeros(4)
+    x = np.zeros(11)
+    gust = np.zeros(3)
+    gust_tau = 1.0
+    colour = np.zeros(3)
+    colour_tau = 0.3
+    hands = math.exp(-dt / 0.05)
+    pilot = np.zeros(4)
+    preroll = int(round(10.0 / dt))
+    steps = int(round(duration_s / dt))
+    rows = []
+    vib_phase = rng.uniform(0, 2 * math.pi, 2)
+    for k in range(-preroll, steps + 1):
+        tk = k * dt
+        colour = colour * math.exp(-dt / colour_tau) + colour_sigma * math.sqrt(1 - math.exp(-2 * dt / colour_tau)) * rng.normal(size=3)
+        rates = x[[6, 2, 8]]  # p, q, r
+        gyro = (1.0 + np.array(truth["gyro_scale"])) * rates + np.array(truth["gyro_bias_rad_s"]) + colour
+        gyro += 0.004 * rng.normal(size=3)
+        if truth["vibration_rad_s"] > 0:
+            gyro[0] += truth["vibration_rad_s"] * math.sin(2 * math.pi * truth["vibration_hz"] * tk + vib_phase[0])
+            gyro[1] += truth["vibration_rad_s"] * math.sin(2 * math.pi * truth["vibration_hz"] * tk + vib_phase[1])
+        vel = x[[0, 5, 1]] + 0.03 * rng.normal(size=3)
+        att = x[[7, 3, 10]] + 0.002 * rng.normal(size=3)
+        # The pilot sees what a pilot sees: the measured states (the control rotor's are not measured: zero).
+        meas = np.array([vel[0], vel[2], gyro[1], att[1], 0.0, vel[1], gyro[0], att[0], gyro[2], 0.0, att[2]])
+        pilot = hands * pilot + (1 - hands) * (-k_lqr @ meas)
+        cmd = pilot + (excitation(tk) if k >= 0 else 0.0)
+        if k >= 0:
+            rows.append([tk, cmd[0] + trim["coll_mr"], cmd[1] + trim["b1"], cmd[2] + trim["a1"], cmd[3] + trim["coll_tr"],
+                         vel[0], vel[1], vel[2], gyro[0], gyro[1], gyro[2],
+                         att[0] + trim["phi"], att[1] + trim["theta"], att[2]])
+        # Linkage, delay, second-order servo with a rate limit (semi-implicit Euler at dt).
+        linked = link @ cmd
+        applied = np.zeros(4)
+        for i in range(4):
+            buffers[i].append(linked[i])
+            delayed = buffers[i].pop(0)
+            if wn <= 0.0:
+                applied[i] = delayed
+                continue
+            acc = wn * wn * (delayed - servo_pos[i]) - 2 * zeta * wn * servo_vel[i]
+            servo_vel[i] = float(np.clip(servo_vel[i] + acc * dt, -rate_limit, rate_limit))
+            servo_pos[i] += servo_vel[i] * dt
+            applied[i] = servo_pos[i]
+        gust = gust * math.exp(-dt / gust_tau) + gust_sigma * math.sqrt(1 - math.exp(-2 * dt / gust_tau)) * rng.normal(size=3)
+        xa = x.copy()
+        xa[[0, 5, 1]] -= gust  # the airframe feels the air-relative velocity
+        x = x + (ad - np.eye(11)) @ xa + bd @ applied
+        if not np.all(np.isfinite(x)) or abs(x[7]) > 0.8 or abs(x[3]) > 0.8:
+            raise SystemExit(f"independent_records.py: seed {seed}: the flight left the hover envelope at {tk:.2f} s")
+    return rows
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("out")
+    ap.add_argument("--seed", type=int, required=True)
+    ap.add_argument("--effect", default="none")
+    ap.add_argument("--duration", type=float, default=24.0)
+    ap.add_argument("--truth-json")
+    ap.add_argument("--gust-sigma", type=float, default=0.1, help="turbulence, m/s (0: none)")
+    ap.add_argument("--colour-sigma", type=float, default=0.001, help="coloured gyro noise, rad/s (0: none)")
+    ap.add_argument("--servo-wn", type=float, default=40.0, help="servo natural frequency, rad/s (0: ideal servos)")
+    o = ap.parse_args()
+    if not 8.0 <= o.duration <= 600.0:
+        raise SystemExit("independent_records.py: --duration: must be within 8-600 s")
+    truth = draw(o.effect, np.random.default_rng(o.seed))
+    rows = simulate(truth, o.seed, o.duration, gust_sigma=o.gust_sigma, colour_sigma=o.colour_sigma, servo_wn=o.servo_wn)
+    with open(o.out, "w") as f:
+        f.write(f"# independent record (thesis Table 5.5/5.6 linear model), seed {o.seed}, effect {o.effect}\n")
+        f.write("t,coll_mr,b1,a1,coll_tr,u,v,w,p,q,r,phi,theta,psi\n")
+        for r in rows:
+            f.write(",".join(f"{v:.9g}" for v in r) + "\n")
+    if o.truth_json:
+        with open(o.truth_json, "w") as f:
+            json.dump(truth, f)
+
+
+if __name__ == "__main__":
+    main()
