@@ -33,8 +33,10 @@ SERVO_TRUE = {"actuator_lag", "time_delay"}
 def run_one(helisim, effect, seed, duration, tmp, extra):
     csv = os.path.join(tmp, f"{effect}_{seed}.csv")
     tj = os.path.join(tmp, f"{effect}_{seed}.json")
-    subprocess.run(["/usr/bin/python3", GEN, csv, "--seed", str(seed), "--effect", effect, "--duration", str(duration),
-                    "--truth-json", tj] + extra, check=True, capture_output=True)
+    g = subprocess.run(["/usr/bin/python3", GEN, csv, "--seed", str(seed), "--effect", effect, "--duration",
+                        str(duration), "--truth-json", tj] + extra, capture_output=True, text=True)
+    if g.returncode != 0:
+        return effect, seed, None, g.stderr.strip()
     out = subprocess.run([helisim, "validate", "--data", csv, "--params", "r50", "--json"], check=True,
                          capture_output=True, text=True).stdout
     return effect, seed, json.load(open(tj)), json.loads(out)
@@ -76,6 +78,9 @@ def main():
         futures = [pool.submit(run_one, o.helisim, e, s, o.duration, tmp, o.generator_args.split()) for e, s in work]
         for f in concurrent.futures.as_completed(futures):
             effect, seed, truth, r = f.result()
+            if truth is None:
+                print(f"{effect} seed {seed}: not generated ({r})", flush=True)
+                continue
             names = [x["effect"] for x in r["findings"]]
             print(f"{effect} seed {seed}: {r['verdict']} cost {r['baseline']['cost']:.2f} -> {r['final']['cost']:.2f} "
                   f"findings {names} residual {r['residual']['band_hz']} truth "

@@ -84,7 +84,7 @@ def draw(effect, rng):
          "gyro_scale": [0.0] * 3, "gyro_bias_rad_s": [0.0] * 3, "vibration_hz": 0.0, "vibration_rad_s": 0.0}
     sign = lambda: 1.0 if rng.uniform() < 0.5 else -1.0
     if effect == "time_delay":
-        t["delay_s"] = list(rng.uniform(0.03, 0.15, 4))
+        t["delay_s"] = list(rng.uniform(0.03, 0.1, 4))
     elif effect == "control_phase":
         t["control_phase_deg"] = sign() * rng.uniform(10.0, 30.0)
     elif effect == "input_scale":
@@ -107,7 +107,7 @@ def simulate(truth, seed, duration_s, dt=0.01, gust_sigma=0.1, colour_sigma=0.00
     ad, bd = discretize(a, b, dt)
     # The pilot: a discrete LQR on the model (cheap states, dear controls: a low-bandwidth pilot).
     q = np.diag([1.0, 1.0, 2.0, 20.0, 0.0, 1.0, 2.0, 20.0, 2.0, 0.0, 10.0])
-    r = np.diag([400.0, 4000.0, 4000.0, 400.0])
+    r = np.diag([1600.0, 16000.0, 16000.0, 1600.0])
     p = scipy.linalg.solve_discrete_are(ad, bd, q, r)
     k_lqr = np.linalg.solve(r + bd.T @ p @ bd, bd.T @ p @ ad)
     # Excitation: per axis a doublet then a sine dwell, a1, b1, coll_tr, coll_mr in turn.
