@@ -121,8 +121,18 @@ with tempfile.TemporaryDirectory() as tmp:
     # The thesis's avionics box: a payload in a record of r50-avionics against r50.
     av = os.path.join(tmp, "avionics.csv")
     subprocess.run([WRITER, av, "none", "r50-avionics", "7", "100", "24"], check=True)
-    out = json.loads(run("validate", "--data", av, "--json").stdout)
+    out = json.loads(run("validate", "--data", av, "--json", "--suggest-test").stdout)
     check(out["findings"] and out["findings"][0]["effect"] == "payload", "avionics box named payload")
+    # --suggest-test: one input per alternative listed, each one simulate accepts.
+    alternatives = [a for f in out["findings"] for a in f["alternatives"]]
+    check(out["suggested_inputs"] == [a["separating_input"] for a in alternatives], "suggested inputs are the alternatives'")
+    for a in alternatives:
+        check(a["delta_bic"] < 10 and a["separation_sigma"] > 0, f"alternative {a['effect']} within delta BIC 10")
+        sim = run("simulate", "--params", "r50", "--input", a["separating_input"], "--duration", "3")
+        check(sim.returncode == 0, f"simulate --input {a['separating_input']}: {sim.stderr}")
+    text = run("validate", "--data", av, "--suggest-test").stdout
+    check(("--input doublet:" in text) == bool(alternatives) and (bool(alternatives) or "no alternative" in text),
+          "--suggest-test prints the --input lines")
     params = run("params", "--params", os.path.join(report, "extended_params.toml"))
     check(params.returncode == 0, "params reads the extended file")
 

@@ -57,7 +57,9 @@ struct ValidationOptions {
   /// seeded batch end at 0.8-1.4: noise plus the error of the re-initialised states; at 4, the first part's value, a
   /// second effect behind a strong first one was never looked for).
   double combination_cost = 1.5;
-  int combination_candidates = 4;  ///< candidates tried as a second effect
+  /// Candidates tried as a second effect (and in the swap step). 6 since issue 13 added three effects: with 4, the
+  /// delay behind a yaw damper (validate_cli_test's record) ranked sixth alone, behind input_scale and sensor_scale.
+  int combination_candidates = 6;
   int refine_candidates = 3;    ///< first round: all screened on their grid of starts, this many refined by LM
   int max_iterations = 12;      ///< Levenberg-Marquardt iterations per fit
   int threads = 2;              ///< candidate fits run in parallel on this many threads
