@@ -32,6 +32,13 @@ set_tests_properties(runtime_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 # An outside controller written from docs/contract.md (examples/) flies lockstep and real time; start-up, refusals.
 add_test(NAME outside_participant_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/outside_participant_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(outside_participant_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+# A hostile controller (tests/runtime/hostile_participant.c): NaN, inf, out of range, wrong and future frames, bad
+# stamps, a 10 kHz flood, wrong-size CDR; every one refused, counted by kind, never flown, in both modes.
+add_executable(helisim-hostile runtime/hostile_participant.c)
+target_link_libraries(helisim-hostile PRIVATE helisim_msgs m Threads::Threads)
+set_target_properties(helisim-hostile PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HELISIM_BIN_DIR})
+add_test(NAME hostile_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/hostile_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(hostile_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 # docs/contract.md's generated tables and IDL against the code (helisim contract).
 add_test(NAME contract_doc_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/contract_doc_test.py $<TARGET_FILE:helisim>)
 # The services as separate hosts: two network namespaces joined by veth, the lab XML (SKIP without root).

@@ -5,6 +5,7 @@
 
 #include <dds/dds.h>
 #include <dds/ddsc/dds_loan_api.h>
+#include <dds/ddsi/ddsi_serdata.h>
 
 #include <algorithm>
 #include <chrono>
@@ -248,6 +249,23 @@ class Reader {
       if (info.valid_data) return true;
     }
   }
+  /// Takes one valid sample like take(), and tells whether it came in the size and encoding a well-formed sample of T
+  /// has (`well_formed`). Cyclone deserializes a payload longer than the type (a writer of another struct under this
+  /// type name) into its leading fields and drops one that is too short; this refuses the longer one too. The
+  /// reference is T's own serialization (the first sample's sertype, Cyclone's default encoding: XCDR1 for helisim's
+  /// final types), made once. A sample delivered over shared memory has no serialized form and is of T's size.
+  bool take_checked(T& out, dds_sample_info_t& info, bool& well_formed) const {
+    for (;;) {
+      ddsi_serdata* d = nullptr;
+      const dds_return_t n = dds_takecdr(entity_.get(), &d, 1, &info, DDS_ANY_STATE);
+      if (n < 0) throw Error("dds_takecdr", n);
+      if (n == 0) return false;
+      const bool data = info.valid_data && ddsi_serdata_to_sample(d, &out, nullptr, nullptr);
+      well_formed = data && (d->iox_chunk != nullptr || encoded_like_reference(d));
+      ddsi_serdata_unref(d);
+      if (data) return true;
+    }
+  }
   /// Takes everything waiting and keeps the newest valid sample; false when nothing was waiting.
   bool take_latest(T& latest) const {
     T buffer;
@@ -285,7 +303,24 @@ class Reader {
   dds_entity_t get() const { return entity_.get(); }
 
  private:
+  /// Whether `d` has the size and encoding header of T's own serialization (which is computed once, from `d`'s type).
+  bool encoded_like_reference(ddsi_serdata* d) const {
+    if (reference_size_ == 0) {
+      const T zero{};
+      ddsi_serdata* r = ddsi_serdata_from_sample(d->type, SDK_DATA, &zero);
+      if (!r) return false;
+      reference_size_ = ddsi_serdata_size(r);
+      ddsi_serdata_to_ser(r, 0, sizeof reference_header_, reference_header_);
+      ddsi_serdata_unref(r);
+    }
+    unsigned char header[sizeof reference_header_];
+    if (ddsi_serdata_size(d) != reference_size_) return false;
+    ddsi_serdata_to_ser(d, 0, sizeof header, header);
+    return std::memcmp(header, reference_header_, 2) == 0;  // the encoding identifier (RTPS 10.5)
+  }
   Entity entity_;
+  mutable std::size_t reference_size_ = 0;  ///< T's serialized size (0: not yet known)
+  mutable unsigned char reference_header_[4]{};
 };
 
 /// Calls `on_data` on Cyclone's delivering thread whenever a reader gets data: the service answers a sample on the

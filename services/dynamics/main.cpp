@@ -66,10 +66,22 @@ std::vector<const Role*> required_roles(const std::vector<std::string>& names) {
   return roles;
 }
 
-bool valid_command(const helisim_msg_ActuatorCommand& c) {
+/// What is wrong with a command of a run with period `dt_s` (Refusal::none: nothing).
+helisim::realtime::Refusal command_refusal(const helisim_msg_ActuatorCommand& c, double dt_s) {
+  using helisim::realtime::Refusal;
   ControlVector u;
   u << c.coll_mr_rad, c.b1_rad, c.a1_rad, c.coll_tr_rad;
-  return helisim::check_controls(u).empty();
+  if (!helisim::check_controls(u).empty()) return u.allFinite() ? Refusal::out_of_range : Refusal::not_finite;
+  if (c.stamp.frame_id != helisim_msg_FRAME_NONE ||
+      !helisim::realtime::stamp_time_matches(c.stamp.frame, c.stamp.sim_time_s, dt_s))
+    return Refusal::bad_stamp;
+  return Refusal::none;
+}
+
+/// Refused commands by kind, for the summary.
+nlohmann::json refusal_json(const helisim::realtime::RefusalCounts& r) {
+  return {{"not_finite", r.not_finite}, {"out_of_range", r.out_of_range}, {"bad_stamp", r.bad_stamp},
+          {"future_frame", r.future_frame}, {"past_frame", r.past_frame}, {"wrong_size", r.wrong_size}};
 }
 
 constexpr int kRoles = helisim_msg_SERVICE_RECORDER + 1;  ///< service ids are 0 .. kRoles - 1
@@ -78,8 +90,8 @@ constexpr int kRoles = helisim_msg_SERVICE_RECORDER + 1;  ///< service ids are 0
 /// answered. Preallocated: the frame loop does not allocate.
 class RoleBook {
  public:
-  RoleBook(const std::vector<const Role*>& required, const ControlVector& safe, long long observer_lag)
-      : commands_({safe[0], safe[1], safe[2], safe[3]}), observer_lag_(observer_lag) {
+  RoleBook(const std::vector<const Role*>& required, const ControlVector& safe, bool lockstep, long long observer_lag)
+      : commands_({safe[0], safe[1], safe[2], safe[3]}, lockstep), observer_lag_(observer_lag) {
     for (const Role* r : required) required_[r->id] = r;
   }
   bool required(int id) const { return id >= 0 && id < kRoles && required_[id]; }
@@ -117,6 +129,7 @@ class RoleBook {
                    {"stale", c.stale},
                    {"safe", c.safe},
                    {"frames_done", done_[r.id].counts().answered}};
+      if (r.answers_with_command) s[r.name]["rejected_by_kind"] = refusal_json(commands_.refusals());
     }
     return s;
   }
@@ -338,7 +351,7 @@ int main(int argc, char** argv) {
     unsigned long long command_frame = helisim_msg_COMMAND_FRAME_SAFE;
     unsigned long long late = 0, deadline_misses = 0;
     Percentiles jitter_us(std::size_t(frames) + 1), latency_us(std::size_t(frames) + 1);
-    RoleBook book(required, safe_command, d.observer_lag_frames);
+    RoleBook book(required, safe_command, lockstep, d.observer_lag_frames);
     Commands& commands = book.commands();
 
     HealthReporter health(p, t, helisim_msg_SERVICE_DYNAMICS, o.run_id);
@@ -365,12 +378,17 @@ int main(int argc, char** argv) {
     auto take_answers = [&](long long current) {
       helisim_msg_ActuatorCommand cmd;
       dds_sample_info_t info;
-      while (commands_in.take(cmd, info)) {
+      bool well_formed = false;
+      while (commands_in.take_checked(cmd, info, well_formed)) {
         if (cmd.run_id != o.run_id || !book.controller_required()) continue;
+        if (!well_formed) {
+          commands.refuse_malformed(current);
+          continue;
+        }
         const bool was_answered = commands.answered(current);
         commands.receive({static_cast<long long>(std::min<unsigned long long>(cmd.stamp.frame, 1ULL << 62)),
                           {cmd.coll_mr_rad, cmd.b1_rad, cmd.a1_rad, cmd.coll_tr_rad}},
-                         valid_command(cmd), current);
+                         command_refusal(cmd, d.dt_s), current);
         if (!was_answered && commands.answered(current)) latency_us.add((monotonic_s() - published_at) * 1e6);
       }
       helisim_msg_FrameDone fd;
@@ -524,6 +542,8 @@ int main(int argc, char** argv) {
                               {"jitter_us", jitter_us.summary()},
                               {"latency_us", latency_us.summary()},
                               {"rejected_commands", commands.counts().rejected},
+                              {"rejected_by_kind", refusal_json(commands.refusals())},
+                              {"repeated_commands", commands.counts().repeated},
                               {"stale_frames", commands.counts().safe},
                               {"older_command_frames", commands.counts().stale},
                               {"late_commands", late},

@@ -8,6 +8,7 @@ namespace {
 
 using helisim::realtime::Commands;
 using helisim::realtime::Completions;
+using helisim::realtime::Refusal;
 
 const std::array<double, 4> kSafe = {0.1, 0.2, 0.3, 0.4};
 
@@ -15,7 +16,7 @@ Commands::Command command(long long frame, double value) { return {frame, {value
 
 TEST(Commands, LockstepFliesTheFramesOwnCommand) {
   Commands c(kSafe);
-  c.receive(command(0, 0.5), true, 0);
+  c.receive(command(0, 0.5), Refusal::none, 0);
   EXPECT_TRUE(c.answered(0));
   const auto choice = c.choose(0, true, 3);
   EXPECT_EQ(choice.flown, Commands::Flown::current);
@@ -27,9 +28,9 @@ TEST(Commands, LockstepFliesTheFramesOwnCommand) {
 
 TEST(Commands, LockstepRefusedCommandFliesTheSafeCommandNeverAnOlderOne) {
   Commands c(kSafe);
-  c.receive(command(0, 0.5), true, 0);
+  c.receive(command(0, 0.5), Refusal::none, 0);
   c.choose(0, true, 3);
-  c.receive(command(1, 0.7), false, 1);  // answered, refused
+  c.receive(command(1, 0.7), Refusal::out_of_range, 1);  // answered, refused
   EXPECT_TRUE(c.answered(1));
   const auto choice = c.choose(1, true, 3);
   EXPECT_EQ(choice.flown, Commands::Flown::safe);
@@ -41,21 +42,93 @@ TEST(Commands, LockstepRefusedCommandFliesTheSafeCommandNeverAnOlderOne) {
   EXPECT_EQ(c.counts().answered, 2u);
 }
 
-TEST(Commands, AFutureFrameIsRefusedAndDoesNotAnswer) {
+TEST(Commands, AFutureFrameIsRefusedAndAnswersTheCurrentFrameWithTheSafeCommand) {
   Commands c(kSafe);
-  c.receive(command(5, 0.5), true, 2);
-  EXPECT_FALSE(c.answered(2));
+  c.receive(command(5, 0.5), Refusal::none, 2);
+  EXPECT_TRUE(c.answered(2));
   EXPECT_FALSE(c.answered(5));
   EXPECT_EQ(c.counts().rejected, 1u);
-  EXPECT_EQ(c.counts().answered, 0u);
-  EXPECT_EQ(c.choose(2, false, 3).flown, Commands::Flown::safe);
+  EXPECT_EQ(c.refusals().future_frame, 1u);
+  EXPECT_EQ(c.counts().answered, 1u);
+  const auto choice = c.choose(2, true, 3);
+  EXPECT_EQ(choice.flown, Commands::Flown::safe);
+  EXPECT_EQ(choice.command.u, kSafe);
+  // The frame's own command after it: a repeat, not flown.
+  c.receive(command(2, 0.5), Refusal::none, 2);
+  EXPECT_EQ(c.counts().repeated, 1u);
+}
+
+TEST(Commands, APastFrameIsRefusedAndAnswersTheCurrentFrameOnce) {
+  Commands c(kSafe);
+  for (long long k = 0; k <= 4; ++k) {
+    c.receive(command(k, 0.5), Refusal::none, k);
+    c.choose(k, true, 3);
+  }
+  c.receive(command(2, 0.6), Refusal::none, 5);  // older than the newest answer (4)
+  c.receive(command(1, 0.6), Refusal::none, 5);
+  EXPECT_TRUE(c.answered(5));
+  EXPECT_EQ(c.refusals().past_frame, 2u);
+  EXPECT_EQ(c.counts().rejected, 2u);
+  EXPECT_EQ(c.counts().answered, 6u);  // frame 5 once
+  EXPECT_EQ(c.choose(5, true, 3).flown, Commands::Flown::safe);
+  // The newest answer's frame again (the resend rule) is a repeat, not a refusal.
+  c.receive(command(5, 0.6), Refusal::none, 6);
+  EXPECT_EQ(c.counts().repeated, 1u);
+  EXPECT_FALSE(c.answered(6));
+}
+
+TEST(Commands, RefusalsAreCountedByKind) {
+  Commands c(kSafe);
+  c.receive(command(0, 0.1), Refusal::not_finite, 0);
+  c.receive(command(1, 0.1), Refusal::out_of_range, 1);
+  c.receive(command(2, 0.1), Refusal::bad_stamp, 2);
+  c.receive(command(3, 0.1), Refusal::bad_stamp, 3);
+  EXPECT_EQ(c.refusals().not_finite, 1u);
+  EXPECT_EQ(c.refusals().out_of_range, 1u);
+  EXPECT_EQ(c.refusals().bad_stamp, 2u);
+  EXPECT_EQ(c.refusals().future_frame + c.refusals().past_frame, 0u);
+  EXPECT_EQ(c.counts().rejected, 4u);
+  EXPECT_EQ(c.choose(3, true, 3).flown, Commands::Flown::safe);
+}
+
+TEST(Commands, AWrongSizeIsRefusedAndAnswersTheCurrentFrame) {
+  Commands c(kSafe);
+  c.refuse_malformed(0);
+  c.receive(command(0, 0.5), Refusal::none, 0);  // the frame's own command after it: a repeat
+  EXPECT_EQ(c.refusals().wrong_size, 1u);
+  EXPECT_EQ(c.counts().repeated, 1u);
+  EXPECT_EQ(c.choose(0, true, 3).flown, Commands::Flown::safe);
+  c.receive(command(1, 0.5), Refusal::none, 1);
+  c.refuse_malformed(1);  // after the answer: counted, the answer stands
+  EXPECT_EQ(c.refusals().wrong_size, 2u);
+  EXPECT_EQ(c.choose(1, true, 3).flown, Commands::Flown::current);
+}
+
+TEST(Commands, RealTimeARefusalOfAnotherFrameAnswersNone) {
+  Commands c(kSafe, false);
+  c.receive(command(4, 0.5), Refusal::none, 4);
+  c.receive(command(9, 0.5), Refusal::none, 5);  // future
+  c.refuse_malformed(5);
+  EXPECT_FALSE(c.answered(5));
+  EXPECT_EQ(c.counts().rejected, 2u);
+  c.receive(command(5, 0.6), Refusal::none, 6);  // late, valid: flown as the newest
+  EXPECT_EQ(c.counts().late, 1u);
+  EXPECT_EQ(c.refusals().past_frame, 0u);
+  EXPECT_EQ(c.choose(6, false, 3).command.frame, 5);
+}
+
+TEST(Commands, AStampsTimeMatchesWithinHalfAPeriod) {
+  EXPECT_TRUE(helisim::realtime::stamp_time_matches(7, 0.07, 0.01));
+  EXPECT_TRUE(helisim::realtime::stamp_time_matches(7, 0.0749, 0.01));
+  EXPECT_FALSE(helisim::realtime::stamp_time_matches(7, 0.0751, 0.01));
+  EXPECT_FALSE(helisim::realtime::stamp_time_matches(7, 1.07, 0.01));
 }
 
 TEST(Commands, TheFirstAnswerToAFrameCountsLaterOnesAreRepeats) {
   Commands c(kSafe);
-  c.receive(command(3, 0.5), true, 3);
-  c.receive(command(3, 0.9), true, 3);
-  c.receive(command(3, 0.9), false, 3);
+  c.receive(command(3, 0.5), Refusal::none, 3);
+  c.receive(command(3, 0.9), Refusal::none, 3);
+  c.receive(command(3, 0.9), Refusal::not_finite, 3);
   EXPECT_EQ(c.choose(3, true, 3).command.u[0], 0.5);
   EXPECT_EQ(c.counts().repeated, 2u);
   EXPECT_EQ(c.counts().rejected, 0u);
@@ -63,7 +136,7 @@ TEST(Commands, TheFirstAnswerToAFrameCountsLaterOnesAreRepeats) {
 
 TEST(Commands, RealTimeFliesAnOlderCommandUpToTheStaleLimitThenTheSafeOne) {
   Commands c(kSafe);
-  c.receive(command(10, 0.5), true, 10);
+  c.receive(command(10, 0.5), Refusal::none, 10);
   EXPECT_EQ(c.choose(10, false, 3).flown, Commands::Flown::current);
   for (long long k = 11; k <= 13; ++k) {
     const auto choice = c.choose(k, false, 3);
@@ -74,16 +147,16 @@ TEST(Commands, RealTimeFliesAnOlderCommandUpToTheStaleLimitThenTheSafeOne) {
   EXPECT_EQ(c.counts().stale, 3u);
   EXPECT_EQ(c.counts().safe, 1u);
   // Frame 12's answer arrives during frame 15: late, but the newest valid one.
-  c.receive(command(12, 0.6), true, 15);
+  c.receive(command(12, 0.6), Refusal::none, 15);
   EXPECT_EQ(c.counts().late, 1u);
   EXPECT_EQ(c.choose(15, false, 3).command.frame, 12);
 }
 
 TEST(Commands, RealTimeRefusedCurrentFallsBackToTheNewestValid) {
   Commands c(kSafe);
-  c.receive(command(0, 0.5), true, 0);
+  c.receive(command(0, 0.5), Refusal::none, 0);
   c.choose(0, false, 3);
-  c.receive(command(1, 2.0), false, 1);
+  c.receive(command(1, 2.0), Refusal::out_of_range, 1);
   const auto choice = c.choose(1, false, 3);
   EXPECT_EQ(choice.flown, Commands::Flown::older);
   EXPECT_EQ(choice.command.u[0], 0.5);
