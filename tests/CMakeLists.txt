@@ -39,6 +39,9 @@ target_link_libraries(helisim-hostile PRIVATE helisim_msgs m Threads::Threads)
 set_target_properties(helisim-hostile PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HELISIM_BIN_DIR})
 add_test(NAME hostile_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/hostile_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(hostile_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+# FlightGear live view: native-FDM packets received over UDP, decoded from the layout, against truth.
+add_test(NAME flightgear_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/flightgear_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(flightgear_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 # docs/contract.md's generated tables and IDL against the code (helisim contract).
 add_test(NAME contract_doc_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/contract_doc_test.py $<TARGET_FILE:helisim>)
 # The services as separate hosts: two network namespaces joined by veth, the lab XML (SKIP without root).

@@ -352,6 +352,13 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--terrain", run_opts.terrain, "terrain for helisim-terrain (default builtin:flat)");
   run_cmd->add_option("--terrain-backend", run_opts.terrain_backend, "embree or octomap")
       ->check(CLI::IsMember({"embree", "octomap"}));
+  run_cmd->add_option("--flightgear", run_opts.flightgear,
+                      "HOST:PORT: send the truth to FlightGear as native-FDM packets (docs/flightgear.md)");
+  run_cmd->add_option("--flightgear-rate", run_opts.flightgear_rate_hz, "FlightGear packets per simulated second")
+      ->check(CLI::Range(30.0, 60.0));
+  run_cmd->add_option("--origin", run_opts.origin, "the view's NED origin: LAT,LON (deg),ALT (m above sea level)")
+      ->delimiter(',')
+      ->expected(3);
 
   auto* contract_cmd = app.add_subcommand(
       "contract", "print the participant contract's generated part (docs/contract.md): roles, topics, QoS, IDL");

@@ -188,6 +188,16 @@ RunOptions checked_options(const RunOptions& given) {
         throw RunInputError(std::string(list == &o.without ? "--without '" : "--omit '") + w + "': one of " +
                             helisim::runtime::participant_role_names());
     }
+  if (o.flightgear.empty() && (!o.origin.empty() || o.flightgear_rate_hz != 0.0))
+    throw RunInputError("--origin and --flightgear-rate place and pace the FlightGear view: they need --flightgear");
+  if (!o.flightgear.empty()) {
+    if (o.flightgear.rfind(':') == std::string::npos)
+      throw RunInputError("--flightgear '" + o.flightgear + "': expected HOST:PORT");
+    if (o.origin.empty()) o.origin = {35.0, 139.0, 0.0};
+    if (o.flightgear_rate_hz == 0.0) o.flightgear_rate_hz = 50.0;
+    if (o.origin.size() != 3 || std::abs(o.origin[0]) > 89.0 || std::abs(o.origin[1]) > 180.0)
+      throw RunInputError("--origin: LAT,LON,ALT with |LAT| <= 89 and |LON| <= 180 degrees");
+  }
   for (const auto& w : o.without)
     if (std::find(o.omit.begin(), o.omit.end(), w) != o.omit.end())
       throw RunInputError("'" + w + "' is given to both --without (an outside participant) and --omit (nobody)");
@@ -368,6 +378,14 @@ std::vector<Process> service_commands(const RunOptions& o, int domain, unsigned 
   if (!required.empty()) dynamics.push_back("--required");
   dynamics.insert(dynamics.end(), required.begin(), required.end());
 
+  if (!o.flightgear.empty()) {
+    extra["viewer"] = model_args;
+    extra["viewer"].insert(extra["viewer"].end(),
+                           {"--flightgear", o.flightgear, "--rate-hz", std::to_string(o.flightgear_rate_hz),
+                            "--origin-lat", std::to_string(o.origin[0]), "--origin-lon", std::to_string(o.origin[1]),
+                            "--origin-alt", std::to_string(o.origin[2])});
+  }
+
   std::vector<Process> processes;
   auto add = [&](const std::string& name) {
     Process p;
@@ -381,6 +399,7 @@ std::vector<Process> service_commands(const RunOptions& o, int domain, unsigned 
   };
   for (const Role& r : helisim::runtime::roles())
     if (r.wait != LockstepWait::clock && played(o, r.name) == Played::service) add(r.name);
+  if (!o.flightgear.empty()) add("viewer");  // an observer of truth: no frame waits for it
   add("dynamics");
   return processes;
 }

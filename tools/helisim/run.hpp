@@ -57,6 +57,12 @@ struct RunOptions {
   std::map<std::string, int> scenario_keys;
   double join_timeout_s = 20.0;     ///< start-up: the longest the dynamics waits for every role to join [s]
   double frame_timeout_s = 2.0;     ///< lockstep: the longest a frame waits for its answers [s]
+  /// HOST:PORT of FlightGear's native-FDM input: helisim-viewer sends it the truth (docs/flightgear.md); empty: none.
+  std::string flightgear;
+  double flightgear_rate_hz = 0.0;  ///< packets per second of simulated time (30-60); 0: 50 with --flightgear
+  /// The NED origin on the earth for the view: latitude, longitude [deg], ground altitude above sea level [m];
+  /// empty: 35, 139, 0 with --flightgear.
+  std::vector<double> origin;
 };
 
 /// The DDS domain of a run on a machine where no other helisim run holds it; the next free one otherwise.

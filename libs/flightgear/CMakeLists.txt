@@ -1,0 +1,2 @@
+add_library(helisim_flightgear src/net_fdm.cpp)
+target_include_directories(helisim_flightgear PUBLIC include)
