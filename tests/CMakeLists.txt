@@ -23,6 +23,8 @@ helisim_test(frame_account_test realtime/frame_account_test.cpp helisim_realtime
 
 # The command line, end to end: JSON contracts, exit statuses, bad input.
 add_test(NAME cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.py $<TARGET_FILE:helisim>)
+# helisim plot: a dataset's signals against time; bad names exit 2 with the available ones.
+add_test(NAME plot_dataset_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/plot_dataset_test.py $<TARGET_FILE:helisim>)
 # An independent implementation of the linear algebra: eigenvalues and frequency responses with scipy.
 add_test(NAME scipy_crosscheck COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/crosscheck/scipy_crosscheck.py $<TARGET_FILE:helisim>)
 add_test(NAME scipy_crosscheck_self_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/crosscheck/scipy_crosscheck.py --self-test $<TARGET_FILE:helisim>)

@@ -5,6 +5,7 @@ target_link_libraries(helisim PRIVATE helisim_analysis helisim_parameter_file CL
                                       helisim_service_common helisim_dataset_writer
                                       helisim_validation helisim_realtime HDF5::HDF5)
 target_compile_definitions(helisim PRIVATE HELISIM_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/helisim/plot.py"
+                                          HELISIM_PLOT_DATASET_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/helisim/plot_dataset.py"
                                           HELISIM_DEPLOY_DIR="${CMAKE_SOURCE_DIR}/deploy"
                                           HELISIM_IDL_DIR="${CMAKE_SOURCE_DIR}/idl"
                                           HELISIM_VALIDATE_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/helisim/plot_validate.py")

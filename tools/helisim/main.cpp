@@ -4,6 +4,8 @@
 // exits 1 with its message.
 
 #include <CLI/CLI.hpp>
+#include <sys/wait.h>
+#include <unistd.h>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -360,6 +362,14 @@ int main(int argc, char** argv) {
       ->delimiter(',')
       ->expected(3);
 
+  std::string plot_dataset, plot_signals, plot_frames, plot_out;
+  auto* plot_cmd = app.add_subcommand("plot", "signals of a run's dataset against simulated time (matplotlib)");
+  plot_cmd->add_option("dataset", plot_dataset, "the recorder's HDF5 file")->required();
+  plot_cmd->add_option("--signals", plot_signals, "TABLE.NAME,...: truth.p, sensors.gyro_p, truth.position_ned_m[2]")
+      ->required();
+  plot_cmd->add_option("--frames", plot_frames, "A:B, frames A to B (default all)");
+  plot_cmd->add_option("--out", plot_out, "the picture, .png or .svg")->required();
+
   auto* contract_cmd = app.add_subcommand(
       "contract", "print the participant contract's generated part (docs/contract.md): roles, topics, QoS, IDL");
 
@@ -379,6 +389,23 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     app.exit(e);
     return 2;
+  }
+
+  if (*plot_cmd) {
+    // The script checks the signals against the file and exits 2, listing the available ones, for a bad name.
+    std::fflush(nullptr);
+    const pid_t child = fork();
+    if (child == 0) {
+      execl("/usr/bin/python3", "python3", HELISIM_PLOT_DATASET_SCRIPT, plot_dataset.c_str(), plot_signals.c_str(),
+            plot_frames.c_str(), plot_out.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    int status = 0;
+    if (child < 0 || waitpid(child, &status, 0) != child || !WIFEXITED(status) || WEXITSTATUS(status) == 127) {
+      std::cerr << "helisim plot: /usr/bin/python3 (with h5py and matplotlib) did not run\n";
+      return 1;
+    }
+    return WEXITSTATUS(status);
   }
 
   if (*run_cmd) {
@@ -410,6 +437,9 @@ int main(int argc, char** argv) {
         from_file.restart_delay_s = run_opts.restart_delay_s;
         if (run_cmd->count("--terrain")) from_file.terrain = run_opts.terrain;
         if (run_cmd->count("--terrain-backend")) from_file.terrain_backend = run_opts.terrain_backend;
+        from_file.flightgear = run_opts.flightgear;
+        from_file.flightgear_rate_hz = run_opts.flightgear_rate_hz;
+        from_file.origin = run_opts.origin;
         from_file.json = run_opts.json;
         from_file.shared_memory = run_opts.shared_memory;
         from_file.stall_probe = run_opts.stall_probe;
