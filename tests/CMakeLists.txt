@@ -28,6 +28,8 @@ add_test(NAME thesis_report_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE
 set_tests_properties(thesis_report_test PROPERTIES LABELS release_only)
 # The command line, end to end: JSON contracts, exit statuses, bad input.
 add_test(NAME cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.py $<TARGET_FILE:helisim>)
+# helisim plot: a dataset's signals against time; bad names exit 2 with the available ones.
+add_test(NAME plot_dataset_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/plot_dataset_test.py $<TARGET_FILE:helisim>)
 # An independent implementation of the linear algebra: eigenvalues and frequency responses with scipy.
 add_test(NAME scipy_crosscheck COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/crosscheck/scipy_crosscheck.py $<TARGET_FILE:helisim>)
 add_test(NAME scipy_crosscheck_self_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/crosscheck/scipy_crosscheck.py --self-test $<TARGET_FILE:helisim>)
@@ -40,6 +42,16 @@ set_tests_properties(outside_participant_test PROPERTIES TIMEOUT 300 RUN_SERIAL 
 # The fused executor (one process, no DDS) records the distributed run's tables bit for bit; its refusals.
 add_test(NAME fused_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/fused_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(fused_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+# A hostile controller (tests/runtime/hostile_participant.c): NaN, inf, out of range, wrong and future frames, bad
+# stamps, a 10 kHz flood, wrong-size CDR; every one refused, counted by kind, never flown, in both modes.
+add_executable(helisim-hostile runtime/hostile_participant.c)
+target_link_libraries(helisim-hostile PRIVATE helisim_msgs m Threads::Threads)
+set_target_properties(helisim-hostile PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HELISIM_BIN_DIR})
+add_test(NAME hostile_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/hostile_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(hostile_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+# FlightGear live view: native-FDM packets received over UDP, decoded from the layout, against truth.
+add_test(NAME flightgear_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/flightgear_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(flightgear_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 # docs/contract.md's generated tables and IDL against the code (helisim contract).
 add_test(NAME contract_doc_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/contract_doc_test.py $<TARGET_FILE:helisim>)
 # The services as separate hosts: two network namespaces joined by veth, the lab XML (SKIP without root).

@@ -9,6 +9,7 @@ target_compile_definitions(helisim PRIVATE HELISIM_PLOT_SCRIPT="${CMAKE_CURRENT_
                                           HELISIM_THESIS_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/helisim/thesis_report.py"
                                           HELISIM_REFERENCE_DIR="${HELISIM_REFERENCE_DIR}"
                                           HELISIM_BATCH_SUMMARIZE_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/helisim/batch_summarize.py"
+                                          HELISIM_PLOT_DATASET_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/helisim/plot_dataset.py"
                                           HELISIM_DEPLOY_DIR="${CMAKE_SOURCE_DIR}/deploy"
                                           HELISIM_IDL_DIR="${CMAKE_SOURCE_DIR}/idl"
                                           HELISIM_VALIDATE_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/helisim/plot_validate.py")

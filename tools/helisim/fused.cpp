@@ -186,7 +186,7 @@ int run_fused(const RunOptions& o, unsigned long long run_id, std::ostream& out,
       done.run_id = run_id;
       if (rec) rec->done.write(rec->writer, done, now_s);
     }
-    commands.receive({k, {cmd.coll_mr_rad, cmd.b1_rad, cmd.a1_rad, cmd.coll_tr_rad}}, cores::valid_command(cmd), k);
+    commands.receive({k, {cmd.coll_mr_rad, cmd.b1_rad, cmd.a1_rad, cmd.coll_tr_rad}}, cores::command_refusal(cmd, dt_s), k);
     if (k == frames) break;
     const realtime::Commands::Choice choice = commands.choose(k, true, 3);
     ControlVector applied;

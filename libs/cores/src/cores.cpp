@@ -353,10 +353,13 @@ bool DynamicsCore::advance(const ControlVector& applied) {
   return !state_.diverged;
 }
 
-bool valid_command(const helisim_msg_ActuatorCommand& c) {
+realtime::Refusal command_refusal(const helisim_msg_ActuatorCommand& c, double dt_s) {
   ControlVector u;
   u << c.coll_mr_rad, c.b1_rad, c.a1_rad, c.coll_tr_rad;
-  return check_controls(u).empty();
+  if (!check_controls(u).empty()) return u.allFinite() ? realtime::Refusal::out_of_range : realtime::Refusal::not_finite;
+  if (c.stamp.frame_id != helisim_msg_FRAME_NONE || !realtime::stamp_time_matches(c.stamp.frame, c.stamp.sim_time_s, dt_s))
+    return realtime::Refusal::bad_stamp;
+  return realtime::Refusal::none;
 }
 
 }  // namespace helisim::cores

@@ -18,6 +18,7 @@
 #include "helisim/nn_control/nn_experiment.hpp"
 #include "helisim/nn_control/waypoints.hpp"
 #include "helisim/plant/plant.hpp"
+#include "helisim/realtime/frame_account.hpp"
 #include "helisim/terrain/ranging.hpp"
 #include "ranging.h"
 #include "sensors.h"
@@ -144,7 +145,9 @@ class DynamicsCore {
   plant::PlantTruth truth_;
 };
 
-/// A command within the limits the plant accepts (finite, within +-1 rad).
-bool valid_command(const helisim_msg_ActuatorCommand& c);
+/// What is wrong with a command of a run with period `dt_s` (Refusal::none: nothing): a value not finite or beyond
+/// the plant's limits (+-1 rad), or a stamp that is not its frame's (frame_id not FRAME_NONE, sim_time_s more than
+/// half a period from frame * dt_s). docs/contract.md, "Refused".
+realtime::Refusal command_refusal(const helisim_msg_ActuatorCommand& c, double dt_s);
 
 }  // namespace helisim::cores
