@@ -82,3 +82,9 @@ helisim_test(plant_no_allocation_test plant/plant_no_allocation_test.cpp helisim
 add_test(NAME plant_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plant/plant_cli_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(plant_cli_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 helisim_test(plant_keys_test plant/plant_keys_test.cpp helisim_plant)
+# PX4 ULog flight logs (issue 13): the parser and the mapping on logs built byte by byte; validate on logs written by
+# an independent Python writer, against their CSV twins; bad logs and mappings exit 2 with file:offset.
+helisim_test(ulog_test flight_log/ulog_test.cpp helisim_flight_log)
+add_test(NAME ulog_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/flight_log/ulog_cli_test.py
+         $<TARGET_FILE:helisim> $<TARGET_FILE:validation_record_writer> ${CMAKE_SOURCE_DIR}/deploy/ulog/px4.toml)
+set_tests_properties(ulog_cli_test PROPERTIES TIMEOUT 600)

@@ -3,7 +3,7 @@ add_executable(helisim helisim/main.cpp helisim/run.cpp helisim/scenario.cpp hel
 target_link_libraries(helisim PRIVATE helisim_analysis helisim_parameter_file CLI11::CLI11 nlohmann_json::nlohmann_json
                                       tomlplusplus::tomlplusplus helisim_terrain_io helisim_plant helisim_config_io
                                       helisim_service_common helisim_dataset_writer
-                                      helisim_validation helisim_realtime HDF5::HDF5)
+                                      helisim_validation helisim_flight_log helisim_realtime HDF5::HDF5)
 target_compile_definitions(helisim PRIVATE HELISIM_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/helisim/plot.py"
                                           HELISIM_DEPLOY_DIR="${CMAKE_SOURCE_DIR}/deploy"
                                           HELISIM_IDL_DIR="${CMAKE_SOURCE_DIR}/idl"

@@ -359,8 +359,11 @@ int main(int argc, char** argv) {
   helisim::cli::ValidateOptions validate_opts;
   auto* validate_cmd = app.add_subcommand("validate", "model validation against a flight record: name what the model misses");
   helisim::cli::add_vehicle_options(validate_cmd, common);
-  validate_cmd->add_option("--data", validate_opts.data, "flight record (CSV: t, coll_mr, b1, a1, coll_tr, u, ..., psi)")
+  validate_cmd->add_option("--data", validate_opts.data,
+                           "flight record: CSV (t, coll_mr, b1, a1, coll_tr, u, ..., psi), HDF5 dataset or PX4 ULog (.ulg)")
       ->required();
+  validate_cmd->add_option("--ulog-map", validate_opts.ulog_map,
+                           "TOML mapping of a .ulg's topics onto the record (default deploy/ulog/px4.toml)");
   validate_cmd->add_option("--report", validate_opts.report_dir, "directory for plots and the extended parameter file");
 
   try {
@@ -448,6 +451,7 @@ int main(int argc, char** argv) {
       validate_opts.json = common.json;
       validate_opts.params_name = common.params;
       validate_opts.plot_script = HELISIM_VALIDATE_PLOT_SCRIPT;
+      validate_opts.default_ulog_map = std::string(HELISIM_DEPLOY_DIR) + "/ulog/px4.toml";
       // A record states its own units ("# units: english") and height (h_agl), the report draws the plots, and the
       // configuration's plant is what is fitted.
       for (const char* o : {"--units", "--plot", "--terrain", "--terrain-backend", "--bare"})

@@ -16,6 +16,7 @@
 #include <sstream>
 #include <toml++/toml.h>
 
+#include "helisim/flight_log/ulog_record.hpp"
 #include "helisim/parameter_file/sections.hpp"
 #include "helisim/validation/validate.hpp"
 
@@ -25,6 +26,33 @@ namespace {
 
 using json = nlohmann::json;
 namespace hv = helisim::validation;
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ValidateInputError(path + ": cannot be read");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+bool ends_with(const std::string& s, const std::string& tail) {
+  return s.size() > tail.size() && s.compare(s.size() - tail.size(), tail.size(), tail) == 0;
+}
+
+/// The ULog through its mapping; every error is "MAP:line: key: reason" or "LOG:offset: reason".
+validation::FlightRecord read_record_ulog(const std::string& path, const std::string& map_path) {
+  namespace fl = helisim::flight_log;
+  const auto m = fl::parse_ulog_map(read_file(map_path), map_path);
+  if (m.error)
+    throw ValidateInputError(map_path + ":" + std::to_string(m.error->line) + ": " +
+                             (m.error->key.empty() ? "" : m.error->key + ": ") + m.error->reason);
+  const std::string bytes = read_file(path);
+  const auto log = fl::parse_ulog(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size());
+  if (log.error) throw ValidateInputError(path + ":" + std::to_string(log.error->offset) + ": " + log.error->reason);
+  auto r = fl::ulog_to_record(log.log, m.map);
+  if (r.error) throw ValidateInputError(path + ":" + std::to_string(r.error->offset) + ": " + r.error->reason);
+  return std::move(r.record);
+}
 
 json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
@@ -163,21 +191,20 @@ void write_report(const ValidateOptions& o, const hv::ValidationResult& r, const
 int validate_command(const ValidateOptions& o, const VehicleConfig& vehicle, std::ostream& out, std::ostream& err) {
   if (const std::string why = hv::replay_refusal(vehicle); !why.empty())
     throw ValidateInputError(o.params_name + ": " + why);
-  const bool hdf5 = o.data.size() > 3 && (o.data.substr(o.data.size() - 3) == ".h5" ||
-                                           (o.data.size() > 5 && o.data.substr(o.data.size() - 5) == ".hdf5"));
+  const bool hdf5 = ends_with(o.data, ".h5") || ends_with(o.data, ".hdf5");
+  const bool ulog = ends_with(o.data, ".ulg");
+  if (!o.ulog_map.empty() && !ulog) throw ValidateInputError("--ulog-map applies to a ULog record (.ulg) only");
   hv::RecordParse parse;
-  if (hdf5) {
+  if (ulog) {
+    parse.record = read_record_ulog(o.data, o.ulog_map.empty() ? o.default_ulog_map : o.ulog_map);
+  } else if (hdf5) {
     try {
       parse.record = read_record_hdf5(o.data, build_model(vehicle.airframe, vehicle.sections.model).hub.above_m);
     } catch (const std::runtime_error& e) {
       throw ValidateInputError(e.what());
     }
   } else {
-    std::ifstream in(o.data, std::ios::binary);
-    if (!in) throw ValidateInputError(o.data + ": cannot be read");
-    std::ostringstream text;
-    text << in.rdbuf();
-    parse = hv::parse_record_csv(text.str());
+    parse = hv::parse_record_csv(read_file(o.data));
   }
   if (parse.error) {
     std::ostringstream m;

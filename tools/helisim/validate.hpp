@@ -11,7 +11,9 @@
 namespace helisim::cli {
 
 struct ValidateOptions {
-  std::string data;        ///< CSV flight record
+  std::string data;        ///< flight record: CSV, the recorder's HDF5, or a PX4 ULog (.ulg)
+  std::string default_ulog_map;  ///< deploy/ulog/px4.toml, when no --ulog-map is given
+  std::string ulog_map;    ///< the ULog's topics and fields as the record's channels (libs/flight_log/ulog_record.hpp)
   std::string params_name; ///< where the configuration came from: error messages and the report's header
   bool json = false;
   std::string report_dir;  ///< plots and the extended parameter file
