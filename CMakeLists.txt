@@ -10,6 +10,14 @@ endif()
 
 option(HELISIM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(HELISIM_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(HELISIM_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; with HELISIM_SANITIZE, tools/fuzz.sh)" OFF)
+if(HELISIM_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "HELISIM_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++-14")
+  endif()
+  # Coverage instrumentation everywhere; the fuzz targets link libFuzzer's main (tests/fuzz).
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 if(HELISIM_SANITIZE)
   # -O1 and line tables only, as the sanitizer docs advise for ASan: the sanitizer build of the whole tree takes
   # 8.8 min instead of 17.2 min (-O2 -g) on 2 cores, its tests 137 s instead of 150 s, and reports keep file:line.

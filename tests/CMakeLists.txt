@@ -88,3 +88,7 @@ helisim_test(ulog_test flight_log/ulog_test.cpp helisim_flight_log)
 add_test(NAME ulog_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/flight_log/ulog_cli_test.py
          $<TARGET_FILE:helisim> $<TARGET_FILE:validation_record_writer> ${CMAKE_SOURCE_DIR}/deploy/ulog/px4.toml)
 set_tests_properties(ulog_cli_test PROPERTIES TIMEOUT 600)
+if(HELISIM_FUZZ)
+  add_subdirectory(fuzz)
+  target_compile_definitions(fuzz_ulog PRIVATE HELISIM_FUZZ_ULOG_MAP="${CMAKE_SOURCE_DIR}/deploy/ulog/px4.toml")
+endif()

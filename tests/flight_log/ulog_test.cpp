@@ -148,6 +148,8 @@ TEST(Ulog, MessagesNestedFormatsPaddingAndExtras) {
   const auto& esc = log.formats[std::size_t(log.format_index.at("esc_status"))];
   EXPECT_EQ(esc.size, 28u);
   EXPECT_EQ(esc.trailing_padding, 3u);
+  // Stored without the trailing padding: a log cannot make the reader hold more than it logged.
+  EXPECT_EQ(log.subscriptions.at(0).data.size(), 3u * 25u);
 
   const auto rpm = fl::field_series(log, "esc_status", 0, "esc[1].rpm");
   ASSERT_FALSE(rpm.error) << rpm.error->reason;
@@ -168,6 +170,9 @@ TEST(Ulog, MessagesNestedFormatsPaddingAndExtras) {
     const auto& f = log.formats[std::size_t(log.format_index.at(bad[0] == 'e' ? "esc_status" : "rates"))];
     EXPECT_EQ(e.error->offset, f.file_offset) << bad;
   }
+  const auto pad = fl::field_series(log, "esc_status", 0, "_padding0");
+  ASSERT_TRUE(pad.error);
+  EXPECT_NE(pad.error->reason.find("padding, not data"), std::string::npos);
 }
 
 TEST(Ulog, TruncatedLogKeepsWhatCameBefore) {

@@ -359,8 +359,7 @@ class Parser {
     if (!s.timestamp_us.empty() && t < s.timestamp_us.back())
       return failed(at, "timestamp of '" + s.name + "' goes back (" + std::to_string(t) + " us after " +
                             std::to_string(s.timestamp_us.back()) + " us)");
-    s.data.insert(s.data.end(), p + 2, p + 2 + len);
-    s.data.resize(s.data.size() + (f.size - len), 0);
+    s.data.insert(s.data.end(), p + 2, p + 2 + (f.size - f.trailing_padding));
     s.timestamp_us.push_back(t);
     s.message_offset.push_back(at);
     return true;
@@ -427,6 +426,7 @@ UlogSeriesLookup field_series(const UlogLog& log, const std::string& topic, int 
         if (g.name.rfind("_padding", 0) != 0) names += (names.empty() ? "" : ", ") + g.name;
       return bad("no field '" + name + "' in '" + f->name + "' (" + names + ")");
     }
+    if (name.rfind("_padding", 0) == 0) return bad("'" + name + "' is padding, not data");
     offset += fd->offset;
     if (fd->array_length) {
       if (rest.empty() || rest[0] != '[') return bad("'" + name + "' is an array: give an index");
@@ -453,7 +453,8 @@ UlogSeriesLookup field_series(const UlogLog& log, const std::string& topic, int 
     type = fd->type;
     break;
   }
-  const std::size_t size = log.formats[std::size_t(sub->format)].size;
+  const UlogFormat& top = log.formats[std::size_t(sub->format)];
+  const std::size_t size = top.size - top.trailing_padding;
   const std::size_t n = sub->timestamp_us.size();
   out.series.time_s.reserve(n);
   out.series.value.reserve(n);

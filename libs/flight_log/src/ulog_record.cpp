@@ -350,7 +350,7 @@ UlogRecord ulog_to_record(const UlogLog& log, const UlogMap& map) {
       }
   }
   const std::size_t n = std::size_t(std::floor((t1 - t0) * map.rate_hz + 1e-9)) + 1;
-  if (n > 100'000'000) {
+  if (n > 10'000'000) {  // 28 h at 100 Hz; beyond, the record's vectors would not fit in memory
     out.error = UlogError{log.file_size, "the grid would have " + std::to_string(n) + " samples"};
     return out;
   }

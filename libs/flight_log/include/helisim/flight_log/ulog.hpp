@@ -41,7 +41,8 @@ struct UlogFormat {
   bool resolved = false;
 };
 
-/// One subscription ('A'): its messages, each stored `format.size` bytes long (left-out trailing padding zeroed).
+/// One subscription ('A'): its messages, each stored without the format's trailing padding
+/// (`format.size - format.trailing_padding` bytes), whether the log left it out or not.
 struct UlogSubscription {
   std::string name;
   int multi_id = 0;
