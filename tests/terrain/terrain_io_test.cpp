@@ -84,6 +84,11 @@ TEST_F(TerrainIo, PgmHeightmaps) {
   EXPECT_NE(error_of(write("big.pgm", "P2\n2 2\n10\n1 2 3 11\n")).find("pixel 4"), std::string::npos);
   EXPECT_NE(error_of(p2 + ":scale=3").find("unknown PGM key"), std::string::npos);
   EXPECT_NE(error_of(write("p6.pgm", "P6\n2 2\n255\n")).find("not a PGM"), std::string::npos);
+  // fuzz_pgm's timeout: a width of "20000P2" read as 20000, then 20000 x 3200 pixels allocated for a 49-byte file.
+  const std::string fuzz_timeout("P5\n#@\r2 3\n20000P2\n3200 100\n1 201\n 100\n1\x82\x82" "0\n1\x82\x82\x82\x82\x82", 49);
+  EXPECT_NE(error_of(write("fuzz_timeout.pgm", fuzz_timeout)).find("PGM size"), std::string::npos);
+  for (const char* header : {"P5\n20000 20000\n255\n", "P2\n20000 20000\n65535\n1 2 3\n"})
+    EXPECT_NE(error_of(write("huge.pgm", header)).find("truncated"), std::string::npos) << header;
 }
 
 TEST_F(TerrainIo, OctomapFilesRoundTrip) {

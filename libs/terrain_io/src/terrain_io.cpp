@@ -311,12 +311,23 @@ Heightmap parse_pgm(const std::string& bytes, const std::string& name, double sp
   };
   const std::string magic = token();
   if (magic != "P2" && magic != "P5") fail(name, 0, "not a PGM image (expected P2 or P5)");
-  const long width = std::strtol(token().c_str(), nullptr, 10), height = std::strtol(token().c_str(), nullptr, 10);
-  const long maxval = std::strtol(token().c_str(), nullptr, 10);
+  // Whole tokens of digits only ("20000P2" is not a width).
+  auto number = [&]() {
+    const std::string t = token();
+    if (t.empty() || t.size() > 6 || t.find_first_not_of("0123456789") != std::string::npos) return -1L;
+    return std::strtol(t.c_str(), nullptr, 10);
+  };
+  const long width = number(), height = number();
+  const long maxval = number();
   if (width < 2 || height < 2 || width > 20000 || height > 20000) fail(name, 0, "PGM size must be 2..20000 pixels a side");
   if (maxval < 1 || maxval > 65535) fail(name, 0, "PGM maxval must be 1..65535");
   if (!(spacing_m > 0.0) || !std::isfinite(spacing_m)) fail(name, 0, "spacing_m must be positive");
   if (!std::isfinite(height_range_m)) fail(name, 0, "height_m must be finite");
+  // Every pixel takes a byte or two (P5) or a digit and a separator (P2): the data must be there before the map is
+  // allocated (a 20000 x 20000 header on a short file asked for 3.2 GB; found by fuzz_pgm).
+  const std::size_t pixels = static_cast<std::size_t>(width * height), left = bytes.size() - std::min(bytes.size(), at);
+  if (magic == "P5" ? left < 1 + pixels * (maxval > 255 ? 2 : 1) : left < 2 * pixels - 1)
+    fail(name, 0, "PGM data truncated: " + std::to_string(left) + " bytes for " + std::to_string(pixels) + " pixels");
   Heightmap map;
   map.rows = static_cast<int>(height);
   map.columns = static_cast<int>(width);
