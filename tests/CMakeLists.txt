@@ -118,3 +118,13 @@ set_tests_properties(datasets_doc_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 # helisim batch summarize: the plots, and the recorded ground effect against Cheeseman-Bennett.
 add_test(NAME batch_summarize_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/batch/summarize_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(batch_summarize_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+# PX4 ULog flight logs (issue 13): the parser and the mapping on logs built byte by byte; validate on logs written by
+# an independent Python writer, against their CSV twins; bad logs and mappings exit 2 with file:offset.
+helisim_test(ulog_test flight_log/ulog_test.cpp helisim_flight_log)
+add_test(NAME ulog_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/flight_log/ulog_cli_test.py
+         $<TARGET_FILE:helisim> $<TARGET_FILE:validation_record_writer> ${CMAKE_SOURCE_DIR}/deploy/ulog/px4.toml)
+set_tests_properties(ulog_cli_test PROPERTIES TIMEOUT 600)
+if(HELISIM_FUZZ)
+  add_subdirectory(fuzz)
+  target_compile_definitions(fuzz_ulog PRIVATE HELISIM_FUZZ_ULOG_MAP="${CMAKE_SOURCE_DIR}/deploy/ulog/px4.toml")
+endif()

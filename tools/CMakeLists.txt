@@ -3,7 +3,7 @@ add_executable(helisim helisim/main.cpp helisim/run.cpp helisim/fused.cpp helisi
 target_link_libraries(helisim PRIVATE helisim_analysis helisim_parameter_file CLI11::CLI11 nlohmann_json::nlohmann_json
                                       tomlplusplus::tomlplusplus helisim_terrain_io helisim_plant helisim_config_io
                                       helisim_service_common helisim_dataset_writer
-                                      helisim_validation helisim_realtime helisim_flight_test
+                                      helisim_validation helisim_flight_log helisim_realtime helisim_flight_test
                                       helisim_nn_control helisim_batch helisim_cores HDF5::HDF5)
 target_compile_definitions(helisim PRIVATE HELISIM_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/helisim/plot.py"
                                           HELISIM_THESIS_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/helisim/thesis_report.py"
