@@ -106,6 +106,8 @@ TEST(EveryKey, OfTheTablesChangesWhatThePlantComputes) {
     if (leaf == "bias_correlation_time_s") prerequisites.push_back(table + ".bias_instability=0.01");
     if (table == "rotor_speed" && leaf != "enabled") prerequisites.push_back("rotor_speed.enabled=true");
     if (leaf == "failure_throttle") prerequisites.push_back("rotor_speed.governor_failure_s=1");
+    if (table == "sensors.ahrs" && leaf.find("_gain_") != std::string::npos)
+      prerequisites.push_back("sensors.ahrs.estimator=true");
     if (leaf == "rate_limit_rad_s") value = "0.05";
     if (leaf == "range") value = "0.001";
     if (leaf == "latency_s") value = "0.03";

@@ -584,12 +584,14 @@ nlohmann::json collect_summary(const RunOptions& o, const std::vector<Process>& 
   // The dataset's streams: in lockstep every frame of a played role's stream is in it, or the run failed to record.
   nlohmann::json missing = nlohmann::json::object();
   long long missing_total = 0;
-  if (services.contains("recorder")) {
-    const nlohmann::json m = services["recorder"].value("missing_frames", nlohmann::json::object());
+  // An outside role's stream is what the participant sent (a refused or skipped answer is not a loss): reported only.
+  if (services.contains("recorder") && services["recorder"].is_object() &&
+      services["recorder"].value("missing_frames", nlohmann::json()).is_object()) {
+    const nlohmann::json& m = services["recorder"]["missing_frames"];
     for (const auto& [stream, role] : {std::pair{"sensors", "sensors"}, {"ranging", "terrain"}, {"actuators", "controller"}}) {
       if (played(o, role) == Played::nobody) continue;
       missing[stream] = m.value(stream, 0LL);
-      missing_total += m.value(stream, 0LL);
+      if (played(o, role) == Played::service) missing_total += m.value(stream, 0LL);
     }
   }
   if (!o.realtime && missing_total > 0) ok = false;

@@ -226,11 +226,13 @@ SensorSuiteConfig r50_sensor_defaults() {
   c.accel.filter_cutoff_hz = 10.0;
   c.accel.sample_rate_hz = 100.0;
   c.accel.latency_s = 0.01;
-  // AHRS Euler angles: the complementary filter (ahrs.hpp) on the gyro, accelerometer and magnetometer outputs above,
-  // at 100 Hz; its errors are the filter's own (its inputs carry the sensors' noise, biases and latency), so the
-  // channel adds no noise and no latency of its own.
-  c.ahrs_filter.enabled = true;
+  // AHRS Euler angles (gyro-integrating, magnetometer-aided): 0.2 deg 1-sigma per sample, 100 Hz. The complementary
+  // filter (ahrs.hpp, `sensors.ahrs.estimator = true`) on the gyro, accelerometer and magnetometer outputs is not yet
+  // the default: flown by the outside hold law and the waypoint controller over DDS it doubled the hover's position
+  // error (0.98 m against the 0.5 m the runtime tests hold) and left the waypoints unreached.
+  c.ahrs.sample_noise_sigma = Vec3::Constant(0.2 * kDeg);
   c.ahrs.sample_rate_hz = 100.0;
+  c.ahrs.latency_s = 0.01;
   // Magnetometer (unit field): 0.5% of the field 1-sigma, 20 Hz.
   c.mag.sample_noise_sigma = Vec3::Constant(0.005);
   c.mag.sample_rate_hz = 20.0;

@@ -138,7 +138,7 @@ struct SensorSuiteConfig {
   double mag_declination_rad = 0.0;     ///< magnetic north east of true north [rad]
   double mag_inclination_rad = 1.05;    ///< field below the horizontal [rad] (~60 deg, mid-latitude N. America)
   /// The AHRS's estimator (ahrs.hpp), fed by this suite's gyro, accelerometer and magnetometer outputs; its estimate is
-  /// what the `ahrs` channel's chain reads instead of the true attitude. Off here, on in the R-50's defaults.
+  /// what the `ahrs` channel's chain reads instead of the true attitude. Off by default (`sensors.ahrs.estimator = true` turns it on; docs/sensors.md).
   AhrsFilterConfig ahrs_filter;
 };
 
