@@ -236,7 +236,8 @@ cp {tmp}/full/D/manifest.csv {tmp}/full-resumed.csv
         complete = [x for x in rows if x["status"] == "complete"]
         check(rc == 3 and "no space left on device" in err, f"a full disk: exit 3, named ({rc}: {err.strip()[-200:]})")
         check(0 < len(complete) < 6 and all(x["status"] in ("complete", "pending") for x in rows),
-              f"stopped cleanly: {len(complete)} complete, the rest pending, none failed")
+              f"stopped cleanly: {len(complete)} complete, the rest pending, none failed "
+              f"({[(x['status'], x.get('reason', '')) for x in rows if x['status'] not in ('complete', 'pending')]})")
         listing = open("full-ls").read().split()
         check(not [n for n in listing if n.startswith(".") and n not in (".", "..")], "no temporary file left on the full disk")
         check(without_wall_clock(manifest("full-resumed.csv")) == without_wall_clock(A),

@@ -17,6 +17,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -777,15 +778,16 @@ int batch_command(const BatchOptions& o, std::ostream& out, std::ostream& err) {
     }
     Result res;
     res.wall_time_s = wall;
-    json summary;
+    json summary = json::object();  // a run whose summary is missing or cut short (a full disk) has none
     try {
       summary = json::parse(read_text(out_file));
     } catch (const std::exception&) {
     }
+    if (!summary.is_object()) summary = json::object();
     const bool enospc = err_text.find("No space left") != std::string::npos ||
                         err_text.find("ENOSPC") != std::string::npos || [&] {
                           struct statvfs v {};
-                          return code != 0 && statvfs(runs_dir.c_str(), &v) == 0 && v.f_bavail * v.f_frsize < (256u << 10);
+                          return statvfs(runs_dir.c_str(), &v) == 0 && v.f_bavail * v.f_frsize < (256u << 10);
                         }();
     if ((g_interrupted || disk_full) && code != 0) {
       res.status = "pending";  // stopped by the interruption or the full disk: run again with --resume
@@ -863,7 +865,12 @@ int batch_command(const BatchOptions& o, std::ostream& out, std::ostream& err) {
   if (disk_full) {
     err << "helisim batch: stopped: " << disk_message << "; the manifest lists what is complete; free space and "
         << "run again with --resume\n";
-    return 3;
+    // The manifest is consistent on disk. HDF5's exit handlers would flush files whose close failed for want of
+    // space (seen to crash the process at exit, 1 run in 3): leave without them.
+    out.flush();
+    err.flush();
+    std::fflush(nullptr);
+    std::_Exit(3);
   }
   if (g_interrupted) {
     err << "helisim batch: interrupted; run again with --resume\n";
