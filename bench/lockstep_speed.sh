@@ -10,28 +10,16 @@ runs=${2:-5}
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 configs=("loopback|" "shm|--shm" "no-recorder|--omit recorder")
-for r in $(seq "$runs"); do
-  for c in "${configs[@]}"; do
-    name=${c%%|*}
-    # shellcheck disable=SC2086
-    "$tool" run --lockstep --duration 60 --json --out "$out/run.h5" ${c#*|} >"$out/$name.$r.json" 2>/dev/null ||
-      echo "$name run $r failed (exit $?)" >&2
-    rm -f "$out"/run*.h5
-  done
-done
-/usr/bin/python3 - "$out" "${configs[@]}" <<'EOF'
-import glob, json, statistics, sys
+# shellcheck source=bench/lockstep_runs.sh
+source "$(dirname "$0")/lockstep_runs.sh"
+run_interleaved "$tool" "$runs" "$out" "${configs[@]}"
+PYTHONPATH="$(dirname "$0")" /usr/bin/python3 - "$out" "${configs[@]}" <<'EOF'
+import statistics, sys
+from lockstep_runs import ok_runs
 out, configs = sys.argv[1], [c.split("|")[0] for c in sys.argv[2:]]
 results = {}
 for name in configs:
-    runs = []
-    for path in sorted(glob.glob(f"{out}/{name}.*.json")):
-        try:
-            d = json.load(open(path))
-        except ValueError:
-            continue
-        if d.get("ok"):
-            runs.append(d)
+    runs = ok_runs(out, name)
     if not runs:
         print(f"{name}: no successful run")
         continue

@@ -19,6 +19,7 @@ helisim_test(identification_test analysis/identification_test.cpp helisim_analys
 helisim_test(flight_test_test flight_test/flight_test_test.cpp helisim_flight_test helisim_parameter_file)
 helisim_test(dataset_writer_test recorder/dataset_writer_test.cpp helisim_dataset_writer)
 helisim_test(recorder_rows_test recorder/recorder_rows_test.cpp helisim_dataset_writer helisim_msgs)
+helisim_test(recording_test recorder/recording_test.cpp helisim_dataset_writer helisim_msgs helisim_config_io)
 helisim_test(hover_controller_test hover_control/hover_controller_test.cpp helisim_hover_control helisim_plant)
 helisim_test(stalls_test realtime/stalls_test.cpp helisim_realtime)
 helisim_test(frame_account_test realtime/frame_account_test.cpp helisim_realtime)

@@ -2,7 +2,7 @@
 # Builds one libFuzzer target of tests/fuzz with clang-14 under ASan + UBSan (build-fuzz/) and runs it, one process,
 # for MINUTES (fractions allowed) on a copy of its seed corpus (tests/fuzz/corpus/TARGET). Crash inputs go to
 # build-fuzz/artifacts/TARGET/ (an input taking over 10 s or 2 GB counts as one). Targets: params_toml scenario_toml
-# record_csv record_hdf5 obj stl pgm heightmap_csv octomap ulog.
+# record_csv record_hdf5 obj stl pgm heightmap_csv octomap ulog batch_plan.
 #   bash tools/fuzz.sh TARGET MINUTES [libFuzzer options...]
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -5,6 +5,9 @@
 /// rows recorder_rows.hpp declares. Every second of frames the complete chunks reach the file.
 #include <algorithm>
 #include <cstddef>
+#include <cstdint>
+#include <cstdlib>
+#include <new>
 #include <string>
 #include <vector>
 
@@ -17,6 +20,32 @@ namespace helisim::recorder {
 inline constexpr std::size_t kFlushFrames = 100;  ///< the file is flushed every second of frames
 inline constexpr std::size_t kTrackedFrames = std::size_t{1} << 26;  ///< frames whose rows are kept once (7.7 days at 100 Hz)
 
+/// A set of frame numbers below kTrackedFrames, one bit each. Its 8 MiB are taken once, zeroed by the kernel as
+/// pages are first touched (calloc of a fresh mapping), so that marking a frame never allocates, however long the
+/// run: a 100 Hz path takes no heap memory.
+class FrameSet {
+ public:
+  FrameSet() : words_(static_cast<std::uint64_t*>(std::calloc(kWords, sizeof(std::uint64_t)))) {
+    if (!words_) throw std::bad_alloc();
+  }
+  FrameSet(const FrameSet&) = delete;
+  FrameSet& operator=(const FrameSet&) = delete;
+  FrameSet(FrameSet&& other) noexcept : words_(other.words_) { other.words_ = nullptr; }
+  ~FrameSet() { std::free(words_); }
+
+  bool contains(unsigned long long frame) const {
+    return words_ && frame < kTrackedFrames && (words_[frame / 64] >> (frame % 64) & 1u) != 0;
+  }
+  /// Frames at or beyond kTrackedFrames are not kept.
+  void insert(unsigned long long frame) {
+    if (words_ && frame < kTrackedFrames) words_[frame / 64] |= std::uint64_t{1} << (frame % 64);
+  }
+
+ private:
+  static constexpr std::size_t kWords = kTrackedFrames / 64;
+  std::uint64_t* words_;
+};
+
 /// A topic's table in the file, its row type `Row` declared in recorder_rows.hpp.
 template <class Row>
 struct Table {
@@ -25,9 +54,9 @@ struct Table {
   std::size_t rows_per_frame = 1;
   long long copied = -1;  ///< the newest frame copied from the earlier recorder's file (-1: none)
   long long newest = -1;  ///< the newest frame written
-  /// Frames written, by frame: a stream's samples can arrive out of order (a writer matched late delivers its
-  /// history after live samples), and every one of them is written once. 2^16 frames (11 min at 100 Hz) reserved.
-  std::vector<unsigned char> written = std::vector<unsigned char>(std::size_t{1} << 16, 0);
+  /// Frames written: a stream's samples can arrive out of order (a writer matched late delivers its history after
+  /// live samples), and every one of them is written once.
+  FrameSet written;
   unsigned long long late_rows = 0;  ///< rows written after a newer frame's (the table is sorted at the end)
 
   /// Whether the answer for `frame` is to be written: it is not in the earlier recorder's file (`copied`), and it
@@ -36,15 +65,11 @@ struct Table {
   bool new_answer(unsigned long long frame, unsigned long long& repeated_rows) {
     const auto f = static_cast<long long>(frame);
     if (f <= copied) return false;
-    if (frame < written.size() && written[frame]) {
+    if (written.contains(frame)) {
       ++repeated_rows;
       return false;
     }
-    if (frame < kTrackedFrames) {  // a frame beyond is written as it comes (no answer lies that far ahead)
-      if (frame >= written.size())
-        written.resize(std::min<std::size_t>(kTrackedFrames, std::max<std::size_t>(frame + 1, 2 * written.size())), 0);
-      written[frame] = 1;
-    }
+    written.insert(frame);  // a frame beyond kTrackedFrames is written as it comes (no answer lies that far ahead)
     if (f < newest) ++late_rows;
     newest = std::max(newest, f);
     return true;
@@ -54,7 +79,7 @@ struct Table {
   unsigned long long missing_frames(long long last) const {
     unsigned long long missing = 0;
     for (long long f = copied + 1; f <= last; ++f)
-      if (static_cast<std::size_t>(f) >= written.size() || !written[static_cast<std::size_t>(f)]) ++missing;
+      if (!written.contains(static_cast<unsigned long long>(f))) ++missing;
     return missing;
   }
 

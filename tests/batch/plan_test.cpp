@@ -67,6 +67,13 @@ TEST(Plan, BadInputNamesLineKeyAndReason) {
             "p.toml:1: run.seed: no values: give one of grid, list, uniform, normal, lhs");
   EXPECT_NE(error_of("x = [\n").find("p.toml:"), std::string::npos);
   EXPECT_EQ(error_of("[[sweep]]\nkey = \"run.seed\"\nlist = [1]\n"), "");
+  // 1000 x 1000 x 2 grid points: each sweep within its bound, the product not (2e6 runs > 1e6).
+  EXPECT_EQ(error_of("[[sweep]]\nkey = \"run.seed\"\ngrid = [1, 1000, 1000]\n"
+                     "[[sweep]]\nkey = \"params.WT\"\ngrid = [1, 2, 1000]\n"
+                     "[[sweep]]\nkey = \"initial.altitude_m\"\nlist = [1, 2]\n"),
+            "p.toml: the plan makes 2000000 runs (its sweeps' sizes times [random] runs): at most 1000000");
+  EXPECT_EQ(error_of("[random]\nruns = 1000\nseed = 1\nrun_seeds = true\n"
+                     "[[sweep]]\nkey = \"run.seed\"\ngrid = [1, 1000, 1000]\n"), "");
 }
 
 TEST(Plan, GridTimesListFirstSweepSlowest) {

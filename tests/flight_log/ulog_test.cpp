@@ -40,6 +40,13 @@ struct Log {
     const std::uint16_t n = std::uint16_t(b.size() - open_ - 3);
     std::memcpy(&b[open_], &n, 2);
   }
+  /// Starts a data message of subscription `msg_id` stamped `timestamp_us`; the caller puts the rest, then end().
+  std::size_t data(std::uint16_t msg_id, std::uint64_t timestamp_us) {
+    const std::size_t at = begin('D');
+    put(msg_id);
+    put(timestamp_us);
+    return at;
+  }
   std::size_t format(const std::string& text) {
     const std::size_t at = begin('F');
     put(text);
@@ -102,18 +109,14 @@ TEST(Ulog, MessagesNestedFormatsPaddingAndExtras) {
   g.put(std::string("hello"));
   g.end();
   for (int k = 0; k < 3; ++k) {
-    g.begin('D');
-    g.put(std::uint16_t(0));
-    g.put(std::uint64_t(2'000'000 + 10'000 * k));
+    g.data(0, std::uint64_t(2'000'000 + 10'000 * k));
     g.b.push_back(2);
     for (int e = 0; e < 2; ++e) {
       g.put(std::uint32_t(0));
       g.put(std::int32_t(1000 * (e + 1) + k));
     }
     g.end();
-    g.begin('D');
-    g.put(std::uint16_t(3));
-    g.put(std::uint64_t(2'000'000 + 10'000 * k));
+    g.data(3, std::uint64_t(2'000'000 + 10'000 * k));
     for (float v : {0.5f * k, -1.0f, 2.0f}) g.put(v);
     g.put(double(k) / 3.0);
     g.end();
@@ -181,9 +184,7 @@ TEST(Ulog, TruncatedLogKeepsWhatCameBefore) {
   g.subscribe(0, "t");
   std::size_t last = 0;
   for (int k = 0; k < 4; ++k) {
-    last = g.begin('D');
-    g.put(std::uint16_t(0));
-    g.put(std::uint64_t(1'000'000 + 1000 * k));
+    last = g.data(0, std::uint64_t(1'000'000 + 1000 * k));
     g.put(float(k));
     g.end();
   }
@@ -206,9 +207,7 @@ TEST(Ulog, AppendedDataAfterAMessageCutOff) {
   g.format("t:uint64_t timestamp;float v;");
   g.subscribe(0, "t");
   auto data = [&](std::uint64_t t, float v) {
-    g.begin('D');
-    g.put(std::uint16_t(0));
-    g.put(t);
+    g.data(0, t);
     g.put(v);
     g.end();
   };
@@ -264,9 +263,7 @@ TEST(Ulog, ErrorsNameTheOffsetOfTheMessageAtFault) {
   add("wrong_size", [](Log& g) {
     g.format("a:uint64_t timestamp;float x;");
     g.subscribe(0, "a");
-    const std::size_t at = g.begin('D');
-    g.put(std::uint16_t(0));
-    g.put(std::uint64_t(1));
+    const std::size_t at = g.data(0, std::uint64_t(1));
     g.end();
     return at;
   }, "data message of 8 bytes");
@@ -275,9 +272,7 @@ TEST(Ulog, ErrorsNameTheOffsetOfTheMessageAtFault) {
     g.subscribe(0, "a");
     std::size_t at = 0;
     for (std::uint64_t t : {5, 4}) {
-      at = g.begin('D');
-      g.put(std::uint16_t(0));
-      g.put(t);
+      at = g.data(0, t);
       g.end();
     }
     return at;
@@ -285,9 +280,7 @@ TEST(Ulog, ErrorsNameTheOffsetOfTheMessageAtFault) {
   add("unknown_id", [](Log& g) {
     g.format("a:uint64_t timestamp;");
     g.subscribe(0, "a");
-    const std::size_t at = g.begin('D');
-    g.put(std::uint16_t(7));
-    g.put(std::uint64_t(1));
+    const std::size_t at = g.data(7, std::uint64_t(1));
     g.end();
     return at;
   }, "unknown msg_id 7");
@@ -297,9 +290,7 @@ TEST(Ulog, ErrorsNameTheOffsetOfTheMessageAtFault) {
     g.begin('R');
     g.put(std::uint16_t(0));
     g.end();
-    const std::size_t at = g.begin('D');
-    g.put(std::uint16_t(0));
-    g.put(std::uint64_t(1));
+    const std::size_t at = g.data(0, std::uint64_t(1));
     g.end();
     return at;
   }, "unknown msg_id 0");
@@ -378,28 +369,20 @@ Log mapping_log(double psi_rate) {
   for (int k = 0; k <= 100; ++k) {
     const double t = 0.02 * k;
     const std::uint64_t us = 2'000'000 + std::uint64_t(std::llround(t * 1e6));
-    g.begin('D');
-    g.put(std::uint16_t(0));
-    g.put(us);
+    g.data(0, us);
     for (int i = 0; i < 4; ++i) g.put(float((i + 1) * t));
     g.end();
     // Yaw psi_rate t about z, then roll 0.3 about x: q = q_z(psi) q_x(0.3).
     const double psi = psi_rate * t, c = std::cos(psi / 2), s = std::sin(psi / 2), cr = std::cos(0.15),
                  sr = std::sin(0.15);
-    g.begin('D');
-    g.put(std::uint16_t(1));
-    g.put(us);
+    g.data(1, us);
     for (double v : {c * cr, c * sr, s * sr, s * cr}) g.put(float(v));
     g.end();
-    g.begin('D');
-    g.put(std::uint16_t(2));
-    g.put(us + std::uint64_t(3000 * (k % 3)));
+    g.data(2, us + std::uint64_t(3000 * (k % 3)));
     g.put(10.0 - 4.0 * (t + 0.003 * (k % 3)));
     g.end();
     if (k % 2 == 0) {
-      g.begin('D');
-      g.put(std::uint16_t(3));
-      g.put(us);
+      g.data(3, us);
       for (float v : {1.0f, 0.0f, 0.0f}) g.put(v);
       g.end();
     }

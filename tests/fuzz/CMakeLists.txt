@@ -26,3 +26,7 @@ target_include_directories(fuzz_scenario_toml PRIVATE ${cli})
 helisim_fuzz(record_hdf5 record_hdf5.cpp helisim_validation HDF5::HDF5)
 target_sources(fuzz_record_hdf5 PRIVATE ${cli}/record_hdf5.cpp)
 target_include_directories(fuzz_record_hdf5 PRIVATE ${cli})
+helisim_fuzz(batch_plan batch_plan.cpp helisim_batch helisim_analysis helisim_parameter_file tomlplusplus::tomlplusplus
+             nlohmann_json::nlohmann_json)
+target_sources(fuzz_batch_plan PRIVATE ${cli}/scenario.cpp)
+target_include_directories(fuzz_batch_plan PRIVATE ${cli})

@@ -91,7 +91,8 @@ def main():
           diff)
 
     for refused in (["--realtime"], ["--without", "controller"], ["--omit", "controller"], ["--shm"],
-                    ["--domain", "5"], ["--restart", "1"], ["--frame-timeout", "3"], ["--join-timeout", "3"]):
+                    ["--domain", "5"], ["--restart", "1"], ["--frame-timeout", "3"], ["--join-timeout", "3"],
+                    ["--flightgear", "127.0.0.1:5599"]):
         r = run("--duration", "1", "--executor", "fused", "--out", os.path.join(tmp, "refused.h5"), *refused)
         check(f"--executor fused {' '.join(refused)} is refused (exit 2)",
               r.returncode == 2 and "--executor fused" in r.stderr and not os.path.exists(os.path.join(tmp, "refused.h5")),

@@ -316,6 +316,14 @@ def main():
     r = subprocess.run([os.path.join(BIN, "helisim-controller"), "--config", bad_xml], capture_output=True, text=True,
                        timeout=60)
     check("a service alone with a bad --config: exit 2", r.returncode == 2 and "--config" in r.stderr, r.stderr[-300:])
+    # An option only another law reads is refused, not accepted and never flown.
+    for args, what in [(["--controller", "hover", "--inversion-error", "fig8.3"], "--inversion-error"),
+                       (["--controller", "hover", "--pitch-doublets"], "--pitch-doublets"),
+                       (["--controller", "nn", "--terrain", "builtin:hills"], "--terrain"),
+                       (["--controller", "hover", "--wind-from", bad_xml], "--wind-from")]:
+        r = subprocess.run([os.path.join(BIN, "helisim-controller"), *args], capture_output=True, text=True, timeout=60)
+        check(f"helisim-controller {' '.join(args)}: exit 2 naming {what}",
+              r.returncode == 2 and what in r.stderr, (r.returncode, r.stderr[-300:]))
 
     for args, what in [(["--scenario", "builtin:nope"], "builtin"), (["--without", "radar"], "--without"),
                        (["--config", os.path.join(tmp, "missing.xml")], "no such file")]:

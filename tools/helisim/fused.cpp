@@ -67,6 +67,7 @@ void check_fused_options(const RunOptions& o) {
   if (o.restarts >= 0) refuse("--restart");
   if (!o.launch.empty()) refuse("[services] launch");
   if (o.stall_probe) refuse("--stall-probe");
+  if (!o.flightgear.empty()) refuse("--flightgear (the viewer service)");
 }
 
 int run_fused(const RunOptions& o, unsigned long long run_id, std::ostream& out, std::ostream& err) {
@@ -83,7 +84,7 @@ int run_fused(const RunOptions& o, unsigned long long run_id, std::ostream& out,
   cores::TerrainConfig tc;
   tc.spec = o.terrain, tc.backend = o.terrain_backend, tc.seed = std::stoull(seed_text);
   cores::ControllerConfig cc;
-  cc.params = o.params, cc.overrides = o.overrides, cc.wind_from = o.wind_from, cc.dt_s = dt_s;
+  cc.params = o.params, cc.overrides = o.overrides, cc.dt_s = dt_s;
   cc.altitude_m = as_passed(o.altitude_m), cc.inputs = o.inputs;
   cc.heading_tolerance_rad = WaypointConfig{}.heading_tolerance_rad;
   if (o.descend_to_m >= 0.0) {
@@ -91,7 +92,8 @@ int run_fused(const RunOptions& o, unsigned long long run_id, std::ostream& out,
     cc.descent_start_s = as_passed(o.descent_start_s);
   }
   if (!o.controller.empty()) cc.law = o.controller;
-  if (o.controller == "open-loop") cc.terrain = o.terrain, cc.terrain_backend = o.terrain_backend;
+  if (o.controller == "open-loop")  // it trims the plant the dynamics flies: the same terrain and wind
+    cc.terrain = o.terrain, cc.terrain_backend = o.terrain_backend, cc.wind_from = o.wind_from;
   if (!o.waypoints.empty()) {
     cc.waypoints = o.waypoints;
     cc.waypoint_radius_m = as_passed(o.waypoint_radius_m), cc.waypoint_hold_s = as_passed(o.waypoint_hold_s);

@@ -32,6 +32,7 @@
 #include "terrain_cmd.hpp"
 #include "thesis.hpp"
 #include "validate.hpp"
+#include "json_matrix.hpp"
 #include "vehicle_cli.hpp"
 
 #ifndef HELISIM_BATCH_SUMMARIZE_SCRIPT
@@ -47,6 +48,7 @@ using helisim::ControlVector;
 using helisim::InputError;
 using helisim::StateVector;
 using helisim::cli::VehicleOptions;
+using helisim::cli::matrix_json;
 using json = nlohmann::json;
 
 /// The default height of a trim: 10 m whatever --units says (the ground effect depends on it).
@@ -191,16 +193,6 @@ void scale_linear(const VehicleOptions& o, helisim::LinearModel& lin) {
     for (int j = 0; j < lin.states.count; ++j) lin.F(i, j) *= si / state_scale(o, lin.states.name[j]);
     for (int j = 0; j < helisim::kControlCount; ++j) lin.G(i, j) *= si;
   }
-}
-
-json matrix_json(const Eigen::MatrixXd& m) {
-  json rows = json::array();
-  for (int i = 0; i < m.rows(); ++i) {
-    json row = json::array();
-    for (int j = 0; j < m.cols(); ++j) row.push_back(m(i, j));
-    rows.push_back(row);
-  }
-  return rows;
 }
 
 json modes_json(const std::vector<helisim::Mode>& modes) {

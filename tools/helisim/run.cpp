@@ -343,7 +343,6 @@ std::vector<Process> service_commands(const RunOptions& o, int domain, unsigned 
   extra["sensors"].insert(extra["sensors"].end(), {"--seed", std::to_string(o.seed)});
   auto& controller = extra["controller"];
   controller = model_args;
-  controller.insert(controller.end(), wind_args.begin(), wind_args.end());
   controller.insert(controller.end(), {"--altitude", std::to_string(o.altitude_m)});
   for (const auto& i : o.inputs) controller.insert(controller.end(), {"--input", i});
   if (o.descend_to_m >= 0.0)
@@ -351,8 +350,10 @@ std::vector<Process> service_commands(const RunOptions& o, int domain, unsigned 
                                          std::to_string(o.descent_rate_m_s), "--descent-start",
                                          std::to_string(o.descent_start_s)});
   if (!o.controller.empty()) controller.insert(controller.end(), {"--controller", o.controller});
-  if (o.controller == "open-loop")  // it trims the plant the dynamics flies: the same terrain
+  if (o.controller == "open-loop") {  // it trims the plant the dynamics flies: the same terrain and wind
     controller.insert(controller.end(), {"--terrain", o.terrain, "--terrain-backend", o.terrain_backend});
+    controller.insert(controller.end(), wind_args.begin(), wind_args.end());
+  }
   if (!o.waypoints.empty())
     controller.insert(controller.end(), {"--waypoints", o.waypoints, "--waypoint-radius",
                                          std::to_string(o.waypoint_radius_m), "--waypoint-hold",

@@ -8,6 +8,7 @@
 #include <toml++/toml.h>
 
 #include "helisim/analysis/analysis.hpp"
+#include "helisim/parameter_file/parameter_file.hpp"
 #include "helisim/parameter_file/sections.hpp"
 #include "helisim/flight_model/constants.hpp"
 
@@ -21,11 +22,7 @@ const std::set<std::string> kServiceNames = {"dynamics", "sensors", "terrain", "
 
 [[noreturn]] void fail(const std::string& source, const toml::node* node, const std::string& key,
                        const std::string& reason) {
-  std::ostringstream s;
-  s << source;
-  if (node) s << ":" << node->source().begin.line;
-  s << ": " << key << ": " << reason;
-  throw RunInputError(s.str());
+  throw RunInputError(ParameterError{source, node ? static_cast<int>(node->source().begin.line) : 0, key, reason}.message());
 }
 
 double number(const std::string& source, const toml::node& node, const std::string& key) {

@@ -1,5 +1,7 @@
 #include "thesis.hpp"
 
+#include "json_matrix.hpp"
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -22,16 +24,6 @@ using json = nlohmann::json;
 double english_scale(const char* name) {
   const std::string s = name;
   return (s == "u" || s == "v" || s == "w") ? 1.0 / units::kFoot : 1.0;
-}
-
-json matrix(const Eigen::MatrixXd& m) {
-  json rows = json::array();
-  for (int i = 0; i < m.rows(); ++i) {
-    json row = json::array();
-    for (int j = 0; j < m.cols(); ++j) row.push_back(m(i, j));
-    rows.push_back(row);
-  }
-  return rows;
 }
 
 json complex_list(const std::vector<std::complex<double>>& v) {
@@ -77,8 +69,8 @@ json linear_json(const VehicleConfig& c, LinearModel* keep = nullptr) {
     modes_out.push_back({{"re", mode.eigenvalue.real()}, {"im", mode.eigenvalue.imag()}, {"name", mode.name},
                          {"freq", mode.frequency_rad_s}, {"damping", mode.damping}});
   if (keep) *keep = lin;
-  return {{"states", states}, {"inputs", {"coll_mr", "b1", "a1", "coll_tr"}}, {"F", matrix(lin.F)},
-          {"G", matrix(lin.G)}, {"modes", modes_out}};
+  return {{"states", states}, {"inputs", {"coll_mr", "b1", "a1", "coll_tr"}}, {"F", matrix_json(lin.F)},
+          {"G", matrix_json(lin.G)}, {"modes", modes_out}};
 }
 
 json dwells(const plant::PlantModel& m, bool measured) {
@@ -107,8 +99,8 @@ json step_json(const flight_test::StepRecord& s, const OutputErrorFit& fit, cons
   const Eigen::MatrixXd sim = simulate_linear(model, fit.theta, s.t_s, s.u);
   return {{"t", s.t_s},
           {"u", std::vector<double>(s.u.data(), s.u.data() + s.u.rows())},
-          {"x", matrix(s.x)},
-          {"fit", matrix(sim)},
+          {"x", matrix_json(s.x)},
+          {"fit", matrix_json(sim)},
           {"theta", std::vector<double>(fit.theta.data(), fit.theta.data() + fit.theta.size())},
           {"cost", fit.cost},
           {"initial_cost", fit.initial_cost},
@@ -154,7 +146,9 @@ json chapter7() {
   for (int i = 0; i < fs.count; ++i)
     if (std::string(fs.name[i]) == "q") q_pos = i;
   const FrequencyResponse flight_fr = plant::frequency_response(flight, ft, cx::b1, q_pos, w);
-  out["eq_7_10"] = {{"states", names}, {"F", matrix(lon_model.F)}, {"G", matrix(lon_model.G.col(cx::b1))}};
+  out["eq_7_10"] = {{"states", names},
+                    {"F", matrix_json(lon_model.F)},
+                    {"G", matrix_json(lon_model.G.col(cx::b1))}};
   out["figure_7_7"] = {{"freq_rad_s", w},
                        {"model_delay_gain_db", fig77.gain_db},
                        {"model_delay_phase_deg", fig77.phase_deg},

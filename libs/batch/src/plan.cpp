@@ -3,9 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <iomanip>
 #include <numeric>
 #include <sstream>
 #include <toml++/toml.h>
+
+#include "helisim/parameter_file/parameter_file.hpp"
 
 #include "helisim/random/normal.hpp"
 
@@ -15,11 +18,7 @@ namespace {
 
 [[noreturn]] void fail(const std::string& source, const toml::node* node, const std::string& key,
                        const std::string& reason) {
-  std::ostringstream s;
-  s << source;
-  if (node) s << ":" << node->source().begin.line;
-  s << ": " << key << ": " << reason;
-  throw PlanError(s.str());
+  throw PlanError(ParameterError{source, node ? static_cast<int>(node->source().begin.line) : 0, key, reason}.message());
 }
 
 double finite_number(const std::string& source, const toml::node& node, const std::string& key) {
@@ -122,6 +121,15 @@ std::string join(const std::string& dir, const std::string& p) {
   return dir.back() == '/' ? dir + p : dir + "/" + p;
 }
 
+toml::table parse_toml(std::string_view text, const std::string& source) {
+  try {
+    return toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    throw PlanError(ParameterError{source, static_cast<int>(e.source().begin.line), "",
+                                   "not valid TOML: " + std::string(e.description())}.message());
+  }
+}
+
 }  // namespace
 
 std::string to_text(const Value& v) {
@@ -142,14 +150,7 @@ std::string fnv1a64_hex(std::string_view text) {
 }
 
 Plan parse_plan(std::string_view text, const std::string& source, const KeyCatalog& keys) {
-  toml::table root;
-  try {
-    root = toml::parse(text, source);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream s;
-    s << source << ":" << e.source().begin.line << ": not valid TOML: " << e.description();
-    throw PlanError(s.str());
-  }
+  const toml::table root = parse_toml(text, source);
   Plan plan;
   plan.source = source;
   bool have_random = false;
@@ -268,19 +269,23 @@ Plan parse_plan(std::string_view text, const std::string& source, const KeyCatal
   if (have_random && !any_random && !plan.run_seeds)
     fail(source, random_node, "random", "no random sweep (uniform, normal, lhs) and run_seeds false: nothing to draw");
   if (!have_random) plan.random_runs = 1;
+  // The runs are the product of the grid and list sweeps' sizes times the random draws: bounded like each factor,
+  // so that a plan of several large sweeps is refused instead of exhausting memory in expand().
+  double total = plan.random_runs;
+  for (const auto& s : plan.sweeps)
+    if (!s.random()) total *= static_cast<double>(s.values.size());
+  if (total > kMaxRuns) {
+    std::ostringstream m;
+    m << std::fixed << std::setprecision(0) << source << ": the plan makes " << total
+      << " runs (its sweeps' sizes times [random] runs): at most " << kMaxRuns;
+    throw PlanError(m.str());
+  }
   return plan;
 }
 
 std::vector<RunSpec> expand(const Plan& plan, std::string_view base_scenario, const std::string& base_source,
                             const std::string& base_dir, const std::string& executor) {
-  toml::table base;
-  try {
-    base = toml::parse(base_scenario, base_source);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream s;
-    s << base_source << ":" << e.source().begin.line << ": not valid TOML: " << e.description();
-    throw PlanError(s.str());
-  }
+  toml::table base = parse_toml(base_scenario, base_source);
   // The base's relative [services] config is relative to its file: made absolute, the run's file can live anywhere.
   if (auto* services = base["services"].as_table())
     if (auto* config = (*services)["config"].as_string()) *config = join(base_dir, config->get());

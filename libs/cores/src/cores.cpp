@@ -174,6 +174,29 @@ ControllerCore::ControllerCore(const ControllerConfig& config) : s_(std::make_un
   State& s = *s_;
   s.c = config;
   const ControllerConfig& c = s.c;
+  // An option that only one law reads is refused with any other law: it would be accepted and never flown.
+  const bool nn_family = c.law == "nn" || c.law == "inversion";
+  if (!nn_family) {
+    const char* nn_only = c.inversion_error != "none" ? "--inversion-error"
+                          : c.pitch_doublets          ? "--pitch-doublets"
+                          : c.output_filter_s >= 0.0  ? "--output-filter"
+                          : c.pch_delay_s >= 0.0      ? "--pch-delay"
+                          : c.pch_lag_s >= 0.0        ? "--pch-lag"
+                                                      : nullptr;
+    if (nn_only) throw std::invalid_argument(std::string(nn_only) + ": needs --controller nn or inversion, not '" +
+                                             c.law + "'");
+  }
+  if (c.law != "open-loop") {
+    const ControllerConfig defaults;
+    const char* open_loop_only = !c.wind_from.empty()                         ? "--wind-from"
+                                 : c.terrain != defaults.terrain               ? "--terrain"
+                                 : c.terrain_backend != defaults.terrain_backend ? "--terrain-backend"
+                                                                                 : nullptr;
+    if (open_loop_only)
+      throw std::invalid_argument(std::string(open_loop_only) +
+                                  ": the open-loop law trims the plant over it; the '" + c.law +
+                                  "' law does not read it");
+  }
   for (const auto& spec : c.inputs) {
     InputSignal sig;
     const std::string why = parse_input_signal(spec, sig);

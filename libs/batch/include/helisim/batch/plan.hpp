@@ -69,8 +69,11 @@ struct Plan {
   bool run_seeds = false;
 };
 
+/// The most runs one plan may make (each sweep and [random] runs are bounded by it too).
+inline constexpr double kMaxRuns = 1e6;
+
 /// Parses and checks a plan: unknown tables and keys, empty sweeps, bad distributions and non-finite bounds are
-/// PlanError with the plan's line.
+/// PlanError with the plan's line; a plan of more than kMaxRuns runs is a PlanError too.
 Plan parse_plan(std::string_view text, const std::string& source, const KeyCatalog& keys);
 
 /// One run of a plan.
