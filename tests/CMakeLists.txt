@@ -57,6 +57,9 @@ add_test(NAME contract_doc_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_
 # The services as separate hosts: two network namespaces joined by veth, the lab XML (SKIP without root).
 add_test(NAME netns_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/netns_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(netns_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
+# The fault campaign (issue 16): loss, delay with jitter and a partition between three netns hosts, both modes.
+add_test(NAME fault_campaign_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/fault_campaign_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(fault_campaign_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE SKIP_RETURN_CODE 77 LABELS release_only)
 # Terrain, ultrasonic ranging and ground effect (issue 4).
 helisim_test(terrain_test terrain/terrain_test.cpp helisim_terrain)
 target_include_directories(terrain_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})

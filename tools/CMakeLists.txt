@@ -19,3 +19,9 @@ set_target_properties(helisim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HELISIM_BIN_
 add_executable(helisim-stall-probe stall_probe/main.cpp)
 target_link_libraries(helisim-stall-probe PRIVATE helisim_realtime CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads)
 set_target_properties(helisim-stall-probe PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HELISIM_BIN_DIR})
+
+# A user-space impaired link between network namespaces (loss, delay with jitter, a partition), for kernels without
+# sch_netem: the fault campaign's link (tests/runtime/fault_campaign_test.py, docs/faults.md).
+add_executable(helisim-netem-link netem_link/main.cpp)
+target_link_libraries(helisim-netem-link PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json)
+set_target_properties(helisim-netem-link PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HELISIM_BIN_DIR})

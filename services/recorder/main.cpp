@@ -13,6 +13,8 @@
 #include "service.hpp"
 
 using helisim::recorder::kFlushFrames;
+constexpr std::size_t kCommandRuns = 512;  ///< runs of frames without a fresh command kept for the summary
+constexpr std::size_t kMissingRuns = 512;  ///< runs of missing frames per stream in the summary
 
 int main(int argc, char** argv) {
   using namespace helisim::runtime;
@@ -116,6 +118,9 @@ int main(int argc, char** argv) {
     double last_activity = monotonic_s(), first_truth_s = -1.0;
     bool any = truth_table.copied >= 0;
     unsigned long long repeated_rows = 0;
+    // The frames of the truth received that flew no fresh command (the safe one, or an older one held), as runs:
+    // what a stall or a partition of the controller's host cost.
+    helisim::recorder::FrameRuns<kCommandRuns> safe_runs, held_runs;
     for (;;) {
       waitset.wait(std::chrono::milliseconds(10));
       bool got = false;
@@ -127,6 +132,10 @@ int main(int argc, char** argv) {
           continue;
         }
         truth_table.write(writer, s, wall_time_s());
+        if (s.stamp.frame > 0 && s.command_frame == helisim_msg_COMMAND_FRAME_SAFE)
+          safe_runs.note(static_cast<long long>(s.stamp.frame));
+        else if (s.stamp.frame > 0 && s.command_frame + 1 < s.stamp.frame)
+          held_runs.note(static_cast<long long>(s.stamp.frame));
         ++rows, ++truth_rows, got = any = true;
         if (first_truth_s < 0.0) first_truth_s = monotonic_s();
         last_truth = s.stamp.frame;
@@ -209,6 +218,26 @@ int main(int argc, char** argv) {
     const nlohmann::json missing_frames = {{"sensors", sensor_table.missing_frames(last_frame)},
                                            {"ranging", ranging_table.missing_frames(last_frame)},
                                            {"actuators", actuator_table.missing_frames(last_frame)}};
+    // Which frames were lost, and which flew no fresh command: runs [first, last], the first kMissingRuns per stream.
+    nlohmann::json missing_runs = nlohmann::json::object(), missing_runs_left_out = nlohmann::json::object();
+    const auto runs_json = [](const auto& runs, std::size_t n) {
+      nlohmann::json a = nlohmann::json::array();
+      for (std::size_t i = 0; i < n; ++i) a.push_back({runs[i].first, runs[i].second});
+      return a;
+    };
+    const auto add_missing = [&](const char* stream, const auto& table) {
+      unsigned long long left_out = 0;
+      const auto runs = table.missing_runs(last_frame, kMissingRuns, left_out);
+      missing_runs[stream] = runs_json(runs, runs.size());
+      missing_runs_left_out[stream] = left_out;
+    };
+    add_missing("sensors", sensor_table);
+    add_missing("ranging", ranging_table);
+    add_missing("actuators", actuator_table);
+    const auto command_json = [&](const auto& r) {
+      return nlohmann::json{{"frames", r.frames}, {"runs", runs_json(r.runs, r.count)}, {"runs_left_out", r.runs_left_out}};
+    };
+    const nlohmann::json command_runs = {{"safe", command_json(safe_runs)}, {"held", command_json(held_runs)}};
     const bool completed = stop_frame >= 0 && any && last_truth >= static_cast<unsigned long long>(stop_frame);
     nlohmann::json stats = {{"service", "recorder"},     {"dataset", path},          {"rows", rows},
                             {"frames_done", truth_rows},  {"last_frame", last_truth}, {"completed", completed},
@@ -216,6 +245,9 @@ int main(int argc, char** argv) {
                             {"repeated_rows", repeated_rows},
                             {"late_rows", late_rows},
                             {"missing_frames", missing_frames},
+                            {"missing_frame_runs", missing_runs},
+                            {"missing_frame_runs_left_out", missing_runs_left_out},
+                            {"not_fresh_command_frames", command_runs},
                             {"continue_warning", continue_warning},
                             {"joined_after_s", first_truth_s < 0.0 ? -1.0 : first_truth_s - o.started_s}};
     write_summary(o.summary_path, stats);

@@ -4,7 +4,9 @@
 /// `helisim run --executor fused` in one process): the file with the run's metadata, and one table per topic whose
 /// rows recorder_rows.hpp declares. Every second of frames the complete chunks reach the file.
 #include <algorithm>
+#include <array>
 #include <cstddef>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -58,6 +60,27 @@ struct Table {
     return missing;
   }
 
+  /// Runs [first, last] of frames in [0, last] neither written nor copied, at most `max_runs` of them (the count of
+  /// runs left out in `left_out`). Called once, at the end of the run.
+  std::vector<std::pair<long long, long long>> missing_runs(long long last, std::size_t max_runs,
+                                                             unsigned long long& left_out) const {
+    std::vector<std::pair<long long, long long>> runs;
+    left_out = 0;
+    long long previous = -2;  // the last missing frame
+    for (long long f = copied + 1; f <= last; ++f) {
+      if (static_cast<std::size_t>(f) < written.size() && written[static_cast<std::size_t>(f)]) continue;
+      if (previous == f - 1) {
+        if (runs.back().second == f - 1) runs.back().second = f;  // else: in a run left out
+      } else if (runs.size() < max_runs) {
+        runs.push_back({f, f});
+      } else {
+        ++left_out;
+      }
+      previous = f;
+    }
+    return runs;
+  }
+
   /// Rows that came out of frame order are put in it before the file closes.
   void sort_if_late(DatasetWriter& writer) const {
     if (late_rows > 0) writer.sort_rows(handle, offsetof(Row, frame));
@@ -93,6 +116,28 @@ struct Table {
     Row r{};
     r.fill(sample, receive_wall_time_s);
     writer.append_record(handle, r);
+  }
+};
+
+/// Runs [first, last] of consecutive frames with some property (e.g. flown on the safe command), noted frame by
+/// frame in increasing order into a fixed array: no allocation in the frame's path. Runs beyond `N` are counted in
+/// `runs_left_out`, their frames still in `frames`.
+template <std::size_t N>
+struct FrameRuns {
+  std::array<std::pair<long long, long long>, N> runs{};
+  std::size_t count = 0;
+  unsigned long long frames = 0, runs_left_out = 0;
+  long long last_noted = -2;
+
+  void note(long long frame) {
+    ++frames;
+    if (count > 0 && last_noted == frame - 1 && runs[count - 1].second == frame - 1)
+      runs[count - 1].second = frame;
+    else if (count < N)
+      runs[count++] = {frame, frame};
+    else if (last_noted != frame - 1)
+      ++runs_left_out;
+    last_noted = frame;
   }
 };
 

@@ -595,6 +595,15 @@ nlohmann::json collect_summary(const RunOptions& o, const std::vector<Process>& 
     }
   }
   if (!o.realtime && missing_total > 0) ok = false;
+  // Which frames: the missing ones per stream, and those that flew no fresh command (the recorder's runs).
+  nlohmann::json missing_runs = nlohmann::json::object(), not_fresh = nlohmann::json::object();
+  if (services.contains("recorder") && services["recorder"].is_object()) {
+    const nlohmann::json& r = services["recorder"];
+    const nlohmann::json runs = r.value("missing_frame_runs", nlohmann::json::object());
+    for (const auto& [stream, n] : missing.items())
+      if (runs.is_object() && runs.contains(stream)) missing_runs[stream] = runs[stream];
+    not_fresh = r.value("not_fresh_command_frames", nlohmann::json::object());
+  }
   nlohmann::json summary = {{"mode", o.realtime ? "realtime" : "lockstep"},
                             {"scenario", o.scenario},
                             {"seed", o.seed},
@@ -615,6 +624,8 @@ nlohmann::json collect_summary(const RunOptions& o, const std::vector<Process>& 
                             {"dataset", dataset},
                             {"dataset_parts", sv.dataset_parts},
                             {"dataset_missing_frames", missing},
+                            {"dataset_missing_frame_runs", missing_runs},
+                            {"not_fresh_command_frames", not_fresh},
                             {"faults", sv.faults},
                             {"shared_memory", o.shared_memory},
                             {"interrupted", sv.interrupted},
