@@ -79,11 +79,11 @@ class Lab:
         for n in self.ns.values():
             subprocess.run(["ip", "netns", "del", n], capture_output=True)
 
-    def start_link(self, fault, log):
+    def start_link(self, fault, log, extra):
         args = [LINK, "--seed", "16", "--log", log, "--max-s", "300"]
         for h in "ABC":
-            args += ["--host", f"{h}={self.addr[h]}"]
-        args += FAULTS[fault]
+            args += ["--host", f"{self.ns[h]}={self.addr[h]}"]
+        args += [self.ns[a] if a in self.ns else a for a in FAULTS[fault]] + extra
         proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         line = proc.stdout.readline().strip()
         if line != "ready":
@@ -100,21 +100,19 @@ class Lab:
                 f.write(f'{service} = ["nsenter", "--net=/run/netns/{self.ns[host]}"]\n')
 
 
-def run_case(lab, mode, fault, partition_after_s=None):
+def run_case(lab, mode, fault, partition_after_packets=None):
     """One run through the link: the run's summary, the link's log, the truth and the streams' frames."""
     name = f"{mode}-{fault.split()[0]}{'-C' if 'C only' in fault else ''}"
     scen, log = os.path.join(lab.tmp, name + ".toml"), os.path.join(lab.tmp, name + ".link.json")
     out = os.path.join(lab.tmp, name + ".h5")
     duration = RT_DURATION_S if mode == "realtime" else LS_DURATION_S
     lab.scenario(scen, mode, duration)
-    link = lab.start_link(fault, log)
+    extra = [] if partition_after_packets is None else ["--partition-after-packets", str(partition_after_packets)]
+    link = lab.start_link(fault, log, extra)
     t0 = time.monotonic()
     try:
         proc = subprocess.Popen([TOOL, "run", "--json", "--scenario", scen, "--out", out],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        if partition_after_s is not None:
-            time.sleep(partition_after_s)
-            link.send_signal(signal.SIGUSR1)
         # Never hangs: the frame timeout (2 s) ends a lockstep frame; real time takes its duration.
         bound_s = 90.0
         try:
@@ -189,19 +187,26 @@ def analyse_realtime(c, reference):
           and [list(r) for r in nf.get("safe", {}).get("runs", [])] == runs_of(list(k[safe])),
           (counts, int(np.sum(safe)), int(np.sum(held))))
     # The recorder loses nothing that reached it: every frame a service published is in the dataset.
-    lost = 0
+    # The recorder loses nothing that reached it: every frame a service published is in the dataset (with a
+    # reliable stream and 10 s of writer history, what was published reaches the recorder). The frames of a stream
+    # not in the dataset are the ones never published (e.g. skipped as history by a service, frames_done counting
+    # only what it answered), and the summary lists exactly those, as runs.
+    lost, unpublished, listed_right = 0, 0, True
+    missing_runs = s.get("dataset_missing_frame_runs", {})
+    last = int(k[-1])
     for table, service in (("sensors", "sensors"), ("ranging", "terrain"), ("actuators", "controller")):
         sv = s.get("services", {}).get(service, {})
         published = int(sv.get("frames_done", 0)) - int(sv.get("skipped", 0))
-        rows = d[table]
-        lost += published - len(np.unique(rows))
-    missing_runs = s.get("dataset_missing_frame_runs", {})
-    check(f"{label}: the dataset holds every frame published (lost 0), and the summary lists no missing run",
-          lost == 0 and all(len(v) == 0 for v in missing_runs.values())
-          and all(v == 0 for v in s.get("dataset_missing_frames", {}).values()),
-          (lost, missing_runs, s.get("dataset_missing_frames")))
+        rows = np.unique(d[table])
+        lost += published - len(rows)
+        absent = sorted(set(range(last + 1)) - set(int(f) for f in rows))
+        unpublished += len(absent)
+        listed_right = listed_right and [list(r) for r in missing_runs.get(table, [])] == runs_of(absent) \
+            and s.get("dataset_missing_frames", {}).get(table) == len(absent)
+    check(f"{label}: the dataset holds every frame published (lost 0); the summary lists the {unpublished} frames "
+          f"never published", lost == 0 and listed_right, (lost, missing_runs, s.get("dataset_missing_frames")))
     row = {"mode": "real time", "fault": c["fault"], "frames": len(truth), "safe": int(np.sum(safe)),
-           "held": int(np.sum(held)), "fresh": int(np.sum(fresh)), "lost": lost, "cost": "", "recovery_ms": None,
+           "held": int(np.sum(held)), "fresh": int(np.sum(fresh)), "lost": lost, "unpublished": unpublished, "cost": "", "recovery_ms": None,
            "link": c["link"], "max_dev_m": None}
     row["max_dev_m"] = float(np.max(np.linalg.norm(pos - pos[0], axis=1)))
     parts = c["link"].get("partitions", [])
@@ -263,18 +268,23 @@ def analyse_lockstep(c, reference):
               truth is not None and len(parts) == 1 and c["link"].get("partition_dropped", 0) > 0
               and truth["receive_wall_time_s"][0] < parts[0]["start_wall_s"] < truth["receive_wall_time_s"][-1],
               parts)
+    cost = ""
+    if truth is not None and len(truth) > 1 and c["fault"].startswith("partition"):
+        gaps = np.diff(truth["receive_wall_time_s"])
+        i = int(np.argmax(gaps))
+        cost = f"none lost; frame {int(truth['frame'][i + 1])} waited {1e3 * gaps[i]:.0f} ms"
     safe = 0 if truth is None else int(np.sum((truth["frame"] >= 1) & (truth["command_frame"] == SAFE)))
     lost = sum(v for v in s.get("dataset_missing_frames", {}).values())
     return {"mode": "lockstep", "fault": c["fault"], "frames": 0 if truth is None else len(truth), "safe": safe,
-            "held": 0, "lost": lost, "cost": "none (frames wait)" if c["fault"].startswith("partition") else "",
+            "held": 0, "lost": lost, "cost": cost,
             "recovery_ms": None, "link": c["link"], "same": same, "wall_s": c["wall_s"], "failure": failure}
 
 
 def print_table(rows):
     print("\n| mode | fault | frames flown | safe-command frames | stale (older command held) | lost in the dataset "
-          "(of what arrived) | frames the partition cost | recovery after the partition | link: packets lost / "
+          "(of what arrived) | frames never published | frames the partition cost | recovery after the partition | link: packets lost / "
           "delayed / reordered / cut | largest distance from the start | lockstep truth = fault-free |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         lk = r["link"]
         rec = "" if r["recovery_ms"] is None else f"{r['recovery_ms']:.0f} ms"
@@ -282,7 +292,7 @@ def print_table(rows):
         if r["mode"] == "lockstep":
             same += f" ({r['wall_s']:.1f} s wall)"
         dev = "" if r.get("max_dev_m") is None else f"{r['max_dev_m']:.2f} m"
-        print(f"| {r['mode']} | {r['fault']} | {r['frames']} | {r['safe']} | {r['held']} | {r['lost']} | {r['cost']} "
+        print(f"| {r['mode']} | {r['fault']} | {r['frames']} | {r['safe']} | {r['held']} | {r['lost']} | {r.get('unpublished', '')} | {r['cost']} "
               f"| {rec} | {lk.get('lost')} / {lk.get('delayed')} / {lk.get('reordered')} / "
               f"{lk.get('partition_dropped')} | {dev} | {same} |")
     print(flush=True)
@@ -312,18 +322,18 @@ def main():
         except RuntimeError as e:
             print(f"SKIP: {e}")
             return SKIP
-        # The partition comes 4 s into the flight: after the services joined (as long as in the reference run).
-        joined_s = ref_rt["summary"].get("services", {}).get("dynamics", {}).get("joined_after_s", 2.0)
+        # The partition starts once the controller's host has sent half the packets it sent in the fault-free run:
+        # mid-flight, however fast the run goes.
+        def half_of(ref):
+            return max(1, ref["link"].get("by_host", {}).get(lab.ns["C"], {}).get("sent", 2) // 2)
         rows.append(analyse_realtime(ref_rt, ref_rt))
         for fault in list(FAULTS)[1:]:
-            after = joined_s + 4.0 if fault.startswith("partition") else None
+            after = half_of(ref_rt) if fault.startswith("partition") else None
             rows.append(analyse_realtime(run_case(lab, "realtime", fault, after), ref_rt))
         ref_ls = run_case(lab, "lockstep", "none")
         rows.append(analyse_lockstep(ref_ls, ref_ls))
-        joined_ls = ref_ls["summary"].get("services", {}).get("dynamics", {}).get("joined_after_s", 2.0)
-        flying_ls = max(0.2, ref_ls["wall_s"] - joined_ls - 1.0)
         for fault in ("loss 5 %", "delay 20+-10 ms", "partition C 200 ms"):
-            after = joined_ls + 0.4 * flying_ls if fault.startswith("partition") else None
+            after = half_of(ref_ls) if fault.startswith("partition") else None
             rows.append(analyse_lockstep(run_case(lab, "lockstep", fault, after), ref_ls))
     finally:
         lab.down()

@@ -6,7 +6,8 @@
 //   - delay: held --delay-ms + U(-jitter, +jitter) ms (uniform, seeded), so that packets overtake each other
 //     (reordering, as netem's delay with jitter does);
 //   - a partition: every packet to or from host --partition dropped for --partition-ms, from --partition-at-s after
-//     start, or whenever SIGUSR1 arrives.
+//     start, or once that host has sent --partition-after-packets packets (a point in a run whatever its speed), or
+//     whenever SIGUSR1 arrives.
 // Loss and delay apply to the packets sent by the hosts of --impair-from (netem on those hosts' egress; default
 // every host). SIGTERM or SIGINT ends it; the log (--log, JSON) counts every packet by fate and gives the partition's
 // start and end (CLOCK_REALTIME [s], the clock of the datasets' receive_wall_time_s). Needs root (CAP_SYS_ADMIN for
@@ -121,6 +122,7 @@ int open_tun(const std::string& name, in_addr_t addr, int prefix) {
 int main(int argc, char** argv) {
   CLI::App app{"helisim-netem-link: loss, delay with jitter and a partition between network namespaces (TUN)"};
   std::vector<std::string> host_specs, impair_from;
+  unsigned long long partition_after_packets = 0;
   double loss = 0.0, delay_ms = 0.0, jitter_ms = 0.0, partition_ms = 0.0, partition_at_s = -1.0, max_s = 600.0;
   std::string partition, log_path;
   unsigned long long seed = 1;
@@ -135,6 +137,8 @@ int main(int argc, char** argv) {
   app.add_option("--partition", partition, "host cut off (every packet to or from it dropped) during a partition");
   app.add_option("--partition-ms", partition_ms, "length of a partition [ms]")->check(CLI::Range(0.0, 60000.0));
   app.add_option("--partition-at-s", partition_at_s, "start a partition this long after start [s] (also: SIGUSR1)");
+  app.add_option("--partition-after-packets", partition_after_packets,
+                 "start a partition once the --partition host has sent this many packets");
   app.add_option("--seed", seed, "seed of the loss and delay draws");
   app.add_option("--log", log_path, "JSON log of the packets' fates, written at exit");
   app.add_option("--max-s", max_s, "exit after this long at the latest [s]")->check(CLI::Range(1.0, 86400.0));
@@ -144,8 +148,11 @@ int main(int argc, char** argv) {
                  delay_ms);
     return 2;
   }
-  if (partition.empty() != (partition_ms <= 0.0) || (partition.empty() && partition_at_s >= 0.0)) {
-    std::fprintf(stderr, "helisim-netem-link: --partition, --partition-ms (> 0) go together; --partition-at-s needs them\n");
+  if (partition.empty() != (partition_ms <= 0.0) ||
+      (partition.empty() && (partition_at_s >= 0.0 || partition_after_packets > 0)) ||
+      (partition_at_s >= 0.0 && partition_after_packets > 0)) {
+    std::fprintf(stderr, "helisim-netem-link: --partition and --partition-ms (> 0) go together; --partition-at-s or "
+                         "--partition-after-packets (one of them) needs them\n");
     return 2;
   }
   std::vector<Host> hosts;
@@ -206,7 +213,7 @@ int main(int argc, char** argv) {
   nlohmann::json partitions = nlohmann::json::array();
   double cut_until_s = -1.0;
   const double start_s = now_s(CLOCK_MONOTONIC);
-  bool scheduled_done = partition_at_s < 0.0;
+  bool scheduled_done = partition_at_s < 0.0 && partition_after_packets == 0;
   std::printf("ready\n");
   std::fflush(stdout);
 
@@ -224,7 +231,9 @@ int main(int argc, char** argv) {
   while (!g_stop.load()) {
     double now = now_s(CLOCK_MONOTONIC);
     if (now - start_s > max_s) break;
-    const bool trigger = g_partition.exchange(false) || (!scheduled_done && now - start_s >= partition_at_s);
+    const bool due = partition_after_packets > 0 ? sent_by[static_cast<std::size_t>(std::max(cut, 0))] >= partition_after_packets
+                                                 : now - start_s >= partition_at_s;
+    const bool trigger = g_partition.exchange(false) || (!scheduled_done && due);
     if (trigger && cut >= 0) {
       scheduled_done = true;
       cut_until_s = now + 1e-3 * partition_ms;
@@ -239,7 +248,7 @@ int main(int argc, char** argv) {
     }
     double wait_s = 0.05;
     if (!held.empty()) wait_s = std::min(wait_s, held.top().release_s - now);
-    if (!scheduled_done) wait_s = std::min(wait_s, start_s + partition_at_s - now);
+    if (!scheduled_done && partition_at_s >= 0.0) wait_s = std::min(wait_s, start_s + partition_at_s - now);
     wait_s = std::max(wait_s, 0.0);
     timespec timeout{static_cast<time_t>(wait_s), static_cast<long>((wait_s - std::floor(wait_s)) * 1e9)};
     const int ready = ppoll(fds.data(), n, &timeout, nullptr);
