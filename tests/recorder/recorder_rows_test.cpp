@@ -1,7 +1,8 @@
 // The recorder's rows (recorder_rows.hpp) against the IDL as idlc compiled it: every member of every recorded topic
 // is a column (but the stamp, whose frame and time are the header, and the run id), of the type and length the IDL
 // gives it; fill() copies each member into its column; and rows read back from a file (what a restarted recorder's
-// --continue-from does) are the rows written.
+// --continue-from does) are the rows written. The summary's runs of frames (recording.hpp): missing frames of a stream,
+// and frames noted one by one, each against a hand-made list, with the runs beyond the capacity counted.
 #include <dds/ddsc/dds_opcodes.h>
 #include <gtest/gtest.h>
 
@@ -14,6 +15,7 @@
 #include <vector>
 
 #include "recorder_rows.hpp"
+#include "recording.hpp"
 
 namespace helisim::recorder {
 namespace {
@@ -270,6 +272,30 @@ TYPED_TEST(RecorderRowsTest, RowsReadBackFromAFileAreTheRowsWritten) {
     }
   }
   fs::remove_all(dir);
+}
+
+using Runs = std::vector<std::pair<long long, long long>>;
+
+TEST(RecordingRuns, MissingFramesOfAStreamAsRuns) {
+  Table<SensorRow> table;
+  unsigned long long repeated = 0;
+  for (unsigned long long f : {0ULL, 1ULL, 4ULL, 5ULL, 9ULL, 12ULL, 13ULL, 14ULL, 20ULL}) table.new_answer(f, repeated);
+  unsigned long long left_out = 0;
+  EXPECT_EQ(table.missing_runs(22, 16, left_out), (Runs{{2, 3}, {6, 8}, {10, 11}, {15, 19}, {21, 22}}));
+  EXPECT_EQ(left_out, 0u);
+  EXPECT_EQ(table.missing_frames(22), 14u);  // 2 + 3 + 2 + 5 + 2
+  EXPECT_EQ(table.missing_runs(22, 2, left_out), (Runs{{2, 3}, {6, 8}}));
+  EXPECT_EQ(left_out, 3u);  // 10-11, 15-19, 21-22
+  EXPECT_EQ(table.missing_runs(1, 16, left_out), Runs{});
+}
+
+TEST(RecordingRuns, FramesNotedOneByOneAsRuns) {
+  FrameRuns<3> runs;
+  for (long long f : {1, 2, 3, 5, 7, 8, 10, 11, 13}) runs.note(f);
+  EXPECT_EQ(runs.count, 3u);
+  EXPECT_EQ(Runs(runs.runs.begin(), runs.runs.begin() + 3), (Runs{{1, 3}, {5, 5}, {7, 8}}));
+  EXPECT_EQ(runs.frames, 9u);
+  EXPECT_EQ(runs.runs_left_out, 2u);  // 10-11 and 13
 }
 
 }  // namespace
