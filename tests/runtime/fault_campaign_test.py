@@ -51,6 +51,8 @@ FAULTS = {  # helisim-netem-link's options per fault (seeded: the same packets m
     "delay 20+-10 ms": ["--delay-ms", "20", "--jitter-ms", "10"],
     "delay 20+-10 ms, C only": ["--delay-ms", "20", "--jitter-ms", "10", "--impair-from", "C"],
     "partition C 200 ms": ["--partition", "C", "--partition-ms", str(PARTITION_MS)],
+    # Lockstep only: longer than the 2 s frame timeout, so the run must stop and name the controller.
+    "partition C 3 s": ["--partition", "C", "--partition-ms", "3000"],
 }
 
 
@@ -260,16 +262,20 @@ def analyse_lockstep(c, reference):
         same = len(a) == len(b) and all(np.array_equal(a[n], b[n]) for n in a.dtype.names if n != "receive_wall_time_s")
     named = (not completed) and "not finished within" in failure and "by:" in failure
     check(f"{label}: never hangs ({c['wall_s']:.1f} s wall)", not c["hung"], c["stderr"][-300:])
-    check(f"{label}: completes with the fault-free truth bit for bit, or stops with the fault named",
-          (completed and same) or named, (c["rc"], failure, c["stderr"][-300:]))
-    if c["fault"].startswith("partition"):
+    if c["fault"] == "partition C 3 s":
+        check(f"{label}: longer than the frame timeout: stops, naming the controller ({failure})",
+              named and "controller" in failure.split("by:")[-1], (c["rc"], failure, c["stderr"][-300:]))
+    else:
+        check(f"{label}: completes with the fault-free truth bit for bit, or stops with the fault named",
+              (completed and same) or named, (c["rc"], failure, c["stderr"][-300:]))
+    if c["fault"] == "partition C 200 ms":
         parts = c["link"].get("partitions", [])
         check(f"{label}: the partition happened inside the run ({c['link'].get('partition_dropped')} packets cut)",
               truth is not None and len(parts) == 1 and c["link"].get("partition_dropped", 0) > 0
               and truth["receive_wall_time_s"][0] < parts[0]["start_wall_s"] < truth["receive_wall_time_s"][-1],
               parts)
     cost = ""
-    if truth is not None and len(truth) > 1 and c["fault"].startswith("partition"):
+    if truth is not None and len(truth) > 1 and c["fault"] == "partition C 200 ms":
         gaps = np.diff(truth["receive_wall_time_s"])
         i = int(np.argmax(gaps))
         cost = f"none lost; frame {int(truth['frame'][i + 1])} waited {1e3 * gaps[i]:.0f} ms"
@@ -288,7 +294,7 @@ def print_table(rows):
     for r in rows:
         lk = r["link"]
         rec = "" if r["recovery_ms"] is None else f"{r['recovery_ms']:.0f} ms"
-        same = "" if r["mode"] != "lockstep" else ("yes" if r.get("same") else "no: " + r.get("failure", "")[:60])
+        same = "" if r["mode"] != "lockstep" else ("yes" if r.get("same") else "no: " + r.get("failure", "").replace(".000000", ""))
         if r["mode"] == "lockstep":
             same += f" ({r['wall_s']:.1f} s wall)"
         dev = "" if r.get("max_dev_m") is None else f"{r['max_dev_m']:.2f} m"
@@ -327,12 +333,12 @@ def main():
         def half_of(ref):
             return max(1, ref["link"].get("by_host", {}).get(lab.ns["C"], {}).get("sent", 2) // 2)
         rows.append(analyse_realtime(ref_rt, ref_rt))
-        for fault in list(FAULTS)[1:]:
+        for fault in [f for f in FAULTS if f not in ("none", "partition C 3 s")]:
             after = half_of(ref_rt) if fault.startswith("partition") else None
             rows.append(analyse_realtime(run_case(lab, "realtime", fault, after), ref_rt))
         ref_ls = run_case(lab, "lockstep", "none")
         rows.append(analyse_lockstep(ref_ls, ref_ls))
-        for fault in ("loss 5 %", "delay 20+-10 ms", "partition C 200 ms"):
+        for fault in ("loss 5 %", "delay 20+-10 ms", "partition C 200 ms", "partition C 3 s"):
             after = half_of(ref_ls) if fault.startswith("partition") else None
             rows.append(analyse_lockstep(run_case(lab, "lockstep", fault, after), ref_ls))
     finally:
