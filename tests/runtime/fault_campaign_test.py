@@ -209,7 +209,7 @@ def analyse_realtime(c, reference):
           f"never published", lost == 0 and listed_right, (lost, missing_runs, s.get("dataset_missing_frames")))
     row = {"mode": "real time", "fault": c["fault"], "frames": len(truth), "safe": int(np.sum(safe)),
            "held": int(np.sum(held)), "fresh": int(np.sum(fresh)), "lost": lost, "unpublished": unpublished, "cost": "", "recovery_ms": None,
-           "link": c["link"], "max_dev_m": None}
+           "link": c["link"], "max_dev_m": None, "misses": s.get("deadline_misses")}
     row["max_dev_m"] = float(np.max(np.linalg.norm(pos - pos[0], axis=1)))
     parts = c["link"].get("partitions", [])
     if c["fault"].startswith("partition"):
@@ -289,8 +289,8 @@ def analyse_lockstep(c, reference):
 def print_table(rows):
     print("\n| mode | fault | frames flown | safe-command frames | stale (older command held) | lost in the dataset "
           "(of what arrived) | frames never published | frames the partition cost | recovery after the partition | link: packets lost / "
-          "delayed / reordered / cut | largest distance from the start | lockstep truth = fault-free |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "delayed / reordered / cut | largest distance from the start | deadline misses (the machine's load) | lockstep truth = fault-free |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         lk = r["link"]
         rec = "" if r["recovery_ms"] is None else f"{r['recovery_ms']:.0f} ms"
@@ -300,7 +300,7 @@ def print_table(rows):
         dev = "" if r.get("max_dev_m") is None else f"{r['max_dev_m']:.2f} m"
         print(f"| {r['mode']} | {r['fault']} | {r['frames']} | {r['safe']} | {r['held']} | {r['lost']} | {r.get('unpublished', '')} | {r['cost']} "
               f"| {rec} | {lk.get('lost')} / {lk.get('delayed')} / {lk.get('reordered')} / "
-              f"{lk.get('partition_dropped')} | {dev} | {same} |")
+              f"{lk.get('partition_dropped')} | {dev} | {'' if r.get('misses') is None else r['misses']} | {same} |")
     print(flush=True)
 
 
