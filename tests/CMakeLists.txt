@@ -49,6 +49,13 @@ target_link_libraries(helisim-hostile PRIVATE helisim_msgs m Threads::Threads)
 set_target_properties(helisim-hostile PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HELISIM_BIN_DIR})
 add_test(NAME hostile_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/hostile_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(hostile_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+
+# DDS Security (docs/security.md): a secured run, and participants it must keep out (tests/runtime/intruder_participant.c).
+add_executable(helisim-intruder runtime/intruder_participant.c)
+target_link_libraries(helisim-intruder PRIVATE helisim_msgs)
+set_target_properties(helisim-intruder PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HELISIM_BIN_DIR})
+add_test(NAME security_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/security_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(security_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
 # FlightGear live view: native-FDM packets received over UDP, decoded from the layout, against truth.
 add_test(NAME flightgear_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/flightgear_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(flightgear_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)

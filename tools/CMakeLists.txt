@@ -1,5 +1,6 @@
 add_executable(helisim helisim/main.cpp helisim/run.cpp helisim/fused.cpp helisim/scenario.cpp helisim/terrain_cmd.cpp
-                       helisim/validate.cpp helisim/thesis.cpp helisim/record_hdf5.cpp helisim/batch.cpp helisim/simulate.cpp helisim/vehicle_cli.cpp)
+                       helisim/validate.cpp helisim/thesis.cpp helisim/record_hdf5.cpp helisim/batch.cpp helisim/simulate.cpp helisim/vehicle_cli.cpp
+                       helisim/lab_keys.cpp)
 target_link_libraries(helisim PRIVATE helisim_analysis helisim_parameter_file CLI11::CLI11 nlohmann_json::nlohmann_json
                                       tomlplusplus::tomlplusplus helisim_terrain_io helisim_plant helisim_config_io
                                       helisim_service_common helisim_dataset_writer

@@ -12,6 +12,7 @@
 /// frames it was down for (docs/runtime.md).
 
 #include <cstdlib>
+#include <optional>
 
 #include "actuators.h"
 #include "clock.h"
@@ -128,7 +129,29 @@ struct TopicQos {
   }
 };
 
-/// All topics, created on one participant.
+/// A topic created on its first use. A participant thereby creates only the topics it reads or writes: under DDS
+/// Security a participant may create only those its permissions name (docs/security.md).
+template <class T>
+class LazyTopic {
+ public:
+  LazyTopic(const dds::Participant& p, const char* name, const dds_topic_descriptor_t* descriptor, const dds::Qos& qos)
+      : p_(p), name_(name), descriptor_(descriptor), qos_(qos) {}
+  LazyTopic(const LazyTopic&) = delete;
+  LazyTopic& operator=(const LazyTopic&) = delete;
+  operator const dds::Topic<T>&() const {
+    if (!topic_) topic_.emplace(p_, name_, descriptor_, qos_);
+    return *topic_;
+  }
+
+ private:
+  const dds::Participant& p_;
+  const char* name_;
+  const dds_topic_descriptor_t* descriptor_;
+  const dds::Qos& qos_;
+  mutable std::optional<dds::Topic<T>> topic_;
+};
+
+/// All topics of one participant, each created when a reader or writer first uses it.
 struct Topics {
   explicit Topics(const dds::Participant& p)
       : frame_clock(p, names::kFrameClock, &helisim_msg_FrameClock_desc, qos.latest),
@@ -141,15 +164,15 @@ struct Topics {
         health(p, names::kHealth, &helisim_msg_ServiceHealth_desc, qos.health),
         participant(p, names::kParticipant, &helisim_msg_ParticipantAnnouncement_desc, qos.participant_in) {}
   TopicQos qos;
-  dds::Topic<helisim_msg_FrameClock> frame_clock;
-  dds::Topic<helisim_msg_VehicleTruth> truth;
-  dds::Topic<helisim_msg_SensorSample> sensors;
-  dds::Topic<helisim_msg_Ranging> ranging;
-  dds::Topic<helisim_msg_ActuatorCommand> actuators;
-  dds::Topic<helisim_msg_EnvironmentSample> environment;
-  dds::Topic<helisim_msg_FrameDone> frame_done;
-  dds::Topic<helisim_msg_ServiceHealth> health;
-  dds::Topic<helisim_msg_ParticipantAnnouncement> participant;
+  LazyTopic<helisim_msg_FrameClock> frame_clock;
+  LazyTopic<helisim_msg_VehicleTruth> truth;
+  LazyTopic<helisim_msg_SensorSample> sensors;
+  LazyTopic<helisim_msg_Ranging> ranging;
+  LazyTopic<helisim_msg_ActuatorCommand> actuators;
+  LazyTopic<helisim_msg_EnvironmentSample> environment;
+  LazyTopic<helisim_msg_FrameDone> frame_done;
+  LazyTopic<helisim_msg_ServiceHealth> health;
+  LazyTopic<helisim_msg_ParticipantAnnouncement> participant;
 };
 
 }  // namespace helisim::runtime

@@ -26,6 +26,7 @@
 #include "batch.hpp"
 #include "contract_doc.hpp"
 #include "helisim/plant/plant.hpp"
+#include "lab_keys.hpp"
 #include "run.hpp"
 #include "scenario.hpp"
 #include "simulate.hpp"
@@ -351,6 +352,9 @@ int main(int argc, char** argv) {
                     "real time: measure the platform's stalls beside the run and split deadline misses by cause (perturbs jitter)");
   run_cmd->add_flag("--shm", run_opts.shared_memory, "iceoryx shared memory between the services (starts iox-roudi)");
   run_cmd->add_option("--config", run_opts.config, "Cyclone DDS XML for every service (a lab: deploy/lab/)");
+  run_cmd->add_option("--security", run_opts.security,
+                      "DDS Security: a `helisim lab keys` directory; each service joins with its own identity and "
+                      "least-privilege permissions (docs/security.md)");
   run_cmd->add_option("--restart", run_opts.restarts,
                       "restarts per service that dies mid-run (default 3 in real time, 0 in lockstep)")
       ->check(CLI::Range(0, 100));
@@ -401,6 +405,23 @@ int main(int argc, char** argv) {
   plot_cmd->add_option("--frames", plot_frames, "A:B, frames A to B (default all)");
   plot_cmd->add_option("--out", plot_out, "the picture, .png or .svg")->required();
 
+  helisim::cli::LabKeysOptions keys_opts;
+  auto* lab_cmd = app.add_subcommand("lab", "a lab of several machines: its DDS Security material");
+  lab_cmd->require_subcommand(1);
+  auto* keys_cmd = lab_cmd->add_subcommand(
+      "keys", "identity and permissions CAs, one certificate and signed permissions per service, signed governance");
+  keys_cmd->add_option("--out", keys_opts.out, "the directory to make (new or empty)")->required();
+  keys_cmd->add_option("--services", keys_opts.services,
+                       "identities, one per service: dynamics,sensors,terrain,controller,recorder[,viewer]")
+      ->required();
+  keys_cmd->add_option("--hosts", keys_opts.hosts,
+                       "NAME=HOST,...: the host a service runs on, in its certificate (subject OU, subjectAltName)");
+  keys_cmd->add_option("--outside", keys_opts.outside,
+                       "ROLE,...: an identity outside-ROLE for an outside participant (helisim run --without ROLE)");
+  keys_cmd->add_option("--expired", keys_opts.expired, "NAME:ROLE,...: an identity whose certificate expired yesterday (tests)");
+  keys_cmd->add_option("--revoked", keys_opts.revoked, "NAME:ROLE,...: an identity revoked in ca/crl.pem (tests)");
+  keys_cmd->add_option("--days", keys_opts.days, "validity of the CAs, certificates, permissions and CRL [days]");
+
   auto* contract_cmd = app.add_subcommand(
       "contract", "print the participant contract's generated part (docs/contract.md): roles, topics, QoS, IDL");
 
@@ -432,6 +453,7 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  if (*keys_cmd) return helisim::cli::lab_keys_command(keys_opts, std::cout, std::cerr);
   if (*plot_cmd) {
     // The script checks the signals against the file and exits 2, listing the available ones, for a bad name.
     std::fflush(nullptr);
@@ -479,6 +501,7 @@ int main(int argc, char** argv) {
         if (run_cmd->count("--set")) from_file.overrides = run_opts.overrides;
         if (run_cmd->count("--domain")) from_file.domain = run_opts.domain;
         if (run_cmd->count("--config")) from_file.config = run_opts.config;
+        if (run_cmd->count("--security")) from_file.security = run_opts.security;
         if (run_cmd->count("--restart")) from_file.restarts = run_opts.restarts;
         from_file.restart_delay_s = run_opts.restart_delay_s;
         if (run_cmd->count("--terrain")) from_file.terrain = run_opts.terrain;

@@ -31,6 +31,7 @@
 #include <thread>
 
 #include "helisim/terrain_io/terrain_io.hpp"
+#include "lab_keys.hpp"
 #include "registry.hpp"
 
 extern char** environ;
@@ -49,6 +50,7 @@ struct Process {
   int exit_code = -1;  ///< -1 while running; 128 + signal when killed
   std::string summary_path;
   std::vector<std::string> command;  ///< launch prefix, program, arguments (without --summary)
+  std::vector<std::string> env;      ///< NAME=VALUE set for it on top of this process's environment
   int generation = 0;                ///< 0: the first process; n: the n-th restart
   double cpu_user_s = 0.0, cpu_system_s = 0.0;  ///< CPU time of the processes reaped (every generation)
 };
@@ -56,7 +58,16 @@ struct Process {
 fs::path executable_dir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
 
 /// Starts `program`; a non-empty `output` gets its stdout and stderr ("/dev/null": quiet; the summary owns stdout).
-pid_t spawn(const std::string& program, const std::vector<std::string>& args, const std::string& output = {}) {
+pid_t spawn(const std::string& program, const std::vector<std::string>& args, const std::string& output = {},
+            const std::vector<std::string>& env = {}) {
+  std::vector<char*> envp;
+  for (const auto& e : env) envp.push_back(const_cast<char*>(e.c_str()));
+  for (char** e = environ; *e; ++e) {
+    const std::string name = std::string(*e).substr(0, std::string(*e).find('=') + 1);
+    if (std::none_of(env.begin(), env.end(), [&](const std::string& x) { return x.rfind(name, 0) == 0; }))
+      envp.push_back(*e);
+  }
+  envp.push_back(nullptr);
   std::vector<char*> argv;
   argv.push_back(const_cast<char*>(program.c_str()));
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
@@ -68,7 +79,7 @@ pid_t spawn(const std::string& program, const std::vector<std::string>& args, co
     posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
   }
   pid_t pid = -1;
-  const int rc = posix_spawnp(&pid, program.c_str(), &actions, nullptr, argv.data(), environ);
+  const int rc = posix_spawnp(&pid, program.c_str(), &actions, nullptr, argv.data(), envp.data());
   posix_spawn_file_actions_destroy(&actions);
   return rc == 0 ? pid : -1;
 }
@@ -118,7 +129,7 @@ bool start(Process& p, const fs::path& work, const std::vector<std::string>& ext
   args.insert(args.end(), {"--summary", p.summary_path});
   args.insert(args.end(), extra.begin(), extra.end());
   p.exit_code = -1;
-  p.pid = spawn(p.command.front(), args);
+  p.pid = spawn(p.command.front(), args, {}, p.env);
   return p.pid > 0;
 }
 
@@ -161,6 +172,24 @@ nlohmann::json classify_deadline_misses(const nlohmann::json& dynamics, const nl
                                     {"previous_frame_overrun", causes.previous_frame_overrun},
                                     {"unexplained", causes.unexplained}}},
           {"deadline_misses", log}};
+}
+
+/// How a role is played in this run.
+enum class Played { service, outside, nobody };
+
+Played played(const RunOptions& o, const std::string& role) {
+  if (std::find(o.omit.begin(), o.omit.end(), role) != o.omit.end()) return Played::nobody;
+  if (std::find(o.without.begin(), o.without.end(), role) != o.without.end()) return Played::outside;
+  return Played::service;
+}
+
+/// The identities (`helisim lab keys` names) of the processes a secured run starts: one per service, the viewer's.
+std::vector<std::string> security_identities(const RunOptions& o) {
+  std::vector<std::string> names;
+  for (const Role& r : helisim::runtime::roles())
+    if (played(o, r.name) == Played::service) names.push_back(r.name);
+  if (!o.flightgear.empty()) names.push_back("viewer");
+  return names;
 }
 
 /// Step 1: the options checked, with the built-in scenario's settings applied. Throws RunInputError.
@@ -218,17 +247,25 @@ RunOptions checked_options(const RunOptions& given) {
   }
   if (!o.config.empty() && !fs::is_regular_file(o.config))
     throw RunInputError("--config '" + o.config + "': no such file");
+  if (!o.security.empty()) {
+    if (o.executor == "fused") throw RunInputError("--security: the fused executor has no DDS (use --executor dds)");
+    if (o.shared_memory)
+      throw RunInputError("--security with --shm: Cyclone DDS 0.10 carries secured topics over the network only");
+    if (o.security.find_first_of(",<>&\"'") != std::string::npos)
+      throw RunInputError("--security '" + o.security + "': no ',', '<', '>', '&' or quotes in the path");
+    if (!fs::is_directory(o.security)) throw RunInputError("--security '" + o.security + "': no such directory");
+    if (security_plugin_dir().empty())
+      throw RunInputError("--security: Cyclone DDS's security plugins (libdds_security_{auth,ac,crypto}.so, Debian "
+                          "package libddsc0debian) are not found; HELISIM_DDS_SECURITY_DIR names their directory");
+    for (const std::string& name : security_identities(o))
+      for (const std::string& f : security_files(name))
+        if (!fs::is_regular_file(fs::path(o.security) / f))
+          throw RunInputError("--security '" + o.security + "': missing " + f + " (the identity of " + name +
+                              "; helisim lab keys --out DIR --services ...)");
+  }
   return o;
 }
 
-/// How a role is played in this run.
-enum class Played { service, outside, nobody };
-
-Played played(const RunOptions& o, const std::string& role) {
-  if (std::find(o.omit.begin(), o.omit.end(), role) != o.omit.end()) return Played::nobody;
-  if (std::find(o.without.begin(), o.without.end(), role) != o.without.end()) return Played::outside;
-  return Played::service;
-}
 
 /// A DDS domain held by this run: one lock file per domain (flock, released when the process ends), so that two
 /// runs on one machine never share a domain. The lock's descriptor is not inherited by the services.
@@ -323,6 +360,17 @@ std::string prepare_dds(const RunOptions& o, Process& roudi) {
   return o.config.empty() ? std::getenv("CYCLONEDDS_URI") : "file://" + fs::absolute(o.config).string();
 }
 
+/// Step 3b (--security): each process's CYCLONEDDS_URI is the run's configuration followed by its identity's
+/// <Security> section (lab_keys.hpp), written to the run's work directory.
+void secure(const RunOptions& o, const std::string& dds_config, const fs::path& work, std::vector<Process>& processes) {
+  const std::string plugins = security_plugin_dir();
+  for (Process& p : processes) {
+    const fs::path xml = work / ("security-" + p.name + ".xml");
+    std::ofstream(xml) << security_xml(o.security, p.name, plugins);
+    p.env.push_back("CYCLONEDDS_URI=" + dds_config + ",file://" + xml.string());
+  }
+}
+
 /// Step 3: the command line of every service the run starts (registry order, the dynamics, which is the clock,
 /// last), each with its launch prefix; the dynamics requires every role that is played, in-house or outside.
 std::vector<Process> service_commands(const RunOptions& o, int domain, unsigned long long run_id) {
@@ -330,7 +378,8 @@ std::vector<Process> service_commands(const RunOptions& o, int domain, unsigned 
   std::vector<std::string> common = {"--domain", std::to_string(domain), "--run-id", std::to_string(run_id),
                                      "--mode", o.realtime ? "realtime" : "lockstep",
                                      "--join-timeout", std::to_string(o.join_timeout_s)};
-  if (!o.config.empty()) common.insert(common.end(), {"--config", fs::absolute(o.config).string()});
+  if (!o.config.empty() && o.security.empty())
+    common.insert(common.end(), {"--config", fs::absolute(o.config).string()});
   std::vector<std::string> model_args = {"--params", o.params};
   for (const auto& s : o.overrides) model_args.insert(model_args.end(), {"--set", s});
   // A scenario's [wind] table replaces the parameter file's: in the dynamics (which flies it), in an open-loop
@@ -601,6 +650,7 @@ nlohmann::json collect_summary(const RunOptions& o, const std::vector<Process>& 
                             {"domain", domain},
                             {"run_id", run_id},
                             {"dds_config", dds_config},
+                            {"security", o.security.empty() ? "" : fs::absolute(o.security).string()},
                             {"contract_version", d.value("contract_version", 0)},
                             {"duration_s", o.duration_s},
                             {"wall_s", wall_s},
@@ -695,10 +745,12 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   std::string outside;
   for (const auto& w : o.without) outside += " " + w;
   err << "helisim run: DDS domain " << lease.domain() << ", run id " << run_id << ", " << dds_config
+      << (o.security.empty() ? "" : "; DDS Security: " + fs::absolute(o.security).string())
       << (outside.empty() ? "" : "; outside participants:" + outside) << "\n";
 
   const fs::path work = fs::temp_directory_path() / ("helisim-run-" + std::to_string(getpid()));
   fs::create_directories(work);
+  if (!o.security.empty()) secure(o, dds_config, work, processes);
   // Step 4: the stall probe first, so that it watches the whole run (it ends at its duration bound if this process
   // dies); then the services, the dynamics last.
   Process probe;

@@ -28,6 +28,9 @@ struct RunOptions {
   bool inputs_set = false;           ///< a scenario file gave the inputs (else the built-in scenario's)
   bool shared_memory = false;        ///< iceoryx shared memory between the local services (starts iox-roudi)
   std::string config;                ///< Cyclone DDS XML every service starts with (--config); empty: the built-in one
+  /// `helisim lab keys` directory: each service joins with its own identity and permissions (DDS Security,
+  /// docs/security.md); empty: no security.
+  std::string security;
   /// Restarts allowed per service that dies mid-run (not the dynamics, which is the clock); -1: 3 in real time, 0 in
   /// lockstep (a restarted service's state differs, so a lockstep run fails loudly instead).
   int restarts = -1;

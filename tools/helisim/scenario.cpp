@@ -61,7 +61,7 @@ const std::map<std::string, std::set<std::string>>& scenario_tables() {
                       "waypoint_hold_s"}},
       {"wind", {}},  // the parameter file's [wind] keys (parse_sections checks them)
       {"inputs", {"signals"}},
-      {"services", {"without", "config", "restarts", "launch"}},
+      {"services", {"without", "config", "security", "restarts", "launch"}},
       {"terrain", {"spec", "backend"}}};
   return known;
 }
@@ -169,6 +169,13 @@ void apply_scenario_text(std::string_view content, const std::string& source, Ru
         if (path.is_relative()) path = fs::path(source).parent_path() / path;
         if (!fs::is_regular_file(path)) fail(source, &node, full, "no such file: " + path.string());
         o.config = path.string();
+      } else if (full == "services.security") {
+        // A `helisim lab keys` directory, relative to the scenario file like services.config.
+        fs::path path = text(source, node, full);
+        if (path.is_relative()) path = fs::path(source).parent_path() / path;
+        if (!fs::is_directory(path))
+          fail(source, &node, full, "no such directory: " + path.string() + " (make it with helisim lab keys --out)");
+        o.security = path.string();
       } else if (full == "services.restarts") {
         const double n = number(source, node, full);
         if (n < 0 || n > 100 || n != std::floor(n)) fail(source, &node, full, "must be an integer in [0, 100]");

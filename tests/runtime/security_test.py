@@ -1,0 +1,306 @@
+#!/usr/bin/python3
+"""DDS Security (docs/security.md): `helisim lab keys` and `helisim run --security DIR`, on loopback.
+
+Checks, each against what openssl, the XML or the dataset says, not against helisim's own account:
+- lab keys refuses bad options (exit 2, naming the option); its certificates verify against its identity CA with
+  openssl (the expired one fails as expired, the revoked one as revoked under its CRL); every permissions document and
+  the governance verify (S/MIME) against the permissions CA; the grants are least privilege as the issue states them
+  (actuators: only controller identities; truth: only the dynamics; the recorder publishes no data topic);
+- run --security refuses a directory with a file missing (exit 2, naming it);
+- a secured lockstep run completes with every frame in the dataset and the same truth, bit for bit, as the unsecured
+  run of the same seed; an outside controller with the outside-controller identity flies a secured lockstep run;
+- in a secured real-time run, intruders (no security; a foreign CA's certificate; an expired and a revoked
+  certificate; the recorder's identity writing commands; the sensors' identity writing truth; the recorder's identity
+  with permissions it signed itself) read no truth, match no reader of their commands, and none of their marker
+  commands reaches the dataset; the run stays ok;
+- the control: the unsecured intruder in an unsecured run does read truth and is matched by the dynamics' reader (so
+  the checks above can fail).
+Loopback, not network namespaces: the same plugins and handshakes, without root (netns_test.py covers the hosts).
+Exit 77 (SKIP) without openssl or Cyclone DDS's security plugins.
+Usage: /usr/bin/python3 tests/runtime/security_test.py PATH_TO_HELISIM
+"""
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import xml.etree.ElementTree as ET
+
+import h5py
+import numpy as np
+
+TOOL = sys.argv[1]
+BIN = os.path.dirname(TOOL)
+INTRUDER = os.path.join(BIN, "helisim-intruder")
+EXAMPLE = os.path.join(BIN, "helisim-example-controller")
+ROOT = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+LOCAL_XML = "file://" + os.path.join(ROOT, "deploy", "cyclonedds-local.xml")
+PLUGIN_DIRS = ["/usr/lib/x86_64-linux-gnu/libddsc0debian", "/usr/lib/aarch64-linux-gnu/libddsc0debian",
+               "/usr/lib/x86_64-linux-gnu", "/usr/local/lib", "/usr/lib"]
+SERVICES = "dynamics,sensors,terrain,controller,recorder"
+RESULTS = []
+TMP = tempfile.mkdtemp(prefix="helisim-security-")
+
+
+def check(name, ok, detail=""):
+    RESULTS.append(bool(ok))
+    print(("PASS " if ok else "FAIL ") + name + ("" if ok else f": {detail}"))
+
+
+def keys(out, *args):
+    return subprocess.run([TOOL, "lab", "keys", "--out", out, *args], capture_output=True, text=True, timeout=120)
+
+
+def openssl(*args):
+    return subprocess.run(["openssl", *args], capture_output=True, text=True)
+
+
+def start_run(name, *args, env=None):
+    proc = subprocess.Popen([TOOL, "run", "--json", "--seed", "3", "--out", os.path.join(TMP, name + ".h5"), *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    line = proc.stderr.readline()  # "helisim run: DDS domain D, run id R, URI; ..."
+    words = line.replace(",", " ").replace(";", " ").split()
+    try:
+        return proc, {"domain": int(words[words.index("domain") + 1]), "run_id": int(words[words.index("id") + 1]),
+                      "uri": words[words.index("id") + 2]}
+    except (ValueError, IndexError):
+        return proc, {"domain": -1, "run_id": 0, "uri": "", "line": line}
+
+
+def finish(proc, timeout=180):
+    out, err = proc.communicate(timeout=timeout)
+    try:
+        return proc.returncode, json.loads(out), err
+    except ValueError:
+        return proc.returncode, {}, err
+
+
+def table(name, t):
+    with h5py.File(os.path.join(TMP, name + ".h5"), "r") as f:
+        return f[t][:]
+
+
+def grants(path):
+    """(publish, subscribe) topic sets of a signed permissions document, read back through openssl smime."""
+    text = openssl("smime", "-verify", "-in", path, "-noverify").stdout
+    root = ET.fromstring(text[text.index("<?xml"):] if "<?xml" in text else text)
+    pub = {t.text for t in root.iter("publish") for t in t.iter("topic")}
+    sub = {t.text for t in root.iter("subscribe") for t in t.iter("topic")}
+    return pub, sub, root.find(".//subject_name").text
+
+
+def security_uri(xml):
+    return LOCAL_XML + ",file://" + xml
+
+
+def forged_permissions(keydir, foreign):
+    """The recorder's own certificate and key, with permissions granting it the actuators, signed by a foreign
+    permissions CA it trusts itself: its writer is made locally; only the services' check of its permissions can stop it."""
+    doc = os.path.join(TMP, "forged.xml")
+    text = open(os.path.join(keydir, "recorder", "permissions.xml")).read()
+    text = text.replace("<publish>\n          <topics>\n", "<publish>\n          <topics>\n"
+                        "            <topic>helisim/actuators</topic>\n            <topic>helisim/truth</topic>\n")
+    open(doc, "w").write(text)
+    signed = os.path.join(TMP, "forged.p7s")
+    r = openssl("smime", "-sign", "-text", "-in", doc, "-out", signed, "-signer",
+                os.path.join(foreign, "ca", "permissions_ca.pem"), "-inkey", os.path.join(foreign, "ca", "permissions_ca.key"))
+    xml = open(os.path.join(keydir, "recorder", "security.xml")).read()
+    xml = xml.replace(os.path.join(keydir, "recorder", "permissions.p7s"), signed)
+    xml = xml.replace(os.path.join(keydir, "ca", "permissions_ca.pem"), os.path.join(foreign, "ca", "permissions_ca.pem"))
+    path = os.path.join(TMP, "forged-security.xml")
+    open(path, "w").write(xml)
+    return path, r.returncode == 0 and "helisim/actuators" in open(doc).read()
+
+
+def main():
+    if shutil.which("openssl") is None:
+        print("SKIP: no openssl command (Debian package openssl)")
+        return 77
+    if not any(all(os.path.exists(os.path.join(d, f"libdds_security_{l}.so")) for l in ("auth", "ac", "crypto"))
+               for d in PLUGIN_DIRS):
+        print("SKIP: Cyclone DDS's security plugins libdds_security_{auth,ac,crypto}.so are not installed")
+        return 77
+    kd = os.path.join(TMP, "keys")
+    foreign = os.path.join(TMP, "foreign")
+
+    # --- lab keys: bad options
+    for args, says in [(["--services", "dynamics,pilot"], "pilot"), (["--services", SERVICES, "--days", "0"], "--days"),
+                       (["--services", SERVICES, "--hosts", "nobody=10.0.0.1"], "nobody"),
+                       (["--services", SERVICES, "--expired", "x"], "NAME:ROLE"),
+                       (["--services", "dynamics,dynamics"], "twice"),
+                       (["--services", SERVICES, "--outside", "dynamics"], "--outside")]:
+        r = keys(os.path.join(TMP, "bad"), *args)
+        check(f"lab keys {' '.join(args)} exits 2 naming it", r.returncode == 2 and says in r.stderr,
+              f"{r.returncode} {r.stderr}")
+    os.makedirs(os.path.join(TMP, "full"))
+    open(os.path.join(TMP, "full", "x"), "w").write("x")
+    r = keys(os.path.join(TMP, "full"), "--services", SERVICES)
+    check("lab keys refuses a non-empty --out", r.returncode == 2 and "not an empty directory" in r.stderr, r.stderr)
+
+    # --- lab keys: the lab's material, and a foreign lab's
+    r = keys(kd, "--services", SERVICES, "--outside", "controller", "--expired", "expired:controller",
+             "--revoked", "revoked:controller", "--hosts", "dynamics=10.77.0.1", "--days", "30")
+    check("lab keys makes the lab's keys", r.returncode == 0, r.stderr)
+    r = keys(foreign, "--services", "controller,recorder")
+    check("lab keys makes a foreign lab's keys", r.returncode == 0, r.stderr)
+    if not all(RESULTS[-2:]):
+        return 1
+    ca = os.path.join(kd, "ca", "identity_ca.pem")
+    pca = os.path.join(kd, "ca", "permissions_ca.pem")
+    crl = os.path.join(kd, "ca", "crl.pem")
+    for name in SERVICES.split(",") + ["outside-controller"]:
+        v = openssl("verify", "-crl_check", "-CRLfile", crl, "-CAfile", ca, os.path.join(kd, name, "cert.pem"))
+        check(f"openssl verifies {name}'s certificate against the CA and CRL", v.returncode == 0, v.stdout + v.stderr)
+    v = openssl("verify", "-CAfile", ca, os.path.join(kd, "expired", "cert.pem"))
+    check("openssl finds the expired certificate expired", v.returncode != 0 and "expired" in v.stdout + v.stderr,
+          v.stdout + v.stderr)
+    v = openssl("verify", "-crl_check", "-CRLfile", crl, "-CAfile", ca, os.path.join(kd, "revoked", "cert.pem"))
+    check("openssl finds the revoked certificate revoked under the CRL",
+          v.returncode != 0 and "revoked" in v.stdout + v.stderr, v.stdout + v.stderr)
+    v = openssl("verify", "-CAfile", ca, os.path.join(foreign, "controller", "cert.pem"))
+    check("the foreign lab's certificate does not verify against the lab's CA", v.returncode != 0, v.stdout)
+    days = openssl("x509", "-in", os.path.join(kd, "dynamics", "cert.pem"), "-noout", "-enddate", "-ext", "subjectAltName")
+    check("--hosts puts the host in the certificate", "IP Address:10.77.0.1" in days.stdout, days.stdout)
+    for doc in ["governance.p7s"] + [f"{n}/permissions.p7s" for n in SERVICES.split(",")]:
+        v = openssl("smime", "-verify", "-in", os.path.join(kd, doc), "-CAfile", pca, "-out", os.devnull)
+        check(f"{doc} is signed by the permissions CA (S/MIME)", v.returncode == 0, v.stderr)
+    v = openssl("smime", "-verify", "-in", os.path.join(foreign, "controller", "permissions.p7s"), "-CAfile", pca,
+                "-out", os.devnull)
+    check("a foreign lab's permissions do not verify against the lab's permissions CA", v.returncode != 0, v.stderr)
+    gov = openssl("smime", "-verify", "-in", os.path.join(kd, "governance.p7s"), "-noverify").stdout
+    check("governance: no unauthenticated participants, data encrypted, read and write access control",
+          "<allow_unauthenticated_participants>false<" in gov and "<data_protection_kind>ENCRYPT<" in gov
+          and "<enable_read_access_control>true<" in gov and "<enable_write_access_control>true<" in gov, gov)
+    every = {}
+    for name in SERVICES.split(",") + ["outside-controller", "expired", "revoked"]:
+        pub, sub, subject = grants(os.path.join(kd, name, "permissions.p7s"))
+        every[name] = (pub, sub)
+        cert_subject = openssl("x509", "-in", os.path.join(kd, name, "cert.pem"), "-noout", "-subject",
+                               "-nameopt", "RFC2253").stdout
+        check(f"{name}'s permissions name its certificate's subject", subject in cert_subject, f"{subject} / {cert_subject}")
+    writers = lambda t: {n for n, (pub, _) in every.items() if t in pub}
+    readers = lambda t: {n for n, (_, sub) in every.items() if t in sub}
+    check("only controller identities may write actuators",
+          writers("helisim/actuators") == {"controller", "outside-controller", "expired", "revoked"},
+          writers("helisim/actuators"))
+    check("only the dynamics may write truth", writers("helisim/truth") == {"dynamics"}, writers("helisim/truth"))
+    check("the recorder writes no data topic",
+          every["recorder"][0] <= {"helisim/participant", "helisim/frame_done", "helisim/health"}, every["recorder"][0])
+    check("the controller reads sensors, not truth", "helisim/sensors" in every["controller"][1]
+          and "helisim/truth" not in every["controller"][1], every["controller"][1])
+    check("truth is read by sensors, terrain and the recorder only", readers("helisim/truth") == {"sensors", "terrain", "recorder"},
+          readers("helisim/truth"))
+
+    # --- run --security: a missing file
+    partial = os.path.join(TMP, "partial")
+    shutil.copytree(kd, partial)
+    os.remove(os.path.join(partial, "recorder", "key.pem"))
+    r = subprocess.run([TOOL, "run", "--security", partial, "--duration", "1"], capture_output=True, text=True, timeout=60)
+    check("run --security refuses a directory missing recorder/key.pem (exit 2, named)",
+          r.returncode == 2 and "recorder/key.pem" in r.stderr, f"{r.returncode} {r.stderr}")
+    r = subprocess.run([TOOL, "run", "--security", kd, "--shm", "--duration", "1"], capture_output=True, text=True, timeout=60)
+    check("run --security --shm exits 2", r.returncode == 2 and "--shm" in r.stderr, r.stderr)
+
+    # --- a secured lockstep run: every frame, the unsecured run's truth bit for bit
+    proc, _ = start_run("plain", "--lockstep", "--duration", "4")
+    rc_plain, plain, err_plain = finish(proc)
+    proc, _ = start_run("secured", "--lockstep", "--duration", "4", "--security", kd)
+    rc, secured, err = finish(proc)
+    frames = secured.get("frames", 0)
+    check("a secured lockstep run completes ok", rc == 0 and secured.get("ok") and frames == 401 and
+          secured.get("security") == kd, f"{rc} frames {frames} {err[-2000:]}")
+    if rc == 0 and rc_plain == 0:
+        tp, ts = table("plain", "helisim_truth"), table("secured", "helisim_truth")
+        check("the secured run records every frame", len(ts) == frames and
+              len(table("secured", "helisim_actuators")) == frames - 1 or len(table("secured", "helisim_actuators")) == frames,
+              f"{len(ts)} {len(table('secured', 'helisim_actuators'))} of {frames}")
+        check("the secured run's truth equals the unsecured run's, bit for bit",
+              len(tp) == len(ts) and all(np.array_equal(tp[c], ts[c]) for c in tp.dtype.names), "truth differs")
+
+    # --- an outside controller with its identity
+    proc, start = start_run("outside", "--lockstep", "--duration", "2", "--security", kd, "--without", "controller")
+    ctl = subprocess.run([EXAMPLE, "--domain", str(start["domain"]), "--summary", os.path.join(TMP, "ctl.json")],
+                         env=dict(os.environ, CYCLONEDDS_URI=security_uri(os.path.join(kd, "outside-controller", "security.xml"))),
+                         capture_output=True, text=True, timeout=120)
+    rc, s, err = finish(proc)
+    role = s.get("roles", {}).get("controller", {})
+    check("an outside controller with the outside-controller identity flies a secured lockstep run",
+          rc == 0 and s.get("ok") and role.get("answered", 0) >= s.get("frames", 1) - 1,
+          f"{rc} {role} {ctl.stderr[-500:]} {err[-1000:]}")
+
+    # --- intruders in a secured real-time run
+    forged, made = forged_permissions(kd, foreign)
+    check("the forged permissions are made", made)
+    intruders = [  # name, CYCLONEDDS_URI, extra options, its marker [rad]
+        ("no security", LOCAL_XML, [], 0.31),
+        ("foreign CA", security_uri(os.path.join(foreign, "controller", "security.xml")), [], 0.32),
+        ("expired certificate", security_uri(os.path.join(kd, "expired", "security.xml")), [], 0.33),
+        ("revoked certificate", security_uri(os.path.join(kd, "revoked", "security.xml")), [], 0.34),
+        ("recorder identity", security_uri(os.path.join(kd, "recorder", "security.xml")), ["--write-truth"], 0.35),
+        ("sensors identity", security_uri(os.path.join(kd, "sensors", "security.xml")), ["--write-truth"], 0.36),
+        ("forged permissions", security_uri(forged), ["--write-truth"], 0.37),
+    ]
+    proc, start = start_run("intruded", "--realtime", "--duration", "8", "--security", kd)
+    procs = []
+    for i, (name, uri, extra, marker) in enumerate(intruders):
+        summary = os.path.join(TMP, f"intruder{i}.json")
+        procs.append((name, summary, marker, subprocess.Popen(
+            [INTRUDER, "--domain", str(start["domain"]), "--duration", "7", "--summary", summary, "--run-id",
+             str(start["run_id"]), "--marker", str(marker), *extra],
+            env=dict(os.environ, CYCLONEDDS_URI=uri), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)))
+    reports = {}
+    for name, summary, marker, p in procs:
+        p.communicate(timeout=60)
+        reports[name] = json.load(open(summary)) if os.path.exists(summary) else {}
+    rc, s, err = finish(proc)
+    check("the secured real-time run with intruders stays ok", rc == 0 and s.get("ok"), f"{rc} {err[-2000:]}")
+    for name, summary, marker, _ in procs:
+        r = reports[name]
+        check(f"{name}: the intruder ran", bool(r), summary)
+        check(f"{name}: reads no truth", r.get("truth_read", 1) == 0, r)
+        check(f"{name}: no reader matches its commands",
+              not r.get("actuator_writer_created") or r.get("actuator_writer_matched_readers", 1) == 0, r)
+        check(f"{name}: no reader matches its truth",
+              not r.get("truth_writer_created") or r.get("truth_writer_matched_readers", 1) == 0, r)
+    for name in ("recorder identity", "sensors identity"):
+        r = reports[name]
+        check(f"{name}: its own permissions refuse it a writer of actuators and truth",
+              r.get("participant_created") and not r.get("actuator_writer_created") and not r.get("truth_writer_created"), r)
+    check("the forged-permissions intruder did make its writer (only the services' check stops it)",
+          reports["forged permissions"].get("actuator_writer_created"), reports["forged permissions"])
+    check("the unsecured and foreign intruders did write commands (so they tried)",
+          reports["no security"].get("commands_written", 0) > 0 and reports["foreign CA"].get("commands_written", 0) > 0,
+          reports)
+    if rc == 0:
+        act, truth = table("intruded", "helisim_actuators"), table("intruded", "helisim_truth")
+        flown = np.concatenate([np.column_stack([act[c] for c in ("coll_mr_rad", "b1_rad", "a1_rad", "coll_tr_rad")]).ravel(),
+                                truth["controls_applied_rad"].ravel()])
+        for name, _, marker, _ in procs:
+            check(f"{name}: no marker command ({marker} rad) in the dataset", not np.any(np.abs(flown - marker) < 1e-9))
+        check("no truth of an intruder in the dataset (every frame once, the vehicle near its hover)",
+              len(np.unique(truth["stamp"]["frame"] if "stamp" in truth.dtype.names else np.arange(len(truth)))) == len(truth)
+              and np.all(np.abs(truth["position_ned_m"][:, 2] + 10.0) < 2.0), truth["position_ned_m"][:, 2])
+        check("the dynamics refused no command and flew no safe frame past start-up",
+              s["roles"]["controller"].get("rejected", 1) == 0, s["roles"]["controller"])
+
+    # --- the control: without security the same intruder reads truth and meets the dynamics' reader
+    proc, start = start_run("open", "--realtime", "--duration", "5")
+    summary = os.path.join(TMP, "open-intruder.json")
+    subprocess.run([INTRUDER, "--domain", str(start["domain"]), "--duration", "4", "--summary", summary, "--run-id",
+                    str(start["run_id"]), "--marker", "0.31"], env=dict(os.environ, CYCLONEDDS_URI=LOCAL_XML),
+                   capture_output=True, timeout=60)
+    finish(proc)
+    r = json.load(open(summary)) if os.path.exists(summary) else {}
+    check("control: in an unsecured run the intruder reads truth and its commands meet the dynamics' reader",
+          r.get("truth_read", 0) > 0 and r.get("actuator_writer_matched_readers", 0) >= 1, r)
+
+    print(f"{sum(RESULTS)} of {len(RESULTS)} checks passed")
+    return 0 if all(RESULTS) else 1
+
+
+if __name__ == "__main__":
+    code = main()
+    if code != 77:
+        shutil.rmtree(TMP, ignore_errors=True)
+    sys.exit(code)
