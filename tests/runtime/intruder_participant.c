@@ -6,12 +6,13 @@
  *     channel stamped with that frame (and, when it sees no clock, the frames 0, 1, 2, ... blindly at 1 kHz), with
  *     the run id it reads from helisim/participant, else --run-id;
  *   - with --write-truth it also writes helisim/truth (a state --marker m off, stamped with the frame it sees);
- *   - it reads helisim/truth and counts the samples of the run.
+ *   - it reads helisim/truth and counts the samples of the run;
+ *   - with --only-read it makes no writer at all (an identity tried for what it may read).
  *
  * Summary (--summary, JSON): whether the participant, each topic, the writers and the readers were created (an
  * access-control refusal is a creation that fails), how many readers its writers matched, the samples written, the
  * truth samples read, the frames it saw on the clock.
- * Usage: helisim-intruder --domain D --duration S --summary FILE [--run-id N] [--marker RAD] [--write-truth]
+ * Usage: helisim-intruder --domain D --duration S --summary FILE [--run-id N] [--marker RAD] [--write-truth] [--only-read]
  * Exit status: 0 (whatever DDS refused; the summary says what), 2 bad options.
  */
 #include <dds/dds.h>
@@ -31,6 +32,7 @@ static dds_qos_t* qos(int transient) {
   dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, DDS_MSECS(200));
   dds_qset_durability(q, transient ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
   dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 1024);
+  dds_qset_ignorelocal(q, DDS_IGNORELOCAL_PARTICIPANT);  /* its own samples and matches are not counted */
   return q;
 }
 
@@ -56,7 +58,7 @@ int main(int argc, char** argv) {
   long domain = -1;
   double duration_s = -1.0, marker = 0.3;
   unsigned long long run_id = 0;
-  int write_truth = 0;
+  int write_truth = 0, only_read = 0;
   const char* summary = NULL;
   static const struct option options[] = {{"domain", required_argument, NULL, 'd'},
                                           {"duration", required_argument, NULL, 't'},
@@ -64,6 +66,7 @@ int main(int argc, char** argv) {
                                           {"run-id", required_argument, NULL, 'r'},
                                           {"marker", required_argument, NULL, 'm'},
                                           {"write-truth", no_argument, NULL, 'w'},
+                                          {"only-read", no_argument, NULL, 'o'},
                                           {NULL, 0, NULL, 0}};
   for (int c; (c = getopt_long(argc, argv, "", options, NULL)) != -1;) {
     char* end = NULL;
@@ -74,10 +77,12 @@ int main(int argc, char** argv) {
       case 'r': run_id = strtoull(optarg, &end, 10); if (*end) usage_error("--run-id: a number"); break;
       case 'm': marker = strtod(optarg, &end); if (*end || !(marker > -1 && marker < 1)) usage_error("--marker: within +-1 rad"); break;
       case 'w': write_truth = 1; break;
-      default: usage_error("usage: helisim-intruder --domain D --duration S --summary FILE [--run-id N] [--marker RAD] [--write-truth]");
+      case 'o': only_read = 1; break;
+      default: usage_error("usage: helisim-intruder --domain D --duration S --summary FILE [--run-id N] [--marker RAD] [--write-truth] [--only-read]");
     }
   }
   if (domain < 0 || duration_s <= 0 || !summary) usage_error("--domain, --duration and --summary are required");
+  if (only_read && write_truth) usage_error("--only-read and --write-truth exclude each other");
 
   char refusals[4096] = "";
   int participant_created = 0, topics_created = 0, actuator_writer = 0, truth_writer = 0, truth_reader = 0;
@@ -101,8 +106,8 @@ int main(int argc, char** argv) {
                      ok(t_truth, "topic helisim/truth", refusals, sizeof refusals) +
                      ok(t_clock, "topic helisim/frame_clock", refusals, sizeof refusals) +
                      ok(t_ann, "topic helisim/participant", refusals, sizeof refusals);
-    const dds_entity_t w = t_act >= 0 ? dds_create_writer(p, t_act, stream, NULL) : t_act;
-    actuator_writer = t_act >= 0 && ok(w, "writer helisim/actuators", refusals, sizeof refusals);
+    const dds_entity_t w = t_act >= 0 && !only_read ? dds_create_writer(p, t_act, stream, NULL) : -1;
+    actuator_writer = t_act >= 0 && !only_read && ok(w, "writer helisim/actuators", refusals, sizeof refusals);
     const dds_entity_t wt = write_truth && t_truth >= 0 ? dds_create_writer(p, t_truth, stream, NULL) : -1;
     truth_writer = write_truth && t_truth >= 0 && ok(wt, "writer helisim/truth", refusals, sizeof refusals);
     const dds_entity_t r = t_truth >= 0 ? dds_create_reader(p, t_truth, stream, NULL) : t_truth;

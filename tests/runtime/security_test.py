@@ -105,12 +105,16 @@ def forged_permissions(keydir, foreign):
     signed = os.path.join(TMP, "forged.p7s")
     r = openssl("smime", "-sign", "-text", "-in", doc, "-out", signed, "-signer",
                 os.path.join(foreign, "ca", "permissions_ca.pem"), "-inkey", os.path.join(foreign, "ca", "permissions_ca.key"))
+    gov = os.path.join(TMP, "forged-governance.p7s")  # the lab's rules, which it must sign too to start at all
+    r2 = openssl("smime", "-sign", "-text", "-in", os.path.join(keydir, "governance.xml"), "-out", gov, "-signer",
+                 os.path.join(foreign, "ca", "permissions_ca.pem"), "-inkey", os.path.join(foreign, "ca", "permissions_ca.key"))
     xml = open(os.path.join(keydir, "recorder", "security.xml")).read()
+    xml = xml.replace(os.path.join(keydir, "governance.p7s"), gov)
     xml = xml.replace(os.path.join(keydir, "recorder", "permissions.p7s"), signed)
     xml = xml.replace(os.path.join(keydir, "ca", "permissions_ca.pem"), os.path.join(foreign, "ca", "permissions_ca.pem"))
     path = os.path.join(TMP, "forged-security.xml")
     open(path, "w").write(xml)
-    return path, r.returncode == 0 and "helisim/actuators" in open(doc).read()
+    return path, r.returncode == 0 and r2.returncode == 0 and "helisim/actuators" in open(doc).read()
 
 
 def main():
@@ -216,7 +220,8 @@ def main():
               len(table("secured", "helisim_actuators")) == frames - 1 or len(table("secured", "helisim_actuators")) == frames,
               f"{len(ts)} {len(table('secured', 'helisim_actuators'))} of {frames}")
         check("the secured run's truth equals the unsecured run's, bit for bit",
-              len(tp) == len(ts) and all(np.array_equal(tp[c], ts[c]) for c in tp.dtype.names), "truth differs")
+              len(tp) == len(ts) and all(np.array_equal(tp[c], ts[c]) for c in tp.dtype.names if c != "receive_wall_time_s"),
+              [c for c in tp.dtype.names if len(tp) != len(ts) or not np.array_equal(tp[c], ts[c])])
 
     # --- an outside controller with its identity
     proc, start = start_run("outside", "--lockstep", "--duration", "2", "--security", kd, "--without", "controller")
@@ -231,16 +236,23 @@ def main():
 
     # --- intruders in a secured real-time run
     forged, made = forged_permissions(kd, foreign)
+    # The revoked identity's own configuration names the CRL, so Cyclone refuses it locally; without it, only the
+    # services' CRL can stop it.
+    no_crl = os.path.join(TMP, "revoked-no-crl.xml")
+    open(no_crl, "w").write("".join(l for l in open(os.path.join(kd, "revoked", "security.xml")) if "<CRL>" not in l))
     check("the forged permissions are made", made)
     intruders = [  # name, CYCLONEDDS_URI, extra options, its marker [rad]
         ("no security", LOCAL_XML, [], 0.31),
         ("foreign CA", security_uri(os.path.join(foreign, "controller", "security.xml")), [], 0.32),
         ("expired certificate", security_uri(os.path.join(kd, "expired", "security.xml")), [], 0.33),
         ("revoked certificate", security_uri(os.path.join(kd, "revoked", "security.xml")), [], 0.34),
+        ("revoked certificate, no CRL of its own", security_uri(no_crl), [], 0.39),
         ("recorder identity", security_uri(os.path.join(kd, "recorder", "security.xml")), ["--write-truth"], 0.35),
         ("sensors identity", security_uri(os.path.join(kd, "sensors", "security.xml")), ["--write-truth"], 0.36),
         ("forged permissions", security_uri(forged), ["--write-truth"], 0.37),
+        ("controller identity reading truth", security_uri(os.path.join(kd, "controller", "security.xml")), ["--only-read"], 0.38),
     ]
+    may_read_truth = {"recorder identity", "sensors identity"}  # their permissions do allow it
     proc, start = start_run("intruded", "--realtime", "--duration", "8", "--security", kd)
     procs = []
     for i, (name, uri, extra, marker) in enumerate(intruders):
@@ -258,7 +270,14 @@ def main():
     for name, summary, marker, _ in procs:
         r = reports[name]
         check(f"{name}: the intruder ran", bool(r), summary)
-        check(f"{name}: reads no truth", r.get("truth_read", 1) == 0, r)
+        if name not in may_read_truth:
+            check(f"{name}: reads no truth", r.get("truth_read", 1) == 0, r)
+        print(f"  {name}: participant {'made' if r.get('participant_created') else 'refused'}, actuators writer "
+              f"{'made' if r.get('actuator_writer_created') else 'refused or none'} (matched "
+              f"{r.get('actuator_writer_matched_readers')}), truth writer {'made' if r.get('truth_writer_created') else 'refused or none'}"
+              f" (matched {r.get('truth_writer_matched_readers')}), truth reader "
+              f"{'made' if r.get('truth_reader_created') else 'refused'}, truth read {r.get('truth_read')}, commands written "
+              f"{r.get('commands_written')}; refusals {r.get('refusals')}")
         check(f"{name}: no reader matches its commands",
               not r.get("actuator_writer_created") or r.get("actuator_writer_matched_readers", 1) == 0, r)
         check(f"{name}: no reader matches its truth",
@@ -267,8 +286,14 @@ def main():
         r = reports[name]
         check(f"{name}: its own permissions refuse it a writer of actuators and truth",
               r.get("participant_created") and not r.get("actuator_writer_created") and not r.get("truth_writer_created"), r)
+    check("the revoked intruder without a CRL of its own did make its writer (only the services' CRL stops it)",
+          reports["revoked certificate, no CRL of its own"].get("actuator_writer_created"),
+          reports["revoked certificate, no CRL of its own"])
     check("the forged-permissions intruder did make its writer (only the services' check stops it)",
           reports["forged permissions"].get("actuator_writer_created"), reports["forged permissions"])
+    check("the controller identity may not read truth (refused by its own permissions)",
+          reports["controller identity reading truth"].get("participant_created")
+          and not reports["controller identity reading truth"].get("truth_reader_created"), reports["controller identity reading truth"])
     check("the unsecured and foreign intruders did write commands (so they tried)",
           reports["no security"].get("commands_written", 0) > 0 and reports["foreign CA"].get("commands_written", 0) > 0,
           reports)
@@ -279,7 +304,7 @@ def main():
         for name, _, marker, _ in procs:
             check(f"{name}: no marker command ({marker} rad) in the dataset", not np.any(np.abs(flown - marker) < 1e-9))
         check("no truth of an intruder in the dataset (every frame once, the vehicle near its hover)",
-              len(np.unique(truth["stamp"]["frame"] if "stamp" in truth.dtype.names else np.arange(len(truth)))) == len(truth)
+              np.array_equal(truth["frame"], np.arange(len(truth)))
               and np.all(np.abs(truth["position_ned_m"][:, 2] + 10.0) < 2.0), truth["position_ned_m"][:, 2])
         check("the dynamics refused no command and flew no safe frame past start-up",
               s["roles"]["controller"].get("rejected", 1) == 0, s["roles"]["controller"])

@@ -29,8 +29,8 @@ struct BadOption : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// What an identity may publish and subscribe to: its role's topics (registry.hpp), and health, which every helisim
-/// service writes. The viewer (`helisim run --flightgear`) reads truth and the clock, and writes nothing.
+/// What an identity may publish and subscribe to: its role's topics (registry.hpp), publish on health, which every
+/// helisim service writes, and subscribe on participant, which an outside participant reads to join. The viewer (`helisim run --flightgear`) reads truth and the clock, and writes nothing.
 struct Grant {
   std::vector<std::string> publish, subscribe;
 };
@@ -41,6 +41,9 @@ Grant grant_of(const std::string& role) {
   const helisim::runtime::Role* r = helisim::runtime::find_role(role);
   Grant g{r->writes, r->reads};
   if (std::find(g.publish.begin(), g.publish.end(), kHealth) == g.publish.end()) g.publish.push_back(kHealth);
+  // The contract's start-up: every participant learns the run id, mode and safe command from the announcements.
+  if (std::find(g.subscribe.begin(), g.subscribe.end(), kParticipant) == g.subscribe.end())
+    g.subscribe.push_back(kParticipant);
   return g;
 }
 
