@@ -56,6 +56,8 @@ target_link_libraries(helisim-intruder PRIVATE helisim_msgs)
 set_target_properties(helisim-intruder PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HELISIM_BIN_DIR})
 add_test(NAME security_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/security_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(security_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
+add_test(NAME security_netns_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/security_test.py $<TARGET_FILE:helisim> --netns)
+set_tests_properties(security_netns_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE SKIP_RETURN_CODE 77 LABELS release_only)
 # FlightGear live view: native-FDM packets received over UDP, decoded from the layout, against truth.
 add_test(NAME flightgear_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/flightgear_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(flightgear_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)

@@ -15,9 +15,12 @@ Checks, each against what openssl, the XML or the dataset says, not against heli
   commands reaches the dataset; the run stays ok;
 - the control: the unsecured intruder in an unsecured run does read truth and is matched by the dynamics' reader (so
   the checks above can fail).
-Loopback, not network namespaces: the same plugins and handshakes, without root (netns_test.py covers the hosts).
-Exit 77 (SKIP) without openssl or Cyclone DDS's security plugins.
-Usage: /usr/bin/python3 tests/runtime/security_test.py PATH_TO_HELISIM
+On loopback by default (no root needed). With --netns (CTest security_netns_test, release_only): two hosts in
+network namespaces (deploy/lab/netns.sh, the lab XML, the dynamics and recorder on host A, the rest on host B, as
+netns_test.py), a secured lockstep run with the loopback run's truth bit for bit, and intruders on host B kept out
+of a secured real-time run.
+Exit 77 (SKIP) without openssl or Cyclone DDS's security plugins, or (--netns) without network namespaces.
+Usage: /usr/bin/python3 tests/runtime/security_test.py PATH_TO_HELISIM [--netns]
 """
 import json
 import os
@@ -31,6 +34,8 @@ import h5py
 import numpy as np
 
 TOOL = sys.argv[1]
+NETNS_MODE = "--netns" in sys.argv[2:]
+NETNS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "deploy", "lab", "netns.sh")
 BIN = os.path.dirname(TOOL)
 INTRUDER = os.path.join(BIN, "helisim-intruder")
 EXAMPLE = os.path.join(BIN, "helisim-example-controller")
@@ -117,6 +122,110 @@ def forged_permissions(keydir, foreign):
     return path, r.returncode == 0 and r2.returncode == 0 and "helisim/actuators" in open(doc).read()
 
 
+def intruders_kept_out(procs, reports, dataset, may_read_truth=()):
+    for name, summary, marker, _ in procs:
+        r = reports[name]
+        check(f"{name}: the intruder ran", bool(r), summary)
+        if name not in may_read_truth:
+            check(f"{name}: reads no truth", r.get("truth_read", 1) == 0, r)
+        check(f"{name}: no reader matches its commands",
+              not r.get("actuator_writer_created") or r.get("actuator_writer_matched_readers", 1) == 0, r)
+        check(f"{name}: no reader matches its truth",
+              not r.get("truth_writer_created") or r.get("truth_writer_matched_readers", 1) == 0, r)
+        print(f"  {name}: participant {'made' if r.get('participant_created') else 'refused'}, actuators writer "
+              f"{'made' if r.get('actuator_writer_created') else 'refused or none'} (matched "
+              f"{r.get('actuator_writer_matched_readers')}), truth writer {'made' if r.get('truth_writer_created') else 'refused or none'}"
+              f" (matched {r.get('truth_writer_matched_readers')}), truth reader "
+              f"{'made' if r.get('truth_reader_created') else 'refused'}, truth read {r.get('truth_read')}, commands written "
+              f"{r.get('commands_written')}; refusals {r.get('refusals')}")
+    if dataset is None:
+        return
+    act, truth = table(dataset, "helisim_actuators"), table(dataset, "helisim_truth")
+    flown = np.concatenate([np.column_stack([act[c] for c in ("coll_mr_rad", "b1_rad", "a1_rad", "coll_tr_rad")]).ravel(),
+                            truth["controls_applied_rad"].ravel()])
+    for name, _, marker, _ in procs:
+        check(f"{name}: no marker command ({marker} rad) in the dataset", not np.any(np.abs(flown - marker) < 1e-9))
+    check("no truth of an intruder in the dataset (every frame once, the vehicle near its hover)",
+          np.array_equal(truth["frame"], np.arange(len(truth))) and np.all(np.abs(truth["position_ned_m"][:, 2] + 10.0) < 2.0),
+          truth["position_ned_m"][:, 2])
+
+
+def start_intruders(intruders, start, prefix=()):
+    procs = []
+    for i, (name, uri, extra, marker) in enumerate(intruders):
+        summary = os.path.join(TMP, f"intruder{i}.json")
+        procs.append((name, summary, marker, subprocess.Popen(
+            [*prefix, INTRUDER, "--domain", str(start["domain"]), "--duration", "7", "--summary", summary, "--run-id",
+             str(start["run_id"]), "--marker", str(marker), *extra],
+            env=dict(os.environ, CYCLONEDDS_URI=uri), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)))
+    return procs
+
+
+def collect(procs):
+    reports = {}
+    for name, summary, marker, p in procs:
+        p.communicate(timeout=60)
+        reports[name] = json.load(open(summary)) if os.path.exists(summary) else {}
+    return reports
+
+
+def netns_main():
+    lab_xml = os.path.join(ROOT, "deploy", "lab", "cyclonedds-lab.xml")
+    tag = str(os.getpid())
+    a, b = f"hk{tag}a", f"hk{tag}b"
+    up = subprocess.run(["bash", NETNS, "up", a, b], capture_output=True, text=True)
+    if up.returncode != 0:
+        subprocess.run(["bash", NETNS, "down", a, b], capture_output=True)
+        print(f"SKIP: cannot create network namespaces here ({up.stderr.strip()[-200:]})")
+        return 77
+    try:
+        kd, foreign = os.path.join(TMP, "keys"), os.path.join(TMP, "foreign")
+        hosts = {"dynamics": a, "recorder": a, "sensors": b, "terrain": b, "controller": b}
+        r = keys(kd, "--services", SERVICES, "--hosts", "dynamics=10.77.0.1,recorder=10.77.0.1,sensors=10.77.0.2,"
+                 "terrain=10.77.0.2,controller=10.77.0.2")
+        r2 = keys(foreign, "--services", "controller")
+        check("lab keys for two hosts", r.returncode == 0 and r2.returncode == 0, r.stderr + r2.stderr)
+
+        def scenario(mode, duration):
+            path = os.path.join(TMP, f"{mode}.toml")
+            with open(path, "w") as f:
+                f.write(f'[run]\nduration_s = {duration}\nmode = "{mode}"\nseed = 3\n\n[services]\nconfig = "{lab_xml}"\n'
+                        f'security = "{kd}"\n\n[services.launch]\n')
+                for service, host in hosts.items():
+                    f.write(f'{service} = ["nsenter", "--net=/run/netns/{host}"]\n')
+            return path
+
+        proc, _ = start_run("ns-secured", "--scenario", scenario("lockstep", 4))
+        rc, s, err = finish(proc)
+        proc, _ = start_run("ns-plain", "--lockstep", "--duration", "4")
+        rc1, s1, err1 = finish(proc)
+        check("two hosts, secured lockstep: ok, every frame", rc == 0 and s.get("ok") and s.get("frames") == 401,
+              f"{rc} {err[-1500:]}")
+        if rc == 0 and rc1 == 0:
+            ta, tb = table("ns-secured", "helisim_truth"), table("ns-plain", "helisim_truth")
+            check("two hosts, secured: the one-machine unsecured run's truth, bit for bit",
+                  len(ta) == len(tb) == 401 and all(np.array_equal(ta[c], tb[c]) for c in ta.dtype.names
+                                                    if c != "receive_wall_time_s"))
+        on_b = ["nsenter", f"--net=/run/netns/{b}"]
+        intruders = [
+            ("host B, no security", "file://" + lab_xml, [], 0.31),
+            ("host B, foreign CA", "file://" + lab_xml + ",file://" + os.path.join(foreign, "controller", "security.xml"), [], 0.32),
+            ("host B, recorder identity", "file://" + lab_xml + ",file://" + os.path.join(kd, "recorder", "security.xml"),
+             ["--write-truth"], 0.35),
+        ]
+        proc, start = start_run("ns-intruded", "--scenario", scenario("realtime", 8))
+        procs = start_intruders(intruders, start, on_b)
+        reports = collect(procs)
+        rc, s, err = finish(proc)
+        check("two hosts, secured real time with intruders on host B: ok", rc == 0 and s.get("ok"), f"{rc} {err[-1500:]}")
+        print(f"  two hosts, secured real time: latency_us {s.get('latency_us')}, jitter_us {s.get('jitter_us')}")
+        intruders_kept_out(procs, reports, "ns-intruded" if rc == 0 else None, {"host B, recorder identity"})
+    finally:
+        subprocess.run(["bash", NETNS, "down", a, b], capture_output=True)
+    print(f"{sum(RESULTS)} of {len(RESULTS)} checks passed")
+    return 0 if all(RESULTS) else 1
+
+
 def main():
     if shutil.which("openssl") is None:
         print("SKIP: no openssl command (Debian package openssl)")
@@ -125,6 +234,8 @@ def main():
                for d in PLUGIN_DIRS):
         print("SKIP: Cyclone DDS's security plugins libdds_security_{auth,ac,crypto}.so are not installed")
         return 77
+    if NETNS_MODE:
+        return netns_main()
     kd = os.path.join(TMP, "keys")
     foreign = os.path.join(TMP, "foreign")
 
@@ -254,34 +365,11 @@ def main():
     ]
     may_read_truth = {"recorder identity", "sensors identity"}  # their permissions do allow it
     proc, start = start_run("intruded", "--realtime", "--duration", "8", "--security", kd)
-    procs = []
-    for i, (name, uri, extra, marker) in enumerate(intruders):
-        summary = os.path.join(TMP, f"intruder{i}.json")
-        procs.append((name, summary, marker, subprocess.Popen(
-            [INTRUDER, "--domain", str(start["domain"]), "--duration", "7", "--summary", summary, "--run-id",
-             str(start["run_id"]), "--marker", str(marker), *extra],
-            env=dict(os.environ, CYCLONEDDS_URI=uri), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)))
-    reports = {}
-    for name, summary, marker, p in procs:
-        p.communicate(timeout=60)
-        reports[name] = json.load(open(summary)) if os.path.exists(summary) else {}
+    procs = start_intruders(intruders, start)
+    reports = collect(procs)
     rc, s, err = finish(proc)
     check("the secured real-time run with intruders stays ok", rc == 0 and s.get("ok"), f"{rc} {err[-2000:]}")
-    for name, summary, marker, _ in procs:
-        r = reports[name]
-        check(f"{name}: the intruder ran", bool(r), summary)
-        if name not in may_read_truth:
-            check(f"{name}: reads no truth", r.get("truth_read", 1) == 0, r)
-        print(f"  {name}: participant {'made' if r.get('participant_created') else 'refused'}, actuators writer "
-              f"{'made' if r.get('actuator_writer_created') else 'refused or none'} (matched "
-              f"{r.get('actuator_writer_matched_readers')}), truth writer {'made' if r.get('truth_writer_created') else 'refused or none'}"
-              f" (matched {r.get('truth_writer_matched_readers')}), truth reader "
-              f"{'made' if r.get('truth_reader_created') else 'refused'}, truth read {r.get('truth_read')}, commands written "
-              f"{r.get('commands_written')}; refusals {r.get('refusals')}")
-        check(f"{name}: no reader matches its commands",
-              not r.get("actuator_writer_created") or r.get("actuator_writer_matched_readers", 1) == 0, r)
-        check(f"{name}: no reader matches its truth",
-              not r.get("truth_writer_created") or r.get("truth_writer_matched_readers", 1) == 0, r)
+    intruders_kept_out(procs, reports, "intruded" if rc == 0 else None, may_read_truth)
     for name in ("recorder identity", "sensors identity"):
         r = reports[name]
         check(f"{name}: its own permissions refuse it a writer of actuators and truth",
@@ -298,15 +386,7 @@ def main():
           reports["no security"].get("commands_written", 0) > 0 and reports["foreign CA"].get("commands_written", 0) > 0,
           reports)
     if rc == 0:
-        act, truth = table("intruded", "helisim_actuators"), table("intruded", "helisim_truth")
-        flown = np.concatenate([np.column_stack([act[c] for c in ("coll_mr_rad", "b1_rad", "a1_rad", "coll_tr_rad")]).ravel(),
-                                truth["controls_applied_rad"].ravel()])
-        for name, _, marker, _ in procs:
-            check(f"{name}: no marker command ({marker} rad) in the dataset", not np.any(np.abs(flown - marker) < 1e-9))
-        check("no truth of an intruder in the dataset (every frame once, the vehicle near its hover)",
-              np.array_equal(truth["frame"], np.arange(len(truth)))
-              and np.all(np.abs(truth["position_ned_m"][:, 2] + 10.0) < 2.0), truth["position_ned_m"][:, 2])
-        check("the dynamics refused no command and flew no safe frame past start-up",
+        check("the dynamics refused no command (none of the intruders' reached it to be refused)",
               s["roles"]["controller"].get("rejected", 1) == 0, s["roles"]["controller"])
 
     # --- the control: without security the same intruder reads truth and meets the dynamics' reader
