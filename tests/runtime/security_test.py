@@ -197,7 +197,7 @@ def netns_main():
 
         proc, _ = start_run("ns-secured", "--scenario", scenario("lockstep", 4))
         rc, s, err = finish(proc)
-        proc, _ = start_run("ns-plain", "--lockstep", "--duration", "4")
+        proc, _ = start_run("ns-plain", "--scenario", "builtin:hover", "--lockstep", "--duration", "4")  # a file's default
         rc1, s1, err1 = finish(proc)
         check("two hosts, secured lockstep: ok, every frame", rc == 0 and s.get("ok") and s.get("frames") == 401,
               f"{rc} {err[-1500:]}")
