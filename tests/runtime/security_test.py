@@ -277,6 +277,11 @@ def main():
     check("the foreign lab's certificate does not verify against the lab's CA", v.returncode != 0, v.stdout)
     days = openssl("x509", "-in", os.path.join(kd, "dynamics", "cert.pem"), "-noout", "-enddate", "-ext", "subjectAltName")
     check("--hosts puts the host in the certificate", "IP Address:10.77.0.1" in days.stdout, days.stdout)
+    import datetime
+    end = datetime.datetime.strptime(days.stdout.split("notAfter=")[1].splitlines()[0].strip(), "%b %d %H:%M:%S %Y GMT")
+    left_days = (end - datetime.datetime.utcnow()).total_seconds() / 86400
+    check("--days 30: the certificate ends 30 days from now (within the minute it took)", abs(left_days - 30) < 0.01,
+          left_days)
     for doc in ["governance.p7s"] + [f"{n}/permissions.p7s" for n in SERVICES.split(",")]:
         v = openssl("smime", "-verify", "-in", os.path.join(kd, doc), "-CAfile", pca, "-out", os.devnull)
         check(f"{doc} is signed by the permissions CA (S/MIME)", v.returncode == 0, v.stderr)
