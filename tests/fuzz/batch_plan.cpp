@@ -16,7 +16,7 @@ const helisim::batch::KeyCatalog& catalog() {
     for (const auto& [table, keys] : helisim::cli::scenario_tables())
       for (const auto& key : keys) c.scenario_keys.insert(table + "." + key);
     for (const auto& line : helisim::section_keys()) c.parameter_keys.insert(line.substr(0, line.find(' ')));
-    for (int i = 0; i < helisim::kParamCount; ++i) c.parameter_keys.insert(helisim::parameter_table()[i].name);
+    for (const auto& p : helisim::parameter_table()) c.parameter_keys.insert(std::string(p.name));
     return c;
   }();
   return k;
