@@ -1,6 +1,7 @@
 // The AHRS's attitude error against the truth (docs/sensors.md's table): the Figure 8.3 experiment of
 // docs/nn_control.md (60 s, diagonal inversion model x5, the plant with servos, turbulence and noisy sensors) flown
-// on the true attitude plus noise and on the complementary filter (sensors/ahrs.hpp), in hover (no command), through
+// on the true attitude plus noise and on the complementary filter (sensors/ahrs.hpp), gravity-referenced and
+// GPS-velocity aided, in hover (no command), through
 // the pitch-rate doublets, and through them with a gyro-bias failure at 30 s. Prints RMS and largest attitude error
 // and the pitch-rate tracking RMS with the NN off and on, and the Figure 8.3 ratio (NN on / off, q).
 // Usage: ahrs_accuracy [duration_s=60] [seed=1]
@@ -24,7 +25,8 @@ int main(int argc, char** argv) {
   const NnNominalHover nominal = nn_nominal_hover(vehicle, 10.0);
   std::printf("| attitude source | flight | NN | RMS error phi, theta, psi [deg] | max error [deg] | q tracking RMS "
               "[rad/s] |\n|---|---|---|---|---|---|\n");
-  for (const bool estimator : {false, true}) {
+  for (const int source : {0, 1, 2}) {  // truth + noise, the filter on gravity, the filter GPS-velocity aided
+    const bool estimator = source > 0;
     for (const char* flight : {"hover", "doublets", "doublets + gyro bias jump"}) {
       double q_rms[2] = {0, 0};
       for (const bool nn : {false, true}) {
@@ -33,6 +35,7 @@ int main(int argc, char** argv) {
         o.seed = seed;
         o.nn_enabled = nn;
         o.ahrs_estimator = estimator;
+        o.ahrs_gps_aiding = source == 2;
         if (std::string(flight) == "hover") o.doublet_amplitude_rad_s = 0.0;
         // 1 deg/s on every axis at 30 s: 10x the R-50 gyro's turn-on bias (docs/sensors.md).
         if (std::string(flight).find("bias") != std::string::npos)
@@ -41,7 +44,8 @@ int main(int argc, char** argv) {
         const double d = 180.0 / kPi;
         q_rms[nn] = r.tracking_rms_rad_s[1];
         std::printf("| %s | %s | %s | %.3f, %.3f, %.3f | %.3f, %.3f, %.3f | %.4f%s |\n",
-                    estimator ? "complementary filter" : "truth + noise", flight, nn ? "on" : "off",
+                    source == 0 ? "truth + noise" : source == 1 ? "complementary filter" : "filter, GPS-velocity aided",
+                    flight, nn ? "on" : "off",
                     d * r.attitude_error_rms_rad[0], d * r.attitude_error_rms_rad[1], d * r.attitude_error_rms_rad[2],
                     d * r.attitude_error_max_rad[0], d * r.attitude_error_max_rad[1], d * r.attitude_error_max_rad[2],
                     r.tracking_rms_rad_s[1], r.finite ? "" : " (diverged)");

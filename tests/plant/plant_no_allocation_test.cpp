@@ -38,6 +38,8 @@ TEST(PlantNoAllocation, ReplayStepWithEveryPartAllocatesNothing) {
   c.sections.ground_effect.image_gain = 1.5;
   c.sections.sensors.gyro.lowpass_cutoff_hz = 5.0;
   c.sections.sensors.gyro.bias = sensors::Vec3(0.01, -0.02, 0.015);
+  c.sections.sensors.ahrs_filter.enabled = true;  // the AHRS estimator, GPS-velocity aided
+  c.sections.sensors.ahrs_filter.gps_aiding = true;
   c.sections.rotor_speed.enabled = true;
   c.sections.rotor_speed.governor_off_s = 3.0;
   const PlantModel m = build_plant(c, 0.01);

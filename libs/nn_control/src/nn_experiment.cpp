@@ -54,6 +54,8 @@ VehicleConfig nn_experiment_vehicle(const VehicleConfig& nominal, const NnExperi
     s.sensors.mag = r50.mag;
     s.sensors.accel.sample_rate_hz = s.sensors.mag.sample_rate_hz = 1.0 / o.dt_s;
     s.sensors.ahrs_filter = r50.ahrs_filter;
+    s.sensors.ahrs_filter.enabled = true;
+    s.sensors.ahrs_filter.gps_aiding = o.ahrs_gps_aiding;
     s.sensors.ahrs.sample_noise_sigma.setZero();
     s.sensors.ahrs.bias.setZero();
   }

@@ -246,6 +246,15 @@ SensorSuiteConfig r50_sensor_defaults() {
   return c;
 }
 
+double filter_delay_s(const TriadConfig& c, double dt_s) {
+  double delay = c.lowpass_cutoff_hz > 0.0 ? 1.0 / (2.0 * kPi * c.lowpass_cutoff_hz) : 0.0;
+  if (c.filter_enabled && c.filter_cutoff_hz > 0.0) {
+    const double x = kPi * c.filter_cutoff_hz * dt_s;  // bilinear, prewarped at f_c (bessel.hpp)
+    delay += kBessel2CutoffRatio / (2.0 * kPi * c.filter_cutoff_hz) * (x / std::tan(x));
+  }
+  return delay;
+}
+
 Vec3 magnetic_field_ned(const SensorSuiteConfig& c) {
   const double ci = std::cos(c.mag_inclination_rad), si = std::sin(c.mag_inclination_rad);
   return Vec3(ci * std::cos(c.mag_declination_rad), ci * std::sin(c.mag_declination_rad), si);
@@ -296,15 +305,24 @@ SensorReadings update(const SensorSuiteConfig& c, SensorSuiteState& s, const Veh
   r.gyro = update(c.gyro, s.gyro, t.gyro, t_s, dt_s);
   r.accel = update(c.accel, s.accel, t.accel, t_s, dt_s);
   r.mag = update(c.mag, s.mag, t.mag, t_s, dt_s);
-  // Each channel draws from its own stream, so the AHRS after the magnetometer changes no channel's numbers.
-  const Vec3 attitude = c.ahrs_filter.enabled
-                            ? update(c.ahrs_filter, s.ahrs_filter, r.gyro.value, r.gyro.valid, r.accel.value,
-                                     r.accel.valid, r.mag.value, r.mag.valid, magnetic_field_ned(c), dt_s)
-                            : t.ahrs;
-  r.ahrs = update(c.ahrs, s.ahrs, attitude, t_s, dt_s);
-  r.ahrs.value[2] = wrap_pi(r.ahrs.value[2]);
   r.gps_position = update(c.gps_position, s.gps_position, t.gps_position, t_s, dt_s);
   r.gps_velocity = update(c.gps_velocity, s.gps_velocity, t.gps_velocity, t_s, dt_s);
+  // Each channel draws from its own stream, so the AHRS after the others changes no channel's numbers.
+  Vec3 attitude = t.ahrs;
+  if (c.ahrs_filter.enabled) {
+    // The aiding dates each reading when it was true: its sample time less its filter's group delay.
+    AhrsAidingInput aiding;
+    aiding.gps_velocity_ned_m_s = r.gps_velocity.value;
+    aiding.gps_valid = r.gps_velocity.valid;
+    aiding.gps_fresh = r.gps_velocity.fresh;
+    aiding.gps_sample_time_s = r.gps_velocity.sample_time_s - filter_delay_s(c.gps_velocity, dt_s);
+    aiding.accel_time_s = r.accel.sample_time_s - filter_delay_s(c.accel, dt_s);
+    aiding.accel_fresh = r.accel.fresh;
+    attitude = update(c.ahrs_filter, s.ahrs_filter, r.gyro.value, r.gyro.valid, r.accel.value, r.accel.valid,
+                      r.mag.value, r.mag.valid, magnetic_field_ned(c), &aiding, dt_s);
+  }
+  r.ahrs = update(c.ahrs, s.ahrs, attitude, t_s, dt_s);
+  r.ahrs.value[2] = wrap_pi(r.ahrs.value[2]);
   return r;
 }
 

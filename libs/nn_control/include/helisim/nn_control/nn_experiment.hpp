@@ -45,6 +45,7 @@ struct NnExperimentOptions {
   /// R-50's accelerometer and magnetometer (r50_sensor_defaults(), sampled every step); attitude_noise_rad and
   /// attitude_bias_rad are then unused (the filter's errors replace them). false: the true attitude plus them.
   bool ahrs_estimator = false;
+  bool ahrs_gps_aiding = true;  ///< with ahrs_estimator: the accelerometer reference from the GPS velocity (ahrs.hpp)
   /// A gyro failure: its bias jumps by this at gyro_bias_jump_s and stays ([[sensors.gyro.failures]] bias_jump).
   Eigen::Vector3d gyro_bias_jump_rad_s = Eigen::Vector3d::Zero();
   double gyro_bias_jump_s = 30.0;

@@ -163,6 +163,10 @@ struct SensorReadings {
   TriadReading gyro, accel, ahrs, mag, gps_position, gps_velocity;
 };
 
+/// The DC group delay of the channel's filters at step dt_s: the first-order low-pass's 1 / (2 pi f_lp) plus the
+/// discrete Bessel's (1.36165 / (2 pi f_c)) (pi f_c dt) / tan(pi f_c dt) (bessel.hpp) [s].
+double filter_delay_s(const TriadConfig& c, double dt_s);
+
 /// Unit magnetic field in NED from declination and inclination.
 Vec3 magnetic_field_ned(const SensorSuiteConfig& c);
 
