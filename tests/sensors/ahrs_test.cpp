@@ -169,7 +169,8 @@ TEST(AhrsAiding, AConstantAccelerationTiltsTheGravityEstimateByAtanAOverGAndTheA
   EXPECT_NEAR(axes[1], analytic, 1e-3) << "unaided pitch error";
   // Aided: the reference is the GPS velocity's derivative minus g, so the error is the GPS noise's only. 2 cm/s per
   // fix differenced over 0.1 s and low-passed by the k_a loop: the differences telescope, leaving about
-  // k_a sigma_v / g = 1.0e-3 rad 1-sigma; 5e-3 rad (5 sigma, 2.5 % of atan(a/g)) over the last 100 s.
+  // k_a sigma_v / g = 1.0e-3 rad 1-sigma, new at each fix: over the last 100 s (2 axes x 1000 fixes, whose largest
+  // is ~3.5 sigma) 5e-3 rad (5 sigma, 2.5 % of atan(a/g)).
   c.gps_aiding = true;
   const double aided = tilt_error(c, s, constant_acceleration(a), 300.0, 200.0, 0.02);
   std::printf("constant acceleration %.1f m/s^2: unaided pitch error %.5f rad (atan(a/g) = %.5f), aided max tilt "
