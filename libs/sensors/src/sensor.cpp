@@ -228,8 +228,8 @@ SensorSuiteConfig r50_sensor_defaults() {
   c.accel.latency_s = 0.01;
   // AHRS Euler angles (gyro-integrating, magnetometer-aided): 0.2 deg 1-sigma per sample, 100 Hz. The complementary
   // filter (ahrs.hpp, `sensors.ahrs.estimator = true`) on the gyro, accelerometer and magnetometer outputs is not yet
-  // the default: flown by the outside hold law and the waypoint controller over DDS it doubled the hover's position
-  // error (0.98 m against the 0.5 m the runtime tests hold) and left the waypoints unreached.
+  // the default: flown by the outside hold law over DDS it drifts 0.89 m GPS-velocity aided (0.98 m gravity-referenced)
+  // against the 0.5 m the runtime tests hold, from the gyro's and accelerometer's turn-on biases (docs/sensors.md).
   c.ahrs.sample_noise_sigma = Vec3::Constant(0.2 * kDeg);
   c.ahrs.sample_rate_hz = 100.0;
   c.ahrs.latency_s = 0.01;
