@@ -61,7 +61,7 @@ Bindings bindings(SimulationSections& s) {
   b["sensors.ahrs.accel_gain_rad_s"] = {Kind::kNumber, &z.ahrs_filter.accel_gain_rad_s, 0, 100, "rad/s"};
   b["sensors.ahrs.mag_gain_rad_s"] = {Kind::kNumber, &z.ahrs_filter.mag_gain_rad_s, 0, 100, "rad/s"};
   b["sensors.ahrs.bias_gain_rad_s2"] = {Kind::kNumber, &z.ahrs_filter.bias_gain_rad_s2, 0, 100, "1/s^2"};
-  b["sensors.ahrs.gps_aiding"] = {Kind::kBool, &z.ahrs_filter.gps_aiding, 0, 0, "- (false: gravity the reference)"};
+  b["sensors.ahrs.gps_aiding"] = {Kind::kBool, &z.ahrs_filter.gps_aiding, 0, 0, "- (false: gravity is the reference)"};
   b["sensors.ahrs.gps_window_s"] = {Kind::kNumber, &z.ahrs_filter.gps_window_s, 1e-3, 1.0, "s"};
   b["sensors.imu_position_m"] = {Kind::kVec3, &z.imu_position_m, -10, 10, "m"};
   b["sensors.gps_antenna_m"] = {Kind::kVec3, &z.gps_antenna_m, -10, 10, "m"};
