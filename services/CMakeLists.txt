@@ -12,7 +12,7 @@ endfunction()
 helisim_service(dynamics helisim_realtime helisim_cores)
 helisim_service(sensors helisim_cores)
 helisim_service(terrain helisim_cores)
-helisim_service(controller helisim_cores)
+helisim_service(controller helisim_cores helisim_pilot_input)
 
 # The recorder's HDF5 layer (file I/O, so it lives with the service, not in libs/).
 add_library(helisim_dataset_writer recorder/dataset_writer.cpp)
@@ -20,3 +20,5 @@ target_include_directories(helisim_dataset_writer PUBLIC recorder ${HDF5_INCLUDE
 target_link_libraries(helisim_dataset_writer PUBLIC ${HDF5_C_LIBRARIES})
 helisim_service(recorder helisim_dataset_writer helisim_config_io)
 helisim_service(viewer helisim_flightgear helisim_flight_model helisim_config_io)
+# A pilot in the loop: a transmitter or joystick through Linux evdev (libs/pilot_input) on helisim/pilot.
+helisim_service(pilot helisim_pilot_input)

@@ -128,3 +128,5 @@ if(HELISIM_FUZZ)
   add_subdirectory(fuzz)
   target_compile_definitions(fuzz_ulog PRIVATE HELISIM_FUZZ_ULOG_MAP="${CMAKE_SOURCE_DIR}/deploy/ulog/px4.toml")
 endif()
+# A pilot in the loop (issue 16): evdev decoding, the stick mapping, the hand-over blend, fault detection, the map file.
+helisim_test(pilot_input_test pilot_input/pilot_input_test.cpp helisim_pilot_input)

@@ -4,7 +4,7 @@ target_link_libraries(helisim PRIVATE helisim_analysis helisim_parameter_file CL
                                       tomlplusplus::tomlplusplus helisim_terrain_io helisim_plant helisim_config_io
                                       helisim_service_common helisim_dataset_writer
                                       helisim_validation helisim_flight_log helisim_realtime helisim_flight_test
-                                      helisim_nn_control helisim_batch helisim_cores HDF5::HDF5)
+                                      helisim_nn_control helisim_batch helisim_cores helisim_pilot_input HDF5::HDF5)
 target_compile_definitions(helisim PRIVATE HELISIM_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/helisim/plot.py"
                                           HELISIM_THESIS_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/helisim/thesis_report.py"
                                           HELISIM_REFERENCE_DIR="${HELISIM_REFERENCE_DIR}"

@@ -106,7 +106,7 @@ inline std::string contract_doc(const std::string& idl_dir) {
        "presentation per instance without coherent or ordered access, no time-based filter.\n";
   s << "\n#### IDL\n";
   for (const char* file : {"stamp.idl", "clock.idl", "contract.idl", "vehicle_state.idl", "sensors.idl", "ranging.idl",
-                           "actuators.idl", "environment.idl", "health.idl"}) {
+                           "actuators.idl", "environment.idl", "health.idl", "pilot.idl"}) {
     std::ifstream in(idl_dir + "/" + file);
     if (!in) throw std::runtime_error(idl_dir + "/" + file + ": cannot be read");
     std::stringstream text;

@@ -19,6 +19,7 @@
 #include "dds.hpp"
 #include "environment.h"
 #include "health.h"
+#include "pilot.h"
 #include "ranging.h"
 #include "sensors.h"
 #include "vehicle_state.h"
@@ -35,6 +36,7 @@ inline constexpr const char* kEnvironment = "helisim/environment";
 inline constexpr const char* kFrameDone = "helisim/frame_done";
 inline constexpr const char* kHealth = "helisim/health";
 inline constexpr const char* kParticipant = "helisim/participant";
+inline constexpr const char* kPilot = "helisim/pilot";
 }  // namespace names
 
 /// Samples of history of the data topics: 10.24 s at 100 Hz; HELISIM_STREAM_HISTORY overrides it (`helisim run --shm`
@@ -94,6 +96,8 @@ inline constexpr TopicSpec kTopics[] = {
     {names::kFrameDone, &helisim_msg_FrameDone_desc, qos_spec::kDone, "a role has finished frame k"},
     {names::kHealth, &helisim_msg_ServiceHealth_desc, qos_spec::kHealth,
      "a participant's health, once per 100 frames (every helisim service writes it; optional for others)"},
+    {names::kPilot, &helisim_msg_PilotCommand_desc, qos_spec::kStream,
+     "helisim-pilot's sticks at clock(k) (optional; a controller started with --pilot-map reads it)"},
 };
 
 /// The DDS QoS of a spec: for a topic's writers, or (`reader`) its readers, which request no deadline.
@@ -139,7 +143,8 @@ struct Topics {
         environment(p, names::kEnvironment, &helisim_msg_EnvironmentSample_desc, qos.stream),
         frame_done(p, names::kFrameDone, &helisim_msg_FrameDone_desc, qos.done_in),
         health(p, names::kHealth, &helisim_msg_ServiceHealth_desc, qos.health),
-        participant(p, names::kParticipant, &helisim_msg_ParticipantAnnouncement_desc, qos.participant_in) {}
+        participant(p, names::kParticipant, &helisim_msg_ParticipantAnnouncement_desc, qos.participant_in),
+        pilot(p, names::kPilot, &helisim_msg_PilotCommand_desc, qos.stream) {}
   TopicQos qos;
   dds::Topic<helisim_msg_FrameClock> frame_clock;
   dds::Topic<helisim_msg_VehicleTruth> truth;
@@ -150,6 +155,7 @@ struct Topics {
   dds::Topic<helisim_msg_FrameDone> frame_done;
   dds::Topic<helisim_msg_ServiceHealth> health;
   dds::Topic<helisim_msg_ParticipantAnnouncement> participant;
+  dds::Topic<helisim_msg_PilotCommand> pilot;
 };
 
 }  // namespace helisim::runtime

@@ -2,8 +2,36 @@
 // / position-hold controller of libs/hover_control (built on the linearized model), the NN-augmented inversion
 // (libs/nn_control), or open loop (the plant's own hover trim, libs/plant, as the dynamics trims it), plus scripted
 // inputs (step, doublet, sine, chirp) on top. Sensor data only, never the truth.
+//
+// With --pilot-map, the pilot's sticks (helisim/pilot, from helisim-pilot) fly while the hand-over switch says pilot:
+// the command is the hover trim plus the sticks' offsets (libs/pilot_input), optionally plus the rate damping of
+// [sas]; the law keeps running beneath, and a linear blend over [handover] blend_s hands over either way. A pilot
+// sample that says invalid (device lost, axis frozen) or none newer than kPilotStaleFrames hands back to the law.
+#include <fstream>
+#include <sstream>
+
 #include "helisim/cores/cores.hpp"
+#include "helisim/pilot_input/pilot_input.hpp"
 #include "service.hpp"
+
+namespace {
+/// A pilot sample older than this many frames is stale: the law's hold flies (counted).
+constexpr long long kPilotStaleFrames = 10;
+
+/// The pilot's part of the controller: the newest pilot sample, the hand-over, the counters.
+struct PilotLink {
+  helisim::pilot::PilotMap map;
+  helisim::pilot::Handover handover{0.5};
+  helisim_msg_PilotCommand newest{}, ahead{};
+  bool have = false, have_ahead = false;
+  unsigned long long pilot_frames = 0, blend_frames = 0, fallback_frames = 0, stale_frames = 0, to_pilot = 0,
+                     to_controller = 0, samples = 0;
+  unsigned long long lag_frames[3] = {0, 0, 0};  // the sample used was 0, 1, >= 2 frames older than sensors(k)
+  double previous_w = 0.0;
+  bool previous_selected = false, previous_valid = false;
+  unsigned long long device_faults = 0, freeze_faults = 0;
+};
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace helisim::runtime;
@@ -53,20 +81,104 @@ int main(int argc, char** argv) {
   app.add_option("--heading-tolerance", c.heading_tolerance_rad, "heading tolerance of a waypoint [rad]")
       ->check(CLI::Range(1e-3, 3.2));
   app.add_option("--input", c.inputs, "scripted input on top: step|doublet:CH:AMP:START:WIDTH, sine:..., chirp:...");
+  std::string pilot_map;
+  app.add_option("--pilot-map", pilot_map,
+                 "fly helisim-pilot's sticks (helisim/pilot) with this mapping's hand-over and [sas] (docs/pilot.md)")
+      ->check(CLI::ExistingFile);
   return service_main("helisim-controller", app, argc, argv, [&]() -> int {
     if (!controller.empty()) c.law = controller;
+    PilotLink pilot;
+    const bool with_pilot = !pilot_map.empty();
+    if (with_pilot) {
+      std::ifstream in(pilot_map);
+      std::stringstream text;
+      text << in.rdbuf();
+      helisim::pilot::MapError error;
+      if (!helisim::pilot::parse_pilot_map(text.str(), pilot_map, pilot.map, error)) throw InputError(error.message());
+      pilot.handover = helisim::pilot::Handover(pilot.map.blend_s);
+    }
     helisim::cores::ControllerCore core(c);
+    const helisim::ControlVector trim = core.hover_trim();
     const helisim::dds::Participant p(o.domain);
     const Topics t(p);
     const helisim::dds::Reader<helisim_msg_SensorSample> sensors(p, t.sensors, t.qos.stream);
     const helisim::dds::Writer<helisim_msg_ActuatorCommand> out(p, t.actuators, t.qos.stream);
+    std::unique_ptr<helisim::dds::Reader<helisim_msg_PilotCommand>> pilot_in;
+    if (with_pilot) pilot_in = std::make_unique<helisim::dds::Reader<helisim_msg_PilotCommand>>(p, t.pilot, t.qos.stream);
     auto stats = react(o, helisim_msg_SERVICE_CONTROLLER, p, t, sensors, out,
                        [&](const helisim_msg_SensorSample& s, helisim_msg_ActuatorCommand& cmd) {
                          cmd = core.step(s, o.run_id);
+                         if (!with_pilot) return true;
+                         helisim_msg_PilotCommand ps;
+                         // The newest sample read at or before frame k; one read later (a controller behind the
+                         // clock) waits in `ahead` for its frame.
+                         const auto use = [&](const helisim_msg_PilotCommand& x) {
+                           if (!pilot.have || x.stamp.frame > pilot.newest.stamp.frame) pilot.newest = x;
+                           pilot.have = true;
+                         };
+                         if (pilot.have_ahead && pilot.ahead.stamp.frame <= s.stamp.frame)
+                           use(pilot.ahead), pilot.have_ahead = false;
+                         while (pilot_in->take(&ps, 1) == 1) {
+                           if (ps.run_id != o.run_id) continue;
+                           ++pilot.samples;
+                           if (ps.stamp.frame <= s.stamp.frame)
+                             use(ps);
+                           else if (!pilot.have_ahead || ps.stamp.frame > pilot.ahead.stamp.frame)
+                             pilot.ahead = ps, pilot.have_ahead = true;
+                         }
+                         const long long lag = pilot.have ? static_cast<long long>(s.stamp.frame) -
+                                                                static_cast<long long>(pilot.newest.stamp.frame)
+                                                          : -1;
+                         const bool fresh = pilot.have && lag <= kPilotStaleFrames;
+                         const bool selected = pilot.have && pilot.newest.pilot_selected;
+                         const bool valid = fresh && pilot.newest.valid;
+                         if (selected && !fresh) ++pilot.stale_frames;
+                         if (selected && !valid) ++pilot.fallback_frames;
+                         if (pilot.have) {
+                           pilot.device_faults = pilot.newest.device_faults;
+                           pilot.freeze_faults = pilot.newest.freeze_faults;
+                         }
+                         const double w = pilot.handover.step(valid, c.dt_s);
+                         if (valid && !pilot.previous_valid) ++pilot.to_pilot;
+                         if (!valid && pilot.previous_valid) ++pilot.to_controller;
+                         pilot.previous_valid = valid;
+                         if (w <= 0.0) return true;
+                         if (valid) ++pilot.lag_frames[std::min<long long>(lag, 2)];
+                         const auto sas = helisim::pilot::sas_offsets(pilot.map, s.gyro_rad_s[0], s.gyro_rad_s[1],
+                                                                      s.gyro_rad_s[2]);
+                         const double offsets[4] = {pilot.newest.coll_mr_rad, pilot.newest.b1_rad,
+                                                    pilot.newest.a1_rad, pilot.newest.coll_tr_rad};
+                         double* channels[4] = {&cmd.coll_mr_rad, &cmd.b1_rad, &cmd.a1_rad, &cmd.coll_tr_rad};
+                         for (int i = 0; i < 4; ++i) {
+                           // An unmapped channel stays the law's.
+                           if (!pilot.map.axes[i].mapped) continue;
+                           const double flown = trim[i] + offsets[i] + sas[i];
+                           *channels[i] = (1.0 - w) * *channels[i] + w * flown;
+                         }
+                         if (w >= 1.0) {
+                           cmd.source = helisim_msg_SOURCE_PILOT;
+                           ++pilot.pilot_frames;
+                         } else {
+                           ++pilot.blend_frames;
+                         }
                          return true;
                        });
     stats["service"] = "controller";
     core.summary(stats);
+    if (with_pilot)
+      stats["pilot"] = {{"map", pilot_map},
+                        {"hover_trim_rad", {trim[0], trim[1], trim[2], trim[3]}},
+                        {"blend_s", pilot.map.blend_s},
+                        {"sas", pilot.map.sas},
+                        {"samples", pilot.samples},
+                        {"pilot_frames", pilot.pilot_frames},
+                        {"blend_frames", pilot.blend_frames},
+                        {"fallback_frames", pilot.fallback_frames},
+                        {"stale_frames", pilot.stale_frames},
+                        {"handovers_to_pilot", pilot.to_pilot},
+                        {"handovers_to_controller", pilot.to_controller},
+                        {"lag_frames", {{"0", pilot.lag_frames[0]}, {"1", pilot.lag_frames[1]}, {"2+", pilot.lag_frames[2]}}},
+                        {"faults", {{"device_lost", pilot.device_faults}, {"axis_frozen", pilot.freeze_faults}}}};
     write_summary(o.summary_path, stats);
     return stats["completed"].get<bool>() ? 0 : 4;
   });

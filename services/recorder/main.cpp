@@ -68,6 +68,7 @@ int main(int argc, char** argv) {
     auto& clock_table = rec.clock;
     auto& done_table = rec.done;
     auto& environment_table = rec.environment;
+    auto& pilot_table = rec.pilot;
     const unsigned long long copied_rows = rec.copied_rows;
     const std::string& continue_warning = rec.continue_warning;
     if (!continue_warning.empty())
@@ -83,6 +84,7 @@ int main(int argc, char** argv) {
     const helisim::dds::Reader<helisim_msg_FrameClock> clock(p, t.frame_clock, t.qos.stream);
     const helisim::dds::Reader<helisim_msg_FrameDone> done_in(p, t.frame_done, t.qos.done_in);
     const helisim::dds::Reader<helisim_msg_EnvironmentSample> environment(p, t.environment, t.qos.stream);
+    const helisim::dds::Reader<helisim_msg_PilotCommand> pilot(p, t.pilot, t.qos.stream);
     const helisim::dds::Writer<helisim_msg_FrameDone> done_out(p, t.frame_done, t.qos.done);
     HealthReporter health(p, t, helisim_msg_SERVICE_RECORDER, o.run_id);
     // Bounded: a role that never appears is the dynamics' to report (its join timeout names it).
@@ -176,6 +178,12 @@ int main(int argc, char** argv) {
         environment_table.write(writer, es, wall_time_s());
         ++rows;
       }
+      helisim_msg_PilotCommand pc;
+      while (pilot.take(&pc, 1) == 1) {
+        if (pc.run_id != o.run_id || !pilot_table.new_answer(pc.stamp.frame, repeated_rows)) continue;
+        pilot_table.write(writer, pc, wall_time_s());
+        ++rows;
+      }
       helisim_msg_FrameDone ds;
       while (done_in.take(&ds, 1) == 1) {
         if (ds.run_id != o.run_id || static_cast<long long>(ds.stamp.frame) <= done_table.copied) continue;
@@ -201,6 +209,7 @@ int main(int argc, char** argv) {
     sensor_table.sort_if_late(writer);
     ranging_table.sort_if_late(writer);
     actuator_table.sort_if_late(writer);
+    pilot_table.sort_if_late(writer);
     writer.close();
     const long long last_frame = static_cast<long long>(last_truth);
     const nlohmann::json late_rows = {{"sensors", sensor_table.late_rows},

@@ -21,6 +21,7 @@
 #include "clock.h"
 #include "dataset_writer.hpp"
 #include "environment.h"
+#include "pilot.h"
 #include "ranging.h"
 #include "sensors.h"
 #include "vehicle_state.h"
@@ -80,6 +81,21 @@
   X(wind_ned_m_s)                      \
   X(gust_body_m_s)                     \
   X(air_density_kg_m3)                 \
+  /* the end of the list */
+
+#define HELISIM_PILOT_COLUMNS(X) \
+  X(coll_mr_rad)                 \
+  X(b1_rad)                      \
+  X(a1_rad)                      \
+  X(coll_tr_rad)                 \
+  X(raw)                         \
+  X(pilot_selected)              \
+  X(valid)                       \
+  X(fault)                       \
+  X(frozen_channel)              \
+  X(events)                      \
+  X(device_faults)               \
+  X(freeze_faults)               \
   /* the end of the list */
 
 #define HELISIM_DONE_COLUMNS(X) \
@@ -168,5 +184,6 @@ HELISIM_RECORDER_ROW(ClockRow, helisim_msg_FrameClock, "helisim_frame_clock", HE
 HELISIM_RECORDER_ROW(EnvironmentRow, helisim_msg_EnvironmentSample, "helisim_environment",
                      HELISIM_ENVIRONMENT_COLUMNS);
 HELISIM_RECORDER_ROW(DoneRow, helisim_msg_FrameDone, "helisim_frame_done", HELISIM_DONE_COLUMNS);
+HELISIM_RECORDER_ROW(PilotRow, helisim_msg_PilotCommand, "helisim_pilot", HELISIM_PILOT_COLUMNS);
 
 }  // namespace helisim::recorder

@@ -139,6 +139,7 @@ struct Recording {
     f(clock);
     f(done);
     f(environment);
+    f(pilot);
   }
 
   DatasetWriter writer;
@@ -149,6 +150,7 @@ struct Recording {
   Table<ClockRow> clock;
   Table<DoneRow> done;
   Table<EnvironmentRow> environment;
+  Table<PilotRow> pilot;  ///< empty unless a pilot flew (helisim run --pilot)
   unsigned long long copied_rows = 0;
   std::string continue_warning;
 };

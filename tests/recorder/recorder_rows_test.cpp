@@ -120,6 +120,7 @@ HELISIM_TOPIC_(ActuatorRow, HELISIM_ACTUATOR_COLUMNS);
 HELISIM_TOPIC_(ClockRow, HELISIM_CLOCK_COLUMNS);
 HELISIM_TOPIC_(EnvironmentRow, HELISIM_ENVIRONMENT_COLUMNS);
 HELISIM_TOPIC_(DoneRow, HELISIM_DONE_COLUMNS);
+HELISIM_TOPIC_(PilotRow, HELISIM_PILOT_COLUMNS);
 
 const dds_topic_descriptor_t& descriptor(const helisim_msg_VehicleTruth*) { return helisim_msg_VehicleTruth_desc; }
 const dds_topic_descriptor_t& descriptor(const helisim_msg_SensorSample*) { return helisim_msg_SensorSample_desc; }
@@ -130,6 +131,7 @@ const dds_topic_descriptor_t& descriptor(const helisim_msg_EnvironmentSample*) {
   return helisim_msg_EnvironmentSample_desc;
 }
 const dds_topic_descriptor_t& descriptor(const helisim_msg_FrameDone*) { return helisim_msg_FrameDone_desc; }
+const dds_topic_descriptor_t& descriptor(const helisim_msg_PilotCommand*) { return helisim_msg_PilotCommand_desc; }
 
 template <class Row>
 std::vector<IdlMember> members_of() {
@@ -180,7 +182,7 @@ std::uint64_t element(const unsigned char* p, FieldType type, std::size_t j) {
 
 template <class Row>
 class RecorderRowsTest : public ::testing::Test {};
-using Rows = ::testing::Types<TruthRow, SensorRow, RangingRow, ActuatorRow, ClockRow, EnvironmentRow, DoneRow>;
+using Rows = ::testing::Types<TruthRow, SensorRow, RangingRow, ActuatorRow, ClockRow, EnvironmentRow, DoneRow, PilotRow>;
 TYPED_TEST_SUITE(RecorderRowsTest, Rows);
 
 TYPED_TEST(RecorderRowsTest, EveryMemberOfTheTopicIsAColumnOfItsIdlTypeAndLength) {

@@ -389,6 +389,10 @@ int main(int argc, char** argv) {
                       "HOST:PORT: send the truth to FlightGear as native-FDM packets (docs/flightgear.md)");
   run_cmd->add_option("--flightgear-rate", run_opts.flightgear_rate_hz, "FlightGear packets per simulated second")
       ->check(CLI::Range(30.0, 60.0));
+  run_cmd->add_option("--pilot", run_opts.pilot,
+                      "DEVICE: a pilot in the loop: /dev/input/eventN, a FIFO or a recording of struct input_event "
+                      "(real time; docs/pilot.md)");
+  run_cmd->add_option("--pilot-map", run_opts.pilot_map, "the sticks' mapping (TOML; default deploy/pilot/transmitter.toml)");
   run_cmd->add_option("--origin", run_opts.origin, "the view's NED origin: LAT,LON (deg),ALT (m above sea level)")
       ->delimiter(',')
       ->expected(3);
@@ -486,6 +490,8 @@ int main(int argc, char** argv) {
         from_file.flightgear = run_opts.flightgear;
         from_file.flightgear_rate_hz = run_opts.flightgear_rate_hz;
         from_file.origin = run_opts.origin;
+        from_file.pilot = run_opts.pilot;
+        from_file.pilot_map = run_opts.pilot_map;
         from_file.json = run_opts.json;
         from_file.shared_memory = run_opts.shared_memory;
         from_file.stall_probe = run_opts.stall_probe;

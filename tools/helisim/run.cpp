@@ -7,6 +7,7 @@
 #include "fused.hpp"
 
 #include "helisim/config_io/config_io.hpp"
+#include "helisim/pilot_input/pilot_input.hpp"
 #include "helisim/realtime/stalls.hpp"
 
 #include <fcntl.h>
@@ -200,6 +201,23 @@ RunOptions checked_options(const RunOptions& given) {
     if (o.origin.size() != 3 || std::abs(o.origin[0]) > 89.0 || std::abs(o.origin[1]) > 180.0)
       throw RunInputError("--origin: LAT,LON,ALT with |LAT| <= 89 and |LON| <= 180 degrees");
   }
+  if (o.pilot.empty() && !o.pilot_map.empty()) throw RunInputError("--pilot-map maps the sticks of --pilot DEVICE: give --pilot");
+  if (!o.pilot.empty()) {
+    if (!o.realtime)
+      throw RunInputError("--pilot: a pilot flies in real time (--realtime); lockstep does not wait for the sticks");
+    if (o.executor != "dds") throw RunInputError("--pilot: needs the distributed run (--executor dds)");
+    if (played(o, "controller") != Played::service)
+      throw RunInputError("--pilot: the sticks are flown by helisim-controller; it cannot be --without or --omit");
+    if (!fs::exists(o.pilot)) throw RunInputError("--pilot '" + o.pilot + "': no such device or file");
+    if (o.pilot_map.empty()) o.pilot_map = (fs::path(HELISIM_DEPLOY_DIR) / "pilot" / "transmitter.toml").string();
+    std::ifstream in(o.pilot_map);
+    if (!in) throw RunInputError("--pilot-map '" + o.pilot_map + "': cannot be read");
+    std::stringstream text;
+    text << in.rdbuf();
+    helisim::pilot::PilotMap map;
+    helisim::pilot::MapError error;
+    if (!helisim::pilot::parse_pilot_map(text.str(), o.pilot_map, map, error)) throw RunInputError(error.message());
+  }
   for (const auto& w : o.without)
     if (std::find(o.omit.begin(), o.omit.end(), w) != o.omit.end())
       throw RunInputError("'" + w + "' is given to both --without (an outside participant) and --omit (nobody)");
@@ -357,6 +375,7 @@ std::vector<Process> service_commands(const RunOptions& o, int domain, unsigned 
     controller.insert(controller.end(), {"--waypoints", o.waypoints, "--waypoint-radius",
                                          std::to_string(o.waypoint_radius_m), "--waypoint-hold",
                                          std::to_string(o.waypoint_hold_s)});
+  if (!o.pilot.empty()) controller.insert(controller.end(), {"--pilot-map", fs::absolute(o.pilot_map).string()});
   if (o.scenario == "builtin:nn-doublets")  // Figure 8.3: pitch-rate doublets, inversion model diagonal x 5
     controller.insert(controller.end(), {"--inversion-error", "fig8.3", "--pitch-doublets"});
   if (played(o, "recorder") == Played::service) {
@@ -420,6 +439,10 @@ std::vector<Process> service_commands(const RunOptions& o, int domain, unsigned 
   for (const Role& r : helisim::runtime::roles())
     if (r.wait != LockstepWait::clock && played(o, r.name) == Played::service) add(r.name);
   if (!o.flightgear.empty()) add("viewer");  // an observer of truth: no frame waits for it
+  if (!o.pilot.empty()) {  // read by the controller when its samples come; no frame waits for it
+    extra["pilot"] = {"--device", fs::absolute(o.pilot).string(), "--map", fs::absolute(o.pilot_map).string()};
+    add("pilot");
+  }
   add("dynamics");
   return processes;
 }
@@ -635,6 +658,20 @@ nlohmann::json collect_summary(const RunOptions& o, const std::vector<Process>& 
     summary["off_axis"] = services["controller"].value("off_axis", nlohmann::json::object());
     summary["nn"] = services["controller"].value("nn", nlohmann::json::object());
   }
+  // The pilot in the loop: the hand-over and its faults, as the controller flew them and the pilot read them.
+  if (services.contains("controller") && services["controller"].contains("pilot")) {
+    nlohmann::json pilot = services["controller"]["pilot"];
+    if (services.contains("pilot")) {
+      const nlohmann::json& ps = services["pilot"];
+      pilot["device"] = ps.value("device", nlohmann::json::object());
+      pilot["events"] = ps.value("events", 0ULL);
+      pilot["switch_changes"] = ps.value("switch_changes", 0ULL);
+      pilot["faults"] = ps.value("faults", nlohmann::json::object());
+      pilot["faults"]["stale_frames"] = pilot.value("stale_frames", 0ULL);
+      pilot["faults"]["fallback_frames"] = pilot.value("fallback_frames", 0ULL);
+    }
+    summary["pilot"] = pilot;
+  }
   return summary;
 }
 
@@ -673,6 +710,15 @@ void print_summary(const nlohmann::json& summary, bool json, std::ostream& out) 
                 ? ", restarted, rejoined after " + std::to_string(f.value("rejoined_after_s", -1.0)) + " s"
                 : "")
         << "\n";
+  if (summary.contains("pilot")) {
+    const auto& p = summary["pilot"];
+    const auto f = p.value("faults", nlohmann::json::object());
+    out << "  pilot: " << p.value("pilot_frames", 0ULL) << " frames flown by the pilot, " << p.value("blend_frames", 0ULL)
+        << " blending (" << p.value("blend_s", 0.0) << " s), " << p.value("handovers_to_pilot", 0ULL) << " hand-overs to the pilot, "
+        << p.value("handovers_to_controller", 0ULL) << " back; faults: device lost " << f.value("device_lost", 0ULL)
+        << ", axis frozen " << f.value("axis_frozen", 0ULL) << ", stale " << f.value("stale_frames", 0ULL)
+        << " frames, fallback " << f.value("fallback_frames", 0ULL) << " frames\n";
+  }
   if (!summary["dataset"].get<std::string>().empty()) out << "  dataset: " << summary["dataset"].get<std::string>() << "\n";
   for (const auto& [stream, n] : summary["dataset_missing_frames"].items())
     if (n.get<long long>() > 0) out << "  dataset: " << n.get<long long>() << " frames of " << stream << " missing\n";

@@ -65,6 +65,10 @@ struct RunOptions {
   /// The NED origin on the earth for the view: latitude, longitude [deg], ground altitude above sea level [m];
   /// empty: 35, 139, 0 with --flightgear.
   std::vector<double> origin;
+  /// A pilot in the loop (docs/pilot.md): helisim-pilot reads this evdev device, FIFO or recording of struct
+  /// input_event; empty: none. Real time only.
+  std::string pilot;
+  std::string pilot_map;  ///< its mapping file; empty with --pilot: deploy/pilot/transmitter.toml
 };
 
 /// The DDS domain of a run on a machine where no other helisim run holds it; the next free one otherwise.

@@ -281,6 +281,8 @@ helisim_msg_ActuatorCommand ControllerCore::step(const helisim_msg_SensorSample&
   return cmd;
 }
 
+ControlVector ControllerCore::hover_trim() const { return s_->open_loop_controls; }
+
 void ControllerCore::summary(nlohmann::json& stats) const {
   const State& s = *s_;
   stats["rejected_measurements"] = s.hover.rejected_measurements;

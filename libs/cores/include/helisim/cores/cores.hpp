@@ -102,6 +102,9 @@ class ControllerCore {
   helisim_msg_ActuatorCommand step(const helisim_msg_SensorSample& s, unsigned long long run_id);
   /// The law's counters, and for nn/inversion the tracking, NN and waypoint figures.
   void summary(nlohmann::json& stats) const;
+  /// The hover trim's controls of the controller's model (coll_mr, b1, a1, coll_tr) [rad]: the centre of a pilot's
+  /// sticks (libs/pilot_input).
+  ControlVector hover_trim() const;
 
  private:
   struct State;

@@ -1,0 +1,5 @@
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBEVDEV REQUIRED IMPORTED_TARGET libevdev)
+add_library(helisim_pilot_input src/pilot_input.cpp src/pilot_map.cpp)
+target_include_directories(helisim_pilot_input PUBLIC include)
+target_link_libraries(helisim_pilot_input PUBLIC PkgConfig::LIBEVDEV)

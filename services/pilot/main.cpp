@@ -1,0 +1,198 @@
+// helisim-pilot: a pilot in the loop (thesis Sections 6.1, 6.3). Reads a transmitter or joystick through Linux evdev
+// and publishes its sticks, mapped (libs/pilot_input), once a frame of the frame clock on helisim/pilot.
+//
+// DEVICE is read with read(2) as struct input_event records, whatever it is: /dev/input/eventN (a character device,
+// checked with libevdev against the mapping), a FIFO (live, like a device), or a regular file of recorded events,
+// which is replayed on the simulation clock: an event whose time is tau after the file's first event is applied at
+// the first frame with sim_time_s >= tau. A read error or ENODEV (device unplugged), or a FIFO whose writer closed,
+// is a lost device; the end of a recording is not (the sticks stay where they were).
+#include <fcntl.h>
+#include <libevdev/libevdev.h>
+#include <poll.h>
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "helisim/pilot_input/pilot_input.hpp"
+#include "service.hpp"
+
+namespace hp = helisim::pilot;
+
+int main(int argc, char** argv) {
+  using namespace helisim::runtime;
+  CLI::App app{"helisim-pilot: a transmitter or joystick (Linux evdev) on helisim/pilot"};
+  ServiceOptions o;
+  o.realtime_priority = 45;
+  add_service_options(app, o);
+  std::string device, map_path;
+  app.add_option("--device", device, "/dev/input/eventN, a FIFO, or a file of recorded struct input_event")
+      ->required();
+  app.add_option("--map", map_path, "the mapping file (TOML; deploy/pilot/)")->required()->check(CLI::ExistingFile);
+  return service_main("helisim-pilot", app, argc, argv, [&]() -> int {
+    std::ifstream in(map_path);
+    std::stringstream text;
+    text << in.rdbuf();
+    hp::PilotMap map;
+    hp::MapError error;
+    if (!hp::parse_pilot_map(text.str(), map_path, map, error)) throw InputError(error.message());
+
+    const int fd = open(device.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0) throw InputError("--device " + device + ": " + std::strerror(errno));
+    struct stat st {};
+    fstat(fd, &st);
+    const bool replay = S_ISREG(st.st_mode), fifo = S_ISFIFO(st.st_mode);
+    if (!replay && !fifo && !S_ISCHR(st.st_mode))
+      throw InputError("--device " + device + ": not an evdev device, a FIFO or a file of input events");
+    nlohmann::json device_info = {{"path", device}, {"kind", replay ? "recording" : fifo ? "fifo" : "evdev"}};
+    if (S_ISCHR(st.st_mode)) {
+      // The mapping against the device: every mapped axis and the switch must exist on it.
+      libevdev* dev = nullptr;
+      if (libevdev_new_from_fd(fd, &dev) < 0)
+        throw InputError("--device " + device + ": not an evdev device (libevdev: " + std::strerror(errno) + ")");
+      device_info["name"] = libevdev_get_name(dev);
+      nlohmann::json axes = nlohmann::json::object();
+      for (int i = 0; i < hp::kChannels; ++i) {
+        const hp::AxisMap& a = map.axes[i];
+        if (!a.mapped) continue;
+        if (!libevdev_has_event_code(dev, EV_ABS, a.code))
+          throw InputError(map_path + ": channel." + hp::kChannelNames[i] + ".axis: the device " + device + " has no " +
+                           libevdev_event_code_get_name(EV_ABS, a.code));
+        const input_absinfo* info = libevdev_get_abs_info(dev, a.code);
+        axes[hp::kChannelNames[i]] = {{"min", info->minimum}, {"max", info->maximum}, {"flat", info->flat},
+                                      {"fuzz", info->fuzz}};
+      }
+      if (!libevdev_has_event_code(dev, map.sw.type, map.sw.code))
+        throw InputError(map_path + ": switch.event: the device " + device + " has no " +
+                         libevdev_event_code_get_name(map.sw.type, map.sw.code));
+      device_info["absinfo"] = axes;
+      libevdev_free(dev);  // the fd stays open: it is read below like any other source
+    }
+
+    const helisim::dds::Participant p(o.domain);
+    const Topics t(p);
+    const helisim::dds::Reader<helisim_msg_FrameClock> clock(p, t.frame_clock, t.qos.latest);
+    const helisim::dds::Writer<helisim_msg_PilotCommand> out(p, t.pilot, t.qos.stream);
+
+    hp::PilotState state(map);
+    constexpr std::size_t kBatch = 64;
+    const std::size_t event_size = hp::input_event_size();
+    unsigned char buf[kBatch * 32];
+    std::size_t have = 0;  // bytes of a partly read record
+    hp::RawEvent events[kBatch];
+    std::size_t pending = 0, next = 0;  // replay: decoded events not yet due
+    bool open_fd = true, eof = false, any_bytes = false;
+    double first_event_s = -1.0, now_s = 0.0, replay_ended_s = -1.0;
+    unsigned long long frames = 0, valid_frames = 0, selected_frames = 0, read_errors = 0;
+    std::string lost_reason;
+    long long last_frame = -1, stop_frame = -1;
+    double last_activity = monotonic_s();
+
+    // One read(2) of whole records; returns the records decoded into `events` (a partial record is kept).
+    auto read_some = [&]() -> std::size_t {
+      if (!open_fd || eof) return 0;
+      const ssize_t n = read(fd, buf + have, kBatch * event_size - have);
+      if (n > 0) {
+        any_bytes = true;
+        have += static_cast<std::size_t>(n);
+        const std::size_t count = hp::decode_events(buf, have, events, kBatch);
+        const std::size_t used = count * event_size;
+        std::memmove(buf, buf + used, have - used);
+        have -= used;
+        return count;
+      }
+      if (n == 0) {
+        if (replay) {
+          eof = true, replay_ended_s = now_s;
+        } else if (fifo && any_bytes) {  // the writer closed: the device is gone
+          lost_reason = "the FIFO's writer closed";
+          state.device_lost(now_s), open_fd = false;
+        }
+        return 0;
+      }
+      if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) return 0;
+      ++read_errors;
+      lost_reason = std::strerror(errno);
+      state.device_lost(now_s), open_fd = false;
+      return 0;
+    };
+
+    for (;;) {
+      if (!replay && open_fd) {
+        pollfd pfd{fd, POLLIN, 0};
+        poll(&pfd, 1, 1);
+        if (pfd.revents & (POLLERR | POLLHUP | POLLNVAL) && !(pfd.revents & POLLIN) && !fifo) {
+          lost_reason = "poll: device error or hang-up";
+          state.device_lost(now_s), open_fd = false;
+        }
+        for (std::size_t n; (n = read_some()) > 0;)
+          for (std::size_t i = 0; i < n; ++i) state.apply(events[i], now_s);
+      } else {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      }
+      helisim_msg_FrameClock tick{};
+      if (clock.take_latest(tick) && tick.run_id == o.run_id) {
+        if (tick.stopping) stop_frame = static_cast<long long>(tick.stamp.frame);
+        if (static_cast<long long>(tick.stamp.frame) > last_frame) {
+          now_s = tick.stamp.sim_time_s;
+          // Replay: every recorded event due by this frame's time.
+          while (replay) {
+            if (next == pending) {
+              pending = read_some(), next = 0;
+              if (pending == 0) break;
+            }
+            if (first_event_s < 0.0) first_event_s = events[next].time_s;
+            if (events[next].time_s - first_event_s > now_s + 1e-9) break;
+            state.apply(events[next++], now_s);
+          }
+          const hp::PilotFrame f = state.evaluate(now_s);
+          helisim_msg_PilotCommand c{};
+          c.stamp = tick.stamp;
+          c.stamp.frame_id = helisim_msg_FRAME_NONE;
+          c.coll_mr_rad = f.command_rad[hp::kCollMr];
+          c.b1_rad = f.command_rad[hp::kB1];
+          c.a1_rad = f.command_rad[hp::kA1];
+          c.coll_tr_rad = f.command_rad[hp::kCollTr];
+          for (int i = 0; i < hp::kChannels; ++i) c.raw[i] = f.raw[i];
+          c.pilot_selected = f.pilot_selected;
+          c.valid = f.valid;
+          c.fault = static_cast<helisim_msg_PilotFault>(f.fault);
+          c.frozen_channel = f.frozen_channel;
+          c.events = state.events();
+          c.device_faults = state.device_faults();
+          c.freeze_faults = state.freeze_faults();
+          c.run_id = o.run_id;
+          out.write(c);
+          ++frames, valid_frames += f.valid, selected_frames += f.pilot_selected;
+          last_frame = static_cast<long long>(tick.stamp.frame);
+          last_activity = monotonic_s();
+        }
+      }
+      const bool completed = stop_frame >= 0 && last_frame >= stop_frame;
+      const double idle_bound_s = last_frame < 0 ? o.join_timeout_s + o.idle_timeout_s : o.idle_timeout_s;
+      if (completed || monotonic_s() - last_activity > idle_bound_s || stop_requested().load()) {
+        if (open_fd) close(fd);
+        nlohmann::json stats = {{"service", "pilot"},
+                                {"device", device_info},
+                                {"frames_done", frames},
+                                {"last_frame", last_frame},
+                                {"completed", completed},
+                                {"pilot_valid_frames", valid_frames},
+                                {"pilot_selected_frames", selected_frames},
+                                {"events", state.events()},
+                                {"switch_changes", state.switch_changes()},
+                                {"syn_dropped", state.dropped_syncs()},
+                                {"faults", {{"device_lost", state.device_faults()},
+                                            {"axis_frozen", state.freeze_faults()},
+                                            {"read_errors", read_errors},
+                                            {"lost_reason", lost_reason}}},
+                                {"replay_ended_at_s", replay_ended_s},
+                                {"realtime_warning", o.realtime_warning}};
+        write_summary(o.summary_path, stats);
+        return completed ? 0 : 4;
+      }
+    }
+  });
+}
