@@ -130,3 +130,7 @@ if(HELISIM_FUZZ)
 endif()
 # A pilot in the loop (issue 16): evdev decoding, the stick mapping, the hand-over blend, fault detection, the map file.
 helisim_test(pilot_input_test pilot_input/pilot_input_test.cpp helisim_pilot_input)
+# The pilot in the loop end to end: a recorded struct input_event stream (written in Python) replayed through
+# helisim-pilot; the dataset's commands against the sticks' mapping, the hand-overs, a frozen axis, a lost device.
+add_test(NAME pilot_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/pilot_test.py $<TARGET_FILE:helisim>)
+set_tests_properties(pilot_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)

@@ -206,7 +206,8 @@ RunOptions checked_options(const RunOptions& given) {
     if (!o.realtime)
       throw RunInputError("--pilot: a pilot flies in real time (--realtime); lockstep does not wait for the sticks");
     if (o.executor != "dds") throw RunInputError("--pilot: needs the distributed run (--executor dds)");
-    if (played(o, "controller") != Played::service)
+    const auto named = [&](const std::vector<std::string>& v) { return std::find(v.begin(), v.end(), "controller") != v.end(); };
+    if (named(o.without) || named(o.omit))
       throw RunInputError("--pilot: the sticks are flown by helisim-controller; it cannot be --without or --omit");
     if (!fs::exists(o.pilot)) throw RunInputError("--pilot '" + o.pilot + "': no such device or file");
     if (o.pilot_map.empty()) o.pilot_map = (fs::path(HELISIM_DEPLOY_DIR) / "pilot" / "transmitter.toml").string();

@@ -1,0 +1,399 @@
+#!/usr/bin/python3
+"""A pilot in the loop without hardware: `helisim run --realtime --pilot FILE --pilot-map MAP`.
+
+The stick stream is written here with Python's struct in the kernel's struct input_event layout (x86-64: struct
+timeval as two int64, u16 type, u16 code, s32 value; 24 bytes), an independent generator, and replayed by
+helisim-pilot through the same read(2) path that reads /dev/input/eventN. The mapping (normalize, deadband, expo,
+sign, trim, range) and the replay's event-to-frame rule (an event tau after the first one is applied at the first
+frame with sim_time_s >= tau) are computed again here, independently of libs/pilot_input. Checked in the dataset:
+
+  A. a roll doublet by stick, flown between two hand-overs (controller -> pilot at 2 s, pilot -> controller at 6 s):
+     - the pilot table's raw values are the recorded stick positions at each frame, its commands their mapping;
+     - every frame the pilot flew (source PILOT), the command is the hover trim plus the mapping of the stick at that
+       frame or the one before (the pilot's sample for frame k may reach the controller after sensors(k));
+     - the hand-overs have no step: the largest per-frame change of the command in the blend windows is bounded by
+       the blend, |pilot - controller| dt / blend_s, plus the largest per-frame change of the sources themselves,
+       and is a small part of the step a switch without blend makes;
+     - the roll rate answers the stick with the sign of the mapping.
+  B. a frozen axis with rate damping beneath the pilot ([sas]): the fault at the frame the freeze rule gives, the
+     fallback to the controller's hold, counted in the run summary; switched to controller and back, the fault
+     clears and comes again; the SAS offsets are -k_p p, +k_q q of the sensors' gyro of that frame.
+  C. a FIFO whose writer closes: a lost device, counted; the controller flies.
+  D. bad options and mapping files exit 2 with file, line, key and reason.
+Usage: /usr/bin/python3 tests/runtime/pilot_test.py PATH_TO_HELISIM
+"""
+import json
+import os
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+import h5py
+import numpy as np
+
+TOOL = sys.argv[1]
+TMP = tempfile.mkdtemp(prefix="helisim-pilot-")
+RESULTS = []
+DT = 0.01  # the run's frame period [s]
+EV_SYN, EV_KEY, EV_ABS = 0, 1, 3  # linux/input-event-codes.h
+SYN_REPORT = 0
+ABS_X, ABS_Y, ABS_Z = 0, 1, 2
+BTN_TRIGGER = 0x120
+EPOCH = 1_700_000_000  # the recording's wall-clock start [s]
+CHANNELS = ("coll_mr", "b1", "a1", "coll_tr")  # idl/actuators.idl order
+
+
+def check(name, ok, detail=""):
+    RESULTS.append(bool(ok))
+    print(("PASS " if ok else "FAIL ") + name + ("" if ok else f": {detail}"))
+
+
+def record(tau_us, etype, code, value):
+    """One struct input_event: tv_sec, tv_usec (int64 each), type, code (u16), value (s32), little-endian."""
+    return struct.pack("<qqHHi", EPOCH + tau_us // 1_000_000, tau_us % 1_000_000, etype, code, value)
+
+
+AXES_A = {  # channel: (evdev code, raw_min, raw_max, sign, expo, deadband, range_rad, trim_rad)
+    "a1": (ABS_X, 0, 2047, -1, 0.3, 0.05, 0.08, 0.002),
+    "b1": (ABS_Y, -512, 511, 1, 0.0, 0.0, 0.06, -0.001),
+    "coll_mr": (ABS_Z, 0, 255, 1, 0.2, 0.0, 0.04, 0.0),
+}
+NAMES = {ABS_X: "ABS_X", ABS_Y: "ABS_Y", ABS_Z: "ABS_Z"}
+
+
+def map_text(axes, freeze_s, blend_s, sas=None):
+    t = ""
+    for ch, (code, lo, hi, sign, expo, db, rng, trim) in axes.items():
+        t += (f"[channel.{ch}]\naxis = \"{NAMES[code]}\"\nraw_min = {lo}\nraw_max = {hi}\nsign = {sign}\n"
+              f"expo = {expo}\ndeadband = {db}\nrange_rad = {rng}\ntrim_rad = {trim}\nfreeze_timeout_s = {freeze_s}\n\n")
+    t += f"[switch]\nevent = \"BTN_TRIGGER\"\npilot_when = \"high\"\n\n[handover]\nblend_s = {blend_s}\n\n"
+    if sas:
+        t += "[sas]\nenabled = true\n" + "".join(f"{k} = {v}\n" for k, v in sas.items())
+    return t
+
+
+def mapped(axis, raw):
+    """The mapping, written again from docs/pilot.md's equations."""
+    _, lo, hi, sign, expo, db, rng, trim = axis
+    x = min(1.0, max(-1.0, 2.0 * (raw - lo) / (hi - lo) - 1.0))
+    d = 0.0 if abs(x) <= db else np.sign(x) * (abs(x) - db) / (1.0 - db)
+    return trim + sign * rng * ((1.0 - expo) * d + expo * d ** 3)
+
+
+def stream(duration_s, stick, switch_times, stop_axis=None):
+    """Events every 10 ms at tau = 5 ms + 10 ms j (half a frame from every frame boundary), a header at tau = 0.
+    Each axis dithers by one count (as a real ADC does); `stick(ch, t)` is the position in counts; the switch's
+    key toggles at `switch_times`; `stop_axis` = (code, t): that axis sends nothing after t (frozen)."""
+    events = [(0, EV_KEY, BTN_TRIGGER, 0), (0, EV_SYN, SYN_REPORT, 0)]
+    state = 0
+    for j in range(int(duration_s / 0.01)):
+        tau_us = 5000 + 10000 * j
+        t = tau_us / 1e6
+        for ch, axis in AXES_A.items():
+            code = axis[0]
+            if stop_axis and code == stop_axis[0] and t > stop_axis[1]:
+                continue
+            events.append((tau_us, EV_ABS, code, int(stick(ch, t)) + (j + code) % 2))
+        want = sum(1 for s in switch_times if t >= s) % 2
+        if want != state:
+            state = want
+            events.append((tau_us, EV_KEY, BTN_TRIGGER, state))
+        events.append((tau_us, EV_SYN, SYN_REPORT, 0))
+    return events
+
+
+def replay_state(events, frames_time):
+    """Python's replay: per frame (its sim_time_s), the latest value of each axis and the switch."""
+    taus = np.array([e[0] for e in events]) / 1e6
+    out, i, cur = [], 0, {}
+    for t in frames_time:
+        while i < len(events) and taus[i] - taus[0] <= t + 1e-9:
+            cur[(events[i][1], events[i][2])] = events[i][3]
+            i += 1
+        out.append(dict(cur))
+    return out
+
+
+def run(name, device, map_path, duration, extra=()):
+    out = os.path.join(TMP, name + ".h5")
+    r = subprocess.run([TOOL, "run", "--realtime", "--json", "--scenario", "builtin:hover", "--duration",
+                        str(duration), "--pilot", device, "--pilot-map", map_path, "--out", out, *extra],
+                       capture_output=True, text=True, timeout=duration * 3 + 120)
+    s = json.loads(r.stdout) if r.stdout.strip().startswith("{") else {}
+    return r, s, out
+
+
+def tables(path):
+    with h5py.File(path, "r") as f:
+        return f["helisim_actuators"][:], f["helisim_pilot"][:], f["helisim_sensors"][:], f["helisim_truth"][:]
+
+
+def by_frame(rows):
+    return {int(r["frame"]): r for r in rows}
+
+
+def command(row):
+    return np.array([row["coll_mr_rad"], row["b1_rad"], row["a1_rad"], row["coll_tr_rad"]])
+
+
+def test_doublet_and_handover():
+    blend_s = 0.4
+    map_path = os.path.join(TMP, "a.toml")
+    open(map_path, "w").write(map_text(AXES_A, 3.0, blend_s))
+
+    def stick(ch, t):
+        if ch == "a1":  # the roll doublet: +-400 counts (x = +-0.39) for 0.5 s each
+            return 1023 + (400 if 3.0 <= t < 3.5 else -400 if 3.5 <= t < 4.0 else 0)
+        if ch == "b1":  # a slow ramp forward and back
+            return 0 + int(120 * max(0.0, 1.0 - abs(t - 5.0) / 0.5))
+        return 128
+
+    duration = 8.0
+    events = stream(duration, stick, [2.0, 6.0])
+    dev = os.path.join(TMP, "a.events")
+    with open(dev, "wb") as f:
+        for e in events:
+            f.write(record(*e))
+    r, s, out = run("a", dev, map_path, duration)
+    pilot_summary = s.get("pilot", {})
+    check("A: the run with the pilot completes", r.returncode == 0 and s.get("ok") and
+          s["services"]["pilot"]["exit_code"] == 0, (r.returncode, r.stderr[-600:]))
+    if r.returncode != 0 or not pilot_summary:
+        return
+    act, pil, sen, tru = tables(out)
+    trim = np.array(pilot_summary["hover_trim_rad"])
+    # The pilot table against the recording, frame by frame.
+    times = [float(p["sim_time_s"]) for p in pil]
+    states = replay_state(events, times)
+    raw_err = cmd_err = 0.0
+    for p, st in zip(pil, states):
+        for i, ch in enumerate(CHANNELS):
+            if ch not in AXES_A:
+                continue
+            code = AXES_A[ch][0]
+            want_raw = st.get((EV_ABS, code), 0.5 * (AXES_A[ch][1] + AXES_A[ch][2]))
+            raw_err = max(raw_err, abs(p["raw"][i] - want_raw))
+            cmd_err = max(cmd_err, abs(p[ch + "_rad"] - mapped(AXES_A[ch], want_raw)))
+    print(f"  A: {len(pil)} pilot rows of {len(act)} frames; max |raw - recorded| {raw_err:g} counts, "
+          f"max |pilot command - Python mapping| {cmd_err:.3g} rad")
+    check("A: the pilot table is the recorded stick at every frame (exact) and its mapping (1e-12 rad: doubles)",
+          len(pil) >= 0.98 * len(act) and raw_err == 0 and cmd_err <= 1e-12, (len(pil), raw_err, cmd_err))
+    # The commands flown by the pilot against the recording through the Python mapping, lag 0 or 1 frame.
+    expected = {}
+    for p, st in zip(pil, states):
+        e = trim.copy()
+        for i, ch in enumerate(CHANNELS):
+            if ch in AXES_A:
+                centre = 0.5 * (AXES_A[ch][1] + AXES_A[ch][2])  # an axis that has not reported yet
+                e[i] += mapped(AXES_A[ch], st.get((EV_ABS, AXES_A[ch][0]), centre))
+        expected[int(p["frame"])] = e
+    flown = [a for a in act if a["source"] == 1]
+    worst, lags = 0.0, [0, 0, 0]
+    mapped_channels = [i for i, ch in enumerate(CHANNELS) if ch in AXES_A]
+    for a in flown:
+        k = int(a["frame"])
+        errs = [np.max(np.abs(command(a)[mapped_channels] - expected[k - lag][mapped_channels]))
+                if k - lag in expected else np.inf for lag in (0, 1)]
+        lag = int(np.argmin(errs))
+        lags[lag if errs[lag] <= 1e-9 else 2] += 1
+        worst = max(worst, errs[lag])
+    n_pilot = len(flown)
+    # Switch on at tau 2.005 s: applied at frame 201; the pilot's weight reaches 1 after blend_s / dt frames.
+    want_pilot = round((6.0 - 2.0 - blend_s) / DT)
+    print(f"  A: {n_pilot} frames flown by the pilot (about {want_pilot} expected); max |command - (trim + "
+          f"mapping(recorded stick))| {worst:.3g} rad; lag 0: {lags[0]}, lag 1: {lags[1]}, neither: {lags[2]}")
+    check("A: every frame the pilot flew is the recorded stick through the mapping (1e-9 rad), lag <= 1 frame",
+          abs(n_pilot - want_pilot) <= 5 and worst <= 1e-9 and lags[2] == 0, (n_pilot, worst, lags))
+    # The roll doublet's sign: a1 sign -1, so stick right (+400 counts) is a1 < trim, a roll to the left (p < 0).
+    tb = by_frame(tru)
+    p_first = np.mean([tb[k]["rates_body_rad_s"][0] for k in range(320, 350) if k in tb])
+    p_second = np.mean([tb[k]["rates_body_rad_s"][0] for k in range(370, 400) if k in tb])
+    print(f"  A: roll rate in the doublet's halves: {p_first:.4f}, {p_second:.4f} rad/s")
+    check("A: the roll rate follows the stick doublet with the mapping's sign (negative, then positive)",
+          p_first < -0.02 and p_second > p_first + 0.04, (p_first, p_second))
+    # The hand-overs: per-frame change of the command.
+    ab = by_frame(act)
+    frames = sorted(ab)
+    u = np.array([command(ab[k]) for k in frames])
+    jumps = np.abs(np.diff(u, axis=0))[:, mapped_channels].max(axis=1)  # jumps[i]: frame frames[i+1]
+    jump_at = dict(zip(frames[1:], jumps))
+    nb = int(round(blend_s / DT))
+    # The controller's own per-frame change: in the hover before, and recovering after the pilot's flight.
+    normal_ctrl = max(jump_at[k] for k in list(range(100, 200)) + list(range(601 + nb + 4, 601 + nb + 100))
+                      if k in jump_at)
+    normal_pilot = max(jump_at[k] for k in range(260, 295) if k in jump_at)  # the stick at rest, the pilot flying
+    normal = max(normal_ctrl, normal_pilot)
+    for label, start in (("controller -> pilot", 201), ("pilot -> controller", 601)):
+        window = [k for k in range(start - 2, start + nb + 4) if k in jump_at]
+        before, after = u[frames.index(start - 3)], u[frames.index(start + nb + 3)]
+        if label.endswith("pilot"):
+            pilot_cmd = expected[start]
+            step = np.max(np.abs((pilot_cmd - before)[mapped_channels]))  # what a switch without blend would make
+        else:
+            step = np.max(np.abs((after - before)[mapped_channels]))
+        # |u_k - u_k-1| <= |pilot - controller| dt / blend_s + max(|dcontroller|, |dpilot|); |pilot - controller|
+        # is the step, give or take the controller's drift over the blend (nb frames of its largest change).
+        bound = (step + (nb + 6) * normal) * DT / blend_s + normal
+        worst_jump = max(jump_at[k] for k in window)
+        print(f"  A: hand-over {label} at frame {start}: max per-frame jump {worst_jump:.3g} rad over the "
+              f"{blend_s} s blend, bound {bound:.3g}; a switch without blend: {step:.3g} rad; normal per-frame "
+              f"change: controller {normal_ctrl:.3g}, pilot {normal_pilot:.3g} rad")
+        check(f"A: hand-over {label}: no step (max jump <= blend bound, and < step / 5)",
+              worst_jump <= bound and worst_jump < step / 5 and step > 5 * normal, (worst_jump, bound, step, normal))
+    check("A: the run summary counts the hand-overs and no fault",
+          pilot_summary.get("handovers_to_pilot") == 1 and pilot_summary.get("handovers_to_controller") == 1
+          and pilot_summary["faults"].get("axis_frozen") == 0 and pilot_summary["faults"].get("device_lost") == 0,
+          pilot_summary)
+
+
+def test_frozen_axis_with_sas():
+    blend_s, freeze_s = 0.3, 0.5
+    sas = {"k_p": 0.01, "k_q": 0.02}
+    map_path = os.path.join(TMP, "b.toml")
+    open(map_path, "w").write(map_text(AXES_A, freeze_s, blend_s, sas))
+    duration = 6.0
+    # Pilot at 1 s; ABS_Y (b1) stops at 2 s; to the controller at 4 s and back to the pilot at 4.5 s.
+    events = stream(duration, lambda ch, t: {"a1": 1023, "b1": 0, "coll_mr": 128}[ch], [1.0, 4.0, 4.5],
+                    stop_axis=(ABS_Y, 2.0))
+    dev = os.path.join(TMP, "b.events")
+    with open(dev, "wb") as f:
+        for e in events:
+            f.write(record(*e))
+    r, s, out = run("b", dev, map_path, duration)
+    ps = s.get("pilot", {})
+    check("B: the run with a frozen axis completes", r.returncode == 0 and s.get("ok"), (r.returncode, r.stderr[-600:]))
+    if r.returncode != 0 or not ps:
+        return
+    act, pil, sen, tru = tables(out)
+    # The freeze rule, again: with the pilot selected, an axis unchanged for more than freeze_s since the later of
+    # its last change and the hand-over is frozen; latched until the switch goes to the controller.
+    times = [float(p["sim_time_s"]) for p in pil]
+    states = replay_state(events, times)
+    last_change, engaged, prev, selected, fault, want_faults = None, None, None, False, False, []
+    for p, st in zip(pil, states):
+        t = float(p["sim_time_s"])
+        v = st.get((EV_ABS, ABS_Y))
+        if v != prev:
+            last_change, prev = t, v
+        sw = st.get((EV_KEY, BTN_TRIGGER), 0) == 1
+        if sw and not selected:
+            engaged = t
+        selected = sw
+        if not selected:
+            fault = False
+        if selected and not fault and t - max(last_change, engaged) > freeze_s:
+            fault = True
+            want_faults.append(int(p["frame"]))
+    got_faults = [int(b["frame"]) for a, b in zip(pil[:-1], pil[1:]) if b["fault"] == 2 and a["fault"] != 2]
+    print(f"  B: frozen-axis faults at frames {got_faults} (the rule gives {want_faults}); frozen channel "
+          f"{set(int(p['frozen_channel']) for p in pil if p['fault'] == 2)}; summary {ps['faults']}; "
+          f"fallback frames {ps['fallback_frames']}")
+    check("B: the frozen axis (b1) is found at the frames the freeze rule gives, twice (cleared by the switch)",
+          got_faults == want_faults and len(want_faults) == 2 and
+          all(int(p["frozen_channel"]) == 1 for p in pil if p["fault"] == 2), (got_faults, want_faults))
+    check("B: the run summary counts 2 frozen-axis faults and the fallback frames",
+          ps["faults"].get("axis_frozen") == 2 and ps["faults"].get("device_lost") == 0 and
+          ps["fallback_frames"] >= (4.0 - 2.51) / DT + (6.0 - 5.02) / DT - 10, ps)
+    ab = by_frame(act)
+    hold = [ab[k]["source"] for k in range(want_faults[0] + int(blend_s / DT) + 3, 400) if k in ab]
+    check("B: after the fault and the blend the controller's hold flies", hold and all(x == 0 for x in hold), hold[:5])
+    # SAS: every frame the pilot flew, command - trim - mapping = (-k_p p, +k_q q) of the sensors' gyro in that frame.
+    trim = np.array(ps["hover_trim_rad"])
+    sb, pb = by_frame(sen), by_frame(pil)
+    worst, n = 0.0, 0
+    for a in act:
+        k = int(a["frame"])
+        if a["source"] != 1 or k not in sb:
+            continue
+        g = sb[k]["gyro_rad_s"]
+        sas_want = {"a1": -sas["k_p"] * g[0], "b1": sas["k_q"] * g[1], "coll_mr": 0.0}
+        errs = []
+        for lag in (0, 1):
+            if k - lag not in pb:
+                continue
+            e = 0.0
+            for i, ch in enumerate(CHANNELS):
+                if ch in AXES_A:
+                    e = max(e, abs(a[ch + "_rad"] - trim[i] - pb[k - lag][ch + "_rad"] - sas_want[ch]))
+            errs.append(e)
+        worst, n = max(worst, min(errs)), n + 1
+    print(f"  B: {n} frames with SAS; max |command - trim - stick - SAS(gyro)| {worst:.3g} rad")
+    check("B: SAS adds -k_p p to a1 and +k_q q to b1 from the frame's gyro (1e-9 rad)", n > 50 and worst <= 1e-9,
+          (n, worst))
+
+
+def test_lost_device():
+    map_path = os.path.join(TMP, "c.toml")
+    open(map_path, "w").write(map_text(AXES_A, 0, 0.2))
+    fifo = os.path.join(TMP, "c.fifo")
+    os.mkfifo(fifo)
+
+    def writer():  # a live device: events at 100 Hz of wall time for 4 s after the pilot opened it, then gone
+        with open(fifo, "wb", buffering=0) as f:
+            t0 = time.monotonic()
+            f.write(record(0, EV_KEY, BTN_TRIGGER, 1) + record(0, EV_SYN, SYN_REPORT, 0))
+            j = 0
+            while time.monotonic() - t0 < 4.0:
+                f.write(b"".join(record(j * 10000, EV_ABS, c, v + j % 2)
+                                 for c, v in ((ABS_X, 1023), (ABS_Y, 0), (ABS_Z, 128))) +
+                        record(j * 10000, EV_SYN, SYN_REPORT, 0))
+                j += 1
+                time.sleep(0.01)
+
+    th = threading.Thread(target=writer, daemon=True)
+    th.start()
+    r, s, out = run("c", fifo, map_path, 7.0)
+    th.join(timeout=10)
+    ps = s.get("pilot", {})
+    check("C: the run whose device is lost completes", r.returncode == 0 and s.get("ok"), (r.returncode, r.stderr[-600:]))
+    if r.returncode != 0 or not ps:
+        return
+    act, pil, _, _ = tables(out)
+    print(f"  C: summary faults {ps['faults']}, fallback frames {ps['fallback_frames']}, "
+          f"frames flown by the pilot {ps['pilot_frames']}")
+    check("C: the lost device is counted once, with its reason",
+          ps["faults"].get("device_lost") == 1 and "writer closed" in ps["faults"].get("lost_reason", ""), ps["faults"])
+    last = [a["source"] for a in act[-100:]]
+    check("C: the last second is the controller's hold, the pilot table says device lost",
+          all(x == 0 for x in last) and all(p["fault"] == 1 and not p["valid"] for p in pil[-100:]),
+          (last[:3], [int(p["fault"]) for p in pil[-3:]]))
+
+
+def test_bad_input():
+    good = os.path.join(TMP, "a.toml")
+    dev = os.path.join(TMP, "a.events")
+    bad = os.path.join(TMP, "bad.toml")
+    open(bad, "w").write(map_text(AXES_A, 1.0, 0.4).replace("expo = 0.3", "expo = 3"))
+    unknown = os.path.join(TMP, "unknown.toml")
+    open(unknown, "w").write(map_text(AXES_A, 1.0, 0.4) + "[sas]\nenabled = false\nk_p = 0.01\n")
+    cases = [(["--realtime", "--pilot", dev, "--pilot-map", bad], "bad.toml:6: channel.a1.expo: out of range"),
+             (["--realtime", "--pilot", dev, "--pilot-map", unknown], "sas: gains given with enabled = false"),
+             (["--pilot", dev, "--pilot-map", good], "real time"),
+             (["--realtime", "--pilot-map", good], "give --pilot"),
+             (["--realtime", "--pilot", os.path.join(TMP, "nothing"), "--pilot-map", good], "no such device"),
+             (["--realtime", "--pilot", dev, "--pilot-map", good, "--omit", "controller"], "helisim-controller")]
+    for args, why in cases:
+        b = subprocess.run([TOOL, "run", "--duration", "0.5", *args], capture_output=True, text=True, timeout=60)
+        check(f"bad input ({why}): exit 2 naming it", b.returncode == 2 and why in b.stderr,
+              (b.returncode, b.stderr[-300:]))
+    d = subprocess.run([TOOL, "run", "--realtime", "--duration", "0.3", "--pilot", dev, "--json", "--out",
+                        os.path.join(TMP, "d.h5")], capture_output=True, text=True, timeout=120)
+    check("the example mapping deploy/pilot/transmitter.toml (the default --pilot-map) is accepted",
+          d.returncode == 0, d.stderr[-300:])
+
+
+def main():
+    test_bad_input()
+    test_doublet_and_handover()
+    test_frozen_axis_with_sas()
+    test_lost_device()
+    failed = RESULTS.count(False)
+    print(f"{len(RESULTS) - failed} passed, {failed} failed")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
