@@ -139,6 +139,7 @@ int main(int argc, char** argv) {
                            pilot.freeze_faults = pilot.newest.freeze_faults;
                          }
                          const double w = pilot.handover.step(valid, c.dt_s);
+                         if (valid) core.hold_at(s);  // handed back, the law holds where the pilot left it
                          if (valid && !pilot.previous_valid) ++pilot.to_pilot;
                          if (!valid && pilot.previous_valid) ++pilot.to_controller;
                          pilot.previous_valid = valid;

@@ -119,10 +119,55 @@ int main(int argc, char** argv) {
       return 0;
     };
 
+    // Frame k's sample, published as soon as clock(k) arrives (on the listener's thread, like the services' answers),
+    // so that it reaches the controller with sensors(k) or one frame later.
+    std::mutex busy;
+    auto frame = [&] {
+      const std::lock_guard<std::mutex> lock(busy);
+      helisim_msg_FrameClock tick{};
+      if (!clock.take_latest(tick) || tick.run_id != o.run_id) return;
+      if (tick.stopping) stop_frame = static_cast<long long>(tick.stamp.frame);
+      if (static_cast<long long>(tick.stamp.frame) <= last_frame) return;
+      now_s = tick.stamp.sim_time_s;
+      // Replay: every recorded event due by this frame's time.
+      while (replay) {
+        if (next == pending) {
+          pending = read_some(), next = 0;
+          if (pending == 0) break;
+        }
+        if (first_event_s < 0.0) first_event_s = events[next].time_s;
+        if (events[next].time_s - first_event_s > now_s + 1e-9) break;
+        state.apply(events[next++], now_s);
+      }
+      const hp::PilotFrame f = state.evaluate(now_s);
+      helisim_msg_PilotCommand c{};
+      c.stamp = tick.stamp;
+      c.stamp.frame_id = helisim_msg_FRAME_NONE;
+      c.coll_mr_rad = f.command_rad[hp::kCollMr];
+      c.b1_rad = f.command_rad[hp::kB1];
+      c.a1_rad = f.command_rad[hp::kA1];
+      c.coll_tr_rad = f.command_rad[hp::kCollTr];
+      for (int i = 0; i < hp::kChannels; ++i) c.raw[i] = f.raw[i];
+      c.pilot_selected = f.pilot_selected;
+      c.valid = f.valid;
+      c.fault = static_cast<helisim_msg_PilotFault>(f.fault);
+      c.frozen_channel = f.frozen_channel;
+      c.events = state.events();
+      c.device_faults = state.device_faults();
+      c.freeze_faults = state.freeze_faults();
+      c.run_id = o.run_id;
+      out.write(c);
+      ++frames, valid_frames += f.valid, selected_frames += f.pilot_selected;
+      last_frame = static_cast<long long>(tick.stamp.frame);
+      last_activity = monotonic_s();
+    };
+    const helisim::dds::DataAvailableListener listener(clock, frame);
+
     for (;;) {
       if (!replay && open_fd) {
         pollfd pfd{fd, POLLIN, 0};
         poll(&pfd, 1, 1);
+        const std::lock_guard<std::mutex> lock(busy);
         if (pfd.revents & (POLLERR | POLLHUP | POLLNVAL) && !(pfd.revents & POLLIN) && !fifo) {
           lost_reason = "poll: device error or hang-up";
           state.device_lost(now_s), open_fd = false;
@@ -130,46 +175,10 @@ int main(int argc, char** argv) {
         for (std::size_t n; (n = read_some()) > 0;)
           for (std::size_t i = 0; i < n; ++i) state.apply(events[i], now_s);
       } else {
-        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
       }
-      helisim_msg_FrameClock tick{};
-      if (clock.take_latest(tick) && tick.run_id == o.run_id) {
-        if (tick.stopping) stop_frame = static_cast<long long>(tick.stamp.frame);
-        if (static_cast<long long>(tick.stamp.frame) > last_frame) {
-          now_s = tick.stamp.sim_time_s;
-          // Replay: every recorded event due by this frame's time.
-          while (replay) {
-            if (next == pending) {
-              pending = read_some(), next = 0;
-              if (pending == 0) break;
-            }
-            if (first_event_s < 0.0) first_event_s = events[next].time_s;
-            if (events[next].time_s - first_event_s > now_s + 1e-9) break;
-            state.apply(events[next++], now_s);
-          }
-          const hp::PilotFrame f = state.evaluate(now_s);
-          helisim_msg_PilotCommand c{};
-          c.stamp = tick.stamp;
-          c.stamp.frame_id = helisim_msg_FRAME_NONE;
-          c.coll_mr_rad = f.command_rad[hp::kCollMr];
-          c.b1_rad = f.command_rad[hp::kB1];
-          c.a1_rad = f.command_rad[hp::kA1];
-          c.coll_tr_rad = f.command_rad[hp::kCollTr];
-          for (int i = 0; i < hp::kChannels; ++i) c.raw[i] = f.raw[i];
-          c.pilot_selected = f.pilot_selected;
-          c.valid = f.valid;
-          c.fault = static_cast<helisim_msg_PilotFault>(f.fault);
-          c.frozen_channel = f.frozen_channel;
-          c.events = state.events();
-          c.device_faults = state.device_faults();
-          c.freeze_faults = state.freeze_faults();
-          c.run_id = o.run_id;
-          out.write(c);
-          ++frames, valid_frames += f.valid, selected_frames += f.pilot_selected;
-          last_frame = static_cast<long long>(tick.stamp.frame);
-          last_activity = monotonic_s();
-        }
-      }
+      frame();  // a clock sample that came before the listener was attached
+      const std::lock_guard<std::mutex> lock(busy);
       const bool completed = stop_frame >= 0 && last_frame >= stop_frame;
       const double idle_bound_s = last_frame < 0 ? o.join_timeout_s + o.idle_timeout_s : o.idle_timeout_s;
       if (completed || monotonic_s() - last_activity > idle_bound_s || stop_requested().load()) {

@@ -59,7 +59,7 @@ def record(tau_us, etype, code, value):
 AXES_A = {  # channel: (evdev code, raw_min, raw_max, sign, expo, deadband, range_rad, trim_rad)
     "a1": (ABS_X, 0, 2047, -1, 0.3, 0.05, 0.08, 0.002),
     "b1": (ABS_Y, -512, 511, 1, 0.0, 0.0, 0.06, -0.001),
-    "coll_mr": (ABS_Z, 0, 255, 1, 0.2, 0.0, 0.04, 0.0),
+    "coll_mr": (ABS_Z, 0, 255, 1, 0.2, 0.0, 0.04, 0.01),
 }
 NAMES = {ABS_X: "ABS_X", ABS_Y: "ABS_Y", ABS_Z: "ABS_Z"}
 
@@ -157,7 +157,7 @@ def test_doublet_and_handover():
     with open(dev, "wb") as f:
         for e in events:
             f.write(record(*e))
-    r, s, out = run("a", dev, map_path, duration)
+    r, s, out = run("a", dev, map_path, duration, ("--controller", "open-loop"))
     pilot_summary = s.get("pilot", {})
     check("A: the run with the pilot completes", r.returncode == 0 and s.get("ok") and
           s["services"]["pilot"]["exit_code"] == 0, (r.returncode, r.stderr[-600:]))
@@ -214,35 +214,34 @@ def test_doublet_and_handover():
     print(f"  A: roll rate in the doublet's halves: {p_first:.4f}, {p_second:.4f} rad/s")
     check("A: the roll rate follows the stick doublet with the mapping's sign (negative, then positive)",
           p_first < -0.02 and p_second > p_first + 0.04, (p_first, p_second))
-    # The hand-overs: per-frame change of the command.
+    # The hand-overs. The law beneath is open loop here (the plant's hover trim, constant: the summary's
+    # hover_trim_rad), so that the blend is seen alone: a pilot offset m_k from the trim is flown as w_k m_k.
     ab = by_frame(act)
     frames = sorted(ab)
+    ctrl_err = max(np.max(np.abs(command(ab[k]) - trim)) for k in range(0, 200) if k in ab)
+    check("A: before the hand-over the open-loop law flies the hover trim (1e-12 rad)", ctrl_err <= 1e-12, ctrl_err)
     u = np.array([command(ab[k]) for k in frames])
-    jumps = np.abs(np.diff(u, axis=0))[:, mapped_channels].max(axis=1)  # jumps[i]: frame frames[i+1]
+    jumps = np.abs(np.diff(u, axis=0))[:, mapped_channels].max(axis=1)  # jumps[i]: into frame frames[i+1]
     jump_at = dict(zip(frames[1:], jumps))
     nb = int(round(blend_s / DT))
-    # The controller's own per-frame change: in the hover before, and recovering after the pilot's flight.
-    normal_ctrl = max(jump_at[k] for k in list(range(100, 200)) + list(range(601 + nb + 4, 601 + nb + 100))
-                      if k in jump_at)
-    normal_pilot = max(jump_at[k] for k in range(260, 295) if k in jump_at)  # the stick at rest, the pilot flying
-    normal = max(normal_ctrl, normal_pilot)
+    pilot_off = {k: v - trim for k, v in expected.items()}  # the pilot's offsets m_k
+    normal_pilot = max(np.max(np.abs(pilot_off[k] - pilot_off[k - 1])[mapped_channels]) for k in range(260, 295))
     for label, start in (("controller -> pilot", 201), ("pilot -> controller", 601)):
         window = [k for k in range(start - 2, start + nb + 4) if k in jump_at]
-        before, after = u[frames.index(start - 3)], u[frames.index(start + nb + 3)]
-        if label.endswith("pilot"):
-            pilot_cmd = expected[start]
-            step = np.max(np.abs((pilot_cmd - before)[mapped_channels]))  # what a switch without blend would make
-        else:
-            step = np.max(np.abs((after - before)[mapped_channels]))
-        # |u_k - u_k-1| <= |pilot - controller| dt / blend_s + max(|dcontroller|, |dpilot|); |pilot - controller|
-        # is the step, give or take the controller's drift over the blend (nb frames of its largest change).
-        bound = (step + (nb + 6) * normal) * DT / blend_s + normal
+        # A switch without blend steps by the whole offset; the blend moves w by dt / blend_s a frame, so
+        # |u_k - u_k-1| <= |m| dt / blend_s + max |m_k - m_k-1| (the stick's own change), + 1e-12 for the doubles.
+        step = max(np.max(np.abs(pilot_off[k][mapped_channels])) for k in window if k in pilot_off)
+        moving = max(np.max(np.abs(pilot_off[k] - pilot_off[k - 1])[mapped_channels]) for k in window
+                     if k in pilot_off and k - 1 in pilot_off)
+        bound = step * DT / blend_s + moving + 1e-12
         worst_jump = max(jump_at[k] for k in window)
-        print(f"  A: hand-over {label} at frame {start}: max per-frame jump {worst_jump:.3g} rad over the "
-              f"{blend_s} s blend, bound {bound:.3g}; a switch without blend: {step:.3g} rad; normal per-frame "
-              f"change: controller {normal_ctrl:.3g}, pilot {normal_pilot:.3g} rad")
-        check(f"A: hand-over {label}: no step (max jump <= blend bound, and < step / 5)",
-              worst_jump <= bound and worst_jump < step / 5 and step > 5 * normal, (worst_jump, bound, step, normal))
+        blended = sum(1 for k in window if 0 < abs(ab[k]["coll_mr_rad"] - trim[0]) < 0.999 * abs(pilot_off[k][0]))
+        print(f"  A: hand-over {label} at frame {start}: max per-frame jump {worst_jump:.3g} rad ({blended} frames "
+              f"blending over {blend_s} s), bound {bound:.3g}; a switch without blend: {step:.3g} rad; normal "
+              f"per-frame change with the pilot flying: {normal_pilot:.3g} rad")
+        check(f"A: hand-over {label}: no step (max jump <= the blend's bound, and < step / 10)",
+              worst_jump <= bound and worst_jump < step / 10 and abs(blended - (nb - 1)) <= 1,
+              (worst_jump, bound, step, blended))
     check("A: the run summary counts the hand-overs and no fault",
           pilot_summary.get("handovers_to_pilot") == 1 and pilot_summary.get("handovers_to_controller") == 1
           and pilot_summary["faults"].get("axis_frozen") == 0 and pilot_summary["faults"].get("device_lost") == 0,
@@ -298,6 +297,11 @@ def test_frozen_axis_with_sas():
           ps["faults"].get("axis_frozen") == 2 and ps["faults"].get("device_lost") == 0 and
           ps["fallback_frames"] >= (4.0 - 2.51) / DT + (6.0 - 5.02) / DT - 10, ps)
     ab = by_frame(act)
+    u = {k: command(ab[k])[:3] for k in ab}
+    jump = lambda ks: max(np.max(np.abs(u[k] - u[k - 1])) for k in ks if k in u and k - 1 in u)
+    nb = int(round(blend_s / DT))
+    print(f"  B: the hover law's own per-frame change (sensor noise through its gains): max {jump(range(20, 100)):.3g} "
+          f"rad; at the fallback (frames {want_faults[0]}-{want_faults[0] + nb + 2}): max {jump(range(want_faults[0], want_faults[0] + nb + 3)):.3g} rad")
     hold = [ab[k]["source"] for k in range(want_faults[0] + int(blend_s / DT) + 3, 400) if k in ab]
     check("B: after the fault and the blend the controller's hold flies", hold and all(x == 0 for x in hold), hold[:5])
     # SAS: every frame the pilot flew, command - trim - mapping = (-k_p p, +k_q q) of the sensors' gyro in that frame.
@@ -363,8 +367,12 @@ def test_lost_device():
 
 
 def test_bad_input():
-    good = os.path.join(TMP, "a.toml")
-    dev = os.path.join(TMP, "a.events")
+    good = os.path.join(TMP, "good.toml")
+    open(good, "w").write(map_text(AXES_A, 1.0, 0.4))
+    dev = os.path.join(TMP, "centre.events")
+    with open(dev, "wb") as f:
+        for e in stream(0.5, lambda ch, t: {"a1": 1023, "b1": 0, "coll_mr": 128}[ch], []):
+            f.write(record(*e))
     bad = os.path.join(TMP, "bad.toml")
     open(bad, "w").write(map_text(AXES_A, 1.0, 0.4).replace("expo = 0.3", "expo = 3"))
     unknown = os.path.join(TMP, "unknown.toml")

@@ -323,8 +323,9 @@ int main(int argc, char** argv) {
   auto* rt = run_cmd->add_flag("--realtime", run_opts.realtime, "100 Hz on absolute deadlines");
   run_cmd->add_flag("--lockstep", lockstep_flag, "as fast as every service allows, deterministic (default)")->excludes(rt);
   run_cmd->add_option("--seed", run_opts.seed, "seed of the run");
-  run_cmd->add_option("--controller", run_opts.controller, "controller law: hover, nn, inversion (NN off)")
-      ->check(CLI::IsMember({"hover", "nn", "inversion"}));
+  run_cmd->add_option("--controller", run_opts.controller,
+                      "controller law: hover, nn, inversion (NN off), open-loop (the plant's hover trim)")
+      ->check(CLI::IsMember({"hover", "nn", "inversion", "open-loop"}));
   run_cmd->add_option("--out", run_opts.out, "HDF5 dataset (never overwritten)");
   run_cmd->add_option("--compression", run_opts.compression,
                       "gzip level of the dataset's tables, 0-9 (0: none, a file about 2x larger, lockstep ~15 % faster)")

@@ -160,6 +160,7 @@ struct ControllerCore::State {
   Eigen::Vector3d track_sum2 = Eigen::Vector3d::Zero(), rate_sum2 = Eigen::Vector3d::Zero();
   long track_count = 0;
   HoverSetpoint setpoint;
+  double held_down_m = std::numeric_limits<double>::quiet_NaN();  ///< hold_at's height (NED down); NaN: none
 
   /// The height to hold at time t: the start height, then a ramp at the descent rate to descend_to_m.
   double height_setpoint_m(double t) const {
@@ -242,7 +243,7 @@ ControllerCore::~ControllerCore() = default;
 
 helisim_msg_ActuatorCommand ControllerCore::step(const helisim_msg_SensorSample& sample, unsigned long long run_id) {
   State& s = *s_;
-  s.setpoint.down_m = -s.height_setpoint_m(sample.stamp.sim_time_s);
+  s.setpoint.down_m = std::isnan(s.held_down_m) ? -s.height_setpoint_m(sample.stamp.sim_time_s) : s.held_down_m;
   ControlVector u;
   if (s.nn_law) {
     const HoverMeasurement hm = measurement(sample);
@@ -282,6 +283,17 @@ helisim_msg_ActuatorCommand ControllerCore::step(const helisim_msg_SensorSample&
 }
 
 ControlVector ControllerCore::hover_trim() const { return s_->open_loop_controls; }
+
+void ControllerCore::hold_at(const helisim_msg_SensorSample& sample) {
+  State& s = *s_;
+  const HoverMeasurement m = measurement(sample);
+  if (!std::isfinite(m.north) || !std::isfinite(m.east) || !std::isfinite(m.down) || !std::isfinite(m.psi)) return;
+  s.setpoint.north_m = m.north, s.setpoint.east_m = m.east, s.setpoint.psi_rad = m.psi;
+  s.held_down_m = m.down;
+  s.hover.integral.setZero();
+  s.nn_setpoint.position_ned_m = Eigen::Vector3d(m.north, m.east, m.down);
+  s.nn_setpoint.heading_rad = m.psi;
+}
 
 void ControllerCore::summary(nlohmann::json& stats) const {
   const State& s = *s_;

@@ -105,6 +105,10 @@ class ControllerCore {
   /// The hover trim's controls of the controller's model (coll_mr, b1, a1, coll_tr) [rad]: the centre of a pilot's
   /// sticks (libs/pilot_input).
   ControlVector hover_trim() const;
+  /// While a pilot flies: the law's hold moves to the vehicle's measured position, height and heading, and the hover
+  /// law's integrators are emptied, so that handed back it holds where the pilot left it instead of flying back to
+  /// the start with wound-up integrators. A measurement that is not finite is ignored.
+  void hold_at(const helisim_msg_SensorSample& s);
 
  private:
   struct State;
