@@ -235,7 +235,8 @@ def test_doublet_and_handover():
                      if k in pilot_off and k - 1 in pilot_off)
         bound = step * DT / blend_s + moving + 1e-12
         worst_jump = max(jump_at[k] for k in window)
-        blended = sum(1 for k in window if 0 < abs(ab[k]["coll_mr_rad"] - trim[0]) < 0.999 * abs(pilot_off[k][0]))
+        # Frames of the blend: neither the law's trim nor the pilot's (source 0 with the command off the trim).
+        blended = sum(1 for k in window if ab[k]["source"] == 0 and abs(ab[k]["coll_mr_rad"] - trim[0]) > 1e-12)
         print(f"  A: hand-over {label} at frame {start}: max per-frame jump {worst_jump:.3g} rad ({blended} frames "
               f"blending over {blend_s} s), bound {bound:.3g}; a switch without blend: {step:.3g} rad; normal "
               f"per-frame change with the pilot flying: {normal_pilot:.3g} rad")
