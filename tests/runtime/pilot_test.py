@@ -21,6 +21,7 @@ frame with sim_time_s >= tau) are computed again here, independently of libs/pil
   C. a FIFO whose writer closes: a lost device, counted; the controller flies.
   D. bad options and mapping files exit 2 with file, line, key and reason.
 Usage: /usr/bin/python3 tests/runtime/pilot_test.py PATH_TO_HELISIM
+       /usr/bin/python3 tests/runtime/pilot_test.py --write-stream DIR   (run A's stream and mapping, for a manual run)
 """
 import json
 import os
@@ -34,7 +35,7 @@ import time
 import h5py
 import numpy as np
 
-TOOL = sys.argv[1]
+TOOL = sys.argv[1]  # or --write-stream DIR: write run A's a.events and a.toml there, and exit
 TMP = tempfile.mkdtemp(prefix="helisim-pilot-")
 RESULTS = []
 DT = 0.01  # the run's frame period [s]
@@ -139,24 +140,33 @@ def command(row):
     return np.array([row["coll_mr_rad"], row["b1_rad"], row["a1_rad"], row["coll_tr_rad"]])
 
 
-def test_doublet_and_handover():
-    blend_s = 0.4
-    map_path = os.path.join(TMP, "a.toml")
-    open(map_path, "w").write(map_text(AXES_A, 3.0, blend_s))
+BLEND_A = 0.4
 
-    def stick(ch, t):
-        if ch == "a1":  # the roll doublet: +-400 counts (x = +-0.39) for 0.5 s each
-            return 1023 + (400 if 3.0 <= t < 3.5 else -400 if 3.5 <= t < 4.0 else 0)
-        if ch == "b1":  # a slow ramp forward and back
-            return 0 + int(120 * max(0.0, 1.0 - abs(t - 5.0) / 0.5))
-        return 128
 
-    duration = 8.0
-    events = stream(duration, stick, [2.0, 6.0])
-    dev = os.path.join(TMP, "a.events")
+def stick_a(ch, t):
+    if ch == "a1":  # the roll doublet: +-400 counts (x = +-0.39) for 0.5 s each
+        return 1023 + (400 if 3.0 <= t < 3.5 else -400 if 3.5 <= t < 4.0 else 0)
+    if ch == "b1":  # a slow ramp forward and back
+        return 0 + int(120 * max(0.0, 1.0 - abs(t - 5.0) / 0.5))
+    return 128
+
+
+def write_a(directory):
+    """Run A's mapping and stream: a.toml, a.events in `directory`; returns the events and the paths."""
+    map_path = os.path.join(directory, "a.toml")
+    open(map_path, "w").write(map_text(AXES_A, 3.0, BLEND_A))
+    events = stream(8.0, stick_a, [2.0, 6.0])
+    dev = os.path.join(directory, "a.events")
     with open(dev, "wb") as f:
         for e in events:
             f.write(record(*e))
+    return events, dev, map_path
+
+
+def test_doublet_and_handover():
+    blend_s = BLEND_A
+    duration = 8.0
+    events, dev, map_path = write_a(TMP)
     r, s, out = run("a", dev, map_path, duration, ("--controller", "open-loop"))
     pilot_summary = s.get("pilot", {})
     check("A: the run with the pilot completes", r.returncode == 0 and s.get("ok") and
@@ -405,4 +415,8 @@ def main():
 
 
 if __name__ == "__main__":
+    if TOOL == "--write-stream":
+        os.makedirs(sys.argv[2], exist_ok=True)
+        write_a(sys.argv[2])
+        sys.exit(0)
     sys.exit(main())
