@@ -25,6 +25,7 @@ Usage: /usr/bin/python3 tests/runtime/pilot_test.py PATH_TO_HELISIM
 """
 import json
 import os
+import shutil
 import struct
 import subprocess
 import sys
@@ -410,6 +411,8 @@ def main():
     test_frozen_axis_with_sas()
     test_lost_device()
     failed = RESULTS.count(False)
+    if not failed:
+        shutil.rmtree(TMP, ignore_errors=True)  # kept for a look when something failed
     print(f"{len(RESULTS) - failed} passed, {failed} failed")
     return 1 if failed else 0
 
