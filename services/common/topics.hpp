@@ -20,6 +20,7 @@
 #include "dds.hpp"
 #include "environment.h"
 #include "health.h"
+#include "pilot.h"
 #include "ranging.h"
 #include "sensors.h"
 #include "vehicle_state.h"
@@ -36,6 +37,7 @@ inline constexpr const char* kEnvironment = "helisim/environment";
 inline constexpr const char* kFrameDone = "helisim/frame_done";
 inline constexpr const char* kHealth = "helisim/health";
 inline constexpr const char* kParticipant = "helisim/participant";
+inline constexpr const char* kPilot = "helisim/pilot";
 }  // namespace names
 
 /// Samples of history of the data topics: 10.24 s at 100 Hz; HELISIM_STREAM_HISTORY overrides it (`helisim run --shm`
@@ -95,6 +97,8 @@ inline constexpr TopicSpec kTopics[] = {
     {names::kFrameDone, &helisim_msg_FrameDone_desc, qos_spec::kDone, "a role has finished frame k"},
     {names::kHealth, &helisim_msg_ServiceHealth_desc, qos_spec::kHealth,
      "a participant's health, once per 100 frames (every helisim service writes it; optional for others)"},
+    {names::kPilot, &helisim_msg_PilotCommand_desc, qos_spec::kStream,
+     "helisim-pilot's sticks at clock(k) (optional; a controller started with --pilot-map reads it)"},
 };
 
 /// The DDS QoS of a spec: for a topic's writers, or (`reader`) its readers, which request no deadline.
@@ -162,7 +166,8 @@ struct Topics {
         environment(p, names::kEnvironment, &helisim_msg_EnvironmentSample_desc, qos.stream),
         frame_done(p, names::kFrameDone, &helisim_msg_FrameDone_desc, qos.done_in),
         health(p, names::kHealth, &helisim_msg_ServiceHealth_desc, qos.health),
-        participant(p, names::kParticipant, &helisim_msg_ParticipantAnnouncement_desc, qos.participant_in) {}
+        participant(p, names::kParticipant, &helisim_msg_ParticipantAnnouncement_desc, qos.participant_in),
+        pilot(p, names::kPilot, &helisim_msg_PilotCommand_desc, qos.stream) {}
   TopicQos qos;
   LazyTopic<helisim_msg_FrameClock> frame_clock;
   LazyTopic<helisim_msg_VehicleTruth> truth;
@@ -173,6 +178,7 @@ struct Topics {
   LazyTopic<helisim_msg_FrameDone> frame_done;
   LazyTopic<helisim_msg_ServiceHealth> health;
   LazyTopic<helisim_msg_ParticipantAnnouncement> participant;
+  LazyTopic<helisim_msg_PilotCommand> pilot;
 };
 
 }  // namespace helisim::runtime

@@ -44,6 +44,8 @@ Grant grant_of(const std::string& role) {
   // The contract's start-up: every participant learns the run id, mode and safe command from the announcements.
   if (std::find(g.subscribe.begin(), g.subscribe.end(), kParticipant) == g.subscribe.end())
     g.subscribe.push_back(kParticipant);
+  // The recorder records the optional pilot topic (helisim-pilot's sticks) whether or not a pilot flies.
+  if (role == "recorder") g.subscribe.push_back(kPilot);
   return g;
 }
 
