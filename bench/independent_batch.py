@@ -4,6 +4,7 @@ finding (an effect named that was not hidden), parameter error p50/p90 (relative
 Seeds are drawn per run (or --seed) and printed with every record, so a failing record can be re-run alone.
 
 Usage: independent_batch.py HELISIM [--records N] [--effects a,b] [--seed S] [--jobs J] [--duration S] [--check]
+                             [--generator-args ARGS] [--validate-args ARGS] [--raw FILE.jsonl] [--from-raw FILE.jsonl]
 --check: exit 1 unless every effect meets the issue's goals (no false finding, detection >= 90 %, +-2 sigma
 coverage >= 90 %; `vibration`, outside the vocabulary: unexplained in every record).
 """
@@ -25,19 +26,21 @@ KEYS = {
     "input_scale": [("input_scale_%s" % c, lambda t, i=i: t["input_scale"][i]) for i, c in enumerate(["coll_mr", "b1", "a1", "coll_tr"])],
     "sensor_scale": [("scale_%s" % c, lambda t, i=i: t["gyro_scale"][i]) for i, c in enumerate("pqr")],
     "sensor_bias": [("bias_%s_rad_s" % c, lambda t, i=i: t["gyro_bias_rad_s"][i]) for i, c in enumerate("pqr")],
+    # The generator's rotor speed ratio times Appendix A's 870 rpm.
+    "rotor_speed": [("rotor_speed_rad_s", lambda t: t["rotor_speed_ratio"] * 870.0 * 3.141592653589793 / 30.0)],
 }
 # With the generator's second-order servos (--servo-wn > 0) a lag or a delay named for them is true, not false.
 SERVO_TRUE = {"actuator_lag", "time_delay"}
 
 
-def run_one(helisim, effect, seed, duration, tmp, extra):
+def run_one(helisim, effect, seed, duration, tmp, extra, validate_extra):
     csv = os.path.join(tmp, f"{effect}_{seed}.csv")
     tj = os.path.join(tmp, f"{effect}_{seed}.json")
     g = subprocess.run(["/usr/bin/python3", GEN, csv, "--seed", str(seed), "--effect", effect, "--duration",
                         str(duration), "--truth-json", tj] + extra, capture_output=True, text=True)
     if g.returncode != 0:
         return effect, seed, None, g.stderr.strip()
-    out = subprocess.run([helisim, "validate", "--data", csv, "--params", "r50", "--json"], check=True,
+    out = subprocess.run([helisim, "validate", "--data", csv, "--params", "r50", "--json"] + validate_extra, check=True,
                          capture_output=True, text=True).stdout
     return effect, seed, json.load(open(tj)), json.loads(out)
 
@@ -53,12 +56,13 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("helisim")
     ap.add_argument("--records", type=int, default=10)
-    ap.add_argument("--effects", default="none,time_delay,control_phase,input_scale,sensor_scale,sensor_bias,vibration")
+    ap.add_argument("--effects", default="none,time_delay,control_phase,input_scale,sensor_scale,sensor_bias,rotor_speed,vibration")
     ap.add_argument("--seed", type=int)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--check", action="store_true")
     ap.add_argument("--generator-args", default="", help="passed to the generator, e.g. '--gust-sigma 0'")
+    ap.add_argument("--validate-args", default="", help="passed to validate, e.g. '--set model.thesis_climb_power=true'")
     ap.add_argument("--raw", help="JSON lines: every record's truth, findings and verdict")
     ap.add_argument("--from-raw", help="summarise a --raw file of an earlier run instead of running")
     o = ap.parse_args()
@@ -75,7 +79,8 @@ def main():
     work = [(e, base * 100 + i) for e in effects for i in range(o.records)]
     results = {e: [] for e in effects}
     with tempfile.TemporaryDirectory() as tmp, concurrent.futures.ThreadPoolExecutor(o.jobs) as pool:
-        futures = [pool.submit(run_one, o.helisim, e, s, o.duration, tmp, o.generator_args.split()) for e, s in work]
+        futures = [pool.submit(run_one, o.helisim, e, s, o.duration, tmp, o.generator_args.split(),
+                               o.validate_args.split()) for e, s in work]
         for f in concurrent.futures.as_completed(futures):
             effect, seed, truth, r = f.result()
             if truth is None:
@@ -136,7 +141,7 @@ def summarise(results, effects, servos, check, base):
         fin, fn = 0, 0
         for e in effects:
             for key, get in KEYS.get(e, []):
-                base_value = 1.0 if key.startswith("input_scale") else 0.0
+                base_value = 1.0 if key.startswith("input_scale") else (91.106186954 if key == "rotor_speed_rad_s" else 0.0)
                 for _, truth, r in results[e]:
                     for x in r["findings"]:
                         if x["effect"] != e or x["parameters"].get(key) is None:
@@ -150,6 +155,21 @@ def summarise(results, effects, servos, check, base):
                         fn += 1
         if fn:
             print(f"coverage with a systematic floor of {floor:.2f} |estimate - base|: {fin} of {fn} ({fin / fn:.3f})")
+    # The same estimates with the covariance that takes the segments as independent (before the long-run variance).
+    old_in, old_n = 0, 0
+    for e in effects:
+        for key, get in KEYS.get(e, []):
+            for _, truth, r in results[e]:
+                for x in r["findings"]:
+                    if x["effect"] != e or x["parameters"].get(key) is None:
+                        continue
+                    sig = x.get("uncertainty_independent_segments", {}).get(key)
+                    if sig is None:
+                        continue
+                    old_n += 1
+                    old_in += abs(x["parameters"][key] - get(truth)) <= 2 * sig
+    if old_n:
+        print(f"coverage of +-2 sigma with the segments taken as independent: {old_in} of {old_n} ({old_in / old_n:.3f})")
     cov = all_in / all_n if all_n else float("nan")
     print(f"coverage of +-2 sigma over all estimated parameters: {all_in} of {all_n} ({cov:.3f})")
     if all_n and cov < 0.9:

@@ -11,13 +11,16 @@ plus the heading (psi' = r). Around it, written here from their definitions:
     derivatives see as air-relative velocity;
   - the pilot: a discrete LQR on the same linear model (scipy), through a 0.05 s first-order lag of the hands, with
     a doublet and a sine dwell per axis added to its command;
+  - the rotor speed off nominal (`rotor_speed`, n = Omega/Omega_0): the model's rotor terms rescaled by blade-element
+    momentum theory in hover (Appendix A's W, R, a, b, c; below, rotor_speed_model) and the trim collective moved to
+    the BEMT hover collective at n Omega_0;
   - the gyros: (1 + scale) * rate + bias + coloured noise (a first-order Gauss-Markov process, 0.001 rad/s, 0.3 s, beside white
     noise); attitude and velocity noise white; an optional vibration pickup (a sine on p and q) outside the fit's
     vocabulary.
 Zero-order hold at 100 Hz (scipy.linalg.expm of the augmented matrix); the record sampled at 100 Hz.
 
 Usage: independent_records.py OUT.csv --seed N [--effect NAME] [--duration S] [--truth-json FILE]
-NAME: none, time_delay, control_phase, input_scale, sensor_scale, sensor_bias, vibration (outside the vocabulary).
+NAME: none, time_delay, control_phase, input_scale, sensor_scale, sensor_bias, rotor_speed, vibration (outside the vocabulary).
 The drawn truth is written as JSON (--truth-json) for the batch to compare with.
 """
 import argparse
@@ -34,7 +37,11 @@ REF = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "reference"
 STATES = ["u", "w", "q", "theta", "beta_c_cr", "v", "p", "phi", "r", "beta_s_cr"]
 VELOCITIES = [0, 1, 5]  # u, w, v rows/columns in ft/s
 CHANNELS = ["coll_mr", "b1", "a1", "coll_tr"]
-EFFECTS = ["none", "time_delay", "control_phase", "input_scale", "sensor_scale", "sensor_bias", "vibration"]
+EFFECTS = ["none", "time_delay", "control_phase", "input_scale", "sensor_scale", "sensor_bias", "rotor_speed", "vibration"]
+# Appendix A (thesis listing): weight [lb], main-rotor radius [ft], lift slope [1/rad], blades, chord [ft], speed [rpm].
+WT_LB, R_FT, A_MR, B_MR, C_FT, RPM_MR = 97.85, 5.05, 6.0, 2.0, 0.354, 870.0
+RHO_SLUG_FT3 = 0.002377  # sea level
+
 
 
 def read_table(name):
@@ -70,6 +77,54 @@ def thesis_model():
     return a, b, trim
 
 
+def bemt_hover(n):
+    """Blade-element momentum theory in hover at n times the nominal rotor speed (untwisted blades, uniform inflow;
+    e.g. Leishman, Principles of Helicopter Aerodynamics, Eq. 3.56): C_T = W / (rho A (n Omega R)^2),
+    lambda_i = sqrt(C_T / 2), theta_0 = 6 C_T / (sigma a) + 3/2 lambda_i. Returns (theta_0 [rad], lambda_i)."""
+    sigma = B_MR * C_FT / (math.pi * R_FT)
+    tip = n * RPM_MR * math.pi / 30.0 * R_FT
+    ct = WT_LB / (RHO_SLUG_FT3 * math.pi * R_FT ** 2 * tip ** 2)
+    lam = math.sqrt(ct / 2.0)
+    return 6.0 * ct / (sigma * A_MR) + 1.5 * lam, lam
+
+
+def rotor_speed_model(a, b, n):
+    """The Table 5.5/5.6 model at n times the nominal rotor speed, its rotor terms rescaled (the thesis prints it at
+    n = 1; x = [u w q theta bc v p phi r bs psi]):
+      - forces and moments per blade pitch scale with the blades' dynamic pressure, n^2: the main rotor's controls, the
+        control rotor's tilt of the main blades (its state columns), the tail rotor's collective (geared);
+      - per velocity and per rate with n (force per velocity ~ rho A Omega R; flap lag ~ 1/Omega times a stiffness
+        ~ Omega^2);
+      - the heave row with BEMT's inflow feedback, dC_T (1 + sigma a / (16 lambda_i)) = sigma a / 6 dtheta_0
+        - sigma a / 8 dlambda_c: Z_theta0 ~ n^2 k(n), Z_w ~ n k(n), k(n) = (1 + g) / (1 + g n), g = sigma a / (16 lambda_i(1));
+      - the control rotor's flapping (its rows) with n: its time constant is 16 / (gamma Omega); the body rates it
+        feels (-q, -p: the hub's rotation) do not scale;
+      - gravity and the kinematics do not change."""
+    a, b = a.copy(), b.copy()
+    if n == 1.0:
+        return a, b
+    sigma = B_MR * C_FT / (math.pi * R_FT)
+    g = sigma * A_MR / (16.0 * bemt_hover(1.0)[1])
+    k = (1.0 + g) / (1.0 + g * n)
+    u, w, q, th, bc, v, p, ph, r, bs = range(10)
+    for row in (u, q, v, p, r):
+        for col in (u, w, v, q, p, r):
+            a[row, col] *= n
+        for col in (bc, bs):
+            a[row, col] *= n * n
+        b[row, :] *= n * n
+    a[w, [u, v, q, p]] *= n
+    a[w, w] *= n * k
+    a[w, [bc, bs]] *= n * n
+    b[w, :] *= n * n
+    b[w, 0] *= k
+    for row in (bc, bs):
+        a[row, bc] *= n
+        a[row, bs] *= n
+        b[row, :] *= n
+    return a, b
+
+
 def discretize(a, b, dt):
     n, m = a.shape[0], b.shape[1]
     big = np.zeros((n + m, n + m))
@@ -81,7 +136,8 @@ def discretize(a, b, dt):
 
 def draw(effect, rng):
     t = {"effect": effect, "delay_s": [0.0] * 4, "control_phase_deg": 0.0, "input_scale": [1.0] * 4,
-         "gyro_scale": [0.0] * 3, "gyro_bias_rad_s": [0.0] * 3, "vibration_hz": 0.0, "vibration_rad_s": 0.0}
+         "gyro_scale": [0.0] * 3, "gyro_bias_rad_s": [0.0] * 3, "vibration_hz": 0.0, "vibration_rad_s": 0.0,
+         "rotor_speed_ratio": 1.0}
     sign = lambda: 1.0 if rng.uniform() < 0.5 else -1.0
     if effect == "time_delay":
         t["delay_s"] = list(rng.uniform(0.03, 0.1, 4))
@@ -93,6 +149,8 @@ def draw(effect, rng):
         t["gyro_scale"] = [sign() * rng.uniform(0.08, 0.2) for _ in range(3)]
     elif effect == "sensor_bias":
         t["gyro_bias_rad_s"] = [sign() * rng.uniform(0.01, 0.03) for _ in range(3)]
+    elif effect == "rotor_speed":
+        t["rotor_speed_ratio"] = 1.0 + sign() * rng.uniform(0.04, 0.10)
     elif effect == "vibration":
         t["vibration_hz"] = rng.uniform(2.0, 4.0)
         t["vibration_rad_s"] = rng.uniform(0.04, 0.08)
@@ -104,6 +162,10 @@ def draw(effect, rng):
 def simulate(truth, seed, duration_s, dt=0.01, gust_sigma=0.1, colour_sigma=0.001, servo_wn=40.0):
     rng = np.random.default_rng(seed + 1000)
     a, b, trim = thesis_model()
+    n = truth.get("rotor_speed_ratio", 1.0)
+    a, b = rotor_speed_model(a, b, n)
+    # The hover collective at n: the table's trim moved by BEMT's change (the tail rotor's, 0.0046 rad, is left).
+    trim["coll_mr"] += bemt_hover(n)[0] - bemt_hover(1.0)[0]
     ad, bd = discretize(a, b, dt)
     # The pilot: a discrete LQR on the model (cheap states, dear controls: a low-bandwidth pilot).
     q = np.diag([1.0, 1.0, 2.0, 20.0, 0.0, 1.0, 2.0, 20.0, 2.0, 0.0, 10.0])
@@ -204,10 +266,15 @@ def main():
     ap.add_argument("--gust-sigma", type=float, default=0.1, help="turbulence, m/s (0: none)")
     ap.add_argument("--colour-sigma", type=float, default=0.001, help="coloured gyro noise, rad/s (0: none)")
     ap.add_argument("--servo-wn", type=float, default=40.0, help="servo natural frequency, rad/s (0: ideal servos)")
+    ap.add_argument("--rotor-speed-ratio", type=float, help="Omega/Omega_0 of a rotor_speed record (else drawn)")
     o = ap.parse_args()
     if not 8.0 <= o.duration <= 600.0:
         raise SystemExit("independent_records.py: --duration: must be within 8-600 s")
     truth = draw(o.effect, np.random.default_rng(o.seed))
+    if o.rotor_speed_ratio is not None:
+        if o.effect != "rotor_speed" or not 0.7 <= o.rotor_speed_ratio <= 1.2:
+            raise SystemExit("independent_records.py: --rotor-speed-ratio: needs --effect rotor_speed and 0.7-1.2")
+        truth["rotor_speed_ratio"] = o.rotor_speed_ratio
     rows = simulate(truth, o.seed, o.duration, gust_sigma=o.gust_sigma, colour_sigma=o.colour_sigma, servo_wn=o.servo_wn)
     with open(o.out, "w") as f:
         f.write(f"# independent record (thesis Table 5.5/5.6 linear model), seed {o.seed}, effect {o.effect}\n")

@@ -291,6 +291,9 @@ TEST(Validation, ControlPhaseIsNamedWithItsAngle) {
 
 TEST(Validation, InputScale) { expect_found(hidden(hv::Effect::kInputScale, 44, 100.0), hv::Effect::kInputScale, 0.1, 0.0); }
 TEST(Validation, SensorScale) { expect_found(hidden(hv::Effect::kSensorScale, 45, 100.0), hv::Effect::kSensorScale, 0.2, 0.0); }
+// Issue 13: the rotor speed off nominal (RPM_MR, drawn 4-10 % away): within 1 % of Omega, a quarter of the smallest
+// drawn offset, so the found speed cannot be the nominal one.
+TEST(Validation, RotorSpeed) { expect_found(hidden(hv::Effect::kRotorSpeed, 46, 100.0), hv::Effect::kRotorSpeed, 0.01, 0.0); }
 
 TEST(Validation, TwoEffectsDelayAndPayload) {
   Rng rng(41);

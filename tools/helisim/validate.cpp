@@ -108,6 +108,7 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
     findings.push_back({{"effect", f.name},
                         {"parameters", named(f.parameters)},
                         {"uncertainty", named(f.uncertainty)},
+                        {"uncertainty_independent_segments", named(f.uncertainty_independent_segments)},
                         {"not_identifiable", unknown},
                         {"alternatives", alternatives},
                         {"cost_before", f.cost_before},

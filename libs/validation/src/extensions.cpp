@@ -54,6 +54,9 @@ const std::array<ExtensionParamInfo, kExtensionParamCount>& extension_param_tabl
       {"scale_p", -0.3, 0.3},
       {"scale_q", -0.3, 0.3},
       {"scale_r", -0.3, 0.3},
+      // The main rotor's speed: 70-105 rad/s (670-1000 rpm) about the R-50's 91.1 (870 rpm, Appendix A RPM_MR), a
+      // governor set point or a droop of up to -23 %/+15 % (the rotor-speed state of libs/powertrain flies the same).
+      {"rotor_speed_rad_s", 70.0, 105.0},
   }};
   return t;
 }
@@ -75,6 +78,7 @@ const std::array<EffectInfo, kEffectCount>& effect_table() {
       {Effect::kInputScale, "input_scale",
        {ep::input_scale_coll_mr, ep::input_scale_b1, ep::input_scale_a1, ep::input_scale_coll_tr}, false},
       {Effect::kSensorScale, "sensor_scale", {ep::gyro_scale_p, ep::gyro_scale_q, ep::gyro_scale_r}, false},
+      {Effect::kRotorSpeed, "rotor_speed", {ep::rotor_speed_rad_s}, false},
   }};
   return t;
 }
@@ -112,6 +116,7 @@ ExtensionValues nominal_extension(const VehicleConfig& base) {
   v[ep::ix_kg_m2] = p[Param::IX] * kSlugFoot2;
   v[ep::iy_kg_m2] = p[Param::IY] * kSlugFoot2;
   v[ep::iz_kg_m2] = p[Param::IZ] * kSlugFoot2;
+  v[ep::rotor_speed_rad_s] = p[Param::RPM_MR] * kPi / 30.0;
   const auto& gyro = base.sections.sensors.gyro;
   v[ep::sensor_cutoff_hz] = gyro.lowpass_cutoff_hz > 0.0 ? gyro.lowpass_cutoff_hz : kInf;
   for (int i = 0; i < 3; ++i) v[ep::bias_p_rad_s + i] = gyro.bias[i];
@@ -178,6 +183,12 @@ VehicleConfig apply_extension(const VehicleConfig& base, const ExtensionValues& 
     p[Param::IX] = ext[ep::ix_kg_m2] / kSlugFoot2;
     p[Param::IY] = ext[ep::iy_kg_m2] / kSlugFoot2;
     p[Param::IZ] = ext[ep::iz_kg_m2] / kSlugFoot2;
+  }
+  if (differs(Effect::kRotorSpeed, ext, nominal)) {
+    // The tail rotor is geared to the main rotor: its speed moves with it.
+    const double rpm = ext[ep::rotor_speed_rad_s] * 30.0 / kPi;
+    p[Param::RPM_TR] *= rpm / p[Param::RPM_MR];
+    p[Param::RPM_MR] = rpm;
   }
   auto& gyro = c.sections.sensors.gyro;
   if (differs(Effect::kSensorFilter, ext, nominal)) {

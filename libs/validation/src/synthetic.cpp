@@ -183,6 +183,8 @@ ExtensionValues draw_effect(Effect effect, const VehicleConfig& base, random::No
     case Effect::kSensorScale:
       for (int i = 0; i < 3; ++i) v[ep::gyro_scale_p + i] = sign() * range(0.08, 0.2);
       break;
+    // A governor set off nominal, or a droop it does not correct: 4-10 % either way.
+    case Effect::kRotorSpeed: v[ep::rotor_speed_rad_s] *= either(0.90, 0.96, 1.04, 1.10); break;
     default: break;
   }
   return v;

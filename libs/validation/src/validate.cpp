@@ -365,7 +365,9 @@ struct Fit {
   std::vector<int> params;
   ExtensionValues ext{};
   double cost = 0.0;                 // mean squared residual
-  std::vector<double> sigma;         // one-sigma per param
+  std::vector<double> sigma;         // one-sigma per param (long-run variance of the segment scores)
+  std::vector<double> sigma_independent;  // the same with the segments taken as independent
+  Eigen::MatrixXd cov;               // covariance in the scaled units (empty: rank deficient or not refined)
   int replays = 0;
 };
 
@@ -450,6 +452,12 @@ std::vector<std::vector<double>> starts_for(Effect e, const ExtensionValues& nom
       return s;
     }
     case Effect::kGroundEffect: return {{0.3}, {0.8}, {1.5}, {2.5}};
+    case Effect::kRotorSpeed: {
+      std::vector<std::vector<double>> s;
+      for (double f : kFractions) s.push_back({in_range(ep::rotor_speed_rad_s, f)});
+      s.push_back({in_range(ep::rotor_speed_rad_s, 0.95)});
+      return s;
+    }
     case Effect::kWind: return {{1.0, 0.0}, {-1.0, 0.0}, {0.0, 1.0}, {0.0, -1.0}, {3.0, 0.0}, {-3.0, 0.0}};
     default: return {};
   }
@@ -494,49 +502,79 @@ void search_starts(const Problem& pr, const Fit& f, const ExtensionValues& start
         }
 }
 
-/// Covariance with correlated residuals: the residuals of a segment share the error of its re-initialised state,
-/// across channels and in time, and the segments are independent. So the segment is the block of a cluster-robust
-/// ("sandwich") covariance, Cov = M^-1 [S/(S-1) sum_s g_s g_s^T] M^-1, M = J^T J, g_s = J_s^T e_s the score of
-/// segment s over every channel (Liang & Zeger 1986, Biometrika 73; the linearised delete-one-segment jackknife;
-/// Morelli & Klein 1997, J. Guidance 20(6), for why white-noise Cramer-Rao bounds of output error are too small).
-/// With white residuals it tends to sigma^2 M^-1. One-sigma per parameter in physical units; NaN when rank deficient.
-std::vector<double> cluster_sigma(ceres::Problem& problem, const Prepared& pp, const std::vector<int>& params) {
+/// Covariance with correlated residuals. The residuals of a segment share the error of its re-initialised state,
+/// across channels and in time: the segment is the block of a cluster-robust ("sandwich") covariance,
+/// Cov = M^-1 W M^-1, M = J^T J, g_s = J_s^T e_s the score of segment s over every channel (Liang & Zeger 1986,
+/// Biometrika 73; Morelli & Klein 1997, J. Guidance 20(6), for why white-noise Cramer-Rao bounds of output error are
+/// too small). The segments are not independent either: the unmeasured states (control rotor, servos, damper) run
+/// on across a re-initialisation, and a structural misfit leaves a residual coloured over many seconds. So W is the
+/// long-run variance of the segment scores, Newey & West's (1987, Econometrica 55) Bartlett-weighted sum
+/// W = S/(S-k) [G_0 + sum_{l=1..L} (1 - l/(L+1)) (G_l + G_l^T)], G_l = sum_s g_s g_{s-l}^T, with the lag fixed in
+/// advance by their automatic rule L = floor(4 (S/100)^(2/9)) (Newey & West 1994, Rev. Econ. Stud. 61; L = 2 for
+/// S = 10, 3 for S = 30), at least 1; S/(S-k) the small-sample correction (MacKinnon & White 1985). The six trim
+/// residuals share the steady start: one block more, independent of the rest. With white residuals it tends to
+/// sigma^2 M^-1. One-sigma per parameter in physical units, and the covariance in the scaled [0, 1] units; NaN when
+/// rank deficient. `independent`: the same with L = 0 and S/(S-1) (the segments taken as independent, as before
+/// issue 13), for comparison.
+struct Covariance {
+  std::vector<double> sigma, sigma_independent;
+  Eigen::MatrixXd scaled;  // in the [0, 1] units of the fit
+};
+
+Covariance cluster_covariance(ceres::Problem& problem, const Prepared& pp, const std::vector<int>& params) {
   const int k = static_cast<int>(params.size()), nres = pp.residual_count;
-  std::vector<double> sigma(k, kNaN);
+  Covariance out;
+  out.sigma.assign(k, kNaN);
+  out.sigma_independent.assign(k, kNaN);
   double cost_eval = 0.0;
   std::vector<double> e;
   ceres::CRSMatrix jac;
   ceres::Problem::EvaluateOptions eo;
   eo.apply_loss_function = false;
-  if (!problem.Evaluate(eo, &cost_eval, &e, nullptr, &jac) || static_cast<int>(e.size()) != nres) return sigma;
+  if (!problem.Evaluate(eo, &cost_eval, &e, nullptr, &jac) || static_cast<int>(e.size()) != nres) return out;
   Eigen::MatrixXd jd = Eigen::MatrixXd::Zero(nres, k);
   for (int r = 0; r < jac.num_rows; ++r)
     for (int q = jac.rows[r]; q < jac.rows[r + 1]; ++q) jd(r, jac.cols[q]) = jac.values[q];
   const Eigen::MatrixXd m = jd.transpose() * jd;
-  Eigen::MatrixXd w = Eigen::MatrixXd::Zero(k, k);
   const int n = pp.n, channels = static_cast<int>(pp.compared.size());
-  int blocks = 0;
-  for (int s0 = 0; s0 < n; s0 += pp.segment, ++blocks) {
+  std::vector<Eigen::VectorXd> scores;
+  for (int s0 = 0; s0 < n; s0 += pp.segment) {
     Eigen::VectorXd g = Eigen::VectorXd::Zero(k);
     for (int c = 0; c < channels; ++c)
       for (int t = s0; t < std::min(n, s0 + pp.segment); ++t) g += jd.row(c * n + t).transpose() * e[c * n + t];
-    w += g * g.transpose();
+    scores.push_back(g);
   }
-  if (blocks > 1) w *= static_cast<double>(blocks) / (blocks - 1);
-  // The six trim residuals share the steady start: one block.
+  const int segs = static_cast<int>(scores.size());
+  Eigen::MatrixXd w0 = Eigen::MatrixXd::Zero(k, k);
+  for (const auto& g : scores) w0 += g * g.transpose();
+  const int lags = std::max(1, static_cast<int>(std::floor(4.0 * std::pow(segs / 100.0, 2.0 / 9.0))));
+  Eigen::MatrixXd w = w0;
+  for (int l = 1; l <= lags && l < segs; ++l) {
+    Eigen::MatrixXd gl = Eigen::MatrixXd::Zero(k, k);
+    for (int s = l; s < segs; ++s) gl += scores[s] * scores[s - l].transpose();
+    w += (1.0 - l / (lags + 1.0)) * (gl + gl.transpose());
+  }
+  Eigen::MatrixXd wi = w0;
+  if (segs > 1) wi *= static_cast<double>(segs) / (segs - 1);
+  if (segs > k) w *= static_cast<double>(segs) / (segs - k);
   Eigen::VectorXd g = Eigen::VectorXd::Zero(k);
   for (int i = channels * n; i < nres; ++i) g += jd.row(i).transpose() * e[i];
   w += g * g.transpose();
+  wi += g * g.transpose();
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::VectorXd sv = svd.singularValues();
   if (k > 0 && sv[0] > 0.0 && sv[k - 1] > 1e-12 * sv[0]) {
     const Eigen::MatrixXd minv = svd.matrixV() * sv.cwiseInverse().asDiagonal() * svd.matrixU().transpose();
-    const Eigen::MatrixXd cov = minv * w * minv;
+    out.scaled = minv * w * minv;
+    const Eigen::MatrixXd ci = minv * wi * minv;
     const auto& t = extension_param_table();
-    for (int j = 0; j < k; ++j)
-      if (cov(j, j) >= 0) sigma[j] = std::sqrt(cov(j, j)) * (t[params[j]].upper - t[params[j]].lower);
+    for (int j = 0; j < k; ++j) {
+      const double range = t[params[j]].upper - t[params[j]].lower;
+      if (out.scaled(j, j) >= 0) out.sigma[j] = std::sqrt(out.scaled(j, j)) * range;
+      if (ci(j, j) >= 0) out.sigma_independent[j] = std::sqrt(ci(j, j)) * range;
+    }
   }
-  return sigma;
+  return out;
 }
 
 /// Fits the parameters of `effects` from `start_from`: the grid search first when `multi_start`, then bounded
@@ -563,6 +601,7 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
     ReplayFunctor{&pr, f.params}(blocks, res.data());
     f.cost = mean_square(res);
     f.sigma.assign(k, kNaN);
+    f.sigma_independent.assign(k, kNaN);
     f.replays = pr.replays;
     return f;
   }
@@ -589,7 +628,10 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
   ceres::Solve(so, &problem, &summary);
   for (int j = 0; j < k; ++j) f.ext[f.params[j]] = physical(f.params[j], s[j]);
   f.cost = 2.0 * summary.final_cost / nres;
-  f.sigma = cluster_sigma(problem, *pr.prep, f.params);
+  Covariance cv = cluster_covariance(problem, *pr.prep, f.params);
+  f.sigma = std::move(cv.sigma);
+  f.sigma_independent = std::move(cv.sigma_independent);
+  f.cov = std::move(cv.scaled);
   f.replays = pr.replays;
   return f;
 }
@@ -965,6 +1007,47 @@ std::vector<Fit> next_effect_fits(const Problem& pr, const Selection& sel, const
   return fits;
 }
 
+/// Upper quantile of chi^2 with k degrees of freedom at the tail probability of a two-sided z-sigma normal: z^2 for
+/// k = 1, else the Wilson-Hilferty cube (1931; e.g. Johnson, Kotz & Balakrishnan, Eq. 18.24) with the one-sided
+/// normal quantile of that probability.
+double chi2_quantile_sigma(int k, double z) {
+  if (k <= 1) return z * z;
+  // One-sided normal quantile of the two-sided z tail, 2 Q(z): Q^-1(2 Q(z)), by bisection on erfc.
+  const double tail = std::erfc(z / std::sqrt(2.0));
+  double lo = 0.0, hi = z;
+  for (int i = 0; i < 60; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (0.5 * std::erfc(mid / std::sqrt(2.0)) > tail ? lo : hi) = mid;
+  }
+  const double zz = 0.5 * (lo + hi), a = 2.0 / (9.0 * k);
+  return k * std::pow(1.0 - a + zz * std::sqrt(a), 3);
+}
+
+/// Robust Wald statistic of the last effect of `f` against the values it started from (the base's):
+/// d^T C^-1 d over its fitted parameters, C their block of the long-run-variance covariance (scaled units). -1 when
+/// there is no covariance (rank deficient): the record gives no confidence in it.
+double wald_statistic(const Fit& f, const ExtensionValues& before, int* dof) {
+  const std::vector<int>& own = effect_info(f.effects.back()).params;
+  std::vector<int> at;
+  for (std::size_t q = 0; q < f.params.size(); ++q)
+    if (std::find(own.begin(), own.end(), f.params[q]) != own.end()) at.push_back(static_cast<int>(q));
+  *dof = static_cast<int>(at.size());
+  if (at.empty() || f.cov.rows() != static_cast<int>(f.params.size())) return -1.0;
+  const int m = *dof;
+  Eigen::MatrixXd c(m, m);
+  Eigen::VectorXd d(m);
+  for (int i = 0; i < m; ++i) {
+    const int j = f.params[at[i]];
+    d[i] = scaled(j, f.ext[j]) - scaled(j, before[j]);
+    for (int q = 0; q < m; ++q) c(i, q) = f.cov(at[i], at[q]);
+  }
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(c, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::VectorXd sv = svd.singularValues();
+  if (!(sv[0] > 0.0) || sv[m - 1] <= 1e-12 * sv[0]) return -1.0;
+  const Eigen::VectorXd y = svd.matrixU().transpose() * d;
+  return y.cwiseProduct(sv.cwiseInverse()).dot(y);
+}
+
 /// Greedy forward selection on BIC with a minimum gain: the first round's candidates alone, then further effects
 /// while the cost left is above `combination_cost`.
 void forward_selection(const Problem& pr, const std::vector<Effect>& candidates, const ValidationOptions& o,
@@ -990,6 +1073,12 @@ void forward_selection(const Problem& pr, const std::vector<Effect>& candidates,
     const double dbic = bic(sel.current.cost, nres, k_before) - bic(best->cost, nres, k_after);
     const double gain = 1.0 - best->cost / sel.current.cost;
     if (dbic < o.bic_threshold || gain < o.min_gain) break;
+    // The BIC counts every residual as independent; they are not (a structural misfit is coloured over seconds).
+    // The robust Wald test on the long-run-variance covariance asks whether the effect's values differ from the
+    // base's by more than min_wald_sigma of that uncertainty (the sensor side's 5 sigma).
+    int dof = 0;
+    const double wald = wald_statistic(*best, sel.current.ext, &dof);
+    if (wald < chi2_quantile_sigma(dof, o.min_wald_sigma)) break;
     sel.steps.push_back({*best, sel.current.cost, best->effects.back(), dbic});
     sel.selected.push_back(best->effects.back());
     sel.current = *best;
@@ -1100,14 +1189,16 @@ void vehicle_findings(Selection& sel, const Prepared& prep, const ExtensionValue
         f.not_identifiable.push_back({t[j].key, why});
         f.parameters.push_back({t[j].key, kNaN});
         f.uncertainty.push_back({t[j].key, kNaN});
+        f.uncertainty_independent_segments.push_back({t[j].key, kNaN});
         sel.current.ext[j] = nominal[j];
         continue;
       }
       f.parameters.push_back({t[j].key, final_fit.ext[j]});
-      double sg = kNaN;
+      double sg = kNaN, si = kNaN;
       for (std::size_t q = 0; q < final_fit.params.size(); ++q)
-        if (final_fit.params[q] == j) sg = final_fit.sigma[q];
+        if (final_fit.params[q] == j) sg = final_fit.sigma[q], si = final_fit.sigma_independent[q];
       f.uncertainty.push_back({t[j].key, sg});
+      f.uncertainty_independent_segments.push_back({t[j].key, si});
     }
     findings.push_back(f);
   }

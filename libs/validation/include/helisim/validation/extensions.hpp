@@ -21,6 +21,7 @@
 /// | `control_phase` | control_phase_deg                           | [actuators] control_phase_deg (swashplate phasing)   |
 /// | `input_scale`   | input_scale_{coll_mr,b1,a1,coll_tr}         | [actuators.CH] input_scale (servo throw, gearing)    |
 /// | `sensor_scale`  | scale_{p,q,r}                               | [sensors.gyro] scale_factor = [p, q, r]              |
+/// | `rotor_speed`   | rotor_speed_rad_s (Omega of the main rotor) | RPM_MR, and RPM_TR geared with it (Appendix A)       |
 ///
 /// When the base configuration has the actuators off, a found delay or lag flies on ideal servos (order 0, no rate
 /// limit, limits +-1 rad, no free play), so that only the found effect is added; a yaw damper that the base lacks gets
@@ -41,7 +42,7 @@ namespace helisim::validation {
 
 enum class Effect : int {
   kTimeDelay, kActuatorLag, kYawDamper, kPayload, kHingeOffset, kFlybarMixing, kInertia,
-  kSensorFilter, kSensorBias, kGroundEffect, kWind, kControlPhase, kInputScale, kSensorScale, kCount
+  kSensorFilter, kSensorBias, kGroundEffect, kWind, kControlPhase, kInputScale, kSensorScale, kRotorSpeed, kCount
 };
 inline constexpr int kEffectCount = static_cast<int>(Effect::kCount);
 
@@ -62,6 +63,7 @@ enum : int {
   control_phase_deg,
   input_scale_coll_mr, input_scale_b1, input_scale_a1, input_scale_coll_tr,
   gyro_scale_p, gyro_scale_q, gyro_scale_r,
+  rotor_speed_rad_s,
   kCount
 };
 }  // namespace ep
@@ -93,7 +95,7 @@ using ExtensionValues = std::array<double, kExtensionParamCount>;
 
 /// The extension values a configuration already has (the "nothing added" point of a fit): its servo delays and
 /// first-order time constant (0 with the actuators off), its damper gain (0 when off), payload 0, E_MR, K_MR,
-/// K_BETA and the inertias in SI, the gyro low-pass (+inf: none) and bias, the ground effect's image gain (0 when
+/// K_BETA and the inertias in SI, the main rotor's speed RPM_MR in rad/s, the gyro low-pass (+inf: none) and bias, the ground effect's image gain (0 when
 /// off), and the [wind] table's 20 ft wind as north and east components.
 ExtensionValues nominal_extension(const VehicleConfig& base);
 

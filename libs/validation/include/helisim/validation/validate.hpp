@@ -51,6 +51,9 @@ struct ValidationOptions {
   double huber_delta = 3.0;     ///< residuals beyond this many sigma grow linearly
   double min_gain = 0.10;       ///< a vehicle-side effect must cut the cost by this fraction
   double bic_threshold = 10.0;  ///< ... and lower the BIC by at least this much
+  /// ... and its values differ from the base's by this many sigma of the long-run-variance covariance (robust Wald
+  /// test against the chi^2 quantile of the same tail probability; the sensor side's 5 sigma).
+  double min_wald_sigma = 5.0;
   double unexplained_cost = 4.0;///< final cost above this (noise level = 1) is not explained
   int max_effects = 2;          ///< vehicle-side effects combined at most
   /// A second effect is searched, and the swap step run, when the cost left is above this (the nominal records of the
@@ -98,6 +101,9 @@ struct Finding {
   std::string name;
   std::vector<NamedValue> parameters;   ///< estimates, keys ending in the unit; NaN when not identifiable
   std::vector<NamedValue> uncertainty;  ///< one-sigma, NaN when the covariance is rank deficient or not identifiable
+  /// One-sigma with the segments' scores taken as independent (the covariance before issue 13's long-run variance),
+  /// for comparison; the sensor side's findings have none.
+  std::vector<NamedValue> uncertainty_independent_segments;
   std::vector<NotIdentifiable> not_identifiable;
   std::vector<Alternative> alternatives;
   double cost_before = 0.0, cost_after = 0.0, gain = 0.0;
