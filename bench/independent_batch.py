@@ -31,6 +31,8 @@ KEYS = {
 }
 # With the generator's second-order servos (--servo-wn > 0) a lag or a delay named for them is true, not false.
 SERVO_TRUE = {"actuator_lag", "time_delay"}
+# Found by the kinematic consistency of the record, not by the model: never tentative.
+SENSOR_SIDE = {"sensor_bias", "sensor_filter"}
 
 
 def run_one(helisim, effect, seed, duration, tmp, extra, validate_extra):
@@ -65,13 +67,21 @@ def main():
     ap.add_argument("--validate-args", default="", help="passed to validate, e.g. '--set model.thesis_climb_power=true'")
     ap.add_argument("--raw", help="JSON lines: every record's truth, findings and verdict")
     ap.add_argument("--from-raw", help="summarise a --raw file of an earlier run instead of running")
+    ap.add_argument("--tentative-rule", action="store_true",
+                    help="with --from-raw: apply validate's rule (the vehicle-side findings of an unexplained record are "
+                         "tentative, not findings) to a raw file written by a binary before it")
     o = ap.parse_args()
     servos = "--servo-wn 0" not in o.generator_args
     if o.from_raw:
         results = {}
         for line in open(o.from_raw):
             d = json.loads(line)
-            results.setdefault(d["effect"], []).append((d["seed"], d["truth"], {"findings": d["findings"], "verdict": d["verdict"]}))
+            if o.tentative_rule and d["verdict"] == "unexplained":
+                d.setdefault("tentative_findings", [])
+                d["tentative_findings"] += [x for x in d["findings"] if x["effect"] not in SENSOR_SIDE]
+                d["findings"] = [x for x in d["findings"] if x["effect"] in SENSOR_SIDE]
+            results.setdefault(d["effect"], []).append((d["seed"], d["truth"], {"findings": d["findings"], "verdict": d["verdict"],
+                                                                                "tentative_findings": d.get("tentative_findings", [])}))
         return summarise(results, list(results), servos, o.check, None)
     base = o.seed if o.seed is not None else random.SystemRandom().randrange(1, 10**6)
     print(f"batch seed {base}", flush=True)
@@ -96,7 +106,8 @@ def main():
                 with open(o.raw, "a") as fh:
                     fh.write(json.dumps({"effect": effect, "seed": seed, "truth": truth, "verdict": r["verdict"],
                                          "baseline": r["baseline"]["cost"], "final": r["final"]["cost"],
-                                         "findings": r["findings"], "residual": r["residual"]}) + "\n")
+                                         "findings": r["findings"], "residual": r["residual"],
+                                         "tentative_findings": r.get("tentative_findings", [])}) + "\n")
     return summarise(results, effects, servos, o.check, base)
 
 
@@ -108,13 +119,16 @@ def summarise(results, effects, servos, check, base):
         rs = results[e]
         allowed = {e} | (SERVO_TRUE if servos else set())
         det = sum(1 for _, _, r in rs if e in [x["effect"] for x in r["findings"]])
+        tent = sum(1 for _, _, r in rs if e in [x["effect"] for x in r.get("tentative_findings", [])])
+        if tent:
+            print(f"{e}: named tentatively (unexplained record) in {tent} of {len(rs)}")
         false = [s for s, _, r in rs if any(x["effect"] not in allowed for x in r["findings"])]
         unexpl = sum(1 for _, _, r in rs if r["verdict"] == "unexplained")
         rows = []
         for key, get in KEYS.get(e, []):
             errs, inside, n = [], 0, 0
             for _, truth, r in rs:
-                for x in r["findings"]:
+                for x in r["findings"] + r.get("tentative_findings", []):
                     if x["effect"] != e or x["parameters"].get(key) is None:
                         continue
                     est, sig, tv = x["parameters"][key], x["uncertainty"].get(key), get(truth)
@@ -143,7 +157,7 @@ def summarise(results, effects, servos, check, base):
             for key, get in KEYS.get(e, []):
                 base_value = 1.0 if key.startswith("input_scale") else (91.106186954 if key == "rotor_speed_rad_s" else 0.0)
                 for _, truth, r in results[e]:
-                    for x in r["findings"]:
+                    for x in r["findings"] + r.get("tentative_findings", []):
                         if x["effect"] != e or x["parameters"].get(key) is None:
                             continue
                         est, sig = x["parameters"][key], x["uncertainty"].get(key)
@@ -156,22 +170,25 @@ def summarise(results, effects, servos, check, base):
         if fn:
             print(f"coverage with a systematic floor of {floor:.2f} |estimate - base|: {fin} of {fn} ({fin / fn:.3f})")
     # The same estimates with the covariance that takes the segments as independent (before the long-run variance).
-    old_in, old_n = 0, 0
+    old_in, old_n, new_in = 0, 0, 0
     for e in effects:
         for key, get in KEYS.get(e, []):
             for _, truth, r in results[e]:
-                for x in r["findings"]:
+                for x in r["findings"] + r.get("tentative_findings", []):
                     if x["effect"] != e or x["parameters"].get(key) is None:
                         continue
                     sig = x.get("uncertainty_independent_segments", {}).get(key)
                     if sig is None:
                         continue
+                    new = x["uncertainty"].get(key)
                     old_n += 1
                     old_in += abs(x["parameters"][key] - get(truth)) <= 2 * sig
+                    new_in += new is not None and abs(x["parameters"][key] - get(truth)) <= 2 * new
     if old_n:
-        print(f"coverage of +-2 sigma with the segments taken as independent: {old_in} of {old_n} ({old_in / old_n:.3f})")
+        print(f"vehicle-side estimates inside +-2 sigma: long-run variance {new_in} of {old_n} ({new_in / old_n:.3f}), "
+              f"segments taken as independent {old_in} of {old_n} ({old_in / old_n:.3f})")
     cov = all_in / all_n if all_n else float("nan")
-    print(f"coverage of +-2 sigma over all estimated parameters: {all_in} of {all_n} ({cov:.3f})")
+    print(f"coverage of +-2 sigma over all estimated parameters (findings and tentative): {all_in} of {all_n} ({cov:.3f})")
     if all_n and cov < 0.9:
         failed.append(f"+-2 sigma coverage {cov:.3f} < 0.9")
     if failed:

@@ -41,6 +41,9 @@ EFFECTS = ["none", "time_delay", "control_phase", "input_scale", "sensor_scale",
 # Appendix A (thesis listing): weight [lb], main-rotor radius [ft], lift slope [1/rad], blades, chord [ft], speed [rpm].
 WT_LB, R_FT, A_MR, B_MR, C_FT, RPM_MR = 97.85, 5.05, 6.0, 2.0, 0.354, 870.0
 RHO_SLUG_FT3 = 0.002377  # sea level
+CDO = 0.010  # Appendix A: profile drag of the main-rotor blades
+# Appendix A's tail rotor: radius [ft], lift slope, solidity, speed [rpm]; its arm FS_TR - FS_CG [ft].
+R_TR_FT, A_TR, SOL_TR, RPM_TR, D_TR_FT = 0.853, 3.0, 0.10807, 5400.0, (97.5 - 24.99) / 12.0
 
 
 
@@ -86,6 +89,22 @@ def bemt_hover(n):
     ct = WT_LB / (RHO_SLUG_FT3 * math.pi * R_FT ** 2 * tip ** 2)
     lam = math.sqrt(ct / 2.0)
     return 6.0 * ct / (sigma * A_MR) + 1.5 * lam, lam
+
+
+def tail_rotor_hover_collective(n):
+    """The tail rotor's hover collective at n times the nominal speeds (geared): its thrust holds the main rotor's
+    torque Q = P / Omega, P = T v_i + rho A (Omega R)^3 sigma C_d0 / 8 (BEMT, uniform inflow), over the arm
+    FS_TR - FS_CG; theta = 6 C_T / (sigma a) - 3/2 lambda_i, with the thesis's sign of the induced term (its tail
+    rotor adds the induced velocity: at n = 1 this gives 0.0044 rad, Table 5.1 prints 0.0046)."""
+    _, lam = bemt_hover(n)
+    sigma = B_MR * C_FT / (math.pi * R_FT)
+    omega = n * RPM_MR * math.pi / 30.0
+    tip, disk = omega * R_FT, math.pi * R_FT ** 2
+    power = WT_LB * lam * tip + RHO_SLUG_FT3 * disk * tip ** 3 * sigma * CDO / 8.0
+    thrust_tr = power / omega / D_TR_FT
+    tip_tr = n * RPM_TR * math.pi / 30.0 * R_TR_FT
+    ct = thrust_tr / (RHO_SLUG_FT3 * math.pi * R_TR_FT ** 2 * tip_tr ** 2)
+    return 6.0 * ct / (SOL_TR * A_TR) - 1.5 * math.sqrt(ct / 2.0)
 
 
 def rotor_speed_model(a, b, n):
@@ -164,8 +183,9 @@ def simulate(truth, seed, duration_s, dt=0.01, gust_sigma=0.1, colour_sigma=0.00
     a, b, trim = thesis_model()
     n = truth.get("rotor_speed_ratio", 1.0)
     a, b = rotor_speed_model(a, b, n)
-    # The hover collective at n: the table's trim moved by BEMT's change (the tail rotor's, 0.0046 rad, is left).
+    # The hover collectives at n: the table's trims moved by BEMT's changes.
     trim["coll_mr"] += bemt_hover(n)[0] - bemt_hover(1.0)[0]
+    trim["coll_tr"] += tail_rotor_hover_collective(n) - tail_rotor_hover_collective(1.0)
     ad, bd = discretize(a, b, dt)
     # The pilot: a discrete LQR on the model (cheap states, dear controls: a low-bandwidth pilot).
     q = np.diag([1.0, 1.0, 2.0, 20.0, 0.0, 1.0, 2.0, 20.0, 2.0, 0.0, 10.0])

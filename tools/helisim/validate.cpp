@@ -93,8 +93,9 @@ std::map<std::string, json> table_values(const SimulationSections& s) {
 }
 
 json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
+  auto finding_list = [](const std::vector<hv::Finding>& list) {
   json findings = json::array();
-  for (const auto& f : r.findings) {
+  for (const auto& f : list) {
     json unknown = json::array();
     for (const auto& u : f.not_identifiable) unknown.push_back({{"parameter", u.parameter}, {"reason", u.reason}});
     json alternatives = json::array();
@@ -117,6 +118,9 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
                         {"delta_bic", f.delta_bic},
                         {"evidence", f.evidence}});
   }
+  return findings;
+  };
+  const json findings = finding_list(r.findings), tentative = finding_list(r.tentative);
   json segments = json::array();
   for (const auto& sg : r.residual.segments)
     segments.push_back({{"start_s", sg.start_s}, {"end_s", sg.end_s}, {"cost", sg.cost}});
@@ -172,6 +176,7 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
           {"final", {{"cost", r.final_cost}, {"trim_offset", named(r.trim_offset_after)}}},
           {"residual", residual},
           {"findings", findings},
+          {"tentative_findings", tentative},
           {"candidates", candidates},
           {"not_identifiable_effects", unidentifiable},
           {"extended_params", {{"parameters", changed}, {"tables", tables}}},
@@ -256,6 +261,8 @@ int validate_command(const ValidateOptions& o, const VehicleConfig& vehicle, std
         out << "    " << f.parameters[i].key << " = " << f.parameters[i].value << " +- " << f.uncertainty[i].value << "\n";
       out << "    evidence: " << f.evidence << "\n";
     }
+    for (const auto& f : r.tentative)
+      out << "  tentative (unexplained record): " << f.name << ", gain " << f.gain << "\n";
     out << "  channel  Theil before  after\n";
     for (const auto& c : r.channels)
       out << "  " << std::setw(7) << c.channel << std::setw(12) << c.theil_before << std::setw(8) << c.theil_after << "\n";

@@ -1486,8 +1486,23 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
     result.message = "cost " + fmt(baseline) + " -> " + fmt(result.final_cost);
   } else {
     result.verdict = "unexplained";
-    result.message = "the findings reduce the cost " + fmt(baseline) + " -> " + fmt(result.final_cost) +
-                     " but leave more than noise; " + result.residual.text;
+    // The model-side effects of a record that stays unexplained are tentative: each may absorb part of the misfit
+    // that no candidate explains (a structural mismatch), so none is named with confidence.
+    std::vector<Finding> kept;
+    std::string names;
+    for (Finding& f : result.findings) {
+      if (effect_info(f.effect).sensor_side) {
+        kept.push_back(std::move(f));
+        continue;
+      }
+      names += (names.empty() ? "" : ", ") + f.name;
+      result.tentative.push_back(std::move(f));
+    }
+    result.findings = std::move(kept);
+    result.message = "the fitted effects reduce the cost " + fmt(baseline) + " -> " + fmt(result.final_cost) +
+                     " but leave more than noise" +
+                     (names.empty() ? std::string() : "; so " + names + " tentative, not findings") + "; " +
+                     result.residual.text;
   }
 }
 

@@ -19,12 +19,15 @@
 ///    from the record's start added to the model's trim), so that unstable hover modes cannot diverge; unmeasured
 ///    states (control rotor) run on. Residuals (y_model - y_measured)/sigma_c per channel, with sigma_c the noise level
 ///    from the third differences of the record (E[(d^3 e)^2] = 20 sigma^2 for white noise), through a Huber
-///    transform. Fitted with Ceres (bounded Levenberg-Marquardt, numeric Jacobian). Covariance: cluster-robust with
-///    the segment as block, Cov = M^-1 [S/(S-1) sum_s g_s g_s^T] M^-1, M = J^T J, g_s = J_s^T e_s (Liang & Zeger 1986),
-///    because a segment's residuals share its re-initialisation error (Morelli & Klein 1997: white-noise bounds of
-///    output error are too small).
+///    transform. Fitted with Ceres (bounded Levenberg-Marquardt, numeric Jacobian). Covariance: a sandwich with the
+///    segment as block, Cov = M^-1 W M^-1, M = J^T J, g_s = J_s^T e_s (Liang & Zeger 1986), because a segment's
+///    residuals share its re-initialisation error (Morelli & Klein 1997: white-noise bounds of output error are too
+///    small), and W the long-run variance of the segment scores (Newey & West 1987, Bartlett weights, lag
+///    floor(4 (S/100)^(2/9)) >= 1, small-sample factor S/(S-k)), because the unmeasured states run on across a
+///    re-initialisation and a structural misfit colours the residual over seconds.
 /// 4. **Selection**: each candidate effect is screened on its grid of starts, the best `refine_candidates` refined;
-///    BIC = N ln(J/N) + k ln N (Schwarz 1978) and a minimum cost reduction decide which are real; greedy forward
+///    BIC = N ln(J/N) + k ln N (Schwarz 1978), a minimum cost reduction and a robust Wald test (the effect's values
+///    against the base's on the long-run-variance covariance, at min_wald_sigma) decide which are real; greedy forward
 ///    selection adds a second effect when one does not explain it, and a swap step replaces each accepted effect by
 ///    each runner-up when the set still leaves more than noise (lowest BIC kept). ground_effect is not fitted (and
 ///    listed in not_identifiable_effects) without h_agl or without height changes near the ground.
@@ -174,6 +177,11 @@ struct ValidationResult {
   std::string message;   ///< why, in words
   double baseline_cost = 0.0, final_cost = 0.0;  ///< mean squared weighted residual (1 = noise level)
   std::vector<Finding> findings;                 ///< by significance
+  /// Vehicle-side effects of an `unexplained` record: fitted and kept in the extended model, but not findings, since
+  /// the misfit that no candidate explains dominates (an effect can then absorb part of that misfit: on nominal
+  /// records of the independent generator, a confident wrong effect). Sensor-side findings (the kinematic fit does
+  /// not depend on the model) stay in `findings`.
+  std::vector<Finding> tentative;
   ExtensionValues extension{};                    ///< the extended model's values
   VehicleConfig extended;                        ///< the extended configuration: apply_extension(base, extension)
   std::vector<CandidateFit> candidates;          ///< every vehicle-side candidate alone, best first
