@@ -1499,9 +1499,10 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
       result.tentative.push_back(std::move(f));
     }
     result.findings = std::move(kept);
+    const char* verb = result.tentative.size() > 1 ? " are" : " is";
     result.message = "the fitted effects reduce the cost " + fmt(baseline) + " -> " + fmt(result.final_cost) +
                      " but leave more than noise" +
-                     (names.empty() ? std::string() : "; so " + names + " tentative, not findings") + "; " +
+                     (names.empty() ? std::string() : "; so " + names + verb + " tentative, not findings") + "; " +
                      result.residual.text;
   }
 }
