@@ -282,6 +282,18 @@ std::string validate(const SensorSuiteConfig& c, double dt_s) {
     if (!e.empty()) return std::string(name) + "." + e;
   }
   if (!c.imu_position_m.allFinite() || !c.gps_antenna_m.allFinite()) return "imu_position_m: must be finite";
+  // The estimator's settings with the estimator off would be accepted and never used.
+  if (!c.ahrs_filter.enabled) {
+    const AhrsFilterConfig d;
+    const AhrsFilterConfig& f = c.ahrs_filter;
+    const char* set = f.accel_gain_rad_s != d.accel_gain_rad_s ? "accel_gain_rad_s"
+                      : f.mag_gain_rad_s != d.mag_gain_rad_s   ? "mag_gain_rad_s"
+                      : f.bias_gain_rad_s2 != d.bias_gain_rad_s2 ? "bias_gain_rad_s2"
+                      : f.gps_aiding != d.gps_aiding             ? "gps_aiding"
+                      : f.gps_window_s != d.gps_window_s         ? "gps_window_s"
+                                                                 : nullptr;
+    if (set) return std::string("ahrs.") + set + ": sets the AHRS estimator, which is off (give ahrs.estimator = true first)";
+  }
   return {};
 }
 
