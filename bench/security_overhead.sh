@@ -26,21 +26,15 @@ for r in $(seq "$runs"); do
     done
   done
 done
-/usr/bin/python3 - "$out" <<'EOF'
-import glob, json, statistics, sys
+PYTHONPATH="$(dirname "$0")" /usr/bin/python3 - "$out" <<'EOF'
+import statistics, sys
+from lockstep_runs import ok_runs
 out = sys.argv[1]
 med = statistics.median
 res = {}
 for mode in ("lockstep", "realtime"):
     for name in ("plain", "secured"):
-        runs = []
-        for path in sorted(glob.glob(f"{out}/{mode}-{name}.*.json")):
-            try:
-                d = json.load(open(path))
-            except ValueError:
-                continue
-            if d.get("ok"):
-                runs.append(d)
+        runs = ok_runs(out, f"{mode}-{name}")
         if not runs:
             print(f"{mode} {name}: no successful run")
             continue
