@@ -4,7 +4,8 @@
 # a lockstep run of LOCKSTEP_S simulated seconds (default 60) and a real-time run of REALTIME_S (default 30), secured
 # and not. Prints per configuration the medians of the whole-run factor (simulated / wall time, start-up included),
 # the loop factor (the dynamics' frames only), and, in real time, the latency truth(k) -> actuators(k) p50/p99, the
-# period jitter p99 and the late commands; then the ratios secured / unsecured.
+# period jitter p99 and the late commands; then the ratios secured / unsecured. "secured" is the default governance
+# (data ENCRYPT), "signed" the keys of `helisim lab keys --data-protection sign`.
 # Usage: bash bench/security_overhead.sh [build/bin/helisim] [N] [LOCKSTEP_S] [REALTIME_S]
 set -euo pipefail
 tool=${1:-build/bin/helisim}
@@ -14,10 +15,12 @@ realtime_s=${4:-30}
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 "$tool" lab keys --out "$out/keys" --services dynamics,sensors,terrain,controller,recorder >/dev/null
+"$tool" lab keys --out "$out/keys-sign" --services dynamics,sensors,terrain,controller,recorder \
+  --data-protection sign >/dev/null
 for r in $(seq "$runs"); do
   for mode in lockstep realtime; do
     duration=$([ "$mode" = lockstep ] && echo "$lockstep_s" || echo "$realtime_s")
-    for c in "plain|" "secured|--security $out/keys"; do
+    for c in "plain|" "secured|--security $out/keys" "signed|--security $out/keys-sign"; do
       name=${c%%|*}
       # shellcheck disable=SC2086
       "$tool" run --$mode --duration "$duration" --json --out "$out/run.h5" ${c#*|} >"$out/$mode-$name.$r.json" \
@@ -33,7 +36,7 @@ out = sys.argv[1]
 med = statistics.median
 res = {}
 for mode in ("lockstep", "realtime"):
-    for name in ("plain", "secured"):
+    for name in ("plain", "secured", "signed"):
         runs = ok_runs(out, f"{mode}-{name}")
         if not runs:
             print(f"{mode} {name}: no successful run")
@@ -51,8 +54,9 @@ for mode in ("lockstep", "realtime"):
         print(line + f", CPU of the services {cpu:.2f} s")
         res[(mode, name)] = row
 for mode in ("lockstep", "realtime"):
-    if (mode, "plain") in res and (mode, "secured") in res:
-        a, b = res[(mode, "plain")], res[(mode, "secured")]
-        keys = ["whole", "loop", "cpu"] + (["p50", "p99"] if mode == "realtime" else [])
-        print(f"ratio {mode} secured / plain: " + ", ".join(f"{k} {b[k] / a[k]:.2f}" for k in keys if a[k]))
+    for name in ("secured", "signed"):
+        if (mode, "plain") in res and (mode, name) in res:
+            a, b = res[(mode, "plain")], res[(mode, name)]
+            keys = ["whole", "loop", "cpu"] + (["p50", "p99"] if mode == "realtime" else [])
+            print(f"ratio {mode} {name} / plain: " + ", ".join(f"{k} {b[k] / a[k]:.2f}" for k in keys if a[k]))
 EOF

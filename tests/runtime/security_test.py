@@ -169,6 +169,38 @@ def collect(procs):
     return reports
 
 
+def sniffed_run(name, run_args):
+    """Runs `helisim run` while a raw socket on the loopback interface keeps every frame (root only: CAP_NET_RAW).
+    Returns (exit status, the run's summary, packets seen, packets that hold the run id's 8 bytes as the samples
+    carry it, little-endian XCDR), or None without the capability."""
+    import socket
+    import struct
+    import threading
+    try:
+        raw = socket.socket(socket.AF_PACKET, socket.SOCK_RAW, socket.htons(0x0003))  # ETH_P_ALL
+        raw.bind(("lo", 0))
+    except (PermissionError, OSError):
+        return None
+    raw.settimeout(0.2)
+    frames, stop = [], threading.Event()
+
+    def listen():
+        while not stop.is_set():
+            try:
+                frames.append(raw.recv(65535))
+            except socket.timeout:
+                pass
+    thread = threading.Thread(target=listen)
+    thread.start()
+    proc, start = start_run(name, *run_args)
+    rc, s, _ = finish(proc)
+    stop.set()
+    thread.join()
+    raw.close()
+    needle = struct.pack("<Q", start["run_id"])
+    return rc, s, len(frames), sum(needle in f for f in frames)
+
+
 def netns_main():
     lab_xml = os.path.join(ROOT, "deploy", "lab", "cyclonedds-lab.xml")
     tag = str(os.getpid())
@@ -244,7 +276,8 @@ def main():
                        (["--services", SERVICES, "--hosts", "nobody=10.0.0.1"], "nobody"),
                        (["--services", SERVICES, "--expired", "x"], "NAME:ROLE"),
                        (["--services", "dynamics,dynamics"], "twice"),
-                       (["--services", SERVICES, "--outside", "dynamics"], "--outside")]:
+                       (["--services", SERVICES, "--outside", "dynamics"], "--outside"),
+                       (["--services", SERVICES, "--data-protection", "none"], "--data-protection")]:
         r = keys(os.path.join(TMP, "bad"), *args)
         check(f"lab keys {' '.join(args)} exits 2 naming it", r.returncode == 2 and says in r.stderr,
               f"{r.returncode} {r.stderr}")
@@ -338,6 +371,31 @@ def main():
         check("the secured run's truth equals the unsecured run's, bit for bit",
               len(tp) == len(ts) and all(np.array_equal(tp[c], ts[c]) for c in tp.dtype.names if c != "receive_wall_time_s"),
               [c for c in tp.dtype.names if len(tp) != len(ts) or not np.array_equal(tp[c], ts[c])])
+
+    # --- --data-protection: with sign the samples cross the wire readable, with encrypt they do not. A raw socket
+    # on the loopback interface looks for the run id's bytes, which every sample carries (the unsecured run: the
+    # control that shows the search can find them).
+    ks = os.path.join(TMP, "keys-sign")
+    r = keys(ks, "--services", SERVICES, "--data-protection", "sign")
+    gov_sign = openssl("smime", "-verify", "-in", os.path.join(ks, "governance.p7s"), "-noverify").stdout
+    check("--data-protection sign: the governance's data_protection_kind is SIGN, the rest as with encrypt",
+          r.returncode == 0 and "<data_protection_kind>SIGN<" in gov_sign and gov_sign.replace(
+              "<data_protection_kind>SIGN<", "<data_protection_kind>ENCRYPT<") == gov, r.stderr)
+    seen = {}
+    for label, extra in (("open", []), ("sign", ["--security", ks]), ("encrypt", ["--security", kd])):
+        seen[label] = sniffed_run("wire-" + label, ["--lockstep", "--duration", "2", *extra])
+    if seen["open"] is None:
+        print("NOT RUN: the wire checks of --data-protection need CAP_NET_RAW (root) for a raw socket on lo")
+    else:
+        for label, (rc, s, n, hits) in seen.items():
+            print(f"  wire, {label}: exit {rc}, {s.get('frames')} frames, {n} packets on lo, {hits} holding the run id")
+        # 201 frames of truth, sensors, ranging and commands each carry it: at least one packet a frame.
+        check("wire control: the unsecured run's samples carry the run id readable",
+              seen["open"][0] == 0 and seen["open"][3] >= 201, seen["open"])
+        check("--data-protection sign: a secured run ok, its samples readable on the wire (run id in >= 201 packets)",
+              seen["sign"][0] == 0 and seen["sign"][1].get("ok") and seen["sign"][3] >= 201, seen["sign"])
+        check("--data-protection encrypt: a secured run ok, the run id in no packet",
+              seen["encrypt"][0] == 0 and seen["encrypt"][1].get("ok") and seen["encrypt"][3] == 0, seen["encrypt"])
 
     # --- an outside controller with its identity
     proc, start = start_run("outside", "--lockstep", "--duration", "2", "--security", kd, "--without", "controller")

@@ -102,8 +102,9 @@ std::string domains_xml(int max_domain, const std::string& indent) {
 
 /// The governance: no unauthenticated participant; discovery, liveliness, every RTPS message and every topic's
 /// submessages authenticated (SIGN), the topics' data encrypted (ENCRYPT: truth and commands are not readable on a
-/// shared lab network; AES-GCM authenticates them as well); read and write access control on every topic.
-std::string governance_xml(int max_domain) {
+/// shared lab network; AES-GCM authenticates them as well) or, with `data_kind` "SIGN", only authenticated; read and
+/// write access control on every topic.
+std::string governance_xml(int max_domain, const std::string& data_kind) {
   std::ostringstream s;
   s << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
        "<dds xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\" "
@@ -122,7 +123,8 @@ std::string governance_xml(int max_domain) {
        "          <enable_read_access_control>true</enable_read_access_control>\n"
        "          <enable_write_access_control>true</enable_write_access_control>\n"
        "          <metadata_protection_kind>SIGN</metadata_protection_kind>\n"
-       "          <data_protection_kind>ENCRYPT</data_protection_kind>\n"
+       "          <data_protection_kind>"
+    << data_kind << "</data_protection_kind>\n"
        "        </topic_rule>\n      </topic_access_rules>\n"
        "    </domain_rule>\n  </domain_access_rules>\n</dds>\n";
   return s.str();
@@ -169,6 +171,8 @@ std::vector<Identity> checked(const LabKeysOptions& o) {
     throw BadOption("--out '" + o.out + "': no ',', '<', '>', '&' or quotes (the path goes into CYCLONEDDS_URI and XML)");
   if (fs::exists(o.out) && !(fs::is_directory(o.out) && fs::is_empty(o.out)))
     throw BadOption("--out '" + o.out + "': exists and is not an empty directory (keys are never overwritten)");
+  if (o.data_protection != "encrypt" && o.data_protection != "sign")
+    throw BadOption("--data-protection '" + o.data_protection + "': encrypt or sign");
   if (o.days < 1 || o.days > 36500) throw BadOption("--days " + std::to_string(o.days) + ": between 1 and 36500");
   if (o.services.empty()) throw BadOption("--services: at least one of " + role_names());
   std::vector<Identity> ids;
@@ -312,7 +316,7 @@ int lab_keys_command(const LabKeysOptions& o, std::ostream& out, std::ostream& e
                (ca / "permissions_ca.pem").string(), "-inkey", (ca / "permissions_ca.key").string()},
               log);
     };
-    write_file(dir / "governance.xml", governance_xml(o.max_domain));
+    write_file(dir / "governance.xml", governance_xml(o.max_domain, o.data_protection == "sign" ? "SIGN" : "ENCRYPT"));
     smime_sign(dir / "governance.xml", dir / "governance.p7s");
 
     const std::time_t now = std::time(nullptr);

@@ -20,6 +20,9 @@ struct LabKeysOptions {
   std::vector<std::string> revoked;       ///< NAME:ROLE: an identity issued, then revoked (in ca/crl.pem)
   int days = 365;                         ///< validity of the CAs, certificates, permissions and CRL [days]
   int max_domain = 230;                   ///< governance and permissions cover domains 0..max_domain
+  /// The topics' data_protection_kind in the governance: "encrypt" (AES-GCM: confidential and authenticated) or
+  /// "sign" (GMAC: authenticated, readable on the wire, cheaper).
+  std::string data_protection = "encrypt";
 };
 
 /// Makes the directory. Bad options: RunInputError-like exit 2 with the reason on `err`; openssl failing: exit 1.

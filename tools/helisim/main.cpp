@@ -418,6 +418,9 @@ int main(int argc, char** argv) {
   keys_cmd->add_option("--expired", keys_opts.expired, "NAME:ROLE,...: an identity whose certificate expired yesterday (tests)");
   keys_cmd->add_option("--revoked", keys_opts.revoked, "NAME:ROLE,...: an identity revoked in ca/crl.pem (tests)");
   keys_cmd->add_option("--days", keys_opts.days, "validity of the CAs, certificates, permissions and CRL [days]");
+  keys_cmd->add_option("--data-protection", keys_opts.data_protection,
+                       "the topics' data: encrypt (AES-GCM, default) or sign (GMAC only: authenticated, readable on "
+                       "the wire)");
 
   auto* contract_cmd = app.add_subcommand(
       "contract", "print the participant contract's generated part (docs/contract.md): roles, topics, QoS, IDL");
