@@ -452,6 +452,27 @@ def main():
         check("the dynamics refused no command (none of the intruders' reached it to be refused)",
               s["roles"]["controller"].get("rejected", 1) == 0, s["roles"]["controller"])
 
+    # --- a secured service restarted: the controller killed with SIGKILL at 4 s rejoins with its identity (a new
+    # participant, a new handshake with every service) and flies again; meanwhile the safe command.
+    import signal
+    import time
+    proc, start = start_run("restart", "--realtime", "--duration", "10", "--restart-delay", "1", "--security", kd)
+    time.sleep(4.0)
+    subprocess.run(["pkill", "-9", "-P", str(proc.pid), "-f", "helisim-controller"], capture_output=True)
+    rc, s, err = finish(proc)
+    fault = (s.get("faults") or [{}])[0]
+    ctl = s.get("roles", {}).get("controller", {})
+    print(f"  secured restart: {fault}, controller {ctl.get('answered')} answered, {ctl.get('safe')} on the safe command")
+    check("secured real time: the killed controller is restarted and rejoins within 2 s (as runtime_test unsecured)",
+          rc == 0 and s.get("ok") and s.get("frames") == 1001 and fault.get("service") == "controller"
+          and fault.get("exit_code") == 128 + signal.SIGKILL and fault.get("restarted")
+          and 0.0 <= fault.get("rejoined_after_s", -1) < 2.0, f"{rc} {fault} {err[-1500:]}")
+    # Down for the 1 s restart delay plus the rejoin: 100 frames a second on the safe command; 100 of margin. It
+    # answers again after that: more than the 600 frames it was up for before the kill.
+    down_s = 1.0 + fault.get("rejoined_after_s", 0.0)
+    check("secured restart: the safe command only while the controller was down, then its commands again",
+          0 < ctl.get("safe", 0) <= 100 * down_s + 100 and ctl.get("answered", 0) > 600, (down_s, ctl))
+
     # --- the control: without security the same intruder reads truth and meets the dynamics' reader
     proc, start = start_run("open", "--realtime", "--duration", "5")
     summary = os.path.join(TMP, "open-intruder.json")
