@@ -150,9 +150,9 @@ def intruders_kept_out(procs, reports, dataset, may_read_truth=()):
           truth["position_ned_m"][:, 2])
 
 
-def start_intruders(intruders, start, prefix=()):
+def start_intruders(intruders, start, prefix=(), first=0):
     procs = []
-    for i, (name, uri, extra, marker) in enumerate(intruders):
+    for i, (name, uri, extra, marker) in enumerate(intruders, first):
         summary = os.path.join(TMP, f"intruder{i}.json")
         procs.append((name, summary, marker, subprocess.Popen(
             [*prefix, INTRUDER, "--domain", str(start["domain"]), "--duration", "7", "--summary", summary, "--run-id",
@@ -414,6 +414,13 @@ def main():
     # services' CRL can stop it.
     no_crl = os.path.join(TMP, "revoked-no-crl.xml")
     open(no_crl, "w").write("".join(l for l in open(os.path.join(kd, "revoked", "security.xml")) if "<CRL>" not in l))
+    # The expired identity with its clock set back 36 h (libfaketime; the monotonic clock left alone), to when its
+    # certificate was valid, and without the CRL (whose lastUpdate is now): Cyclone makes its participant, and only
+    # the services' check of the date can refuse it.
+    expired_behind = os.path.join(TMP, "expired-behind.xml")
+    open(expired_behind, "w").write("".join(l for l in open(os.path.join(kd, "expired", "security.xml")) if "<CRL>" not in l))
+    behind = ["env", "FAKETIME_DONT_FAKE_MONOTONIC=1", "faketime", "-f", "-36h"]
+    check("faketime is installed (tools/setup.sh installs it)", shutil.which("faketime") is not None)
     check("the forged permissions are made", made)
     intruders = [  # name, CYCLONEDDS_URI, extra options, its marker [rad]
         ("no security", LOCAL_XML, [], 0.31),
@@ -429,6 +436,9 @@ def main():
     may_read_truth = {"recorder identity", "sensors identity"}  # their permissions do allow it
     proc, start = start_run("intruded", "--realtime", "--duration", "8", "--security", kd)
     procs = start_intruders(intruders, start)
+    if shutil.which("faketime"):
+        procs += start_intruders([("expired certificate, its clock 36 h behind", security_uri(expired_behind), [], 0.40)],
+                                 start, behind, first=len(intruders))
     reports = collect(procs)
     rc, s, err = finish(proc)
     check("the secured real-time run with intruders stays ok", rc == 0 and s.get("ok"), f"{rc} {err[-2000:]}")
@@ -440,6 +450,10 @@ def main():
     check("the revoked intruder without a CRL of its own did make its writer (only the services' CRL stops it)",
           reports["revoked certificate, no CRL of its own"].get("actuator_writer_created"),
           reports["revoked certificate, no CRL of its own"])
+    behind_report = reports.get("expired certificate, its clock 36 h behind", {})
+    check("the expired intruder with its clock behind did make its participant and writer, and wrote (only the "
+          "services' check of the date stops it)", behind_report.get("participant_created")
+          and behind_report.get("actuator_writer_created") and behind_report.get("commands_written", 0) > 0, behind_report)
     check("the forged-permissions intruder did make its writer (only the services' check stops it)",
           reports["forged permissions"].get("actuator_writer_created"), reports["forged permissions"])
     check("the controller identity may not read truth (refused by its own permissions)",
@@ -483,6 +497,23 @@ def main():
     r = json.load(open(summary)) if os.path.exists(summary) else {}
     check("control: in an unsecured run the intruder reads truth and its commands meet the dynamics' reader",
           r.get("truth_read", 0) > 0 and r.get("actuator_writer_matched_readers", 0) >= 1, r)
+
+    # The control of the clock set back: the same 36 h with a valid identity (the outside controller's) passes the
+    # handshake and meets the dynamics' reader, so it is the date that keeps the expired one out, not faketime (as
+    # for the expired one, its configuration without the CRL, which is not valid yet 36 h ago).
+    if shutil.which("faketime"):
+        valid_behind = os.path.join(TMP, "valid-behind.xml")
+        open(valid_behind, "w").write("".join(l for l in open(os.path.join(kd, "outside-controller", "security.xml"))
+                                              if "<CRL>" not in l))
+        proc, start = start_run("behind", "--realtime", "--duration", "5", "--security", kd)
+        summary = os.path.join(TMP, "behind-intruder.json")
+        subprocess.run([*behind, INTRUDER, "--domain", str(start["domain"]), "--duration", "4", "--summary", summary,
+                        "--run-id", str(start["run_id"]), "--marker", "0.41"],
+                       env=dict(os.environ, CYCLONEDDS_URI=security_uri(valid_behind)), capture_output=True, timeout=60)
+        finish(proc)
+        r = json.load(open(summary)) if os.path.exists(summary) else {}
+        check("control: a valid identity with its clock 36 h behind meets the dynamics' reader",
+              r.get("actuator_writer_matched_readers", 0) >= 1, r)
 
     print(f"{sum(RESULTS)} of {len(RESULTS)} checks passed")
     return 0 if all(RESULTS) else 1

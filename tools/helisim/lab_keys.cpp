@@ -298,19 +298,34 @@ int lab_keys_command(const LabKeysOptions& o, std::ostream& out, std::ostream& e
                    "default_md = sha256\ndefault_crl_days = " + days +
                    "\npolicy = any\nunique_subject = no\ncopy_extensions = copy\nemail_in_dn = no\n"
                    "[ any ]\norganizationName = supplied\norganizationalUnitName = optional\ncommonName = supplied\n"
-                   "[ identity ]\nbasicConstraints = critical, CA:FALSE\nkeyUsage = critical, digitalSignature, keyAgreement\n");
+                   "[ identity ]\nbasicConstraints = critical, CA:FALSE\nkeyUsage = critical, digitalSignature, keyAgreement\n"
+                   "[ identity_ca ]\nbasicConstraints = critical, CA:TRUE\nkeyUsage = critical, keyCertSign, cRLSign\n"
+                   "subjectKeyIdentifier = hash\n"
+                   "[ permissions_ca ]\nbasicConstraints = critical, CA:TRUE\nkeyUsage = critical, digitalSignature, "
+                   "keyCertSign\nsubjectKeyIdentifier = hash\n");
     const std::vector<std::string> ec = {"-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes"};
-    auto make_ca = [&](const std::string& stem, const std::string& cn, const std::string& usage) {
-      std::vector<std::string> a = {"req", "-x509"};
-      a.insert(a.end(), ec.begin(), ec.end());
-      a.insert(a.end(), {"-sha256", "-days", days, "-subj", "/O=helisim/CN=" + cn, "-keyout",
-                         (ca / (stem + ".key")).string(), "-out", (ca / (stem + ".pem")).string(), "-addext",
-                         "basicConstraints=critical,CA:TRUE", "-addext", "keyUsage=critical," + usage});
-      openssl(a, log);
+    const std::time_t now = std::time(nullptr);
+    // Each CA is valid from three days back (self-signed by `openssl ca -selfsign`, which, unlike `req -x509`,
+    // takes a start date): an identity that expired (--expired: two days ago to yesterday) was once valid under
+    // it, so a participant whose clock is behind may take it as valid, and only the other side's check of the
+    // date refuses it.
+    const std::time_t ca_from = now - 3 * 86400, ca_until = now + static_cast<std::time_t>(o.days) * 86400;
+    auto make_ca = [&](const std::string& stem, const std::string& cn, const std::string& extensions) {
+      std::vector<std::string> req = {"req", "-new"};
+      req.insert(req.end(), ec.begin(), ec.end());
+      req.insert(req.end(), {"-subj", "/O=helisim/CN=" + cn, "-keyout", (ca / (stem + ".key")).string(), "-out",
+                             (ca / (stem + ".csr")).string()});
+      openssl(req, log);
+      openssl({"ca", "-batch", "-selfsign", "-notext", "-config", (ca / "identity_ca.cnf").string(), "-keyfile",
+               (ca / (stem + ".key")).string(), "-extensions", extensions, "-startdate", utc(ca_from, "%Y%m%d%H%M%SZ"),
+               "-enddate", utc(ca_until, "%Y%m%d%H%M%SZ"), "-in", (ca / (stem + ".csr")).string(), "-out",
+               (ca / (stem + ".pem")).string()},
+              log);
+      fs::remove(ca / (stem + ".csr"));
     };
-    make_ca("identity_ca", "helisim lab identity CA", "keyCertSign,cRLSign");
+    make_ca("identity_ca", "helisim lab identity CA", "identity_ca");
     // The permissions CA signs the documents itself (S/MIME): that needs digitalSignature.
-    make_ca("permissions_ca", "helisim lab permissions CA", "digitalSignature,keyCertSign");
+    make_ca("permissions_ca", "helisim lab permissions CA", "permissions_ca");
     auto smime_sign = [&](const fs::path& in, const fs::path& signed_out) {
       openssl({"smime", "-sign", "-text", "-in", in.string(), "-out", signed_out.string(), "-signer",
                (ca / "permissions_ca.pem").string(), "-inkey", (ca / "permissions_ca.key").string()},
@@ -319,9 +334,11 @@ int lab_keys_command(const LabKeysOptions& o, std::ostream& out, std::ostream& e
     write_file(dir / "governance.xml", governance_xml(o.max_domain, o.data_protection == "sign" ? "SIGN" : "ENCRYPT"));
     smime_sign(dir / "governance.xml", dir / "governance.p7s");
 
-    const std::time_t now = std::time(nullptr);
-    // One hour back: a host whose clock is a little behind still accepts a certificate made just now.
-    const std::time_t from = now - 3600, until = now + static_cast<std::time_t>(o.days) * 86400;
+    // Every certificate and permissions document starts with the CAs, three days back: a host whose clock is behind
+    // still accepts what was made just now, and a participant whose clock is set back to when an expired identity
+    // was valid (security_test) still sees the services' identities as valid, so that only the services' own check
+    // of the date stands between it and the run.
+    const std::time_t from = ca_from, until = ca_until;
     for (const Identity& id : ids) {
       const fs::path d = dir / id.name;
       fs::create_directories(d);
@@ -346,7 +363,8 @@ int lab_keys_command(const LabKeysOptions& o, std::ostream& out, std::ostream& e
                  "-crl_reason", "keyCompromise"},
                 log);
       // The permissions stay valid for an expired or revoked identity: only its certificate is what is wrong.
-      write_file(d / "permissions.xml", permissions_xml(id.name, subject, grant_of(id.role), o.max_domain, from, until));
+      write_file(d / "permissions.xml",
+                 permissions_xml(id.name, subject, grant_of(id.role), o.max_domain, from, until));
       smime_sign(d / "permissions.xml", d / "permissions.p7s");
       write_file(d / "role", id.role + "\n");
       // For a participant helisim run does not start (an outside role): CYCLONEDDS_URI=file://LAB.xml,file://this
