@@ -67,6 +67,16 @@ def main():
     check("ground_effect" in out.get("not_identifiable_effects", {}),
           f"ground effect not identifiable at 10 m: {out.get('not_identifiable_effects')}")
 
+    # A file of a few kilobytes can declare any number of rows (chunks never written read as the fill value): one of
+    # 2e7 rows is refused with its count before the reader allocates 2.6 GB (the fuzzer's input class, record_hdf5).
+    huge = os.path.join(tmp, "huge.h5")
+    with h5py.File(huge, "w") as f:
+        f.create_dataset("helisim_truth", shape=(20_000_000,), maxshape=(None,), chunks=(1000,), dtype=truth.dtype)
+    size_kb = os.path.getsize(huge) / 1024
+    v = subprocess.run([TOOL, "validate", "--data", huge, "--json"], capture_output=True, text=True, timeout=120)
+    check(size_kb < 64 and v.returncode == 2 and "20000000 rows" in v.stderr,
+          f"a {size_kb:.0f} kB file declaring 2e7 rows: exit 2 naming the count (exit {v.returncode}: {v.stderr[-200:]})")
+
 
 main()
 print("validate_hdf5_test:", "FAILED" if failures else "ok", len(failures))

@@ -56,6 +56,19 @@ validation::FlightRecord read_record_hdf5(const std::string& path, double hub_ab
   H5Tinsert(mem, "controls_applied_rad", HOFFSET(TruthSample, controls), a4);
   const hid_t space = H5Dget_space(ds);
   hssize_t n = space >= 0 ? H5Sget_simple_extent_npoints(space) : -1;
+  // A record of more rows than 1e7 (28 h at 100 Hz, 1.3 GB here) is refused before anything is allocated: a file of a
+  // few bytes can declare any number of rows (unwritten chunks read as the fill value).
+  constexpr hssize_t kMaxRows = 10'000'000;
+  if (n > kMaxRows) {
+    if (space >= 0) H5Sclose(space);
+    if (ds >= 0) H5Dclose(ds);
+    H5Tclose(a3);
+    H5Tclose(a4);
+    H5Tclose(mem);
+    H5Fclose(file);
+    throw std::runtime_error(path + ": table '" + table + "' has " + std::to_string(n) +
+                             " rows, more than the 10000000 a record may have");
+  }
   std::vector<TruthSample> rows(n > 0 ? static_cast<std::size_t>(n) : 0);
   const herr_t rc = n > 0 ? H5Dread(ds, mem, H5S_ALL, H5S_ALL, H5P_DEFAULT, rows.data()) : -1;
   H5Tclose(a3);
