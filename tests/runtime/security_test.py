@@ -272,7 +272,7 @@ def main():
     foreign = os.path.join(TMP, "foreign")
 
     # --- lab keys: bad options
-    for args, says in [(["--services", "dynamics,pilot"], "pilot"), (["--services", SERVICES, "--days", "0"], "--days"),
+    for args, says in [(["--services", "dynamics,autopilot"], "autopilot"), (["--services", SERVICES, "--days", "0"], "--days"),
                        (["--services", SERVICES, "--hosts", "nobody=10.0.0.1"], "nobody"),
                        (["--services", SERVICES, "--expired", "x"], "NAME:ROLE"),
                        (["--services", "dynamics,dynamics"], "twice"),
@@ -486,6 +486,38 @@ def main():
     down_s = 1.0 + fault.get("rejoined_after_s", 0.0)
     check("secured restart: the safe command only while the controller was down, then its commands again",
           0 < ctl.get("safe", 0) <= 100 * down_s + 100 and ctl.get("answered", 0) > 600, (down_s, ctl))
+
+    # --- a secured pilot (helisim-pilot with the pilot identity): a replayed stick stream, in the default mapping
+    # (deploy/pilot/transmitter.toml: ABS_X right cyclic, ABS_RZ the hand-over switch, high = pilot), hands over at
+    # 1 s; the controller flies the sticks it reads over the secured topic.
+    import struct
+    stream = b""
+    for j in range(400):  # 4 s at 100 Hz; struct input_event: tv_sec, tv_usec, type, code, value
+        t_us = 5000 + 10000 * j
+        # Each axis dithers by a count, as an ADC does (a still axis counts as frozen after 2 s).
+        for code, value in ((0, 1500), (1, 1024), (2, 1024), (3, 1024), (5, 2047 if t_us > 1_000_000 else 0)):
+            stream += struct.pack("<qqHHi", 1_700_000_000 + t_us // 1_000_000, t_us % 1_000_000, 3, code,
+                                  value + (j + code) % 2)
+        stream += struct.pack("<qqHHi", 1_700_000_000 + t_us // 1_000_000, t_us % 1_000_000, 0, 0, 0)
+    sticks = os.path.join(TMP, "sticks.events")
+    open(sticks, "wb").write(stream)
+    kp = os.path.join(TMP, "keys-pilot")
+    r = keys(kp, "--services", SERVICES + ",pilot")
+    pub, sub, _ = grants(os.path.join(kp, "pilot", "permissions.p7s")) if r.returncode == 0 else (set(), set(), "")
+    _, ctl_sub, _ = grants(os.path.join(kp, "controller", "permissions.p7s")) if r.returncode == 0 else (set(), set(), "")
+    check("lab keys --services ...,pilot: the pilot may publish only its sticks (and health); the controller reads them",
+          r.returncode == 0 and pub == {"helisim/pilot", "helisim/health"} and "helisim/pilot" in ctl_sub
+          and "helisim/actuators" not in pub, (r.stderr, pub, ctl_sub))
+    proc, _ = start_run("pilot", "--realtime", "--duration", "4", "--controller", "open-loop", "--pilot", sticks,
+                        "--security", kp)
+    rc, s, err = finish(proc)
+    pilot = s.get("pilot", {})
+    flown = int(np.sum(table("pilot", "helisim_actuators")["source"] == 1)) if rc == 0 else 0
+    print(f"  secured pilot: {pilot.get('pilot_frames')} frames flown by the pilot, {flown} actuator rows from it")
+    # From the switch at 1 s plus the 0.5 s blend to the end at 4 s: 250 frames; 20 of margin for the replay's start.
+    check("a secured run with the pilot identity: the controller flies the pilot's sticks, no pilot fault",
+          rc == 0 and s.get("ok") and pilot.get("pilot_frames", 0) >= 230 and flown >= 230
+          and pilot.get("fallback_frames", 1) == 0, f"{rc} {pilot} {err[-1500:]}")
 
     # --- the control: without security the same intruder reads truth and meets the dynamics' reader
     proc, start = start_run("open", "--realtime", "--duration", "5")

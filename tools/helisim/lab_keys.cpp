@@ -38,20 +38,26 @@ struct Grant {
 Grant grant_of(const std::string& role) {
   using namespace helisim::runtime::names;
   if (role == "viewer") return {{}, {kTruth, kFrameClock}};
+  // helisim-pilot (`helisim run --pilot`): publishes the sticks, reads the clock (its frames' times); no frame waits
+  // for it, so it writes no frame_done.
+  if (role == "pilot") return {{kPilot, kHealth}, {kFrameClock, kParticipant}};
   const helisim::runtime::Role* r = helisim::runtime::find_role(role);
   Grant g{r->writes, r->reads};
   if (std::find(g.publish.begin(), g.publish.end(), kHealth) == g.publish.end()) g.publish.push_back(kHealth);
   // The contract's start-up: every participant learns the run id, mode and safe command from the announcements.
   if (std::find(g.subscribe.begin(), g.subscribe.end(), kParticipant) == g.subscribe.end())
     g.subscribe.push_back(kParticipant);
-  // The recorder records the optional pilot topic (helisim-pilot's sticks) whether or not a pilot flies.
-  if (role == "recorder") g.subscribe.push_back(kPilot);
+  // The recorder records the optional pilot topic (helisim-pilot's sticks) whether or not a pilot flies; the
+  // controller flies them when it does.
+  if (role == "recorder" || role == "controller") g.subscribe.push_back(kPilot);
   return g;
 }
 
-bool known_role(const std::string& role) { return role == "viewer" || helisim::runtime::find_role(role) != nullptr; }
+bool known_role(const std::string& role) {
+  return role == "viewer" || role == "pilot" || helisim::runtime::find_role(role) != nullptr;
+}
 
-std::string role_names() { return "dynamics, " + helisim::runtime::participant_role_names() + ", viewer"; }
+std::string role_names() { return "dynamics, " + helisim::runtime::participant_role_names() + ", viewer, pilot"; }
 
 /// A name that goes into file names, a certificate's subject and CYCLONEDDS_URI (comma-separated) unharmed.
 bool plain_name(const std::string& s) {
@@ -188,7 +194,7 @@ std::vector<Identity> checked(const LabKeysOptions& o) {
     for (const auto& s : split(list)) add({s, s, "", Identity::valid}, "--services");
   for (const auto& list : o.outside)
     for (const auto& r : split(list)) {
-      if (r == "dynamics" || !known_role(r) || r == "viewer")
+      if (r == "dynamics" || !known_role(r) || r == "viewer" || r == "pilot")
         throw BadOption("--outside '" + r + "': one of " + helisim::runtime::participant_role_names());
       add({"outside-" + r, r, "", Identity::valid}, "--outside");
     }

@@ -409,7 +409,7 @@ int main(int argc, char** argv) {
       "keys", "identity and permissions CAs, one certificate and signed permissions per service, signed governance");
   keys_cmd->add_option("--out", keys_opts.out, "the directory to make (new or empty)")->required();
   keys_cmd->add_option("--services", keys_opts.services,
-                       "identities, one per service: dynamics,sensors,terrain,controller,recorder[,viewer]")
+                       "identities, one per service: dynamics,sensors,terrain,controller,recorder[,viewer][,pilot]")
       ->required();
   keys_cmd->add_option("--hosts", keys_opts.hosts,
                        "NAME=HOST,...: the host a service runs on, in its certificate (subject OU, subjectAltName)");

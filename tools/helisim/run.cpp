@@ -184,12 +184,13 @@ Played played(const RunOptions& o, const std::string& role) {
   return Played::service;
 }
 
-/// The identities (`helisim lab keys` names) of the processes a secured run starts: one per service, the viewer's.
+/// The identities (`helisim lab keys` names) of the processes a secured run starts: one per service, the viewer's, the pilot's.
 std::vector<std::string> security_identities(const RunOptions& o) {
   std::vector<std::string> names;
   for (const Role& r : helisim::runtime::roles())
     if (played(o, r.name) == Played::service) names.push_back(r.name);
   if (!o.flightgear.empty()) names.push_back("viewer");
+  if (!o.pilot.empty()) names.push_back("pilot");
   return names;
 }
 
@@ -268,8 +269,6 @@ RunOptions checked_options(const RunOptions& given) {
     throw RunInputError("--config '" + o.config + "': no such file");
   if (!o.security.empty()) {
     if (o.executor == "fused") throw RunInputError("--security: the fused executor has no DDS (use --executor dds)");
-    if (!o.pilot.empty())
-      throw RunInputError("--security with --pilot: helisim lab keys makes no pilot identity yet (docs/pilot.md)");
     if (o.shared_memory)
       throw RunInputError("--security with --shm: Cyclone DDS 0.10 carries secured topics over the network only");
     if (o.security.find_first_of(",<>&\"'") != std::string::npos)
