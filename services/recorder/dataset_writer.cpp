@@ -165,6 +165,8 @@ bool deflate_available() {
   return H5Zget_filter_info(H5Z_FILTER_DEFLATE, &info) >= 0 && (info & H5Z_FILTER_CONFIG_ENCODE_ENABLED) != 0;
 }
 
+constexpr H5Z_filter_t kLz4Filter = 32004;  // The HDF Group's registry of filter identifiers
+
 bool exists_or_dangling(const fs::path& p) {
   std::error_code ec;
   const fs::file_status st = fs::symlink_status(p, ec);
@@ -177,6 +179,25 @@ bool exists_or_dangling(const fs::path& p) {
 std::atomic<std::uint32_t> next_writer_id{1};
 
 }  // namespace
+
+bool lz4_available() {
+  // The first call makes libhdf5 search its plugin directory for the filter.
+  if (H5Zfilter_avail(kLz4Filter) <= 0) return false;
+  unsigned int info = 0;
+  return H5Zget_filter_info(kLz4Filter, &info) >= 0 && (info & H5Z_FILTER_CONFIG_ENCODE_ENABLED) != 0;
+}
+
+bool parse_compression(const std::string& spec, TableOptions& options) {
+  if (spec == "lz4") {
+    options.lz4 = true;
+    options.gzip_level = 0;
+    return true;
+  }
+  if (spec.size() != 1 || spec[0] < '0' || spec[0] > '9') return false;
+  options.lz4 = false;
+  options.gzip_level = spec[0] - '0';
+  return true;
+}
 
 FileExistsError::FileExistsError(const std::string& path)
     : DatasetError("'" + path + "' exists: the dataset writer never overwrites a file (pick a new name, e.g. "
@@ -378,6 +399,8 @@ TableHandle DatasetWriter::add_table(const std::string& name, const TableSchema&
   if (record_size == 0) throw DatasetError(where + ": record_size is 0");
   if (options.chunk_rows == 0) throw DatasetError(where + ": chunk_rows is 0");
   if (options.gzip_level < 0 || options.gzip_level > 9) throw DatasetError(where + ": gzip_level must be 0-9");
+  if (options.lz4 && !lz4_available())
+    throw DatasetError(where + ": the LZ4 filter (HDF5 plugin 32004, Debian package hdf5-filter-plugin) is not installed");
   if (options.chunk_rows > (std::size_t{1} << 32) / record_size) {
     throw DatasetError(where + ": a chunk of " + std::to_string(options.chunk_rows) + " rows is over 4 GiB");
   }
@@ -416,7 +439,10 @@ TableHandle DatasetWriter::add_table(const std::string& name, const TableSchema&
     Id space = checked(H5Screate_simple(1, dims, max_dims), where);
     Id dcpl = checked(H5Pcreate(H5P_DATASET_CREATE), where);
     check(H5Pset_chunk(dcpl.get(), 1, chunk), where + ": setting the chunk size");
-    if (options.gzip_level > 0 && deflate_available()) {
+    if (options.lz4) {
+      check(H5Pset_shuffle(dcpl.get()), where + ": setting the shuffle filter");
+      check(H5Pset_filter(dcpl.get(), kLz4Filter, H5Z_FLAG_MANDATORY, 0, nullptr), where + ": setting LZ4");
+    } else if (options.gzip_level > 0 && deflate_available()) {
       check(H5Pset_shuffle(dcpl.get()), where + ": setting the shuffle filter");
       check(H5Pset_deflate(dcpl.get(), static_cast<unsigned>(options.gzip_level)), where + ": setting gzip");
     }

@@ -153,7 +153,18 @@ struct TableOptions {
   /// is compressed at every write that touches it: flush() of a partly filled chunk recompresses it, see
   /// flush_complete_chunks()) for a file ~25 % smaller on float data.
   int gzip_level = 1;
+  /// Instead of gzip: LZ4 (HDF5's registered filter 32004, the plugin of Debian's hdf5-filter-plugin, which h5py and
+  /// any HDF5 reader load from the plugin directory), with the shuffle filter. About 2.3x the recorder's speed of
+  /// gzip 1 for a file ~13 % larger (docs/datasets.md). DatasetError when the plugin is missing.
+  bool lz4 = false;
 };
+
+/// Whether libhdf5 finds the LZ4 filter plugin (filter 32004) and can encode with it.
+bool lz4_available();
+
+/// The storage of `helisim run --compression SPEC`: "0" (uncompressed), "1" to "9" (gzip level), "lz4". Returns
+/// false for anything else; `chunk_rows` is left as it is.
+bool parse_compression(const std::string& spec, TableOptions& options);
 
 /// Options for the file.
 struct WriterOptions {

@@ -40,13 +40,19 @@ int main(int argc, char** argv) {
   app.add_option("--expect", expect,
                  "roles whose streams to match before announcing (sensors, terrain, controller): a run's frames start "
                  "only after the recorder announced, so no early sample reaches it as history out of order");
-  int gzip_level = 1;
-  app.add_option("--gzip-level", gzip_level, "gzip level of every table, 0-9 (0: uncompressed)")->check(CLI::Range(0, 9));
+  std::string compression = "1";
+  app.add_option("--compression", compression, "every table's storage: 0 (uncompressed), 1-9 (gzip level) or lz4")
+      ->check(CLI::IsMember({"0", "1", "2", "3", "4", "5", "6", "7", "8", "9", "lz4"}));
   return service_main("helisim-recorder", app, argc, argv, [&]() -> int {
     // zlib allocates and clears its ~300 KB of state for every chunk it compresses: keep freed memory in the heap
     // (glibc would return it to the system, and every chunk would fault it back in page by page).
     mallopt(M_MMAP_THRESHOLD, 32 << 20);
     mallopt(M_TRIM_THRESHOLD, 256 << 20);
+    helisim::recorder::TableOptions storage;
+    helisim::recorder::parse_compression(compression, storage);
+    if (storage.lz4 && !helisim::recorder::lz4_available())
+      throw InputError("--compression lz4: the LZ4 filter (HDF5 plugin 32004, Debian package hdf5-filter-plugin) is "
+                       "not installed");
     const std::string path = helisim::recorder::next_free_path(out);
     helisim::recorder::RunDescription run;
     run.scenario = scenario, run.params = params, run.wind_from = wind_from, run.mode = o.mode;
@@ -61,7 +67,7 @@ int main(int argc, char** argv) {
     }();
     // Written now as well as at the end: if this recorder is killed, its successor learns the file to continue.
     write_summary(o.summary_path, {{"service", "recorder"}, {"dataset", path}, {"completed", false}});
-    helisim::recorder::Recording rec(std::move(file), gzip_level, continue_from);
+    helisim::recorder::Recording rec(std::move(file), storage, continue_from);
     helisim::recorder::DatasetWriter& writer = rec.writer;
     auto& truth_table = rec.truth;
     auto& sensor_table = rec.sensors;

@@ -114,8 +114,9 @@ struct Table {
   /// Adds the empty table to `writer`, a chunk holding the rows of `chunk_frames` frames. The recorder's chunk is its
   /// flush period (kFlushFrames): a flush then writes whole chunks, and never recompresses a partly filled chunk of
   /// older rows (with 1024-row chunks that cost more CPU than the rest of the recorder together).
-  void add(DatasetWriter& writer, int gzip_level, std::size_t chunk_frames) {
-    handle = writer.add_table(Row::kTable, schema, sizeof(Row), {chunk_frames * rows_per_frame, gzip_level});
+  void add(DatasetWriter& writer, TableOptions storage, std::size_t chunk_frames) {
+    storage.chunk_rows = chunk_frames * rows_per_frame;
+    handle = writer.add_table(Row::kTable, schema, sizeof(Row), storage);
   }
 
   /// A restarted recorder's new file starts with every row the earlier recorder's file holds (`from`, left as it
@@ -192,11 +193,12 @@ inline Metadata run_metadata(const RunDescription& d) {
 /// The file and its tables, created empty (an earlier recorder's rows copied in first when given), each chunked by
 /// `chunk_frames` frames of rows.
 struct Recording {
-  Recording(DatasetWriter w, int gzip_level, const std::string& continue_from,
+  /// `storage`: the tables' compression (its chunk_rows is set per table from `chunk_frames`).
+  Recording(DatasetWriter w, const TableOptions& storage, const std::string& continue_from,
             std::size_t chunk_frames = kFlushFrames)
       : writer(std::move(w)) {
     done.rows_per_frame = 4;  // frame_done has a row per service and frame
-    each([&](auto& table) { table.add(writer, gzip_level, chunk_frames); });
+    each([&](auto& table) { table.add(writer, storage, chunk_frames); });
     each([&](auto& table) { table.copy_earlier_rows(writer, continue_from, copied_rows, continue_warning); });
     writer.flush();
   }

@@ -73,6 +73,23 @@ def main():
         filters = (fa["helisim_truth"].compression, fb["helisim_truth"].compression)
     check("--compression 0: uncompressed tables (default gzip)", filters == ("gzip", None), filters)
 
+    # LZ4 (Debian's hdf5-filter-plugin): the same data in every table, stored with HDF5's filters 2 (shuffle) and
+    # 32004 (LZ4, the plugin that h5py's libhdf5 loads to read it back here); compared bit for bit (a ranging
+    # channel without a return is NaN).
+    lz_path = os.path.join(tmp, "lz4.h5")
+    r = run("--duration", "10", "--seed", "7", "--out", lz_path, "--compression", "lz4")
+    if r.returncode == 0:
+        with h5py.File(a_path, "r") as fa, h5py.File(lz_path, "r") as fl:
+            plist = fl["helisim_truth"].id.get_create_plist()
+            lz_filters = [plist.get_filter(i)[0] for i in range(plist.get_nfilters())]
+            same = all(fa[t][n].tobytes() == fl[t][n].tobytes() for t in ("helisim_truth", "helisim_sensors",
+                                                                   "helisim_actuators", "helisim_ranging")
+                       for n in fa[t].dtype.names if n != "receive_wall_time_s")
+    check("--compression lz4: shuffle + LZ4 (filters [2, 32004]), every table's data as with gzip",
+          r.returncode == 0 and lz_filters == [2, 32004] and same, (r.returncode, r.stderr[-500:]))
+    r = run("--duration", "1", "--compression", "zstd")
+    check("--compression zstd: refused (exit 2)", r.returncode == 2 and "--compression" in r.stderr, r.stderr[-300:])
+
     if os.path.exists("/usr/bin/iox-roudi"):
         c_path = os.path.join(tmp, "shm.h5")
         r = run("--duration", "10", "--seed", "7", "--shm", "--out", c_path)

@@ -130,8 +130,10 @@ int run_fused(const RunOptions& o, unsigned long long run_id, std::ostream& out,
     run.scenario = o.scenario, run.params = o.params, run.wind_from = o.wind_from, run.overrides = o.overrides;
     run.run_id = run_id, run.seed = o.seed;
     try {
+      recorder::TableOptions storage;
+      recorder::parse_compression(o.compression, storage);
       rec = std::make_unique<recorder::Recording>(
-          recorder::DatasetWriter::create(dataset, recorder::run_metadata(run)), o.compression, "", kChunkFrames);
+          recorder::DatasetWriter::create(dataset, recorder::run_metadata(run)), storage, "", kChunkFrames);
     } catch (const recorder::DatasetError& bad) {
       throw RunInputError(std::string("--out: ") + bad.what());
     }

@@ -321,8 +321,9 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"hover", "nn", "inversion", "open-loop"}));
   run_cmd->add_option("--out", run_opts.out, "HDF5 dataset (never overwritten)");
   run_cmd->add_option("--compression", run_opts.compression,
-                      "gzip level of the dataset's tables, 0-9 (0: none, a file about 2x larger, lockstep ~15 % faster)")
-      ->check(CLI::Range(0, 9));
+                      "the dataset's tables: gzip level 0-9 (default 1; 0: none, a file about 2.6x larger), or lz4 "
+                      "(2.3x the recorder's speed of gzip 1, a file ~13 % larger; Debian's hdf5-filter-plugin)")
+      ->check(CLI::IsMember({"0", "1", "2", "3", "4", "5", "6", "7", "8", "9", "lz4"}));
   run_cmd->add_flag("--json", run_opts.json, "machine-readable summary");
   run_cmd->add_option("--without", run_opts.without,
                       "leave a role to an outside DDS participant, which start-up and lockstep wait for exactly as for "

@@ -7,6 +7,7 @@
 #include "fused.hpp"
 
 #include "helisim/config_io/config_io.hpp"
+#include "dataset_writer.hpp"
 #include "helisim/pilot_input/pilot_input.hpp"
 #include "helisim/realtime/stalls.hpp"
 
@@ -265,6 +266,9 @@ RunOptions checked_options(const RunOptions& given) {
   } catch (const helisim::InputError& e) {
     throw RunInputError(e.what());
   }
+  if (o.compression == "lz4" && !helisim::recorder::lz4_available())
+    throw RunInputError("--compression lz4: the LZ4 filter (HDF5 plugin 32004, Debian package hdf5-filter-plugin) is "
+                        "not installed");
   if (!o.config.empty() && !fs::is_regular_file(o.config))
     throw RunInputError("--config '" + o.config + "': no such file");
   if (!o.security.empty()) {
@@ -434,7 +438,7 @@ std::vector<Process> service_commands(const RunOptions& o, int domain, unsigned 
     fs::path path = o.out.empty() ? fs::path("out") / "helisim-run.h5" : fs::path(o.out);
     if (path.has_parent_path()) fs::create_directories(path.parent_path());
     extra["recorder"] = {"--out", path.string(), "--seed", std::to_string(o.seed), "--scenario", o.scenario,
-                         "--gzip-level", std::to_string(o.compression)};
+                         "--compression", o.compression};
     extra["recorder"].insert(extra["recorder"].end(), model_args.begin(), model_args.end());
     extra["recorder"].insert(extra["recorder"].end(), wind_args.begin(), wind_args.end());
     for (const char* role : {"sensors", "terrain", "controller"})

@@ -15,7 +15,7 @@ struct RunOptions {
   bool realtime = false;  ///< default lockstep: deterministic, as fast as the machine allows
   long seed = 1;
   std::string out;        ///< dataset path; default out/helisim-run.h5 (never overwritten: .1, .2, ... appended)
-  int compression = 1;    ///< gzip level of the dataset's tables (0: uncompressed)
+  std::string compression = "1";  ///< the dataset's tables: "0" uncompressed, "1"-"9" gzip level, "lz4"
   bool json = false;
   std::vector<std::string> without;  ///< roles left to an outside DDS participant, which lockstep waits for
   std::vector<std::string> omit;     ///< roles nobody plays: not started, not waited for (the controller's: the safe command)
