@@ -43,8 +43,9 @@ def without_wall_clock(rows):
     return [{k: v for k, v in r.items() if k not in WALL_CLOCK} for r in rows]
 
 
-def tables_equal(a, b):
-    """Every table of two datasets equal, but receive_wall_time_s; frame_done's rows of a frame in any order."""
+def tables_equal(a, b, attrs=("batch_config", "batch_config_hash", "parameters", "seed")):
+    """Every table of two datasets equal, but receive_wall_time_s; frame_done's rows of a frame in any order; and
+    the attributes `attrs`."""
     with h5py.File(a) as fa, h5py.File(b) as fb:
         if sorted(fa.keys()) != sorted(fb.keys()):
             return False
@@ -60,7 +61,7 @@ def tables_equal(a, b):
                 if ta[f].tobytes() != tb[f].tobytes():
                     print(f"     {a} and {b}: {name}.{f} differs")
                     return False
-        for attr in ("batch_config", "batch_config_hash", "parameters", "seed"):
+        for attr in attrs:
             if fa.attrs[attr] != fb.attrs[attr]:
                 print(f"     {a} and {b}: attribute {attr} differs")
                 return False
@@ -204,6 +205,20 @@ check(len(manifest("C/manifest-shard-1-of-2.csv")) == 3, "a shard's manifest has
 r = subprocess.run([HELISIM, "batch", "merge", "C"], capture_output=True, text=True)
 check(r.returncode == 0 and "6 complete" in r.stdout, f"merge: {r.stdout.strip()}")
 check(without_wall_clock(manifest("C/manifest.csv")) == without_wall_clock(A), "the merged manifest equals the local batch's")
+# ---- --compression lz4 (with the fused executor): each run's data as the local batch's, stored with LZ4 -------------
+r = batch("plan.toml", "--out", "L", "--jobs", "2", "--executor", "fused", "--compression", "lz4")
+L = manifest("L/manifest.csv") if r.returncode == 0 else []
+filters = []
+for i in range(len(L)):
+    with h5py.File(f"L/runs/run-{i:04d}.h5") as f:
+        plist = f["helisim_truth"].id.get_create_plist()
+        filters.append([plist.get_filter(k)[0] for k in range(plist.get_nfilters())])
+check(r.returncode == 0 and len(L) == 6 and all(x == [2, 32004] for x in filters)
+      and all(tables_equal(f"A/runs/run-{i:04d}.h5", f"L/runs/run-{i:04d}.h5", ("parameters", "seed")) for i in range(6))
+      and [x["config_hash"] for x in L] != [x["config_hash"] for x in A],
+      f"--executor fused --compression lz4: 6 runs in LZ4 (filters {filters[:1]}), each the local batch's tables; "
+      f"the storage is in the configuration hash ({r.stderr.strip()[-300:]})")
+
 with open("other.toml", "w") as f:
     f.write('[set]\n"run.duration_s" = 1\n')
 r = batch("other.toml", "--out", "C")

@@ -173,6 +173,10 @@ TEST(Plan, HashIsTheConfigurationsNotThePosition) {
   const auto plan = hb::parse_plan("[[sweep]]\nkey = \"run.seed\"\nlist = [1]\n", "p.toml", catalog());
   EXPECT_EQ(hb::expand(plan, "", "b", "", "")[0].hash, hb::expand(plan, "", "b", "", "dds")[0].hash);
   EXPECT_NE(hb::expand(plan, "", "b", "", "fused")[0].hash, hb::expand(plan, "", "b", "", "dds")[0].hash);
+  // So is the storage, except gzip 1 (the default; the hashes of batches made before the option stay).
+  EXPECT_EQ(hb::expand(plan, "", "b", "", "dds", "1")[0].hash, hb::expand(plan, "", "b", "", "dds")[0].hash);
+  EXPECT_NE(hb::expand(plan, "", "b", "", "dds", "lz4")[0].hash, hb::expand(plan, "", "b", "", "dds")[0].hash);
+  EXPECT_NE(hb::expand(plan, "", "b", "", "dds", "lz4")[0].hash, hb::expand(plan, "", "b", "", "dds", "0")[0].hash);
   // FNV-1a 64 test vectors (Noll's reference: "" and "a").
   EXPECT_EQ(hb::fnv1a64_hex(""), "cbf29ce484222325");
   EXPECT_EQ(hb::fnv1a64_hex("a"), "af63dc4c8601ec8c");

@@ -29,6 +29,7 @@
 #include <sstream>
 #include <thread>
 
+#include "dataset_writer.hpp"
 #include "helisim/batch/plan.hpp"
 #include "helisim/config_io/config_io.hpp"
 #include "helisim/flight_model/parameters.hpp"
@@ -577,6 +578,9 @@ int batch_command(const BatchOptions& o, std::ostream& out, std::ostream& err) {
     if (o.jobs < 1 || o.jobs > 256) throw BatchInputError("--jobs " + std::to_string(o.jobs) + ": must be in [1, 256]");
     if (!o.executor.empty() && o.executor != "fused" && o.executor != "dds")
       throw BatchInputError("--executor '" + o.executor + "': fused or dds");
+    if (o.compression == "lz4" && !helisim::recorder::lz4_available())
+      throw BatchInputError("--compression lz4: the LZ4 filter (HDF5 plugin 32004, Debian package hdf5-filter-plugin) "
+                            "is not installed");
     if (!o.shard.empty()) {
       char slash = 0;
       std::istringstream s(o.shard);
@@ -598,7 +602,7 @@ int batch_command(const BatchOptions& o, std::ostream& out, std::ostream& err) {
     }
     if (!plan.params.empty() && looks_like_file(plan.params) && plan.params.front() != '/')
       plan.params = (plan_dir / plan.params).lexically_normal().string();
-    all = hb::expand(plan, base_text, base_source, base_dir.lexically_normal().string(), executor);
+    all = hb::expand(plan, base_text, base_source, base_dir.lexically_normal().string(), executor, o.compression);
     // Every run's configuration as `helisim run` will read it: a value a sweep gives out of range is bad input now.
     // A scenario with a [wind] table is read again by the loader as a file: each is checked as one, in a scratch
     // directory, and the messages name the plan's run instead.
@@ -744,6 +748,7 @@ int batch_command(const BatchOptions& o, std::ostream& out, std::ostream& err) {
       std::vector<std::string> args = {run_exe, "run", "--lockstep", "--json", "--scenario", scenario.string(),
                                        "--out", (runs_dir / ("." + r.id + ".tmp.h5")).string()};
       if (!o.executor.empty()) args.insert(args.end(), {"--executor", o.executor});
+      if (o.compression != "1") args.insert(args.end(), {"--compression", o.compression});
       Child c;
       c.run = i;
       c.attempt = attempt;

@@ -14,6 +14,7 @@ struct BatchOptions {
   std::string out;       ///< the batch's directory; default out/batch-<plan name>
   bool resume = false;   ///< skip runs whose dataset is complete with the same configuration hash
   std::string executor;  ///< passed to `helisim run --executor` when given; empty: run's default
+  std::string compression = "1";  ///< passed to `helisim run --compression`; part of each run's hash unless "1"
   std::string shard;     ///< "I/N": the runs whose index is I modulo N (0 <= I < N)
   int progress = -1;     ///< 1: progress bar, 0: JSON lines, -1: a bar when stdout is a terminal
 };

@@ -370,6 +370,9 @@ int main(int argc, char** argv) {
   batch_cmd->add_option("--jobs", batch_opts.jobs, "runs at a time")->check(CLI::Range(1, 256));
   batch_cmd->add_option("--out", batch_opts.out, "the batch's directory (default out/batch-PLAN)");
   batch_cmd->add_flag("--resume", batch_opts.resume, "skip runs whose dataset is complete with the same configuration hash");
+  batch_cmd->add_option("--compression", batch_opts.compression,
+                        "passed to helisim run --compression: 0-9 (gzip level, default 1) or lz4")
+      ->check(CLI::IsMember({"0", "1", "2", "3", "4", "5", "6", "7", "8", "9", "lz4"}));
   batch_cmd->add_option("--executor", batch_opts.executor, "passed to helisim run --executor (fused or dds)")
       ->check(CLI::IsMember({"fused", "dds"}));
   batch_cmd->add_option("--shard", batch_opts.shard, "I/N: the runs whose index is I modulo N (0 <= I < N)");
@@ -494,6 +497,7 @@ int main(int argc, char** argv) {
         if (run_cmd->count("--seed")) from_file.seed = run_opts.seed;
         if (run_cmd->count("--controller")) from_file.controller = run_opts.controller;
         if (run_cmd->count("--out")) from_file.out = run_opts.out;
+        from_file.compression = run_opts.compression;  // no scenario key: the command line's, or the default
         if (run_cmd->count("--without")) from_file.without = run_opts.without;
         if (run_cmd->count("--omit")) from_file.omit = run_opts.omit;
         from_file.join_timeout_s = run_opts.join_timeout_s;

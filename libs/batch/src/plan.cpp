@@ -284,7 +284,8 @@ Plan parse_plan(std::string_view text, const std::string& source, const KeyCatal
 }
 
 std::vector<RunSpec> expand(const Plan& plan, std::string_view base_scenario, const std::string& base_source,
-                            const std::string& base_dir, const std::string& executor) {
+                            const std::string& base_dir, const std::string& executor,
+                            const std::string& compression) {
   toml::table base = parse_toml(base_scenario, base_source);
   // The base's relative [services] config is relative to its file: made absolute, the run's file can live anywhere.
   if (auto* services = base["services"].as_table())
@@ -352,6 +353,7 @@ std::vector<RunSpec> expand(const Plan& plan, std::string_view base_scenario, co
       // The id line is not hashed: the same configuration has the same hash wherever it sits in a plan.
       std::ostringstream hashed;
       hashed << toml::toml_formatter(config) << "\nexecutor = " << (executor.empty() ? "dds" : executor) << "\n";
+      if (compression != "1") hashed << "compression = " << compression << "\n";
       r.hash = fnv1a64_hex(hashed.str());
       runs.push_back(std::move(r));
     }

@@ -83,14 +83,16 @@ struct RunSpec {
   std::vector<std::pair<std::string, Value>> swept;      ///< in the plan's sweep order
   long seed = 1;                                         ///< the run's run.seed
   std::string config;                                    ///< the resolved scenario, TOML
-  std::string hash;                                      ///< 16 hex digits: FNV-1a 64 of config and executor
+  std::string hash;  ///< 16 hex digits: FNV-1a 64 of config, executor and (when not gzip 1) compression
 };
 
 /// Expands `plan` over `base_scenario` (its text; `base_dir` is its directory, for its relative [services] config).
 /// Parameter keys go into [aircraft] set after the base's overrides; scenario keys replace the base's. Throws
-/// PlanError when the base scenario is not valid TOML.
+/// PlanError when the base scenario is not valid TOML. `compression` (`helisim run --compression`) is part of the
+/// hash, except the default "1", so that a batch made before the option existed resumes as it was.
 std::vector<RunSpec> expand(const Plan& plan, std::string_view base_scenario, const std::string& base_source,
-                            const std::string& base_dir, const std::string& executor);
+                            const std::string& base_dir, const std::string& executor,
+                            const std::string& compression = "1");
 
 /// The runs of shard `shard` of `shards` (0-based): every run whose index is shard modulo shards.
 std::vector<RunSpec> shard_of(const std::vector<RunSpec>& runs, int shard, int shards);
