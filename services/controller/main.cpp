@@ -7,6 +7,8 @@
 // the command is the hover trim plus the sticks' offsets (libs/pilot_input), optionally plus the rate damping of
 // [sas]; the law keeps running beneath, and a linear blend over [handover] blend_s hands over either way. A pilot
 // sample that says invalid (device lost, axis frozen) or none newer than kPilotStaleFrames hands back to the law.
+// With [rate] (the rate-command augmentation of thesis Ch. 8) the sticks are the NN law's rate and climb command
+// instead: the blend is on that command (w omega_pilot + (1 - w) omega_law), and the law flies it.
 #include <fstream>
 #include <sstream>
 
@@ -29,7 +31,7 @@ struct PilotLink {
   unsigned long long lag_frames[3] = {0, 0, 0};  // the sample used was 0, 1, >= 2 frames older than sensors(k)
   double previous_w = 0.0;
   bool previous_selected = false, previous_valid = false;
-  unsigned long long device_faults = 0, freeze_faults = 0;
+  unsigned long long device_faults = 0, freeze_faults = 0, reconnects = 0;
 };
 }  // namespace
 
@@ -98,6 +100,9 @@ int main(int argc, char** argv) {
       pilot.handover = helisim::pilot::Handover(pilot.map.blend_s);
     }
     helisim::cores::ControllerCore core(c);
+    if (with_pilot && pilot.map.rate && !core.rate_mode())
+      throw InputError(pilot_map + ": rate: the sticks command the NN law's rates: needs --controller nn or "
+                       "inversion without --waypoints, not '" + c.law + "'" + (c.waypoints.empty() ? "" : " with waypoints"));
     const helisim::ControlVector trim = core.hover_trim();
     const helisim::dds::Participant p(o.domain);
     const Topics t(p);
@@ -107,8 +112,10 @@ int main(int argc, char** argv) {
     if (with_pilot) pilot_in = std::make_unique<helisim::dds::Reader<helisim_msg_PilotCommand>>(p, t.pilot, t.qos.stream);
     auto stats = react(o, helisim_msg_SERVICE_CONTROLLER, p, t, sensors, out,
                        [&](const helisim_msg_SensorSample& s, helisim_msg_ActuatorCommand& cmd) {
-                         cmd = core.step(s, o.run_id);
-                         if (!with_pilot) return true;
+                         if (!with_pilot) {
+                           cmd = core.step(s, o.run_id);
+                           return true;
+                         }
                          helisim_msg_PilotCommand ps;
                          // The newest sample read at or before frame k; one read later (a controller behind the
                          // clock) waits in `ahead` for its frame.
@@ -137,14 +144,25 @@ int main(int argc, char** argv) {
                          if (pilot.have) {
                            pilot.device_faults = pilot.newest.device_faults;
                            pilot.freeze_faults = pilot.newest.freeze_faults;
+                           pilot.reconnects = pilot.newest.reconnects;
                          }
                          const double w = pilot.handover.step(valid, c.dt_s);
-                         if (valid) core.hold_at(s);  // handed back, the law holds where the pilot left it
                          if (valid && !pilot.previous_valid) ++pilot.to_pilot;
                          if (!valid && pilot.previous_valid) ++pilot.to_controller;
                          pilot.previous_valid = valid;
+                         if (valid && w > 0.0) ++pilot.lag_frames[std::min<long long>(lag, 2)];
+                         if (pilot.map.rate) {  // the sticks as the NN's rate command; the law flies it
+                           const Eigen::Vector3d rate(pilot.newest.rate_cmd_rad_s[0], pilot.newest.rate_cmd_rad_s[1],
+                                                      pilot.newest.rate_cmd_rad_s[2]);
+                           core.pilot_rate_command(rate, pilot.newest.climb_cmd_m_s, pilot.have ? w : 0.0);
+                           cmd = core.step(s, o.run_id);
+                           if (w >= 1.0) cmd.source = helisim_msg_SOURCE_PILOT, ++pilot.pilot_frames;
+                           else if (w > 0.0) ++pilot.blend_frames;
+                           return true;
+                         }
+                         cmd = core.step(s, o.run_id);
+                         if (valid) core.hold_at(s);  // handed back, the law holds where the pilot left it
                          if (w <= 0.0) return true;
-                         if (valid) ++pilot.lag_frames[std::min<long long>(lag, 2)];
                          const auto sas = helisim::pilot::sas_offsets(pilot.map, s.gyro_rad_s[0], s.gyro_rad_s[1],
                                                                       s.gyro_rad_s[2]);
                          const double offsets[4] = {pilot.newest.coll_mr_rad, pilot.newest.b1_rad,
@@ -171,6 +189,7 @@ int main(int argc, char** argv) {
                         {"hover_trim_rad", {trim[0], trim[1], trim[2], trim[3]}},
                         {"blend_s", pilot.map.blend_s},
                         {"sas", pilot.map.sas},
+                        {"augmentation", pilot.map.rate ? "rate" : pilot.map.sas ? "sas" : "none"},
                         {"samples", pilot.samples},
                         {"pilot_frames", pilot.pilot_frames},
                         {"blend_frames", pilot.blend_frames},
@@ -179,7 +198,8 @@ int main(int argc, char** argv) {
                         {"handovers_to_pilot", pilot.to_pilot},
                         {"handovers_to_controller", pilot.to_controller},
                         {"lag_frames", {{"0", pilot.lag_frames[0]}, {"1", pilot.lag_frames[1]}, {"2+", pilot.lag_frames[2]}}},
-                        {"faults", {{"device_lost", pilot.device_faults}, {"axis_frozen", pilot.freeze_faults}}}};
+                        {"faults", {{"device_lost", pilot.device_faults}, {"axis_frozen", pilot.freeze_faults},
+                                    {"reconnects", pilot.reconnects}}}};
     write_summary(o.summary_path, stats);
     return stats["completed"].get<bool>() ? 0 : 4;
   });

@@ -88,6 +88,8 @@
   X(b1_rad)                      \
   X(a1_rad)                      \
   X(coll_tr_rad)                 \
+  X(rate_cmd_rad_s)              \
+  X(climb_cmd_m_s)               \
   X(raw)                         \
   X(pilot_selected)              \
   X(valid)                       \
@@ -96,6 +98,7 @@
   X(events)                      \
   X(device_faults)               \
   X(freeze_faults)               \
+  X(reconnects)                  \
   /* the end of the list */
 
 #define HELISIM_DONE_COLUMNS(X) \

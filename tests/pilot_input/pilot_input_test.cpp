@@ -121,6 +121,62 @@ TEST(PilotInput, FrozenAxisIsDetectedAfterItsTimeoutAndClearedBySwitchingToContr
   EXPECT_EQ(s.evaluate(3.5).fault, hp::Fault::device_lost);  // a lost device stays lost
 }
 
+TEST(PilotInput, ALostDeviceThatComesBackClearsTheFaultAndWaitsForTheSwitch) {
+  hp::PilotMap m;
+  m.axes[hp::kA1] = axis(0, 0);
+  m.axes[hp::kA1].freeze_timeout_s = 0.5;
+  m.sw.type = EV_KEY, m.sw.code = BTN_TRIGGER;
+  hp::PilotState s(m);
+  s.apply({0, EV_KEY, BTN_TRIGGER, 1}, 0.0);
+  s.apply({0, EV_ABS, ABS_X, 1500}, 0.0);
+  EXPECT_TRUE(s.evaluate(0.1).valid);
+  s.device_back(0.2);  // not lost: nothing to do
+  EXPECT_EQ(s.reconnects(), 0u);
+  s.device_lost(0.3);
+  EXPECT_EQ(s.evaluate(0.4).fault, hp::Fault::device_lost);
+  s.device_back(1.0);
+  EXPECT_EQ(s.reconnects(), 1u);
+  EXPECT_EQ(s.device_faults(), 1u);
+  hp::PilotFrame f = s.evaluate(1.0);
+  EXPECT_EQ(f.fault, hp::Fault::none);
+  EXPECT_FALSE(f.pilot_selected);  // the switch is unknown again: the controller flies until it reports
+  EXPECT_FALSE(f.valid);
+  EXPECT_EQ(f.raw[hp::kA1], 1000.0);  // the axis is centred until it reports: (0 + 2000) / 2
+  s.apply({0, EV_KEY, BTN_TRIGGER, 1}, 1.1);
+  EXPECT_FALSE(s.evaluate(1.1).valid);  // the switch says pilot, but the stick has not reported since it came back
+  s.apply({0, EV_ABS, ABS_X, 1200}, 1.1);
+  f = s.evaluate(1.1);
+  EXPECT_TRUE(f.valid);
+  EXPECT_EQ(f.raw[hp::kA1], 1200.0);
+  EXPECT_TRUE(s.evaluate(1.6).valid);   // the freeze clock restarted at the hand-back (1.1 s): 0.5 s, not more
+  EXPECT_FALSE(s.evaluate(1.61).valid);
+  s.device_lost(2.0);  // lost again: counted again
+  EXPECT_EQ(s.device_faults(), 2u);
+}
+
+TEST(PilotInput, ReconnectBackoffDoublesUpToItsBound) {
+  hp::ReconnectBackoff b(0.05, 1.0);
+  EXPECT_FALSE(b.due(0.0));
+  b.lost(10.0);
+  EXPECT_FALSE(b.due(10.049));
+  EXPECT_TRUE(b.due(10.05));
+  // Attempts that fail at the moment they are due: delays 0.1, 0.2, 0.4, 0.8, then 1.0 (the bound) for ever.
+  const double want[] = {0.1, 0.2, 0.4, 0.8, 1.0, 1.0, 1.0};
+  double t = 10.05;
+  for (double d : want) {
+    b.failed(t);
+    EXPECT_DOUBLE_EQ(b.delay_s(), d);
+    EXPECT_FALSE(b.due(t + d - 1e-6));
+    t += d;
+    EXPECT_TRUE(b.due(t));
+  }
+  EXPECT_EQ(b.attempts(), 7u);
+  b.succeeded();
+  EXPECT_FALSE(b.due(1e9));
+  b.lost(20.0);  // a new loss starts again at the first delay
+  EXPECT_TRUE(b.due(20.05));
+}
+
 TEST(PilotInput, SasDampsWithTheSignsOfTheHoverControlMatrix) {
   hp::PilotMap m;
   m.sas = true, m.sas_k_p = 0.01, m.sas_k_q = 0.03, m.sas_k_r = 0.02;
@@ -180,4 +236,79 @@ TEST(PilotInput, MappingFileParsesAndRefusesWithFileLineKeyReason) {
             std::string::npos);
   EXPECT_NE(parse_error("[channel.a1\n").find("map.toml:1:"), std::string::npos);
   EXPECT_NE(parse_error(kGood + std::string("[switch2]\n")).find("switch2: unknown table"), std::string::npos);
+}
+
+TEST(PilotInput, RateModeMapsTheSticksToTheNnRatesWithTheHoverControlSigns) {
+  const std::string text = R"([channel.a1]
+axis = "ABS_X"
+raw_min = 0
+raw_max = 2000
+expo = 0.5
+[channel.b1]
+axis = "ABS_Y"
+raw_min = 0
+raw_max = 2000
+[channel.coll_tr]
+axis = "ABS_RX"
+raw_min = 0
+raw_max = 2000
+sign = -1
+[channel.coll_mr]
+axis = "ABS_Z"
+raw_min = 0
+raw_max = 2000
+[switch]
+event = "BTN_TRIGGER"
+[rate]
+enabled = true
+p_rad_s = 0.4
+q_rad_s = 0.3
+r_rad_s = 0.5
+climb_m_s = 1.0
+)";
+  hp::PilotMap m;
+  hp::MapError e;
+  ASSERT_TRUE(hp::parse_pilot_map(text, "map.toml", m, e)) << e.message();
+  EXPECT_TRUE(m.rate);
+  // Three quarters of full deflection on every stick: x = 0.5; a1 with expo 0.5: y = 0.5 (0.5) + 0.5 (0.125) = 0.3125.
+  const std::array<double, hp::kChannels> raw = {1500.0, 1500.0, 1500.0, 1500.0};
+  const hp::RateCommand c = hp::rate_command(m, raw);
+  EXPECT_DOUBLE_EQ(c.p_rad_s, 0.4 * 0.3125);   // a1 right rolls right (dp/dA1 = +171.9, Table 5.6)
+  EXPECT_DOUBLE_EQ(c.q_rad_s, -0.3 * 0.5);     // b1 forward pitches nose down (dq/dB1 = -29.7)
+  EXPECT_DOUBLE_EQ(c.r_rad_s, -0.5 * 0.5);     // coll_tr with sign -1: the stick right yaws left
+  EXPECT_DOUBLE_EQ(c.climb_m_s, 1.0 * 0.5);    // collective up climbs
+  const std::array<double, hp::kChannels> centre = {1000.0, 1000.0, 1000.0, 1000.0};
+  const hp::RateCommand z = hp::rate_command(m, centre);
+  EXPECT_EQ(z.p_rad_s, 0.0);
+  EXPECT_EQ(z.climb_m_s, 0.0);
+  // The state publishes it once a frame.
+  hp::PilotState s(m);
+  s.apply({0, EV_ABS, ABS_X, 2000}, 0.0);
+  EXPECT_DOUBLE_EQ(s.evaluate(0.0).rate.p_rad_s, 0.4);
+  // Refusals: range or trim on a rate channel, a mapped channel without its rate, a rate without its channel,
+  // [sas] beside [rate], rates with enabled = false, an out-of-range rate.
+  const auto err = [](const std::string& t) {
+    hp::PilotMap mm;
+    hp::MapError ee;
+    return hp::parse_pilot_map(t, "map.toml", mm, ee) ? std::string() : ee.message();
+  };
+  const std::string one = "[channel.a1]\naxis = \"ABS_X\"\nraw_min = 0\nraw_max = 9\n[switch]\nevent = \"BTN_0\"\n";
+  EXPECT_EQ(err(one + "[rate]\nenabled = true\np_rad_s = 0.5\n"), "");
+  EXPECT_NE(err("[channel.a1]\naxis = \"ABS_X\"\nraw_min = 0\nraw_max = 9\nrange_rad = 0.1\n[switch]\nevent = \"BTN_0\"\n"
+                "[rate]\nenabled = true\np_rad_s = 0.5\n")
+                .find("map.toml:5: channel.a1.range_rad: with [rate] enabled the stick commands a rate"),
+            std::string::npos);
+  EXPECT_EQ(err(one + "[rate]\nenabled = true\n"),
+            "map.toml:7: rate.p_rad_s: missing: the command at full deflection of channel a1");
+  EXPECT_EQ(err(one + "[rate]\nenabled = true\np_rad_s = 0.5\nr_rad_s = 0.5\n"),
+            "map.toml:10: rate.r_rad_s: channel coll_tr is not mapped: nothing commands it");
+  EXPECT_NE(err(one + "[rate]\nenabled = true\np_rad_s = 0.5\n[sas]\nenabled = true\nk_p = 0.01\n").find("sas: rate damping"),
+            std::string::npos);
+  const std::string raw_one = "[channel.a1]\naxis = \"ABS_X\"\nraw_min = 0\nraw_max = 9\nrange_rad = 0.1\n[switch]\nevent = \"BTN_0\"\n";
+  EXPECT_NE(err(raw_one + "[rate]\nenabled = false\np_rad_s = 0.5\n").find("rates given with enabled = false"),
+            std::string::npos);
+  EXPECT_NE(err(one + "[rate]\nenabled = true\np_rad_s = 3\n").find("rate.p_rad_s: out of range"), std::string::npos);
+  EXPECT_NE(err(raw_one + "[rate]\np_rad_s = 0.5\n").find("rate.enabled: missing"), std::string::npos);
+  // Without [rate] the range is still required.
+  EXPECT_NE(err(one).find("channel.a1.range_rad: missing"), std::string::npos);
 }

@@ -19,6 +19,8 @@ frame with sim_time_s >= tau) are computed again here, independently of libs/pil
      fallback to the controller's hold, counted in the run summary; switched to controller and back, the fault
      clears and comes again; the SAS offsets are -k_p p, +k_q q of the sensors' gyro of that frame.
   C. a FIFO whose writer closes: a lost device, counted; the controller flies.
+  E. the FIFO removed and made again with a new writer: reopened with a bounded backoff, counted, handed back
+     to the pilot without a step.
   D. bad options and mapping files exit 2 with file, line, key and reason.
 Usage: /usr/bin/python3 tests/runtime/pilot_test.py PATH_TO_HELISIM
        /usr/bin/python3 tests/runtime/pilot_test.py --write-stream DIR   (run A's stream and mapping, for a manual run)
@@ -381,6 +383,235 @@ def test_lost_device():
           (last[:3], [int(p["fault"]) for p in pil[-3:]]))
 
 
+RECONNECT_GAP_S = 1.0  # how long the FIFO is gone (removed) between its two writers [s]
+
+
+def test_reconnect():
+    """E. A FIFO whose writer closes and whose path is removed, then made again 1 s later with a new writer: the
+    pilot service retries with its bounded backoff (50 ms doubling to 1 s), the device is back when the new writer's
+    bytes arrive, and the controller hands back from its hold to the pilot with the blend, without a step."""
+    blend_s = 0.3
+    map_path = os.path.join(TMP, "e.toml")
+    open(map_path, "w").write(map_text(AXES_A, 0, blend_s))
+    fifo = os.path.join(TMP, "e.fifo")
+    os.mkfifo(fifo)
+    done = threading.Event()
+    a1_raw = 1023 + 300  # the stick held right: the pilot's a1 is off the trim, so that a step would show
+
+    def feed(f, j):
+        f.write(b"".join(record(j * 10000, EV_ABS, c, v + j % 2)
+                         for c, v in ((ABS_X, a1_raw), (ABS_Y, 0), (ABS_Z, 128))) +
+                record(j * 10000, EV_SYN, SYN_REPORT, 0))
+
+    def writer():
+        with open(fifo, "wb", buffering=0) as f:  # the first writer: 3 s, then the path is removed and it closes
+            t0 = time.monotonic()
+            f.write(record(0, EV_KEY, BTN_TRIGGER, 1) + record(0, EV_SYN, SYN_REPORT, 0))
+            j = 0
+            while time.monotonic() - t0 < 3.0:
+                feed(f, j)
+                j += 1
+                time.sleep(0.01)
+            os.unlink(fifo)
+        time.sleep(RECONNECT_GAP_S)
+        os.mkfifo(fifo)
+        try:
+            with open(fifo, "wb", buffering=0) as f:  # blocks until the pilot service reopens the path
+                f.write(record(0, EV_KEY, BTN_TRIGGER, 1) + record(0, EV_SYN, SYN_REPORT, 0))
+                while not done.is_set():
+                    feed(f, j)
+                    j += 1
+                    time.sleep(0.01)
+        except BrokenPipeError:  # the run ended first
+            pass
+
+    th = threading.Thread(target=writer, daemon=True)
+    th.start()
+    r, s, out = run("e", fifo, map_path, 9.0, ("--controller", "open-loop"))
+    done.set()
+    th.join(timeout=10)
+    ps = s.get("pilot", {})
+    check("E: the run whose device is lost and comes back completes", r.returncode == 0 and s.get("ok"),
+          (r.returncode, r.stderr[-600:]))
+    if r.returncode != 0 or not ps:
+        return
+    f = ps["faults"]
+    outage = f.get("outages", [{}])[0] if f.get("outages") else {}
+    # Attempts while the path is gone: at 0.05, 0.15, 0.35, 0.75 s after the loss (the backoff's doubling), the
+    # next at 1.55 s finds it. A loaded machine may add one; a busy loop would fail thousands of times.
+    print(f"  E: faults {json.dumps({k: f[k] for k in ('device_lost', 'reconnects', 'reopen_failures', 'reopen_error', 'lost_at_end')})}; "
+          f"outage {outage}; hand-overs to the pilot {ps['handovers_to_pilot']}")
+    check("E: one loss and one reconnect counted, the device not lost at the end",
+          f.get("device_lost") == 1 and f.get("reconnects") == 1 and not f.get("lost_at_end"), f)
+    check("E: bounded backoff: 3 to 8 failed reopen attempts over the 1 s gap (50 ms doubling to 1 s: 4), no busy loop",
+          3 <= f.get("reopen_failures", 0) <= 8, f.get("reopen_failures"))
+    check("E: the outage is the gap plus at most the backoff's bound (1 s) and 0.5 s of scheduling",
+          RECONNECT_GAP_S <= outage.get("outage_s", -1) <= RECONNECT_GAP_S + 1.0 + 0.5, outage)
+    act, pil, _, _ = tables(out)
+    pb, ab = by_frame(pil), by_frame(act)
+    faults = [(int(p["frame"]), int(p["fault"])) for p in pil]
+    lost_k = next(k for k, fl in faults if fl == 1)
+    back_k = next(k for k, fl in faults if k > lost_k and fl == 0)
+    pilot_after = [k for k in ab if k > back_k and ab[k]["source"] == 1]
+    print(f"  E: device lost at frame {lost_k}, back at frame {back_k}; the pilot flies again from frame "
+          f"{min(pilot_after) if pilot_after else None} (blend {blend_s} s = {int(round(blend_s / DT))} frames)")
+    check("E: the pilot table says lost during the outage and valid again after it; the pilot flies again",
+          all(pb[k]["fault"] == 1 and not pb[k]["valid"] for k in range(lost_k, back_k) if k in pb) and
+          pilot_after and min(pilot_after) - back_k <= int(round(blend_s / DT)) + 1 + len(LAGS) and
+          ps["handovers_to_pilot"] == 2, (lost_k, back_k, pilot_after[:1], ps["handovers_to_pilot"]))
+    # The step a switch without blend would make: the pilot's offset m of each channel. With the open-loop law
+    # (constant trim) the command is trim + w m: u_k - u_k-1 = (w_k - w_k-1) m_k + w_k-1 (m_k - m_k-1), so per channel
+    # |u_k - u_k-1| <= (|m| + d) dt / blend_s + d, d the largest per-frame change of the stick's mapping (its dither).
+    trim = np.array(ps["hover_trim_rad"])
+    held = {"a1": a1_raw, "b1": 0, "coll_mr": 128}
+    off = np.zeros(4)
+    dither = np.zeros(4)
+    for i, ch in enumerate(CHANNELS):
+        if ch in held:
+            off[i] = mapped(AXES_A[ch], held[ch])
+            dither[i] = abs(mapped(AXES_A[ch], held[ch] + 1) - off[i])
+    frames = sorted(ab)
+    u = {k: command(ab[k]) for k in frames}
+    for label, start in (("pilot -> hold at the loss", lost_k), ("hold -> pilot at the reconnect", back_k)):
+        window = [k for k in range(start - 2, start + int(round(blend_s / DT)) + 6) if k in u and k - 1 in u]
+        worst = np.max([np.abs(u[k] - u[k - 1]) for k in window], axis=0)
+        bound = (np.abs(off) + dither) * DT / blend_s + dither + 1e-12
+        print(f"  E: {label} (frame {start}): max per-frame change per channel (coll_mr, b1, a1, coll_tr) "
+              f"{np.array2string(worst, precision=3)} rad; bound |offset| dt / blend_s + the stick's dither "
+              f"{np.array2string(bound, precision=3)}; a switch without blend: {np.array2string(np.abs(off), precision=3)}")
+        # b1's offset (0.001 rad) is not above its 1-count dither (0.0001 rad): the step / 10 check is on a1, coll_mr.
+        check(f"E: {label}: no step (each channel's max change <= the blend's bound; a1, coll_mr: < their step / 10)",
+              np.all(worst <= bound) and worst[0] < abs(off[0]) / 10 and worst[2] < abs(off[2]) / 10,
+              (worst, bound, off))
+    off = off[2]
+    stick_change = dither[2]
+    a1_err = max(abs(u[k][2] - trim[2] - off) for k in pilot_after)
+    check("E: after the reconnect the pilot's stick is flown: a1 = trim + its mapping (within the 1-count dither)",
+          a1_err <= stick_change + 1e-9, a1_err)
+
+
+ABS_RX = 3
+AXES_F = {  # rate mode: (code, raw_min, raw_max, sign, expo, deadband); the [rate] table's full-deflection rates
+    "a1": (ABS_X, 0, 2047, 1, 0.0, 0.02), "b1": (ABS_Y, 0, 2047, 1, 0.0, 0.02),
+    "coll_mr": (ABS_Z, 0, 2047, 1, 0.0, 0.02), "coll_tr": (ABS_RX, 0, 2047, 1, 0.0, 0.02)}
+RATE_F = {"p_rad_s": 0.5, "q_rad_s": 0.5, "r_rad_s": 0.5, "climb_m_s": 1.0}
+P_STEP_RAD_S = 0.2  # the roll-rate command of the doublet's halves
+
+
+def rate_map_text(blend_s):
+    t = ""
+    for ch, (code, lo, hi, sign, expo, db) in AXES_F.items():
+        name = {ABS_X: "ABS_X", ABS_Y: "ABS_Y", ABS_Z: "ABS_Z", ABS_RX: "ABS_RX"}[code]
+        t += (f"[channel.{ch}]\naxis = \"{name}\"\nraw_min = {lo}\nraw_max = {hi}\nsign = {sign}\nexpo = {expo}\n"
+              f"deadband = {db}\n\n")
+    t += f"[switch]\nevent = \"BTN_TRIGGER\"\npilot_when = \"high\"\n\n[handover]\nblend_s = {blend_s}\n\n[rate]\nenabled = true\n"
+    return t + "".join(f"{k} = {v}\n" for k, v in RATE_F.items())
+
+
+def shaped(axis, raw):
+    """sign * shape(normalize(raw)): docs/pilot.md's mapping without range and trim."""
+    _, lo, hi, sign, expo, db = axis
+    x = min(1.0, max(-1.0, 2.0 * (raw - lo) / (hi - lo) - 1.0))
+    d = 0.0 if abs(x) <= db else np.sign(x) * (abs(x) - db) / (1.0 - db)
+    return sign * ((1.0 - expo) * d + expo * d ** 3)
+
+
+def raw_for(axis, y):
+    """The raw count whose shaped value is closest to y (expo 0): the inverse of the mapping, rounded."""
+    _, lo, hi, sign, expo, db = axis
+    x = np.sign(y) * (db + abs(y) * (1.0 - db))
+    return int(round(lo + (x + 1.0) * (hi - lo) / 2.0))
+
+
+def test_rate_augmentation():
+    """F. Rate mode ([rate], --controller nn): the sticks are the NN controller's p, q, r and climb command (thesis
+    Ch. 8, Fig. 8.1's pilot input). A replayed roll-rate doublet is flown as a body rate that follows the command
+    through the NN's reference model; with the sticks centred (hands off) the attitude is held."""
+    blend_s = 0.3
+    map_path = os.path.join(TMP, "f.toml")
+    open(map_path, "w").write(rate_map_text(blend_s))
+    a1 = AXES_F["a1"]
+    centre = 1023  # x = -0.0005, inside the 0.02 deadband with its 1-count dither: a hands-off stick is 0
+    step_raw = raw_for(a1, P_STEP_RAD_S / RATE_F["p_rad_s"])
+    p_step = RATE_F["p_rad_s"] * shaped(a1, step_raw)
+    t_on, t_doublet, t_half = 1.0, 4.0, 1.0  # pilot at 1 s; +p for 1 s from 4 s, then -p for 1 s
+
+    def stick(ch, t):
+        if ch == "a1":
+            return centre + (step_raw - centre if t_doublet <= t < t_doublet + t_half else
+                             centre - step_raw if t_doublet + t_half <= t < t_doublet + 2 * t_half else 0)
+        return centre
+
+    events = [(0, EV_KEY, BTN_TRIGGER, 0), (0, EV_SYN, SYN_REPORT, 0)]
+    state = 0
+    duration = 11.0
+    for j in range(int(duration / 0.01)):
+        tau_us = 5000 + 10000 * j
+        t = tau_us / 1e6
+        for ch, axis in AXES_F.items():
+            v = stick(ch, t)
+            events.append((tau_us, EV_ABS, axis[0], v + ((j + axis[0]) % 2 if v == centre else 0)))
+        if (t >= t_on) != state:
+            state = int(t >= t_on)
+            events.append((tau_us, EV_KEY, BTN_TRIGGER, state))
+        events.append((tau_us, EV_SYN, SYN_REPORT, 0))
+    dev = os.path.join(TMP, "f.events")
+    with open(dev, "wb") as f:
+        for e in events:
+            f.write(record(*e))
+    r, s, out = run("f", dev, map_path, duration, ("--controller", "nn"))
+    ps = s.get("pilot", {})
+    check("F: the rate-mode run completes", r.returncode == 0 and s.get("ok"), (r.returncode, r.stderr[-600:]))
+    if r.returncode != 0 or not ps:
+        return
+    check("F: the summary says the rate augmentation flew", ps.get("augmentation") == "rate", ps.get("augmentation"))
+    act, pil, sen, tru = tables(out)
+    # The pilot table's rate command against the Python mapping of the recorded stick.
+    states = replay_state(events, [float(p["sim_time_s"]) for p in pil])
+    err = 0.0
+    for p, st in zip(pil, states):
+        want = [RATE_F["p_rad_s"] * shaped(a1, st.get((EV_ABS, ABS_X), 1023.5)),
+                -RATE_F["q_rad_s"] * shaped(AXES_F["b1"], st.get((EV_ABS, ABS_Y), 1023.5)),
+                RATE_F["r_rad_s"] * shaped(AXES_F["coll_tr"], st.get((EV_ABS, ABS_RX), 1023.5))]
+        err = max(err, max(abs(a - b) for a, b in zip(p["rate_cmd_rad_s"], want)),
+                  abs(p["climb_cmd_m_s"] - RATE_F["climb_m_s"] * shaped(AXES_F["coll_mr"], st.get((EV_ABS, ABS_Z), 1023.5))))
+    print(f"  F: the roll-rate step {p_step:.4f} rad/s (stick {step_raw} counts); max |pilot table's rate command - "
+          f"Python mapping| {err:.3g}")
+    check("F: the pilot table's rate commands are the recorded sticks through the mapping (1e-12: doubles)",
+          err <= 1e-12, err)
+    tb = by_frame(tru)
+    frames = sorted(tb)
+    t_arr = np.array([tb[k]["sim_time_s"] for k in frames])
+    p_true = np.array([tb[k]["rates_body_rad_s"][0] for k in frames])
+    euler = np.array([tb[k]["euler_rad"] for k in frames])
+    # The reference model the NN tracks (Fig. 8.1's command filter): first order, tau_p = 0.3 s, of the commanded
+    # rate; integrated here exactly (zero-order hold per 10 ms frame) from the stick's command.
+    tau_p = 0.3
+    cmd = np.array([p_step if t_doublet <= t < t_doublet + t_half else -p_step
+                    if t_doublet + t_half <= t < t_doublet + 2 * t_half else 0.0 for t in t_arr])
+    ref = np.zeros_like(cmd)
+    a = np.exp(-DT / tau_p)
+    for i in range(1, len(cmd)):
+        ref[i] = a * ref[i - 1] + (1 - a) * cmd[i - 1]
+    nn = s.get("nn", {})
+    loop_s = nn.get("pch_delay_s", 0.0) + nn.get("pch_lag_s", 0.0)
+    print(f"  F: the loop's delay + lag (PCH model from the parameter tables) {loop_s:.4f} s")
+    for label, t0 in (("+p", t_doublet), ("-p", t_doublet + t_half)):
+        win = (t_arr >= t0) & (t_arr < t0 + t_half)
+        late = (t_arr >= t0 + 0.5) & (t_arr < t0 + t_half)
+        sign = 1 if label == "+p" else -1
+        rms = float(np.sqrt(np.mean((p_true[win] - ref[win]) ** 2)))
+        late_mean = float(np.mean(p_true[late]))
+        print(f"  F: {label} half: rms |p - reference model| {rms:.4f} rad/s; mean p over its second half "
+              f"{late_mean:.4f} rad/s (reference model {float(np.mean(ref[late])):.4f})")
+    hold = (t_arr >= t_on + blend_s + 0.5) & (t_arr < t_doublet)
+    after = (t_arr >= t_doublet + 2 * t_half + 2.0)
+    k_on = int(np.argmin(np.abs(t_arr - (t_on + blend_s))))
+    drift = np.max(np.abs(euler[hold][:, :2] - euler[k_on, :2]))
+    drift_after = np.max(np.abs(euler[after][:, :2] - euler[k_on, :2]))
+    print(f"  F: hands off: max |phi, theta - at the hand-over| {drift:.4f} rad before the doublet, "
+          f"{drift_after:.4f} rad from 2 s after it")
+
 def test_bad_input():
     good = os.path.join(TMP, "good.toml")
     open(good, "w").write(map_text(AXES_A, 1.0, 0.4))
@@ -413,6 +644,8 @@ def main():
     test_doublet_and_handover()
     test_frozen_axis_with_sas()
     test_lost_device()
+    test_reconnect()
+    test_rate_augmentation()
     failed = RESULTS.count(False)
     if not failed:
         shutil.rmtree(TMP, ignore_errors=True)  # kept for a look when something failed

@@ -247,6 +247,9 @@ RunOptions checked_options(const RunOptions& given) {
     helisim::pilot::PilotMap map;
     helisim::pilot::MapError error;
     if (!helisim::pilot::parse_pilot_map(text.str(), o.pilot_map, map, error)) throw RunInputError(error.message());
+    if (map.rate && ((o.controller != "nn" && o.controller != "inversion") || !o.waypoints.empty()))
+      throw RunInputError(o.pilot_map + ": rate: the sticks command the NN law's body rates (thesis Ch. 8): needs "
+                          "--controller nn or inversion without waypoints");
   }
   for (const auto& w : o.without)
     if (std::find(o.omit.begin(), o.omit.end(), w) != o.omit.end())
@@ -781,7 +784,8 @@ void print_summary(const nlohmann::json& summary, bool json, std::ostream& out) 
     out << "  pilot: " << p.value("pilot_frames", 0ULL) << " frames flown by the pilot, " << p.value("blend_frames", 0ULL)
         << " blending (" << p.value("blend_s", 0.0) << " s), " << p.value("handovers_to_pilot", 0ULL) << " hand-overs to the pilot, "
         << p.value("handovers_to_controller", 0ULL) << " back; faults: device lost " << f.value("device_lost", 0ULL)
-        << ", axis frozen " << f.value("axis_frozen", 0ULL) << ", stale " << f.value("stale_frames", 0ULL)
+        << " (reconnected " << f.value("reconnects", 0ULL) << ", reopen attempts failed " << f.value("reopen_failures", 0ULL)
+        << "), axis frozen " << f.value("axis_frozen", 0ULL) << ", stale " << f.value("stale_frames", 0ULL)
         << " frames, fallback " << f.value("fallback_frames", 0ULL) << " frames\n";
   }
   if (!summary["dataset"].get<std::string>().empty()) out << "  dataset: " << summary["dataset"].get<std::string>() << "\n";

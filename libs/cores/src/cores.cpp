@@ -161,6 +161,8 @@ struct ControllerCore::State {
   long track_count = 0;
   HoverSetpoint setpoint;
   double held_down_m = std::numeric_limits<double>::quiet_NaN();  ///< hold_at's height (NED down); NaN: none
+  Eigen::Vector3d pilot_rate_rad_s = Eigen::Vector3d::Zero();  ///< pilot_rate_command's, for the next step only
+  double pilot_climb_m_s = 0.0, pilot_weight = 0.0;
 
   /// The height to hold at time t: the start height, then a ramp at the descent rate to descend_to_m.
   double height_setpoint_m(double t) const {
@@ -277,6 +279,12 @@ helisim_msg_ActuatorCommand ControllerCore::step(const helisim_msg_SensorSample&
     m.position_ned_m = Eigen::Vector3d(hm.north, hm.east, hm.down);
     const double t_s = sample.stamp.sim_time_s;
     s.nn_setpoint.rate_rad_s[1] = s.c.pitch_doublets ? nn_experiment_pitch_command(s.doublets, t_s) : 0.0;
+    if (s.pilot_weight > 0.0) {
+      const double w = s.pilot_weight;
+      s.nn_setpoint.rate_rad_s = (1.0 - w) * s.nn_setpoint.rate_rad_s + w * s.pilot_rate_rad_s;
+      s.nn_setpoint.position_ned_m[2] -= w * s.pilot_climb_m_s * s.c.dt_s;
+    }
+    s.pilot_weight = 0.0;
     if (s.waypoints.count > 0)
       s.nn_setpoint = waypoint_step(s.waypoints, s.waypoint_state, m.position_ned_m, m.euler_rad[2], t_s);
     u = nn_control_update(s.nn_config, s.nn_state, m, s.nn_setpoint, s.c.dt_s);
@@ -316,6 +324,15 @@ void ControllerCore::hold_at(const helisim_msg_SensorSample& sample) {
   s.hover.integral.setZero();
   s.nn_setpoint.position_ned_m = Eigen::Vector3d(m.north, m.east, m.down);
   s.nn_setpoint.heading_rad = m.psi;
+}
+
+bool ControllerCore::rate_mode() const { return s_->nn_law && s_->waypoints.count == 0; }
+
+void ControllerCore::pilot_rate_command(const Eigen::Vector3d& rate_rad_s, double climb_m_s, double weight) {
+  if (!rate_mode()) throw std::logic_error("pilot_rate_command: the law flies no rate commands");
+  State& s = *s_;
+  if (!rate_rad_s.allFinite() || !std::isfinite(climb_m_s) || !std::isfinite(weight)) return;  // the law's own
+  s.pilot_rate_rad_s = rate_rad_s, s.pilot_climb_m_s = climb_m_s, s.pilot_weight = std::clamp(weight, 0.0, 1.0);
 }
 
 void ControllerCore::summary(nlohmann::json& stats) const {

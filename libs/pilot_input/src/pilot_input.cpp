@@ -40,6 +40,20 @@ double axis_command_rad(const AxisMap& a, double raw) {
   return a.trim_rad + a.sign * a.range_rad * shape(a, normalize(a, raw));
 }
 
+RateCommand rate_command(const PilotMap& m, const std::array<double, kChannels>& raw) {
+  RateCommand c;
+  if (!m.rate) return c;
+  const auto y = [&](int ch) {
+    const AxisMap& a = m.axes[ch];
+    return a.mapped ? a.sign * shape(a, normalize(a, raw[ch])) : 0.0;
+  };
+  c.p_rad_s = m.rate_p_rad_s * y(kA1);
+  c.q_rad_s = -m.rate_q_rad_s * y(kB1);
+  c.r_rad_s = m.rate_r_rad_s * y(kCollTr);
+  c.climb_m_s = m.rate_climb_m_s * y(kCollMr);
+  return c;
+}
+
 bool switch_selects_pilot(const SwitchMap& s, double value) {
   const bool high = value >= s.threshold;
   return s.pilot_when_high ? high : !high;
@@ -76,12 +90,30 @@ void PilotState::device_lost(double) {
   lost_ = true;
 }
 
+void PilotState::device_back(double now_s) {
+  if (!lost_) return;
+  lost_ = false;
+  ++reconnects_;
+  if (fault_ == Fault::device_lost) fault_ = Fault::none;
+  // What the device reported before it went may no longer hold: the controller flies until it reports the switch.
+  for (int i = 0; i < kChannels; ++i) raw_[i] = 0.5 * (map_.axes[i].raw_min + map_.axes[i].raw_max);
+  seen_ = {};
+  await_axes_ = true;
+  pilot_selected_ = false;
+  engaged_at_s_ = now_s;
+}
+
 PilotFrame PilotState::evaluate(double now_s) {
   // A fault is latched while the pilot is selected; the switch to the controller clears it (the pilot acknowledges).
-  // A lost device stays lost.
+  // A lost device stays lost until it is back (device_back).
   if (!pilot_selected_ && fault_ == Fault::axis_frozen) fault_ = Fault::none, frozen_channel_ = -1;
   if (lost_) fault_ = Fault::device_lost;
-  if (pilot_selected_ && fault_ == Fault::none) {
+  if (await_axes_) {
+    bool all = true;
+    for (int i = 0; i < kChannels; ++i) all = all && (!map_.axes[i].mapped || seen_[i]);
+    await_axes_ = !all;
+  }
+  if (pilot_selected_ && fault_ == Fault::none && !await_axes_) {
     for (int i = 0; i < kChannels; ++i) {
       const AxisMap& a = map_.axes[i];
       if (!a.mapped || a.freeze_timeout_s <= 0.0) continue;
@@ -99,11 +131,18 @@ PilotFrame PilotState::evaluate(double now_s) {
     f.raw[i] = raw_[i];
     f.command_rad[i] = map_.axes[i].mapped ? axis_command_rad(map_.axes[i], raw_[i]) : 0.0;
   }
+  f.rate = rate_command(map_, raw_);
   f.pilot_selected = pilot_selected_;
   f.fault = fault_;
   f.frozen_channel = frozen_channel_;
-  f.valid = pilot_selected_ && fault_ == Fault::none;
+  f.valid = pilot_selected_ && fault_ == Fault::none && !await_axes_;
   return f;
+}
+
+void ReconnectBackoff::failed(double now_s) {
+  ++attempts_;
+  delay_s_ = std::min(max_s_, 2.0 * delay_s_);
+  next_s_ = now_s + delay_s_;
 }
 
 double Handover::step(bool pilot, double dt_s) {

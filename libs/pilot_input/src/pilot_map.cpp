@@ -52,7 +52,7 @@ const toml::table& table(const std::string& file, const toml::node& n, const std
   return *n.as_table();
 }
 
-void parse_axis(const std::string& file, const toml::table& t, const std::string& name, AxisMap& a) {
+void parse_axis(const std::string& file, const toml::table& t, const std::string& name, AxisMap& a, bool rate) {
   a.mapped = true;
   bool has_axis = false, has_range = false, has_min = false, has_max = false;
   for (const auto& [k, v] : t) {
@@ -74,6 +74,9 @@ void parse_axis(const std::string& file, const toml::table& t, const std::string
       a.expo = number(file, v, key, 0.0, 1.0);
     } else if (kk == "deadband") {
       a.deadband = number(file, v, key, 0.0, 0.5);
+    } else if (rate && (kk == "range_rad" || kk == "trim_rad")) {
+      fail(file, v, key, "with [rate] enabled the stick commands a rate: its full deflection is [rate]'s, and a "
+                         "centred stick commands 0");
     } else if (kk == "range_rad") {
       a.range_rad = number(file, v, key, 1e-6, 1.0), has_range = true;
     } else if (kk == "trim_rad") {
@@ -85,7 +88,7 @@ void parse_axis(const std::string& file, const toml::table& t, const std::string
     }
   }
   if (!has_axis) fail(file, t, "channel." + name + ".axis", "missing: the evdev axis of this channel");
-  if (!has_range) fail(file, t, "channel." + name + ".range_rad", "missing: the command at full deflection [rad]");
+  if (!has_range && !rate) fail(file, t, "channel." + name + ".range_rad", "missing: the command at full deflection [rad]");
   if (!has_min || !has_max) fail(file, t, "channel." + name + ".raw_min", "raw_min and raw_max are both required");
   if (!(a.raw_max > a.raw_min)) fail(file, t, "channel." + name + ".raw_max", "must be greater than raw_min");
 }
@@ -131,6 +134,9 @@ bool parse_pilot_map(const std::string& source, const std::string& file, PilotMa
       throw Fail{{file, static_cast<int>(e.source().begin.line), "", std::string(e.description())}};
     }
     bool any_channel = false, has_switch = false;
+    // [rate] enabled changes what a channel's keys mean: known before the channels are read.
+    const toml::node* rate_enabled = root["rate"]["enabled"].node();
+    const bool rate_mode = rate_enabled && rate_enabled->is_boolean() && rate_enabled->as_boolean()->get();
     const toml::node* sas_gain = nullptr;
     bool sas_enabled_given = false;
     for (const auto& [k, v] : root) {
@@ -142,7 +148,7 @@ bool parse_pilot_map(const std::string& source, const std::string& file, PilotMa
           for (int i = 0; i < kChannels; ++i)
             if (name == kChannelNames[i]) ch = i;
           if (ch < 0) fail(file, cv, "channel." + name, "unknown channel (coll_mr, b1, a1, coll_tr)");
-          parse_axis(file, table(file, cv, "channel." + name), name, map.axes[ch]);
+          parse_axis(file, table(file, cv, "channel." + name), name, map.axes[ch], rate_mode);
           any_channel = true;
         }
       } else if (kk == "switch") {
@@ -171,12 +177,49 @@ bool parse_pilot_map(const std::string& source, const std::string& file, PilotMa
         if (!map.sas && sas_gain) fail(file, *sas_gain, "sas", "gains given with enabled = false have no effect");
         if (map.sas && map.sas_k_p == 0.0 && map.sas_k_q == 0.0 && map.sas_k_r == 0.0)
           fail(file, v, "sas", "enabled with every gain 0 has no effect");
+      } else if (kk == "rate") {
+        bool enabled_given = false;
+        const toml::node* gain = nullptr;
+        for (const auto& [rk, rv] : table(file, v, "rate")) {
+          const std::string rkk(rk.str()), key = "rate." + rkk;
+          if (rkk == "enabled") {
+            map.rate = boolean(file, rv, key), enabled_given = true;
+          } else if (rkk == "p_rad_s" || rkk == "q_rad_s" || rkk == "r_rad_s") {
+            // At most the NN controller's rate-command clamp (NnControllerConfig::max_rate_cmd_rad_s, 1 rad/s).
+            const double g = number(file, rv, key, 0.01, 1.0);
+            (rkk == "p_rad_s" ? map.rate_p_rad_s : rkk == "q_rad_s" ? map.rate_q_rad_s : map.rate_r_rad_s) = g;
+            gain = &rv;
+          } else if (rkk == "climb_m_s") {
+            map.rate_climb_m_s = number(file, rv, key, 0.01, 5.0), gain = &rv;
+          } else {
+            fail(file, rv, key, "unknown key (enabled, p_rad_s, q_rad_s, r_rad_s, climb_m_s)");
+          }
+        }
+        if (!enabled_given) fail(file, v, "rate.enabled", "missing: true or false");
+        if (!map.rate && gain) fail(file, *gain, "rate", "rates given with enabled = false have no effect");
       } else {
-        fail(file, v, kk, "unknown table or key (channel, switch, handover, sas)");
+        fail(file, v, kk, "unknown table or key (channel, switch, handover, sas, rate)");
       }
     }
     if (!any_channel) throw Fail{{file, 1, "channel", "no [channel.NAME] table: nothing for the pilot to fly"}};
     if (!has_switch) throw Fail{{file, 1, "switch", "missing: the hand-over switch"}};
+    if (map.rate) {
+      const toml::node& rt = *root["rate"].node();
+      if (map.sas)
+        throw Fail{{file, line_of(*root["sas"].node()), "sas",
+                    "rate damping added to the actuators cannot go with [rate]: the NN controller flies the rates"}};
+      // Each mapped channel needs its full-deflection rate, and a rate needs its channel.
+      const char* keys[kChannels] = {"climb_m_s", "q_rad_s", "p_rad_s", "r_rad_s"};
+      const double values[kChannels] = {map.rate_climb_m_s, map.rate_q_rad_s, map.rate_p_rad_s, map.rate_r_rad_s};
+      for (int i = 0; i < kChannels; ++i) {
+        if (map.axes[i].mapped && values[i] == 0.0)
+          throw Fail{{file, line_of(rt), std::string("rate.") + keys[i],
+                      std::string("missing: the command at full deflection of channel ") + kChannelNames[i]}};
+        if (!map.axes[i].mapped && values[i] != 0.0)
+          throw Fail{{file, line_of(*root["rate"][keys[i]].node()), std::string("rate.") + keys[i],
+                      std::string("channel ") + kChannelNames[i] + " is not mapped: nothing commands it"}};
+      }
+    }
     std::set<int> codes;
     for (int i = 0; i < kChannels; ++i) {
       if (!map.axes[i].mapped) continue;

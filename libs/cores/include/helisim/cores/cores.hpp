@@ -109,6 +109,14 @@ class ControllerCore {
   /// law's integrators are emptied, so that handed back it holds where the pilot left it instead of flying back to
   /// the start with wound-up integrators. A measurement that is not finite is ignored.
   void hold_at(const helisim_msg_SensorSample& s);
+  /// Whether the law flies rate commands: nn or inversion without waypoints, the rate command / attitude hold of
+  /// Figure 8.1 (its own command 0, or the Figure 8.3 doublets).
+  bool rate_mode() const;
+  /// The pilot's command for the next step() only (the rate-command augmentation, docs/pilot.md): the rate mode's
+  /// setpoint becomes w omega_pilot + (1 - w) omega_law [rad/s], and the height reference climbs at w climb_m_s
+  /// [m/s]; the attitude reference integrates the blended rate, so that handed back (w -> 0) the law holds the
+  /// attitude and height the pilot left. Throws std::logic_error unless rate_mode().
+  void pilot_rate_command(const Eigen::Vector3d& rate_rad_s, double climb_m_s, double weight);
 
  private:
   struct State;

@@ -68,6 +68,10 @@ struct PilotMap {
   /// Rate-damping gains [rad per rad/s]: a1 -= k_p p, b1 += k_q q, coll_tr -= k_r r (the signs of the hover G
   /// matrix, Table 5.6: dp/dA1 > 0, dq/dB1 < 0, dr/dcoll_TR > 0).
   double sas_k_p = 0.0, sas_k_q = 0.0, sas_k_r = 0.0;
+  /// Rate-command augmentation ([rate], rate_command()): the sticks command the NN controller's body rates and
+  /// climb rate instead of the actuators (thesis Ch. 8). Full-deflection commands [rad/s, rad/s, rad/s, m/s].
+  bool rate = false;
+  double rate_p_rad_s = 0.0, rate_q_rad_s = 0.0, rate_r_rad_s = 0.0, rate_climb_m_s = 0.0;
 };
 
 /// A mapping error: file, line, key, reason.
@@ -87,6 +91,18 @@ double normalize(const AxisMap& a, double raw);
 double shape(const AxisMap& a, double x);
 double axis_command_rad(const AxisMap& a, double raw);
 
+/// The sticks as the NN controller's command in rate mode ([rate]): with y = sign * shape(normalize(raw)) of each
+/// mapped channel (the mapping above without range and trim),
+///   p = p_rad_s y_a1,  q = -q_rad_s y_b1,  r = r_rad_s y_coll_tr,  climb = climb_m_s y_coll_mr,
+/// so that a stick flies the rate its channel would start in actuator mode: a1 right rolls right (dp/dA1 > 0), b1
+/// forward pitches nose down (dq/dB1 < 0), coll_tr right yaws right (dr/dcoll_TR > 0), collective up climbs (Table 5.6).
+/// An unmapped channel commands 0. Zero unless map.rate.
+struct RateCommand {
+  double p_rad_s = 0.0, q_rad_s = 0.0, r_rad_s = 0.0;  ///< body rates [rad/s]
+  double climb_m_s = 0.0;                              ///< climb rate, up positive [m/s]
+};
+RateCommand rate_command(const PilotMap& m, const std::array<double, kChannels>& raw);
+
 /// Whether the switch value selects the pilot.
 bool switch_selects_pilot(const SwitchMap& s, double value);
 
@@ -96,6 +112,7 @@ enum class Fault : int { none = 0, device_lost = 1, axis_frozen = 2 };
 struct PilotFrame {
   std::array<double, kChannels> command_rad{};  ///< axis_command_rad per channel (trim only when unmapped)
   std::array<double, kChannels> raw{};          ///< the axes' raw values [counts]
+  RateCommand rate;                             ///< rate mode ([rate]): the sticks as rate commands, else 0
   bool pilot_selected = false;                  ///< the switch's position
   bool valid = false;                           ///< pilot selected, device present, no axis frozen
   Fault fault = Fault::none;                    ///< latched until the switch goes to the controller
@@ -108,8 +125,14 @@ class PilotState {
   explicit PilotState(const PilotMap& map);
   /// Applies one event seen at `now_s` (simulated time): an axis value, the switch, SYN_DROPPED (counted).
   void apply(const RawEvent& e, double now_s);
-  /// The device is gone (read error, ENODEV, a FIFO's writer closed): latched until the switch goes to controller.
+  /// The device is gone (read error, ENODEV, a FIFO's writer closed): the fault stands until device_back().
   void device_lost(double now_s);
+  /// The device is back (reopened, or a FIFO's new writer sent bytes): the fault clears, and the switch and the
+  /// axes are unknown again (controller, centred) until the device reports them; the sample is valid again only
+  /// once the switch says pilot and every mapped axis has reported (a centred stick for a frame would be a step in
+  /// the hand-back's blend). The freeze clock restarts. Counted in reconnects(). No effect unless it was lost.
+  void device_back(double now_s);
+  bool lost() const { return lost_; }
   /// The frame at `now_s`: freeze detection, fault latching, the mapped command.
   PilotFrame evaluate(double now_s);
 
@@ -118,16 +141,43 @@ class PilotState {
   unsigned long long device_faults() const { return device_faults_; }
   unsigned long long freeze_faults() const { return freeze_faults_; }
   unsigned long long switch_changes() const { return switch_changes_; }
+  unsigned long long reconnects() const { return reconnects_; }
 
  private:
   PilotMap map_;
   std::array<double, kChannels> raw_{}, last_change_s_{};
   std::array<bool, kChannels> seen_{};
-  bool pilot_selected_ = false, lost_ = false, lost_latched_ = false;
+  bool pilot_selected_ = false, lost_ = false, lost_latched_ = false, await_axes_ = false;
   Fault fault_ = Fault::none;
   int frozen_channel_ = -1;
   double engaged_at_s_ = 0.0;
-  unsigned long long events_ = 0, dropped_ = 0, device_faults_ = 0, freeze_faults_ = 0, switch_changes_ = 0;
+  unsigned long long events_ = 0, dropped_ = 0, device_faults_ = 0, freeze_faults_ = 0, switch_changes_ = 0,
+                     reconnects_ = 0;
+};
+
+/// When to try to reopen a lost device: the first attempt first_s after the loss, then after each failed attempt the
+/// delay doubles, up to max_s (bounded exponential backoff: no busy loop, and a device that comes back is found
+/// within max_s plus one attempt). Times on any monotonic clock [s].
+class ReconnectBackoff {
+ public:
+  explicit ReconnectBackoff(double first_s = 0.05, double max_s = 1.0) : first_s_(first_s), max_s_(max_s) {}
+  /// The device was lost at now_s: the first attempt is due at now_s + first_s.
+  void lost(double now_s) { delay_s_ = first_s_, next_s_ = now_s + delay_s_, waiting_ = true; }
+  /// Whether an attempt is due.
+  bool due(double now_s) const { return waiting_ && now_s >= next_s_; }
+  /// The attempt at now_s failed: the next one after twice the delay (at most max_s).
+  void failed(double now_s);
+  /// The attempt succeeded: nothing is scheduled until the next loss.
+  void succeeded() { waiting_ = false; }
+  bool waiting() const { return waiting_; }
+  double delay_s() const { return delay_s_; }
+  double next_s() const { return next_s_; }
+  unsigned long long attempts() const { return attempts_; }
+
+ private:
+  double first_s_, max_s_, delay_s_ = 0.0, next_s_ = 0.0;
+  bool waiting_ = false;
+  unsigned long long attempts_ = 0;
 };
 
 /// The hand-over: the pilot's weight w moves linearly to 1 (pilot valid) or 0 (controller) at dt / blend_s per frame;
