@@ -21,6 +21,8 @@ frame with sim_time_s >= tau) are computed again here, independently of libs/pil
   C. a FIFO whose writer closes: a lost device, counted; the controller flies.
   E. the FIFO removed and made again with a new writer: reopened with a bounded backoff, counted, handed back
      to the pilot without a step.
+  F. rate mode ([rate], --controller nn): the sticks are the NN's p, q, r and climb command; a roll-rate doublet
+     flies a body rate that follows it, and a centred stick holds the attitude.
   D. bad options and mapping files exit 2 with file, line, key and reason.
 Usage: /usr/bin/python3 tests/runtime/pilot_test.py PATH_TO_HELISIM
        /usr/bin/python3 tests/runtime/pilot_test.py --write-stream DIR   (run A's stream and mapping, for a manual run)
@@ -495,7 +497,7 @@ AXES_F = {  # rate mode: (code, raw_min, raw_max, sign, expo, deadband); the [ra
     "a1": (ABS_X, 0, 2047, 1, 0.0, 0.02), "b1": (ABS_Y, 0, 2047, 1, 0.0, 0.02),
     "coll_mr": (ABS_Z, 0, 2047, 1, 0.0, 0.02), "coll_tr": (ABS_RX, 0, 2047, 1, 0.0, 0.02)}
 RATE_F = {"p_rad_s": 0.5, "q_rad_s": 0.5, "r_rad_s": 0.5, "climb_m_s": 1.0}
-P_STEP_RAD_S = 0.2  # the roll-rate command of the doublet's halves
+P_STEP_RAD_S = 0.1  # the roll-rate command of the doublet's halves [rad/s]
 
 
 def rate_map_text(blend_s):
@@ -534,7 +536,7 @@ def test_rate_augmentation():
     centre = 1023  # x = -0.0005, inside the 0.02 deadband with its 1-count dither: a hands-off stick is 0
     step_raw = raw_for(a1, P_STEP_RAD_S / RATE_F["p_rad_s"])
     p_step = RATE_F["p_rad_s"] * shaped(a1, step_raw)
-    t_on, t_doublet, t_half = 1.0, 4.0, 1.0  # pilot at 1 s; +p for 1 s from 4 s, then -p for 1 s
+    t_on, t_doublet, t_half = 1.0, 4.0, 3.0  # pilot at 1 s; +p for 3 s from 4 s, then -p for 3 s
 
     def stick(ch, t):
         if ch == "a1":
@@ -544,7 +546,7 @@ def test_rate_augmentation():
 
     events = [(0, EV_KEY, BTN_TRIGGER, 0), (0, EV_SYN, SYN_REPORT, 0)]
     state = 0
-    duration = 11.0
+    duration = 13.0
     for j in range(int(duration / 0.01)):
         tau_us = 5000 + 10000 * j
         t = tau_us / 1e6
@@ -598,19 +600,34 @@ def test_rate_augmentation():
     print(f"  F: the loop's delay + lag (PCH model from the parameter tables) {loop_s:.4f} s")
     for label, t0 in (("+p", t_doublet), ("-p", t_doublet + t_half)):
         win = (t_arr >= t0) & (t_arr < t0 + t_half)
-        late = (t_arr >= t0 + 0.5) & (t_arr < t0 + t_half)
+        late = (t_arr >= t0 + t_half - 1.0) & (t_arr < t0 + t_half)
         sign = 1 if label == "+p" else -1
         rms = float(np.sqrt(np.mean((p_true[win] - ref[win]) ** 2)))
         late_mean = float(np.mean(p_true[late]))
-        print(f"  F: {label} half: rms |p - reference model| {rms:.4f} rad/s; mean p over its second half "
-              f"{late_mean:.4f} rad/s (reference model {float(np.mean(ref[late])):.4f})")
+        print(f"  F: {label} half ({t_half} s): rms |p - reference model| {rms:.4f} rad/s; mean p over its last second "
+              f"{late_mean:.4f} rad/s (reference model {float(np.mean(ref[late])):.4f}, command {sign * p_step:.4f})")
+        # In the last second the reference model has settled (its own error e^(-2 s / 0.3 s) < 0.2 %). What is left
+        # is the rate loop's error against what the thesis's inversion leaves out (x1 = 0: the flybar's rate
+        # feedback, F(p, beta_s_cr) = 304 1/s^2, and the dihedral F(p, v) = -1.43 1/(m s) of `helisim linearize`),
+        # which its PI (Ki = 6 1/s^2) and the NN take out only over seconds. The band [0.4, 1.2] of the command is
+        # not a model of that loop: it fails a stick that does not reach the NN (p ~ 0), a wrong sign, or a wrong
+        # scale (x2 or x0.5 of [rate] p_rad_s).
+        check(f"F: {label}: the body rate follows the commanded rate: mean p over the last second in [0.4, 1.2] of "
+              f"the command, rms error to the reference model over the half < 0.6 of the command",
+              0.4 * p_step <= sign * late_mean <= 1.2 * p_step and rms < 0.6 * p_step, (late_mean, rms, p_step))
     hold = (t_arr >= t_on + blend_s + 0.5) & (t_arr < t_doublet)
-    after = (t_arr >= t_doublet + 2 * t_half + 2.0)
     k_on = int(np.argmin(np.abs(t_arr - (t_on + blend_s))))
-    drift = np.max(np.abs(euler[hold][:, :2] - euler[k_on, :2]))
-    drift_after = np.max(np.abs(euler[after][:, :2] - euler[k_on, :2]))
-    print(f"  F: hands off: max |phi, theta - at the hand-over| {drift:.4f} rad before the doublet, "
-          f"{drift_after:.4f} rad from 2 s after it")
+    drift = float(np.max(np.abs(euler[hold][:, :2] - euler[k_on, :2])))
+    yaw = float(np.max(np.abs(euler[hold][:, 2] - euler[k_on, 2])))
+    print(f"  F: hands off ({t_on + blend_s + 0.5:.1f}-{t_doublet:.1f} s): max |phi, theta - at the hand-over| "
+          f"{drift:.4f} rad, |psi - at the hand-over| {yaw:.4f} rad")
+    # A centred stick commands 0 rad/s: the RCAH holds the attitude reference the hand-over left. The hold loop sees
+    # the AHRS's attitude, whose sample noise is 0.2 deg (libs/sensors' r50 default): 1 deg (0.0175 rad) is 5 sigma.
+    check("F: hands off the attitude is held: roll, pitch and heading within 1 deg (5 sigma of the AHRS noise)",
+          drift <= 0.0175 and yaw <= 0.0175, (drift, yaw))
+    check("F: the pilot flew (source PILOT) from the blend's end to the run's end, no fault",
+          ps["pilot_frames"] >= (duration - t_on - blend_s) / DT - 20 and ps["faults"]["device_lost"] == 0, ps)
+
 
 def test_bad_input():
     good = os.path.join(TMP, "good.toml")
