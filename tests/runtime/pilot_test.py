@@ -640,12 +640,16 @@ def test_bad_input():
     open(bad, "w").write(map_text(AXES_A, 1.0, 0.4).replace("expo = 0.3", "expo = 3"))
     unknown = os.path.join(TMP, "unknown.toml")
     open(unknown, "w").write(map_text(AXES_A, 1.0, 0.4) + "[sas]\nenabled = false\nk_p = 0.01\n")
+    rate_map = os.path.join(TMP, "rate.toml")
+    open(rate_map, "w").write(rate_map_text(0.3))
     cases = [(["--realtime", "--pilot", dev, "--pilot-map", bad], "bad.toml:6: channel.a1.expo: out of range"),
              (["--realtime", "--pilot", dev, "--pilot-map", unknown], "sas: gains given with enabled = false"),
              (["--pilot", dev, "--pilot-map", good], "real time"),
              (["--realtime", "--pilot-map", good], "give --pilot"),
              (["--realtime", "--pilot", os.path.join(TMP, "nothing"), "--pilot-map", good], "no such device"),
-             (["--realtime", "--pilot", dev, "--pilot-map", good, "--omit", "controller"], "helisim-controller")]
+             (["--realtime", "--pilot", dev, "--pilot-map", good, "--omit", "controller"], "helisim-controller"),
+             (["--realtime", "--pilot", dev, "--pilot-map", rate_map, "--controller", "hover"],
+              "rate: the sticks command the NN law's body rates")]
     for args, why in cases:
         b = subprocess.run([TOOL, "run", "--duration", "0.5", *args], capture_output=True, text=True, timeout=60)
         check(f"bad input ({why}): exit 2 naming it", b.returncode == 2 and why in b.stderr,
