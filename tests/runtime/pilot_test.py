@@ -452,8 +452,11 @@ def test_reconnect():
     act, pil, _, _ = tables(out)
     pb, ab = by_frame(pil), by_frame(act)
     faults = [(int(p["frame"]), int(p["fault"])) for p in pil]
-    lost_k = next(k for k, fl in faults if fl == 1)
-    back_k = next(k for k, fl in faults if k > lost_k and fl == 0)
+    lost_k = next((k for k, fl in faults if fl == 1), None)
+    back_k = next((k for k, fl in faults if lost_k is not None and k > lost_k and fl == 0), None)
+    check("E: the pilot table has the loss and the return", lost_k is not None and back_k is not None, (lost_k, back_k))
+    if lost_k is None or back_k is None:
+        return
     pilot_after = [k for k in ab if k > back_k and ab[k]["source"] == 1]
     print(f"  E: device lost at frame {lost_k}, back at frame {back_k}; the pilot flies again from frame "
           f"{min(pilot_after) if pilot_after else None} (blend {blend_s} s = {int(round(blend_s / DT))} frames)")
