@@ -481,9 +481,10 @@ def test_reconnect():
         window = [k for k in range(start - 2, start + int(round(blend_s / DT)) + 6) if k in u and k - 1 in u]
         worst = np.max([np.abs(u[k] - u[k - 1]) for k in window], axis=0)
         bound = (np.abs(off) + dither) * DT / blend_s + dither + 1e-12
+        fmt = lambda v: "[" + ", ".join(f"{x:.3g}" for x in v) + "]"
         print(f"  E: {label} (frame {start}): max per-frame change per channel (coll_mr, b1, a1, coll_tr) "
-              f"{np.array2string(worst, precision=3)} rad; bound |offset| dt / blend_s + the stick's dither "
-              f"{np.array2string(bound, precision=3)}; a switch without blend: {np.array2string(np.abs(off), precision=3)}")
+              f"{fmt(worst)} rad; bound (|offset| + dither) dt / blend_s + dither {fmt(bound)}; a switch without "
+              f"blend: {fmt(np.abs(off))}")
         # b1's offset (0.001 rad) is not above its 1-count dither (0.0001 rad): the step / 10 check is on a1, coll_mr.
         check(f"E: {label}: no step (each channel's max change <= the blend's bound; a1, coll_mr: < their step / 10)",
               np.all(worst <= bound) and worst[0] < abs(off[0]) / 10 and worst[2] < abs(off[2]) / 10,
