@@ -7,6 +7,7 @@ Usage: validate_cli_test.py HELISIM RECORD_WRITER
 """
 import csv
 import json
+import math
 import os
 import subprocess
 import sys
@@ -83,6 +84,70 @@ with tempfile.TemporaryDirectory() as tmp:
     found_b1 = delay["parameters"]["delay_b1_s"] if delay else float("nan")
     # 0.015 s: the unit test's tolerance for a delay at 100 Hz (1.5 samples).
     check(abs(found_b1 - truth["delay_b1_s"]) < 0.015, f"delay_b1 {found_b1} vs truth {truth['delay_b1_s']}")
+    # An explained record has no tentative effect.
+    check(first.get("tentative_findings") == [], f"explained record: tentative_findings {first.get('tentative_findings')}")
+    # uncertainty_independent_segments: the same fit's sigma with the 2 s segments taken as independent, beside the
+    # long-run-variance (Newey-West, Bartlett lag L) sigma of `uncertainty`. Both exist exactly where the parameter is
+    # identified. The two differ by the lag terms and the small-sample factors: with S segments, k parameters and
+    # white scores, sigma^2 / sigma_ind^2 = (S-1)/(S-k) (1 + 2 sum_l w_l rho_l), each autocorrelation rho_l of the
+    # scores ~ N(0, 1/S); the bound is that at 4 standard deviations (a factor mis-scaled by a parameter's range, or
+    # the scaled units left in, exceeds it by orders of magnitude).
+    segs = 24 // 2
+    lags = max(1, int(4.0 * (segs / 100.0) ** (2.0 / 9.0)))
+    weights = [1.0 - l / (lags + 1.0) for l in range(1, lags + 1)]
+    k = sum(len(f["parameters"]) for f in first["findings"])
+    spread = 2.0 * sum(w * w for w in weights) ** 0.5 / segs ** 0.5
+    bound = ((segs - 1) / (segs - k) * (1.0 + 4.0 * spread)) ** 0.5
+    differ = False
+    for f in first["findings"]:
+        ind = f.get("uncertainty_independent_segments")
+        check(ind is not None and set(ind) == set(f["uncertainty"]), f"{f['effect']}: independent-segments sigma keys {ind}")
+        for key, sg in f["uncertainty"].items():
+            si = (ind or {}).get(key)
+            check((sg is None) == (si is None), f"{key}: sigma {sg}, independent {si}: both or neither")
+            if sg is None or si is None:
+                continue
+            check(si > 0 and sg / si < bound, f"{key}: sigma {sg} / independent {si} = {sg / si:.3f}, bound {bound:.3f}")
+            differ = differ or sg != si
+    check(differ, "the long-run and the independent-segments sigma are the same numbers (the lag terms are missing)")
+
+    # An effect outside the vocabulary beside the hidden ones: a 3 Hz vibration pickup (0.05 rad/s) on the p and q
+    # gyros of the same record. No candidate produces it, so the record stays unexplained, the residual names p and q
+    # and the band holds 3 Hz, and the vehicle-side effects fitted beside it are tentative_findings, not findings,
+    # each with a finding's fields and the damper's gain still within the unit test's 20 %.
+    lines2 = open(two).read().splitlines()
+    h2 = next(i for i, l in enumerate(lines2) if l.startswith("t,"))
+    cols = lines2[h2].split(",")
+    vib = lines2[: h2 + 1]
+    for l in lines2[h2 + 1:]:
+        v = l.split(",")
+        t = float(v[0])
+        v[cols.index("p")] = repr(float(v[cols.index("p")]) + 0.05 * math.sin(2 * math.pi * 3.0 * t))
+        v[cols.index("q")] = repr(float(v[cols.index("q")]) + 0.05 * math.sin(2 * math.pi * 3.0 * t + 1.0))
+        vib.append(",".join(v))
+    vib_path = os.path.join(tmp, "vibration.csv")
+    with open(vib_path, "w") as fh:
+        fh.write("\n".join(vib) + "\n")
+    v = json.loads(run("validate", "--data", vib_path, "--json").stdout)
+    check(v["verdict"] == "unexplained", f"vibration record: verdict {v['verdict']}")
+    check({"p", "q"} <= set(v["residual"]["channels"]), f"vibration in p, q: residual channels {v['residual']['channels']}")
+    lo, hi = v["residual"]["band_hz"]
+    check(lo <= 3.0 <= hi, f"residual band {lo}-{hi} Hz holds the 3 Hz vibration")
+    vehicle_side = {"time_delay", "yaw_damper", "actuator_lag", "payload", "inertia", "wind", "hinge_offset",
+                    "flybar_mixing", "ground_effect", "control_phase", "input_scale", "rotor_speed"}
+    tent = {f["effect"]: f for f in v.get("tentative_findings", [])}
+    check(not [f["effect"] for f in v["findings"] if f["effect"] in vehicle_side],
+          f"unexplained record: vehicle-side findings {[f['effect'] for f in v['findings']]}")
+    check("yaw_damper" in tent, f"yaw_damper tentative: {list(tent)}")
+    for name, f in tent.items():
+        for key in ("parameters", "uncertainty", "uncertainty_independent_segments", "not_identifiable", "gain",
+                    "evidence"):
+            check(key in f, f"tentative {name} has {key}")
+    if "yaw_damper" in tent:
+        g = tent["yaw_damper"]["parameters"]["gain_rad_per_rad_s"]
+        check(abs(g - truth["gain_rad_per_rad_s"]) < 0.2 * truth["gain_rad_per_rad_s"],
+              f"tentative damper gain {g} vs truth {truth['gain_rad_per_rad_s']}")
+    check("tentative" in v["message"], f"message says tentative: {v['message']}")
     second = json.loads(run("validate", "--data", two, "--params", extended, "--json").stdout)
     check(second["verdict"] == "no_significant_discrepancy",
           f"validate --params extended: {second['verdict']} {[f['effect'] for f in second['findings']]}")
