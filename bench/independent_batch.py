@@ -1,6 +1,7 @@
 """Seeded batch of independent records (tests/validation/independent_records.py) validated by `helisim validate`
-against the 8-DOF r50 model: per effect the records, detections (the hidden effect named), records with a false
-finding (an effect named that was not hidden), parameter error p50/p90 (relative) and the +-2 sigma coverage.
+against the 8-DOF r50 model: per effect the records, detections (the hidden effect named as a finding), records
+where it is only tentative, records with a false finding (an effect named as a finding that was not hidden: a
+confident wrong finding), parameter error p50/p90 (relative) and the +-2 sigma coverage.
 Seeds are drawn per run (or --seed) and printed with every record, so a failing record can be re-run alone.
 
 Usage: independent_batch.py HELISIM [--records N] [--effects a,b] [--seed S] [--jobs J] [--duration S] [--check]
@@ -113,7 +114,7 @@ def main():
 
 def summarise(results, effects, servos, check, base):
     failed = []
-    print("\neffect          rec  det false  unexpl  parameter              err50   err90  cov2s")
+    print("\neffect          rec  det  tent false  unexpl  parameter              err50   err90  cov2s")
     all_in, all_n = 0, 0
     for e in effects:
         rs = results[e]
@@ -141,7 +142,8 @@ def summarise(results, effects, servos, check, base):
         if not rows:
             rows = [("-", float("nan"), float("nan"), float("nan"))]
         for i, (key, e50, e90, cov) in enumerate(rows):
-            head = f"{e:15s} {len(rs):3d} {det if e not in ('none', 'vibration') else 0:4d} {len(false):5d} {unexpl:7d}" if i == 0 else " " * 35
+            head = (f"{e:15s} {len(rs):3d} {det if e not in ('none', 'vibration') else 0:4d} {tent:5d} {len(false):5d} "
+                    f"{unexpl:7d}" if i == 0 else " " * 41)
             print(f"{head}  {key:20s} {e50:7.3f} {e90:7.3f}  {cov:5.2f}")
         if false:
             failed.append(f"{e}: false findings in seeds {false}")

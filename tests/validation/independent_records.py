@@ -41,6 +41,7 @@ EFFECTS = ["none", "time_delay", "control_phase", "input_scale", "sensor_scale",
 # Appendix A (thesis listing): weight [lb], main-rotor radius [ft], lift slope [1/rad], blades, chord [ft], speed [rpm].
 WT_LB, R_FT, A_MR, B_MR, C_FT, RPM_MR = 97.85, 5.05, 6.0, 2.0, 0.354, 870.0
 RHO_SLUG_FT3 = 0.002377  # sea level
+IZ_SLUG_FT2 = 0.6 * 7.345  # Appendix A IZ
 CDO = 0.010  # Appendix A: profile drag of the main-rotor blades
 # Appendix A's tail rotor: radius [ft], lift slope, solidity, speed [rpm]; its arm FS_TR - FS_CG [ft].
 R_TR_FT, A_TR, SOL_TR, RPM_TR, D_TR_FT = 0.853, 3.0, 0.10807, 5400.0, (97.5 - 24.99) / 12.0
@@ -58,8 +59,9 @@ def read_table(name):
     return header[1:], [r[0] for r in body], np.array([[float(v) for v in r[1:]] for r in body])
 
 
-def thesis_model():
-    """Table 5.5/5.6 in SI, with psi appended: x = [u w q theta bc v p phi r bs psi]."""
+def thesis_model(printed_climb_power=False):
+    """Table 5.5/5.6 in SI, with psi appended: x = [u w q theta bc v p phi r bs psi]; the trim of Table 5.1 with its
+    cyclic columns put back, and the climb-power erratum removed unless `printed_climb_power`."""
     _, _, f = read_table("table_5_5_F_hover_cr.csv")
     _, _, g = read_table("table_5_6_G_hover_cr.csv")
     s = np.ones(10)
@@ -76,7 +78,21 @@ def thesis_model():
         for line in fh:
             if line.startswith("hover_with_control_rotor"):
                 v = [float(x) for x in line.strip().split(",")[1:]]
-                trim = {"theta": v[0], "phi": v[1], "b1": v[2], "a1": v[3], "coll_mr": v[4], "coll_tr": v[5]}
+                # The control-rotor row prints B1 and A1 swapped: the no-rotor row's B1 = -0.0447, A1 = -0.0108
+                # over the steady swashplate-to-blade gain k_MR + k_beta k_CR = 1.537 give B1 = -0.0291,
+                # A1 = -0.0070, printed under A1 and B1 (docs/model.md, Finding 4).
+                trim = {"theta": v[0], "phi": v[1], "b1": v[3], "a1": v[2], "coll_mr": v[4], "coll_tr": v[5]}
+    if not printed_climb_power:
+        # The tables count climb power twice (docs/model.md, Finding 7): Eq. 5.33's m g zdot_E read with z down adds
+        # m g zdot to the main rotor's power, whose torque P / Omega the fuselage reacts in yaw. Removed here with
+        # Appendix A's m g, Omega and I_z (I_xz = 0), the term's sign that of the table's N_w:
+        # dN/dx = -m g / (Omega I_z) dzdot/dx with zdot = -u sin(theta) + v sin(phi) cos(theta) + w cos(phi) cos(theta)
+        # (-0.244 1/(ft s) on w: the table's N_w -0.2397 becomes +0.004, and N_u -0.0116 becomes -0.0003).
+        k = WT_LB / (RPM_MR * math.pi / 30.0 * IZ_SLUG_FT2) / FT  # 1/(m s)
+        th, ph = trim["theta"], trim["phi"]
+        a[8, 0] += k * (-math.sin(th))
+        a[8, 5] += k * math.sin(ph) * math.cos(th)
+        a[8, 1] += k * math.cos(ph) * math.cos(th)
     return a, b, trim
 
 
@@ -178,9 +194,10 @@ def draw(effect, rng):
     return t
 
 
-def simulate(truth, seed, duration_s, dt=0.01, gust_sigma=0.1, colour_sigma=0.001, servo_wn=40.0):
+def simulate(truth, seed, duration_s, dt=0.01, gust_sigma=0.1, colour_sigma=0.001, servo_wn=40.0,
+             printed_climb_power=False):
     rng = np.random.default_rng(seed + 1000)
-    a, b, trim = thesis_model()
+    a, b, trim = thesis_model(printed_climb_power)
     n = truth.get("rotor_speed_ratio", 1.0)
     a, b = rotor_speed_model(a, b, n)
     # The hover collectives at n: the table's trims moved by BEMT's changes.
@@ -286,6 +303,8 @@ def main():
     ap.add_argument("--gust-sigma", type=float, default=0.1, help="turbulence, m/s (0: none)")
     ap.add_argument("--colour-sigma", type=float, default=0.001, help="coloured gyro noise, rad/s (0: none)")
     ap.add_argument("--servo-wn", type=float, default=40.0, help="servo natural frequency, rad/s (0: ideal servos)")
+    ap.add_argument("--printed-climb-power", action="store_true",
+                    help="keep Table 5.5's N_u, N_v, N_w as printed (the climb-power erratum, docs/model.md Finding 7)")
     ap.add_argument("--rotor-speed-ratio", type=float, help="Omega/Omega_0 of a rotor_speed record (else drawn)")
     o = ap.parse_args()
     if not 8.0 <= o.duration <= 600.0:
@@ -295,7 +314,8 @@ def main():
         if o.effect != "rotor_speed" or not 0.7 <= o.rotor_speed_ratio <= 1.2:
             raise SystemExit("independent_records.py: --rotor-speed-ratio: needs --effect rotor_speed and 0.7-1.2")
         truth["rotor_speed_ratio"] = o.rotor_speed_ratio
-    rows = simulate(truth, o.seed, o.duration, gust_sigma=o.gust_sigma, colour_sigma=o.colour_sigma, servo_wn=o.servo_wn)
+    rows = simulate(truth, o.seed, o.duration, gust_sigma=o.gust_sigma, colour_sigma=o.colour_sigma, servo_wn=o.servo_wn,
+                    printed_climb_power=o.printed_climb_power)
     with open(o.out, "w") as f:
         f.write(f"# independent record (thesis Table 5.5/5.6 linear model), seed {o.seed}, effect {o.effect}\n")
         f.write("t,coll_mr,b1,a1,coll_tr,u,v,w,p,q,r,phi,theta,psi\n")

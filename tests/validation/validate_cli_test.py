@@ -48,6 +48,19 @@ with tempfile.TemporaryDirectory() as tmp:
     gain_truth = float(truth.split("=")[1])
     # 20 %: the tolerance of the unit test of the same effect.
     check(abs(f["parameters"]["gain_rad_per_rad_s"] - gain_truth) < 0.2 * gain_truth, "damper gain within 20 %")
+    # Per channel: with the damper the only effect, what it explains in each channel is the baseline's cost minus
+    # the final one (the replay without it is the base model's); nothing is left misfit, so nothing is tentative.
+    chan = {c["channel"]: c for c in out["baseline"]["channels"]}
+    if [x["effect"] for x in out["findings"]] == ["yaw_damper"]:
+        red = f.get("channel_cost_reduction", {})
+        check(set(red) == set(chan), f"channel_cost_reduction keys {sorted(red)}")
+        for name, c in chan.items():
+            want = c["cost_before"] - c["cost_after"]
+            check(abs(red.get(name, float("nan")) - want) <= 1e-9 * max(1.0, abs(want)),
+                  f"{name}: reduction {red.get(name)} against the channel's {want}")
+        check(max(red, key=red.get) == "r", f"the damper explains yaw most: {red}")
+    check(out.get("misfit_channels") == [] and f.get("misfit_share") == 0.0 and out["tentative_findings"] == [],
+          f"explained record: misfit_channels {out.get('misfit_channels')}, share {f.get('misfit_share')}")
     for name in ("time_histories.png", "residuals.png", "bode.png", "extended_params.toml", "validation.json"):
         check(os.path.exists(os.path.join(report, name)), f"report has {name}")
     # The extended parameter file is accepted by --params of every other command.
@@ -113,41 +126,70 @@ with tempfile.TemporaryDirectory() as tmp:
 
     # An effect outside the vocabulary beside the hidden ones: a 3 Hz vibration pickup (0.05 rad/s) on the p and q
     # gyros of the same record. No candidate produces it, so the record stays unexplained, the residual names p and q
-    # and the band holds 3 Hz, and the vehicle-side effects fitted beside it are tentative_findings, not findings,
-    # each with a finding's fields and the damper's gain still within the unit test's 20 %.
-    lines2 = open(two).read().splitlines()
-    h2 = next(i for i, l in enumerate(lines2) if l.startswith("t,"))
-    cols = lines2[h2].split(",")
-    vib = lines2[: h2 + 1]
-    for l in lines2[h2 + 1:]:
-        v = l.split(",")
-        t = float(v[0])
-        v[cols.index("p")] = repr(float(v[cols.index("p")]) + 0.05 * math.sin(2 * math.pi * 3.0 * t))
-        v[cols.index("q")] = repr(float(v[cols.index("q")]) + 0.05 * math.sin(2 * math.pi * 3.0 * t + 1.0))
-        vib.append(",".join(v))
-    vib_path = os.path.join(tmp, "vibration.csv")
-    with open(vib_path, "w") as fh:
-        fh.write("\n".join(vib) + "\n")
+    # and the band holds 3 Hz. The rule is per channel: the channels whose final cost is above 2 are misfit (worst
+    # first); a vehicle-side effect is tentative when more than half of what it explains lies in misfit channels
+    # where it leaves more misfit (final cost - 1) than it explains, a finding otherwise. The damper explains the
+    # yaw channel, which the vibration does not touch: named (finding or tentative, by the rule) within 20 %.
+    vib_path = vibrate(two, os.path.join(tmp, "vibration.csv"), ["p", "q"])
     v = json.loads(run("validate", "--data", vib_path, "--json").stdout)
     check(v["verdict"] == "unexplained", f"vibration record: verdict {v['verdict']}")
     check({"p", "q"} <= set(v["residual"]["channels"]), f"vibration in p, q: residual channels {v['residual']['channels']}")
     lo, hi = v["residual"]["band_hz"]
     check(lo <= 3.0 <= hi, f"residual band {lo}-{hi} Hz holds the 3 Hz vibration")
     vehicle_side = {"time_delay", "yaw_damper", "actuator_lag", "payload", "inertia", "wind", "hinge_offset",
-                    "flybar_mixing", "ground_effect", "control_phase", "input_scale", "rotor_speed"}
-    tent = {f["effect"]: f for f in v.get("tentative_findings", [])}
-    check(not [f["effect"] for f in v["findings"] if f["effect"] in vehicle_side],
-          f"unexplained record: vehicle-side findings {[f['effect'] for f in v['findings']]}")
-    check("yaw_damper" in tent, f"yaw_damper tentative: {list(tent)}")
-    for name, f in tent.items():
-        for key in ("parameters", "uncertainty", "uncertainty_independent_segments", "not_identifiable", "gain",
-                    "evidence"):
-            check(key in f, f"tentative {name} has {key}")
-    if "yaw_damper" in tent:
-        g = tent["yaw_damper"]["parameters"]["gain_rad_per_rad_s"]
-        check(abs(g - truth["gain_rad_per_rad_s"]) < 0.2 * truth["gain_rad_per_rad_s"],
-              f"tentative damper gain {g} vs truth {truth['gain_rad_per_rad_s']}")
-    check("tentative" in v["message"], f"message says tentative: {v['message']}")
+                    "flybar_mixing", "ground_effect", "control_phase", "input_scale", "sensor_scale", "rotor_speed"}
+
+    def check_rule(res, what):
+        after = {c["channel"]: c["cost_after"] for c in res["baseline"]["channels"]}
+        mis = res.get("misfit_channels", [])
+        check(mis == sorted([c for c, x in after.items() if x > 2.0], key=lambda c: -after[c]),
+              f"{what}: misfit_channels {mis} against the channels' final costs {after}")
+        for f in res["findings"] + res.get("tentative_findings", []):
+            if f["effect"] not in vehicle_side:
+                continue
+            for key in ("parameters", "uncertainty", "uncertainty_independent_segments", "not_identifiable", "gain",
+                        "evidence", "channel_cost_reduction", "misfit_share"):
+                check(key in f, f"{what}: {f['effect']} has {key}")
+            red = f.get("channel_cost_reduction", {})
+            pos = sum(x for x in red.values() if x > 0)
+            share = sum(x for c, x in red.items() if x > 0 and c in mis and after[c] - 1.0 > x) / pos if pos > 0 else 0.0
+            check(abs(share - f.get("misfit_share", -1)) < 1e-9, f"{what}: {f['effect']} share {f.get('misfit_share')} vs {share}")
+            tentative = f in res.get("tentative_findings", [])
+            check(tentative == (share > 0.5 or (not mis and res["final"]["cost"] > 4.0)),
+                  f"{what}: {f['effect']} {'tentative' if tentative else 'a finding'} with share {share:.3f}")
+
+    check_rule(v, "vibration on p, q")
+    named = {f["effect"]: f for f in v["findings"] + v.get("tentative_findings", [])}
+    check("yaw_damper" in named and abs(named["yaw_damper"]["parameters"]["gain_rad_per_rad_s"] -
+                                        truth["gain_rad_per_rad_s"]) < 0.2 * truth["gain_rad_per_rad_s"],
+          f"vibration on p, q: damper within 20 %: {[(x, f['parameters']) for x, f in named.items()]}")
+    if v.get("tentative_findings"):
+        check("tentative" in v["message"], f"message says tentative: {v['message']}")
+
+    # Nothing hidden, a record made outside the project (tests/validation/independent_records.py: the thesis's
+    # printed linear model, turbulence, coloured gyro noise, ideal servos): its misfit against r50 (unmodelled gusts
+    # and the linear model's yaw) is what the fit can absorb. Every vehicle-side effect named is wrong, so none may
+    # be a finding: what is fitted is tentative, and the rule above holds.
+    ind = os.path.join(tmp, "independent.csv")
+    subprocess.run(["/usr/bin/python3", os.path.join(os.path.dirname(os.path.abspath(__file__)), "independent_records.py"),
+                    ind, "--seed", "1602", "--effect", "none", "--duration", "20", "--servo-wn", "0"], check=True)
+    n = json.loads(run("validate", "--data", ind, "--json").stdout)
+    check(not [f["effect"] for f in n["findings"] if f["effect"] in vehicle_side],
+          f"independent nominal record: confident wrong findings {[f['effect'] for f in n['findings']]}")
+    check(n["final"]["cost"] == n["baseline"]["cost"] or n.get("tentative_findings"),
+          f"independent nominal record: cost {n['baseline']['cost']} -> {n['final']['cost']} with nothing tentative")
+    check_rule(n, "independent nominal record")
+
+    # A misfit in one channel does not make what is found in the others tentative: the damper record (yaw) with the
+    # vibration on p alone stays unexplained in p, and the damper, which explains r, is a finding within 20 %.
+    w = json.loads(run("validate", "--data", vibrate(rec, os.path.join(tmp, "vibration_p.csv"), ["p"]), "--json").stdout)
+    check(w["verdict"] == "unexplained" and "p" in w.get("misfit_channels", []),
+          f"vibration on p: verdict {w['verdict']}, misfit channels {w.get('misfit_channels')}")
+    check_rule(w, "vibration on p")
+    damper = [f for f in w["findings"] if f["effect"] == "yaw_damper"]
+    check(len(damper) == 1 and abs(damper[0]["parameters"]["gain_rad_per_rad_s"] - gain_truth) < 0.2 * gain_truth,
+          f"vibration on p: damper a finding within 20 %: {[(f['effect'], f['parameters']) for f in w['findings']]}, "
+          f"tentative {[f['effect'] for f in w.get('tentative_findings', [])]}")
     second = json.loads(run("validate", "--data", two, "--params", extended, "--json").stdout)
     check(second["verdict"] == "no_significant_discrepancy",
           f"validate --params extended: {second['verdict']} {[f['effect'] for f in second['findings']]}")

@@ -116,6 +116,8 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
                         {"cost_after", f.cost_after},
                         {"gain", f.gain},
                         {"delta_bic", f.delta_bic},
+                        {"channel_cost_reduction", named(f.channel_cost_reduction)},
+                        {"misfit_share", f.misfit_share},
                         {"evidence", f.evidence}});
   }
   return findings;
@@ -177,6 +179,7 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
           {"residual", residual},
           {"findings", findings},
           {"tentative_findings", tentative},
+          {"misfit_channels", r.misfit_channels},
           {"candidates", candidates},
           {"not_identifiable_effects", unidentifiable},
           {"extended_params", {{"parameters", changed}, {"tables", tables}}},

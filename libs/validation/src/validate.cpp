@@ -1471,39 +1471,102 @@ ResidualEvidence residual_evidence(const Prepared& prep, const std::vector<doubl
   return ev;
 }
 
-/// The verdict: explained (findings, cost left below unexplained_cost), no_significant_discrepancy (none, baseline
-/// below it), else unexplained.
+/// Mean squared residual per compared channel.
+std::vector<double> channel_costs(const Prepared& prep, const std::vector<double>& res) {
+  std::vector<double> c(prep.compared.size(), 0.0);
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    for (int k = 0; k < prep.n; ++k) c[i] += res[i * prep.n + k] * res[i * prep.n + k];
+    c[i] /= prep.n;
+  }
+  return c;
+}
+
+/// Per channel: which channels the final model still misfits, and for each vehicle-side finding what it explains
+/// in each channel (the final model replayed with that effect's parameters at the base's values) and the share of it
+/// that lies in misfit channels where it leaves more misfit (final cost minus the noise level 1) than it explains:
+/// there the effect may be absorbing a misfit no candidate explains.
+void channel_attribution(const Problem& pr, const ExtensionValues& nominal, const ExtensionValues& final_ext,
+                         const std::vector<double>& res_after, std::vector<Finding>& findings,
+                         ValidationResult& result) {
+  const Prepared& prep = *pr.prep;
+  const ValidationOptions& o = *pr.settings;
+  const std::vector<double> after = channel_costs(prep, res_after);
+  std::vector<bool> misfit(after.size());
+  std::vector<std::pair<double, std::string>> worst;
+  for (std::size_t c = 0; c < after.size(); ++c) {
+    misfit[c] = after[c] > o.misfit_channel_cost;
+    if (misfit[c]) worst.push_back({after[c], channel_names()[kCompared[prep.compared[c]]]});
+  }
+  std::sort(worst.rbegin(), worst.rend());
+  for (const auto& w : worst) result.misfit_channels.push_back(w.second);
+  std::vector<Finding*> vehicle;
+  for (Finding& f : findings)
+    if (!effect_info(f.effect).sensor_side) vehicle.push_back(&f);
+  parallel_for(o.threads, vehicle.size(), [&](std::size_t i) {
+    Finding& f = *vehicle[i];
+    ExtensionValues without = final_ext;
+    for (int j : effect_info(f.effect).params) without[j] = nominal[j];
+    std::vector<double> res(prep.residual_count);
+    replay(prep, *pr.base, without, o, res.data(), nullptr);
+    const std::vector<double> cw = channel_costs(prep, res);
+    double bad = 0.0, all = 0.0;
+    for (std::size_t c = 0; c < after.size(); ++c) {
+      const double d = cw[c] - after[c];
+      f.channel_cost_reduction.push_back({channel_names()[kCompared[prep.compared[c]]], d});
+      if (d <= 0.0) continue;
+      all += d;
+      if (misfit[c] && after[c] - 1.0 > d) bad += d;
+    }
+    f.misfit_share = all > 0.0 ? bad / all : 0.0;
+  });
+  result.replays += static_cast<int>(vehicle.size());
+}
+
+/// The verdict, per channel. A vehicle-side effect whose cost reduction lies mostly in channels the final model still
+/// misfits by more than the effect explains there is tentative (it may absorb part of a misfit no candidate explains,
+/// a structural mismatch); one that explains the other channels, or most of a channel's misfit, stays a finding. explained: findings, none tentative, final cost below
+/// unexplained_cost; no_significant_discrepancy: nothing fitted, baseline below it; else unexplained.
 void decide(const ValidationOptions& o, ValidationResult& result) {
   const double baseline = result.baseline_cost;
-  if (result.findings.empty()) {
+  const bool over = result.final_cost > o.unexplained_cost;
+  {
+    std::vector<Finding> kept;
+    for (Finding& f : result.findings) {
+      const bool tentative = !effect_info(f.effect).sensor_side &&
+                             ((over && result.misfit_channels.empty()) || f.misfit_share > o.misfit_share);
+      (tentative ? result.tentative : kept).push_back(std::move(f));
+    }
+    result.findings = std::move(kept);
+  }
+  std::string misfit;
+  for (const auto& c : result.misfit_channels) misfit += (misfit.empty() ? "" : " ") + c;
+  if (result.findings.empty() && result.tentative.empty()) {
     const bool fine = baseline <= o.unexplained_cost;
     result.verdict = fine ? "no_significant_discrepancy" : "unexplained";
     result.message = fine ? "the model matches the record to within the noise (cost " + fmt(baseline) + ")"
                           : "the model misses the record (cost " + fmt(baseline) +
                                 ") and no candidate extension explains it; " + result.residual.text;
-  } else if (result.final_cost <= o.unexplained_cost) {
+  } else if (!over && result.tentative.empty()) {
     result.verdict = "explained";
     result.message = "cost " + fmt(baseline) + " -> " + fmt(result.final_cost);
   } else {
     result.verdict = "unexplained";
-    // The model-side effects of a record that stays unexplained are tentative: each may absorb part of the misfit
-    // that no candidate explains (a structural mismatch), so none is named with confidence.
-    std::vector<Finding> kept;
-    std::string names;
-    for (Finding& f : result.findings) {
-      if (effect_info(f.effect).sensor_side) {
-        kept.push_back(std::move(f));
-        continue;
-      }
-      names += (names.empty() ? "" : ", ") + f.name;
-      result.tentative.push_back(std::move(f));
-    }
-    result.findings = std::move(kept);
+    std::string found, names;
+    for (const Finding& f : result.findings) found += (found.empty() ? "" : ", ") + f.name;
+    for (const Finding& f : result.tentative) names += (names.empty() ? "" : ", ") + f.name;
     const char* verb = result.tentative.size() > 1 ? " are" : " is";
-    result.message = "the fitted effects reduce the cost " + fmt(baseline) + " -> " + fmt(result.final_cost) +
-                     " but leave more than noise" +
-                     (names.empty() ? std::string() : "; so " + names + verb + " tentative, not findings") + "; " +
-                     result.residual.text;
+    result.message =
+        "the fitted effects reduce the cost " + fmt(baseline) + " -> " + fmt(result.final_cost) +
+        " but leave more than noise" + (misfit.empty() ? std::string() : " in " + misfit) +
+        (found.empty() ? std::string() : "; found: " + found) +
+        (names.empty() ? std::string()
+                       : "; " + names + verb + " tentative, not " +
+                             (result.tentative.size() > 1 ? "findings (" : "a finding (") +
+                             (misfit.empty() ? std::string("the misfit is not in one channel")
+                                             : "what it explains lies mostly where more misfit is left, in " +
+                                                   misfit) +
+                             ")") +
+        "; " + result.residual.text;
   }
 }
 
@@ -1562,6 +1625,7 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   frequency_domain(prep, base, ext, before, sel.current.ext, after, result);
   write_evidence(result, findings);
   alternatives(pr, prep, sel, settings, findings);
+  channel_attribution(pr, nominal, sel.current.ext, res_after, findings, result);
   std::stable_sort(findings.begin(), findings.end(),
                    [](const Finding& a, const Finding& b) { return a.delta_bic > b.delta_bic; });
   result.findings = findings;

@@ -58,6 +58,9 @@ struct ValidationOptions {
   /// test against the chi^2 quantile of the same tail probability; the sensor side's 5 sigma).
   double min_wald_sigma = 5.0;
   double unexplained_cost = 4.0;///< final cost above this (noise level = 1) is not explained
+  double misfit_channel_cost = 2.0;  ///< a channel whose final cost is above this is misfit (twice the noise power)
+  /// A vehicle-side effect whose cost reduction lies more than this share in misfit channels is tentative.
+  double misfit_share = 0.5;
   int max_effects = 2;          ///< vehicle-side effects combined at most
   /// A second effect is searched, and the swap step run, when the cost left is above this (the nominal records of the
   /// seeded batch end at 0.8-1.4: noise plus the error of the re-initialised states; at 4, the first part's value, a
@@ -111,6 +114,13 @@ struct Finding {
   std::vector<Alternative> alternatives;
   double cost_before = 0.0, cost_after = 0.0, gain = 0.0;
   double delta_bic = 0.0;               ///< BIC before - after (significance)
+  /// Vehicle side: per compared channel, the final model's cost with this effect's parameters at the base's values
+  /// minus with them fitted (what the effect explains in that channel).
+  std::vector<NamedValue> channel_cost_reduction;
+  /// Share of the positive reductions that lies in channels the final model still misfits
+  /// (ValidationResult::misfit_channels) by more than this effect explains there (final cost - 1 > reduction);
+  /// 0 when none is.
+  double misfit_share = 0.0;
   std::string evidence;
 };
 
@@ -177,11 +187,15 @@ struct ValidationResult {
   std::string message;   ///< why, in words
   double baseline_cost = 0.0, final_cost = 0.0;  ///< mean squared weighted residual (1 = noise level)
   std::vector<Finding> findings;                 ///< by significance
-  /// Vehicle-side effects of an `unexplained` record: fitted and kept in the extended model, but not findings, since
-  /// the misfit that no candidate explains dominates (an effect can then absorb part of that misfit: on nominal
-  /// records of the independent generator, a confident wrong effect). Sensor-side findings (the kinematic fit does
-  /// not depend on the model) stay in `findings`.
+  /// Vehicle-side effects fitted and kept in the extended model but not findings: those whose cost reduction lies
+  /// mostly (Finding::misfit_share above ValidationOptions::misfit_share) in channels the final model still misfits
+  /// by more than the effect explains there, where a misfit no candidate explains remains (an effect can absorb part of it: on nominal records of the independent
+  /// generator, a confident wrong effect); and every one when the final cost is above unexplained_cost with no
+  /// channel misfit (the trim residuals). Effects that explain the other channels stay findings. Sensor-side
+  /// findings (the kinematic fit does not depend on the model) stay in `findings`.
   std::vector<Finding> tentative;
+  /// The compared channels whose final cost is above ValidationOptions::misfit_channel_cost, worst first.
+  std::vector<std::string> misfit_channels;
   ExtensionValues extension{};                    ///< the extended model's values
   VehicleConfig extended;                        ///< the extended configuration: apply_extension(base, extension)
   std::vector<CandidateFit> candidates;          ///< every vehicle-side candidate alone, best first
