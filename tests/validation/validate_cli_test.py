@@ -130,6 +130,21 @@ with tempfile.TemporaryDirectory() as tmp:
     # first); a vehicle-side effect is tentative when more than half of what it explains lies in misfit channels
     # where it leaves more misfit (final cost - 1) than it explains, a finding otherwise. The damper explains the
     # yaw channel, which the vibration does not touch: named (finding or tentative, by the rule) within 20 %.
+    def vibrate(src, dst, axes):
+        lines2 = open(src).read().splitlines()
+        h2 = next(i for i, l in enumerate(lines2) if l.startswith("t,"))
+        cols = lines2[h2].split(",")
+        out_lines = lines2[: h2 + 1]
+        for l in lines2[h2 + 1:]:
+            v_ = l.split(",")
+            t = float(v_[0])
+            for phase, axis in enumerate(axes):
+                v_[cols.index(axis)] = repr(float(v_[cols.index(axis)]) + 0.05 * math.sin(2 * math.pi * 3.0 * t + phase))
+            out_lines.append(",".join(v_))
+        with open(dst, "w") as fh:
+            fh.write("\n".join(out_lines) + "\n")
+        return dst
+
     vib_path = vibrate(two, os.path.join(tmp, "vibration.csv"), ["p", "q"])
     v = json.loads(run("validate", "--data", vib_path, "--json").stdout)
     check(v["verdict"] == "unexplained", f"vibration record: verdict {v['verdict']}")
