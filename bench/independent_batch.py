@@ -67,7 +67,7 @@ def main():
     ap.add_argument("--generator-args", default="", help="passed to the generator, e.g. '--gust-sigma 0'")
     ap.add_argument("--validate-args", default="", help="passed to validate, e.g. '--set model.thesis_climb_power=true'")
     ap.add_argument("--raw", help="JSON lines: every record's truth, findings and verdict")
-    ap.add_argument("--from-raw", help="summarise a --raw file of an earlier run instead of running")
+    ap.add_argument("--from-raw", help="summarise --raw files (comma-separated) of earlier runs instead of running")
     ap.add_argument("--tentative-rule", action="store_true",
                     help="with --from-raw: apply validate's rule (the vehicle-side findings of an unexplained record are "
                          "tentative, not findings) to a raw file written by a binary before it")
@@ -75,7 +75,7 @@ def main():
     servos = "--servo-wn 0" not in o.generator_args
     if o.from_raw:
         results = {}
-        for line in open(o.from_raw):
+        for line in (l for path in o.from_raw.split(",") for l in open(path)):
             d = json.loads(line)
             if o.tentative_rule and d["verdict"] == "unexplained":
                 d.setdefault("tentative_findings", [])
@@ -171,6 +171,35 @@ def summarise(results, effects, servos, check, base):
                         fn += 1
         if fn:
             print(f"coverage with a systematic floor of {floor:.2f} |estimate - base|: {fin} of {fn} ({fin / fn:.3f})")
+    # A systematic floor measured without the hidden truths: where an effect was NOT hidden its truth is the base, so
+    # the spread of its estimates there (RMS of estimate - base per parameter, over every record of the batch) is what
+    # the structural mismatch alone makes of it; sigma' = sqrt(sigma^2 + floor^2) for the hidden effects' estimates.
+    wrong = {}
+    for e in effects:
+        for _, _, r in results[e]:
+            for x in r["findings"] + r.get("tentative_findings", []):
+                if x["effect"] == e or x["effect"] in SENSOR_SIDE:
+                    continue
+                for key, v in x["parameters"].items():
+                    if v is not None:
+                        base_value = 1.0 if key.startswith("input_scale") else (91.106186954 if key == "rotor_speed_rad_s" else 0.0)
+                        wrong.setdefault(key, []).append(v - base_value)
+    floor_of = {k: (sum(d * d for d in v) / len(v)) ** 0.5 for k, v in wrong.items()}
+    for k in sorted(floor_of):
+        print(f"systematic floor of {k}: {floor_of[k]:.4g} (RMS over {len(wrong[k])} estimates where it was not hidden)")
+    fin, fn = 0, 0
+    for e in effects:
+        for key, get in KEYS.get(e, []):
+            for _, truth, r in results[e]:
+                for x in r["findings"] + r.get("tentative_findings", []):
+                    if x["effect"] != e or x["parameters"].get(key) is None:
+                        continue
+                    fn += 1
+                    sig = x["uncertainty"].get(key)
+                    if sig is not None:
+                        fin += abs(x["parameters"][key] - get(truth)) <= 2 * (sig ** 2 + floor_of.get(key, 0.0) ** 2) ** 0.5
+    if fn:
+        print(f"coverage with the floor measured where the effect was not hidden: {fin} of {fn} ({fin / fn:.3f})")
     # The same estimates with the covariance that takes the segments as independent (before the long-run variance).
     old_in, old_n, new_in = 0, 0, 0
     for e in effects:
