@@ -1,8 +1,10 @@
 """Flight records made outside the project: an independent generator for `helisim validate` (issue 13).
 
 It shares no code path with the fit. The aircraft is the thesis's printed linear hover model with the control rotor
-(Table 5.5 F, Table 5.6 G, 10 states, English units converted here to SI) about the printed hover trim (Table 5.1),
-plus the heading (psi' = r). Around it, written here from their definitions:
+(Table 5.5 F, Table 5.6 G, 10 states, English units converted here to SI) about the printed hover trim (Table 5.1,
+its swapped cyclic columns put back: docs/model.md Finding 4), plus the heading (psi' = r); the tables' climb-power
+erratum (Finding 7) is taken out of N_u, N_v, N_w with Appendix A's m g, Omega and I_z (--printed-climb-power keeps
+it). Around it, written here from their definitions:
   - the linkage: the cyclic commands rotated by `control_phase_deg` (b1' = b1 cos - a1 sin, a1' = b1 sin + a1 cos)
     and each channel times `input_scale`;
   - second-order servos (natural frequency 40 rad/s, damping 0.7) with a rate limit of 3 rad/s, and pure delays
