@@ -1,6 +1,7 @@
 """Seeded batch of independent records (tests/validation/independent_records.py) validated by `helisim validate`
-against the 8-DOF r50 model: per effect the records, detections (the hidden effect named), records with a false
-finding (an effect named that was not hidden), parameter error p50/p90 (relative) and the +-2 sigma coverage.
+against the 8-DOF r50 model: per effect the records, detections (the hidden effect named as a finding), records
+where it is only tentative, records with a false finding (an effect named as a finding that was not hidden: a
+confident wrong finding), parameter error p50/p90 (relative) and the +-2 sigma coverage.
 Seeds are drawn per run (or --seed) and printed with every record, so a failing record can be re-run alone.
 
 Usage: independent_batch.py HELISIM [--records N] [--effects a,b] [--seed S] [--jobs J] [--duration S] [--check]
@@ -66,7 +67,7 @@ def main():
     ap.add_argument("--generator-args", default="", help="passed to the generator, e.g. '--gust-sigma 0'")
     ap.add_argument("--validate-args", default="", help="passed to validate, e.g. '--set model.thesis_climb_power=true'")
     ap.add_argument("--raw", help="JSON lines: every record's truth, findings and verdict")
-    ap.add_argument("--from-raw", help="summarise a --raw file of an earlier run instead of running")
+    ap.add_argument("--from-raw", help="summarise --raw files (comma-separated) of earlier runs instead of running")
     ap.add_argument("--tentative-rule", action="store_true",
                     help="with --from-raw: apply validate's rule (the vehicle-side findings of an unexplained record are "
                          "tentative, not findings) to a raw file written by a binary before it")
@@ -74,7 +75,7 @@ def main():
     servos = "--servo-wn 0" not in o.generator_args
     if o.from_raw:
         results = {}
-        for line in open(o.from_raw):
+        for line in (l for path in o.from_raw.split(",") for l in open(path)):
             d = json.loads(line)
             if o.tentative_rule and d["verdict"] == "unexplained":
                 d.setdefault("tentative_findings", [])
@@ -113,7 +114,7 @@ def main():
 
 def summarise(results, effects, servos, check, base):
     failed = []
-    print("\neffect          rec  det false  unexpl  parameter              err50   err90  cov2s")
+    print("\neffect          rec  det  tent false  unexpl  parameter              err50   err90  cov2s")
     all_in, all_n = 0, 0
     for e in effects:
         rs = results[e]
@@ -141,7 +142,8 @@ def summarise(results, effects, servos, check, base):
         if not rows:
             rows = [("-", float("nan"), float("nan"), float("nan"))]
         for i, (key, e50, e90, cov) in enumerate(rows):
-            head = f"{e:15s} {len(rs):3d} {det if e not in ('none', 'vibration') else 0:4d} {len(false):5d} {unexpl:7d}" if i == 0 else " " * 35
+            head = (f"{e:15s} {len(rs):3d} {det if e not in ('none', 'vibration') else 0:4d} {tent:5d} {len(false):5d} "
+                    f"{unexpl:7d}" if i == 0 else " " * 41)
             print(f"{head}  {key:20s} {e50:7.3f} {e90:7.3f}  {cov:5.2f}")
         if false:
             failed.append(f"{e}: false findings in seeds {false}")
@@ -169,6 +171,35 @@ def summarise(results, effects, servos, check, base):
                         fn += 1
         if fn:
             print(f"coverage with a systematic floor of {floor:.2f} |estimate - base|: {fin} of {fn} ({fin / fn:.3f})")
+    # A systematic floor measured without the hidden truths: where an effect was NOT hidden its truth is the base, so
+    # the spread of its estimates there (RMS of estimate - base per parameter, over every record of the batch) is what
+    # the structural mismatch alone makes of it; sigma' = sqrt(sigma^2 + floor^2) for the hidden effects' estimates.
+    wrong = {}
+    for e in effects:
+        for _, _, r in results[e]:
+            for x in r["findings"] + r.get("tentative_findings", []):
+                if x["effect"] == e or x["effect"] in SENSOR_SIDE:
+                    continue
+                for key, v in x["parameters"].items():
+                    if v is not None:
+                        base_value = 1.0 if key.startswith("input_scale") else (91.106186954 if key == "rotor_speed_rad_s" else 0.0)
+                        wrong.setdefault(key, []).append(v - base_value)
+    floor_of = {k: (sum(d * d for d in v) / len(v)) ** 0.5 for k, v in wrong.items()}
+    for k in sorted(floor_of):
+        print(f"systematic floor of {k}: {floor_of[k]:.4g} (RMS over {len(wrong[k])} estimates where it was not hidden)")
+    fin, fn = 0, 0
+    for e in effects:
+        for key, get in KEYS.get(e, []):
+            for _, truth, r in results[e]:
+                for x in r["findings"] + r.get("tentative_findings", []):
+                    if x["effect"] != e or x["parameters"].get(key) is None:
+                        continue
+                    fn += 1
+                    sig = x["uncertainty"].get(key)
+                    if sig is not None:
+                        fin += abs(x["parameters"][key] - get(truth)) <= 2 * (sig ** 2 + floor_of.get(key, 0.0) ** 2) ** 0.5
+    if fn:
+        print(f"coverage with the floor measured where the effect was not hidden: {fin} of {fn} ({fin / fn:.3f})")
     # The same estimates with the covariance that takes the segments as independent (before the long-run variance).
     old_in, old_n, new_in = 0, 0, 0
     for e in effects:
