@@ -3,9 +3,9 @@
  *
  *   1. join: read the dynamics' announcement (helisim/participant) for the run id, the contract version and the safe
  *      command; announce itself as the controller; refuse a run of another contract version;
- *   2. every frame: answer sensors(k) with actuators(k), stamped with the sample's stamp, then frame_done(k); the
- *      frame answered last, when its sensors come again (the dynamics resends a slow lockstep frame), gets the same
- *      answer again;
+ *   2. every frame: answer sensors(k) with actuators(k), stamped with the sample's stamp (the answer is the
+ *      controller's frame_done: contract version 3 has no separate one); the frame answered last, when its sensors
+ *      come again (the dynamics resends a slow lockstep frame), gets the same answer again;
  *   3. stop after answering the frame whose frame_clock says stopping.
  *
  * Laws: `hold` (a PD hover hold on the sensor data around the safe command) or `replay FILE` (the command of each
@@ -174,7 +174,6 @@ int main(int argc, char** argv) {
   const dds_entity_t p = check(dds_create_participant((dds_domainid_t)domain, NULL, NULL), "participant");
   dds_qos_t* stream = qos(1024, DDS_INFINITY);
   dds_qos_t* latest = qos(1, DDS_INFINITY);
-  dds_qos_t* done = qos(8, DDS_SECS(3600));
   dds_qos_t* announce = qos(1, DDS_SECS(3600));
   dds_qos_t* announce_in = qos(0, DDS_INFINITY);
   const dds_entity_t t_participant = check(
@@ -185,17 +184,13 @@ int main(int argc, char** argv) {
       check(dds_create_topic(p, &helisim_msg_SensorSample_desc, "helisim/sensors", stream, NULL), "topic");
   const dds_entity_t t_actuators =
       check(dds_create_topic(p, &helisim_msg_ActuatorCommand_desc, "helisim/actuators", stream, NULL), "topic");
-  const dds_entity_t t_done =
-      check(dds_create_topic(p, &helisim_msg_FrameDone_desc, "helisim/frame_done", done, NULL), "topic");
   const dds_entity_t announcements = check(dds_create_reader(p, t_participant, announce_in, NULL), "reader");
   const dds_entity_t clock_in = check(dds_create_reader(p, t_clock, latest, NULL), "reader");
   const dds_entity_t sensors_in = check(dds_create_reader(p, t_sensors, stream, NULL), "reader");
   const dds_entity_t announce_out = check(dds_create_writer(p, t_participant, announce, NULL), "writer");
   const dds_entity_t actuators_out = check(dds_create_writer(p, t_actuators, stream, NULL), "writer");
-  const dds_entity_t done_out = check(dds_create_writer(p, t_done, done, NULL), "writer");
   dds_delete_qos(stream); /* the entities keep copies */
   dds_delete_qos(latest);
-  dds_delete_qos(done);
   dds_delete_qos(announce);
   dds_delete_qos(announce_in);
 
@@ -242,7 +237,6 @@ int main(int argc, char** argv) {
   long long last_answered = -1, stop_frame = -1, first_frame = -1;
   unsigned long long answered = 0, answered_again = 0, dropped = 0, bad_sent[5] = {0, 0, 0, 0, 0}, replay_missing = 0;
   helisim_msg_ActuatorCommand a;  /* the last answer, sent again when its frame comes again */
-  helisim_msg_FrameDone d;
   const double bad_values[5] = {NAN, INFINITY, -INFINITY, 1.5, -2.0};
   double last_activity = now_s();
   bool completed = false;
@@ -259,7 +253,6 @@ int main(int argc, char** argv) {
       }
       if ((long long)s.stamp.frame == last_answered) { /* sent again: the same answer, not recomputed */
         check(dds_write(actuators_out, &a), "write actuators");
-        check(dds_write(done_out, &d), "write frame_done");
         ++answered_again;
         continue;
       }
@@ -290,11 +283,6 @@ int main(int argc, char** argv) {
       a.source = replay_law ? helisim_msg_SOURCE_REPLAY : helisim_msg_SOURCE_CONTROLLER;
       a.run_id = run.run_id;
       check(dds_write(actuators_out, &a), "write actuators");
-      memset(&d, 0, sizeof d);
-      d.stamp = a.stamp;
-      d.service = helisim_msg_SERVICE_CONTROLLER;
-      d.run_id = run.run_id;
-      check(dds_write(done_out, &d), "write frame_done");
       if (first_frame < 0) first_frame = (long long)s.stamp.frame;
       last_answered = (long long)s.stamp.frame;
       ++answered;

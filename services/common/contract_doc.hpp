@@ -69,8 +69,11 @@ inline std::string contract_doc(const std::string& idl_dir) {
     s << "| " << r.name << " | " << ids[r.id] << " (" << r.id << ") | " << detail::joined(r.reads) << " | "
       << detail::joined(r.writes) << " | "
       << (r.wait == LockstepWait::clock      ? "(it is the clock)"
-          : r.wait == LockstepWait::frame    ? (r.answers_with_command ? "frame_done(k) and actuators(k)" : "frame_done(k)")
-                                             : "frame_done(k - lag), the last frame frame_done(k)")
+          : r.wait == LockstepWait::frame
+              ? (r.answers_with_command ? std::string("actuators(k) (valid or refused)")
+                                        : std::string(r.answer).substr(8) + "(k) or frame_done(k)")
+              : "frame_done(j) with j >= k - lag (every " + std::to_string(kObserverAckFrames) +
+                    "th frame and the last), the last frame frame_done(k)")
       << " |\n";
   }
   s << "\n#### Topics\n\n| topic | type | key | written by | read by | a sample |\n|---|---|---|---|---|---|\n";

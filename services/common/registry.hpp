@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "helisim/realtime/frame_account.hpp"
 #include "topics.hpp"
 
 namespace helisim::runtime {
@@ -14,15 +15,23 @@ namespace helisim::runtime {
 /// How a lockstep frame waits for a role.
 enum class LockstepWait {
   clock,     ///< the dynamics: it drives the frames
-  frame,     ///< frame k+1 starts once the role has finished frame k
-  observer,  ///< the role may finish up to --observer-lag-frames behind; the last frame waits for it
+  frame,     ///< frame k+1 starts once the role has answered frame k: its output sample of frame k is its frame_done
+  observer,  ///< frame_done at least every kObserverAckFrames frames and in the last one; frame k waits until the
+             ///< newest is at most --observer-lag-frames behind, the last frame until it is frame_done(k)
 };
+
+/// An observer (the recorder) acknowledges at least every this many frames (frame_done of every frame k with
+/// (k + 1) % kObserverAckFrames == 0, and of the last frame); --observer-lag-frames must be at least this.
+inline constexpr int kObserverAckFrames = helisim::realtime::kObserverAckFrames;
 
 struct Role {
   std::string name;            ///< the role, and its service helisim-<name>
   helisim_msg_ServiceId id;    ///< its key in frame_done, health and participant
-  std::vector<std::string> reads, writes;  ///< topics a participant in the role must read and write
+  /// Topics a participant in the role must read and write (sensors and terrain write frame_done only for a frame
+  /// they do not answer; it is in their list so that the writer may exist, and is matched before frame 0).
+  std::vector<std::string> reads, writes;
   LockstepWait wait;
+  const char* answer;          ///< LockstepWait::frame: the topic whose sample of frame k finishes frame k
   bool answers_with_command;   ///< its answer is the command the frame flies (actuators)
 };
 
@@ -30,17 +39,17 @@ struct Role {
 inline const std::vector<Role>& roles() {
   using namespace names;
   static const std::vector<Role> r = {
-      {"dynamics", helisim_msg_SERVICE_DYNAMICS, {kActuators, kFrameDone, kParticipant},
-       {kParticipant, kTruth, kFrameClock, kEnvironment, kHealth}, LockstepWait::clock, false},
+      {"dynamics", helisim_msg_SERVICE_DYNAMICS, {kSensors, kRanging, kActuators, kFrameDone, kParticipant},
+       {kParticipant, kTruth, kFrameClock, kEnvironment, kHealth}, LockstepWait::clock, nullptr, false},
       {"sensors", helisim_msg_SERVICE_SENSORS, {kTruth, kFrameClock}, {kParticipant, kSensors, kFrameDone},
-       LockstepWait::frame, false},
+       LockstepWait::frame, kSensors, false},
       {"terrain", helisim_msg_SERVICE_TERRAIN, {kTruth, kFrameClock}, {kParticipant, kRanging, kFrameDone},
-       LockstepWait::frame, false},
-      {"controller", helisim_msg_SERVICE_CONTROLLER, {kSensors, kFrameClock}, {kParticipant, kActuators, kFrameDone},
-       LockstepWait::frame, true},
+       LockstepWait::frame, kRanging, false},
+      {"controller", helisim_msg_SERVICE_CONTROLLER, {kSensors, kFrameClock}, {kParticipant, kActuators},
+       LockstepWait::frame, kActuators, true},
       {"recorder", helisim_msg_SERVICE_RECORDER,
        {kTruth, kSensors, kRanging, kActuators, kEnvironment, kFrameClock, kFrameDone}, {kParticipant, kFrameDone},
-       LockstepWait::observer, false},
+       LockstepWait::observer, nullptr, false},
   };
   return r;
 }

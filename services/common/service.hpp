@@ -3,9 +3,11 @@
 /// What every helisim service shares: its command line, the frame protocol, timing statistics, its summary.
 ///
 /// Frame protocol (docs/contract.md): in frame k the dynamics publishes truth(k) and clock(k); sensors and terrain
-/// answer truth(k) with sensors(k) and ranging(k); the controller answers sensors(k) with actuators(k); every role
-/// then publishes frame_done(k). The dynamics flies actuators(k) over [t_k, t_k+1): in lockstep it waits (bounded)
-/// until every required role has answered frame k and flies the safe command for a refused command; in real time it
+/// answer truth(k) with sensors(k) and ranging(k); the controller answers sensors(k) with actuators(k); each answer
+/// is its role's frame_done(k) (a role with no answer to a frame publishes frame_done(k) instead); the recorder
+/// acknowledges every kObserverAckFrames frames with frame_done. The dynamics flies actuators(k) over [t_k, t_k+1):
+/// in lockstep it waits (bounded) until every required role has answered frame k (the recorder's acknowledgement
+/// may lag) and flies the safe command for a refused command; in real time it
 /// flies the newest valid command no older than the stale limit, else the safe command. Every participant announces
 /// its role on helisim/participant when it joins.
 
@@ -14,6 +16,7 @@
 #include <algorithm>
 #include <atomic>
 #include <mutex>
+#include <optional>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -57,11 +60,9 @@ struct ServiceOptions {
   int realtime_priority = 45;  ///< SCHED_FIFO priority in real time; set before parsing (dynamics 50, recorder 40)
   std::string realtime_warning;  ///< filled at parse time: empty when memory is locked and SCHED_FIFO was granted
   double started_s = 0.0;  ///< monotonic time when the options were parsed (the process's start, for rejoin times)
-  /// A reactive service announces itself only once its output writer has matched this many readers and its
-  /// frame_done writer `expect_done_readers` (bounded by the join timeout): a reader matched after the first answers
-  /// would receive them as history, after later frames.
+  /// A reactive service announces itself only once its output writer has matched this many readers (bounded by the
+  /// join timeout): a reader matched after the first answers would receive them as history, after later frames.
   int expect_output_readers = 0;
-  int expect_done_readers = 0;
 };
 
 inline std::string enter_realtime(const ServiceOptions& o, int priority);
@@ -105,9 +106,6 @@ inline void add_service_options(CLI::App& app, ServiceOptions& o) {
       ->check(CLI::ExistingFile);
   app.add_option("--expect-readers", o.expect_output_readers,
                  "announce once the output topic's writer has matched this many readers (bounded by --join-timeout)")
-      ->check(CLI::Range(0, 16));
-  app.add_option("--expect-done-readers", o.expect_done_readers,
-                 "announce once the frame_done writer has matched this many readers (bounded by --join-timeout)")
       ->check(CLI::Range(0, 16));
   app.parse_complete_callback([&o] {
     o.started_s = monotonic_s();
@@ -245,7 +243,8 @@ inline std::string enter_realtime(const ServiceOptions& o, int priority) {
 }
 
 /// The loop of a service that answers one input stream: for every input sample of this run, `compute(in, out)`
-/// fills the output (returns false to skip it), which is published with frame_done. Ends after the frame the clock
+/// fills the output, which is published: it is the frame's frame_done (compute returns false to skip it: then
+/// frame_done is published instead). Ends after the frame the clock
 /// marks as the last, or when no input came for the idle timeout (the dynamics is gone). Returns the statistics.
 /// A sample more than this many frames behind the clock is history from before the service joined.
 inline constexpr long long kLateJoinFrames = 2;
@@ -256,10 +255,13 @@ template <class In, class Out, class Compute>
 nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dds::Participant& p, const Topics& t,
                      const dds::Reader<In>& in, const dds::Writer<Out>& out, Compute compute) {
   const dds::Reader<helisim_msg_FrameClock> clock(p, t.frame_clock, t.qos.latest);
-  const dds::Writer<helisim_msg_FrameDone> done(p, t.frame_done, t.qos.done);
+  // frame_done, for a frame without an answer, in the roles that may write it (registry.hpp).
+  const auto& writes = role(id).writes;
+  std::optional<dds::Writer<helisim_msg_FrameDone>> done;
+  if (std::find(writes.begin(), writes.end(), names::kFrameDone) != writes.end()) done.emplace(p, t.frame_done, t.qos.done);
   HealthReporter health(p, t, id, o.run_id);
   for (const double until = monotonic_s() + o.join_timeout_s; monotonic_s() < until && !stop_requested().load();) {
-    if (out.matched_readers() >= o.expect_output_readers && done.matched_readers() >= o.expect_done_readers) break;
+    if (out.matched_readers() >= o.expect_output_readers) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   const Announcer announcer(p, t, announcement(id, o.run_id));
@@ -308,8 +310,10 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
       // answer went out gets it now; the service's state does not see the frame twice). Older frames are ignored.
       if (frames > 0 && sample.stamp.frame <= last_frame) {
         if (sample.stamp.frame == last_frame) {
-          if (last_written) out.write(result);
-          publish_done(done, id, sample.stamp, o.run_id);
+          if (last_written)
+            out.write(result);
+          else if (done)
+            publish_done(*done, id, sample.stamp, o.run_id);
           ++answered_again;
         }
         continue;
@@ -322,8 +326,8 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
         out.write(result);
       } else {
         ++skipped;
+        if (done) publish_done(*done, id, sample.stamp, o.run_id);
       }
-      publish_done(done, id, sample.stamp, o.run_id);
       const double processing_us = (monotonic_s() - start) * 1e6;
       latency_us.add(processing_us);
       // A reactive service's period jitter is that of its input's arrivals (meaningful in real time), against the

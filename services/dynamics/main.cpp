@@ -44,9 +44,10 @@ struct DynamicsOptions {
   std::string wind_from;  ///< a scenario file whose [wind] table replaces the parameter file's
   long long seed = -1;  ///< turbulence seed; -1: from the run id
   int spin_us = 1000;   ///< real time: busy-wait this long before each frame's deadline (0: sleep to it)
-  /// Lockstep: the recorder only observes, so a frame may advance while it is up to this many frames behind (it
-  /// catches up in batches on the CPU the others leave idle; the last frame waits for it). Within the writers'
-  /// history (topics.hpp: 1024 samples, 64 over shared memory), so it never loses a sample.
+  /// Lockstep: the recorder only observes and acknowledges every kObserverAckFrames frames (registry.hpp), so a frame
+  /// may advance while its newest acknowledgement is up to this many frames behind (it catches up in batches on the
+  /// CPU the others leave idle; the last frame waits for it). Within the writers' history (topics.hpp: 1024
+  /// samples, 64 over shared memory), so it never loses a sample.
   int observer_lag_frames = 32;
 };
 
@@ -84,8 +85,9 @@ class RoleBook {
   Completions* completions(int id) { return required(id) ? &done_[id] : nullptr; }
   Commands& commands() { return commands_; }
 
-  /// Lockstep: frame k (of `last`) has been answered by every required role: frame_done(k) (an observer's up to its
-  /// lag before, except in the last frame) and, from the controller, a command for frame k, valid or refused.
+  /// Lockstep: frame k (of `last`) has been answered by every required role: its answer sample of frame k (sensors,
+  /// ranging) or frame_done(k), from the controller a command for frame k, valid or refused, and from an observer an
+  /// acknowledgement at most its lag before, except in the last frame.
   bool finished(long long k, long long last) const { return missing(k, last).empty(); }
   /// The roles frame k still waits for, e.g. " sensors controller (no command)"; empty when it waits for none.
   std::string missing(long long k, long long last) const {
@@ -93,8 +95,11 @@ class RoleBook {
     for (const Role* r : required_) {
       if (!r) continue;
       const long long lag = r->wait == LockstepWait::observer && k < last ? observer_lag_ : 0;
-      if (!done_[r->id].finished(k, lag)) m += " " + r->name;
-      if (r->answers_with_command && !commands_.answered(k)) m += " " + r->name + " (no command)";
+      if (r->answers_with_command) {
+        if (!commands_.answered(k)) m += " " + r->name + " (no command)";
+      } else if (!done_[r->id].finished(k, lag)) {
+        m += " " + r->name;
+      }
     }
     return m;
   }
@@ -113,7 +118,7 @@ class RoleBook {
                    {"repeated", c.repeated},
                    {"stale", c.stale},
                    {"safe", c.safe},
-                   {"frames_done", done_[r.id].counts().answered}};
+                   {"frames_done", c.answered}};
       if (r.answers_with_command) s[r.name]["rejected_by_kind"] = refusal_json(commands_.refusals());
     }
     return s;
@@ -139,6 +144,8 @@ struct Endpoints {
   const helisim::dds::Writer<helisim_msg_VehicleTruth>& truth;
   const helisim::dds::Writer<helisim_msg_FrameClock>& clock;
   const helisim::dds::Writer<helisim_msg_EnvironmentSample>& environment;
+  const helisim::dds::Reader<helisim_msg_SensorSample>& sensors;
+  const helisim::dds::Reader<helisim_msg_Ranging>& ranging;
   const helisim::dds::Reader<helisim_msg_ActuatorCommand>& actuators;
   const helisim::dds::Reader<helisim_msg_FrameDone>& frame_done;
 
@@ -164,6 +171,8 @@ struct Endpoints {
       if (topic == n::kFrameClock) return matched(clock, key, why);
       if (topic == n::kEnvironment) return matched(environment, key, why);
     } else {
+      if (topic == n::kSensors) return matched(sensors, key, why);
+      if (topic == n::kRanging) return matched(ranging, key, why);
       if (topic == n::kActuators) return matched(actuators, key, why);
       if (topic == n::kFrameDone) return matched(frame_done, key, why);
     }
@@ -276,8 +285,9 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   app.add_option("--seed", d.seed, "seed of the turbulence (default: from --run-id)");
   app.add_option("--observer-lag-frames", d.observer_lag_frames,
-                 "lockstep: frames the recorder may finish behind the others (0: every frame waits for it)")
-      ->check(CLI::Range(0, 60));
+                 "lockstep: frames the recorder's newest acknowledgement may lag the frame (at least the " +
+                     std::to_string(kObserverAckFrames) + " frames between its acknowledgements)")
+      ->check(CLI::Range(kObserverAckFrames, 60));
   app.add_option("--spin-us", d.spin_us, "real time: busy-wait this many us before each frame deadline")
       ->check(CLI::Range(0, 5000));
   return service_main("helisim-dynamics", app, argc, argv, [&]() -> int {
@@ -301,10 +311,15 @@ int main(int argc, char** argv) {
     const helisim::dds::Writer<helisim_msg_FrameClock> clock_out(p, t.frame_clock, t.qos.latest);
     const helisim::dds::Writer<helisim_msg_EnvironmentSample> environment_out(p, t.environment, t.qos.stream);
     const helisim::dds::Reader<helisim_msg_ActuatorCommand> commands_in(p, t.actuators, t.qos.stream);
+    // A reactive role's answer sample is its frame_done (docs/contract.md, "Frames"): read only for the frame.
+    const helisim::dds::Reader<helisim_msg_SensorSample> sensors_in(p, t.sensors, t.qos.stream);
+    const helisim::dds::Reader<helisim_msg_Ranging> ranging_in(p, t.ranging, t.qos.stream);
     const helisim::dds::Reader<helisim_msg_FrameDone> done_in(p, t.frame_done, t.qos.done_in);
     const helisim::dds::Reader<helisim_msg_ParticipantAnnouncement> announcements(p, t.participant, t.qos.participant_in);
     helisim::dds::WaitSet waitset(p);
     waitset.attach(commands_in);
+    waitset.attach(sensors_in);
+    waitset.attach(ranging_in);
     waitset.attach(done_in);
     // The run as an outside participant needs it before frame 0: its id, mode, period, last frame, safe command.
     helisim_msg_ParticipantAnnouncement own = announcement(helisim_msg_SERVICE_DYNAMICS, o.run_id);
@@ -315,7 +330,7 @@ int main(int argc, char** argv) {
     const Announcer announcer(p, t, own);
 
     std::array<Joined, kRoles> joined{};
-    const Endpoints endpoints{truth_out, clock_out, environment_out, commands_in, done_in};
+    const Endpoints endpoints{truth_out, clock_out, environment_out, sensors_in, ranging_in, commands_in, done_in};
     std::string failure = join(required, endpoints, announcements, o.run_id, o.join_timeout_s, joined);
     const double joined_after_s = monotonic_s() - o.started_s;
 
@@ -364,16 +379,27 @@ int main(int argc, char** argv) {
                          helisim::cores::command_refusal(cmd, d.dt_s), current);
         if (!was_answered && commands.answered(current)) latency_us.add((monotonic_s() - published_at) * 1e6);
       }
-      helisim_msg_FrameDone fd;
-      while (done_in.take(fd, info)) {
-        Completions* c = fd.run_id == o.run_id ? book.completions(fd.service) : nullptr;
-        if (!c) continue;
-        const long long f = static_cast<long long>(std::min<unsigned long long>(fd.stamp.frame, 1ULL << 62));
+      // A completion of `service`: its answer sample or frame_done; an observer's covers every frame up to it.
+      const auto complete = [&](int service, unsigned long long frame, const dds_sample_info_t& si) {
+        Completions* c = book.completions(service);
+        if (!c) return;
+        if (helisim::runtime::role(service).wait == LockstepWait::observer) return c->receive_through(frame, current);
+        const long long f = static_cast<long long>(std::min<unsigned long long>(frame, 1ULL << 62));
         const bool late_done = !lockstep && f <= current &&
                                (current - f >= kPublished ||
-                                1e-9 * static_cast<double>(info.source_timestamp) - published_wall_s[f % kPublished] > d.dt_s);
-        c->receive(fd.stamp.frame, current, late_done);
-      }
+                                1e-9 * static_cast<double>(si.source_timestamp) - published_wall_s[f % kPublished] > d.dt_s);
+        c->receive(frame, current, late_done);
+      };
+      helisim_msg_SensorSample ss;
+      while (sensors_in.take(ss, info))
+        if (ss.run_id == o.run_id) complete(helisim_msg_SERVICE_SENSORS, ss.stamp.frame, info);
+      helisim_msg_Ranging rs;
+      while (ranging_in.take(rs, info))
+        if (rs.run_id == o.run_id) complete(helisim_msg_SERVICE_TERRAIN, rs.stamp.frame, info);
+      helisim_msg_FrameDone fd;
+      while (done_in.take(fd, info))
+        if (fd.run_id == o.run_id && fd.service != helisim_msg_SERVICE_CONTROLLER && fd.service >= 0 && fd.service < kRoles)
+          complete(fd.service, fd.stamp.frame, info);
     };
     for (; failure.empty() && k <= frames; ++k) {
       if (stop_requested().load()) {

@@ -91,10 +91,9 @@ int main(int argc, char** argv) {
     HealthReporter health(p, t, helisim_msg_SERVICE_RECORDER, o.run_id);
     // Bounded: a role that never appears is the dynamics' to report (its join timeout names it).
     const auto expected = [&](const char* role) { return std::find(expect.begin(), expect.end(), role) != expect.end(); };
-    const int done_writers = 1 + int(expected("sensors")) + int(expected("terrain")) + int(expected("controller"));
     for (const double until = monotonic_s() + o.join_timeout_s; monotonic_s() < until && !stop_requested().load();) {
       if ((!expected("sensors") || sensors.matched_writers() > 0) && (!expected("terrain") || ranging.matched_writers() > 0) &&
-          (!expected("controller") || actuators.matched_writers() > 0) && done_in.matched_writers() >= done_writers)
+          (!expected("controller") || actuators.matched_writers() > 0) && done_in.matched_writers() >= 1)
         break;
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
@@ -123,6 +122,22 @@ int main(int argc, char** argv) {
     // The frames of the truth received that flew no fresh command (the safe one, or an older one held), as runs:
     // what a stall or a partition of the controller's host cost.
     helisim::recorder::FrameRuns<kCommandRuns> safe_runs, held_runs;
+    // The acknowledgements (registry.hpp): frame_done of every kObserverAckFrames-th frame and of the last one.
+    // Its own rows of the frame_done table are written as they are published (a frame the dynamics sends again is
+    // acknowledged again, not written twice).
+    long long acknowledged = -1;
+    helisim_msg_Stamp last_stamp{};
+    const auto acknowledge = [&](const helisim_msg_Stamp& stamp, bool again) {
+      publish_done(done_out, helisim_msg_SERVICE_RECORDER, stamp, o.run_id);
+      if (again) return;
+      helisim_msg_FrameDone d{};
+      d.stamp = stamp;
+      d.stamp.frame_id = helisim_msg_FRAME_NONE;
+      d.service = helisim_msg_SERVICE_RECORDER;
+      d.run_id = o.run_id;
+      if (static_cast<long long>(stamp.frame) > done_table.copied) done_table.write(writer, d, wall_time_s()), ++rows;
+      acknowledged = static_cast<long long>(stamp.frame);
+    };
     for (;;) {
       waitset.wait(std::chrono::milliseconds(10));
       bool got = false;
@@ -130,7 +145,7 @@ int main(int argc, char** argv) {
       while (truth.take(&s, 1) == 1) {
         if (s.run_id != o.run_id || static_cast<long long>(s.stamp.frame) <= truth_table.copied) continue;
         if (truth_rows > 0 && s.stamp.frame <= last_truth) {  // a frame the dynamics sent again: answered again
-          if (s.stamp.frame == last_truth) publish_done(done_out, helisim_msg_SERVICE_RECORDER, s.stamp, o.run_id);
+          if (s.stamp.frame == last_truth) acknowledge(s.stamp, true);
           continue;
         }
         truth_table.write(writer, s, wall_time_s());
@@ -145,7 +160,8 @@ int main(int argc, char** argv) {
         // most the last two seconds, and its successor gets them back from the writers' 10 s of history
         // (topics.hpp).
         if (s.stamp.frame % kFlushFrames == 0) writer.flush_complete_chunks();
-        publish_done(done_out, helisim_msg_SERVICE_RECORDER, s.stamp, o.run_id);
+        last_stamp = s.stamp;
+        if (helisim::recorder::acknowledges(s.stamp.frame, stop_frame)) acknowledge(s.stamp, false);
         // The period jitter is that of the truth's arrivals against the clock's frame period (0 until both known).
         const double now = monotonic_s();
         const bool known = previous_arrival >= 0.0 && frame_period_us > 0.0;
@@ -195,10 +211,16 @@ int main(int argc, char** argv) {
       }
       helisim_msg_FrameDone ds;
       while (done_in.take(&ds, 1) == 1) {
-        if (ds.run_id != o.run_id || static_cast<long long>(ds.stamp.frame) <= done_table.copied) continue;
+        if (ds.run_id != o.run_id || ds.service == helisim_msg_SERVICE_RECORDER ||
+            static_cast<long long>(ds.stamp.frame) <= done_table.copied)
+          continue;
         done_table.write(writer, ds, wall_time_s());
         ++rows;
       }
+      // The last frame is acknowledged once both its truth and the stopping clock are in, whichever came first.
+      if (stop_frame >= 0 && truth_rows > 0 && static_cast<long long>(last_truth) >= stop_frame &&
+          acknowledged < static_cast<long long>(last_truth))
+        acknowledge(last_stamp, false);
       if (got) last_activity = monotonic_s();
       // After the last frame: drain what is still in flight (the last commands), then close. Quickly when every
       // running producer's last frame is in (a stream with no writer has none to wait for), else after 0.3 s idle.

@@ -15,11 +15,19 @@
 
 #include "dataset_writer.hpp"
 #include "helisim/config_io/config_io.hpp"
+#include "helisim/realtime/frame_account.hpp"
 #include "recorder_rows.hpp"
 
 namespace helisim::recorder {
 
 inline constexpr std::size_t kFlushFrames = 100;  ///< the file is flushed every second of frames
+
+/// Whether the recorder acknowledges frame `frame` with frame_done (services/common/registry.hpp): every
+/// kObserverAckFrames-th frame, and the last one (`last`, -1 while unknown). The dynamics lets a frame start while
+/// the newest acknowledgement is at most --observer-lag-frames behind.
+inline bool acknowledges(unsigned long long frame, long long last, int every = helisim::realtime::kObserverAckFrames) {
+  return (frame + 1) % static_cast<unsigned long long>(every) == 0 || (last >= 0 && static_cast<long long>(frame) >= last);
+}
 inline constexpr std::size_t kTrackedFrames = std::size_t{1} << 26;  ///< frames whose rows are kept once (7.7 days at 100 Hz)
 
 /// A set of frame numbers below kTrackedFrames, one bit each. Its 8 MiB are taken once, zeroed by the kernel as
@@ -195,7 +203,7 @@ struct Recording {
   Recording(DatasetWriter w, int gzip_level, const std::string& continue_from,
             std::size_t chunk_frames = kFlushFrames)
       : writer(std::move(w)) {
-    done.rows_per_frame = 4;  // frame_done has a row per service and frame
+    done.rows_per_frame = 1;  // frame_done: the recorder's acknowledgements, one per 8 frames (a chunk: 8 s)
     each([&](auto& table) { table.add(writer, gzip_level, chunk_frames); });
     each([&](auto& table) { table.copy_earlier_rows(writer, continue_from, copied_rows, continue_warning); });
     writer.flush();

@@ -179,4 +179,20 @@ TEST(Completions, CountsEachFrameOnceAndRefusesFutureFrames) {
   EXPECT_EQ(d.counts().late, 1u);
 }
 
+TEST(Completions, AnAcknowledgementCoversEveryFrameUpToIt) {
+  Completions d;
+  d.receive_through(7, 10);   // frames 0..7: 8 frames
+  d.receive_through(7, 11);   // again
+  d.receive_through(5, 11);   // older than the newest: a repeat
+  d.receive_through(20, 11);  // not yet published
+  EXPECT_EQ(d.counts().answered, 8u);
+  EXPECT_EQ(d.counts().repeated, 2u);
+  EXPECT_EQ(d.counts().rejected, 1u);
+  EXPECT_TRUE(d.finished(39, 32));  // 8 frames per acknowledgement within a lag of 32
+  EXPECT_FALSE(d.finished(40, 32));
+  d.receive_through(15, 40);
+  EXPECT_EQ(d.counts().answered, 16u);
+  EXPECT_TRUE(d.finished(47, 32));
+}
+
 }  // namespace

@@ -11,7 +11,7 @@
  *   7 bad_time       stamped k with sim_time_s one second off
  *   8 flood          the valid command, then 99 more for frame k with other values, one every 100 us (10 kHz); in
  *                    real time from a thread, while the next frames are answered (from the same writer, so each
- *                    arrives after the answer it repeats), in lockstep before frame_done(k)
+ *                    arrives after the answer it repeats), in lockstep before reading the next frame
  *   9 malformed      two CDR payloads on helisim/actuators of the wrong size (the first 20 bytes; the sample with 64
  *                    bytes more), written with dds_writecdr, then the valid command
  *
@@ -175,7 +175,6 @@ int main(int argc, char** argv) {
   const dds_entity_t p = check(dds_create_participant((dds_domainid_t)domain, NULL, NULL), "participant");
   dds_qos_t* stream = qos(1024, DDS_INFINITY);
   dds_qos_t* latest = qos(1, DDS_INFINITY);
-  dds_qos_t* done = qos(8, DDS_SECS(3600));
   dds_qos_t* announce = qos(1, DDS_SECS(3600));
   dds_qos_t* announce_in = qos(0, DDS_INFINITY);
   const dds_entity_t t_participant = check(
@@ -186,18 +185,14 @@ int main(int argc, char** argv) {
       check(dds_create_topic(p, &helisim_msg_SensorSample_desc, "helisim/sensors", stream, NULL), "topic");
   const dds_entity_t t_actuators =
       check(dds_create_topic(p, &helisim_msg_ActuatorCommand_desc, "helisim/actuators", stream, NULL), "topic");
-  const dds_entity_t t_done =
-      check(dds_create_topic(p, &helisim_msg_FrameDone_desc, "helisim/frame_done", done, NULL), "topic");
   const dds_entity_t announcements = check(dds_create_reader(p, t_participant, announce_in, NULL), "reader");
   const dds_entity_t clock_in = check(dds_create_reader(p, t_clock, latest, NULL), "reader");
   const dds_entity_t sensors_in = check(dds_create_reader(p, t_sensors, stream, NULL), "reader");
   const dds_entity_t own_actuators = check(dds_create_reader(p, t_actuators, stream, NULL), "reader");
   const dds_entity_t announce_out = check(dds_create_writer(p, t_participant, announce, NULL), "writer");
   const dds_entity_t actuators_out = check(dds_create_writer(p, t_actuators, stream, NULL), "writer");
-  const dds_entity_t done_out = check(dds_create_writer(p, t_done, done, NULL), "writer");
   dds_delete_qos(stream);
   dds_delete_qos(latest);
-  dds_delete_qos(done);
   dds_delete_qos(announce);
   dds_delete_qos(announce_in);
 
@@ -231,7 +226,6 @@ int main(int argc, char** argv) {
   unsigned char cdr[512];
   size_t cdr_size = 0;
   helisim_msg_ActuatorCommand last; /* the last answer, sent again when its frame comes again */
-  helisim_msg_FrameDone d;
   double last_activity = now_s();
   bool completed = false, flooding = false;
   pthread_t flooder;
@@ -247,7 +241,6 @@ int main(int argc, char** argv) {
       if (k < last_answered) continue;
       if (k == last_answered) { /* the resend rule: the same answer again */
         check(dds_write(actuators_out, &last), "write actuators");
-        check(dds_write(done_out, &d), "write frame_done");
         ++answered_again;
         continue;
       }
@@ -307,12 +300,6 @@ int main(int argc, char** argv) {
           flooding = false;
         }
       }
-      memset(&d, 0, sizeof d);
-      d.stamp = s.stamp;
-      d.stamp.frame_id = helisim_msg_FRAME_NONE;
-      d.service = helisim_msg_SERVICE_CONTROLLER;
-      d.run_id = run.run_id;
-      check(dds_write(done_out, &d), "write frame_done");
       last_answered = k;
       last_activity = now_s();
     }

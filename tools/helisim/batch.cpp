@@ -34,6 +34,7 @@
 #include "helisim/flight_model/parameters.hpp"
 #include "helisim/parameter_file/sections.hpp"
 #include "record_hdf5.hpp"
+#include "recording.hpp"
 #include "run.hpp"
 #include "scenario.hpp"
 
@@ -519,7 +520,8 @@ json key_figures(const json& summary, const fs::path& dataset) {
   return f;
 }
 
-/// Empty when every frame 0..frames-1 is in each of the frame's tables (frame_done: once per answering service), else
+/// Empty when every frame 0..frames-1 is in each of the frame's tables (frame_done: the recorder's acknowledgements,
+/// once in every frame it acknowledges and in no other, recording.hpp), else
 /// what is missing. A lockstep run computes every frame, but its recorder can lose the first frames of a stream whose
 /// writer it matched late (Cyclone then delivers the writer's history after live samples, and the recorder keeps
 /// only frames newer than the newest it wrote); such a dataset is not complete.
@@ -542,11 +544,13 @@ std::string dataset_gaps(const fs::path& file, long long frames) {
       H5Sclose(space);
       H5Dclose(ds);
     }
-    const long long per_frame = std::string(table) == "helisim_frame_done" ? 4 : 1;
+    const bool acknowledgements = std::string(table) == "helisim_frame_done";
     std::vector<int> seen(static_cast<std::size_t>(std::max(0LL, frames)), 0);
     for (auto r : rows)
       if (r < seen.size()) ++seen[r];
-    const auto whole = std::count(seen.begin(), seen.end(), per_frame);
+    long long whole = 0;
+    for (std::size_t k = 0; k < seen.size(); ++k)
+      whole += seen[k] == (acknowledgements ? int(recorder::acknowledges(k, frames - 1)) : 1) ? 1 : 0;
     if (whole != frames)
       gaps += std::string(gaps.empty() ? "" : "; ") + table + " has " + std::to_string(whole) + " of " +
               std::to_string(frames) + " frames";

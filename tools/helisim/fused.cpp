@@ -1,7 +1,7 @@
 // `helisim run --executor fused`: the five roles' cores (libs/cores) and the recorder's tables in one process with no
 // DDS, in the lockstep frame order of docs/contract.md: truth(k), clock(k); sensors(k) and ranging(k) from truth(k);
-// actuators(k) from sensors(k); every role's frame_done(k); then the command chosen as the dynamics chooses it
-// (libs/realtime/frame_account.hpp) flies over [t_k, t_k+1). Each core gets the configuration `helisim run` gives its
+// actuators(k) from sensors(k); the recorder's frame_done(k) every kObserverAckFrames frames and in the last; then the
+// command chosen as the dynamics chooses it (libs/realtime/frame_account.hpp) flies over [t_k, t_k+1). Each core gets the configuration `helisim run` gives its
 // service on the command line, so the two executors record the same rows.
 #include <malloc.h>
 #include <signal.h>
@@ -155,8 +155,6 @@ int run_fused(const RunOptions& o, unsigned long long run_id, std::ostream& out,
   const auto start = std::chrono::steady_clock::now();
   const double cpu_start = cpu_time_s();
   long long k = 0;
-  constexpr helisim_msg_ServiceId kAnswering[] = {helisim_msg_SERVICE_SENSORS, helisim_msg_SERVICE_TERRAIN,
-                                                  helisim_msg_SERVICE_CONTROLLER, helisim_msg_SERVICE_RECORDER};
   for (; k <= frames; ++k) {
     if (interrupted().load()) {
       failure = "frame " + std::to_string(k) + ": stopped (SIGINT or SIGTERM)";
@@ -181,12 +179,13 @@ int run_fused(const RunOptions& o, unsigned long long run_id, std::ostream& out,
     if (rec) rec->ranging.write(rec->writer, ranged, now_s);
     const helisim_msg_ActuatorCommand cmd = controller->step(measured, run_id);
     if (rec) rec->actuators.write(rec->writer, cmd, now_s);
-    for (const helisim_msg_ServiceId id : kAnswering) {
+    // The answers are their roles' frame_done; the recorder acknowledges every kObserverAckFrames-th and the last frame.
+    if (rec && recorder::acknowledges(frame, frames)) {
       helisim_msg_FrameDone done{};
       done.stamp = clock.stamp;
-      done.service = id;
+      done.service = helisim_msg_SERVICE_RECORDER;
       done.run_id = run_id;
-      if (rec) rec->done.write(rec->writer, done, now_s);
+      rec->done.write(rec->writer, done, now_s);
     }
     commands.receive({k, {cmd.coll_mr_rad, cmd.b1_rad, cmd.a1_rad, cmd.coll_tr_rad}}, cores::command_refusal(cmd, dt_s), k);
     if (k == frames) break;

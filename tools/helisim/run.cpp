@@ -442,21 +442,19 @@ std::vector<Process> service_commands(const RunOptions& o, int domain, unsigned 
       if (played(o, role) != Played::nobody) extra["recorder"].insert(extra["recorder"].end(), {"--expect", role});
   }
   extra["terrain"] = {"--terrain", o.terrain, "--backend", o.terrain_backend, "--seed", std::to_string(o.seed)};
-  // Each answering service announces once the played roles that read its answers and its frame_done are matched
-  // with it (services/common/service.hpp), so that none of them receives the first answers late, as history.
+  // Each answering service announces once the played roles that read its answers (the dynamics among them: an
+  // answer is its role's frame_done) are matched with it (services/common/service.hpp), so that none of them
+  // receives the first answers late, as history.
   const std::map<std::string, const char*> output_topic = {{"sensors", helisim::runtime::names::kSensors},
                                                            {"terrain", helisim::runtime::names::kRanging},
                                                            {"controller", helisim::runtime::names::kActuators}};
   for (const auto& [name, topic] : output_topic) {
-    int output_readers = 0, done_readers = 0;
+    int output_readers = 0;
     for (const Role& r : helisim::runtime::roles()) {
       if (r.wait != LockstepWait::clock && played(o, r.name) == Played::nobody) continue;
-      const auto reads = [&](const char* t) { return std::find(r.reads.begin(), r.reads.end(), t) != r.reads.end(); };
-      output_readers += reads(topic) ? 1 : 0;
-      done_readers += reads(helisim::runtime::names::kFrameDone) ? 1 : 0;
+      output_readers += std::find(r.reads.begin(), r.reads.end(), topic) != r.reads.end() ? 1 : 0;
     }
-    extra[name].insert(extra[name].end(), {"--expect-readers", std::to_string(output_readers),
-                                           "--expect-done-readers", std::to_string(done_readers)});
+    extra[name].insert(extra[name].end(), {"--expect-readers", std::to_string(output_readers)});
   }
   auto& dynamics = extra["dynamics"];
   dynamics = model_args;

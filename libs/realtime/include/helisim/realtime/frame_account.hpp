@@ -12,6 +12,11 @@
 
 namespace helisim::realtime {
 
+/// Lockstep: an observer (the recorder) acknowledges with frame_done at least every this many frames, and the last
+/// frame (docs/contract.md, "Frames"); a frame starts while its newest acknowledgement is at most the observer lag
+/// behind, which must therefore be at least this.
+inline constexpr int kObserverAckFrames = 8;
+
 /// Why a command was refused (docs/contract.md, "Bad and late samples").
 enum class Refusal {
   none,          ///< not refused
@@ -54,7 +59,7 @@ struct RoleCounts {
   unsigned long long safe = 0;      ///< frames flown on the safe command for want of a valid command of the role
 };
 
-/// A role's frame completions (frame_done).
+/// A role's frame completions (its answer sample, or frame_done).
 class Completions {
  public:
   /// frame_done(`frame`), taken while the dynamics is at frame `current`; `late`: written more than a frame period
@@ -69,6 +74,19 @@ class Completions {
       newest_ = f;
       ++counts_.answered;
       counts_.late += late ? 1 : 0;
+    }
+  }
+  /// An observer's acknowledgement (docs/contract.md, "Frames"): frame_done(`frame`) finishes every frame up to
+  /// `frame`, so each frame it newly covers counts as answered once. Refused and repeated as receive().
+  void receive_through(unsigned long long frame, long long current) {
+    const auto f = static_cast<long long>(frame);
+    if (f > current) {
+      ++counts_.rejected;
+    } else if (f <= newest_) {
+      ++counts_.repeated;
+    } else {
+      counts_.answered += static_cast<unsigned long long>(f - newest_);
+      newest_ = f;
     }
   }
   /// Whether the role has finished frame `k`, or a frame at most `lag` before it.
