@@ -47,8 +47,9 @@ struct DynamicsOptions {
   /// Lockstep: the recorder only observes and acknowledges every kObserverAckFrames frames (registry.hpp), so a frame
   /// may advance while its newest acknowledgement is up to this many frames behind (it catches up in batches on the
   /// CPU the others leave idle; the last frame waits for it). Within the writers' history (topics.hpp: 1024
-  /// samples, 64 over shared memory), so it never loses a sample.
-  int observer_lag_frames = 32;
+  /// samples, 64 over shared memory), so it never loses a sample. 40: the recorder may be 32 frames behind, as
+  /// when it acknowledged every frame (contract 2), plus the 8 between acknowledgements.
+  int observer_lag_frames = 40;
 };
 
 /// The roles named by --required (registry.hpp), each once.
@@ -287,7 +288,7 @@ int main(int argc, char** argv) {
   app.add_option("--observer-lag-frames", d.observer_lag_frames,
                  "lockstep: frames the recorder's newest acknowledgement may lag the frame (at least the " +
                      std::to_string(kObserverAckFrames) + " frames between its acknowledgements)")
-      ->check(CLI::Range(kObserverAckFrames, 60));
+      ->check(CLI::Range(kObserverAckFrames, 56));  // + the 8 between acknowledgements: within 64 (shm history)
   app.add_option("--spin-us", d.spin_us, "real time: busy-wait this many us before each frame deadline")
       ->check(CLI::Range(0, 5000));
   return service_main("helisim-dynamics", app, argc, argv, [&]() -> int {
