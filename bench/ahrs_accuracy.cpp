@@ -4,7 +4,8 @@
 // GPS-velocity aided, in hover (no command), through
 // the pitch-rate doublets, and through them with a gyro-bias failure at 30 s. Prints RMS and largest attitude error
 // and the pitch-rate tracking RMS with the NN off and on, and the Figure 8.3 ratio (NN on / off, q).
-// Usage: ahrs_accuracy [duration_s=60] [seed=1]
+// and on the EKF (sensors/ahrs_ekf.hpp), GPS-velocity aided and gravity-referenced.
+// Usage: ahrs_accuracy [duration_s=60] [seed=1] [first_source=0] [last_source=4]
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -25,8 +26,11 @@ int main(int argc, char** argv) {
   const NnNominalHover nominal = nn_nominal_hover(vehicle, 10.0);
   std::printf("| attitude source | flight | NN | RMS error phi, theta, psi [deg] | max error [deg] | q tracking RMS "
               "[rad/s] |\n|---|---|---|---|---|---|\n");
-  for (const int source : {0, 1, 2}) {  // truth + noise, the filter on gravity, the filter GPS-velocity aided
-    const bool estimator = source > 0;
+  // Truth + noise, the complementary filter on gravity and GPS-velocity aided, the EKF GPS-velocity aided and on gravity.
+  const char* names[] = {"truth + noise", "complementary filter", "filter, GPS-velocity aided", "EKF, GPS-velocity aided",
+                         "EKF, gravity-referenced"};
+  const int first = argc > 3 ? std::atoi(argv[3]) : 0, last = argc > 4 ? std::atoi(argv[4]) : 4;
+  for (int source = first; source <= last; ++source) {
     for (const char* flight : {"hover", "doublets", "doublets + gyro bias jump"}) {
       double q_rms[2] = {0, 0};
       for (const bool nn : {false, true}) {
@@ -34,8 +38,10 @@ int main(int argc, char** argv) {
         o.duration_s = duration_s;
         o.seed = seed;
         o.nn_enabled = nn;
-        o.ahrs_estimator = estimator;
-        o.ahrs_gps_aiding = source == 2;
+        o.ahrs_estimator = source == 0   ? sensors::AhrsEstimator::kOff
+                           : source <= 2 ? sensors::AhrsEstimator::kMahony
+                                         : sensors::AhrsEstimator::kEkf;
+        o.ahrs_gps_aiding = source == 2 || source == 3;
         if (std::string(flight) == "hover") o.doublet_amplitude_rad_s = 0.0;
         // 1 deg/s on every axis at 30 s: 10x the R-50 gyro's turn-on bias (docs/sensors.md).
         if (std::string(flight).find("bias") != std::string::npos)
@@ -44,7 +50,7 @@ int main(int argc, char** argv) {
         const double d = 180.0 / kPi;
         q_rms[nn] = r.tracking_rms_rad_s[1];
         std::printf("| %s | %s | %s | %.3f, %.3f, %.3f | %.3f, %.3f, %.3f | %.4f%s |\n",
-                    source == 0 ? "truth + noise" : source == 1 ? "complementary filter" : "filter, GPS-velocity aided",
+                    names[source],
                     flight, nn ? "on" : "off",
                     d * r.attitude_error_rms_rad[0], d * r.attitude_error_rms_rad[1], d * r.attitude_error_rms_rad[2],
                     d * r.attitude_error_max_rad[0], d * r.attitude_error_max_rad[1], d * r.attitude_error_max_rad[2],

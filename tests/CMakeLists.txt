@@ -89,6 +89,7 @@ helisim_test(bessel_test sensors/bessel_test.cpp helisim_sensors)
 helisim_test(frames_test sensors/frames_test.cpp helisim_sensors)
 helisim_test(sensor_suite_test sensors/sensor_suite_test.cpp helisim_sensors)
 helisim_test(ahrs_test sensors/ahrs_test.cpp helisim_sensors)
+helisim_test(ahrs_ekf_test sensors/ahrs_ekf_test.cpp helisim_sensors)
 helisim_test(sections_test parameter_file/sections_test.cpp helisim_parameter_file)
 # Sensor and turbulence models against scipy/numpy (Bessel design, Welch PSDs of Dryden turbulence, Allan deviation).
 add_executable(sensors_dump crosscheck/sensors_dump.cpp)

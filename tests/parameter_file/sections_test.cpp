@@ -101,7 +101,17 @@ TEST(Sections, ErrorsNameFileLineKeyReason) {
   // The estimator's settings without the estimator: refused, never accepted and ignored.
   expect_error("[sensors.ahrs]\naccel_gain_rad_s = 1.0\n", 0, "sensors.ahrs.accel_gain_rad_s", "estimator, which is off");
   expect_error("[sensors.ahrs]\ngps_aiding = false\n", 0, "sensors.ahrs.gps_aiding", "estimator, which is off");
-  EXPECT_FALSE(parse_sections("[sensors.ahrs]\nestimator = true\naccel_gain_rad_s = 1.0\n", "t.toml").error);
+  EXPECT_FALSE(parse_sections("[sensors.ahrs]\nestimator = \"mahony\"\naccel_gain_rad_s = 1.0\n", "t.toml").error);
+  // Each estimator's keys refused with the other selected; the estimator's name checked.
+  expect_error("[sensors.ahrs]\nestimator = \"ekf\"\naccel_gain_rad_s = 1.0\n", 0, "sensors.ahrs.accel_gain_rad_s",
+               "not selected");
+  expect_error("[sensors.ahrs]\nestimator = \"mahony\"\nekf_mag_noise = 0.01\n", 0, "sensors.ahrs.ekf_mag_noise",
+               "not selected");
+  expect_error("[sensors.ahrs]\nestimator = \"off\"\nekf_mag_noise = 0.01\n", 0, "sensors.ahrs.ekf_mag_noise",
+               "not selected");
+  expect_error("[sensors.ahrs]\nestimator = true\n", 2, "sensors.ahrs.estimator", "\"ekf\", \"mahony\" or \"off\"");
+  expect_error("[sensors.ahrs]\nestimator = \"kalman\"\n", 2, "sensors.ahrs.estimator", "\"ekf\", \"mahony\" or \"off\"");
+  EXPECT_FALSE(parse_sections("[sensors.ahrs]\nestimator = \"ekf\"\nekf_mag_noise = 0.01\ngps_aiding = false\n", "t.toml").error);
 }
 
 TEST(Sections, TheWrittenTablesReadBackToTheSameValues) {

@@ -106,8 +106,9 @@ TEST(EveryKey, OfTheTablesChangesWhatThePlantComputes) {
     if (leaf == "bias_correlation_time_s") prerequisites.push_back(table + ".bias_instability=0.01");
     if (table == "rotor_speed" && leaf != "enabled") prerequisites.push_back("rotor_speed.enabled=true");
     if (leaf == "failure_throttle") prerequisites.push_back("rotor_speed.governor_failure_s=1");
+    if (table == "sensors.ahrs" && leaf.rfind("ekf_", 0) == 0) prerequisites.push_back("sensors.ahrs.estimator=\"ekf\"");
     if (table == "sensors.ahrs" && (leaf.find("_gain_") != std::string::npos || leaf.rfind("gps_", 0) == 0))
-      prerequisites.push_back("sensors.ahrs.estimator=true");
+      prerequisites.push_back("sensors.ahrs.estimator=\"mahony\"");
     // Fixes every 0.1 s: a window below 0.1 s differences the same pairs.
     if (name == "sensors.ahrs.gps_window_s") value = "0.3";
     if (leaf == "rate_limit_rad_s") value = "0.05";

@@ -22,7 +22,7 @@ TEST(PlantNoAllocation, CountingWorks) {
   EXPECT_EQ(test::allocations() - before, 1);  // the counter sees allocations, so zero below means zero
 }
 
-TEST(PlantNoAllocation, ReplayStepWithEveryPartAllocatesNothing) {
+void every_part_allocates_nothing(sensors::AhrsEstimator estimator) {
   VehicleConfig c = *preset_vehicle("r50");
   auto& a = c.sections.actuators;
   a.enabled = true;
@@ -38,7 +38,7 @@ TEST(PlantNoAllocation, ReplayStepWithEveryPartAllocatesNothing) {
   c.sections.ground_effect.image_gain = 1.5;
   c.sections.sensors.gyro.lowpass_cutoff_hz = 5.0;
   c.sections.sensors.gyro.bias = sensors::Vec3(0.01, -0.02, 0.015);
-  c.sections.sensors.ahrs_filter.enabled = true;  // the AHRS estimator, GPS-velocity aided
+  c.sections.sensors.ahrs_filter.estimator = estimator;  // the AHRS estimator, GPS-velocity aided
   c.sections.sensors.ahrs_filter.gps_aiding = true;
   c.sections.rotor_speed.enabled = true;
   c.sections.rotor_speed.governor_off_s = 3.0;
@@ -64,6 +64,12 @@ TEST(PlantNoAllocation, ReplayStepWithEveryPartAllocatesNothing) {
   EXPECT_NE(s.rotor_speed.omega_rad_s, m.config.sections.rotor_speed.nominal_rad_s);  // the drive was flown
   EXPECT_FALSE(s.rotor_speed.governor_active);
 }
+
+TEST(PlantNoAllocation, ReplayStepWithEveryPartAllocatesNothing) {
+  every_part_allocates_nothing(sensors::AhrsEstimator::kMahony);
+}
+
+TEST(PlantNoAllocation, ReplayStepWithTheEkfAllocatesNothing) { every_part_allocates_nothing(sensors::AhrsEstimator::kEkf); }
 
 }  // namespace
 }  // namespace helisim::plant

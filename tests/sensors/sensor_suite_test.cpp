@@ -105,7 +105,7 @@ TEST(SensorSuite, ValidateNamesTheChannel) {
 
 TEST(SensorSuite, UpdateAllocatesNothing) {
   auto c = r50_sensor_defaults();
-  c.ahrs_filter.enabled = true;  // the estimator with its GPS-velocity aiding
+  c.ahrs_filter.estimator = AhrsEstimator::kMahony;  // the estimator with its GPS-velocity aiding
   c.ahrs_filter.gps_aiding = true;
   SensorSuiteState s;
   VehicleTruthInput x;
@@ -116,6 +116,23 @@ TEST(SensorSuite, UpdateAllocatesNothing) {
   for (int k = 0; k < 10000; ++k) sum += update(c, s, x, 0.01 * k, 0.01).gyro.value[0];
   EXPECT_EQ(helisim::test::allocations() - before, 0);
   EXPECT_GT(s.ahrs_filter.aided_intervals, 900u);  // the aiding ran: an interval per 10 Hz fix
+  EXPECT_TRUE(std::isfinite(sum));
+}
+
+TEST(SensorSuite, EkfUpdateAllocatesNothing) {
+  auto c = r50_sensor_defaults();
+  c.ahrs_filter.estimator = AhrsEstimator::kEkf;  // the EKF with the GPS velocity
+  c.ahrs_filter.gps_aiding = true;
+  SensorSuiteState s;
+  VehicleTruthInput x;
+  x.specific_force_body_m_s2 = Vec3(0.0, 0.0, -9.80665);
+  reset(c, s, 1, x, 0.0, 0.01);
+  const long before = helisim::test::allocations();
+  double sum = 0;
+  for (int k = 0; k < 10000; ++k) sum += update(c, s, x, 0.01 * k, 0.01).ahrs.value[0];
+  EXPECT_EQ(helisim::test::allocations() - before, 0);
+  EXPECT_GT(s.ahrs_ekf.gps_updates, 900u);   // a velocity update per 10 Hz fix
+  EXPECT_GT(s.ahrs_ekf.mag_updates, 1900u);  // and per 20 Hz magnetometer sample
   EXPECT_TRUE(std::isfinite(sum));
 }
 

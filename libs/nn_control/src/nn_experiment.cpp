@@ -48,13 +48,14 @@ VehicleConfig nn_experiment_vehicle(const VehicleConfig& nominal, const NnExperi
   if (!o.gyro_bias_jump_rad_s.isZero())
     s.sensors.gyro.failures[0] = {sensors::FailureKind::kBiasJump, o.gyro_bias_jump_s,
                                   std::numeric_limits<double>::infinity(), o.gyro_bias_jump_rad_s, 0.0};
-  if (o.ahrs_estimator) {
+  if (o.ahrs_estimator != sensors::AhrsEstimator::kOff) {
     const sensors::SensorSuiteConfig r50 = sensors::r50_sensor_defaults();
     s.sensors.accel = r50.accel;
     s.sensors.mag = r50.mag;
     s.sensors.accel.sample_rate_hz = s.sensors.mag.sample_rate_hz = 1.0 / o.dt_s;
     s.sensors.ahrs_filter = r50.ahrs_filter;
-    s.sensors.ahrs_filter.enabled = true;
+    s.sensors.ahrs_filter.estimator = o.ahrs_estimator;
+    s.sensors.ahrs_filter.ekf.gps_velocity_noise_m_s = o.velocity_noise_m_s;
     s.sensors.ahrs_filter.gps_aiding = o.ahrs_gps_aiding;
     s.sensors.ahrs.sample_noise_sigma.setZero();
     s.sensors.ahrs.bias.setZero();

@@ -15,7 +15,7 @@ namespace {
 
 using sensors::Vec3;
 
-enum class Kind { kNumber, kBool, kVec3, kOrder, kFlapping };
+enum class Kind { kNumber, kBool, kVec3, kOrder, kFlapping, kEstimator };
 
 struct Binding {
   Kind kind;
@@ -57,12 +57,24 @@ Bindings bindings(SimulationSections& s) {
   bind_triad(b, "sensors.mag", z.mag, "- (unit field)");
   bind_triad(b, "sensors.gps_position", z.gps_position, "m");
   bind_triad(b, "sensors.gps_velocity", z.gps_velocity, "m/s");
-  b["sensors.ahrs.estimator"] = {Kind::kBool, &z.ahrs_filter.enabled, 0, 0, "- (false: the true attitude)"};
+  b["sensors.ahrs.estimator"] = {Kind::kEstimator, &z.ahrs_filter.estimator, 0, 0,
+                                 "- (\"ekf\", \"mahony\" or \"off\": the true attitude)"};
   b["sensors.ahrs.accel_gain_rad_s"] = {Kind::kNumber, &z.ahrs_filter.accel_gain_rad_s, 0, 100, "rad/s"};
   b["sensors.ahrs.mag_gain_rad_s"] = {Kind::kNumber, &z.ahrs_filter.mag_gain_rad_s, 0, 100, "rad/s"};
   b["sensors.ahrs.bias_gain_rad_s2"] = {Kind::kNumber, &z.ahrs_filter.bias_gain_rad_s2, 0, 100, "1/s^2"};
   b["sensors.ahrs.gps_aiding"] = {Kind::kBool, &z.ahrs_filter.gps_aiding, 0, 0, "- (false: gravity is the reference)"};
   b["sensors.ahrs.gps_window_s"] = {Kind::kNumber, &z.ahrs_filter.gps_window_s, 1e-3, 1.0, "s"};
+  auto& e = z.ahrs_filter.ekf;
+  b["sensors.ahrs.ekf_gyro_noise_density"] = {Kind::kNumber, &e.gyro_noise_density, 0, 1, "rad/s/sqrt(Hz)"};
+  b["sensors.ahrs.ekf_gyro_bias_walk"] = {Kind::kNumber, &e.gyro_bias_walk, 0, 1, "rad/s^2/sqrt(Hz)"};
+  b["sensors.ahrs.ekf_gyro_bias_sigma_rad_s"] = {Kind::kNumber, &e.gyro_bias_sigma_rad_s, 0, 1, "rad/s"};
+  b["sensors.ahrs.ekf_accel_noise_density"] = {Kind::kNumber, &e.accel_noise_density, 0, 10, "m/s^2/sqrt(Hz)"};
+  b["sensors.ahrs.ekf_accel_bias_walk"] = {Kind::kNumber, &e.accel_bias_walk, 0, 10, "m/s^3/sqrt(Hz)"};
+  b["sensors.ahrs.ekf_accel_bias_sigma_m_s2"] = {Kind::kNumber, &e.accel_bias_sigma_m_s2, 0, 10, "m/s^2"};
+  b["sensors.ahrs.ekf_attitude_sigma_rad"] = {Kind::kNumber, &e.attitude_sigma_rad, 0, kPi, "rad"};
+  b["sensors.ahrs.ekf_mag_noise"] = {Kind::kNumber, &e.mag_noise, 1e-6, 1, "- (unit field)"};
+  b["sensors.ahrs.ekf_gps_velocity_noise_m_s"] = {Kind::kNumber, &e.gps_velocity_noise_m_s, 1e-6, 100, "m/s"};
+  b["sensors.ahrs.ekf_gravity_noise_m_s2"] = {Kind::kNumber, &e.gravity_noise_m_s2, 1e-6, 100, "m/s^2"};
   b["sensors.imu_position_m"] = {Kind::kVec3, &z.imu_position_m, -10, 10, "m"};
   b["sensors.gps_antenna_m"] = {Kind::kVec3, &z.gps_antenna_m, -10, 10, "m"};
   b["sensors.mag_declination_rad"] = {Kind::kNumber, &z.mag_declination_rad, -kPi, kPi, "rad"};
@@ -131,6 +143,11 @@ std::string format_default(const Binding& b) {
     case Kind::kFlapping:
       o << (*static_cast<FlappingModel*>(b.target) == FlappingModel::kFirstOrder ? "\"first-order\"" : "\"quasi-steady\"");
       break;
+    case Kind::kEstimator: {
+      const auto v = *static_cast<sensors::AhrsEstimator*>(b.target);
+      o << (v == sensors::AhrsEstimator::kEkf ? "\"ekf\"" : v == sensors::AhrsEstimator::kMahony ? "\"mahony\"" : "\"off\"");
+      break;
+    }
     case Kind::kVec3: {
       const auto& v = *static_cast<Vec3*>(b.target);
       o << "[" << v[0] << ", " << v[1] << ", " << v[2] << "]";
@@ -181,6 +198,15 @@ struct Parser {
         if (!v || (*v != "quasi-steady" && *v != "first-order"))
           return error(n, key, "must be \"quasi-steady\" or \"first-order\"");
         *static_cast<FlappingModel*>(d.target) = *v == "first-order" ? FlappingModel::kFirstOrder : FlappingModel::kQuasiSteady;
+        return std::nullopt;
+      }
+      case Kind::kEstimator: {
+        const auto v = n.value<std::string>();
+        if (!n.is_string() || !v || (*v != "ekf" && *v != "mahony" && *v != "off"))
+          return error(n, key, "must be \"ekf\", \"mahony\" or \"off\"");
+        *static_cast<sensors::AhrsEstimator*>(d.target) = *v == "ekf"      ? sensors::AhrsEstimator::kEkf
+                                                           : *v == "mahony" ? sensors::AhrsEstimator::kMahony
+                                                                            : sensors::AhrsEstimator::kOff;
         return std::nullopt;
       }
       case Kind::kOrder: {
@@ -465,6 +491,9 @@ std::vector<SectionKey> section_key_list() {
       case Kind::kBool: k.other_value = *static_cast<bool*>(d.target) ? "false" : "true"; break;
       case Kind::kOrder: k.other_value = *static_cast<actuators::LagOrder*>(d.target) == actuators::LagOrder::kSecond ? "1" : "2"; break;
       case Kind::kFlapping: k.other_value = "\"first-order\""; break;
+      case Kind::kEstimator:
+        k.other_value = *static_cast<sensors::AhrsEstimator*>(d.target) == sensors::AhrsEstimator::kEkf ? "\"mahony\"" : "\"ekf\"";
+        break;
       case Kind::kNumber: {
         const double v = *static_cast<double*>(d.target);
         // Inside the bounds, away from the default: a tenth of the way from the default to a bound.

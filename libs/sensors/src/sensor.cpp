@@ -282,18 +282,40 @@ std::string validate(const SensorSuiteConfig& c, double dt_s) {
     if (!e.empty()) return std::string(name) + "." + e;
   }
   if (!c.imu_position_m.allFinite() || !c.gps_antenna_m.allFinite()) return "imu_position_m: must be finite";
-  // The estimator's settings with the estimator off would be accepted and never used.
-  if (!c.ahrs_filter.enabled) {
-    const AhrsFilterConfig d;
-    const AhrsFilterConfig& f = c.ahrs_filter;
-    const char* set = f.accel_gain_rad_s != d.accel_gain_rad_s ? "accel_gain_rad_s"
-                      : f.mag_gain_rad_s != d.mag_gain_rad_s   ? "mag_gain_rad_s"
-                      : f.bias_gain_rad_s2 != d.bias_gain_rad_s2 ? "bias_gain_rad_s2"
-                      : f.gps_aiding != d.gps_aiding             ? "gps_aiding"
-                      : f.gps_window_s != d.gps_window_s         ? "gps_window_s"
-                                                                 : nullptr;
-    if (set) return std::string("ahrs.") + set + ": sets the AHRS estimator, which is off (give ahrs.estimator = true first)";
+  // An estimator's settings with that estimator not selected would be accepted and never used.
+  const AhrsFilterConfig d;
+  const AhrsFilterConfig& f = c.ahrs_filter;
+  if (f.estimator != AhrsEstimator::kMahony) {
+    const char* set = f.accel_gain_rad_s != d.accel_gain_rad_s     ? "accel_gain_rad_s"
+                      : f.mag_gain_rad_s != d.mag_gain_rad_s       ? "mag_gain_rad_s"
+                      : f.bias_gain_rad_s2 != d.bias_gain_rad_s2   ? "bias_gain_rad_s2"
+                      : f.gps_window_s != d.gps_window_s           ? "gps_window_s"
+                                                                   : nullptr;
+    if (set)
+      return std::string("ahrs.") + set +
+             ": sets the complementary-filter AHRS estimator, which is not selected (give ahrs.estimator = \"mahony\")";
   }
+  if (f.estimator != AhrsEstimator::kEkf) {
+    const AhrsEkfConfig& e = f.ekf;
+    const AhrsEkfConfig& de = d.ekf;
+    const char* set = e.gyro_noise_density != de.gyro_noise_density         ? "ekf_gyro_noise_density"
+                      : e.gyro_bias_walk != de.gyro_bias_walk                 ? "ekf_gyro_bias_walk"
+                      : e.gyro_bias_sigma_rad_s != de.gyro_bias_sigma_rad_s   ? "ekf_gyro_bias_sigma_rad_s"
+                      : e.accel_noise_density != de.accel_noise_density       ? "ekf_accel_noise_density"
+                      : e.accel_bias_walk != de.accel_bias_walk               ? "ekf_accel_bias_walk"
+                      : e.accel_bias_sigma_m_s2 != de.accel_bias_sigma_m_s2   ? "ekf_accel_bias_sigma_m_s2"
+                      : e.attitude_sigma_rad != de.attitude_sigma_rad         ? "ekf_attitude_sigma_rad"
+                      : e.mag_noise != de.mag_noise                           ? "ekf_mag_noise"
+                      : e.gps_velocity_noise_m_s != de.gps_velocity_noise_m_s ? "ekf_gps_velocity_noise_m_s"
+                      : e.gravity_noise_m_s2 != de.gravity_noise_m_s2         ? "ekf_gravity_noise_m_s2"
+                                                                              : nullptr;
+    if (set)
+      return std::string("ahrs.") + set + ": sets the EKF AHRS estimator, which is not selected (give ahrs.estimator = \"ekf\")";
+  } else if (const char* e = validate(f.ekf)) {
+    return std::string("ahrs.") + e;
+  }
+  if (!f.enabled() && f.gps_aiding != d.gps_aiding)
+    return "ahrs.gps_aiding: sets the AHRS estimator, which is off (give ahrs.estimator = \"ekf\" or \"mahony\")";
   return {};
 }
 
@@ -305,6 +327,7 @@ void reset(const SensorSuiteConfig& c, SensorSuiteState& s, std::uint64_t seed, 
   reset(c.accel, s.accel, stream_seed(seed, 2), t.accel, t0_s, dt_s);
   reset(c.ahrs, s.ahrs, stream_seed(seed, 3), t.ahrs, t0_s, dt_s);
   reset(s.ahrs_filter, x0.euler_rad);
+  reset(c.ahrs_filter.ekf, s.ahrs_ekf, x0.euler_rad);
   reset(c.mag, s.mag, stream_seed(seed, 4), t.mag, t0_s, dt_s);
   reset(c.gps_position, s.gps_position, stream_seed(seed, 5), t.gps_position, t0_s, dt_s);
   reset(c.gps_velocity, s.gps_velocity, stream_seed(seed, 6), t.gps_velocity, t0_s, dt_s);
@@ -321,7 +344,7 @@ SensorReadings update(const SensorSuiteConfig& c, SensorSuiteState& s, const Veh
   r.gps_velocity = update(c.gps_velocity, s.gps_velocity, t.gps_velocity, t_s, dt_s);
   // Each channel draws from its own stream, so the AHRS after the others changes no channel's numbers.
   Vec3 attitude = t.ahrs;
-  if (c.ahrs_filter.enabled) {
+  if (c.ahrs_filter.enabled()) {
     // The aiding dates each reading when it was true: its sample time less its filter's group delay.
     AhrsAidingInput aiding;
     aiding.gps_velocity_ned_m_s = r.gps_velocity.value;
@@ -330,8 +353,13 @@ SensorReadings update(const SensorSuiteConfig& c, SensorSuiteState& s, const Veh
     aiding.gps_sample_time_s = r.gps_velocity.sample_time_s - filter_delay_s(c.gps_velocity, dt_s);
     aiding.accel_time_s = r.accel.sample_time_s - filter_delay_s(c.accel, dt_s);
     aiding.accel_fresh = r.accel.fresh;
-    attitude = update(c.ahrs_filter, s.ahrs_filter, r.gyro.value, r.gyro.valid, r.accel.value, r.accel.valid,
-                      r.mag.value, r.mag.valid, magnetic_field_ned(c), &aiding, dt_s);
+    if (c.ahrs_filter.estimator == AhrsEstimator::kEkf)
+      attitude = update(c.ahrs_filter.ekf, s.ahrs_ekf, c.ahrs_filter.gps_aiding, r.gyro.value, r.gyro.valid,
+                        r.accel.value, r.accel.valid, r.mag.value, r.mag.valid, r.mag.fresh, magnetic_field_ned(c),
+                        &aiding, dt_s);
+    else
+      attitude = update(c.ahrs_filter, s.ahrs_filter, r.gyro.value, r.gyro.valid, r.accel.value, r.accel.valid,
+                        r.mag.value, r.mag.valid, magnetic_field_ned(c), &aiding, dt_s);
   }
   r.ahrs = update(c.ahrs, s.ahrs, attitude, t_s, dt_s);
   r.ahrs.value[2] = wrap_pi(r.ahrs.value[2]);

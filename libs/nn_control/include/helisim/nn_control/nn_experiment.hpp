@@ -41,10 +41,11 @@ struct NnExperimentOptions {
   Eigen::Vector3d attitude_bias_rad = Eigen::Vector3d(0.005, -0.005, 0.0);
   double velocity_noise_m_s = 0.05;   ///< GPS velocity, NED (rotated into body axes with the AHRS attitude)
   double position_noise_m = 0.05;     ///< GPS position, NED
-  /// true: the attitude is the AHRS's complementary filter (sensors/ahrs.hpp, the R-50's gains) on this gyro and the
-  /// R-50's accelerometer and magnetometer (r50_sensor_defaults(), sampled every step); attitude_noise_rad and
-  /// attitude_bias_rad are then unused (the filter's errors replace them). false: the true attitude plus them.
-  bool ahrs_estimator = false;
+  /// kMahony / kEkf: the attitude is the AHRS's complementary filter (sensors/ahrs.hpp, the R-50's gains) or EKF
+  /// (sensors/ahrs_ekf.hpp, the R-50's noise parameters, velocity_noise_m_s for the GPS) on this gyro and the R-50's
+  /// accelerometer and magnetometer (r50_sensor_defaults(), sampled every step); attitude_noise_rad and
+  /// attitude_bias_rad are then unused (the filter's errors replace them). kOff: the true attitude plus them.
+  sensors::AhrsEstimator ahrs_estimator = sensors::AhrsEstimator::kOff;
   bool ahrs_gps_aiding = true;  ///< with ahrs_estimator: the accelerometer reference from the GPS velocity (ahrs.hpp)
   /// A gyro failure: its bias jumps by this at gyro_bias_jump_s and stays ([[sensors.gyro.failures]] bias_jump).
   Eigen::Vector3d gyro_bias_jump_rad_s = Eigen::Vector3d::Zero();

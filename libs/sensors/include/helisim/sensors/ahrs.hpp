@@ -41,15 +41,26 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "helisim/sensors/ahrs_ekf.hpp"
+
 namespace helisim::sensors {
 
+/// Which estimator makes the AHRS's attitude (`[sensors.ahrs] estimator`).
+enum class AhrsEstimator {
+  kOff,     ///< "off": the AHRS channel reads the true Euler angles through its chain
+  kMahony,  ///< "mahony": the complementary filter below
+  kEkf,     ///< "ekf": the extended Kalman filter of ahrs_ekf.hpp
+};
+
 struct AhrsFilterConfig {
-  bool enabled = false;          ///< false: the AHRS channel reads the true Euler angles through its chain
+  AhrsEstimator estimator = AhrsEstimator::kOff;
+  bool enabled() const { return estimator != AhrsEstimator::kOff; }
   double accel_gain_rad_s = 0.5; ///< k_a [rad/s]: the tilt loop's bandwidth (time constant 1 / k_a)
   double mag_gain_rad_s = 0.5;   ///< k_m [rad/s]: the heading loop's
   double bias_gain_rad_s2 = 0.02;  ///< k_i [1/s^2]: the gyro-bias integrator (loop s^2 + k_a s + k_i)
-  bool gps_aiding = true;          ///< the accelerometer's reference from the GPS velocity (above); false: gravity
+  bool gps_aiding = true;          ///< the accelerometer's reference from the GPS velocity (above; the EKF fuses it); false: gravity
   double gps_window_s = 0.1;       ///< shortest interval between the two GPS fixes differenced [s]
+  AhrsEkfConfig ekf;               ///< the EKF's noise parameters (estimator kEkf)
 };
 
 /// The accelerometer's running integral in NED: capacity of its ring.

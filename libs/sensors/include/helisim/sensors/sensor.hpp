@@ -137,8 +137,9 @@ struct SensorSuiteConfig {
   Vec3 gps_antenna_m = Vec3::Zero();    ///< GPS antenna from the CG, body axes [m]
   double mag_declination_rad = 0.0;     ///< magnetic north east of true north [rad]
   double mag_inclination_rad = 1.05;    ///< field below the horizontal [rad] (~60 deg, mid-latitude N. America)
-  /// The AHRS's estimator (ahrs.hpp), fed by this suite's gyro, accelerometer and magnetometer outputs; its estimate is
-  /// what the `ahrs` channel's chain reads instead of the true attitude. Off by default (`sensors.ahrs.estimator = true` turns it on; docs/sensors.md).
+  /// The AHRS's estimator (ahrs.hpp: the complementary filter; ahrs_ekf.hpp: the EKF), fed by this suite's gyro,
+  /// accelerometer, magnetometer and GPS velocity outputs; its estimate is what the `ahrs` channel's chain reads
+  /// instead of the true attitude (`sensors.ahrs.estimator = "ekf" | "mahony" | "off"`; docs/sensors.md).
   AhrsFilterConfig ahrs_filter;
 };
 
@@ -157,6 +158,7 @@ struct VehicleTruthInput {
 struct SensorSuiteState {
   TriadState gyro, accel, ahrs, mag, gps_position, gps_velocity;
   AhrsFilterState ahrs_filter;
+  AhrsEkfState ahrs_ekf;
 };
 
 struct SensorReadings {
