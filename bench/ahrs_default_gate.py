@@ -29,7 +29,7 @@ if "wp" in which:
     wp = os.path.join(tmp, "waypoints.toml")
     allset = ["actuators.enabled=true", "wind.turbulence.enabled=true"] + sets
     with open(wp, "w") as f:
-        f.write("[run]\nduration_s = 60\nseed = 1\n\n[aircraft]\nset = [" + ", ".join(f'"{s}"' for s in allset) + "]\n\n[controller]\n"
+        f.write("[run]\nduration_s = 60\nseed = 1\n\n[aircraft]\nset = [" + ", ".join(f"'{s}'" for s in allset) + "]\n\n[controller]\n"
                 "waypoints = [[4.0, 0.0, 10.0, 0.0], [4.0, 4.0, 11.0, 1.5708], [0.0, 0.0, 10.0, 0.0]]\n"
                 "waypoint_radius_m = 1.0\nwaypoint_hold_s = 1.0\n")
     r = subprocess.run([TOOL, "run", "--json", "--scenario", wp, "--out", os.path.join(tmp, "wp.h5")], capture_output=True, text=True, timeout=600)

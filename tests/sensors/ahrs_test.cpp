@@ -26,7 +26,7 @@ TEST(Ahrs, AGyroBiasStepFollowsTheLinearLoopAndIsRemoved) {
   // e' = b - b_hat - k_a e, b_hat' = k_i e: e(t) = b (e^{r1 t} - e^{r2 t}) / (r1 - r2), r the roots of
   // s^2 + k_a s + k_i. At 100 Hz the filter's step (explicit in the correction) shifts it by O(k_a dt) = 0.5 %: 2 %.
   AhrsFilterConfig c;
-  c.enabled = true;
+  c.estimator = AhrsEstimator::kMahony;
   AhrsFilterState s;
   const Eigen::Vector3d truth(0.0, 0.0, 0.3);
   reset(s, truth);
@@ -55,7 +55,7 @@ TEST(Ahrs, TheMagnetometerCorrectsTheHeadingOnly) {
   // e'(0) = -k_m e0 (no bias estimate yet): e(t) = A e^{r1 t} + B e^{r2 t}, to 2 % of e0 (sin e = e to 0.04 %, and
   // the step's explicit correction, O(k_m dt) = 0.5 %).
   AhrsFilterConfig c;
-  c.enabled = true;
+  c.estimator = AhrsEstimator::kMahony;
   AhrsFilterState s;
   const Eigen::Vector3d truth(0.1, -0.05, 1.0);
   const double e0 = 0.05;
@@ -79,7 +79,7 @@ TEST(Ahrs, ASteadyTurnIsTrackedAndInvalidReadingsAreLeftOut) {
   // Level, yawing at 0.5 rad/s: ideal sensors, the estimate follows the truth to rounding (the quaternion is
   // integrated exactly for a constant rate).
   AhrsFilterConfig c;
-  c.enabled = true;
+  c.estimator = AhrsEstimator::kMahony;
   AhrsFilterState s;
   reset(s, Eigen::Vector3d::Zero());
   double worst = 0.0;
@@ -161,7 +161,7 @@ TEST(AhrsAiding, AConstantAccelerationTiltsTheGravityEstimateByAtanAOverGAndTheA
   // loop's slow mode (pole k_i / k_a = 0.04 1/s) has decayed to e^-8 of the 0.2 rad step by 200 s.
   const double a = 2.0, analytic = std::atan(a / kG);
   AhrsFilterConfig c;
-  c.enabled = true;
+  c.estimator = AhrsEstimator::kMahony;
   c.gps_aiding = false;
   AhrsFilterState s;
   Eigen::Vector3d axes;
@@ -196,7 +196,7 @@ TEST(AhrsAiding, ACoordinatedTurnIsFollowedAided) {
                     [=](double t) { return Eigen::Vector3d(-a * std::sin(w * t), a * std::cos(w * t), -kG); },
                     [=](double t) { return Eigen::Vector3d(v * std::cos(w * t), v * std::sin(w * t), 0.0); }};
   AhrsFilterConfig c;
-  c.enabled = true;
+  c.estimator = AhrsEstimator::kMahony;
   AhrsFilterState s;
   const double aided = tilt_error(c, s, turn, 200.0, 100.0, 0.02);
   EXPECT_LT(aided, 5e-3);
@@ -216,7 +216,7 @@ TEST(AhrsAiding, TheFixesLatencyIsAccountedFor) {
                     [=](double t) { return Eigen::Vector3d(amp * std::sin(w * t), 0.0, -kG); },
                     [=](double t) { return Eigen::Vector3d(-amp / w * std::cos(w * t), 0.0, 0.0); }};
   AhrsFilterConfig c;
-  c.enabled = true;
+  c.estimator = AhrsEstimator::kMahony;
   AhrsFilterState s;
   const double dated = tilt_error(c, s, sine, 60.0, 30.0, 0.0);
   ASSERT_GT(s.aided_intervals, 590u);

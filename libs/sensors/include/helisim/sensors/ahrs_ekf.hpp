@@ -49,7 +49,7 @@ struct AhrsEkfConfig {
   double accel_noise_density = 2.4516625e-3;        ///< N_a [m/s^2/sqrt(Hz)] (250 ug/sqrt(Hz))
   double accel_bias_walk = 9.80665e-5;              ///< K_a [m/s^3/sqrt(Hz)] (1e-5 g/s/sqrt(Hz))
   double accel_bias_sigma_m_s2 = 0.04903325;        ///< initial 1-sigma of b_a [m/s^2] (5 mg turn-on)
-  double attitude_sigma_rad = 0.0174532925199433;   ///< initial 1-sigma of each attitude error axis [rad]
+  double attitude_sigma_rad = 1.7453292519943e-3;   ///< initial 1-sigma of each attitude error axis [rad] (0.1 deg)
   double mag_noise = 0.005;                         ///< sigma_m per reading [- (unit field)]
   double gps_velocity_noise_m_s = 0.02;             ///< sigma_v per fix [m/s]
   double gravity_noise_m_s2 = 0.5;                  ///< sigma_f of the gravity reference [m/s^2] (manoeuvres)
