@@ -226,13 +226,13 @@ SensorSuiteConfig r50_sensor_defaults() {
   c.accel.filter_cutoff_hz = 10.0;
   c.accel.sample_rate_hz = 100.0;
   c.accel.latency_s = 0.01;
-  // AHRS Euler angles (gyro-integrating, magnetometer-aided): 0.2 deg 1-sigma per sample, 100 Hz. The complementary
-  // filter (ahrs.hpp, `sensors.ahrs.estimator = true`) on the gyro, accelerometer and magnetometer outputs is not yet
-  // the default: flown by the outside hold law over DDS it drifts 0.89 m GPS-velocity aided (0.98 m gravity-referenced)
-  // against the 0.5 m the runtime tests hold, from the gyro's and accelerometer's turn-on biases (docs/sensors.md).
-  c.ahrs.sample_noise_sigma = Vec3::Constant(0.2 * kDeg);
+  // AHRS Euler angles: the EKF (ahrs_ekf.hpp) on the gyro, accelerometer, magnetometer and GPS velocity outputs, the
+  // channel adding no noise and no latency of its own (the estimate carries the sensors'). It passed the default's
+  // gate (bench/ahrs_default_gate.py: hold drift 0.121 m of 0.5 m, 3 of 3 waypoints, payload 12.21 +- 0.43 kg); the
+  // complementary filter drifts 0.887 m there (docs/sensors.md). `estimator = "off"` with sample_noise_sigma 0.2 deg
+  // and latency 0.01 s is the former truth-plus-noise AHRS.
+  c.ahrs_filter.estimator = AhrsEstimator::kEkf;
   c.ahrs.sample_rate_hz = 100.0;
-  c.ahrs.latency_s = 0.01;
   // Magnetometer (unit field): 0.5% of the field 1-sigma, 20 Hz.
   c.mag.sample_noise_sigma = Vec3::Constant(0.005);
   c.mag.sample_rate_hz = 20.0;
