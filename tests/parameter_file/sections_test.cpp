@@ -99,8 +99,10 @@ TEST(Sections, ErrorsNameFileLineKeyReason) {
   expect_error("[rotor_speed]\nfailure_throttle = 1.5\n", 2, "rotor_speed.failure_throttle", "must be in");
   expect_error("[rotor_speed]\nnominal_rad_s = 90\n", 2, "rotor_speed.nominal_rad_s", "unknown key");
   // The estimator's settings without the estimator: refused, never accepted and ignored.
-  expect_error("[sensors.ahrs]\naccel_gain_rad_s = 1.0\n", 0, "sensors.ahrs.accel_gain_rad_s", "estimator, which is off");
-  expect_error("[sensors.ahrs]\ngps_aiding = false\n", 0, "sensors.ahrs.gps_aiding", "estimator, which is off");
+  // (The R-50's default is the EKF: the complementary filter's keys need it selected.)
+  expect_error("[sensors.ahrs]\naccel_gain_rad_s = 1.0\n", 0, "sensors.ahrs.accel_gain_rad_s", "which is not selected");
+  expect_error("[sensors.ahrs]\nestimator = \"off\"\ngps_aiding = false\n", 0, "sensors.ahrs.gps_aiding",
+               "estimator, which is off");
   EXPECT_FALSE(parse_sections("[sensors.ahrs]\nestimator = \"mahony\"\naccel_gain_rad_s = 1.0\n", "t.toml").error);
   // Each estimator's keys refused with the other selected; the estimator's name checked.
   expect_error("[sensors.ahrs]\nestimator = \"ekf\"\naccel_gain_rad_s = 1.0\n", 0, "sensors.ahrs.accel_gain_rad_s",
