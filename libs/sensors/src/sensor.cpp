@@ -226,13 +226,13 @@ SensorSuiteConfig r50_sensor_defaults() {
   c.accel.filter_cutoff_hz = 10.0;
   c.accel.sample_rate_hz = 100.0;
   c.accel.latency_s = 0.01;
-  // AHRS Euler angles: the EKF (ahrs_ekf.hpp) on the gyro, accelerometer, magnetometer and GPS velocity outputs, the
-  // channel adding no noise and no latency of its own (the estimate carries the sensors'). It passed the default's
-  // gate (bench/ahrs_default_gate.py: hold drift 0.121 m of 0.5 m, 3 of 3 waypoints, payload 12.21 +- 0.43 kg); the
-  // complementary filter drifts 0.887 m there (docs/sensors.md). `estimator = "off"` with sample_noise_sigma 0.2 deg
-  // and latency 0.01 s is the former truth-plus-noise AHRS.
-  c.ahrs_filter.estimator = AhrsEstimator::kEkf;
+  // AHRS Euler angles (gyro-integrating, magnetometer-aided): 0.2 deg 1-sigma per sample, 100 Hz, 10 ms. The EKF
+  // (ahrs_ekf.hpp, `sensors.ahrs.estimator = "ekf"`) is not the default: it passes the gate's hold (0.121 m of 0.5 m)
+  // and waypoints (3 of 3), but validate's payload from its run is 12.21 +- 0.43 kg, outside validate_hdf5_test's
+  // 2 sigma of 11.34 kg by 0.01 kg (the complementary filter drifts 0.887 m in the hold; docs/sensors.md).
+  c.ahrs.sample_noise_sigma = Vec3::Constant(0.2 * kDeg);
   c.ahrs.sample_rate_hz = 100.0;
+  c.ahrs.latency_s = 0.01;
   // Magnetometer (unit field): 0.5% of the field 1-sigma, 20 Hz.
   c.mag.sample_noise_sigma = Vec3::Constant(0.005);
   c.mag.sample_rate_hz = 20.0;
