@@ -65,29 +65,15 @@ class Completions {
   /// frame_done(`frame`), taken while the dynamics is at frame `current`; `late`: written more than a frame period
   /// after truth(frame) was published. A frame beyond `current` is refused, one already finished is a repeat.
   void receive(unsigned long long frame, long long current, bool late) {
-    const auto f = static_cast<long long>(frame);
-    if (f > current) {
-      ++counts_.rejected;
-    } else if (f <= newest_) {
-      ++counts_.repeated;
-    } else {
-      newest_ = f;
-      ++counts_.answered;
-      counts_.late += late ? 1 : 0;
-    }
+    if (!advance(frame, current)) return;
+    ++counts_.answered;
+    counts_.late += late ? 1 : 0;
   }
   /// An observer's acknowledgement (docs/contract.md, "Frames"): frame_done(`frame`) finishes every frame up to
   /// `frame`, so each frame it newly covers counts as answered once. Refused and repeated as receive().
   void receive_through(unsigned long long frame, long long current) {
-    const auto f = static_cast<long long>(frame);
-    if (f > current) {
-      ++counts_.rejected;
-    } else if (f <= newest_) {
-      ++counts_.repeated;
-    } else {
-      counts_.answered += static_cast<unsigned long long>(f - newest_);
-      newest_ = f;
-    }
+    const long long before = newest_;
+    if (advance(frame, current)) counts_.answered += static_cast<unsigned long long>(newest_ - before);
   }
   /// Whether the role has finished frame `k`, or a frame at most `lag` before it.
   bool finished(long long k, long long lag = 0) const { return newest_ >= 0 && newest_ + lag >= k; }
@@ -95,6 +81,22 @@ class Completions {
   const RoleCounts& counts() const { return counts_; }
 
  private:
+  /// Counts a frame beyond `current` as refused and one already finished as a repeat; otherwise makes it the
+  /// newest and returns true.
+  bool advance(unsigned long long frame, long long current) {
+    const auto f = static_cast<long long>(frame);
+    if (f > current) {
+      ++counts_.rejected;
+      return false;
+    }
+    if (f <= newest_) {
+      ++counts_.repeated;
+      return false;
+    }
+    newest_ = f;
+    return true;
+  }
+
   long long newest_ = -1;
   RoleCounts counts_;
 };
