@@ -419,7 +419,9 @@ def main():
     # the services' check of the date can refuse it.
     expired_behind = os.path.join(TMP, "expired-behind.xml")
     open(expired_behind, "w").write("".join(l for l in open(os.path.join(kd, "expired", "security.xml")) if "<CRL>" not in l))
-    behind = ["env", "FAKETIME_DONT_FAKE_MONOTONIC=1", "faketime", "-f", "-36h"]
+    # Under the sanitizer build, ASan must be told that libfaketime is preloaded before it.
+    asan = ":".join(x for x in (os.environ.get("ASAN_OPTIONS", ""), "verify_asan_link_order=0") if x)
+    behind = ["env", "FAKETIME_DONT_FAKE_MONOTONIC=1", "ASAN_OPTIONS=" + asan, "faketime", "-f", "-36h"]
     check("faketime is installed (tools/setup.sh installs it)", shutil.which("faketime") is not None)
     check("the forged permissions are made", made)
     intruders = [  # name, CYCLONEDDS_URI, extra options, its marker [rad]
