@@ -4,21 +4,26 @@
 # start-up and the last flush do not weigh) with --compression 1 (gzip 1, the default), lz4, 0, and without the
 # recorder, N rounds (default 3) interleaved. Prints per configuration the medians of the loop's real-time factor per
 # CPU second of the process (one core's speed, whatever else the machine runs) and the file size, then the ratios
-# to gzip 1.
-# Usage: bash bench/recorder_compression.sh [build/bin/helisim] [N] [DURATION_S]
+# to gzip 1. With BASELINE (another build's helisim, e.g. one before a change to the recorder) its gzip 1 runs are
+# interleaved with the others as "baseline-gzip1".
+# Usage: bash bench/recorder_compression.sh [build/bin/helisim] [N] [DURATION_S] [BASELINE]
 set -euo pipefail
 tool=${1:-build/bin/helisim}
 runs=${2:-3}
 duration=${3:-3000}
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
+baseline=${4:-}
 configs=("gzip1|--compression 1" "lz4|--compression lz4" "none|--compression 0" "no-recorder|--omit recorder")
+[ -n "$baseline" ] && configs+=("baseline-gzip1|--compression 1")
 for r in $(seq "$runs"); do
   for c in "${configs[@]}"; do
     name=${c%%|*}
+    run_tool=$tool
+    [ "$name" = baseline-gzip1 ] && run_tool=$baseline
     rm -f "$out"/run*.h5
     # shellcheck disable=SC2086
-    "$tool" run --executor fused --duration "$duration" --json --out "$out/run.h5" ${c#*|} >"$out/$name.$r.json" \
+    "$run_tool" run --executor fused --duration "$duration" --json --out "$out/run.h5" ${c#*|} >"$out/$name.$r.json" \
       2>/dev/null || echo "$name run $r failed (exit $?)" >&2
     size=$(stat -c %s "$out/run.h5" 2>/dev/null || echo 0)
     echo "$size" >"$out/$name.$r.size"

@@ -17,7 +17,7 @@ helisim_service(controller helisim_cores helisim_pilot_input)
 # The recorder's HDF5 layer (file I/O, so it lives with the service, not in libs/).
 add_library(helisim_dataset_writer recorder/dataset_writer.cpp)
 target_include_directories(helisim_dataset_writer PUBLIC recorder ${HDF5_INCLUDE_DIRS})
-target_link_libraries(helisim_dataset_writer PUBLIC ${HDF5_C_LIBRARIES})
+target_link_libraries(helisim_dataset_writer PUBLIC ${HDF5_C_LIBRARIES} PRIVATE deflate)
 helisim_service(recorder helisim_dataset_writer helisim_config_io)
 helisim_service(viewer helisim_flightgear helisim_flight_model helisim_config_io)
 # A pilot in the loop: a transmitter or joystick through Linux evdev (libs/pilot_input) on helisim/pilot.

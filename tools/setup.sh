@@ -11,7 +11,7 @@ packages=(build-essential cmake g++ pkg-config libeigen3-dev libcli11-dev libtom
           cyclonedds-dev cyclonedds-tools iceoryx libhdf5-dev python3-h5py procps iproute2
           libgtest-dev libgmock-dev libbenchmark-dev python3 python3-numpy python3-scipy python3-matplotlib bc
           libembree-dev liboctomap-dev libceres-dev slurm-wlm munge openssl libddsc0debian libevdev-dev
-          faketime hdf5-filter-plugin)
+          faketime hdf5-filter-plugin libdeflate-dev)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -2,6 +2,7 @@
 #include "dataset_writer.hpp"
 
 #include <hdf5.h>
+#include <libdeflate.h>
 
 #include <algorithm>
 #include <atomic>
@@ -9,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <system_error>
 
@@ -165,6 +167,13 @@ bool deflate_available() {
   return H5Zget_filter_info(H5Z_FILTER_DEFLATE, &info) >= 0 && (info & H5Z_FILTER_CONFIG_ENCODE_ENABLED) != 0;
 }
 
+bool host_is_little_endian() {
+  const std::uint16_t one = 1;
+  unsigned char first;
+  std::memcpy(&first, &one, 1);
+  return first == 1;
+}
+
 constexpr H5Z_filter_t kLz4Filter = 32004;  // The HDF Group's registry of filter identifiers
 
 bool exists_or_dangling(const fs::path& p) {
@@ -241,6 +250,13 @@ struct DatasetWriter::Impl {
     std::uint64_t rows_written = 0;
     std::vector<unsigned char> buffer;  // chunk_rows records
     std::size_t buffered = 0;           // rows in buffer
+    /// The gzip fast path for whole chunks (see write_chunks): the record's fields as (offset in memory, size),
+    /// in file order; the packed and shuffled chunk; its compressed bytes. Empty when the table is not gzip.
+    std::vector<std::pair<std::size_t, std::size_t>> file_fields;
+    std::size_t file_record_size = 0;
+    std::vector<unsigned char> packed, shuffled, compressed;
+    std::unique_ptr<libdeflate_compressor, void (*)(libdeflate_compressor*)> deflater{nullptr,
+                                                                                      libdeflate_free_compressor};
   };
 
   std::string path;
@@ -263,6 +279,10 @@ struct DatasetWriter::Impl {
 
   /// Writes rows [rows_written, rows_written + n) of `t` from `data`.
   void write_rows(Table& t, const void* data, std::size_t n) {
+    if (t.deflater && t.rows_written % t.chunk_rows == 0 && n % t.chunk_rows == 0) {
+      write_chunks(t, static_cast<const unsigned char*>(data), n / t.chunk_rows);
+      return;
+    }
     QuietErrors quiet;
     const std::string where = "writing " + std::to_string(n) + " rows to table '" + t.name + "' of '" + path + "'";
     const hsize_t start[1] = {t.rows_written};
@@ -275,6 +295,41 @@ struct DatasetWriter::Impl {
     check(H5Dwrite(t.dataset.get(), t.memory_type.get(), memory_space.get(), file_space.get(), t.transfer.get(), data),
           where);
     t.rows_written += n;
+  }
+
+  /// Whole chunks of a gzip table, compressed here and stored with H5Dwrite_chunk. The bytes are what the
+  /// dataset's own pipeline (shuffle, then deflate in the zlib format, RFC 1950) would store, so every HDF5 reader
+  /// decodes them with its zlib; libdeflate only compresses them in about half of zlib's time (docs/datasets.md).
+  void write_chunks(Table& t, const unsigned char* data, std::size_t chunks) {
+    QuietErrors quiet;
+    const std::string where = "writing " + std::to_string(chunks * t.chunk_rows) + " rows to table '" + t.name +
+                              "' of '" + path + "'";
+    const std::size_t rows = t.chunk_rows, size = t.file_record_size;
+    const hsize_t new_size[1] = {t.rows_written + chunks * rows};
+    check(H5Dset_extent(t.dataset.get(), new_size), where + ": extending the dataset");
+    for (std::size_t c = 0; c < chunks; ++c, data += rows * t.record_size) {
+      // The record packed in field order, as the file type has it (little-endian, no padding).
+      unsigned char* out = t.packed.data();
+      for (std::size_t r = 0; r < rows; ++r) {
+        const unsigned char* record = data + r * t.record_size;
+        for (const auto& [offset, bytes] : t.file_fields) {
+          std::memcpy(out, record + offset, bytes);
+          out += bytes;
+        }
+      }
+      // HDF5's shuffle filter with the element size of the whole record: byte j of every record, then j + 1.
+      for (std::size_t j = 0; j < size; ++j) {
+        unsigned char* column = t.shuffled.data() + j * rows;
+        const unsigned char* in = t.packed.data() + j;
+        for (std::size_t r = 0; r < rows; ++r) column[r] = in[r * size];
+      }
+      const std::size_t stored = libdeflate_zlib_compress(t.deflater.get(), t.shuffled.data(), t.shuffled.size(),
+                                                          t.compressed.data(), t.compressed.size());
+      if (stored == 0) throw DatasetError(where + ": compressing chunk " + std::to_string(c) + " failed");
+      const hsize_t offset[1] = {t.rows_written};
+      check(H5Dwrite_chunk(t.dataset.get(), H5P_DEFAULT, 0, offset, stored, t.compressed.data()), where);
+      t.rows_written += rows;
+    }
   }
 
   void write_buffer(Table& t) {
@@ -454,6 +509,17 @@ TableHandle DatasetWriter::add_table(const std::string& name, const TableSchema&
   check(H5Pset_buffer(t.transfer.get(), options.chunk_rows * record_size, nullptr, nullptr),
         where + ": setting the conversion buffer");
   t.buffer.resize(options.chunk_rows * record_size);
+  if (!options.lz4 && options.gzip_level > 0 && deflate_available() && host_is_little_endian()) {
+    for (const Field& f : schema.fields()) {
+      t.file_fields.emplace_back(f.offset, f.size());
+      t.file_record_size += f.size();
+    }
+    t.deflater.reset(libdeflate_alloc_compressor(options.gzip_level));
+    if (!t.deflater) throw DatasetError(where + ": allocating the gzip compressor");
+    t.packed.resize(options.chunk_rows * t.file_record_size);
+    t.shuffled.resize(t.packed.size());
+    t.compressed.resize(libdeflate_zlib_compress_bound(t.deflater.get(), t.packed.size()));
+  }
   impl_->tables.push_back(std::move(t));
   return TableHandle{impl_->id, static_cast<std::uint32_t>(impl_->tables.size() - 1)};
 }

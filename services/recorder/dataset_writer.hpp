@@ -149,9 +149,11 @@ struct Metadata {
 /// How a table is stored.
 struct TableOptions {
   std::size_t chunk_rows = 1024;  ///< rows per HDF5 chunk, and per write: rows are buffered up to a chunk boundary
-  /// 0-9, with the shuffle filter; 0, or deflate missing from libhdf5: uncompressed. Level 1 costs CPU (a chunk
-  /// is compressed at every write that touches it: flush() of a partly filled chunk recompresses it, see
-  /// flush_complete_chunks()) for a file ~25 % smaller on float data.
+  /// 0-9, with the shuffle filter; 0, or deflate missing from libhdf5: uncompressed. A whole chunk is shuffled and
+  /// compressed by libdeflate into the pipeline's own bytes (zlib format) and stored with H5Dwrite_chunk, 1.7x the
+  /// speed of libhdf5's zlib; a partial chunk goes through libhdf5 (flush() of a partly filled chunk recompresses
+  /// it at every flush, see flush_complete_chunks()). Level 1 gives a file ~2.3x smaller than 0 on the recorder's
+  /// tables.
   int gzip_level = 1;
   /// Instead of gzip: LZ4 (HDF5's registered filter 32004, the plugin of Debian's hdf5-filter-plugin, which h5py and
   /// any HDF5 reader load from the plugin directory), with the shuffle filter. About 2.3x the recorder's speed of
