@@ -226,10 +226,10 @@ SensorSuiteConfig r50_sensor_defaults() {
   c.accel.filter_cutoff_hz = 10.0;
   c.accel.sample_rate_hz = 100.0;
   c.accel.latency_s = 0.01;
-  // AHRS Euler angles (gyro-integrating, magnetometer-aided): 0.2 deg 1-sigma per sample, 100 Hz, 10 ms. The EKF
-  // (ahrs_ekf.hpp, `sensors.ahrs.estimator = "ekf"`) is not the default: it passes the gate's hold (0.121 m of 0.5 m)
-  // and waypoints (3 of 3), but validate's payload from its run is 12.21 +- 0.43 kg, outside validate_hdf5_test's
-  // 2 sigma of 11.34 kg by 0.01 kg (the complementary filter drifts 0.887 m in the hold; docs/sensors.md).
+  // AHRS Euler angles: the EKF (ahrs_ekf.hpp) fed by these gyros, accelerometers, magnetometer and GPS velocity,
+  // through the channel's output stage: 0.2 deg 1-sigma per sample, 100 Hz, 10 ms (docs/sensors.md: the gate's hold
+  // drift, waypoints and validate's payload with it).
+  c.ahrs_filter.estimator = AhrsEstimator::kEkf;
   c.ahrs.sample_noise_sigma = Vec3::Constant(0.2 * kDeg);
   c.ahrs.sample_rate_hz = 100.0;
   c.ahrs.latency_s = 0.01;

@@ -10,6 +10,8 @@
 #include <numeric>
 #include <sstream>
 #include <thread>
+#include <cstdio>
+#include <cstdlib>
 
 #include <Eigen/Dense>
 
@@ -73,6 +75,10 @@ struct Prepared {
   std::array<double, 9> sigma{};                       // noise level per channel
   std::array<std::vector<double>, 3> rate_slope;       // d/dt of the measured rates (smoothed), for the filter inverse
   Eigen::Vector3d ground_velocity_ned = Eigen::Vector3d::Zero();
+  /// Mean derivative of u, v, w, p, q, r over the steady start, (y(steady_s) - y(0)) / steady_s (0 for an absent
+  /// channel): zero when the start is the steady flight validate assumes. Unsmoothed: the integral of y' is exact,
+  /// and white noise sigma only adds sigma sqrt(2) / steady_s.
+  std::array<double, 6> start_drift{};
   std::vector<double> height_agl_m;                    // measured CG height above ground (empty without h_agl)
   double height0_agl_m = std::numeric_limits<double>::infinity();  // its start mean
   double psi0 = 0.0;
@@ -157,6 +163,9 @@ Prepared prepare_record(const FlightRecord& r, const ValidationOptions& o) {
   }
   for (int a = 0; a < 3; ++a)
     if (p.rate_slope[a].empty()) p.rate_slope[a].assign(p.n, 0.0);
+  if (p.steady < p.n)
+    for (int j = 0; j < 6; ++j)
+      if (!p.dy_smooth[j].empty()) p.start_drift[j] = (p.dy[j][p.steady] - p.dy[j][0]) / (p.steady * p.dt);
   if (r.present[ch::h_agl]) {
     p.height0_agl_m = start_mean(r.output[ch::h_agl]);
     p.height_agl_m.resize(p.n);
@@ -274,6 +283,64 @@ Eigen::Matrix3d gyro_distortion(const sensors::TriadConfig& gyro) {
   return d;
 }
 
+/// The command offset the start's drift asks for. A replay drives the model with trim + (u - u0) and re-initialises
+/// it at trim + (y - y0), u0 and y0 the means over the steady start: exact only when that start is an equilibrium. A
+/// closed-loop hover never is one: its controls move with the sensors' noise and the 2 s mean of a 4-5 mrad jitter is
+/// off the trim by its standard error (0.2 mrad of pedal in validate_hdf5_test's record, so that r drifts 0.015 rad/s
+/// within a segment). For the linearized plant the mean of x' over the window is exactly A (y0 - x*) + B (u0 - u*),
+/// so the measured drift c is the constant forcing the replay misses; the offset d with B_eff d = c (weighted least
+/// squares over u, v, w, p, q, r by 1/sigma of each channel) adds it back, B_eff the airframe's steady response to a
+/// constant command (through the linkage; with first-order flapping, its fast tip-path-plane states at equilibrium:
+/// B_s - A_sf A_ff^-1 B_f). Zero on a steady start (c = 0).
+Eigen::Vector4d start_offset(const Prepared& p, const plant::PlantModel& m, const plant::PlantTrim& pt) {
+  Eigen::Vector4d none = Eigen::Vector4d::Zero();
+  if (std::all_of(p.start_drift.begin(), p.start_drift.end(), [](double c) { return c == 0.0; })) return none;
+  const double vi = pt.trim.outputs.inflow_mr_m_s;
+  const StateVector& x0 = pt.trim.state;
+  auto xdot_at = [&](const StateVector& x, const ControlVector& u) {
+    StateVector d;
+    plant::steady_derivatives(m, x, u, vi, d);
+    return d;
+  };
+  const actuators::LinkageMatrix l = actuators::linkage_matrix(m.config.sections.actuators);
+  constexpr double h = 1e-4;
+  Eigen::Matrix<double, kStateCount, kControlCount> b;  // per rad of command
+  for (int i = 0; i < kControlCount; ++i) {
+    ControlVector up = pt.rotor_controls, dn = pt.rotor_controls;
+    for (int r = 0; r < kControlCount; ++r) up[r] += h * l[r][i], dn[r] -= h * l[r][i];
+    b.col(i) = (xdot_at(x0, up) - xdot_at(x0, dn)) / (2 * h);
+  }
+  Eigen::Matrix<double, 6, kControlCount> be = b.topRows<6>();
+  constexpr int fast[] = {sx::a1s, sx::b1s};
+  Eigen::Matrix<double, kStateCount, 2> af;
+  for (int f = 0; f < 2; ++f) {
+    StateVector up = x0, dn = x0;
+    up[fast[f]] += h, dn[fast[f]] -= h;
+    af.col(f) = (xdot_at(up, pt.rotor_controls) - xdot_at(dn, pt.rotor_controls)) / (2 * h);
+  }
+  Eigen::Matrix2d aff;
+  Eigen::Matrix<double, 2, kControlCount> bf;
+  for (int f = 0; f < 2; ++f) {
+    aff(f, 0) = af(fast[f], 0);
+    aff(f, 1) = af(fast[f], 1);
+    bf.row(f) = b.row(fast[f]);
+  }
+  if (std::abs(aff.determinant()) > 1e-9) be -= af.topRows<6>() * aff.inverse() * bf;
+  Eigen::Matrix<double, 6, kControlCount> bw;
+  Eigen::Matrix<double, 6, 1> cw;
+  for (int j = 0; j < 6; ++j) {
+    const bool present = !p.dy[j].empty();
+    bw.row(j) = present ? Eigen::Matrix<double, 1, kControlCount>(be.row(j) / p.sigma[j])
+                        : Eigen::Matrix<double, 1, kControlCount>::Zero();
+    cw[j] = present ? p.start_drift[j] / p.sigma[j] : 0.0;
+  }
+  Eigen::JacobiSVD<Eigen::Matrix<double, 6, kControlCount>> svd(bw, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  svd.setThreshold(1e-6);
+  const Eigen::Vector4d d = svd.solve(cw);
+  if (std::getenv("HELISIM_DEBUG_START")) fprintf(stderr, "start drift %g %g %g %g %g %g -> d %g %g %g %g mrad; fit resid %g\n", p.start_drift[0], p.start_drift[1], p.start_drift[2], p.start_drift[3], p.start_drift[4], p.start_drift[5], d[0]*1e3, d[1]*1e3, d[2]*1e3, d[3]*1e3, (bw*d-cw).norm()/cw.norm());
+  return d.allFinite() ? d : none;
+}
+
 /// Replays the record through the plant of apply_extension(base, ext); writes prep.residual_count weighted
 /// residuals. Returns whether the plant trimmed.
 bool replay(const Prepared& p, const VehicleConfig& base, const ExtensionValues& ext, const ValidationOptions& o,
@@ -294,6 +361,7 @@ bool replay(const Prepared& p, const VehicleConfig& base, const ExtensionValues&
     out->trim = pt;
     for (int j : p.compared) out->y[j].assign(p.n, 0.0);
   }
+  const Eigen::Vector4d d_start = start_offset(p, m, pt);
   const sensors::TriadConfig& gyro = m.config.sections.sensors.gyro;
   const double tau = gyro_time_constant_s(gyro.lowpass_cutoff_hz);
   const Eigen::Matrix3d undistort = gyro_distortion(gyro).inverse();
@@ -338,16 +406,17 @@ bool replay(const Prepared& p, const VehicleConfig& base, const ExtensionValues&
     }
     const double height = p.height_agl_m.empty() ? kNaN : p.height_agl_m[k];
     ControlVector cmd;
-    for (int i = 0; i < kControlCount; ++i) cmd[i] = tr.controls[i] + p.du[i][k];
+    for (int i = 0; i < kControlCount; ++i) cmd[i] = tr.controls[i] + p.du[i][k] + d_start[i];
     plant::step(m, s, cmd, height);
-    for (int i = 0; i < kControlCount; ++i) cmd[i] = tr.controls[i] + p.du_mid[i][k];
+    for (int i = 0; i < kControlCount; ++i) cmd[i] = tr.controls[i] + p.du_mid[i][k] + d_start[i];
     plant::step(m, s, cmd, height);
     if (s.diverged) plant::reset(m, s, tr.state, tr.controls, 0, s.time_s);
   }
   // Trim residuals: recorded start minus the model's trim, as steady_s of samples.
   const double wt = std::sqrt(static_cast<double>(p.steady)) / o.trim_sigma_rad;
   double* tres = residuals + nc * p.n;
-  for (int i = 0; i < kControlCount; ++i) tres[i] = huber((p.u0[i] - tr.controls[i]) * wt / 10.0) * 10.0;
+  // The record's trim is its start mean less the drift's offset (u* = u0 - d).
+  for (int i = 0; i < kControlCount; ++i) tres[i] = huber((p.u0[i] - d_start[i] - tr.controls[i]) * wt / 10.0) * 10.0;
   tres[4] = huber((p.y0[7] - tr.state[sx::theta]) * wt / 10.0) * 10.0;
   tres[5] = huber((p.y0[6] - tr.state[sx::phi]) * wt / 10.0) * 10.0;
   return true;
