@@ -283,17 +283,24 @@ Eigen::Matrix3d gyro_distortion(const sensors::TriadConfig& gyro) {
   return d;
 }
 
-/// The command offset the start's drift asks for. A replay drives the model with trim + (u - u0) and re-initialises
-/// it at trim + (y - y0), u0 and y0 the means over the steady start: exact only when that start is an equilibrium. A
-/// closed-loop hover never is one: its controls move with the sensors' noise and the 2 s mean of a 4-5 mrad jitter is
-/// off the trim by its standard error (0.2 mrad of pedal in validate_hdf5_test's record, so that r drifts 0.015 rad/s
-/// within a segment). For the linearized plant the mean of x' over the window is exactly A (y0 - x*) + B (u0 - u*),
-/// so the measured drift c is the constant forcing the replay misses; the offset d with B_eff d = c (weighted least
-/// squares over u, v, w, p, q, r by 1/sigma of each channel) adds it back, B_eff the airframe's steady response to a
-/// constant command (through the linkage; with first-order flapping, its fast tip-path-plane states at equilibrium:
-/// B_s - A_sf A_ff^-1 B_f). Zero on a steady start (c = 0).
-Eigen::Vector4d start_offset(const Prepared& p, const plant::PlantModel& m, const plant::PlantTrim& pt) {
-  Eigen::Vector4d none = Eigen::Vector4d::Zero();
+/// The offsets the start's drift asks for. A replay drives the model with trim + (u - u0) and re-initialises it at
+/// trim + (y - y0), u0 and y0 the means over the steady start: exact only when that start is an equilibrium. A
+/// closed-loop hover never is one: its controls move with the sensors' noise, and the 2 s mean of a 4-5 mrad jitter is
+/// off the trim by its standard error (0.2 mrad of pedal in validate_hdf5_test's record, so that r drifted 0.015 rad/s
+/// within each segment). For the linearized plant the mean of x' over the window is exactly
+/// c = A (y0 - x*) + B (u0 - u*), so the measured drift c is the constant forcing the replay misses. It is put back as
+/// a command offset d_u and a pitch and roll reference offset d_att (gravity's lever on u', v'), the six columns of
+/// J = [B L, A_theta, A_phi] (L the linkage; with first-order flapping its fast tip-path-plane states at equilibrium,
+/// J_s - A_sf A_ff^-1 J_f): J d = c over u', v', w', p', q', r' (absent channels left out), solved as a MAP estimate
+/// against the noise of c and the start means' standard error. Zero on a steady start (c = 0).
+struct StartOffset {
+  Eigen::Vector4d controls = Eigen::Vector4d::Zero();  // d_u: the record's trim is u0 - d_u [rad]
+  double theta = 0.0, phi = 0.0;                       // d_att: the model flies about trim + d_att [rad]
+};
+
+StartOffset start_offset(const Prepared& p, const plant::PlantModel& m, const plant::PlantTrim& pt,
+                         const ValidationOptions& o) {
+  StartOffset none;
   if (std::all_of(p.start_drift.begin(), p.start_drift.end(), [](double c) { return c == 0.0; })) return none;
   const double vi = pt.trim.outputs.inflow_mr_m_s;
   const StateVector& x0 = pt.trim.state;
@@ -302,43 +309,56 @@ Eigen::Vector4d start_offset(const Prepared& p, const plant::PlantModel& m, cons
     plant::steady_derivatives(m, x, u, vi, d);
     return d;
   };
+  auto state_column = [&](int i) {
+    constexpr double h = 1e-5;
+    StateVector up = x0, dn = x0;
+    up[i] += h, dn[i] -= h;
+    return StateVector((xdot_at(up, pt.rotor_controls) - xdot_at(dn, pt.rotor_controls)) / (2 * h));
+  };
   const actuators::LinkageMatrix l = actuators::linkage_matrix(m.config.sections.actuators);
-  constexpr double h = 1e-4;
-  Eigen::Matrix<double, kStateCount, kControlCount> b;  // per rad of command
+  Eigen::Matrix<double, kStateCount, 6> jac;  // per rad of command, per rad of attitude
   for (int i = 0; i < kControlCount; ++i) {
+    constexpr double h = 1e-4;
     ControlVector up = pt.rotor_controls, dn = pt.rotor_controls;
     for (int r = 0; r < kControlCount; ++r) up[r] += h * l[r][i], dn[r] -= h * l[r][i];
-    b.col(i) = (xdot_at(x0, up) - xdot_at(x0, dn)) / (2 * h);
+    jac.col(i) = (xdot_at(x0, up) - xdot_at(x0, dn)) / (2 * h);
   }
-  Eigen::Matrix<double, 6, kControlCount> be = b.topRows<6>();
+  jac.col(4) = state_column(sx::theta);
+  jac.col(5) = state_column(sx::phi);
+  if (p.dy[7].empty()) jac.col(4).setZero();
+  if (p.dy[6].empty()) jac.col(5).setZero();
+  Eigen::Matrix<double, 6, 6> js = jac.topRows<6>();
   constexpr int fast[] = {sx::a1s, sx::b1s};
   Eigen::Matrix<double, kStateCount, 2> af;
-  for (int f = 0; f < 2; ++f) {
-    StateVector up = x0, dn = x0;
-    up[fast[f]] += h, dn[fast[f]] -= h;
-    af.col(f) = (xdot_at(up, pt.rotor_controls) - xdot_at(dn, pt.rotor_controls)) / (2 * h);
-  }
+  for (int f = 0; f < 2; ++f) af.col(f) = state_column(fast[f]);
   Eigen::Matrix2d aff;
-  Eigen::Matrix<double, 2, kControlCount> bf;
+  Eigen::Matrix<double, 2, 6> jf;
   for (int f = 0; f < 2; ++f) {
     aff(f, 0) = af(fast[f], 0);
     aff(f, 1) = af(fast[f], 1);
-    bf.row(f) = b.row(fast[f]);
+    jf.row(f) = jac.row(fast[f]);
   }
-  if (std::abs(aff.determinant()) > 1e-9) be -= af.topRows<6>() * aff.inverse() * bf;
-  Eigen::Matrix<double, 6, kControlCount> bw;
-  Eigen::Matrix<double, 6, 1> cw;
+  if (std::abs(aff.determinant()) > 1e-9) js -= af.topRows<6>() * aff.inverse() * jf;
+  // MAP estimate: c_j's noise is the endpoints' white noise, 2 sigma_j^2 / steady_s^2; the prior of each offset is
+  // the standard error of a start mean as the trim residuals take it, trim_sigma_rad / sqrt(steady samples). So a
+  // noisy record's drift, not significant, moves nothing; a noise-free one's is matched.
+  const double t_s = p.steady * p.dt;
+  Eigen::Matrix<double, 6, 6> normal = Eigen::Matrix<double, 6, 6>::Identity() * (p.steady / (o.trim_sigma_rad * o.trim_sigma_rad));
+  Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
   for (int j = 0; j < 6; ++j) {
-    const bool present = !p.dy[j].empty();
-    bw.row(j) = present ? Eigen::Matrix<double, 1, kControlCount>(be.row(j) / p.sigma[j])
-                        : Eigen::Matrix<double, 1, kControlCount>::Zero();
-    cw[j] = present ? p.start_drift[j] / p.sigma[j] : 0.0;
+    if (p.dy[j].empty()) continue;
+    const double w = t_s * t_s / (2.0 * p.sigma[j] * p.sigma[j]);
+    normal += w * js.row(j).transpose() * js.row(j);
+    rhs += w * js.row(j).transpose() * p.start_drift[j];
   }
-  Eigen::JacobiSVD<Eigen::Matrix<double, 6, kControlCount>> svd(bw, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  svd.setThreshold(1e-6);
-  const Eigen::Vector4d d = svd.solve(cw);
-  if (std::getenv("HELISIM_DEBUG_START")) fprintf(stderr, "start drift %g %g %g %g %g %g -> d %g %g %g %g mrad; fit resid %g\n", p.start_drift[0], p.start_drift[1], p.start_drift[2], p.start_drift[3], p.start_drift[4], p.start_drift[5], d[0]*1e3, d[1]*1e3, d[2]*1e3, d[3]*1e3, (bw*d-cw).norm()/cw.norm());
-  return d.allFinite() ? d : none;
+  const Eigen::Matrix<double, 6, 1> d = normal.ldlt().solve(rhs);
+  if (!d.allFinite()) return none;
+  if (std::getenv("HELISIM_DEBUG_START")) fprintf(stderr, "start drift %g %g %g %g %g %g -> d %g %g %g %g mrad, att %g %g mrad; fit resid %g\n", p.start_drift[0], p.start_drift[1], p.start_drift[2], p.start_drift[3], p.start_drift[4], p.start_drift[5], d[0]*1e3, d[1]*1e3, d[2]*1e3, d[3]*1e3, d[4]*1e3, d[5]*1e3, (js*d).norm());
+  StartOffset out;
+  out.controls = d.head<4>();
+  out.theta = d[4];
+  out.phi = d[5];
+  return out;
 }
 
 /// Replays the record through the plant of apply_extension(base, ext); writes prep.residual_count weighted
@@ -361,7 +381,8 @@ bool replay(const Prepared& p, const VehicleConfig& base, const ExtensionValues&
     out->trim = pt;
     for (int j : p.compared) out->y[j].assign(p.n, 0.0);
   }
-  const Eigen::Vector4d d_start = start_offset(p, m, pt);
+  const StartOffset d_start = start_offset(p, m, pt, o);
+  auto att_offset = [&](int j) { return j == 7 ? d_start.theta : j == 6 ? d_start.phi : 0.0; };
   const sensors::TriadConfig& gyro = m.config.sections.sensors.gyro;
   const double tau = gyro_time_constant_s(gyro.lowpass_cutoff_hz);
   const Eigen::Matrix3d undistort = gyro_distortion(gyro).inverse();
@@ -385,7 +406,7 @@ bool replay(const Prepared& p, const VehicleConfig& base, const ExtensionValues&
           gyro_dev[j - 3] = dev;
           rate_dev[j - 3] = dev + tau * p.rate_slope[j - 3][k];
         } else {
-          s.x[kComparedState[j]] = tr.state[kComparedState[j]] + dev;
+          s.x[kComparedState[j]] = tr.state[kComparedState[j]] + dev + att_offset(j);
         }
       }
       s.x.segment<3>(sx::p) = tr.state.segment<3>(sx::p) + undistort * rate_dev;
@@ -397,7 +418,7 @@ bool replay(const Prepared& p, const VehicleConfig& base, const ExtensionValues&
       const int j = p.compared[c];
       double model_dev;
       if (j >= 3 && j <= 5) model_dev = s.gyro_rad_s[j - 3] - gyro_trim[j - 3];
-      else model_dev = s.x[kComparedState[j]] - tr.state[kComparedState[j]];
+      else model_dev = s.x[kComparedState[j]] - tr.state[kComparedState[j]] - att_offset(j);
       if (j == 8) model_dev = wrap_angle(model_dev);
       double r = (model_dev - p.dy[j][k]) / p.sigma[j];
       if (!std::isfinite(r)) r = 1e3;
@@ -406,19 +427,20 @@ bool replay(const Prepared& p, const VehicleConfig& base, const ExtensionValues&
     }
     const double height = p.height_agl_m.empty() ? kNaN : p.height_agl_m[k];
     ControlVector cmd;
-    for (int i = 0; i < kControlCount; ++i) cmd[i] = tr.controls[i] + p.du[i][k] + d_start[i];
+    for (int i = 0; i < kControlCount; ++i) cmd[i] = tr.controls[i] + p.du[i][k] + d_start.controls[i];
     plant::step(m, s, cmd, height);
-    for (int i = 0; i < kControlCount; ++i) cmd[i] = tr.controls[i] + p.du_mid[i][k] + d_start[i];
+    for (int i = 0; i < kControlCount; ++i) cmd[i] = tr.controls[i] + p.du_mid[i][k] + d_start.controls[i];
     plant::step(m, s, cmd, height);
     if (s.diverged) plant::reset(m, s, tr.state, tr.controls, 0, s.time_s);
   }
   // Trim residuals: recorded start minus the model's trim, as steady_s of samples.
   const double wt = std::sqrt(static_cast<double>(p.steady)) / o.trim_sigma_rad;
   double* tres = residuals + nc * p.n;
-  // The record's trim is its start mean less the drift's offset (u* = u0 - d).
-  for (int i = 0; i < kControlCount; ++i) tres[i] = huber((p.u0[i] - d_start[i] - tr.controls[i]) * wt / 10.0) * 10.0;
-  tres[4] = huber((p.y0[7] - tr.state[sx::theta]) * wt / 10.0) * 10.0;
-  tres[5] = huber((p.y0[6] - tr.state[sx::phi]) * wt / 10.0) * 10.0;
+  // The record's trim is its start mean less the drift's offsets (u* = u0 - d_u, x* = y0 - d_att).
+  for (int i = 0; i < kControlCount; ++i)
+    tres[i] = huber((p.u0[i] - d_start.controls[i] - tr.controls[i]) * wt / 10.0) * 10.0;
+  tres[4] = huber((p.y0[7] - d_start.theta - tr.state[sx::theta]) * wt / 10.0) * 10.0;
+  tres[5] = huber((p.y0[6] - d_start.phi - tr.state[sx::phi]) * wt / 10.0) * 10.0;
   return true;
 }
 
