@@ -56,8 +56,11 @@ def main():
     if findings and findings[0]["effect"] == "payload":
         p, u = findings[0]["parameters"], findings[0]["uncertainty"]
         # Table 7.1: 25 lbm = 11.34 kg, 3 in = 0.0762 m aft, 7 in = 0.178 m down. Tolerances: the mass within the
-        # tool's own +-2 sigma (its stated 95 % interval: the closed-loop run's second finding trades against it);
-        # the aft shift shows in the pitch trim attitude to 10 %; the vertical shift only through the hub-height
+        # tool's own +-2 sigma (its stated 95 % interval). The mass is weakly identified here, and it carries a bias:
+        # the closed-loop hover never starts steady, so the 2 s start mean is off the trim (docs/validation.md,
+        # "The start of a closed-loop record"). Validate puts the start's drift back, which took the mass of this
+        # run from 13.78 +- 1.41 to 12.30 +- 0.57 kg; what is left, +0.5 to +2 kg over seeds, is not understood.
+        # The aft shift shows in the pitch trim attitude to 10 %; the vertical shift only through the hub-height
         # pendulum moment: 0.05 m (the seeded batch's 90th percentile of its error, docs/validation.md).
         check(abs(p["mass_kg"] - 11.34) < 2 * u["mass_kg"], f"mass {p['mass_kg']:.2f} +- {u['mass_kg']:.2f} kg vs 11.34")
         check(abs(p["cg_shift_aft_m"] - 0.0762) < 0.1 * 0.0762 + 0.005, f"CG aft {p['cg_shift_aft_m']:.4f} m vs 0.0762")

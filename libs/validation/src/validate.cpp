@@ -10,8 +10,6 @@
 #include <numeric>
 #include <sstream>
 #include <thread>
-#include <cstdio>
-#include <cstdlib>
 
 #include <Eigen/Dense>
 
@@ -343,7 +341,8 @@ StartOffset start_offset(const Prepared& p, const plant::PlantModel& m, const pl
   // the standard error of a start mean as the trim residuals take it, trim_sigma_rad / sqrt(steady samples). So a
   // noisy record's drift, not significant, moves nothing; a noise-free one's is matched.
   const double t_s = p.steady * p.dt;
-  Eigen::Matrix<double, 6, 6> normal = Eigen::Matrix<double, 6, 6>::Identity() * (p.steady / (o.trim_sigma_rad * o.trim_sigma_rad));
+  Eigen::Matrix<double, 6, 6> normal =
+      Eigen::Matrix<double, 6, 6>::Identity() * (p.steady / (o.trim_sigma_rad * o.trim_sigma_rad));
   Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
   for (int j = 0; j < 6; ++j) {
     if (p.dy[j].empty()) continue;
@@ -353,7 +352,6 @@ StartOffset start_offset(const Prepared& p, const plant::PlantModel& m, const pl
   }
   const Eigen::Matrix<double, 6, 1> d = normal.ldlt().solve(rhs);
   if (!d.allFinite()) return none;
-  if (std::getenv("HELISIM_DEBUG_START")) fprintf(stderr, "start drift %g %g %g %g %g %g -> d %g %g %g %g mrad, att %g %g mrad; fit resid %g\n", p.start_drift[0], p.start_drift[1], p.start_drift[2], p.start_drift[3], p.start_drift[4], p.start_drift[5], d[0]*1e3, d[1]*1e3, d[2]*1e3, d[3]*1e3, d[4]*1e3, d[5]*1e3, (js*d).norm());
   StartOffset out;
   out.controls = d.head<4>();
   out.theta = d[4];

@@ -15,6 +15,9 @@
 /// 2. **Trim at the record's start**: the extended plant is trimmed (plant::trim) at the ground velocity of the first `steady_s`
 ///    seconds; the recorded controls and attitudes minus the model's trim are residuals (weighted as the
 ///    steady samples they average), and the model is driven by the recorded control deviations from their start.
+///    A start that is not an equilibrium (a closed-loop hover: the start means are off the trim by their standard
+///    error) drifts; its mean derivative over the window, c = A (y0 - x*) + B (u0 - u*) for the linearized plant, is
+///    put back as a command and a pitch/roll reference offset (MAP against c's noise and the start means' error).
 /// 3. **Output error on short segments**: every `segment_s` the measured states re-initialise the model (deviations
 ///    from the record's start added to the model's trim), so that unstable hover modes cannot diverge; unmeasured
 ///    states (control rotor) run on. Residuals (y_model - y_measured)/sigma_c per channel, with sigma_c the noise level
