@@ -55,7 +55,7 @@ VehicleConfig nn_experiment_vehicle(const VehicleConfig& nominal, const NnExperi
     s.sensors.accel.sample_rate_hz = s.sensors.mag.sample_rate_hz = 1.0 / o.dt_s;
     s.sensors.ahrs_filter = r50.ahrs_filter;
     s.sensors.ahrs_filter.estimator = o.ahrs_estimator;
-    s.sensors.ahrs_filter.ekf.gps_velocity_noise_m_s = o.velocity_noise_m_s;
+    if (o.ahrs_estimator == sensors::AhrsEstimator::kEkf) s.sensors.ahrs_filter.ekf.gps_velocity_noise_m_s = o.velocity_noise_m_s;
     s.sensors.ahrs_filter.gps_aiding = o.ahrs_gps_aiding;
     s.sensors.ahrs.sample_noise_sigma.setZero();
     s.sensors.ahrs.bias.setZero();
