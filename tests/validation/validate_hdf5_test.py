@@ -66,6 +66,34 @@ def main():
         check(abs(p["mass_kg"] - 11.34) < 2 * u["mass_kg"], f"mass {p['mass_kg']:.2f} +- {u['mass_kg']:.2f} kg vs 11.34")
         check(abs(p["cg_shift_aft_m"] - 0.0762) < 0.1 * 0.0762 + 0.005, f"CG aft {p['cg_shift_aft_m']:.4f} m vs 0.0762")
         check(abs(p["cg_shift_down_m"] - 0.178) < 0.05, f"CG down {p['cg_shift_down_m']:.4f} m vs 0.178")
+    # The same record with the steady start validate assumes: the run starts at the trim of r50-avionics (checked
+    # against `helisim trim`), so 2 s of that state and those commands in front of it is the flight it would have
+    # been had the controller waited. There the start's mean is the trim, and the mass is validate's without the
+    # closed-loop start's bias (docs/validation.md: 11.20 kg on average over seeds 1-7). Same rule: its own 2 sigma.
+    tj = subprocess.run([TOOL, "trim", "--params", "r50-avionics", "--json"], capture_output=True, text=True, timeout=60)
+    trim_u = json.loads(tj.stdout)["controls"] if tj.returncode == 0 else {}
+    trim_u = np.array([trim_u.get(k, np.nan) for k in ("coll_mr", "b1", "a1", "coll_tr")])
+    c = truth["controls_applied_rad"]
+    check(np.abs(c[0] - trim_u).max() < 1e-9, f"the run starts at the trim (first row minus helisim trim: "
+          f"{np.abs(c[0] - trim_u).max():.1e} rad)")
+    rows = np.column_stack([t[:-1], c[1:], truth["velocity_body_m_s"][:-1], truth["rates_body_rad_s"][:-1],
+                            truth["euler_rad"][:-1]])
+    dt = t[1] - t[0]
+    pre = np.repeat(rows[:1], 200, axis=0)
+    pre[:, 0] = t[0] + dt * np.arange(200)
+    pre[:, 1:5] = trim_u
+    rows[:, 0] += 200 * dt
+    steady = os.path.join(tmp, "steady_start.csv")
+    np.savetxt(steady, np.vstack([pre, rows]), delimiter=",", comments="",
+               header="t,coll_mr,b1,a1,coll_tr,u,v,w,p,q,r,phi,theta,psi")
+    v = subprocess.run([TOOL, "validate", "--data", steady, "--params", "r50", "--json"], capture_output=True, text=True,
+                       timeout=300)
+    fs = json.loads(v.stdout).get("findings", []) if v.returncode == 0 else []
+    check(len(fs) > 0 and fs[0]["effect"] == "payload", f"steady start: payload named first: {[f['effect'] for f in fs]}")
+    if fs and fs[0]["effect"] == "payload":
+        m, um = fs[0]["parameters"]["mass_kg"], fs[0]["uncertainty"]["mass_kg"]
+        check(abs(m - 11.34) < 2 * um, f"steady start: mass {m:.2f} +- {um:.2f} kg vs 11.34")
+
     # The hub height was read as h_agl: 10 m hover over flat ground is far out of ground effect, so the candidate is
     # left out as not identifiable rather than fitted.
     check("ground_effect" in out.get("not_identifiable_effects", {}),
