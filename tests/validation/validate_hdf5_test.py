@@ -58,7 +58,7 @@ def main():
         # Table 7.1: 25 lbm = 11.34 kg, 3 in = 0.0762 m aft, 7 in = 0.178 m down. Tolerances: the mass within the
         # tool's own +-2 sigma (its stated 95 % interval). The mass is weakly identified here, and it carries a bias:
         # the closed-loop hover never starts steady, so the 2 s start mean is off the trim (docs/validation.md,
-        # "The start of a closed-loop record"). Validate puts the start's drift back (this run, EKF: 12.21 +- 0.43 ->
+        # "The start of a closed-loop record"). Validate puts the start's drift back (this run, EKF: 13.73 +- 1.41 ->
         # 12.30 +- 0.57 kg; truth + noise: 13.78 +- 1.41 -> 12.30 +- 0.57); what is left, +0.4 to +2.1 kg over seeds
         # 1-7, is not understood. A steady start gives 11.20 kg on average (-0.14).
         # The aft shift shows in the pitch trim attitude to 10 %; the vertical shift only through the hub-height
