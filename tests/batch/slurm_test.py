@@ -48,7 +48,7 @@ os.chmod(key, 0o400)
 conf = f"{tmp}/slurm.conf"
 with open(conf, "w") as f:
     f.write(f"""ClusterName=helisimtest
-SlurmctldHost={host}
+SlurmctldHost={host}(127.0.0.1)
 SlurmUser=root
 SlurmdUser=root
 SlurmctldPort={free_port()}
@@ -71,7 +71,7 @@ SchedulerType=sched/backfill
 MpiDefault=none
 ReturnToService=2
 SlurmdTimeout=60
-NodeName={host} CPUs={cpus} State=UNKNOWN
+NodeName={host} NodeAddr=127.0.0.1 CPUs={cpus} State=UNKNOWN
 PartitionName=test Nodes={host} Default=YES MaxTime=INFINITE State=UP
 """)
 env = dict(os.environ, SLURM_CONF=conf)
@@ -114,13 +114,15 @@ try:
             state = r.stdout.strip()
         except subprocess.TimeoutExpired:
             state = "sinfo timed out"
-        if state.startswith("idle"):
+        if state.startswith("idle") or any(p.poll() is not None for p in procs):
             break
         time.sleep(0.5)
     if not state.startswith("idle"):
-        # The daemons themselves did not come up here (e.g. a chroot without a resolvable host name): no cluster to
-        # test the array script on. Skipped, with the daemons' logs, rather than failed.
-        print(f"skip: the local Slurm node never became idle within 60 s (sinfo: {state!r})")
+        # The daemons themselves did not come up here, or one exited: no cluster to test the array script on. Skipped,
+        # with the daemons' logs, rather than failed. (The addresses are given as 127.0.0.1, so a chroot without a
+        # resolvable host name runs the test; it skipped there after 73 s before.)
+        dead = [p.args[0] for p in procs if p.poll() is not None]
+        print(f"skip: the local Slurm node did not become idle (sinfo: {state!r}; exited: {dead})")
         log_tail()
         sys.exit(77)
     check(state.startswith("idle"), f"the node is idle (sinfo: {state!r})")
