@@ -664,13 +664,50 @@ def test_bad_input():
           d.returncode == 0, d.stderr[-300:])
 
 
+class LaneOutput:
+    """sys.stdout while the lanes run: each thread's prints go to its own buffer, written out whole when its test
+    ends, so the two lanes' lines do not interleave."""
+    local = threading.local()
+
+    def write(self, text):
+        buf = getattr(self.local, "buf", None)
+        return buf.append(text) if buf is not None else sys.__stdout__.write(text)
+
+    def flush(self):
+        sys.__stdout__.flush()
+
+
 def main():
     test_bad_input()
-    test_doublet_and_handover()
-    test_frozen_axis_with_sas()
-    test_lost_device()
-    test_reconnect()
-    test_rate_augmentation()
+    # The five real-time runs (13, 9, 8, 7 and 6 s of wall time, each well under half a core) in two lanes, longest
+    # first: ~25 s instead of ~46 s. Each run takes its own DDS domain; ctest runs this test alone (RUN_SERIAL).
+    tests = [test_rate_augmentation, test_reconnect, test_doublet_and_handover, test_lost_device,
+             test_frozen_axis_with_sas]
+    lock = threading.Lock()
+    sys.stdout = LaneOutput()
+
+    def lane():
+        while True:
+            with lock:
+                if not tests:
+                    return
+                test = tests.pop(0)
+            LaneOutput.local.buf = []
+            try:
+                test()
+            except Exception as e:  # a crash in one test is a failure, the other lane goes on
+                check(f"{test.__name__} ran to its end", False, repr(e))
+            text, LaneOutput.local.buf = "".join(LaneOutput.local.buf), None
+            with lock:
+                sys.__stdout__.write(text)
+                sys.__stdout__.flush()
+
+    lanes = [threading.Thread(target=lane) for _ in range(2)]
+    for t in lanes:
+        t.start()
+    for t in lanes:
+        t.join()
+    sys.stdout = sys.__stdout__
     failed = RESULTS.count(False)
     if not failed:
         shutil.rmtree(TMP, ignore_errors=True)  # kept for a look when something failed
