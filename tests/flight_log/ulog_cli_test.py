@@ -47,7 +47,9 @@ def twins(tmp, name, effect, seed):
     """The writer's record (double, x, y, z added), the ULog of its rows, and the ULog's CSV twin: what the mapping
     makes of the logged float32 values, computed by ulog_writer.twin_row."""
     src = os.path.join(tmp, name + "_src.csv")
-    subprocess.run([WRITER, src, effect, "r50", str(seed), "100", "24"], check=True)
+    # 16 s (8 of validate's 2 s segments): the checks compare three readings of one record with each other, not with
+    # the truth, so the record need only be long enough for validate to find its effects (24 s cost 2x the CPU).
+    subprocess.run([WRITER, src, effect, "r50", str(seed), "100", "16"], check=True)
     rows = uw.read_csv(src)
     paths = [os.path.join(tmp, name + s) for s in ("_double.csv", ".ulg", ".csv")]
     write_csv(paths[0], rows)
