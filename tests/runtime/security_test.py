@@ -521,31 +521,42 @@ def main():
           rc == 0 and s.get("ok") and pilot.get("pilot_frames", 0) >= 230 and flown >= 230
           and pilot.get("fallback_frames", 1) == 0, f"{rc} {pilot} {err[-1500:]}")
 
-    # --- the control: without security the same intruder reads truth and meets the dynamics' reader
-    proc, start = start_run("open", "--realtime", "--duration", "5")
-    summary = os.path.join(TMP, "open-intruder.json")
-    subprocess.run([INTRUDER, "--domain", str(start["domain"]), "--duration", "4", "--summary", summary, "--run-id",
-                    str(start["run_id"]), "--marker", "0.31"], env=dict(os.environ, CYCLONEDDS_URI=LOCAL_XML),
-                   capture_output=True, timeout=60)
-    finish(proc)
-    r = json.load(open(summary)) if os.path.exists(summary) else {}
-    check("control: in an unsecured run the intruder reads truth and its commands meet the dynamics' reader",
-          r.get("truth_read", 0) > 0 and r.get("actuator_writer_matched_readers", 0) >= 1, r)
-
+    # --- the control: without security the same intruder reads truth and meets the dynamics' reader.
     # The control of the clock set back: the same 36 h with a valid identity (the outside controller's) passes the
     # handshake and meets the dynamics' reader, so it is the date that keeps the expired one out, not faketime (as
     # for the expired one, its configuration without the CRL, which is not valid yet 36 h ago).
+    # The two controls are independent runs, each on its own domain: flown at the same time (5 s of wall, not 10).
+    controls = []  # (run, intruder, its summary)
+    proc, start = start_run("open", "--realtime", "--duration", "5")
+    summary = os.path.join(TMP, "open-intruder.json")
+    controls.append((proc, subprocess.Popen([INTRUDER, "--domain", str(start["domain"]), "--duration", "4", "--summary",
+                                             summary, "--run-id", str(start["run_id"]), "--marker", "0.31"],
+                                            env=dict(os.environ, CYCLONEDDS_URI=LOCAL_XML), stdout=subprocess.DEVNULL,
+                                            stderr=subprocess.DEVNULL), summary))
     if shutil.which("faketime"):
         valid_behind = os.path.join(TMP, "valid-behind.xml")
         open(valid_behind, "w").write("".join(l for l in open(os.path.join(kd, "outside-controller", "security.xml"))
                                               if "<CRL>" not in l))
         proc, start = start_run("behind", "--realtime", "--duration", "5", "--security", kd)
         summary = os.path.join(TMP, "behind-intruder.json")
-        subprocess.run([*behind, INTRUDER, "--domain", str(start["domain"]), "--duration", "4", "--summary", summary,
-                        "--run-id", str(start["run_id"]), "--marker", "0.41"],
-                       env=dict(os.environ, CYCLONEDDS_URI=security_uri(valid_behind)), capture_output=True, timeout=60)
+        controls.append((proc, subprocess.Popen([*behind, INTRUDER, "--domain", str(start["domain"]), "--duration", "4",
+                                                 "--summary", summary, "--run-id", str(start["run_id"]), "--marker",
+                                                 "0.41"], env=dict(os.environ, CYCLONEDDS_URI=security_uri(valid_behind)),
+                                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL), summary))
+    reports = []
+    for proc, intruder, summary in controls:
+        try:
+            intruder.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            intruder.kill()
+            intruder.wait()
         finish(proc)
-        r = json.load(open(summary)) if os.path.exists(summary) else {}
+        reports.append(json.load(open(summary)) if os.path.exists(summary) else {})
+    r = reports[0]
+    check("control: in an unsecured run the intruder reads truth and its commands meet the dynamics' reader",
+          r.get("truth_read", 0) > 0 and r.get("actuator_writer_matched_readers", 0) >= 1, r)
+    if len(reports) > 1:
+        r = reports[1]
         check("control: a valid identity with its clock 36 h behind meets the dynamics' reader",
               r.get("actuator_writer_matched_readers", 0) >= 1, r)
 
