@@ -34,9 +34,9 @@ def check(name, ok, detail=""):
     print(("PASS " if ok else "FAIL ") + name + ("" if ok else f": {detail}"))
 
 
-def start_run(name, *args):
+def start_run(name, *args, duration_s=10):
     """Starts `helisim run --json`; returns the process and what its first stderr line names: domain, run id, URI."""
-    proc = subprocess.Popen([TOOL, "run", "--json", "--duration", "10", "--seed", "7",
+    proc = subprocess.Popen([TOOL, "run", "--json", "--duration", str(duration_s), "--seed", "7",
                              "--out", os.path.join(TMP, name + ".h5"), *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stderr.readline()  # "helisim run: DDS domain D, run id R, URI[; outside participants: ...]"
@@ -60,9 +60,9 @@ def example(start, name, *args):
     return r, ctl
 
 
-def fly(name, *args, run_args=(), delay_s=0.0):
+def fly(name, *args, run_args=(), delay_s=0.0, duration_s=10):
     """One run with the example as its controller; returns (exit, summary, stderr, example result, its summary)."""
-    proc, start = start_run(name, "--without", "controller", *run_args)
+    proc, start = start_run(name, "--without", "controller", *run_args, duration_s=duration_s)
     time.sleep(delay_s)
     r, ctl = example(start, name, *args)
     rc, s, err = finish(proc)
@@ -164,8 +164,9 @@ def main():
     check("lockstep, hostile: the safe-command frames are deterministic (bit-identical truth twice)",
           rc == 0 and rc2 == 0 and same_truth(tables("hostile_lockstep")[0], tables("hostile_lockstep_b")[0]))
 
-    # Real time: every frame flown; the late share and the latency reported.
-    rc, s, err, r, ctl = fly("realtime", run_args=("--realtime",))
+    # Real time: every frame flown; the late share and the latency reported. 5 s (501 frames) of each real-time run
+    # are wall time: the 1 % share is then 5 frames, and 71 bad commands reach the hostile check.
+    rc, s, err, r, ctl = fly("realtime", run_args=("--realtime",), duration_s=5)
     role = s.get("roles", {}).get("controller", {})
     lat = s.get("latency_us", {})
     late_share = role.get("late", 0) / max(1, role.get("answered", 0))
@@ -174,39 +175,40 @@ def main():
           f"{role.get('safe')} on the safe one; latency p50 {lat.get('p50', 0) / 1e3:.3f} ms, "
           f"p99 {lat.get('p99', 0) / 1e3:.3f} ms")
     check("real time: every frame flown, at most 1 % unanswered (the run's ok rule)",
-          rc == 0 and s.get("ok") and s.get("frames") == 1001 and role.get("unanswered_share", 1.0) <= 0.01,
+          rc == 0 and s.get("ok") and s.get("frames") == 501 and role.get("unanswered_share", 1.0) <= 0.01,
           (rc, role, err[-300:]))
     # Hostile in real time: refused and counted, never flown (a frame flies the newest valid command or the safe one).
-    rc, s, err, r, ctl = fly("hostile_realtime", "--hostile", "7", run_args=("--realtime",))
+    rc, s, err, r, ctl = fly("hostile_realtime", "--hostile", "7", run_args=("--realtime",), duration_s=5)
+    bad_rt = bad_frames(7, 501)
     role = s.get("roles", {}).get("controller", {})
     sent = sum(ctl.get("bad_sent", {}).values())
     print(f"  hostile real time: {sent} bad commands sent, {role.get('rejected')} refused, {role.get('stale')} frames "
           f"on an older command, {role.get('safe')} on the safe one, {role.get('late')} late")
-    ok = rc == 0 and s.get("frames") == 1001 and sent == len(bad) and role.get("rejected") == sent
+    ok = rc == 0 and s.get("frames") == 501 and sent == len(bad_rt) and role.get("rejected") == sent
     if ok:
         t, _ = tables("hostile_realtime")
         flown = t["controls_applied_rad"]
         ok = (np.isfinite(flown).all() and np.abs(flown).max() <= 1.0
-              and not np.isin(t["command_frame"], bad).any())
+              and not np.isin(t["command_frame"], bad_rt).any())
     check("real time, hostile: every bad command refused and counted, none flown, run completes", ok,
           (rc, role, ctl, err[-300:]))
 
-    # An outside controller that dies 3 s into a real-time run: the run flies on (the newest command, then the safe
+    # An outside controller that dies 1.5 s into a 5 s real-time run: the run flies on (the newest command, then the safe
     # one) and completes, but the role left ~70 % of the frames unanswered, beyond the 1 % share: not ok, exit 1.
     # Every unanswered frame but the last (frame N flies no command) flew an older (<= --stale-frames) or the safe one.
-    proc, start = start_run("dies", "--without", "controller", "--realtime")
+    proc, start = start_run("dies", "--without", "controller", "--realtime", duration_s=5)
     env = dict(os.environ, CYCLONEDDS_URI=start["uri"])
     ctl = subprocess.Popen([EXAMPLE, "--domain", str(start["domain"])], env=env, stdout=subprocess.DEVNULL,
                            stderr=subprocess.DEVNULL)
-    time.sleep(3.0)
+    time.sleep(1.5)
     ctl.kill()
     ctl.wait()
     rc, s, err = finish(proc)
     role = s.get("roles", {}).get("controller", {})
-    print(f"  outside controller killed at 3 s of 10: {role.get('unanswered')} frames unanswered "
+    print(f"  outside controller killed at 1.5 s of 5: {role.get('unanswered')} frames unanswered "
           f"(share {role.get('unanswered_share', 0):.2f}), {role.get('safe')} on the safe command; exit {rc}")
     check("real time, the outside controller dies: every frame flown, the unanswered share reported, not ok",
-          rc == 1 and s.get("frames") == 1001 and not s.get("ok", True) and role.get("unanswered_share", 0) > 0.5
+          rc == 1 and s.get("frames") == 501 and not s.get("ok", True) and role.get("unanswered_share", 0) > 0.5
           and role.get("safe", 0) + role.get("stale", 0) >= role.get("unanswered", 0) - 1, (rc, role, err[-300:]))
 
     # Start-up: the outside controller joins 2 s late; no frame flies before it has joined.
@@ -231,13 +233,14 @@ def main():
           rc == 1 and elapsed < 8.0 and "controller: no announcement" in err and not s.get("ok", True),
           (rc, elapsed, err[-400:]))
     # A run holds its domain (this one waits for a controller that never comes): asking for that domain is refused,
-    # and another run takes the next free one and names it.
-    proc, start = start_run("holder", "--without", "controller", "--join-timeout", "20")
+    # and another run takes the next free one and names it. The holder then ends by its join timeout: 5 s covers the
+    # two runs' start-up (~1 s, a few under the sanitizer); a SIGTERM instead costs 20-30 s (the services waiting to
+    # join do not stop: the runner gives each 10 s, one after the other).
+    proc, start = start_run("holder", "--without", "controller", "--join-timeout", "5")
     taken = subprocess.run([TOOL, "run", "--duration", "1", "--domain", str(start["domain"]), "--out",
                             os.path.join(TMP, "taken.h5")], capture_output=True, text=True, timeout=60)
     other = subprocess.run([TOOL, "run", "--json", "--duration", "1", "--out", os.path.join(TMP, "other.h5")],
                            capture_output=True, text=True, timeout=60)
-    proc.terminate()
     finish(proc)
     other_domain = json.loads(other.stdout).get("domain") if other.stdout.strip() else None
     check("a domain held by a run: --domain refused (exit 2), another run takes another domain and names it",
