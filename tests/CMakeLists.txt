@@ -103,6 +103,8 @@ add_executable(validation_record_writer validation/record_writer.cpp)
 target_link_libraries(validation_record_writer PRIVATE helisim_validation)
 add_test(NAME validate_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/validate_cli_test.py
          $<TARGET_FILE:helisim> $<TARGET_FILE:validation_record_writer>)
+# It runs two validations at a time: two of ctest -j2's slots.
+set_tests_properties(validate_cli_test PROPERTIES PROCESSORS 2)
 # tests/validation/independent_test.py (a rotor speed 5 % low in an independent record must be found) is not
 # registered: it fails (docs/validation.md, issue 13 second and third part); run it by hand with the helisim binary.
 # The recorder's HDF5 dataset end to end: a lockstep run with the avionics box, validated against r50 (payload).
@@ -150,3 +152,9 @@ helisim_test(pilot_input_test pilot_input/pilot_input_test.cpp helisim_pilot_inp
 # helisim-pilot; the dataset's commands against the sticks' mapping, the hand-overs, a frozen axis, a lost device.
 add_test(NAME pilot_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/pilot_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(pilot_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+# The longest tests that run beside others start first (ctest -j runs in descending COST; a fresh clone has no
+# timings of its own), so that none of them is left running alone at the end while the other core waits.
+set_tests_properties(validation_test PROPERTIES COST 300)
+set_tests_properties(validate_cli_test ulog_cli_test PROPERTIES COST 200)
+set_tests_properties(terrain_cli_test nn_controller_test cli_test scipy_crosscheck scipy_crosscheck_self_test
+                     plot_dataset_test PROPERTIES COST 50)

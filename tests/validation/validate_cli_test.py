@@ -9,6 +9,7 @@ import csv
 import json
 import math
 import os
+import concurrent.futures
 import subprocess
 import sys
 import tempfile
@@ -23,14 +24,63 @@ def check(cond, what):
         print("FAIL:", what)
 
 
+# The long validations are started ahead, two at a time (two cores; each is one single-threaded process): run()
+# with the same arguments then waits for the one started ahead.
+pool = concurrent.futures.ThreadPoolExecutor(max_workers=2)
+ahead = {}
+
+
 def run(*args):
+    if args in ahead:
+        return ahead.pop(args).result()
     return subprocess.run([HELISIM, *args], capture_output=True, text=True, timeout=600)
+
+
+def run_ahead(*args, after=None):
+    def job(before=ahead.get(after)):
+        if before is not None:
+            before.result()
+        return subprocess.run([HELISIM, *args], capture_output=True, text=True, timeout=600)
+    ahead[args] = pool.submit(job)
+
+
+def vibrate(src, dst, axes):
+    lines2 = open(src).read().splitlines()
+    h2 = next(i for i, l in enumerate(lines2) if l.startswith("t,"))
+    cols = lines2[h2].split(",")
+    out_lines = lines2[: h2 + 1]
+    for l in lines2[h2 + 1:]:
+        v_ = l.split(",")
+        t = float(v_[0])
+        for phase, axis in enumerate(axes):
+            v_[cols.index(axis)] = repr(float(v_[cols.index(axis)]) + 0.05 * math.sin(2 * math.pi * 3.0 * t + phase))
+        out_lines.append(",".join(v_))
+    with open(dst, "w") as fh:
+        fh.write("\n".join(out_lines) + "\n")
+    return dst
 
 
 with tempfile.TemporaryDirectory() as tmp:
     rec = os.path.join(tmp, "yaw.csv")
     subprocess.run([WRITER, rec, "yaw_damper", "r50", "5", "100", "24"], check=True)
     report = os.path.join(tmp, "report")
+    # Every record first (the checks below say what each one is), then their validations started ahead.
+    two = os.path.join(tmp, "delay_damper.csv")
+    subprocess.run([WRITER, two, "time_delay+yaw_damper", "r50", "1", "100", "24"], check=True)
+    report2 = os.path.join(tmp, "report2")
+    vib_path = vibrate(two, os.path.join(tmp, "vibration.csv"), ["p", "q"])
+    vib_p_path = vibrate(rec, os.path.join(tmp, "vibration_p.csv"), ["p"])
+    ind_path = os.path.join(tmp, "independent.csv")
+    subprocess.run(["/usr/bin/python3", os.path.join(os.path.dirname(os.path.abspath(__file__)), "independent_records.py"),
+                    ind_path, "--seed", "1602", "--effect", "none", "--duration", "20", "--servo-wn", "0"], check=True)
+    av = os.path.join(tmp, "avionics.csv")
+    subprocess.run([WRITER, av, "none", "r50-avionics", "7", "100", "24"], check=True)
+    for args in (("--data", rec, "--json", "--report", report), ("--data", two, "--json", "--report", report2),
+                 ("--data", vib_path, "--json"), ("--data", ind_path, "--json"), ("--data", vib_p_path, "--json"),
+                 ("--data", av, "--json", "--suggest-test"), ("--data", av, "--suggest-test")):
+        run_ahead("validate", *args)
+    run_ahead("validate", "--data", two, "--params", os.path.join(report2, "extended_params.toml"), "--json",
+              after=("validate", "--data", two, "--json", "--report", report2))
     p = run("validate", "--data", rec, "--json", "--report", report)
     check(p.returncode == 0, f"validate exit {p.returncode}: {p.stderr}")
     out = json.loads(p.stdout)
@@ -75,10 +125,7 @@ with tempfile.TemporaryDirectory() as tmp:
     # record (validate finds nothing more) with the first run's final cost as its baseline. Seed 1 draws a damper of
     # 0.10 rad/(rad/s) behind a tail-rotor delay of 0.033 s: the plant's damper acts through the servo, and a high
     # gain behind a long delay destabilises the yaw loop (the record of seed 12 leaves the hover envelope).
-    two = os.path.join(tmp, "delay_damper.csv")
-    subprocess.run([WRITER, two, "time_delay+yaw_damper", "r50", "1", "100", "24"], check=True)
     truth = {l.split()[2]: float(l.split("=")[1]) for l in open(two) if l.startswith("# truth ")}
-    report2 = os.path.join(tmp, "report2")
     first = json.loads(run("validate", "--data", two, "--json", "--report", report2).stdout)
     names = [f["effect"] for f in first["findings"]]
     check(first["verdict"] == "explained" and "time_delay" in names and "yaw_damper" in names,
@@ -130,22 +177,6 @@ with tempfile.TemporaryDirectory() as tmp:
     # first); a vehicle-side effect is tentative when more than half of what it explains lies in misfit channels
     # where it leaves more misfit (final cost - 1) than it explains, a finding otherwise. The damper explains the
     # yaw channel, which the vibration does not touch: named (finding or tentative, by the rule) within 20 %.
-    def vibrate(src, dst, axes):
-        lines2 = open(src).read().splitlines()
-        h2 = next(i for i, l in enumerate(lines2) if l.startswith("t,"))
-        cols = lines2[h2].split(",")
-        out_lines = lines2[: h2 + 1]
-        for l in lines2[h2 + 1:]:
-            v_ = l.split(",")
-            t = float(v_[0])
-            for phase, axis in enumerate(axes):
-                v_[cols.index(axis)] = repr(float(v_[cols.index(axis)]) + 0.05 * math.sin(2 * math.pi * 3.0 * t + phase))
-            out_lines.append(",".join(v_))
-        with open(dst, "w") as fh:
-            fh.write("\n".join(out_lines) + "\n")
-        return dst
-
-    vib_path = vibrate(two, os.path.join(tmp, "vibration.csv"), ["p", "q"])
     v = json.loads(run("validate", "--data", vib_path, "--json").stdout)
     check(v["verdict"] == "unexplained", f"vibration record: verdict {v['verdict']}")
     check({"p", "q"} <= set(v["residual"]["channels"]), f"vibration in p, q: residual channels {v['residual']['channels']}")
@@ -185,10 +216,7 @@ with tempfile.TemporaryDirectory() as tmp:
     # printed linear model, turbulence, coloured gyro noise, ideal servos): its misfit against r50 (unmodelled gusts
     # and the linear model's yaw) is what the fit can absorb. Every vehicle-side effect named is wrong, so none may
     # be a finding: what is fitted is tentative, and the rule above holds.
-    ind = os.path.join(tmp, "independent.csv")
-    subprocess.run(["/usr/bin/python3", os.path.join(os.path.dirname(os.path.abspath(__file__)), "independent_records.py"),
-                    ind, "--seed", "1602", "--effect", "none", "--duration", "20", "--servo-wn", "0"], check=True)
-    n = json.loads(run("validate", "--data", ind, "--json").stdout)
+    n = json.loads(run("validate", "--data", ind_path, "--json").stdout)
     check(not [f["effect"] for f in n["findings"] if f["effect"] in vehicle_side],
           f"independent nominal record: confident wrong findings {[f['effect'] for f in n['findings']]}")
     check(n["final"]["cost"] == n["baseline"]["cost"] or n.get("tentative_findings"),
@@ -197,7 +225,7 @@ with tempfile.TemporaryDirectory() as tmp:
 
     # A misfit in one channel does not make what is found in the others tentative: the damper record (yaw) with the
     # vibration on p alone stays unexplained in p, and the damper, which explains r, is a finding within 20 %.
-    w = json.loads(run("validate", "--data", vibrate(rec, os.path.join(tmp, "vibration_p.csv"), ["p"]), "--json").stdout)
+    w = json.loads(run("validate", "--data", vib_p_path, "--json").stdout)
     check(w["verdict"] == "unexplained" and "p" in w.get("misfit_channels", []),
           f"vibration on p: verdict {w['verdict']}, misfit channels {w.get('misfit_channels')}")
     check_rule(w, "vibration on p")
@@ -241,8 +269,6 @@ with tempfile.TemporaryDirectory() as tmp:
     check(f"{turbulent}: wind.turbulence.enabled: " in r.stderr, f"file: key: reason in {r.stderr.strip()}")
 
     # The thesis's avionics box: a payload in a record of r50-avionics against r50.
-    av = os.path.join(tmp, "avionics.csv")
-    subprocess.run([WRITER, av, "none", "r50-avionics", "7", "100", "24"], check=True)
     out = json.loads(run("validate", "--data", av, "--json", "--suggest-test").stdout)
     check(out["findings"] and out["findings"][0]["effect"] == "payload", "avionics box named payload")
     # --suggest-test: one input per alternative listed, each one simulate accepts.
@@ -299,6 +325,8 @@ with tempfile.TemporaryDirectory() as tmp:
     for opt in (["--plot", os.path.join(tmp, "x.png")], ["--terrain", "builtin:flat"], ["--bare"]):
         r = run("validate", "--data", rec, *opt)
         check(r.returncode == 2 and opt[0] in r.stderr, f"{opt[0]} refused with exit 2: {r.returncode} {r.stderr.strip()}")
+    pool.shutdown()
+    check(not ahead, f"every validation started ahead was used: {list(ahead)}")
 
 print("validate_cli_test:", "FAILED" if failures else "ok", len(failures))
 sys.exit(1 if failures else 0)
