@@ -35,7 +35,9 @@ SKIP = 77
 SAFE = 9223372036854775807  # idl/vehicle_state.idl COMMAND_FRAME_SAFE
 G = 9.80665
 DT = 0.01
-RT_DURATION_S, LS_DURATION_S = 8.0, 3.0
+# Real time 5 s (was 8 s): the 200 ms partition starts mid-flight, at half the fault-free run's packets (frames
+# ~220-240 of 501), and fresh commands must return within 1 s of its end, over 2 s before the run's.
+RT_DURATION_S, LS_DURATION_S = 5.0, 3.0
 PARTITION_MS = 200.0
 RESULTS = []
 
