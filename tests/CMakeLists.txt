@@ -36,32 +36,32 @@ add_test(NAME scipy_crosscheck COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_D
 add_test(NAME scipy_crosscheck_self_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/crosscheck/scipy_crosscheck.py --self-test $<TARGET_FILE:helisim>)
 # The distributed runtime: five processes over Cyclone DDS on loopback (helisim run).
 add_test(NAME runtime_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/runtime_test.py $<TARGET_FILE:helisim>)
-set_tests_properties(runtime_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+set_tests_properties(runtime_test PROPERTIES TIMEOUT 600 RESOURCE_LOCK dds)
 # An outside controller written from docs/contract.md (examples/) flies lockstep and real time; start-up, refusals.
 add_test(NAME outside_participant_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/outside_participant_test.py $<TARGET_FILE:helisim>)
-set_tests_properties(outside_participant_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+set_tests_properties(outside_participant_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds)
 # The fused executor (one process, no DDS) records the distributed run's tables bit for bit; its refusals.
 add_test(NAME fused_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/fused_test.py $<TARGET_FILE:helisim>)
-set_tests_properties(fused_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+set_tests_properties(fused_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds)
 # A hostile controller (tests/runtime/hostile_participant.c): NaN, inf, out of range, wrong and future frames, bad
 # stamps, a 10 kHz flood, wrong-size CDR; every one refused, counted by kind, never flown, in both modes.
 add_executable(helisim-hostile runtime/hostile_participant.c)
 target_link_libraries(helisim-hostile PRIVATE helisim_msgs m Threads::Threads)
 set_target_properties(helisim-hostile PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HELISIM_BIN_DIR})
 add_test(NAME hostile_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/hostile_test.py $<TARGET_FILE:helisim>)
-set_tests_properties(hostile_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+set_tests_properties(hostile_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds)
 
 # DDS Security (docs/security.md): a secured run, and participants it must keep out (tests/runtime/intruder_participant.c).
 add_executable(helisim-intruder runtime/intruder_participant.c)
 target_link_libraries(helisim-intruder PRIVATE helisim_msgs)
 set_target_properties(helisim-intruder PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HELISIM_BIN_DIR})
 add_test(NAME security_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/security_test.py $<TARGET_FILE:helisim>)
-set_tests_properties(security_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
+set_tests_properties(security_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds SKIP_RETURN_CODE 77)
 add_test(NAME security_netns_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/security_test.py $<TARGET_FILE:helisim> --netns)
 set_tests_properties(security_netns_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE SKIP_RETURN_CODE 77 LABELS release_only)
 # FlightGear live view: native-FDM packets received over UDP, decoded from the layout, against truth.
 add_test(NAME flightgear_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/flightgear_test.py $<TARGET_FILE:helisim>)
-set_tests_properties(flightgear_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+set_tests_properties(flightgear_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds)
 # docs/contract.md's generated tables and IDL against the code (helisim contract).
 add_test(NAME contract_doc_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/contract_doc_test.py $<TARGET_FILE:helisim>)
 # The services as separate hosts: two network namespaces joined by veth, the lab XML (SKIP without root).
@@ -110,7 +110,7 @@ set_tests_properties(validate_cli_test PROPERTIES PROCESSORS 2)
 # The recorder's HDF5 dataset end to end: a lockstep run with the avionics box, validated against r50 (payload).
 add_test(NAME validate_hdf5_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/validate_hdf5_test.py
          $<TARGET_FILE:helisim>)
-set_tests_properties(validate_hdf5_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+set_tests_properties(validate_hdf5_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds)
 # Long system tests run once, in the Release pass; the sanitizer pass skips them (tools/setup.sh: -LE release_only).
 set_tests_properties(netns_test validation_test validate_hdf5_test PROPERTIES LABELS release_only)
 # The vehicle every command flies (libs/plant), at analytic points; and the one loader of its configuration.
@@ -119,23 +119,23 @@ helisim_test(plant_no_allocation_test plant/plant_no_allocation_test.cpp helisim
 # The plant through the command line: a parameter file's delay flies in simulate; simulate --scenario and
 # run --lockstep record the same truth; what simulate cannot fly is refused.
 add_test(NAME plant_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plant/plant_cli_test.py $<TARGET_FILE:helisim>)
-set_tests_properties(plant_cli_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+set_tests_properties(plant_cli_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds)
 helisim_test(plant_keys_test plant/plant_keys_test.cpp helisim_plant)
 # Batch plans (issue 14): parsing, bad input, grids, lists and seeded draws, hashes, shards.
 helisim_test(plan_test batch/plan_test.cpp helisim_batch tomlplusplus::tomlplusplus)
 # helisim batch end to end: bad plans, a failing run, the progress bar, kill -9 and --resume, identical tables, a full
 # disk (tmpfs in a private mount namespace), shards and merge.
 add_test(NAME batch_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/batch/batch_test.py $<TARGET_FILE:helisim>)
-set_tests_properties(batch_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+set_tests_properties(batch_test PROPERTIES TIMEOUT 600 RESOURCE_LOCK dds)
 # deploy/slurm/batch_array.sh on a real single-machine Slurm (munged, slurmctld, slurmd started by the test; root).
 add_test(NAME slurm_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/batch/slurm_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(slurm_test PROPERTIES TIMEOUT 400 RUN_SERIAL TRUE SKIP_RETURN_CODE 77 LABELS release_only)
 # docs/datasets.md's h5py example, run as written on a batch.
 add_test(NAME datasets_doc_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/batch/datasets_doc_test.py $<TARGET_FILE:helisim>)
-set_tests_properties(datasets_doc_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+set_tests_properties(datasets_doc_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds)
 # helisim batch summarize: the plots, and the recorded ground effect against Cheeseman-Bennett.
 add_test(NAME batch_summarize_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/batch/summarize_test.py $<TARGET_FILE:helisim>)
-set_tests_properties(batch_summarize_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+set_tests_properties(batch_summarize_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds)
 # PX4 ULog flight logs (issue 13): the parser and the mapping on logs built byte by byte; validate on logs written by
 # an independent Python writer, against their CSV twins; bad logs and mappings exit 2 with file:offset.
 helisim_test(ulog_test flight_log/ulog_test.cpp helisim_flight_log)
@@ -151,7 +151,7 @@ helisim_test(pilot_input_test pilot_input/pilot_input_test.cpp helisim_pilot_inp
 # The pilot in the loop end to end: a recorded struct input_event stream (written in Python) replayed through
 # helisim-pilot; the dataset's commands against the sticks' mapping, the hand-overs, a frozen axis, a lost device.
 add_test(NAME pilot_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/pilot_test.py $<TARGET_FILE:helisim>)
-set_tests_properties(pilot_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+set_tests_properties(pilot_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds)
 # The longest tests that run beside others start first (ctest -j runs in descending COST; a fresh clone has no
 # timings of its own), so that none of them is left running alone at the end while the other core waits.
 set_tests_properties(validation_test PROPERTIES COST 300)

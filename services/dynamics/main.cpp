@@ -245,6 +245,7 @@ std::string join(const std::vector<const Role*>& required, const Endpoints& e,
       if (!problem.empty()) missing += (missing.empty() ? "" : "; ") + problem;
     }
     if (missing.empty()) return "";
+    if (helisim::runtime::stop_requested().load()) return "start-up: stopped (SIGINT or SIGTERM) while waiting for: " + missing;
     if (monotonic_s() > deadline) {
       std::ostringstream m;
       m << "start-up: not every role joined within " << timeout_s << " s (--join-timeout): " << missing;

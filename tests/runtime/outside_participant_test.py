@@ -13,6 +13,7 @@ Usage: /usr/bin/python3 tests/runtime/outside_participant_test.py PATH_TO_HELISI
 """
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -232,10 +233,22 @@ def main():
     check("no outside controller: exit 1 within the join timeout (+5 s), naming the controller",
           rc == 1 and elapsed < 8.0 and "controller: no announcement" in err and not s.get("ok", True),
           (rc, elapsed, err[-400:]))
+    # SIGTERM to a run still waiting for its controller: the dynamics stops waiting, and the services that wait to
+    # join get SIGTERM after 2 s together. Bound 8 s: those 2 s, the SIGTERM's exits, and the 5 s the runner gives a
+    # stopping dynamics; before, each waiting service was given 10 s in turn (40 s in all).
+    proc, _ = start_run("interrupted", "--without", "controller", "--join-timeout", "60")
+    time.sleep(1.0)
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGTERM)
+    rc, s, err = finish(proc)
+    elapsed = time.monotonic() - t0
+    print(f"  SIGTERM while waiting for the controller: exit {rc} after {elapsed:.2f} s")
+    check("SIGTERM while waiting to join: every service stops within 8 s, the stop named, not ok",
+          rc == 1 and elapsed < 8.0 and "stopped (SIGINT or SIGTERM) while waiting for" in err
+          and "did not exit within" not in err, (rc, elapsed, err[-400:]))
     # A run holds its domain (this one waits for a controller that never comes): asking for that domain is refused,
     # and another run takes the next free one and names it. The holder then ends by its join timeout: 5 s covers the
-    # two runs' start-up (~1 s, a few under the sanitizer); a SIGTERM instead costs 20-30 s (the services waiting to
-    # join do not stop: the runner gives each 10 s, one after the other).
+    # two runs' start-up (~1 s, a few under the sanitizer).
     proc, start = start_run("holder", "--without", "controller", "--join-timeout", "5")
     taken = subprocess.run([TOOL, "run", "--duration", "1", "--domain", str(start["domain"]), "--out",
                             os.path.join(TMP, "taken.h5")], capture_output=True, text=True, timeout=60)

@@ -608,6 +608,15 @@ Supervision supervise(const RunOptions& o, std::vector<Process>& processes, cons
     err << "helisim run: dynamics exited with " << dynamics.exit_code << " (signal " << dynamics.exit_code - 128
         << ") at " << since_start_s() << " s; not restarted (it is the clock): the run ends\n";
   }
+  if (interrupted.load()) {
+    // Interrupted: a service that had joined ends through the clock's end within a moment; one still waiting to join
+    // would wait its join timeout, one after another. After 2 s for all of them together, the rest get SIGTERM.
+    const auto grace_end = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+    for (auto& p : processes) wait_for(p, std::max(std::chrono::steady_clock::duration::zero(),
+                                                    grace_end - std::chrono::steady_clock::now()));
+    for (auto& p : processes)
+      if (p.exit_code < 0 && p.pid > 0) kill(p.pid, SIGTERM);
+  }
   for (auto& p : processes) {
     if (!wait_for(p, std::chrono::seconds(10))) {
       err << "helisim run: " << p.name << " did not exit within 10 s of the end; stopping it\n";
