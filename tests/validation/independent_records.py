@@ -177,7 +177,8 @@ def draw(effect, rng):
          "rotor_speed_ratio": 1.0}
     sign = lambda: 1.0 if rng.uniform() < 0.5 else -1.0
     if effect == "time_delay":
-        t["delay_s"] = list(rng.uniform(0.03, 0.1, 4))
+        # Whole steps of the 0.01 s grid the delay line runs on, so that the truth is the delay the record has.
+        t["delay_s"] = [round(d / 0.01) * 0.01 for d in rng.uniform(0.03, 0.1, 4)]
     elif effect == "control_phase":
         t["control_phase_deg"] = sign() * rng.uniform(10.0, 30.0)
     elif effect == "input_scale":
@@ -241,7 +242,9 @@ def simulate(truth, seed, duration_s, dt=0.01, gust_sigma=0.1, colour_sigma=0.00
     link = link @ rot
     wn, zeta, rate_limit = servo_wn, 0.7, 3.0
     delay_steps = [int(round(d / dt)) for d in truth["delay_s"]]
-    buffers = [[0.0] * (n + 1) for n in delay_steps]
+    # n steps of delay: n values held (the applied command of step k is the linked command of step k - n; with
+    # n + 1 held every channel had one step, 0.01 s, more delay than the truth said, also with no delay hidden).
+    buffers = [[0.0] * n for n in delay_steps]
     servo_pos, servo_vel = np.zeros(4), np.zeros(4)
     x = np.zeros(11)
     gust = np.zeros(3)
