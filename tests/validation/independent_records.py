@@ -6,7 +6,8 @@ its swapped cyclic columns put back: docs/model.md Finding 4), plus the heading 
 erratum (Finding 7) is taken out of N_u, N_v, N_w with Appendix A's m g, Omega and I_z (--printed-climb-power keeps
 it). Around it, written here from their definitions:
   - the linkage: the cyclic commands rotated by `control_phase_deg` (b1' = b1 cos - a1 sin, a1' = b1 sin + a1 cos)
-    and each channel times `input_scale`;
+    and each channel times `input_scale`, on the whole command (the recorded trim is the linkage's inverse of the
+    hover trim);
   - second-order servos (natural frequency 40 rad/s, damping 0.7) with a rate limit of 3 rad/s, and pure delays
     (a buffer of 0.01 s steps);
   - Dryden-like turbulence: first-order Gauss-Markov gusts (0.1 m/s, L/V = 1 s) that the airframe's velocity
@@ -240,6 +241,9 @@ def simulate(truth, seed, duration_s, dt=0.01, gust_sigma=0.1, colour_sigma=0.00
     rot = np.eye(4)
     rot[1, 1], rot[1, 2], rot[2, 1], rot[2, 2] = math.cos(phase), -math.sin(phase), math.sin(phase), math.cos(phase)
     link = link @ rot
+    # The linkage acts on the whole command (servo throw, gearing, a rotated swashplate), so the pilot holds the
+    # command whose linked value is the hover trim, L^-1 trim (as a pilot of helisim's plant does: libs/actuators).
+    trim_cmd = np.linalg.solve(link, np.array([trim["coll_mr"], trim["b1"], trim["a1"], trim["coll_tr"]]))
     wn, zeta, rate_limit = servo_wn, 0.7, 3.0
     delay_steps = [int(round(d / dt)) for d in truth["delay_s"]]
     # n steps of delay: n values held (the applied command of step k is the linked command of step k - n; with
@@ -273,7 +277,7 @@ def simulate(truth, seed, duration_s, dt=0.01, gust_sigma=0.1, colour_sigma=0.00
         pilot = hands * pilot + (1 - hands) * (-k_lqr @ meas)
         cmd = pilot + (excitation(tk) if k >= 0 else 0.0)
         if k >= 0:
-            rows.append([tk, cmd[0] + trim["coll_mr"], cmd[1] + trim["b1"], cmd[2] + trim["a1"], cmd[3] + trim["coll_tr"],
+            rows.append([tk, cmd[0] + trim_cmd[0], cmd[1] + trim_cmd[1], cmd[2] + trim_cmd[2], cmd[3] + trim_cmd[3],
                          vel[0], vel[1], vel[2], gyro[0], gyro[1], gyro[2],
                          att[0] + trim["phi"], att[1] + trim["theta"], att[2]])
         # Linkage, delay, second-order servo with a rate limit (semi-implicit Euler at dt).
