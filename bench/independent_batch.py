@@ -218,6 +218,19 @@ def summarise(results, effects, servos, check, base):
     if old_n:
         print(f"vehicle-side estimates inside +-2 sigma: long-run variance {new_in} of {old_n} ({new_in / old_n:.3f}), "
               f"segments taken as independent {old_in} of {old_n} ({old_in / old_n:.3f})")
+    # validate's own calibrated sigma (the sandwich with its systematic floor, issue 13), where the file has it.
+    cal_in, cal_n = 0, 0
+    for e in effects:
+        for key, get in KEYS.get(e, []):
+            for _, truth, r in results[e]:
+                for x in r["findings"] + r.get("tentative_findings", []):
+                    if x["effect"] != e or x["parameters"].get(key) is None or "uncertainty_calibrated" not in x:
+                        continue
+                    sig = x["uncertainty_calibrated"].get(key)
+                    cal_n += 1
+                    cal_in += sig is not None and abs(x["parameters"][key] - get(truth)) <= 2 * sig
+    if cal_n:
+        print(f"coverage of +-2 uncertainty_calibrated (validate's floor): {cal_in} of {cal_n} ({cal_in / cal_n:.3f})")
     cov = all_in / all_n if all_n else float("nan")
     print(f"coverage of +-2 sigma over all estimated parameters (findings and tentative): {all_in} of {all_n} ({cov:.3f})")
     if all_n and cov < 0.9:

@@ -1,0 +1,160 @@
+"""Seeded batch of independent records (issue 13 item 9): `helisim validate` on records of
+tests/validation/independent_records.py (the thesis's printed linear model, no helisim code), with seeds drawn per run.
+
+Per effect RECORDS records (default 10) of DURATION s, validated against the 8-DOF r50 model. Checked, each against
+a threshold from the issue's goals or the generator's physics (stated beside it, not from validate's output):
+  - false findings: no record gets a confident finding of an effect that was not hidden (the issue's "never a
+    confident wrong finding");
+  - detection: the hidden effect named as a finding in at least k of n records, k the binomial 2 % quantile at the
+    issue's 90 % goal (a record set that meets the goal fails this at most 2 % of the runs);
+  - parameter error: the p90 of |estimate - truth| below a physical resolution per effect (PARAM_TOL);
+  - +-2 sigma coverage of validate's `uncertainty_calibrated` over every estimated parameter: at least the binomial
+    2 % quantile at the 90 % goal.
+The records are flown without gusts or coloured gyro noise, with ideal servos (--servo-wn 0 --gust-sigma 0
+--colour-sigma 0): r50 cannot replay turbulence, and with it every record stays `unexplained` (docs/validation.md).
+
+On a failure it prints the batch seed and the command that re-runs the batch. Exit 77 (skipped) without numpy/scipy.
+
+Usage: independent_batch_test.py HELISIM [--records N] [--duration S] [--effects a,b] [--seed S] [--jobs J]
+"""
+import argparse
+import concurrent.futures
+import json
+import os
+import random
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+GEN = os.path.join(HERE, "independent_records.py")
+GEN_ARGS = ["--servo-wn", "0", "--gust-sigma", "0", "--colour-sigma", "0"]
+CH = ["coll_mr", "b1", "a1", "coll_tr"]
+# Fit key and truth per hidden effect.
+KEYS = {
+    "time_delay": [("delay_%s_s" % c, lambda t, i=i: t["delay_s"][i]) for i, c in enumerate(CH)],
+    "input_scale": [("input_scale_%s" % c, lambda t, i=i: t["input_scale"][i]) for i, c in enumerate(CH)],
+    "sensor_bias": [("bias_%s_rad_s" % c, lambda t, i=i: t["gyro_bias_rad_s"][i]) for i, c in enumerate("pqr")],
+}
+# p90 of |estimate - truth|:
+#  - delays: 0.02 s, the analysis grid validate interpolates the record onto (ValidationOptions::grid_dt_s);
+#  - input scales: 0.0375, a quarter of the smallest scale error the generator draws (0.15), so a fitted scale still
+#    tells the drawn error from none;
+#  - gyro biases: 0.0025 rad/s, a quarter of the smallest bias drawn (0.01 rad/s), for the same reason.
+PARAM_TOL = {"time_delay": 0.02, "input_scale": 0.0375, "sensor_bias": 0.0025}
+GOAL = 0.9        # the issue's detection and coverage goal
+ALPHA = 0.02      # a batch meeting the goal fails a rate check at most this often
+
+
+def min_count(n, p=GOAL, alpha=ALPHA):
+    """The smallest k with P(X < k) <= alpha for X ~ Binomial(n, p)."""
+    from scipy.stats import binom
+    k = 0
+    while binom.cdf(k, n, p) <= alpha:
+        k += 1
+    return k
+
+
+def run_one(helisim, effect, seed, duration, tmp):
+    csv = os.path.join(tmp, f"{effect}_{seed}.csv")
+    tj = os.path.join(tmp, f"{effect}_{seed}.json")
+    subprocess.run(["/usr/bin/python3", GEN, csv, "--seed", str(seed), "--effect", effect, "--duration", str(duration),
+                    "--truth-json", tj] + GEN_ARGS, check=True, capture_output=True, text=True)
+    out = subprocess.run([helisim, "validate", "--data", csv, "--params", "r50", "--json"], check=True,
+                         capture_output=True, text=True).stdout
+    return effect, seed, json.load(open(tj)), json.loads(out)
+
+
+def p90(v):
+    v = sorted(v)
+    return v[min(len(v) - 1, int(round(0.9 * (len(v) - 1))))] if v else float("nan")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("helisim")
+    ap.add_argument("--records", type=int, default=10)
+    ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--effects", default="none,time_delay,sensor_bias")
+    ap.add_argument("--seed", type=int)
+    ap.add_argument("--jobs", type=int, default=2)
+    o = ap.parse_args()
+    try:
+        import numpy, scipy.linalg, scipy.stats  # noqa: F401  the generator's and min_count's
+    except ImportError as e:
+        print(f"SKIP: the independent generator needs numpy and scipy ({e})")
+        return 77
+    effects = o.effects.split(",")
+    for e in effects:
+        if e != "none" and e not in KEYS:
+            print(f"independent_batch_test.py: --effects: '{e}' has no check here (one of none, {', '.join(KEYS)})")
+            return 2
+    base = o.seed if o.seed is not None else random.SystemRandom().randrange(1, 10**6)
+    rerun = (f"/usr/bin/python3 {os.path.abspath(__file__)} {o.helisim} --records {o.records} --duration {o.duration:g} "
+             f"--effects {o.effects} --seed {base}")
+    print(f"batch seed {base} (record seeds {base * 100}..{base * 100 + o.records - 1}); re-run: {rerun}", flush=True)
+    t0 = time.monotonic()
+    results = {e: [] for e in effects}
+    with tempfile.TemporaryDirectory() as tmp, concurrent.futures.ThreadPoolExecutor(o.jobs) as pool:
+        futures = [pool.submit(run_one, o.helisim, e, base * 100 + i, o.duration, tmp)
+                   for e in effects for i in range(o.records)]
+        for f in concurrent.futures.as_completed(futures):
+            effect, seed, truth, r = f.result()
+            results[effect].append((seed, truth, r))
+            print(f"{effect} seed {seed}: {r['verdict']}, findings {[x['effect'] for x in r['findings']]}, "
+                  f"tentative {[x['effect'] for x in r.get('tentative_findings', [])]}", flush=True)
+    failed = []
+    cover_in = cover_n = sandwich_in = 0
+    print("\neffect        records  detected (min)  false  parameter               p90 error (max)  in +-2 sigma_cal")
+    for e in effects:
+        rs = sorted(results[e], key=lambda x: x[0])
+        false = [s for s, _, r in rs if any(x["effect"] != e for x in r["findings"])]
+        if false:
+            failed.append(f"{e}: confident wrong findings in records {false}")
+        det, need = 0, 0
+        if e in KEYS:
+            det = sum(1 for _, _, r in rs if e in [x["effect"] for x in r["findings"]])
+            need = min_count(len(rs))
+            if det < need:
+                failed.append(f"{e}: detected in {det} of {len(rs)}, below {need} (90 % goal, 2 % binomial quantile)")
+        lines = []
+        for key, get in KEYS.get(e, []):
+            errs, inside, n = [], 0, 0
+            for seed, truth, r in rs:
+                for x in r["findings"] + r.get("tentative_findings", []):
+                    if x["effect"] != e or x["parameters"].get(key) is None:
+                        continue
+                    est, tv = x["parameters"][key], get(truth)
+                    sig = x.get("uncertainty_calibrated", {}).get(key)
+                    errs.append(abs(est - tv))
+                    n += 1
+                    inside += sig is not None and abs(est - tv) <= 2 * sig
+                    sw = x["uncertainty"].get(key)
+                    sandwich_in += sw is not None and abs(est - tv) <= 2 * sw
+            cover_in += inside
+            cover_n += n
+            err = p90(errs)
+            if errs and not err <= PARAM_TOL[e]:
+                failed.append(f"{e}: {key} p90 error {err:.4g} above {PARAM_TOL[e]:g}")
+            lines.append(f"{key:22s}  {err:10.4g} ({PARAM_TOL[e]:g})  {inside}/{n}")
+        head = f"{e:13s} {len(rs):7d}  {det:4d} ({need:2d})      {len(false):5d}  "
+        print(head + (lines[0] if lines else "-"))
+        for line in lines[1:]:
+            print(" " * len(head) + line)
+    if cover_n:
+        need = min_count(cover_n)
+        print(f"+-2 sigma coverage, uncertainty_calibrated: {cover_in} of {cover_n} ({cover_in / cover_n:.3f}), "
+              f"at least {need} needed; the sandwich `uncertainty` alone: {sandwich_in} of {cover_n}")
+        if cover_in < need:
+            failed.append(f"+-2 sigma coverage {cover_in} of {cover_n}, below {need} (90 % goal, 2 % binomial quantile)")
+    print(f"wall {time.monotonic() - t0:.0f} s for {sum(len(v) for v in results.values())} records")
+    if failed:
+        print(f"FAILED (batch seed {base}; re-run: {rerun}):\n  " + "\n  ".join(failed))
+        return 1
+    print("OK")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
