@@ -110,6 +110,8 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
                         {"parameters", named(f.parameters)},
                         {"uncertainty", named(f.uncertainty)},
                         {"uncertainty_independent_segments", named(f.uncertainty_independent_segments)},
+                        {"uncertainty_calibrated", named(f.uncertainty_calibrated)},
+                        {"systematic_floor", named(f.systematic_floor)},
                         {"not_identifiable", unknown},
                         {"alternatives", alternatives},
                         {"cost_before", f.cost_before},
@@ -261,7 +263,8 @@ int validate_command(const ValidateOptions& o, const VehicleConfig& vehicle, std
     for (const auto& f : r.findings) {
       out << "  " << f.name << ": gain " << f.gain << ", cost " << f.cost_before << " -> " << f.cost_after << "\n";
       for (std::size_t i = 0; i < f.parameters.size(); ++i)
-        out << "    " << f.parameters[i].key << " = " << f.parameters[i].value << " +- " << f.uncertainty[i].value << "\n";
+        out << "    " << f.parameters[i].key << " = " << f.parameters[i].value << " +- " << f.uncertainty[i].value
+            << " (calibrated +- " << f.uncertainty_calibrated[i].value << ")\n";
       out << "    evidence: " << f.evidence << "\n";
     }
     for (const auto& f : r.tentative)

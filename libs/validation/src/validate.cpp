@@ -1204,6 +1204,27 @@ void vehicle_findings(Selection& sel, const Prepared& prep, const ExtensionValue
   }
 }
 
+/// The calibrated uncertainty of every finding: the sandwich sigma with the systematic floor of the misfit the final
+/// model leaves (ValidationOptions::floor_range_fraction); a gyro bias with its constant floor (bias_floor_rad_s).
+void calibrate(const ValidationOptions& o, double final_cost, std::vector<Finding>& findings) {
+  const auto& t = extension_param_table();
+  const double excess = std::max(final_cost - 1.0, 0.0);
+  for (Finding& f : findings) {
+    f.uncertainty_calibrated.clear();
+    f.systematic_floor.clear();
+    for (const NamedValue& u : f.uncertainty) {
+      double fl = 0.0;
+      if (f.effect == Effect::kSensorBias)
+        fl = o.bias_floor_rad_s;
+      else if (!effect_info(f.effect).sensor_side)
+        for (const auto& p : t)
+          if (u.key == p.key) fl = o.floor_range_fraction * (p.upper - p.lower) * std::sqrt(excess);
+      f.systematic_floor.push_back({u.key, std::isfinite(u.value) ? fl : kNaN});
+      f.uncertainty_calibrated.push_back({u.key, std::hypot(u.value, fl)});
+    }
+  }
+}
+
 /// Per-channel costs and Theil coefficients, and the traces, before and after; the trim offsets.
 void channel_results(const Prepared& prep, const std::vector<double>& res_before, const ReplayOutput& before,
                      const std::vector<double>& res_after, const ReplayOutput& after, ValidationResult& result) {
@@ -1623,6 +1644,7 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   result.residual = residual_evidence(prep, res_after);
   channel_results(prep, res_before, before, res_after, after, result);
   frequency_domain(prep, base, ext, before, sel.current.ext, after, result);
+  calibrate(settings, result.final_cost, findings);
   write_evidence(result, findings);
   alternatives(pr, prep, sel, settings, findings);
   channel_attribution(pr, nominal, sel.current.ext, res_after, findings, result);

@@ -75,6 +75,17 @@ struct ValidationOptions {
   double alternative_bic = 10.0;///< single fits within this BIC of the first finding are listed as its alternatives
   /// A parameter whose one sigma exceeds this fraction of its range is not identifiable (Fisher information too small).
   double max_sigma_fraction = 0.25;
+  /// Systematic floor of the vehicle side's calibrated uncertainty (Finding::uncertainty_calibrated): the structural
+  /// mismatch the sandwich cannot see (a bias of the pseudo-true parameter, not a variance), grown with the misfit the
+  /// final model leaves beyond noise, J - 1 (J the final cost, noise = 1), in units of the parameter's search range:
+  /// sigma_cal^2 = sigma^2 + max(J - 1, 0) (floor_range_fraction * range)^2.
+  /// 0.0164 is trained on independent records (tests/validation/independent_records.py, batch seed 41, 42 records,
+  /// 66 vehicle-side estimates): the 0.95 quantile of the value each estimate needs to hold its truth inside +-2
+  /// sigma_cal (bench/coverage_floor.py --train; docs/validation.md "Issue 13, fourth part"), tested on other seeds.
+  double floor_range_fraction = 0.0164;
+  /// The sensor side's constant floor for a gyro bias [rad/s], trained the same way (18 estimates of the same batch):
+  /// the kinematic fit has no cost in noise units to grow it with. The gyro filter's time constant gets none.
+  double bias_floor_rad_s = 0.00032;
   std::vector<Effect> candidates;  ///< empty: every effect
 };
 
@@ -110,6 +121,10 @@ struct Finding {
   /// One-sigma with the segments' scores taken as independent (the covariance before issue 13's long-run variance),
   /// for comparison; the sensor side's findings have none.
   std::vector<NamedValue> uncertainty_independent_segments;
+  /// One-sigma with the systematic floor (ValidationOptions::floor_range_fraction, bias_floor_rad_s): the
+  /// uncertainty to take the +-2 sigma interval from. NaN where `uncertainty` is.
+  std::vector<NamedValue> uncertainty_calibrated;
+  std::vector<NamedValue> systematic_floor;  ///< the floor alone, sqrt(sigma_cal^2 - sigma^2)
   std::vector<NotIdentifiable> not_identifiable;
   std::vector<Alternative> alternatives;
   double cost_before = 0.0, cost_after = 0.0, gain = 0.0;
