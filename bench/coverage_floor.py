@@ -10,7 +10,8 @@ grows with the record's misfit beyond noise, the final cost J (noise = 1), which
 +-2 sigma_cal, and their quantile (--quantile, 0.95: a margin over the 0.9 goal for the sampling of a few dozen
 estimates). --test FILES: +-2 sigma coverage n/N per effect and overall, with the sandwich sigma (`uncertainty`),
 validate's own `uncertainty_calibrated` when the file has it, and each model at --phi-a / --phi-b. The sensor side
-(sensor_bias: kinematic least squares, no model misfit) is counted with its own sigma in every column.
+(sensor_bias: kinematic least squares, no vehicle model, no cost in noise units) gets a constant floor in rad/s,
+trained the same way (--sensor-floor to apply it).
 
 Usage: coverage_floor.py [--train A.jsonl,B.jsonl] [--test C.jsonl,D.jsonl] [--phi-a X] [--phi-b Y] [--quantile Q]
 """
@@ -50,9 +51,12 @@ def estimates(paths):
     return out
 
 
+SENSOR_FLOOR = [0.0]
+
+
 def sigma_model(model, phi, key, sigma, cost, effect):
     if effect in SENSOR_SIDE:
-        return sigma
+        return math.hypot(sigma, SENSOR_FLOOR[0])
     excess = max(cost - 1.0, 0.0)
     if model == "A":
         return math.hypot(sigma, phi * param_range(key) * math.sqrt(excess))
@@ -82,7 +86,9 @@ def main():
     ap.add_argument("--phi-a", type=float)
     ap.add_argument("--phi-b", type=float)
     ap.add_argument("--quantile", type=float, default=0.95)
+    ap.add_argument("--sensor-floor", type=float, default=0.0, help="rad/s, the sensor side's constant floor")
     o = ap.parse_args()
+    SENSOR_FLOOR[0] = o.sensor_floor
     if o.train:
         est = [e for e in estimates(o.train.split(",")) if e[0] not in SENSOR_SIDE and e[5] is not None]
         print(f"training: {len(est)} vehicle-side estimates of hidden effects in {o.train}")
@@ -92,11 +98,16 @@ def main():
             width = sorted(2 * sigma_model(model, phi, k, s, c, e) / param_range(k) for e, _, k, _, _, s, _, c in est)
             print(f"  model {model}: phi at the {o.quantile:.2f} quantile {phi:.4g} (median phi needed "
                   f"{quantile(need, 0.5):.3g}); median +-2 sigma_cal width {width[len(width) // 2]:.4f} of the range")
+        sens = [e for e in estimates(o.train.split(",")) if e[0] in SENSOR_SIDE and e[5] is not None]
+        if sens:
+            need = [math.sqrt(max((x - t) ** 2 / 4 - s * s, 0.0)) for _, _, _, x, t, s, _, _ in sens]
+            print(f"  sensor side: {len(sens)} estimates, constant floor at the {o.quantile:.2f} quantile "
+                  f"{quantile(need, o.quantile):.4g} (rad/s)")
     if o.test:
         est = estimates(o.test.split(","))
         cols = [("sandwich", lambda e: e[5])]
         if any(e[6] is not None for e in est):
-            cols.append(("validate calibrated", lambda e: e[6] if e[0] not in SENSOR_SIDE else e[5]))
+            cols.append(("validate calibrated", lambda e: e[6]))
         if o.phi_a is not None:
             cols.append((f"A phi={o.phi_a:g}", lambda e: sigma_model("A", o.phi_a, e[2], e[5], e[7], e[0])))
         if o.phi_b is not None:
