@@ -1,7 +1,8 @@
 """Seeded batch of independent records (issue 13 item 9): `helisim validate` on records of
 tests/validation/independent_records.py (the thesis's printed linear model, no helisim code), with seeds drawn per run.
 
-Per effect RECORDS records (default 10) of DURATION s, validated against the 8-DOF r50 model. Checked, each against
+Per effect RECORDS records (default 10) of DURATION s (default 14; effects none, time_delay, control_phase,
+sensor_bias), validated against the 8-DOF r50 model. Checked, each against
 a threshold from the issue's goals or the generator's physics (stated beside it, not from validate's output):
   - false findings: no record gets a confident finding of an effect that was not hidden (the issue's "never a
     confident wrong finding");
@@ -34,15 +35,18 @@ CH = ["coll_mr", "b1", "a1", "coll_tr"]
 # Fit key and truth per hidden effect.
 KEYS = {
     "time_delay": [("delay_%s_s" % c, lambda t, i=i: t["delay_s"][i]) for i, c in enumerate(CH)],
+    "control_phase": [("control_phase_deg", lambda t: t["control_phase_deg"])],
     "input_scale": [("input_scale_%s" % c, lambda t, i=i: t["input_scale"][i]) for i, c in enumerate(CH)],
     "sensor_bias": [("bias_%s_rad_s" % c, lambda t, i=i: t["gyro_bias_rad_s"][i]) for i, c in enumerate("pqr")],
 }
 # p90 of |estimate - truth|:
 #  - delays: 0.02 s, the analysis grid validate interpolates the record onto (ValidationOptions::grid_dt_s);
+#  - control phase: 2.5 deg, a quarter of the smallest phase the generator draws (10 deg), so that the angle found
+#    still tells the drawn rotation from none;
 #  - input scales: 0.0375, a quarter of the smallest scale error the generator draws (0.15), so a fitted scale still
 #    tells the drawn error from none;
 #  - gyro biases: 0.0025 rad/s, a quarter of the smallest bias drawn (0.01 rad/s), for the same reason.
-PARAM_TOL = {"time_delay": 0.02, "input_scale": 0.0375, "sensor_bias": 0.0025}
+PARAM_TOL = {"time_delay": 0.02, "control_phase": 2.5, "input_scale": 0.0375, "sensor_bias": 0.0025}
 GOAL = 0.9        # the issue's detection and coverage goal
 ALPHA = 0.02      # a batch meeting the goal fails a rate check at most this often
 
@@ -75,8 +79,10 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("helisim")
     ap.add_argument("--records", type=int, default=10)
-    ap.add_argument("--duration", type=float, default=20.0)
-    ap.add_argument("--effects", default="none,time_delay,sensor_bias")
+    # 14 s and four effects: 40 records in about 190 s of CPU (4.3-4.7 s a record, measured), under the 4 min budget
+    # on 2 cores; input_scale, sensor_scale and rotor_speed are left to bench/independent_batch.py (docs/validation.md).
+    ap.add_argument("--duration", type=float, default=14.0)
+    ap.add_argument("--effects", default="none,time_delay,control_phase,sensor_bias")
     ap.add_argument("--seed", type=int)
     ap.add_argument("--jobs", type=int, default=2)
     o = ap.parse_args()
