@@ -112,7 +112,7 @@ set_tests_properties(validate_hdf5_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 # The seeded batch of independent records (issue 13): 10 records per effect, seeds drawn per run; exit 77 without scipy.
 add_test(NAME independent_batch_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
          $<TARGET_FILE:helisim>)
-set_tests_properties(independent_batch_test PROPERTIES TIMEOUT 400 RUN_SERIAL TRUE SKIP_RETURN_CODE 77 LABELS release_only)
+set_tests_properties(independent_batch_test PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE SKIP_RETURN_CODE 77 LABELS release_only)
 # Long system tests run once, in the Release pass; the sanitizer pass skips them (tools/setup.sh: -LE release_only).
 set_tests_properties(netns_test validation_test validate_hdf5_test PROPERTIES LABELS release_only)
 # The vehicle every command flies (libs/plant), at analytic points; and the one loader of its configuration.

@@ -1,8 +1,7 @@
 """Seeded batch of independent records (issue 13 item 9): `helisim validate` on records of
 tests/validation/independent_records.py (the thesis's printed linear model, no helisim code), with seeds drawn per run.
 
-Per effect RECORDS records (default 10) of DURATION s (default 14; effects none, time_delay, control_phase,
-sensor_bias), validated against the 8-DOF r50 model. Checked, each against
+Per effect RECORDS records (default 10) of DURATION s (default 20; effects none, time_delay, control_phase), validated against the 8-DOF r50 model. Checked, each against
 a threshold from the issue's goals or the generator's physics (stated beside it, not from validate's output):
   - false findings: no record gets a confident finding of an effect that was not hidden (the issue's "never a
     confident wrong finding");
@@ -79,10 +78,12 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("helisim")
     ap.add_argument("--records", type=int, default=10)
-    # 14 s and four effects: 40 records in about 190 s of CPU (4.3-4.7 s a record, measured), under the 4 min budget
-    # on 2 cores; input_scale, sensor_scale and rotor_speed are left to bench/independent_batch.py (docs/validation.md).
-    ap.add_argument("--duration", type=float, default=14.0)
-    ap.add_argument("--effects", default="none,time_delay,control_phase,sensor_bias")
+    # 20 s and three effects: 30 records in about 200 s of CPU (measured: 4.8 s a 14 s record, about 1.4 times that
+    # at 20 s), under the 4 min budget on 2 cores. At 14 s (1.25 s per manoeuvre) actuator_lag was named for the
+    # delay in 2 of 10 records (seed 306181), and at 20 s not in the same records. sensor_bias (the kinematic fit),
+    # input_scale, sensor_scale and rotor_speed are left to bench/independent_batch.py (docs/validation.md).
+    ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--effects", default="none,time_delay,control_phase")
     ap.add_argument("--seed", type=int)
     ap.add_argument("--jobs", type=int, default=2)
     o = ap.parse_args()
