@@ -104,7 +104,8 @@ target_link_libraries(validation_record_writer PRIVATE helisim_validation)
 add_test(NAME validate_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/validate_cli_test.py
          $<TARGET_FILE:helisim> $<TARGET_FILE:validation_record_writer>)
 # tests/validation/independent_test.py (a rotor speed 5 % low in an independent record must be found) is not
-# registered: it fails (docs/validation.md, issue 13 second and third part); run it by hand with the helisim binary.
+# registered: it fails, the estimate right but 3.4 sigma off the base against the 5-sigma Wald rule (docs/validation.md,
+# issue 13 fourth part); run it by hand with the helisim binary.
 # The recorder's HDF5 dataset end to end: a lockstep run with the avionics box, validated against r50 (payload).
 add_test(NAME validate_hdf5_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/validate_hdf5_test.py
          $<TARGET_FILE:helisim>)
