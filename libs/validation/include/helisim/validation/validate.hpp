@@ -24,7 +24,8 @@
 ///    residuals share its re-initialisation error (Morelli & Klein 1997: white-noise bounds of output error are too
 ///    small), and W the long-run variance of the segment scores (Newey & West 1987, Bartlett weights, lag
 ///    floor(4 (S/100)^(2/9)) >= 1, small-sample factor S/(S-k)), because the unmeasured states run on across a
-///    re-initialisation and a structural misfit colours the residual over seconds.
+///    re-initialisation and a structural misfit colours the residual over seconds. The calibrated sigma adds a
+///    systematic floor that grows with the misfit left beyond noise (ValidationOptions::floor_range_fraction).
 /// 4. **Selection**: each candidate effect is screened on its grid of starts, the best `refine_candidates` refined;
 ///    BIC = N ln(J/N) + k ln N (Schwarz 1978), a minimum cost reduction and a robust Wald test (the effect's values
 ///    against the base's on the long-run-variance covariance, at min_wald_sigma) decide which are real; greedy forward
