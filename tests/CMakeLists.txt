@@ -106,11 +106,17 @@ add_test(NAME validate_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_
 # It runs two validations at a time: two of ctest -j2's slots.
 set_tests_properties(validate_cli_test PROPERTIES PROCESSORS 2)
 # tests/validation/independent_test.py (a rotor speed 5 % low in an independent record must be found) is not
-# registered: it fails (docs/validation.md, issue 13 second and third part); run it by hand with the helisim binary.
+# registered: it fails, the estimate right but 3.4 sigma off the base against the 5-sigma Wald rule (docs/validation.md,
+# issue 13 fourth part); run it by hand with the helisim binary.
 # The recorder's HDF5 dataset end to end: a lockstep run with the avionics box, validated against r50 (payload).
 add_test(NAME validate_hdf5_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/validate_hdf5_test.py
          $<TARGET_FILE:helisim>)
 set_tests_properties(validate_hdf5_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds)
+# The seeded batch of independent records (issue 13): 10 records per effect, seeds drawn per run; exit 77 without scipy.
+# Two validations at a time: two of ctest -j2's slots.
+add_test(NAME independent_batch_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
+         $<TARGET_FILE:helisim>)
+set_tests_properties(independent_batch_test PROPERTIES TIMEOUT 600 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
 # Long system tests run once, in the Release pass; the sanitizer pass skips them (tools/setup.sh: -LE release_only).
 set_tests_properties(netns_test validation_test validate_hdf5_test PROPERTIES LABELS release_only)
 # The vehicle every command flies (libs/plant), at analytic points; and the one loader of its configuration.
