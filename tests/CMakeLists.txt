@@ -58,7 +58,7 @@ set_target_properties(helisim-intruder PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HEL
 add_test(NAME security_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/security_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(security_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds SKIP_RETURN_CODE 77)
 add_test(NAME security_netns_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/security_test.py $<TARGET_FILE:helisim> --netns)
-set_tests_properties(security_netns_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE SKIP_RETURN_CODE 77 LABELS release_only)
+set_tests_properties(security_netns_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds SKIP_RETURN_CODE 77 LABELS release_only)
 # FlightGear live view: native-FDM packets received over UDP, decoded from the layout, against truth.
 add_test(NAME flightgear_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/flightgear_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(flightgear_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds)
@@ -66,10 +66,10 @@ set_tests_properties(flightgear_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds)
 add_test(NAME contract_doc_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/contract_doc_test.py $<TARGET_FILE:helisim>)
 # The services as separate hosts: two network namespaces joined by veth, the lab XML (SKIP without root).
 add_test(NAME netns_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/netns_test.py $<TARGET_FILE:helisim>)
-set_tests_properties(netns_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
+set_tests_properties(netns_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds SKIP_RETURN_CODE 77)
 # The fault campaign (issue 16): loss, delay with jitter and a partition between three netns hosts, both modes.
 add_test(NAME fault_campaign_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/runtime/fault_campaign_test.py $<TARGET_FILE:helisim>)
-set_tests_properties(fault_campaign_test PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE SKIP_RETURN_CODE 77 LABELS release_only)
+set_tests_properties(fault_campaign_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds SKIP_RETURN_CODE 77 LABELS release_only)
 # Terrain, ultrasonic ranging and ground effect (issue 4).
 helisim_test(terrain_test terrain/terrain_test.cpp helisim_terrain)
 target_include_directories(terrain_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
@@ -135,7 +135,7 @@ add_test(NAME batch_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/ba
 set_tests_properties(batch_test PROPERTIES TIMEOUT 600 RESOURCE_LOCK dds)
 # deploy/slurm/batch_array.sh on a real single-machine Slurm (munged, slurmctld, slurmd started by the test; root).
 add_test(NAME slurm_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/batch/slurm_test.py $<TARGET_FILE:helisim>)
-set_tests_properties(slurm_test PROPERTIES TIMEOUT 400 RUN_SERIAL TRUE SKIP_RETURN_CODE 77 LABELS release_only)
+set_tests_properties(slurm_test PROPERTIES TIMEOUT 400 RESOURCE_LOCK dds SKIP_RETURN_CODE 77 LABELS release_only)
 # docs/datasets.md's h5py example, run as written on a batch.
 add_test(NAME datasets_doc_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/batch/datasets_doc_test.py $<TARGET_FILE:helisim>)
 set_tests_properties(datasets_doc_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds)

@@ -3,7 +3,8 @@
 #   bash tools/setup.sh run    the main job on the built-in defaults (R-50): trim, linearize, a 20 s doublet
 #                              simulation, then the distributed run (five services over DDS, HDF5 dataset)
 #   bash tools/setup.sh test   every test, then again under AddressSanitizer + UndefinedBehaviorSanitizer (all but the
-#                              two long system tests labelled release_only: the network-namespace hosts, the validation batch)
+#                              tests labelled release_only: the network-namespace, Slurm and validation-batch system tests);
+#                              the sanitizer tree is built, at nice 19, while the Release tests run
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -48,8 +49,26 @@ case "${1:-}" in
     ;;
   test)
     build build Release
-    ctest --test-dir build --output-on-failure -j"$jobs"
-    build build-sanitize RelWithDebInfo -DHELISIM_SANITIZE=ON -DHELISIM_BUILD_BENCHMARKS=OFF
+    # The Release tests leave a core idle much of the time (the DDS system tests run one at a time, mostly waiting on
+    # frames), so the sanitizer tree is built beside them, at the lowest CPU priority; their log is printed after.
+    log=$(mktemp)
+    ctest --test-dir build --output-on-failure -j"$jobs" >"$log" 2>&1 &
+    release_tests=$!
+    sanitizer_build=0
+    nice -n 19 bash -c "set -euo pipefail; $(declare -f build); jobs=$jobs; build build-sanitize RelWithDebInfo -DHELISIM_SANITIZE=ON \
+      -DHELISIM_BUILD_BENCHMARKS=OFF" || sanitizer_build=$?
+    release_status=0
+    wait "$release_tests" || release_status=$?
+    cat "$log"
+    rm -f "$log"
+    if [ "$release_status" -ne 0 ]; then
+      echo "setup: the Release tests failed (exit $release_status)" >&2
+      exit "$release_status"
+    fi
+    if [ "$sanitizer_build" -ne 0 ]; then
+      echo "setup: the sanitizer build failed (exit $sanitizer_build)" >&2
+      exit "$sanitizer_build"
+    fi
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
       ctest --test-dir build-sanitize --output-on-failure -j"$jobs" -LE release_only
     ;;
