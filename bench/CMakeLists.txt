@@ -16,3 +16,7 @@ add_executable(validation_batch validation_batch.cpp)
 target_link_libraries(validation_batch PRIVATE helisim_validation)
 add_executable(validation_bench validation_bench.cpp)
 target_link_libraries(validation_bench PRIVATE helisim_validation benchmark::benchmark benchmark::benchmark_main)
+# Diagnosis of the delay fit on one record (docs/validation.md, issue 13 "the lag for a delay"); validate.cpp's internals.
+find_package(Ceres REQUIRED)
+add_executable(delay_profile delay_profile.cpp)
+target_link_libraries(delay_profile PRIVATE helisim_validation helisim_hover_control Ceres::ceres)
