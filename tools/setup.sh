@@ -3,7 +3,7 @@
 #   bash tools/setup.sh run    the main job on the built-in defaults (R-50): trim, linearize, a 20 s doublet
 #                              simulation, then the distributed run (five services over DDS, HDF5 dataset)
 #   bash tools/setup.sh test   every test, then again under AddressSanitizer + UndefinedBehaviorSanitizer (all but the
-#                              tests labelled release_only: the network-namespace, Slurm and validation-batch system tests);
+#                              tests labelled release_only: the network-namespace, Slurm and validation system tests);
 #                              the sanitizer tree is built, at nice 19, while the Release tests run
 set -euo pipefail
 cd "$(dirname "$0")/.."

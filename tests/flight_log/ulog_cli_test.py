@@ -4,7 +4,10 @@ the format spec, independent of the C++ reader):
   tenth of their one-sigma uncertainty;
 - bad logs and mappings exit 2 with file:offset: reason (file:line: key: reason for the mapping).
 
-Usage: ulog_cli_test.py HELISIM RECORD_WRITER DEPLOY_MAP
+Usage: ulog_cli_test.py HELISIM RECORD_WRITER DEPLOY_MAP [--errors-only]
+
+--errors-only: the bad logs and mappings alone, on one ULog (the sanitizer pass runs this: the reader's memory safety
+is in the parsing; one whole validation of the ULog runs the fits; the twins' comparisons run in the Release pass).
 """
 import json
 import os
@@ -18,6 +21,10 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import ulog_writer as uw  # noqa: E402
 
 HELISIM, WRITER, MAP = sys.argv[1], sys.argv[2], sys.argv[3]
+ERRORS_ONLY = sys.argv[4:] == ["--errors-only"]
+if sys.argv[4:] and not ERRORS_ONLY:
+    print(f"ulog_cli_test.py: unknown arguments {sys.argv[4:]}")
+    sys.exit(2)
 failures = []
 mapping = tomllib.load(open(MAP, "rb"))
 
@@ -68,8 +75,16 @@ def twins(tmp, name, effect, seed):
 
 
 with tempfile.TemporaryDirectory() as tmp:
-    for name, effect, seed in (("yaw", "yaw_damper", 5), ("delay_damper", "time_delay+yaw_damper", 1)):
+    twin_cases = (("yaw", "yaw_damper", 5), ("delay_damper", "time_delay+yaw_damper", 1))
+    for name, effect, seed in twin_cases[:1] if ERRORS_ONLY else twin_cases:
         double_path, ulg_path, csv_path = twins(tmp, name, effect, seed)
+        if ERRORS_ONLY:
+            # One whole validation of the ULog, so that the sanitizer runs the fits too.
+            b = run("validate", "--data", ulg_path, "--ulog-map", MAP, "--json")
+            found = [f["effect"] for f in json.loads(b.stdout)["findings"]] if b.returncode == 0 else []
+            check(b.returncode == 0 and found[:1] == ["yaw_damper"], f"{name}: ULog validates, damper first: "
+                                                                      f"exit {b.returncode} {found} {b.stderr[-300:]}")
+            continue
         a = run("validate", "--data", csv_path, "--json")
         b = run("validate", "--data", ulg_path, "--ulog-map", MAP, "--json")
         d = run("validate", "--data", double_path, "--json")
