@@ -229,14 +229,16 @@ int main(int argc, char** argv) {
         acknowledge(last_stamp, false);
       if (got) last_activity = monotonic_s();
       // After the last frame: drain what is still in flight (the last commands), then close. Quickly when every
-      // running producer's last frame is in (a stream with no writer has none to wait for), else after 0.3 s idle.
+      // running producer's last frame is in (a stream with no writer has none to wait for), else after 1 s idle: a
+      // lost sample's repair (heartbeat, NACK, resend; each may be lost too) takes a few 100 ms heartbeat periods,
+      // and Cyclone's writers linger 1 s for it (fault_campaign_test's 5 % loss lost actuators(500) at 0.3 s).
       const double idle = monotonic_s() - last_activity;
       const auto has_last = [&](long long newest, int writers) { return writers == 0 || newest >= stop_frame; };
       const bool last_frame_in = stop_frame >= 0 && any && last_truth >= static_cast<unsigned long long>(stop_frame);
       const bool streams_in = has_last(sensor_table.newest, sensors.matched_writers()) &&
                               has_last(ranging_table.newest, ranging.matched_writers()) &&
                               has_last(actuator_table.newest, actuators.matched_writers());
-      if (last_frame_in && idle > (streams_in ? 0.02 : 0.3)) break;
+      if (last_frame_in && idle > (streams_in ? 0.02 : 1.0)) break;
       // Before the first truth the dynamics may still be waiting for the roles to join; after a stopping clock with
       // no frame to come (a failed start-up), 1 s.
       if (idle > (stop_frame >= 0 ? std::min(1.0, o.idle_timeout_s) : any ? o.idle_timeout_s : o.join_timeout_s + o.idle_timeout_s) ||
