@@ -114,6 +114,13 @@ TEST(Sections, ErrorsNameFileLineKeyReason) {
   expect_error("[sensors.ahrs]\nestimator = true\n", 2, "sensors.ahrs.estimator", "\"ekf\", \"mahony\" or \"off\"");
   expect_error("[sensors.ahrs]\nestimator = \"kalman\"\n", 2, "sensors.ahrs.estimator", "\"ekf\", \"mahony\" or \"off\"");
   EXPECT_FALSE(parse_sections("[sensors.ahrs]\nestimator = \"ekf\"\nekf_mag_noise = 0.01\ngps_aiding = false\n", "t.toml").error);
+  // A servo's key with the servos not flown (actuators.enabled false, the R-50's default): refused at its line. The
+  // linkage (input_scale, control_phase_deg) and the yaw damper act without the servos: accepted.
+  expect_error("[actuators.b1]\ndelay_s = 0.1\n", 2, "actuators.b1.delay_s", "actuators.enabled is false");
+  expect_error("[actuators]\nenabled = false\n[actuators.coll_tr]\ntime_constant_s = 0.1\n", 4,
+               "actuators.coll_tr.time_constant_s", "the servos are not flown");
+  EXPECT_FALSE(parse_sections("[actuators]\nenabled = true\n[actuators.b1]\ndelay_s = 0.1\n", "t.toml").error);
+  EXPECT_FALSE(parse_sections("[actuators.b1]\ninput_scale = 1.1\n[actuators]\ncontrol_phase_deg = 5\n", "t.toml").error);
 }
 
 TEST(Sections, TheWrittenTablesReadBackToTheSameValues) {

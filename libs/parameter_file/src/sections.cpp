@@ -160,6 +160,7 @@ struct Parser {
   SimulationSections& s;
   Bindings b;
   std::string source;
+  const toml::table* root = nullptr;  ///< the file's table, for the line of a key check() refuses; none for --set
 
   ParameterError error(const toml::node& n, const std::string& key, const std::string& why) const {
     return ParameterError{source, static_cast<int>(n.source().begin.line), key, why};
@@ -335,7 +336,36 @@ struct Parser {
     return std::nullopt;
   }
 
+  /// A servo key while the servos are not flown (actuators.enabled false) would be accepted and change nothing.
+  std::optional<ParameterError> check_servos_flown() const {
+    if (s.actuators.enabled) return std::nullopt;
+    const actuators::ActuatorSuiteConfig d;
+    for (int i = 0; i < actuators::kChannels; ++i) {
+      const actuators::ServoConfig &v = s.actuators.servo[i], &w = d.servo[i];
+      const char* set = v.order != w.order                                       ? "order"
+                        : v.time_constant_s != w.time_constant_s                 ? "time_constant_s"
+                        : v.natural_frequency_rad_s != w.natural_frequency_rad_s ? "natural_frequency_rad_s"
+                        : v.damping_ratio != w.damping_ratio                     ? "damping_ratio"
+                        : v.rate_limit_rad_s != w.rate_limit_rad_s               ? "rate_limit_rad_s"
+                        : v.min_rad != w.min_rad                                 ? "min_rad"
+                        : v.max_rad != w.max_rad                                 ? "max_rad"
+                        : v.free_play_rad != w.free_play_rad                     ? "free_play_rad"
+                        : v.delay_s != w.delay_s                                 ? "delay_s"
+                                                                                 : nullptr;
+      if (!set) continue;
+      const std::string channel = actuators::kChannelNames[i];
+      int line = 0;
+      if (root)
+        if (const toml::node* n = (*root)["actuators"][channel][set].node()) line = static_cast<int>(n->source().begin.line);
+      return ParameterError{source, line, "actuators." + channel + "." + set,
+                            "sets a servo, but actuators.enabled is false: the servos are not flown and the key would "
+                            "change nothing (give actuators.enabled = true first)"};
+    }
+    return std::nullopt;
+  }
+
   std::optional<ParameterError> check(double dt_s) const {
+    if (auto e = check_servos_flown()) return e;
     if (auto e = sensors::validate(s.sensors, dt_s); !e.empty())
       return ParameterError{source, 0, "sensors." + e.substr(0, e.find(':')), e.substr(e.find(':') + 2)};
     if (auto e = actuators::validate(s.actuators, dt_s); !e.empty())
@@ -365,7 +395,7 @@ SectionLoad parse_sections(std::string_view text, const std::string& source, dou
                                 "not valid TOML: " + std::string(e.description())};
     return load;
   }
-  Parser p{load.sections, bindings(load.sections), source};
+  Parser p{load.sections, bindings(load.sections), source, &table};
   for (const auto& [k, v] : table) {
     const std::string name(k.str());
     if (!is_section_name(name)) continue;
