@@ -1,5 +1,7 @@
 #include "helisim/validation/validate.hpp"
 
+#include <cstdio>
+#include <cstdlib>
 #include <ceres/ceres.h>
 
 #include <algorithm>
@@ -457,6 +459,8 @@ struct Fit {
   std::vector<double> sigma;         // one-sigma per param (long-run variance of the segment scores)
   std::vector<double> sigma_independent;  // the same with the segments taken as independent
   Eigen::MatrixXd cov;               // covariance in the scaled units (empty: rank deficient or not refined)
+  double channel_bic = 0.0;          // channel_bic() of the fitted values
+  std::vector<double> channel_cost;  // mean square per compared channel at the fitted values
   int replays = 0;
 };
 
@@ -668,6 +672,29 @@ Covariance cluster_covariance(ceres::Problem& problem, const Prepared& pp, const
 
 /// Fits the parameters of `effects` from `start_from`: the grid search first when `multi_start`, then bounded
 /// Levenberg-Marquardt when `refine` (screening only without: the best of the grid, no uncertainty).
+/// Mean square of each compared channel's residuals (the trim residuals left out).
+std::vector<double> channel_costs(const Prepared& prep, const std::vector<double>& res) {
+  std::vector<double> c(prep.compared.size(), 0.0);
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    for (int k = 0; k < prep.n; ++k) c[i] += res[i * prep.n + k] * res[i * prep.n + k];
+    c[i] /= prep.n;
+  }
+  return c;
+}
+
+/// BIC of a fit with one unknown noise variance per compared channel: -2 log L profiled over each channel's variance,
+/// sum_c n log J_c (J_c the channel's mean square), plus the trim residuals' squares (their weight is known) and
+/// k log N. This is the output-error likelihood with a diagonal, estimated measurement covariance (Maine & Iliff,
+/// NASA RP-1168, 1986, Eq. 5.4-5). Where every channel is fitted to its noise it ranks fits as bic() does; where one
+/// channel keeps a misfit no candidate explains, that channel weighs by its relative change, not its absolute one,
+/// so an effect cannot win by shaving a structural misfit at the price of channels that were at the noise.
+double channel_bic(const Prepared& p, const std::vector<double>& jc, const std::vector<double>& res, int k) {
+  double b = 0.0;
+  for (double j : jc) b += p.n * std::log(std::max(j, 1e-300));
+  for (std::size_t i = jc.size() * p.n; i < res.size(); ++i) b += res[i] * res[i];
+  return b + k * std::log(static_cast<double>(p.residual_count));
+}
+
 Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const ExtensionValues& start_from,
                 bool multi_start, bool refine = true) {
   Problem pr = pr_in;
@@ -689,6 +716,8 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
     const double* blocks[] = {s.data()};
     ReplayFunctor{&pr, f.params}(blocks, res.data());
     f.cost = mean_square(res);
+    f.channel_cost = channel_costs(*pr.prep, res);
+    f.channel_bic = channel_bic(*pr.prep, f.channel_cost, res, k);
     f.sigma.assign(k, kNaN);
     f.sigma_independent.assign(k, kNaN);
     f.replays = pr.replays;
@@ -721,7 +750,11 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
   f.sigma = std::move(cv.sigma);
   f.sigma_independent = std::move(cv.sigma_independent);
   f.cov = std::move(cv.scaled);
-  f.replays = pr.replays;
+  std::vector<double> res(nres);
+  replay(*pr.prep, *pr.base, f.ext, *pr.settings, res.data(), nullptr);
+  f.channel_cost = channel_costs(*pr.prep, res);
+  f.channel_bic = channel_bic(*pr.prep, f.channel_cost, res, k);
+  f.replays = pr.replays + 1;
   return f;
 }
 
@@ -1041,17 +1074,25 @@ struct Step {
   double dbic;
 };
 
+/// A rival of an accepted effect: the accepted set with that effect replaced by another candidate, refitted.
+struct Rival {
+  Effect replaced, by;
+  Fit fit;
+};
+
 /// The state of the selection: the effects accepted, the current fit, every candidate's single fit, the steps.
 struct Selection {
   std::vector<Effect> selected;
   Fit current;
   std::vector<Fit> singles;
   std::vector<Step> steps;
+  std::vector<Rival> rivals;  // the final set with each effect replaced (swap_step)
+  double baseline_channel_bic = 0.0;
   int replays = 1;
 };
 
-std::vector<Fit> ranked_by_cost(std::vector<Fit> fits) {
-  std::sort(fits.begin(), fits.end(), [](const Fit& a, const Fit& b) { return a.cost < b.cost; });
+std::vector<Fit> ranked_by_bic(std::vector<Fit> fits) {
+  std::sort(fits.begin(), fits.end(), [](const Fit& a, const Fit& b) { return a.channel_bic < b.channel_bic; });
   return fits;
 }
 
@@ -1063,7 +1104,8 @@ std::vector<Fit> screen_and_refine(const Problem& pr, const std::vector<Effect>&
   parallel_for(o.threads, candidates.size(), [&](std::size_t i) { fits[i] = fit_effects(pr, {candidates[i]}, ext, true, false); });
   std::vector<std::size_t> order(fits.size());
   std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return fits[a].cost < fits[b].cost; });
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return fits[a].channel_bic < fits[b].channel_bic; });
   order.resize(std::min<std::size_t>(order.size(), static_cast<std::size_t>(std::max(1, o.refine_candidates))));
   parallel_for(o.threads, order.size(), [&](std::size_t i) {
     const std::size_t q = order[i];
@@ -1078,7 +1120,7 @@ std::vector<Fit> screen_and_refine(const Problem& pr, const std::vector<Effect>&
 /// each from its single fit.
 std::vector<Fit> next_effect_fits(const Problem& pr, const Selection& sel, const ValidationOptions& o) {
   std::vector<Effect> trial;
-  for (const Fit& f : ranked_by_cost(sel.singles))
+  for (const Fit& f : ranked_by_bic(sel.singles))
     if (std::find(sel.selected.begin(), sel.selected.end(), f.effects.back()) == sel.selected.end() &&
         static_cast<int>(trial.size()) < o.combination_candidates)
       trial.push_back(f.effects.back());
@@ -1141,7 +1183,6 @@ double wald_statistic(const Fit& f, const ExtensionValues& before, int* dof) {
 /// while the cost left is above `combination_cost`.
 void forward_selection(const Problem& pr, const std::vector<Effect>& candidates, const ValidationOptions& o,
                        double baseline, Selection& sel, std::vector<CandidateFit>& ranked) {
-  const int nres = pr.prep->residual_count;
   for (int round = 0; round < o.max_effects; ++round) {
     const std::vector<Fit> fits = round == 0 ? screen_and_refine(pr, candidates, sel.current.ext, o)
                                              : next_effect_fits(pr, sel, o);
@@ -1150,16 +1191,15 @@ void forward_selection(const Problem& pr, const std::vector<Effect>& candidates,
       sel.singles = fits;
       for (const Fit& f : fits)
         ranked.push_back({effect_info(f.effects.back()).name, f.cost, 1.0 - f.cost / baseline,
-                          bic(baseline, nres, 0) - bic(f.cost, nres, static_cast<int>(f.params.size()))});
-      std::sort(ranked.begin(), ranked.end(), [](const CandidateFit& a, const CandidateFit& b) { return a.cost < b.cost; });
+                          sel.baseline_channel_bic - f.channel_bic});
+      std::sort(ranked.begin(), ranked.end(),
+                [](const CandidateFit& a, const CandidateFit& b) { return a.delta_bic > b.delta_bic; });
     }
     const Fit* best = nullptr;
     for (const Fit& f : fits)
-      if (!best || f.cost < best->cost) best = &f;
+      if (!best || f.channel_bic < best->channel_bic) best = &f;
     if (!best) break;
-    const int k_before = static_cast<int>(sel.current.params.size());
-    const int k_after = static_cast<int>(best->params.size());
-    const double dbic = bic(sel.current.cost, nres, k_before) - bic(best->cost, nres, k_after);
+    const double dbic = sel.current.channel_bic - best->channel_bic;
     const double gain = 1.0 - best->cost / sel.current.cost;
     if (dbic < o.bic_threshold || gain < o.min_gain) break;
     // The BIC counts every residual as independent; they are not (a structural misfit is coloured over seconds).
@@ -1176,14 +1216,12 @@ void forward_selection(const Problem& pr, const std::vector<Effect>& candidates,
   }
 }
 
-/// Swap step: a greedy pick can take an effect that mimics the true one (an actuator lag for the delays), and the
-/// pair it then builds leaves more than noise. Each accepted effect is replaced by each of the best other single-fit
-/// candidates and the set refitted; the set of lowest BIC is kept, its steps in the order of their single fits.
-void swap_step(const Problem& pr, const ExtensionValues& ext, double baseline, const ValidationOptions& o,
-               Selection& sel) {
-  if (sel.selected.empty() || sel.current.cost <= o.combination_cost) return;
-  const int nres = pr.prep->residual_count;
-  const std::vector<Fit> ranked = ranked_by_cost(sel.singles);
+/// Each accepted effect replaced by each of the best `combination_candidates` other single-fit candidates (from the
+/// candidate's single-fit values, the others' current ones), and the set refitted.
+std::vector<Rival> rival_fits(const Problem& pr, const ExtensionValues& ext, const Selection& sel,
+                              const ValidationOptions& o) {
+  const std::vector<Fit> ranked = ranked_by_bic(sel.singles);
+  std::vector<Rival> rivals;
   std::vector<std::vector<Effect>> sets;
   std::vector<ExtensionValues> starts;
   for (std::size_t i = 0; i < sel.selected.size(); ++i) {
@@ -1197,42 +1235,92 @@ void swap_step(const Problem& pr, const ExtensionValues& ext, double baseline, c
       ExtensionValues start = sel.current.ext;
       for (int j : effect_info(sel.selected[i]).params) start[j] = ext[j];
       for (int j : effect_info(e).params) start[j] = c.ext[j];
+      rivals.push_back({sel.selected[i], e, Fit{}});
       sets.push_back(set);
       starts.push_back(start);
     }
   }
-  std::vector<Fit> fits(sets.size());
-  parallel_for(o.threads, sets.size(), [&](std::size_t i) { fits[i] = fit_effects(pr, sets[i], starts[i], false); });
+  parallel_for(o.threads, sets.size(), [&](std::size_t i) { rivals[i].fit = fit_effects(pr, sets[i], starts[i], false); });
+  return rivals;
+}
+
+/// Swap step: a greedy pick can take an effect that mimics the true one (an actuator lag for the delays), and the
+/// pair it then builds leaves more than noise. Each accepted effect is replaced by each of the best other single-fit
+/// candidates and the set refitted (rival_fits); the set of lowest channel_bic is kept, its steps in the order of
+/// their single fits. The pooled BIC of forward selection would keep a lag that fits p and q to 3-4 times their noise
+/// to shave the yaw channel's structural misfit (docs/validation.md, "the lag for a delay"); the channel BIC weighs
+/// that misfit by its relative change. The rivals of the set kept stay in `sel.rivals` for contested().
+void swap_step(const Problem& pr, const ExtensionValues& ext, double baseline, const ValidationOptions& o,
+               Selection& sel) {
+  if (sel.selected.empty() || sel.current.cost <= o.combination_cost) return;
+  sel.rivals = rival_fits(pr, ext, sel, o);
   const Fit* best = nullptr;
-  double best_bic = bic(sel.current.cost, nres, static_cast<int>(sel.current.params.size()));
-  for (const Fit& f : fits) {
-    sel.replays += f.replays;
-    const double b = bic(f.cost, nres, static_cast<int>(f.params.size()));
-    if (b < best_bic) best_bic = b, best = &f;
+  double best_bic = sel.current.channel_bic;
+  for (const Rival& r : sel.rivals) {
+    sel.replays += r.fit.replays;
+    if (r.fit.channel_bic < best_bic) best_bic = r.fit.channel_bic, best = &r.fit;
   }
   if (!best) return;
   std::vector<Effect> order = best->effects;
-  auto single_cost = [&](Effect e) {
+  auto single_bic = [&](Effect e) {
     for (const Fit& s1 : sel.singles)
-      if (s1.effects.back() == e) return s1.cost;
-    return baseline;
+      if (s1.effects.back() == e) return s1.channel_bic;
+    return sel.baseline_channel_bic;
   };
-  std::sort(order.begin(), order.end(), [&](Effect a, Effect b) { return single_cost(a) < single_cost(b); });
+  std::sort(order.begin(), order.end(), [&](Effect a, Effect b) { return single_bic(a) < single_bic(b); });
   sel.steps.clear();
-  double before_cost = baseline;
-  int k_before = 0;
+  double before_cost = baseline, before_bic = sel.baseline_channel_bic;
   for (std::size_t i = 0; i < order.size(); ++i) {
     Fit stage = *best;
     if (i + 1 < order.size())
       for (const Fit& s1 : sel.singles)
         if (s1.effects.back() == order[i]) stage = s1;
-    const int k_after = k_before + static_cast<int>(effect_info(order[i]).params.size());
-    sel.steps.push_back({stage, before_cost, order[i], bic(before_cost, nres, k_before) - bic(stage.cost, nres, k_after)});
+    sel.steps.push_back({stage, before_cost, order[i], before_bic - stage.channel_bic});
     before_cost = stage.cost;
-    k_before = k_after;
+    before_bic = stage.channel_bic;
   }
   sel.selected = order;
   sel.current = *best;
+  sel.rivals = rival_fits(pr, ext, sel, o);
+  for (const Rival& r : sel.rivals) sel.replays += r.fit.replays;
+}
+
+/// A finding is contested when one of its rivals (the final set with it replaced by another candidate, refitted)
+/// fits a channel to the noise that the final model leaves misfit: that channel's cost is above misfit_channel_cost
+/// in the final model, at most misfit_channel_cost with the rival, and at least `contest_ratio` times the rival's.
+/// The two explanations then each fit some channel better than the other: the finding is tentative, and the rival
+/// listed with the channel. The final set's pooled or channel BIC may still prefer it (record 5314406 of the
+/// independent batch: a lag of 0.098 s for delays of 0.04-0.09 s fits u, theta and the structurally misfit r better,
+/// and leaves p at 4.1 where the delays fit it to 1.5).
+void contested(const Prepared& prep, const Selection& sel, const ValidationOptions& o, std::vector<Finding>& findings) {
+  const Fit& fin = sel.current;
+  if (fin.channel_cost.empty()) return;
+  const auto& t = extension_param_table();
+  for (Finding& f : findings) {
+    if (effect_info(f.effect).sensor_side) continue;
+    for (const Rival& r : sel.rivals) {
+      if (r.replaced != f.effect || r.fit.channel_cost.size() != fin.channel_cost.size()) continue;
+      int worst = -1;
+      double ratio = 0.0;
+      for (std::size_t c = 0; c < fin.channel_cost.size(); ++c) {
+        const double a = fin.channel_cost[c], b = r.fit.channel_cost[c];
+        if (a > o.misfit_channel_cost && b <= o.misfit_channel_cost && a >= o.contest_ratio * b && a / b > ratio)
+          ratio = a / b, worst = static_cast<int>(c);
+      }
+      if (worst < 0) continue;
+      Contest k;
+      k.effect = effect_info(r.by).name;
+      k.channel = channel_names()[kCompared[prep.compared[worst]]];
+      k.channel_cost = fin.channel_cost[worst];
+      k.rival_channel_cost = r.fit.channel_cost[worst];
+      k.rival_cost = r.fit.cost;
+      for (int j : effect_info(r.by).params) k.parameters.push_back({t[j].key, excited(prep, j) ? r.fit.ext[j] : kNaN});
+      f.evidence += "; contested by " + k.effect + ": with it in place of " + f.name + " the model fits " + k.channel +
+                    " to " + fmt(k.rival_channel_cost) + " (noise 1), where the final model leaves " +
+                    fmt(k.channel_cost) + " (total cost " + fmt(r.fit.cost) + " against " + fmt(fin.cost) + ")";
+      f.contested_by.push_back(std::move(k));
+    }
+  }
 }
 
 /// Why the record cannot determine parameter `j` of the final fit (empty when it can): its channel never moves, it
@@ -1482,13 +1570,12 @@ void alternatives(const Problem& pr, const Prepared& prep, const Selection& sel,
   for (Finding& f : findings)
     if (f.effect == first && !effect_info(f.effect).sensor_side) finding = &f;
   if (!own || !finding) return;
-  const int nres = prep.residual_count;
-  const double own_bic = bic(own->cost, nres, static_cast<int>(own->params.size()));
+  const double own_bic = own->channel_bic;
   const auto& t = extension_param_table();
-  for (const Fit& f : ranked_by_cost(sel.singles)) {
+  for (const Fit& f : ranked_by_bic(sel.singles)) {
     const Effect e = f.effects.back();
     if (std::find(sel.selected.begin(), sel.selected.end(), e) != sel.selected.end()) continue;
-    const double d = bic(f.cost, nres, static_cast<int>(f.params.size())) - own_bic;
+    const double d = f.channel_bic - own_bic;
     if (d >= o.alternative_bic) continue;
     Alternative alt;
     alt.effect = effect_info(e).name;
@@ -1582,14 +1669,6 @@ ResidualEvidence residual_evidence(const Prepared& prep, const std::vector<doubl
 }
 
 /// Mean squared residual per compared channel.
-std::vector<double> channel_costs(const Prepared& prep, const std::vector<double>& res) {
-  std::vector<double> c(prep.compared.size(), 0.0);
-  for (std::size_t i = 0; i < c.size(); ++i) {
-    for (int k = 0; k < prep.n; ++k) c[i] += res[i * prep.n + k] * res[i * prep.n + k];
-    c[i] /= prep.n;
-  }
-  return c;
-}
 
 /// Per channel: which channels the final model still misfits, and for each vehicle-side finding what it explains
 /// in each channel (the final model replayed with that effect's parameters at the base's values) and the share of it
@@ -1634,8 +1713,9 @@ void channel_attribution(const Problem& pr, const ExtensionValues& nominal, cons
 
 /// The verdict, per channel. A vehicle-side effect whose cost reduction lies mostly in channels the final model still
 /// misfits by more than the effect explains there is tentative (it may absorb part of a misfit no candidate explains,
-/// a structural mismatch); one that explains the other channels, or most of a channel's misfit, stays a finding. explained: findings, none tentative, final cost below
-/// unexplained_cost; no_significant_discrepancy: nothing fitted, baseline below it; else unexplained.
+/// a structural mismatch); one that explains the other channels, or most of a channel's misfit, stays a finding. So
+/// is one a rival contests (contested()). explained: findings, none tentative, final cost below unexplained_cost;
+/// no_significant_discrepancy: nothing fitted, baseline below it; else unexplained.
 void decide(const ValidationOptions& o, ValidationResult& result) {
   const double baseline = result.baseline_cost;
   const bool over = result.final_cost > o.unexplained_cost;
@@ -1643,7 +1723,8 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
     std::vector<Finding> kept;
     for (Finding& f : result.findings) {
       const bool tentative = !effect_info(f.effect).sensor_side &&
-                             ((over && result.misfit_channels.empty()) || f.misfit_share > o.misfit_share);
+                             ((over && result.misfit_channels.empty()) || f.misfit_share > o.misfit_share ||
+                              !f.contested_by.empty());
       (tentative ? result.tentative : kept).push_back(std::move(f));
     }
     result.findings = std::move(kept);
@@ -1661,9 +1742,13 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
     result.message = "cost " + fmt(baseline) + " -> " + fmt(result.final_cost);
   } else {
     result.verdict = "unexplained";
-    std::string found, names;
+    std::string found, names, rivals;
     for (const Finding& f : result.findings) found += (found.empty() ? "" : ", ") + f.name;
     for (const Finding& f : result.tentative) names += (names.empty() ? "" : ", ") + f.name;
+    for (const Finding& f : result.tentative)
+      for (const Contest& k : f.contested_by)
+        rivals += "; " + k.effect + " in place of " + f.name + " fits " + k.channel + " to " +
+                  fmt(k.rival_channel_cost) + ", where the final model leaves " + fmt(k.channel_cost);
     const char* verb = result.tentative.size() > 1 ? " are" : " is";
     result.message =
         "the fitted effects reduce the cost " + fmt(baseline) + " -> " + fmt(result.final_cost) +
@@ -1676,7 +1761,7 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
                                              : "what it explains lies mostly where more misfit is left, in " +
                                                    misfit) +
                              ")") +
-        "; " + result.residual.text;
+        rivals + "; " + result.residual.text;
   }
 }
 
@@ -1717,6 +1802,9 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   Selection sel;
   sel.current.ext = ext;
   sel.current.cost = baseline;
+  sel.current.channel_cost = channel_costs(prep, res_before);
+  sel.current.channel_bic = channel_bic(prep, sel.current.channel_cost, res_before, 0);
+  sel.baseline_channel_bic = sel.current.channel_bic;
   forward_selection(pr, candidates, settings, baseline, sel, result.candidates);
   swap_step(pr, ext, baseline, settings, sel);
   result.replays = sel.replays;
@@ -1736,6 +1824,7 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   calibrate(settings, result.final_cost, findings);
   write_evidence(result, findings);
   alternatives(pr, prep, sel, settings, findings);
+  contested(prep, sel, settings, findings);
   channel_attribution(pr, nominal, sel.current.ext, res_after, findings, result);
   std::stable_sort(findings.begin(), findings.end(),
                    [](const Finding& a, const Finding& b) { return a.delta_bic > b.delta_bic; });

@@ -65,6 +65,9 @@ struct ValidationOptions {
   double misfit_channel_cost = 2.0;  ///< a channel whose final cost is above this is misfit (twice the noise power)
   /// A vehicle-side effect whose cost reduction lies more than this share in misfit channels is tentative.
   double misfit_share = 0.5;
+  /// A finding is contested (tentative) when a rival fits a misfit channel to at most misfit_channel_cost and to at
+  /// most 1/contest_ratio of the final model's cost there (2: half the residual power; the misfit threshold's factor).
+  double contest_ratio = 2.0;
   int max_effects = 2;          ///< vehicle-side effects combined at most
   /// A second effect is searched, and the swap step run, when the cost left is above this (the nominal records of the
   /// seeded batch end at 0.8-1.4: noise plus the error of the re-initialised states; at 4, the first part's value, a
@@ -117,6 +120,17 @@ struct Alternative {
   double separation = 0.0;              ///< RMS difference of the two models' responses to it [noise sigmas]
 };
 
+/// A rival that fits a channel to the noise where the final model leaves it misfit (validate's contested()): the
+/// final set with the finding replaced by `effect`, refitted.
+struct Contest {
+  std::string effect;
+  std::string channel;                  ///< the channel, e.g. "p"
+  double channel_cost = 0.0;            ///< that channel's cost in the final model (noise = 1)
+  double rival_channel_cost = 0.0;      ///< ... with the rival in place of the finding
+  double rival_cost = 0.0;              ///< the rival model's whole cost
+  std::vector<NamedValue> parameters;   ///< the rival effect's fitted values
+};
+
 struct Finding {
   Effect effect = Effect::kTimeDelay;
   std::string name;
@@ -140,6 +154,8 @@ struct Finding {
   /// (ValidationResult::misfit_channels) by more than this effect explains there (final cost - 1 > reduction);
   /// 0 when none is.
   double misfit_share = 0.0;
+  /// Rivals that fit to the noise a channel the final model misfits; a vehicle-side finding with any is tentative.
+  std::vector<Contest> contested_by;
   std::string evidence;
 };
 
