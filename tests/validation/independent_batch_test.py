@@ -37,6 +37,9 @@ KEYS = {
     "control_phase": [("control_phase_deg", lambda t: t["control_phase_deg"])],
     "input_scale": [("input_scale_%s" % c, lambda t, i=i: t["input_scale"][i]) for i, c in enumerate(CH)],
     "sensor_bias": [("bias_%s_rad_s" % c, lambda t, i=i: t["gyro_bias_rad_s"][i]) for i, c in enumerate("pqr")],
+    "sensor_scale": [("scale_%s" % c, lambda t, i=i: t["gyro_scale"][i]) for i, c in enumerate("pqr")],
+    # The generator scales the printed model's rotor speed by the ratio; r50's is Appendix A's 870 rpm.
+    "rotor_speed": [("rotor_speed_rad_s", lambda t: t["rotor_speed_ratio"] * 870.0 * 3.141592653589793 / 30.0)],
 }
 # p90 of |estimate - truth|:
 #  - delays: 0.02 s, the analysis grid validate interpolates the record onto (ValidationOptions::grid_dt_s);
@@ -44,8 +47,11 @@ KEYS = {
 #    still tells the drawn rotation from none;
 #  - input scales: 0.0375, a quarter of the smallest scale error the generator draws (0.15), so a fitted scale still
 #    tells the drawn error from none;
-#  - gyro biases: 0.0025 rad/s, a quarter of the smallest bias drawn (0.01 rad/s), for the same reason.
-PARAM_TOL = {"time_delay": 0.02, "control_phase": 2.5, "input_scale": 0.0375, "sensor_bias": 0.0025}
+#  - gyro biases: 0.0025 rad/s, a quarter of the smallest bias drawn (0.01 rad/s), for the same reason;
+#  - gyro scale factors: 0.02, a quarter of the smallest drawn (0.08);
+#  - rotor speed: 0.91 rad/s, a quarter of the smallest speed error drawn (4 % of 91.1 rad/s).
+PARAM_TOL = {"time_delay": 0.02, "control_phase": 2.5, "input_scale": 0.0375, "sensor_bias": 0.0025,
+             "sensor_scale": 0.02, "rotor_speed": 0.91}
 GOAL = 0.9        # the issue's detection and coverage goal
 ALPHA = 0.02      # a batch meeting the goal fails a rate check at most this often
 

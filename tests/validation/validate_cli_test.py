@@ -206,15 +206,24 @@ with tempfile.TemporaryDirectory() as tmp:
             if f["effect"] not in vehicle_side:
                 continue
             for key in ("parameters", "uncertainty", "uncertainty_independent_segments", "not_identifiable", "gain",
-                        "evidence", "channel_cost_reduction", "misfit_share"):
+                        "evidence", "channel_cost_reduction", "misfit_share", "contested_by"):
                 check(key in f, f"{what}: {f['effect']} has {key}")
             red = f.get("channel_cost_reduction", {})
             pos = sum(x for x in red.values() if x > 0)
             share = sum(x for c, x in red.items() if x > 0 and c in mis and after[c] - 1.0 > x) / pos if pos > 0 else 0.0
             check(abs(share - f.get("misfit_share", -1)) < 1e-9, f"{what}: {f['effect']} share {f.get('misfit_share')} vs {share}")
+            # A contest (a rival refitted in the finding's place) must name a channel the final model misfits
+            # (cost above 2) that the rival fits to at most 2 and to at most half the final model's cost there.
+            contests = f.get("contested_by", [])
+            for k in contests:
+                c = k["channel"]
+                check(c in after and abs(k["channel_cost"] - after[c]) <= 1e-6 * max(1.0, after[c]) + 1e-9
+                      and after[c] > 2.0 and k["rival_channel_cost"] <= 2.0 and after[c] >= 2.0 * k["rival_channel_cost"],
+                      f"{what}: {f['effect']} contested by {k}: the final cost of {c} is {after.get(c)}")
             tentative = f in res.get("tentative_findings", [])
-            check(tentative == (share > 0.5 or (not mis and res["final"]["cost"] > 4.0)),
-                  f"{what}: {f['effect']} {'tentative' if tentative else 'a finding'} with share {share:.3f}")
+            check(tentative == (share > 0.5 or bool(contests) or (not mis and res["final"]["cost"] > 4.0)),
+                  f"{what}: {f['effect']} {'tentative' if tentative else 'a finding'} with share {share:.3f}, "
+                  f"contested by {[k['effect'] for k in contests]}")
 
     check_rule(v, "vibration on p, q")
     named = {f["effect"]: f for f in v["findings"] + v.get("tentative_findings", [])}

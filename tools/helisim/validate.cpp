@@ -106,6 +106,14 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
                               {"parameters", named(a.parameters)},
                               {"separating_input", a.separating_input},
                               {"separation_sigma", a.separation}});
+    json contests = json::array();
+    for (const auto& k : f.contested_by)
+      contests.push_back({{"effect", k.effect},
+                          {"channel", k.channel},
+                          {"channel_cost", k.channel_cost},
+                          {"rival_channel_cost", k.rival_channel_cost},
+                          {"rival_cost", k.rival_cost},
+                          {"parameters", named(k.parameters)}});
     findings.push_back({{"effect", f.name},
                         {"parameters", named(f.parameters)},
                         {"uncertainty", named(f.uncertainty)},
@@ -120,6 +128,7 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
                         {"delta_bic", f.delta_bic},
                         {"channel_cost_reduction", named(f.channel_cost_reduction)},
                         {"misfit_share", f.misfit_share},
+                        {"contested_by", contests},
                         {"evidence", f.evidence}});
   }
   return findings;

@@ -1074,9 +1074,11 @@ struct Step {
   double dbic;
 };
 
-/// A rival of an accepted effect: the accepted set with that effect replaced by another candidate, refitted.
+/// A rival of an accepted effect: the accepted set with that effect replaced by another candidate (or, when the set
+/// has more than one, without it: `removed`), refitted.
 struct Rival {
   Effect replaced, by;
+  bool removed;
   Fit fit;
 };
 
@@ -1235,7 +1237,21 @@ std::vector<Rival> rival_fits(const Problem& pr, const ExtensionValues& ext, con
       ExtensionValues start = sel.current.ext;
       for (int j : effect_info(sel.selected[i]).params) start[j] = ext[j];
       for (int j : effect_info(e).params) start[j] = c.ext[j];
-      rivals.push_back({sel.selected[i], e, Fit{}});
+      rivals.push_back({sel.selected[i], e, false, Fit{}});
+      sets.push_back(set);
+      starts.push_back(start);
+    }
+    if (sel.selected.size() > 1) {
+      std::vector<Effect> set = sel.selected;
+      set.erase(set.begin() + static_cast<std::ptrdiff_t>(i));
+      // The others from their single fits: their values in the set are those the removed effect distorted.
+      ExtensionValues start = sel.current.ext;
+      for (int j : effect_info(sel.selected[i]).params) start[j] = ext[j];
+      for (Effect e : set)
+        for (const Fit& c : sel.singles)
+          if (c.effects.back() == e)
+            for (int j : effect_info(e).params) start[j] = c.ext[j];
+      rivals.push_back({sel.selected[i], sel.selected[i], true, Fit{}});
       sets.push_back(set);
       starts.push_back(start);
     }
@@ -1258,7 +1274,7 @@ void swap_step(const Problem& pr, const ExtensionValues& ext, double baseline, c
   double best_bic = sel.current.channel_bic;
   for (const Rival& r : sel.rivals) {
     sel.replays += r.fit.replays;
-    if (r.fit.channel_bic < best_bic) best_bic = r.fit.channel_bic, best = &r.fit;
+    if (!r.removed && r.fit.channel_bic < best_bic) best_bic = r.fit.channel_bic, best = &r.fit;
   }
   if (!best) return;
   std::vector<Effect> order = best->effects;
@@ -1288,34 +1304,42 @@ void swap_step(const Problem& pr, const ExtensionValues& ext, double baseline, c
 /// A finding is contested when one of its rivals (the final set with it replaced by another candidate, refitted)
 /// fits a channel to the noise that the final model leaves misfit: that channel's cost is above misfit_channel_cost
 /// in the final model, at most misfit_channel_cost with the rival, and at least `contest_ratio` times the rival's.
+/// So is a finding of a set of two or more when the set without it, refitted, fits such a channel to the noise: the
+/// finding buys its gain elsewhere by spoiling that channel (record 71829308: a lag of 0.064 s beside delays of
+/// 0.02-0.04 s, for delays of 0.05-0.10 s, takes p from 1.53 to 2.40).
 /// The two explanations then each fit some channel better than the other: the finding is tentative, and the rival
 /// listed with the channel. The final set's pooled or channel BIC may still prefer it (record 5314406 of the
 /// independent batch: a lag of 0.098 s for delays of 0.04-0.09 s fits u, theta and the structurally misfit r better,
 /// and leaves p at 4.1 where the delays fit it to 1.5).
-void contested(const Prepared& prep, const Selection& sel, const ValidationOptions& o, std::vector<Finding>& findings) {
+void contested(const Prepared& prep, const Selection& sel, const std::vector<double>& res_after,
+               const ValidationOptions& o, std::vector<Finding>& findings) {
   const Fit& fin = sel.current;
-  if (fin.channel_cost.empty()) return;
+  const std::vector<double> final_cost = channel_costs(prep, res_after);
   const auto& t = extension_param_table();
   for (Finding& f : findings) {
     if (effect_info(f.effect).sensor_side) continue;
     for (const Rival& r : sel.rivals) {
-      if (r.replaced != f.effect || r.fit.channel_cost.size() != fin.channel_cost.size()) continue;
+      if (r.replaced != f.effect || r.fit.channel_cost.size() != final_cost.size()) continue;
       int worst = -1;
       double ratio = 0.0;
-      for (std::size_t c = 0; c < fin.channel_cost.size(); ++c) {
-        const double a = fin.channel_cost[c], b = r.fit.channel_cost[c];
-        if (a > o.misfit_channel_cost && b <= o.misfit_channel_cost && a >= o.contest_ratio * b && a / b > ratio)
+      for (std::size_t c = 0; c < final_cost.size(); ++c) {
+        const double a = final_cost[c], b = r.fit.channel_cost[c];
+        // Without the finding no ratio is asked: the finding itself spoils a channel the others fit to the noise.
+        if (a > o.misfit_channel_cost && b <= o.misfit_channel_cost && (r.removed || a >= o.contest_ratio * b) &&
+            a / b > ratio)
           ratio = a / b, worst = static_cast<int>(c);
       }
       if (worst < 0) continue;
       Contest k;
-      k.effect = effect_info(r.by).name;
+      k.effect = r.removed ? "none" : effect_info(r.by).name;
       k.channel = channel_names()[kCompared[prep.compared[worst]]];
-      k.channel_cost = fin.channel_cost[worst];
+      k.channel_cost = final_cost[worst];
       k.rival_channel_cost = r.fit.channel_cost[worst];
       k.rival_cost = r.fit.cost;
-      for (int j : effect_info(r.by).params) k.parameters.push_back({t[j].key, excited(prep, j) ? r.fit.ext[j] : kNaN});
-      f.evidence += "; contested by " + k.effect + ": with it in place of " + f.name + " the model fits " + k.channel +
+      if (!r.removed)
+        for (int j : effect_info(r.by).params) k.parameters.push_back({t[j].key, excited(prep, j) ? r.fit.ext[j] : kNaN});
+      f.evidence += "; contested" + (r.removed ? ": without " + f.name : " by " + k.effect + ": with it in place of " + f.name) +
+                    " the model fits " + k.channel +
                     " to " + fmt(k.rival_channel_cost) + " (noise 1), where the final model leaves " +
                     fmt(k.channel_cost) + " (total cost " + fmt(r.fit.cost) + " against " + fmt(fin.cost) + ")";
       f.contested_by.push_back(std::move(k));
@@ -1747,9 +1771,12 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
     for (const Finding& f : result.tentative) names += (names.empty() ? "" : ", ") + f.name;
     for (const Finding& f : result.tentative)
       for (const Contest& k : f.contested_by)
-        rivals += "; " + k.effect + " in place of " + f.name + " fits " + k.channel + " to " +
+        rivals += "; " + (k.effect == "none" ? "the model without " + f.name : k.effect + " in place of " + f.name) +
+                  " fits " + k.channel + " to " +
                   fmt(k.rival_channel_cost) + ", where the final model leaves " + fmt(k.channel_cost);
     const char* verb = result.tentative.size() > 1 ? " are" : " is";
+    bool by_share = false;
+    for (const Finding& f : result.tentative) by_share = by_share || f.misfit_share > o.misfit_share;
     result.message =
         "the fitted effects reduce the cost " + fmt(baseline) + " -> " + fmt(result.final_cost) +
         " but leave more than noise" + (misfit.empty() ? std::string() : " in " + misfit) +
@@ -1758,8 +1785,8 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
                        : "; " + names + verb + " tentative, not " +
                              (result.tentative.size() > 1 ? "findings (" : "a finding (") +
                              (misfit.empty() ? std::string("the misfit is not in one channel")
-                                             : "what it explains lies mostly where more misfit is left, in " +
-                                                   misfit) +
+                              : by_share     ? "what it explains lies mostly where more misfit is left, in " + misfit
+                                             : std::string("a rival fits a misfit channel to the noise")) +
                              ")") +
         rivals + "; " + result.residual.text;
   }
@@ -1824,7 +1851,7 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   calibrate(settings, result.final_cost, findings);
   write_evidence(result, findings);
   alternatives(pr, prep, sel, settings, findings);
-  contested(prep, sel, settings, findings);
+  contested(prep, sel, res_after, settings, findings);
   channel_attribution(pr, nominal, sel.current.ext, res_after, findings, result);
   std::stable_sort(findings.begin(), findings.end(),
                    [](const Finding& a, const Finding& b) { return a.delta_bic > b.delta_bic; });
