@@ -115,12 +115,16 @@ add_test(NAME validate_hdf5_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE
          $<TARGET_FILE:helisim>)
 set_tests_properties(validate_hdf5_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds)
 # The seeded batch of independent records (issue 13): 10 records per effect, seeds drawn per run; exit 77 without scipy.
-# Two validations at a time: two of ctest -j2's slots. time_delay is left out of it: validate names actuator_lag
-# confidently in 1-3 of its 10 records (the lag wins the total through r's structural misfit, docs/validation.md
-# "the lag for a delay"); `independent_batch_test.py HELISIM --effects time_delay` shows it.
+# Two validations at a time: two of ctest -j2's slots. input_scale, sensor_scale and rotor_speed are left out: they
+# miss the batch's goals on main (docs/validation.md, issue 13 fifth part); `--effects` runs them by hand.
 add_test(NAME independent_batch_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
-         $<TARGET_FILE:helisim> --effects none,control_phase)
-set_tests_properties(independent_batch_test PROPERTIES TIMEOUT 600 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
+         $<TARGET_FILE:helisim> --effects none,time_delay,control_phase,sensor_bias)
+set_tests_properties(independent_batch_test PROPERTIES TIMEOUT 900 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
+# The records on which validate named actuator_lag confidently for delays (before the channel BIC and the contest):
+# each must name no wrong effect.
+add_test(NAME independent_lag_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
+         $<TARGET_FILE:helisim> --effects time_delay --record-seeds 5314401,5314406,71829308 --only-false-findings)
+set_tests_properties(independent_lag_test PROPERTIES TIMEOUT 300 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
 # Long system tests run once, in the Release pass; the sanitizer pass skips them (tools/setup.sh: -LE release_only).
 set_tests_properties(netns_test validation_test validate_hdf5_test PROPERTIES LABELS release_only)
 # The vehicle every command flies (libs/plant), at analytic points; and the one loader of its configuration.

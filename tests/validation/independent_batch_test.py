@@ -15,7 +15,12 @@ The records are flown without gusts or coloured gyro noise, with ideal servos (-
 
 On a failure it prints the batch seed and the command that re-runs the batch. Exit 77 (skipped) without numpy/scipy.
 
+`--record-seeds A,B,...` validates those records of each effect in place of drawn ones (a regression set: records
+on which validate once named a wrong effect); with `--only-false-findings` only the first check applies (a wrong
+effect's refit leaves the true one's estimates distorted and tentative, which the other checks would count).
+
 Usage: independent_batch_test.py HELISIM [--records N] [--duration S] [--effects a,b] [--seed S] [--jobs J]
+                                 [--record-seeds A,B,...]
 """
 import argparse
 import concurrent.futures
@@ -84,14 +89,15 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("helisim")
     ap.add_argument("--records", type=int, default=10)
-    # 20 s and three effects: 30 records in about 200 s of CPU (measured: 4.8 s a 14 s record, about 1.4 times that
-    # at 20 s), under the 4 min budget on 2 cores. At 14 s (1.25 s per manoeuvre) actuator_lag was named for the
-    # delay in 2 of 10 records (seed 306181), and at 20 s not in the same records. sensor_bias (the kinematic fit),
-    # input_scale, sensor_scale and rotor_speed are left to bench/independent_batch.py (docs/validation.md).
+    # 20 s: 40 records (ctest's four effects) in 100 s on 2 free cores (measured, batch seeds 428504 and the next).
+    # At 14 s (1.25 s per manoeuvre) actuator_lag was named for the delay in 2 of 10 records (seed 306181), and at
+    # 20 s not in the same records.
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--effects", default="none,time_delay,control_phase")
     ap.add_argument("--seed", type=int)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--record-seeds", help="validate these record seeds, not drawn ones")
+    ap.add_argument("--only-false-findings", action="store_true", help="check only that no wrong effect is named")
     o = ap.parse_args()
     try:
         import numpy, scipy.linalg, scipy.stats  # noqa: F401  the generator's and min_count's
@@ -106,18 +112,29 @@ def main():
     base = o.seed if o.seed is not None else random.SystemRandom().randrange(1, 10**6)
     rerun = (f"/usr/bin/python3 {os.path.abspath(__file__)} {o.helisim} --records {o.records} --duration {o.duration:g} "
              f"--effects {o.effects} --seed {base}")
-    print(f"batch seed {base} (record seeds {base * 100}..{base * 100 + o.records - 1}); re-run: {rerun}", flush=True)
+    seeds = [base * 100 + i for i in range(o.records)]
+    if o.record_seeds:
+        try:
+            seeds = [int(x) for x in o.record_seeds.split(",")]
+        except ValueError:
+            print(f"independent_batch_test.py: --record-seeds: '{o.record_seeds}' is not a list of integers")
+            return 2
+        rerun = (f"/usr/bin/python3 {os.path.abspath(__file__)} {o.helisim} --duration {o.duration:g} "
+                 f"--effects {o.effects} --record-seeds {o.record_seeds}" +
+                 (" --only-false-findings" if o.only_false_findings else ""))
+        print(f"record seeds {o.record_seeds}; re-run: {rerun}", flush=True)
+    else:
+        print(f"batch seed {base} (record seeds {seeds[0]}..{seeds[-1]}); re-run: {rerun}", flush=True)
     t0 = time.monotonic()
     results = {e: [] for e in effects}
     with tempfile.TemporaryDirectory() as tmp, concurrent.futures.ThreadPoolExecutor(o.jobs) as pool:
-        futures = [pool.submit(run_one, o.helisim, e, base * 100 + i, o.duration, tmp)
-                   for e in effects for i in range(o.records)]
+        futures = [pool.submit(run_one, o.helisim, e, sd, o.duration, tmp) for e in effects for sd in seeds]
         for f in concurrent.futures.as_completed(futures):
             effect, seed, truth, r = f.result()
             results[effect].append((seed, truth, r))
             print(f"{effect} seed {seed}: {r['verdict']}, findings {[x['effect'] for x in r['findings']]}, "
                   f"tentative {[x['effect'] for x in r.get('tentative_findings', [])]}", flush=True)
-    failed = []
+    failed, notes = [], []  # notes: the checks --only-false-findings leaves out, printed, not failed
     cover_in = cover_n = sandwich_in = 0
     print("\neffect        records  detected (min)  false  parameter               p90 error (max)  in +-2 sigma_cal")
     for e in effects:
@@ -130,7 +147,7 @@ def main():
             det = sum(1 for _, _, r in rs if e in [x["effect"] for x in r["findings"]])
             need = min_count(len(rs))
             if det < need:
-                failed.append(f"{e}: detected in {det} of {len(rs)}, below {need} (90 % goal, 2 % binomial quantile)")
+                (notes if o.only_false_findings else failed).append(f"{e}: detected in {det} of {len(rs)}, below {need} (90 % goal, 2 % binomial quantile)")
         lines = []
         for key, get in KEYS.get(e, []):
             errs, inside, n = [], 0, 0
@@ -149,7 +166,7 @@ def main():
             cover_n += n
             err = p90(errs)
             if errs and not err <= PARAM_TOL[e]:
-                failed.append(f"{e}: {key} p90 error {err:.4g} above {PARAM_TOL[e]:g}")
+                (notes if o.only_false_findings else failed).append(f"{e}: {key} p90 error {err:.4g} above {PARAM_TOL[e]:g}")
             lines.append(f"{key:22s}  {err:10.4g} ({PARAM_TOL[e]:g})  {inside}/{n}")
         head = f"{e:13s} {len(rs):7d}  {det:4d} ({need:2d})      {len(false):5d}  "
         print(head + (lines[0] if lines else "-"))
@@ -160,10 +177,12 @@ def main():
         print(f"+-2 sigma coverage, uncertainty_calibrated: {cover_in} of {cover_n} ({cover_in / cover_n:.3f}), "
               f"at least {need} needed; the sandwich `uncertainty` alone: {sandwich_in} of {cover_n}")
         if cover_in < need:
-            failed.append(f"+-2 sigma coverage {cover_in} of {cover_n}, below {need} (90 % goal, 2 % binomial quantile)")
+            (notes if o.only_false_findings else failed).append(f"+-2 sigma coverage {cover_in} of {cover_n}, below {need} (90 % goal, 2 % binomial quantile)")
     print(f"wall {time.monotonic() - t0:.0f} s for {sum(len(v) for v in results.values())} records")
+    for n in notes:
+        print(f"not checked (--only-false-findings): {n}")
     if failed:
-        print(f"FAILED (batch seed {base}; re-run: {rerun}):\n  " + "\n  ".join(failed))
+        print(f"FAILED (re-run: {rerun}):\n  " + "\n  ".join(failed))
         return 1
     print("OK")
     return 0
