@@ -30,11 +30,14 @@
 ///    re-initialisation and a structural misfit colours the residual over seconds. The calibrated sigma adds a
 ///    systematic floor that grows with the misfit left beyond noise (ValidationOptions::floor_range_fraction).
 /// 4. **Selection**: each candidate effect is screened on its grid of starts, the best `refine_candidates` refined;
-///    BIC = N ln(J/N) + k ln N (Schwarz 1978), a minimum cost reduction and a robust Wald test (the effect's values
-///    against the base's on the long-run-variance covariance, at min_wald_sigma) decide which are real; greedy forward
-///    selection adds a second effect when one does not explain it, and a swap step replaces each accepted effect by
-///    each runner-up when the set still leaves more than noise (lowest BIC kept). ground_effect is not fitted (and
-///    listed in not_identifiable_effects) without h_agl or without height changes near the ground.
+///    the channel BIC = sum_c n ln J_c + sum r_trim^2 + k ln N (Schwarz 1978 with one unknown noise variance per
+///    compared channel, profiled: Maine & Iliff, NASA RP-1168, 1986, ch. 5), a minimum cost reduction and a robust
+///    Wald test (the effect's values against the base's on the long-run-variance covariance, at min_wald_sigma)
+///    decide which are real; greedy forward selection adds a second effect when one does not explain it, and a swap
+///    step replaces each accepted effect by each runner-up when the set still leaves more than noise (lowest BIC
+///    kept). A finding is tentative when one of those rivals (or the set without it) fits to the noise a channel the
+///    final model misfits (Finding::contested_by). ground_effect is not fitted (and listed in
+///    not_identifiable_effects) without h_agl or without height changes near the ground.
 /// 5. **Frequency domain**: Welch estimates (Hann windows, 50 % overlap) of H = G_xy/G_xx with coherence
 ///    gamma^2 = |G_xy|^2/(G_xx G_yy) per axis, beside the linearized model's response, the CIFER-style cost
 ///    J = 20/n sum W_gamma [(|H_m|_dB - |H_c|_dB)^2 + 0.01745 (angle H_m - angle H_c)_deg^2],
@@ -57,7 +60,7 @@ struct ValidationOptions {
   double trim_sigma_rad = 0.002;///< uncertainty of a trim control or attitude, per steady sample
   double huber_delta = 3.0;     ///< residuals beyond this many sigma grow linearly
   double min_gain = 0.10;       ///< a vehicle-side effect must cut the cost by this fraction
-  double bic_threshold = 10.0;  ///< ... and lower the BIC by at least this much
+  double bic_threshold = 10.0;  ///< ... and lower the channel BIC by at least this much
   /// ... and its values differ from the base's by this many sigma of the long-run-variance covariance (robust Wald
   /// test against the chi^2 quantile of the same tail probability; the sensor side's 5 sigma).
   double min_wald_sigma = 5.0;
@@ -128,7 +131,8 @@ struct Contest {
   double channel_cost = 0.0;            ///< that channel's cost in the final model (noise = 1)
   double rival_channel_cost = 0.0;      ///< ... with the rival in place of the finding
   double rival_cost = 0.0;              ///< the rival model's whole cost
-  std::vector<NamedValue> parameters;   ///< the rival effect's fitted values
+  std::vector<NamedValue> parameters;   ///< the rival effect's fitted values (none for effect "none": the set
+                                        ///< refitted without the finding)
 };
 
 struct Finding {
@@ -146,7 +150,7 @@ struct Finding {
   std::vector<NotIdentifiable> not_identifiable;
   std::vector<Alternative> alternatives;
   double cost_before = 0.0, cost_after = 0.0, gain = 0.0;
-  double delta_bic = 0.0;               ///< BIC before - after (significance)
+  double delta_bic = 0.0;               ///< channel BIC before - after (significance)
   /// Vehicle side: per compared channel, the final model's cost with this effect's parameters at the base's values
   /// minus with them fitted (what the effect explains in that channel).
   std::vector<NamedValue> channel_cost_reduction;
