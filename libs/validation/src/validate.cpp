@@ -67,7 +67,9 @@ struct Prepared {
   std::array<std::vector<double>, kControlCount> du;   // input deviation from the start
   std::array<std::vector<double>, kControlCount> du_mid;  // ... half a grid step later (the plant steps at dt/2)
   ControlVector u0 = ControlVector::Zero();            // recorded controls at the start (mean)
-  std::array<double, kControlCount> input_rms{};       // RMS of each input's deviation after the steady start
+  // Each input's largest RMS deviation from its start over a segment (segment_s) after the steady start: a doublet
+  // moves its channel however long the record around it is.
+  std::array<double, kControlCount> input_rms{};
   std::vector<int> compared;                           // index into kCompared of each present channel
   std::array<std::vector<double>, 9> dy;               // measured deviation from the start, per kCompared
   std::array<std::vector<double>, 9> dy_smooth;        // 5-point mean, for the re-initialisation
@@ -121,9 +123,13 @@ Prepared prepare_record(const FlightRecord& r, const ValidationOptions& o) {
     }
   }
   for (int i = 0; i < kControlCount; ++i) {
-    double sq = 0;
-    for (int k = p.steady; k < p.n; ++k) sq += p.du[i][k] * p.du[i][k];
-    p.input_rms[i] = p.n > p.steady ? std::sqrt(sq / (p.n - p.steady)) : 0.0;
+    p.input_rms[i] = 0.0;
+    for (int from = p.steady; from < p.n; from += p.segment) {
+      const int to = std::min(p.n, from + p.segment);
+      double sq = 0;
+      for (int k = from; k < to; ++k) sq += p.du[i][k] * p.du[i][k];
+      p.input_rms[i] = std::max(p.input_rms[i], std::sqrt(sq / (to - from)));
+    }
   }
   for (int j = 0; j < 9; ++j) {
     const int c = kCompared[j];
@@ -953,14 +959,11 @@ std::string prepare_checked(const FlightRecord& record, const ValidationOptions&
   if (std::string why = check_record(record); !why.empty()) return why;
   prep = prepare_record(record, o);
   if (prep.n < prep.steady + 2 * prep.segment) return "record too short for the steady start and two output-error segments";
-  // Excitation: the inputs after the steady start must move by more than a servo's resolution (0.002 rad).
+  // Excitation: an input after the steady start must move by more than a servo's resolution (0.002 rad).
   double excitation = 0;
-  for (int i = 0; i < kControlCount; ++i) {
-    double s = 0;
-    for (int k = prep.steady; k < prep.n; ++k) s += prep.du[i][k] * prep.du[i][k];
-    excitation = std::max(excitation, std::sqrt(s / (prep.n - prep.steady)));
-  }
-  if (excitation < 0.002) return "no excitation: the inputs never move more than 0.002 rad RMS from their start";
+  for (int i = 0; i < kControlCount; ++i) excitation = std::max(excitation, prep.input_rms[i]);
+  if (excitation < kMinInputRms)
+    return "no excitation: the inputs never move more than 0.002 rad RMS from their start over a segment";
   return {};
 }
 
@@ -1353,7 +1356,8 @@ std::string identifiability(const Prepared& prep, const Fit& fit, int j, const V
   const auto& info = extension_param_table()[j];
   if (!excited(prep, j))
     return std::string("its input channel ") + control_names()[info.channel] + " never moves (RMS " +
-           fmt(prep.input_rms[info.channel], 2) + " rad after the steady start, below " + fmt(kMinInputRms) + " rad)";
+           fmt(prep.input_rms[info.channel], 2) + " rad over its most active segment after the steady start, below " +
+           fmt(kMinInputRms) + " rad)";
   int q = -1;
   for (std::size_t i = 0; i < fit.params.size(); ++i)
     if (fit.params[i] == j) q = static_cast<int>(i);
