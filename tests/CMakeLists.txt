@@ -125,6 +125,11 @@ set_tests_properties(independent_batch_test PROPERTIES TIMEOUT 900 PROCESSORS 2 
 add_test(NAME independent_lag_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
          $<TARGET_FILE:helisim> --effects time_delay --record-seeds 5314401,5314406,71829308 --only-false-findings)
 set_tests_properties(independent_lag_test PROPERTIES TIMEOUT 300 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
+# 60 s records whose b1 or a1 moves below 0.002 rad RMS over the record (a doublet diluted by the record's length) but
+# above it over a segment: every delay must be estimated (before issue 13's fifth part those were null, "never moves").
+add_test(NAME independent_long_record_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
+         $<TARGET_FILE:helisim> --effects time_delay --record-seeds 602,603,606 --duration 60 --all-parameters)
+set_tests_properties(independent_long_record_test PROPERTIES TIMEOUT 300 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
 # Long system tests run once, in the Release pass; the sanitizer pass skips them (tools/setup.sh: -LE release_only).
 set_tests_properties(netns_test validation_test validate_hdf5_test PROPERTIES LABELS release_only)
 # The vehicle every command flies (libs/plant), at analytic points; and the one loader of its configuration.

@@ -17,7 +17,9 @@ On a failure it prints the batch seed and the command that re-runs the batch. Ex
 
 `--record-seeds A,B,...` validates those records of each effect in place of drawn ones (a regression set: records
 on which validate once named a wrong effect); with `--only-false-findings` only the first check applies (a wrong
-effect's refit leaves the true one's estimates distorted and tentative, which the other checks would count).
+effect's refit leaves the true one's estimates distorted and tentative, which the other checks would count); with
+`--all-parameters` every finding of the hidden effect must estimate every one of its parameters (none null), and
+each record's inputs must move over a segment (a premise measured on the record: see the check).
 
 Usage: independent_batch_test.py HELISIM [--records N] [--duration S] [--effects a,b] [--seed S] [--jobs J]
                                  [--record-seeds A,B,...]
@@ -77,7 +79,28 @@ def run_one(helisim, effect, seed, duration, tmp):
                     "--truth-json", tj] + GEN_ARGS, check=True, capture_output=True, text=True)
     out = subprocess.run([helisim, "validate", "--data", csv, "--params", "r50", "--json"], check=True,
                          capture_output=True, text=True).stdout
-    return effect, seed, json.load(open(tj)), json.loads(out)
+    truth = json.load(open(tj))
+    truth["input_rms"] = input_rms(csv)
+    return effect, seed, truth, json.loads(out)
+
+
+def input_rms(csv, steady_s=2.0, segment_s=2.0):
+    """Per input: RMS of its deviation from the start mean after the steady start, over the whole record and over
+    its most active segment (validate's steady_s and segment_s defaults)."""
+    import numpy as np
+    rows = [line for line in open(csv) if not line.startswith("#")]
+    head = rows[0].strip().split(",")
+    d = np.array([[float(v) for v in line.split(",")] for line in rows[1:]])
+    t = d[:, head.index("t")]
+    out = {}
+    for c in CH:
+        x = d[:, head.index(c)]
+        dev = x[t >= steady_s] - x[t < steady_s].mean()
+        ts = t[t >= steady_s]
+        seg = [np.sqrt(np.mean(dev[(ts >= a) & (ts < a + segment_s)] ** 2))
+               for a in np.arange(steady_s, ts[-1], segment_s) if np.any((ts >= a) & (ts < a + segment_s))]
+        out[c] = (float(np.sqrt(np.mean(dev ** 2))), float(max(seg)))
+    return out
 
 
 def p90(v):
@@ -98,6 +121,8 @@ def main():
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--record-seeds", help="validate these record seeds, not drawn ones")
     ap.add_argument("--only-false-findings", action="store_true", help="check only that no wrong effect is named")
+    ap.add_argument("--all-parameters", action="store_true",
+                    help="every finding of the hidden effect estimates all its parameters (none null)")
     o = ap.parse_args()
     try:
         import numpy, scipy.linalg, scipy.stats  # noqa: F401  the generator's and min_count's
@@ -121,7 +146,8 @@ def main():
             return 2
         rerun = (f"/usr/bin/python3 {os.path.abspath(__file__)} {o.helisim} --duration {o.duration:g} "
                  f"--effects {o.effects} --record-seeds {o.record_seeds}" +
-                 (" --only-false-findings" if o.only_false_findings else ""))
+                 (" --only-false-findings" if o.only_false_findings else "") +
+                 (" --all-parameters" if o.all_parameters else ""))
         print(f"record seeds {o.record_seeds}; re-run: {rerun}", flush=True)
     else:
         print(f"batch seed {base} (record seeds {seeds[0]}..{seeds[-1]}); re-run: {rerun}", flush=True)
@@ -148,6 +174,25 @@ def main():
             need = min_count(len(rs))
             if det < need:
                 (notes if o.only_false_findings else failed).append(f"{e}: detected in {det} of {len(rs)}, below {need} (90 % goal, 2 % binomial quantile)")
+        if o.all_parameters:
+            # The premise: every input moves over a segment (validate's 0.002 rad), so no parameter may be null for
+            # "never moves"; a record with an input below 0.002 rad over the whole record is one the whole-record
+            # rule (before issue 13's fifth part) would have left out.
+            diluted = 0
+            for seed, truth, _ in rs:
+                for c, (whole, seg) in truth["input_rms"].items():
+                    print(f"record {seed} {c}: RMS {whole:.4f} rad over the record, {seg:.4f} over its most active segment")
+                    if seg < 0.002:
+                        failed.append(f"{e}: record {seed}: {c} never moves over a segment ({seg:.4f} rad): not a record for --all-parameters")
+                    diluted += whole < 0.002
+            if not diluted:
+                failed.append(f"{e}: no input of these records is below 0.002 rad RMS over the whole record: they do not test --all-parameters")
+            for seed, _, r in rs:
+                for x in r["findings"]:
+                    null = [k for k, v in x["parameters"].items() if v is None]
+                    if x["effect"] == e and null:
+                        reasons = {u["parameter"]: u["reason"] for u in x.get("not_identifiable", [])}
+                        failed.append(f"{e}: record {seed} leaves {null} null ({[reasons.get(k) for k in null]})")
         lines = []
         for key, get in KEYS.get(e, []):
             errs, inside, n = [], 0, 0
