@@ -1,7 +1,5 @@
 #include "helisim/validation/validate.hpp"
 
-#include <cstdio>
-#include <cstdlib>
 #include <ceres/ceres.h>
 
 #include <algorithm>
@@ -676,8 +674,6 @@ Covariance cluster_covariance(ceres::Problem& problem, const Prepared& pp, const
   return out;
 }
 
-/// Fits the parameters of `effects` from `start_from`: the grid search first when `multi_start`, then bounded
-/// Levenberg-Marquardt when `refine` (screening only without: the best of the grid, no uncertainty).
 /// Mean square of each compared channel's residuals (the trim residuals left out).
 std::vector<double> channel_costs(const Prepared& prep, const std::vector<double>& res) {
   std::vector<double> c(prep.compared.size(), 0.0);
@@ -690,8 +686,8 @@ std::vector<double> channel_costs(const Prepared& prep, const std::vector<double
 
 /// BIC of a fit with one unknown noise variance per compared channel: -2 log L profiled over each channel's variance,
 /// sum_c n log J_c (J_c the channel's mean square), plus the trim residuals' squares (their weight is known) and
-/// k log N. This is the output-error likelihood with a diagonal, estimated measurement covariance (Maine & Iliff,
-/// NASA RP-1168, 1986, Eq. 5.4-5). Where every channel is fitted to its noise it ranks fits as bic() does; where one
+/// k log N. This is the output-error likelihood with a diagonal measurement-noise covariance that is estimated, not
+/// known (Maine & Iliff, NASA RP-1168, 1986). Where every channel is fitted to its noise it ranks fits as bic() does; where one
 /// channel keeps a misfit no candidate explains, that channel weighs by its relative change, not its absolute one,
 /// so an effect cannot win by shaving a structural misfit at the price of channels that were at the noise.
 double channel_bic(const Prepared& p, const std::vector<double>& jc, const std::vector<double>& res, int k) {
@@ -701,6 +697,8 @@ double channel_bic(const Prepared& p, const std::vector<double>& jc, const std::
   return b + k * std::log(static_cast<double>(p.residual_count));
 }
 
+/// Fits the parameters of `effects` from `start_from`: the grid search first when `multi_start`, then bounded
+/// Levenberg-Marquardt when `refine` (screening only without: the best of the grid, no uncertainty).
 Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const ExtensionValues& start_from,
                 bool multi_start, bool refine = true) {
   Problem pr = pr_in;
@@ -1222,7 +1220,8 @@ void forward_selection(const Problem& pr, const std::vector<Effect>& candidates,
 }
 
 /// Each accepted effect replaced by each of the best `combination_candidates` other single-fit candidates (from the
-/// candidate's single-fit values, the others' current ones), and the set refitted.
+/// candidate's single-fit values, the others' current ones), and, in a set of two or more, left out (the others from
+/// their single fits); each set refitted.
 std::vector<Rival> rival_fits(const Problem& pr, const ExtensionValues& ext, const Selection& sel,
                               const ValidationOptions& o) {
   const std::vector<Fit> ranked = ranked_by_bic(sel.singles);

@@ -31,7 +31,7 @@
 ///    systematic floor that grows with the misfit left beyond noise (ValidationOptions::floor_range_fraction).
 /// 4. **Selection**: each candidate effect is screened on its grid of starts, the best `refine_candidates` refined;
 ///    the channel BIC = sum_c n ln J_c + sum r_trim^2 + k ln N (Schwarz 1978 with one unknown noise variance per
-///    compared channel, profiled: Maine & Iliff, NASA RP-1168, 1986, ch. 5), a minimum cost reduction and a robust
+///    compared channel, profiled: Maine & Iliff, NASA RP-1168, 1986), a minimum cost reduction and a robust
 ///    Wald test (the effect's values against the base's on the long-run-variance covariance, at min_wald_sigma)
 ///    decide which are real; greedy forward selection adds a second effect when one does not explain it, and a swap
 ///    step replaces each accepted effect by each runner-up when the set still leaves more than noise (lowest BIC
