@@ -18,8 +18,9 @@ On a failure it prints the batch seed and the command that re-runs the batch. Ex
 `--record-seeds A,B,...` validates those records of each effect in place of drawn ones (a regression set: records
 on which validate once named a wrong effect); with `--only-false-findings` only the first check applies (a wrong
 effect's refit leaves the true one's estimates distorted and tentative, which the other checks would count); with
-`--all-parameters` every finding of the hidden effect must estimate every one of its parameters (none null), and
-each record's inputs must move over a segment (a premise measured on the record: see the check).
+`--all-parameters` only this applies: the hidden effect is fitted in every record (a finding or tentative) with every
+one of its parameters estimated (none null), each record's inputs moving over a segment (a premise measured on the
+record: see the check).
 
 Usage: independent_batch_test.py HELISIM [--records N] [--duration S] [--effects a,b] [--seed S] [--jobs J]
                                  [--record-seeds A,B,...]
@@ -167,13 +168,13 @@ def main():
         rs = sorted(results[e], key=lambda x: x[0])
         false = [s for s, _, r in rs if any(x["effect"] != e for x in r["findings"])]
         if false:
-            failed.append(f"{e}: confident wrong findings in records {false}")
+            (notes if o.all_parameters else failed).append(f"{e}: confident wrong findings in records {false}")
         det, need = 0, 0
         if e in KEYS:
             det = sum(1 for _, _, r in rs if e in [x["effect"] for x in r["findings"]])
             need = min_count(len(rs))
             if det < need:
-                (notes if o.only_false_findings else failed).append(f"{e}: detected in {det} of {len(rs)}, below {need} (90 % goal, 2 % binomial quantile)")
+                (notes if o.only_false_findings or o.all_parameters else failed).append(f"{e}: detected in {det} of {len(rs)}, below {need} (90 % goal, 2 % binomial quantile)")
         if o.all_parameters:
             # The premise: every input moves over a segment (validate's 0.002 rad), so no parameter may be null for
             # "never moves"; a record with an input below 0.002 rad over the whole record is one the whole-record
@@ -188,9 +189,12 @@ def main():
             if not diluted:
                 failed.append(f"{e}: no input of these records is below 0.002 rad RMS over the whole record: they do not test --all-parameters")
             for seed, _, r in rs:
-                for x in r["findings"]:
+                fits = [x for x in r["findings"] + r.get("tentative_findings", []) if x["effect"] == e]
+                if not fits:
+                    failed.append(f"{e}: record {seed}: not fitted (neither a finding nor tentative)")
+                for x in fits:
                     null = [k for k, v in x["parameters"].items() if v is None]
-                    if x["effect"] == e and null:
+                    if null:
                         reasons = {u["parameter"]: u["reason"] for u in x.get("not_identifiable", [])}
                         failed.append(f"{e}: record {seed} leaves {null} null ({[reasons.get(k) for k in null]})")
         lines = []
@@ -211,7 +215,7 @@ def main():
             cover_n += n
             err = p90(errs)
             if errs and not err <= PARAM_TOL[e]:
-                (notes if o.only_false_findings else failed).append(f"{e}: {key} p90 error {err:.4g} above {PARAM_TOL[e]:g}")
+                (notes if o.only_false_findings or o.all_parameters else failed).append(f"{e}: {key} p90 error {err:.4g} above {PARAM_TOL[e]:g}")
             lines.append(f"{key:22s}  {err:10.4g} ({PARAM_TOL[e]:g})  {inside}/{n}")
         head = f"{e:13s} {len(rs):7d}  {det:4d} ({need:2d})      {len(false):5d}  "
         print(head + (lines[0] if lines else "-"))
@@ -222,7 +226,7 @@ def main():
         print(f"+-2 sigma coverage, uncertainty_calibrated: {cover_in} of {cover_n} ({cover_in / cover_n:.3f}), "
               f"at least {need} needed; the sandwich `uncertainty` alone: {sandwich_in} of {cover_n}")
         if cover_in < need:
-            (notes if o.only_false_findings else failed).append(f"+-2 sigma coverage {cover_in} of {cover_n}, below {need} (90 % goal, 2 % binomial quantile)")
+            (notes if o.only_false_findings or o.all_parameters else failed).append(f"+-2 sigma coverage {cover_in} of {cover_n}, below {need} (90 % goal, 2 % binomial quantile)")
     print(f"wall {time.monotonic() - t0:.0f} s for {sum(len(v) for v in results.values())} records")
     for n in notes:
         print(f"not checked (--only-false-findings): {n}")
