@@ -1313,10 +1313,9 @@ void swap_step(const Problem& pr, const ExtensionValues& ext, double baseline, c
 /// listed with the channel. The final set's pooled or channel BIC may still prefer it (record 5314406 of the
 /// independent batch: a lag of 0.098 s for delays of 0.04-0.09 s fits u, theta and the structurally misfit r better,
 /// and leaves p at 4.1 where the delays fit it to 1.5).
-void contested(const Prepared& prep, const Selection& sel, const std::vector<double>& res_after,
+void contested(const Prepared& prep, const Selection& sel, const std::vector<double>& final_cost,
                const ValidationOptions& o, std::vector<Finding>& findings) {
   const Fit& fin = sel.current;
-  const std::vector<double> final_cost = channel_costs(prep, res_after);
   const auto& t = extension_param_table();
   for (Finding& f : findings) {
     if (effect_info(f.effect).sensor_side) continue;
@@ -1695,18 +1694,15 @@ ResidualEvidence residual_evidence(const Prepared& prep, const std::vector<doubl
   return ev;
 }
 
-/// Mean squared residual per compared channel.
-
 /// Per channel: which channels the final model still misfits, and for each vehicle-side finding what it explains
 /// in each channel (the final model replayed with that effect's parameters at the base's values) and the share of it
 /// that lies in misfit channels where it leaves more misfit (final cost minus the noise level 1) than it explains:
 /// there the effect may be absorbing a misfit no candidate explains.
 void channel_attribution(const Problem& pr, const ExtensionValues& nominal, const ExtensionValues& final_ext,
-                         const std::vector<double>& res_after, std::vector<Finding>& findings,
+                         const std::vector<double>& after, std::vector<Finding>& findings,
                          ValidationResult& result) {
   const Prepared& prep = *pr.prep;
   const ValidationOptions& o = *pr.settings;
-  const std::vector<double> after = channel_costs(prep, res_after);
   std::vector<bool> misfit(after.size());
   std::vector<std::pair<double, std::string>> worst;
   for (std::size_t c = 0; c < after.size(); ++c) {
@@ -1854,8 +1850,10 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   calibrate(settings, result.final_cost, findings);
   write_evidence(result, findings);
   alternatives(pr, prep, sel, settings, findings);
-  contested(prep, sel, res_after, settings, findings);
-  channel_attribution(pr, nominal, sel.current.ext, res_after, findings, result);
+  // The final model's cost per compared channel: what the contests and the per-channel verdict judge.
+  const std::vector<double> final_channel_cost = channel_costs(prep, res_after);
+  contested(prep, sel, final_channel_cost, settings, findings);
+  channel_attribution(pr, nominal, sel.current.ext, final_channel_cost, findings, result);
   std::stable_sort(findings.begin(), findings.end(),
                    [](const Finding& a, const Finding& b) { return a.delta_bic > b.delta_bic; });
   result.findings = findings;
