@@ -37,7 +37,7 @@ int main(int argc, char** argv) {
   ExtensionValues ext = nominal;
   std::vector<Finding> sensor_findings;
   sensor_side(prep, nominal, ext, sensor_findings);
-  const Problem pr{&prep, &base, &o, ext};
+  const Problem pr{&prep, &base, &o, ext, 0, {}};
   std::vector<double> res(prep.residual_count);
   auto cost = [&](const ExtensionValues& e) {
     replay(prep, base, e, o, res.data(), nullptr);

@@ -474,6 +474,8 @@ struct Problem {
   const ValidationOptions* settings;
   ExtensionValues fixed;  // the values of everything not being fitted
   mutable int replays = 0;
+  /// Weight of each compared channel's residuals in the fit (empty: 1 each; the trim residuals keep theirs).
+  std::vector<double> channel_weight;
 };
 
 double physical(int param, double scaled_value) {
@@ -494,6 +496,9 @@ struct ReplayFunctor {
     for (std::size_t j = 0; j < params.size(); ++j) ext[params[j]] = physical(params[j], s[0][j]);
     ++pr->replays;
     replay(*pr->prep, *pr->base, ext, *pr->settings, residuals, nullptr);
+    const int n = pr->prep->n;
+    for (std::size_t c = 0; c < pr->channel_weight.size(); ++c)
+      for (int k = 0; k < n; ++k) residuals[c * n + k] *= pr->channel_weight[c];
     return true;
   }
 };
@@ -756,10 +761,33 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
   f.cov = std::move(cv.scaled);
   std::vector<double> res(nres);
   replay(*pr.prep, *pr.base, f.ext, *pr.settings, res.data(), nullptr);
+  if (!pr.channel_weight.empty()) f.cost = mean_square(res);  // unweighted, as every other fit's
   f.channel_cost = channel_costs(*pr.prep, res);
   f.channel_bic = channel_bic(*pr.prep, f.channel_cost, res, k);
   f.replays = pr.replays + 1;
   return f;
+}
+
+/// One step of Maine & Iliff's relaxation (NASA RP-1168, 1986, Sec. 5.2: output error with the measurement-noise
+/// covariance estimated): `f` refitted from its values with each compared channel's residuals weighted by
+/// 1/sqrt(max(1, J_c)), J_c the channel's mean square at `f` (in units of the record's noise: a channel at the noise
+/// keeps weight 1, one with a misfit no candidate explains weighs by its relative error). The fixed point of the
+/// iteration minimises channel_bic()'s sum_c n ln J_c, the criterion the selection ranks by; its covariance
+/// (cluster_covariance on the weighted residuals) is that of this estimator, not the pooled one's, whose scores a
+/// structural misfit of one channel (the yaw rate of a model with another yaw mode) can dominate. Returns `f` itself
+/// when every channel is at the noise (its replays then 0: none was made).
+Fit relaxed_fit(const Problem& pr_in, const Fit& f) {
+  Problem pr = pr_in;
+  pr.channel_weight.assign(f.channel_cost.size(), 1.0);
+  bool weighted = false;
+  for (std::size_t c = 0; c < f.channel_cost.size(); ++c)
+    if (f.channel_cost[c] > 1.0) pr.channel_weight[c] = 1.0 / std::sqrt(f.channel_cost[c]), weighted = true;
+  if (!weighted) {
+    Fit same = f;
+    same.replays = 0;
+    return same;
+  }
+  return fit_effects(pr, f.effects, f.ext, false);
 }
 
 double bic(double cost, int n, int k) { return n * std::log(std::max(cost, 1e-300)) + k * std::log(double(n)); }
@@ -1207,9 +1235,12 @@ void forward_selection(const Problem& pr, const std::vector<Effect>& candidates,
     if (dbic < o.bic_threshold || gain < o.min_gain) break;
     // The BIC counts every residual as independent; they are not (a structural misfit is coloured over seconds).
     // The robust Wald test on the long-run-variance covariance asks whether the effect's values differ from the
-    // base's by more than min_wald_sigma of that uncertainty (the sensor side's 5 sigma).
+    // base's by more than min_wald_sigma of that uncertainty (the sensor side's 5 sigma), on the relaxation's
+    // estimate (relaxed_fit: each channel weighed by its own misfit; the pooled fit stays the selection's).
     int dof = 0;
-    const double wald = wald_statistic(*best, sel.current.ext, &dof);
+    const Fit relaxed = relaxed_fit(pr, *best);
+    sel.replays += relaxed.replays;
+    const double wald = wald_statistic(relaxed, sel.current.ext, &dof);
     if (wald < chi2_quantile_sigma(dof, o.min_wald_sigma)) break;
     sel.steps.push_back({*best, sel.current.cost, best->effects.back(), dbic});
     sel.selected.push_back(best->effects.back());
@@ -1810,7 +1841,7 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   result.compatibility = sensor_side(prep, nominal, ext, findings);
 
   // Baseline output-error cost with the sensor model.
-  const Problem pr{&prep, &base, &settings, ext};
+  const Problem pr{&prep, &base, &settings, ext, 0, {}};
   const int nres = prep.residual_count;
   result.residual_count = nres;
   std::vector<double> res_before(nres);
