@@ -6,7 +6,7 @@
  *   2. every frame: answer sensors(k) with actuators(k), stamped with the sample's stamp (the answer is the
  *      controller's frame_done: contract version 3 has no separate one); the frame answered last, when its sensors
  *      come again (the dynamics resends a slow lockstep frame), gets the same answer again;
- *   3. stop after answering the frame whose frame_clock says stopping.
+ *   3. stop after answering the frame whose frame_clock says stopping, once the dynamics has left.
  *
  * Laws: `hold` (a PD hover hold on the sensor data around the safe command) or `replay FILE` (the command of each
  * frame from a file: "frame coll_mr b1 a1 coll_tr" per line, numbers as C's strtod reads them, exactly). `--hostile N`
@@ -240,6 +240,7 @@ int main(int argc, char** argv) {
   const double bad_values[5] = {NAN, INFINITY, -INFINITY, 1.5, -2.0};
   double last_activity = now_s();
   bool completed = false;
+  double completed_at = -1.0;
   for (;;) {
     dds_waitset_wait(waitset, NULL, 0, DDS_MSECS(20));
     helisim_msg_SensorSample s;
@@ -295,8 +296,17 @@ int main(int argc, char** argv) {
     while (dds_take(clock_in, &sample, &info, 1, 1) == 1)
       if (info.valid_data && c.run_id == run.run_id && c.stopping) stop_frame = (long long)c.stamp.frame;
     completed = stop_frame >= 0 && last_answered >= stop_frame;
+    /* Answered the last frame: stay, answering it again if it is resent, until the dynamics has left (the clock's
+     * writer unmatched), at most 2 s (over shared memory an answer whose participant goes at once can be lost). */
+    if (completed) {
+      dds_subscription_matched_status_t m;
+      if (completed_at < 0.0) completed_at = now_s();
+      if (dds_get_subscription_matched_status(clock_in, &m) < 0 || m.current_count == 0 || now_s() - completed_at > 2.0)
+        break;
+      continue;
+    }
     const double idle = now_s() - last_activity;
-    if (completed || (stop_frame >= 0 && idle > 1.0) || idle > (answered ? 5.0 : join_timeout_s + 5.0)) break;
+    if ((stop_frame >= 0 && idle > 1.0) || idle > (answered ? 5.0 : join_timeout_s + 5.0)) break;
   }
   if (summary_path) {
     FILE* f = fopen(summary_path, "w");

@@ -250,6 +250,8 @@ inline std::string enter_realtime(const ServiceOptions& o, int priority) {
 inline constexpr long long kLateJoinFrames = 2;
 /// The longest a starting service waits for the clock's first sample before it answers its input [s].
 inline constexpr double kClockWait_s = 2.0;
+/// The longest a service that answered the last frame stays for the dynamics to leave [s] (above its resend period).
+inline constexpr double kLinger_s = 2.0;
 
 template <class In, class Out, class Compute>
 nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dds::Participant& p, const Topics& t,
@@ -374,6 +376,18 @@ nlohmann::json react(const ServiceOptions& o, helisim_msg_ServiceId id, const dd
                                                          : o.idle_timeout_s;
     if (completed || monotonic_s() - last_activity > idle_bound_s || stop_requested().load()) break;
   }
+  // The last answer may not have reached the dynamics yet: over iceoryx a sample whose writer's participant is
+  // deleted before the reader has taken it in can be dropped, and the dynamics then sends the frame again. Stay,
+  // answering it, until the dynamics has left (the clock's writer unmatched), at most kLinger_s.
+  if (completed)
+    for (const double until = monotonic_s() + kLinger_s;
+         monotonic_s() < until && clock.matched_writers() > 0 && !stop_requested().load();) {
+      if (listener)
+        std::this_thread::sleep_for(kWatchPeriod);
+      else
+        waitset.wait(kWatchPeriod);
+      drain();
+    }
   const std::lock_guard<std::mutex> lock(busy);
   return {{"frames_done", frames}, {"last_frame", last_frame}, {"skipped", skipped}, {"completed", completed},
           {"history_skipped", history_skipped}, {"answered_again", answered_again}, {"processing_us", latency_us.summary()},
