@@ -121,10 +121,11 @@ set_tests_properties(validate_hdf5_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds
 add_test(NAME independent_batch_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
          $<TARGET_FILE:helisim> --effects none,control_phase,sensor_bias)
 set_tests_properties(independent_batch_test PROPERTIES TIMEOUT 900 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
-# Two records on which validate named actuator_lag confidently for delays before the channel BIC and the contest:
-# each must name no wrong effect. (71829308, the third, flips between this machine and the fresh one: docs/validation.md.)
+# Records on which validate named actuator_lag confidently for delays: 5314401 and 5314406 before the channel BIC and
+# the contest, 23338008 (on both machines) before the price of an added effect (max_channel_worsening): each must name
+# no wrong effect. (71829308 flips between this machine and the fresh one: docs/validation.md.)
 add_test(NAME independent_lag_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
-         $<TARGET_FILE:helisim> --effects time_delay --record-seeds 5314401,5314406 --only-false-findings)
+         $<TARGET_FILE:helisim> --effects time_delay --record-seeds 5314401,5314406,23338008 --only-false-findings)
 set_tests_properties(independent_lag_test PROPERTIES TIMEOUT 300 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
 # 60 s records whose b1 or a1 moves below 0.002 rad RMS over the record (a doublet diluted by the record's length) but
 # above it over a segment: every delay must be estimated (before issue 13's fifth part those were null, "never moves").

@@ -1237,6 +1237,14 @@ void forward_selection(const Problem& pr, const std::vector<Effect>& candidates,
     // The robust Wald test on the long-run-variance covariance asks whether the effect's values differ from the
     // base's by more than min_wald_sigma of that uncertainty (the sensor side's 5 sigma), on the relaxation's
     // estimate (relaxed_fit: each channel weighed by its own misfit; the pooled fit stays the selection's).
+    // The price of an added effect: no channel the accepted ones fit to the noise made worse by a factor.
+    if (round > 0 && !best->channel_cost.empty()) {
+      bool spoils = false;
+      for (std::size_t c = 0; c < best->channel_cost.size() && c < sel.current.channel_cost.size(); ++c)
+        spoils = spoils || (sel.current.channel_cost[c] <= o.misfit_channel_cost &&
+                            best->channel_cost[c] > o.max_channel_worsening * sel.current.channel_cost[c]);
+      if (spoils) break;
+    }
     int dof = 0;
     const Fit relaxed = relaxed_fit(pr, *best);
     sel.replays += relaxed.replays;

@@ -71,6 +71,11 @@ struct ValidationOptions {
   /// A finding is contested (tentative) when a rival fits a misfit channel to at most misfit_channel_cost and to at
   /// most 1/contest_ratio of the final model's cost there (2: half the residual power; the misfit threshold's factor).
   double contest_ratio = 2.0;
+  /// An effect added beside accepted ones may raise no channel they fit to the noise (cost at most
+  /// misfit_channel_cost) by more than this factor: a second effect that trades such a channel for a misfit one
+  /// (the lag beside a delay, shaving the yaw rate's structural misfit at the price of p and q) is not taken. 1.5 is
+  /// ten times the relative scatter of a channel's mean square over 18 s at 50 Hz (sqrt(2/900) = 0.047).
+  double max_channel_worsening = 1.5;
   int max_effects = 2;          ///< vehicle-side effects combined at most
   /// A second effect is searched, and the swap step run, when the cost left is above this (the nominal records of the
   /// seeded batch end at 0.8-1.4: noise plus the error of the re-initialised states; at 4, the first part's value, a
