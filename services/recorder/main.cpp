@@ -238,7 +238,9 @@ int main(int argc, char** argv) {
       const bool streams_in = has_last(sensor_table.newest, sensors.matched_writers()) &&
                               has_last(ranging_table.newest, ranging.matched_writers()) &&
                               has_last(actuator_table.newest, actuators.matched_writers());
-      if (last_frame_in && idle > (streams_in ? 0.02 : 1.0)) break;
+      // And not before the dynamics has left (its clock unmatched): a lost acknowledgement of the last frame gets
+      // the frame resent, acknowledged again above (the idle bound below ends the wait for a dynamics that stays).
+      if (last_frame_in && idle > (streams_in ? 0.02 : 1.0) && clock.matched_writers() == 0) break;
       // Before the first truth the dynamics may still be waiting for the roles to join; after a stopping clock with
       // no frame to come (a failed start-up), 1 s.
       if (idle > (stop_frame >= 0 ? std::min(1.0, o.idle_timeout_s) : any ? o.idle_timeout_s : o.join_timeout_s + o.idle_timeout_s) ||

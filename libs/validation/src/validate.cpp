@@ -768,20 +768,20 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
   return f;
 }
 
-/// One step of Maine & Iliff's relaxation (NASA RP-1168, 1986, Sec. 5.2: output error with the measurement-noise
-/// covariance estimated): `f` refitted from its values with each compared channel's residuals weighted by
-/// 1/sqrt(max(1, J_c)), J_c the channel's mean square at `f` (in units of the record's noise: a channel at the noise
-/// keeps weight 1, one with a misfit no candidate explains weighs by its relative error). The fixed point of the
-/// iteration minimises channel_bic()'s sum_c n ln J_c, the criterion the selection ranks by; its covariance
-/// (cluster_covariance on the weighted residuals) is that of this estimator, not the pooled one's, whose scores a
-/// structural misfit of one channel (the yaw rate of a model with another yaw mode) can dominate. Returns `f` itself
-/// when every channel is at the noise (its replays then 0: none was made).
+/// One step of Maine & Iliff's relaxation (NASA RP-1168, 1986: output error with the measurement-noise covariance
+/// estimated): `f` refitted from its values with each misfit channel's residuals (J_c > misfit_channel_cost, J_c
+/// the channel's mean square at `f` in units of the record's noise) weighted by 1/sqrt(J_c), the others by 1 (taken
+/// as at the noise). The fixed point of the iteration minimises channel_bic()'s sum_c n ln J_c over the misfit
+/// channels, the criterion the selection ranks by; its covariance (cluster_covariance on the weighted residuals) is
+/// that of this estimator, not the pooled one's, whose scores a structural misfit of one channel (the yaw rate of a
+/// model with another yaw mode) can dominate. Returns `f` itself when no channel is misfit (its replays then 0).
 Fit relaxed_fit(const Problem& pr_in, const Fit& f) {
   Problem pr = pr_in;
   pr.channel_weight.assign(f.channel_cost.size(), 1.0);
   bool weighted = false;
   for (std::size_t c = 0; c < f.channel_cost.size(); ++c)
-    if (f.channel_cost[c] > 1.0) pr.channel_weight[c] = 1.0 / std::sqrt(f.channel_cost[c]), weighted = true;
+    if (f.channel_cost[c] > pr.settings->misfit_channel_cost)
+      pr.channel_weight[c] = 1.0 / std::sqrt(f.channel_cost[c]), weighted = true;
   if (!weighted) {
     Fit same = f;
     same.replays = 0;
