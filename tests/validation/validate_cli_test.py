@@ -225,7 +225,30 @@ with tempfile.TemporaryDirectory() as tmp:
                   f"{what}: {f['effect']} {'tentative' if tentative else 'a finding'} with share {share:.3f}, "
                   f"contested by {[k['effect'] for k in contests]}")
 
+    def check_stop(res, what):
+        # Why the selection ended: one of the documented reasons; a refusal of a candidate that passed the BIC and
+        # gain tests (wald, price) is said in the message, and only then. Nothing taken: the named candidate is the
+        # best single fit by the channel BIC (the first of `candidates`), and a bic or gain stop holds for it there.
+        st = res.get("selection_stop", {})
+        reasons = {"no_candidate", "bic", "gain", "price", "wald", "noise", "max_effects"}
+        check(st.get("reason") in reasons and bool(st.get("detail")), f"{what}: selection_stop {st}")
+        check((st.get("reason") in ("wald", "price")) == ("not taken: " + st.get("detail", "?") in res["message"]),
+              f"{what}: selection_stop {st} against the message {res['message']}")
+        taken = [f for f in res["findings"] + res.get("tentative_findings", []) if f["effect"] in vehicle_side]
+        if st.get("reason") in ("bic", "gain", "wald") and not taken and res["candidates"]:
+            best = res["candidates"][0]
+            check(st["effect"] == best["effect"], f"{what}: stop names {st['effect']}, the best candidate is {best}")
+            if st["reason"] == "bic":
+                check(best["delta_bic"] < 10.0, f"{what}: a bic stop for {best}")
+            if st["reason"] == "gain":
+                check(best["gain"] < 0.10 and best["delta_bic"] >= 10.0, f"{what}: a gain stop for {best}")
+        if st.get("reason") == "price":
+            check(bool(taken), f"{what}: a price stop (a second effect refused) with nothing taken")
+
+    for res, what in ((out, "damper record"), (first, "delay + damper record")):
+        check_stop(res, what)
     check_rule(v, "vibration on p, q")
+    check_stop(v, "vibration on p, q")
     named = {f["effect"]: f for f in v["findings"] + v.get("tentative_findings", [])}
     check("yaw_damper" in named and abs(named["yaw_damper"]["parameters"]["gain_rad_per_rad_s"] -
                                         truth["gain_rad_per_rad_s"]) < 0.2 * truth["gain_rad_per_rad_s"],
@@ -243,6 +266,7 @@ with tempfile.TemporaryDirectory() as tmp:
     check(n["final"]["cost"] == n["baseline"]["cost"] or n.get("tentative_findings"),
           f"independent nominal record: cost {n['baseline']['cost']} -> {n['final']['cost']} with nothing tentative")
     check_rule(n, "independent nominal record")
+    check_stop(n, "independent nominal record")
 
     # A misfit in one channel does not make what is found in the others tentative: the damper record (yaw) with the
     # vibration on p alone stays unexplained in p, and the damper, which explains r, is a finding within 20 %.
@@ -250,6 +274,7 @@ with tempfile.TemporaryDirectory() as tmp:
     check(w["verdict"] == "unexplained" and "p" in w.get("misfit_channels", []),
           f"vibration on p: verdict {w['verdict']}, misfit channels {w.get('misfit_channels')}")
     check_rule(w, "vibration on p")
+    check_stop(w, "vibration on p")
     damper = [f for f in w["findings"] if f["effect"] == "yaw_damper"]
     check(len(damper) == 1 and abs(damper[0]["parameters"]["gain_rad_per_rad_s"] - gain_truth) < 0.2 * gain_truth,
           f"vibration on p: damper a finding within 20 %: {[(f['effect'], f['parameters']) for f in w['findings']]}, "

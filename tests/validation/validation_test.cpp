@@ -158,6 +158,11 @@ TEST(Validation, NothingHiddenIsNoSignificantDiscrepancy) {
     const auto r = validate_record(r50(), hv::nominal_extension(r50()), s, r50());
     EXPECT_EQ(r.verdict, "no_significant_discrepancy") << rate << " Hz";
     EXPECT_TRUE(r.findings.empty());
+    // The selection stopped at its first round on a test the best candidate failed, and says which.
+    const auto& stop = r.selection_stop;
+    EXPECT_TRUE(stop.reason == "bic" || stop.reason == "gain" || stop.reason == "wald") << stop.reason;
+    ASSERT_FALSE(r.candidates.empty());
+    EXPECT_EQ(stop.effect, r.candidates.front().name) << stop.detail;
     // The nominal model replays its own record to within a few times the noise level (1 = white noise only; the
     // rest is the noise in the re-initialised states).
     EXPECT_LT(r.baseline_cost, 4.0);

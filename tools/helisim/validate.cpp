@@ -192,6 +192,8 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
           {"tentative_findings", tentative},
           {"misfit_channels", r.misfit_channels},
           {"candidates", candidates},
+          {"selection_stop", {{"reason", r.selection_stop.reason}, {"effect", r.selection_stop.effect},
+                              {"detail", r.selection_stop.detail}}},
           {"not_identifiable_effects", unidentifiable},
           {"extended_params", {{"parameters", changed}, {"tables", tables}}},
           {"compatibility", compat},

@@ -1118,6 +1118,7 @@ struct Selection {
   std::vector<Fit> singles;
   std::vector<Step> steps;
   std::vector<Rival> rivals;  // the final set with each effect replaced (swap_step)
+  SelectionStop stop;         // why forward selection ended
   double baseline_channel_bic = 0.0;
   int replays = 1;
 };
@@ -1229,33 +1230,60 @@ void forward_selection(const Problem& pr, const std::vector<Effect>& candidates,
     const Fit* best = nullptr;
     for (const Fit& f : fits)
       if (!best || f.channel_bic < best->channel_bic) best = &f;
-    if (!best) break;
+    if (!best) {
+      sel.stop = {"no_candidate", "", "no candidate left to fit"};
+      return;
+    }
+    const std::string name = effect_info(best->effects.back()).name;
     const double dbic = sel.current.channel_bic - best->channel_bic;
     const double gain = 1.0 - best->cost / sel.current.cost;
-    if (dbic < o.bic_threshold || gain < o.min_gain) break;
+    if (dbic < o.bic_threshold) {
+      sel.stop = {"bic", name, name + " lowers the channel BIC by " + fmt(dbic) + ", less than " + fmt(o.bic_threshold)};
+      return;
+    }
+    if (gain < o.min_gain) {
+      sel.stop = {"gain", name, name + " cuts the cost by " + fmt(100.0 * gain) + " %, less than " + fmt(100.0 * o.min_gain) + " %"};
+      return;
+    }
+    // The price of an added effect: no channel the accepted ones fit to the noise made worse by a factor.
+    if (round > 0) {
+      for (std::size_t c = 0; c < best->channel_cost.size() && c < sel.current.channel_cost.size(); ++c)
+        if (sel.current.channel_cost[c] <= o.misfit_channel_cost &&
+            best->channel_cost[c] > o.max_channel_worsening * sel.current.channel_cost[c]) {
+          const std::string ch = channel_names()[kCompared[pr.prep->compared[c]]];
+          sel.stop = {"price", name,
+                      name + " beside the accepted effects raises " + ch + " from " + fmt(sel.current.channel_cost[c]) +
+                          " to " + fmt(best->channel_cost[c]) + ", more than " + fmt(o.max_channel_worsening) +
+                          " times"};
+          return;
+        }
+    }
     // The BIC counts every residual as independent; they are not (a structural misfit is coloured over seconds).
     // The robust Wald test on the long-run-variance covariance asks whether the effect's values differ from the
     // base's by more than min_wald_sigma of that uncertainty (the sensor side's 5 sigma), on the relaxation's
-    // estimate (relaxed_fit: each channel weighed by its own misfit; the pooled fit stays the selection's).
-    // The price of an added effect: no channel the accepted ones fit to the noise made worse by a factor.
-    if (round > 0 && !best->channel_cost.empty()) {
-      bool spoils = false;
-      for (std::size_t c = 0; c < best->channel_cost.size() && c < sel.current.channel_cost.size(); ++c)
-        spoils = spoils || (sel.current.channel_cost[c] <= o.misfit_channel_cost &&
-                            best->channel_cost[c] > o.max_channel_worsening * sel.current.channel_cost[c]);
-      if (spoils) break;
-    }
+    // estimate (relaxed_fit: each misfit channel weighed by its own misfit; the pooled fit stays the selection's).
     int dof = 0;
     const Fit relaxed = relaxed_fit(pr, *best);
     sel.replays += relaxed.replays;
     const double wald = wald_statistic(relaxed, sel.current.ext, &dof);
-    if (wald < chi2_quantile_sigma(dof, o.min_wald_sigma)) break;
+    const double needed = chi2_quantile_sigma(dof, o.min_wald_sigma);
+    if (wald < needed) {
+      sel.stop = {"wald", name,
+                  name + "'s values differ from the base's by a robust Wald statistic of " +
+                      (wald < 0.0 ? std::string("none (no covariance)") : fmt(wald)) + ", less than the " +
+                      fmt(needed) + " of " + fmt(o.min_wald_sigma) + " sigma"};
+      return;
+    }
     sel.steps.push_back({*best, sel.current.cost, best->effects.back(), dbic});
     sel.selected.push_back(best->effects.back());
     sel.current = *best;
     // Combinations are searched only when the effects so far leave more than noise.
-    if (sel.current.cost <= o.combination_cost) break;
+    if (sel.current.cost <= o.combination_cost) {
+      sel.stop = {"noise", "", "the cost left, " + fmt(sel.current.cost) + ", is within " + fmt(o.combination_cost)};
+      return;
+    }
   }
+  sel.stop = {"max_effects", "", std::to_string(o.max_effects) + " effects, the most combined"};
 }
 
 /// Each accepted effect replaced by each of the best `combination_candidates` other single-fit candidates (from the
@@ -1791,6 +1819,10 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
     }
     result.findings = std::move(kept);
   }
+  // A candidate that passed the BIC and gain tests but was refused says why (the user sees what was not taken).
+  const SelectionStop& stop = result.selection_stop;
+  const std::string refused =
+      stop.reason == "wald" || stop.reason == "price" ? "; not taken: " + stop.detail : std::string();
   std::string misfit;
   for (const auto& c : result.misfit_channels) misfit += (misfit.empty() ? "" : " ") + c;
   if (result.findings.empty() && result.tentative.empty()) {
@@ -1828,6 +1860,7 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
                              ")") +
         rivals + "; " + result.residual.text;
   }
+  result.message += refused;
 }
 
 }  // namespace
@@ -1872,6 +1905,7 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   sel.baseline_channel_bic = sel.current.channel_bic;
   forward_selection(pr, candidates, settings, baseline, sel, result.candidates);
   swap_step(pr, ext, baseline, settings, sel);
+  result.selection_stop = sel.stop;
   result.replays = sel.replays;
   const ExtensionValues fitted = sel.current.ext;
   vehicle_findings(sel, prep, nominal, settings, findings);

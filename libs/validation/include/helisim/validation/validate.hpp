@@ -174,6 +174,15 @@ struct CandidateFit {
   double cost = 0.0, gain = 0.0, delta_bic = 0.0;
 };
 
+/// Why forward selection took no further effect: `reason` no_candidate (none left to fit), bic (the best one lowers
+/// the channel BIC by less than bic_threshold), gain (it cuts the cost by less than min_gain), price (beside the
+/// accepted effects it raises a channel they fit to the noise by more than max_channel_worsening), wald (its values
+/// differ from the base's by less than min_wald_sigma), noise (the cost left is within combination_cost), or
+/// max_effects; `effect` the best candidate of that round (empty for noise and max_effects), `detail` in words.
+struct SelectionStop {
+  std::string reason, effect, detail;
+};
+
 struct ChannelCost {
   std::string channel;
   double theil_before = 0.0, theil_after = 0.0;  ///< Theil inequality coefficient, 0 perfect, 1 worst
@@ -243,6 +252,7 @@ struct ValidationResult {
   ExtensionValues extension{};                    ///< the extended model's values
   VehicleConfig extended;                        ///< the extended configuration: apply_extension(base, extension)
   std::vector<CandidateFit> candidates;          ///< every vehicle-side candidate alone, best first
+  SelectionStop selection_stop;                  ///< why forward selection ended (before the swap step)
   std::vector<UnidentifiableEffect> not_identifiable_effects;  ///< candidates left out: the record cannot show them
   ResidualEvidence residual;                     ///< where the final model still misses the record
   std::vector<ChannelCost> channels;
