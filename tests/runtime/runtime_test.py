@@ -98,6 +98,21 @@ def main():
         check("shared memory (iceoryx): completes, the same truth as over loopback",
               r.returncode == 0 and s.get("shared_memory") and all(np.array_equal(ta[n], tc[n]) for n in fields),
               (r.returncode, r.stderr[-2000:]))
+        # The last frame under CPU load: a service that deleted its participant right after its last answer lost
+        # that answer over iceoryx (CI: "frame 1000: not finished within 2 s by: sensors terrain"). With four busy
+        # loops on 2 cores the binary before the fix failed so in 7 of 15 runs of 10 s and 4 of 19 of 3 s, the
+        # fixed one in 0 of 30; each service now stays until the dynamics has left. Five runs of 3 s (about 14 s):
+        # every one completes (the binary before would pass this check in about 0.79^5 = 0.3 of its runs).
+        hogs = [subprocess.Popen(["/bin/sh", "-c", "while :; do :; done"]) for _ in range(4)]
+        try:
+            loaded = [run("--duration", "3", "--seed", "7", "--shm", "--out", os.path.join(tmp, f"shm_load{i}.h5"))
+                      for i in range(5)]
+        finally:
+            for h in hogs:
+                h.kill()
+                h.wait()
+        check("shared memory under CPU load: every run answers its last frame",
+              all(x.returncode == 0 for x in loaded), [(x.returncode, x.stderr[-300:]) for x in loaded])
     r = run("--duration", "2", "--out", a_path)
     s = json.loads(r.stdout) if r.stdout else {}
     check("an existing dataset is never overwritten", r.returncode == 0 and s.get("dataset") == os.path.join(tmp, "a.1.h5")
