@@ -10,8 +10,8 @@ grows with the record's misfit beyond noise, the final cost J (noise = 1), which
 +-2 sigma_cal, and their quantile (--quantile, 0.95: a margin over the 0.9 goal for the sampling of a few dozen
 estimates). --test FILES: +-2 sigma coverage n/N per effect and overall, with the sandwich sigma (`uncertainty`),
 validate's own `uncertainty_calibrated` when the file has it, and each model at --phi-a / --phi-b. The sensor side
-(sensor_bias: kinematic least squares, no vehicle model, no cost in noise units) gets a constant floor in rad/s,
-trained the same way (--sensor-floor to apply it).
+(sensor_bias, sensor_scale: kinematic least squares, no vehicle model, no cost in noise units) gets a constant floor
+per effect (rad/s for the bias, dimensionless for the scale), trained the same way (--sensor-floor to apply one).
 
 Usage: coverage_floor.py [--train A.jsonl,B.jsonl] [--test C.jsonl,D.jsonl] [--phi-a X] [--phi-b Y] [--quantile Q]
 """
@@ -92,17 +92,18 @@ def main():
     if o.train:
         est = [e for e in estimates(o.train.split(",")) if e[0] not in SENSOR_SIDE and e[5] is not None]
         print(f"training: {len(est)} vehicle-side estimates of hidden effects in {o.train}")
-        for model in ("A", "B"):
+        for model in ("A", "B") if est else ():
             need = [needed_phi(model, k, x - t, s, c) for _, _, k, x, t, s, _, c in est]
             phi = quantile(need, o.quantile)
             width = sorted(2 * sigma_model(model, phi, k, s, c, e) / param_range(k) for e, _, k, _, _, s, _, c in est)
             print(f"  model {model}: phi at the {o.quantile:.2f} quantile {phi:.4g} (median phi needed "
                   f"{quantile(need, 0.5):.3g}); median +-2 sigma_cal width {width[len(width) // 2]:.4f} of the range")
         sens = [e for e in estimates(o.train.split(",")) if e[0] in SENSOR_SIDE and e[5] is not None]
-        if sens:
-            need = [math.sqrt(max((x - t) ** 2 / 4 - s * s, 0.0)) for _, _, _, x, t, s, _, _ in sens]
-            print(f"  sensor side: {len(sens)} estimates, constant floor at the {o.quantile:.2f} quantile "
-                  f"{quantile(need, o.quantile):.4g} (rad/s)")
+        for effect in sorted({e[0] for e in sens}):
+            need = [math.sqrt(max((x - t) ** 2 / 4 - s * s, 0.0)) for eff, _, _, x, t, s, _, _ in sens if eff == effect]
+            unit = "rad/s" if effect == "sensor_bias" else "of the parameter's unit"
+            print(f"  sensor side, {effect}: {len(need)} estimates, constant floor at the {o.quantile:.2f} quantile "
+                  f"{quantile(need, o.quantile):.4g} ({unit})")
     if o.test:
         est = estimates(o.test.split(","))
         cols = [("sandwich", lambda e: e[5])]

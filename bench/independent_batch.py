@@ -33,7 +33,7 @@ KEYS = {
 # With the generator's second-order servos (--servo-wn > 0) a lag or a delay named for them is true, not false.
 SERVO_TRUE = {"actuator_lag", "time_delay"}
 # Found by the kinematic consistency of the record, not by the model: never tentative.
-SENSOR_SIDE = {"sensor_bias", "sensor_filter"}
+SENSOR_SIDE = {"sensor_bias", "sensor_filter", "sensor_scale"}
 
 
 def run_one(helisim, effect, seed, duration, tmp, extra, validate_extra):

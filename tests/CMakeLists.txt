@@ -115,11 +115,12 @@ add_test(NAME validate_hdf5_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE
          $<TARGET_FILE:helisim>)
 set_tests_properties(validate_hdf5_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds)
 # The seeded batch of independent records (issue 13): 10 records per effect, seeds drawn per run; exit 77 without scipy.
-# Two validations at a time: two of ctest -j2's slots. time_delay, input_scale, sensor_scale and rotor_speed are left
-# out: they miss the batch's goals on main (docs/validation.md, issue 13 fifth part: time_delay still gets a confident
-# actuator_lag in about 1 of 10 records on the fresh machine's run); `--effects` runs them by hand.
+# Two validations at a time: two of ctest -j2's slots. time_delay, input_scale and rotor_speed are left out: they miss
+# the batch's goals on main (docs/validation.md, issue 13: time_delay is found in 0.86 of records, so a drawn batch
+# would fail its 7-of-10 check in about 5 % of runs); `--effects` runs them by hand. sensor_scale is in since the kinematic fit
+# (seventh part: 70 of 70 records found, 0 false).
 add_test(NAME independent_batch_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
-         $<TARGET_FILE:helisim> --effects none,control_phase,sensor_bias)
+         $<TARGET_FILE:helisim> --effects none,control_phase,sensor_bias,sensor_scale)
 set_tests_properties(independent_batch_test PROPERTIES TIMEOUT 900 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
 # Records on which validate named actuator_lag confidently for delays: 5314401 and 5314406 before the channel BIC and
 # the contest, 23338008 (on both machines) before the price of an added effect (max_channel_worsening): each must name

@@ -56,10 +56,14 @@ KEYS = {
 #  - input scales: 0.0375, a quarter of the smallest scale error the generator draws (0.15), so a fitted scale still
 #    tells the drawn error from none;
 #  - gyro biases: 0.0025 rad/s, a quarter of the smallest bias drawn (0.01 rad/s), for the same reason;
-#  - gyro scale factors: 0.02, a quarter of the smallest drawn (0.08);
+#  - gyro scale factors: 0.02, a quarter of the smallest drawn (0.08), for r. p's and q's are not held to it (None:
+#    only their +-2 sigma coverage is checked): validate finds the scale from the kinematics (the measured attitudes
+#    against the integrated rates), and the generator's pilot holds roll and pitch within a few mrad (phi's standard
+#    deviation about 4.6 mrad beside the 2 mrad attitude noise), so the record fixes them only to a one sigma of
+#    0.03-0.07 (measured on batches 43, 44, 61, 62: p90 errors 0.075-0.13); the heading's yaw sweep fixes r's to 0.01.
 #  - rotor speed: 0.91 rad/s, a quarter of the smallest speed error drawn (4 % of 91.1 rad/s).
 PARAM_TOL = {"time_delay": 0.02, "control_phase": 2.5, "input_scale": 0.0375, "sensor_bias": 0.0025,
-             "sensor_scale": 0.02, "rotor_speed": 0.91}
+             "sensor_scale": 0.02, "rotor_speed": 0.91, "scale_p": None, "scale_q": None}
 GOAL = 0.9        # the detection and coverage goal
 ALPHA = 0.02      # a batch meeting the goal fails a rate check at most this often
 
@@ -214,9 +218,10 @@ def main():
             cover_in += inside
             cover_n += n
             err = p90(errs)
-            if errs and not err <= PARAM_TOL[e]:
-                (notes if o.only_false_findings or o.all_parameters else failed).append(f"{e}: {key} p90 error {err:.4g} above {PARAM_TOL[e]:g}")
-            lines.append(f"{key:22s}  {err:10.4g} ({PARAM_TOL[e]:g})  {inside}/{n}")
+            tol = PARAM_TOL.get(key, PARAM_TOL[e])
+            if errs and tol is not None and not err <= tol:
+                (notes if o.only_false_findings or o.all_parameters else failed).append(f"{e}: {key} p90 error {err:.4g} above {tol:g}")
+            lines.append(f"{key:22s}  {err:10.4g} ({'-' if tol is None else f'{tol:g}'})  {inside}/{n}")
         head = f"{e:13s} {len(rs):7d}  {det:4d} ({need:2d})      {len(false):5d}  "
         print(head + (lines[0] if lines else "-"))
         for line in lines[1:]:

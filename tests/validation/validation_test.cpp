@@ -295,7 +295,51 @@ TEST(Validation, ControlPhaseIsNamedWithItsAngle) {
 }
 
 TEST(Validation, InputScale) { expect_found(hidden(hv::Effect::kInputScale, 44, 100.0), hv::Effect::kInputScale, 0.1, 0.0); }
-TEST(Validation, SensorScale) { expect_found(hidden(hv::Effect::kSensorScale, 45, 100.0), hv::Effect::kSensorScale, 0.2, 0.0); }
+// A gyro scale factor is found on the sensor side, from the kinematics (the attitudes are measured apart from the
+// gyros), never as a vehicle effect. r's scale is fixed by the heading's large yaw motion: within 0.02, a quarter of
+// the smallest drawn error (0.08), so a zero estimate fails. p's and q's only by the hover's small roll and pitch
+// motion against the attitude noise (one sigma 0.03-0.07 on the independent batches): within 0.1, half the largest
+// drawn error.
+TEST(Validation, SensorScale) {
+  const Case c = hidden(hv::Effect::kSensorScale, 45, 100.0);
+  const hv::Finding* f = find(c.result, "sensor_scale");
+  ASSERT_NE(f, nullptr);
+  EXPECT_EQ(c.result.verdict, "explained");
+  EXPECT_EQ(f->evidence.rfind("data compatibility", 0), 0u) << f->evidence;
+  EXPECT_NEAR(value(*f, "scale_p"), c.truth[hv::ep::gyro_scale_p], 0.1);
+  EXPECT_NEAR(value(*f, "scale_q"), c.truth[hv::ep::gyro_scale_q], 0.1);
+  EXPECT_NEAR(value(*f, "scale_r"), c.truth[hv::ep::gyro_scale_r], 0.02);
+  for (const auto& other : c.result.findings) EXPECT_EQ(other.name, "sensor_scale");
+  EXPECT_TRUE(c.result.tentative.empty());
+}
+
+// Without a heading channel r's scale cannot be told from the attitudes (it enters them only through the small-angle
+// coupling): it is held, never reported as a number, and listed with its reason.
+TEST(Validation, SensorScaleOfRNeedsTheHeading) {
+  Rng rng(45);
+  const hv::ExtensionValues truth = hv::draw_effect(hv::Effect::kSensorScale, r50(), rng);
+  hv::SyntheticSettings s;
+  s.duration_s = 24.0;
+  s.seed = 45;
+  hv::adapt_flight(hv::Effect::kSensorScale, s);
+  std::string err;
+  hv::FlightRecord rec = hv::generate_record(r50(), truth, s, &err);
+  ASSERT_TRUE(err.empty()) << err;
+  rec.present[hv::ch::psi] = false;
+  rec.output[hv::ch::psi].clear();
+  const auto r = hv::validate(rec, r50());
+  ASSERT_TRUE(r.compatibility.valid);
+  EXPECT_FALSE(r.compatibility.scale_identifiable[2]);
+  EXPECT_TRUE(r.compatibility.scale_identifiable[0] && r.compatibility.scale_identifiable[1]);
+  for (const auto* list : {&r.findings, &r.tentative})
+    for (const auto& f : *list) {
+      if (f.name != "sensor_scale") continue;
+      EXPECT_TRUE(std::isnan(value(f, "scale_r")));
+      ASSERT_EQ(f.not_identifiable.size(), 1u);
+      EXPECT_EQ(f.not_identifiable[0].parameter, "scale_r");
+      EXPECT_NE(f.not_identifiable[0].reason.find("heading"), std::string::npos);
+    }
+}
 // Issue 13: the rotor speed off nominal (RPM_MR, drawn 4-10 % away): within 1 % of Omega, a quarter of the smallest
 // drawn offset, so the found speed cannot be the nominal one.
 TEST(Validation, RotorSpeed) { expect_found(hidden(hv::Effect::kRotorSpeed, 46, 100.0), hv::Effect::kRotorSpeed, 0.01, 0.0); }

@@ -77,7 +77,7 @@ const std::array<EffectInfo, kEffectCount>& effect_table() {
       {Effect::kControlPhase, "control_phase", {ep::control_phase_deg}, false},
       {Effect::kInputScale, "input_scale",
        {ep::input_scale_coll_mr, ep::input_scale_b1, ep::input_scale_a1, ep::input_scale_coll_tr}, false},
-      {Effect::kSensorScale, "sensor_scale", {ep::gyro_scale_p, ep::gyro_scale_q, ep::gyro_scale_r}, false},
+      {Effect::kSensorScale, "sensor_scale", {ep::gyro_scale_p, ep::gyro_scale_q, ep::gyro_scale_r}, true},
       {Effect::kRotorSpeed, "rotor_speed", {ep::rotor_speed_rad_s}, false},
   }};
   return t;

@@ -199,54 +199,106 @@ Eigen::Matrix3d euler_rate_matrix(double phi, double th) {
   return e;
 }
 
-/// The kinematic fit of the gyros' bias and lag; cost_before at the base's gyro model `nominal` (b_p, b_q, b_r, tau).
-Compatibility check_compatibility(const Prepared& p, const Eigen::Vector4d& nominal) {
+/// The base's gyro model, the point the kinematic fit starts from and compares with.
+struct GyroModel {
+  Eigen::Vector3d bias_rad_s = Eigen::Vector3d::Zero();
+  double time_constant_s = 0.0;
+  Eigen::Vector3d scale = Eigen::Vector3d::Zero();  // s: omega_m = (1 + s) omega + b
+};
+
+/// The kinematic fit of the gyros' bias, scale factor and lag (Compatibility); cost_before at the base's gyro model.
+/// Per 0.5 s window (half overlapping) the attitude increments are predicted by the trapezoid of
+/// E(phi, theta) (1 + k) (omega_m + tau omega_m' - b), 1 + k = 1 / (1 + s): linear in b and tau for fixed k and in k
+/// for fixed b and tau, so Gauss-Newton from the base's values converges in a few steps.
+Compatibility check_compatibility(const Prepared& p, const GyroModel& nominal) {
   Compatibility c;
   const bool have_psi = !p.dy[8].empty();
   const int nw = std::max(2, static_cast<int>(std::round(0.5 / p.dt)));
   const int rows_per = have_psi ? 3 : 2;
-  std::vector<Eigen::Matrix<double, 1, 4>> h_rows;
-  std::vector<double> z;
+  // Per window: the integrals of E, of E_ij omega_j and of E_ij omega_j' (column j scaled by axis j), and the
+  // measured increments.
+  struct Window {
+    Eigen::Matrix3d e, e_omega, e_slope;
+    Eigen::Vector3d measured;
+  };
+  std::vector<Window> windows;
   auto abs_att = [&](int j, int k) { return p.y0[j] + p.dy[j][k]; };
   for (int k = 0; k + nw < p.n; k += nw / 2 + 1) {
-    // Trapezoid of E(phi, theta) * (omega_m - b + tau omega_m').
-    Eigen::Vector3d a = Eigen::Vector3d::Zero();
-    Eigen::Matrix3d eb = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d tau_term = Eigen::Vector3d::Zero();
+    Window w{Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero(), Eigen::Vector3d::Zero()};
     for (int q = k; q <= k + nw; ++q) {
-      const double w = (q == k || q == k + nw) ? 0.5 * p.dt : p.dt;
+      const double dt = (q == k || q == k + nw) ? 0.5 * p.dt : p.dt;
       const Eigen::Matrix3d e = euler_rate_matrix(abs_att(6, q), abs_att(7, q));
-      Eigen::Vector3d om(p.y0[3] + p.dy[3][q], p.y0[4] + p.dy[4][q], p.y0[5] + p.dy[5][q]);
-      Eigen::Vector3d sl(p.rate_slope[0][q], p.rate_slope[1][q], p.rate_slope[2][q]);
-      a += w * e * om;
-      eb += w * e;
-      tau_term += w * e * sl;
+      const Eigen::Vector3d om(p.y0[3] + p.dy[3][q], p.y0[4] + p.dy[4][q], p.y0[5] + p.dy[5][q]);
+      const Eigen::Vector3d sl(p.rate_slope[0][q], p.rate_slope[1][q], p.rate_slope[2][q]);
+      w.e += dt * e;
+      w.e_omega += dt * e * om.asDiagonal();
+      w.e_slope += dt * e * sl.asDiagonal();
     }
-    const Eigen::Vector3d meas(p.dy[6][k + nw] - p.dy[6][k], p.dy[7][k + nw] - p.dy[7][k],
-                               have_psi ? wrap_angle(p.dy[8][k + nw] - p.dy[8][k]) : 0.0);
-    for (int i = 0; i < rows_per; ++i) {
-      Eigen::Matrix<double, 1, 4> h;
-      h << -eb(i, 0), -eb(i, 1), -eb(i, 2), tau_term[i];
-      h_rows.push_back(h);
-      z.push_back(meas[i] - a[i]);
-    }
-    ++c.windows;
+    w.measured << p.dy[6][k + nw] - p.dy[6][k], p.dy[7][k + nw] - p.dy[7][k],
+        have_psi ? wrap_angle(p.dy[8][k + nw] - p.dy[8][k]) : 0.0;
+    windows.push_back(w);
   }
-  const int m = static_cast<int>(z.size());
+  c.windows = static_cast<int>(windows.size());
+  const int m = c.windows * rows_per;
   if (m < 12) return c;
-  Eigen::MatrixXd h(m, 4);
-  Eigen::VectorXd zz(m);
-  for (int i = 0; i < m; ++i) h.row(i) = h_rows[i], zz[i] = z[i];
-  const Eigen::Matrix4d hth = h.transpose() * h;
-  const Eigen::Vector4d x = hth.ldlt().solve(h.transpose() * zz);
-  const Eigen::VectorXd res = zz - h * x;
-  const double s2 = res.squaredNorm() / std::max(1, m - 4);
-  const Eigen::Matrix4d cov = s2 * hth.inverse();
-  for (int i = 0; i < 3; ++i) c.bias_rad_s[i] = x[i], c.bias_sigma_rad_s[i] = std::sqrt(cov(i, i));
-  c.filter_time_constant_s = x[3];
-  c.filter_sigma_s = std::sqrt(cov(3, 3));
-  c.cost_before = (zz - h * nominal).squaredNorm() / m;
-  c.cost_after = res.squaredNorm() / m;
+  // theta = (b_p, b_q, b_r, tau, k_p, k_q, k_r); k_r is held without a heading channel.
+  using Vec7 = Eigen::Matrix<double, 7, 1>;
+  Vec7 theta0;
+  theta0 << nominal.bias_rad_s, nominal.time_constant_s, (1.0 / (1.0 + nominal.scale.array()) - 1.0).matrix();
+  std::vector<int> free = {0, 1, 2, 3, 4, 5};
+  if (have_psi) free.push_back(6);
+  const int nf = static_cast<int>(free.size());
+  auto residuals = [&](const Vec7& th, Eigen::VectorXd& r, Eigen::MatrixXd* jac) {
+    r.resize(m);
+    if (jac) jac->resize(m, nf);
+    const Eigen::Vector3d b = th.head<3>(), one_k = Eigen::Vector3d::Ones() + th.tail<3>();
+    const double tau = th[3];
+    for (int w = 0; w < c.windows; ++w) {
+      const Window& win = windows[w];
+      for (int i = 0; i < rows_per; ++i) {
+        double pred = 0.0;
+        Eigen::Matrix<double, 1, 7> d;
+        d[3] = 0.0;
+        for (int j = 0; j < 3; ++j) {
+          const double inner = win.e_omega(i, j) + tau * win.e_slope(i, j) - b[j] * win.e(i, j);
+          pred += one_k[j] * inner;
+          d[j] = -one_k[j] * win.e(i, j);
+          d[3] += one_k[j] * win.e_slope(i, j);
+          d[4 + j] = inner;
+        }
+        r[w * rows_per + i] = win.measured[i] - pred;
+        if (jac)
+          for (int f = 0; f < nf; ++f) (*jac)(w * rows_per + i, f) = d[free[f]];
+      }
+    }
+  };
+  Vec7 theta = theta0;
+  Eigen::VectorXd r;
+  Eigen::MatrixXd jac;
+  for (int iteration = 0; iteration < 8; ++iteration) {
+    residuals(theta, r, &jac);
+    const Eigen::VectorXd step = (jac.transpose() * jac).ldlt().solve(jac.transpose() * r);
+    for (int f = 0; f < nf; ++f) theta[free[f]] += step[f];
+    if (step.cwiseAbs().maxCoeff() < 1e-10) break;
+  }
+  residuals(theta, r, &jac);
+  const Eigen::MatrixXd jtj = jac.transpose() * jac;
+  const double s2 = r.squaredNorm() / std::max(1, m - nf);
+  const Eigen::MatrixXd cov = s2 * jtj.inverse();
+  Vec7 sigma = Vec7::Zero();
+  for (int f = 0; f < nf; ++f) sigma[free[f]] = std::sqrt(cov(f, f));
+  for (int i = 0; i < 3; ++i) {
+    c.bias_rad_s[i] = theta[i], c.bias_sigma_rad_s[i] = sigma[i];
+    const double one_k = 1.0 + theta[4 + i];
+    c.scale[i] = 1.0 / one_k - 1.0;
+    c.scale_sigma[i] = sigma[4 + i] / (one_k * one_k);  // ds/dk = -1 / (1 + k)^2
+  }
+  c.scale_identifiable[2] = have_psi;
+  c.filter_time_constant_s = theta[3];
+  c.filter_sigma_s = sigma[3];
+  c.cost_after = r.squaredNorm() / m;
+  residuals(theta0, r, nullptr);
+  c.cost_before = r.squaredNorm() / m;
   c.valid = true;
   return c;
 }
@@ -505,6 +557,8 @@ struct ReplayFunctor {
 
 /// Below this RMS an input channel does not move (a servo's resolution, as the record's excitation check).
 constexpr double kMinInputRms = 0.002;
+/// Smallest gyro scale-factor error reported [-]: 2 %, a MEMS rate gyro's scale tolerance (1-3 %).
+constexpr double kMinGyroScale = 0.02;
 
 /// Whether the record moves the control channel a parameter acts through (always, for one without a channel).
 bool excited(const Prepared& p, int param) {
@@ -998,8 +1052,11 @@ std::string prepare_checked(const FlightRecord& record, const ValidationOptions&
 Compatibility sensor_side(const Prepared& prep, const ExtensionValues& nominal, ExtensionValues& ext,
                           std::vector<Finding>& findings) {
   const double tau0 = gyro_time_constant_s(nominal[ep::sensor_cutoff_hz]);
-  const Compatibility comp = check_compatibility(
-      prep, Eigen::Vector4d(nominal[ep::bias_p_rad_s], nominal[ep::bias_q_rad_s], nominal[ep::bias_r_rad_s], tau0));
+  GyroModel base_gyro;
+  base_gyro.bias_rad_s << nominal[ep::bias_p_rad_s], nominal[ep::bias_q_rad_s], nominal[ep::bias_r_rad_s];
+  base_gyro.time_constant_s = tau0;
+  base_gyro.scale << nominal[ep::gyro_scale_p], nominal[ep::gyro_scale_q], nominal[ep::gyro_scale_r];
+  const Compatibility comp = check_compatibility(prep, base_gyro);
   if (!comp.valid) return comp;
   const int m = comp.windows * (prep.dy[8].empty() ? 2 : 3);
   auto add_sensor = [&](Effect e, int kpar) {
@@ -1019,6 +1076,12 @@ Compatibility sensor_side(const Prepared& prep, const ExtensionValues& nominal, 
     const double d = std::abs(comp.bias_rad_s[i] - nominal[ep::bias_p_rad_s + i]);
     bias = bias || (d > 5 * comp.bias_sigma_rad_s[i] && d > 0.003);
   }
+  // A scale factor off the base's by more than 5 sigma and 2 % (a MEMS rate gyro's scale tolerance is 1-3 %).
+  bool scale = false;
+  for (int i = 0; i < 3; ++i) {
+    const double d = std::abs(comp.scale[i] - nominal[ep::gyro_scale_p + i]);
+    scale = scale || (comp.scale_identifiable[i] && d > 5 * comp.scale_sigma[i] && d > kMinGyroScale);
+  }
   const double dtau = std::abs(comp.filter_time_constant_s - tau0);
   const bool filter = dtau > 5 * comp.filter_sigma_s && dtau > 0.004 && comp.filter_time_constant_s > 0.004;
   if (bias) {
@@ -1033,6 +1096,28 @@ Compatibility sensor_side(const Prepared& prep, const ExtensionValues& nominal, 
                   "attitudes by a constant rate (p, q, r bias " + fmt(comp.bias_rad_s[0]) + ", " +
                   fmt(comp.bias_rad_s[1]) + ", " + fmt(comp.bias_rad_s[2]) +
                   " rad/s); a sensor-side effect, the vehicle model is not at fault";
+  }
+  if (scale) {
+    const char* keys[] = {"scale_p", "scale_q", "scale_r"};
+    Finding* f = add_sensor(Effect::kSensorScale, comp.scale_identifiable[2] ? 3 : 2);
+    std::string values;
+    for (int i = 0; i < 3; ++i) {
+      if (!comp.scale_identifiable[i]) {
+        f->parameters.push_back({keys[i], kNaN});
+        f->uncertainty.push_back({keys[i], kNaN});
+        f->not_identifiable.push_back(
+            {keys[i], "the record has no heading (psi) channel: r's scale shows in the attitudes only through their "
+                      "small-angle coupling, so it is held at the base's value"});
+        continue;
+      }
+      ext[ep::gyro_scale_p + i] = comp.scale[i];
+      f->parameters.push_back({keys[i], comp.scale[i]});
+      f->uncertainty.push_back({keys[i], comp.scale_sigma[i]});
+      values += (values.empty() ? "" : ", ") + fmt(comp.scale[i]);
+    }
+    f->evidence = "data compatibility: the Euler kinematics of the measured rates overshoot or undershoot the "
+                  "measured attitude changes in proportion (p, q, r scale error " + values +
+                  "); a sensor-side effect, the vehicle model is not at fault";
   }
   if (filter) {
     const double fc = 1.0 / (kTwoPi * comp.filter_time_constant_s);
@@ -1475,7 +1560,8 @@ void vehicle_findings(Selection& sel, const Prepared& prep, const ExtensionValue
 }
 
 /// The calibrated uncertainty of every finding: the sandwich sigma with the systematic floor of the misfit the final
-/// model leaves (ValidationOptions::floor_range_fraction); a gyro bias with its constant floor (bias_floor_rad_s).
+/// model leaves (ValidationOptions::floor_range_fraction); a gyro bias and scale factor with their constant floors
+/// (bias_floor_rad_s, scale_floor).
 void calibrate(const ValidationOptions& o, double final_cost, std::vector<Finding>& findings) {
   const auto& t = extension_param_table();
   const double excess = std::max(final_cost - 1.0, 0.0);
@@ -1486,6 +1572,8 @@ void calibrate(const ValidationOptions& o, double final_cost, std::vector<Findin
       double fl = 0.0;
       if (f.effect == Effect::kSensorBias)
         fl = o.bias_floor_rad_s;
+      else if (f.effect == Effect::kSensorScale)
+        fl = o.scale_floor;
       else if (!effect_info(f.effect).sensor_side)
         for (const auto& p : t)
           if (u.key == p.key) fl = o.floor_range_fraction * (p.upper - p.lower) * std::sqrt(excess);

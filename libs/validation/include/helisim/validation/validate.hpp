@@ -101,6 +101,9 @@ struct ValidationOptions {
   /// The sensor side's constant floor for a gyro bias [rad/s], trained the same way (18 estimates of the same batch):
   /// the kinematic fit has no cost in noise units to grow it with. The gyro filter's time constant gets none.
   double bias_floor_rad_s = 0.00032;
+  /// The same for a gyro scale factor [-]: 0.0032, trained on 30 independent records (90 estimates; batch seeds 43
+  /// clean and 44 with gusts, bench/coverage_floor.py --train), tested on the issue table's seeds 61 and 62.
+  double scale_floor = 0.0032;
   std::vector<Effect> candidates;  ///< empty: every effect
 };
 
@@ -202,11 +205,18 @@ struct AxisResponse {
   double fod_model_a_1_s = 0, fod_model_b = 0, fod_model_delay_s = 0;
 };
 
-/// The kinematic fit of the gyros' bias and first-order lag. A finding is made when the fit differs from the base
-/// configuration's [sensors.gyro] bias and lowpass_cutoff_hz by more than 5 sigma (and 0.003 rad/s, 4 ms).
+/// The kinematic fit of the gyros' bias, scale factor and first-order lag (data compatibility: Klein & Morelli,
+/// Aircraft System Identification, ch. 10). The gyros measure omega_m = lowpass((1 + s) omega + b); over each
+/// 0.5 s window the measured attitude increments are matched by the Euler kinematics of
+/// omega = (omega_m + tau omega_m' - b) / (1 + s), solved by Gauss-Newton. A finding is made when the fit differs
+/// from the base configuration's [sensors.gyro] bias, scale_factor and lowpass_cutoff_hz by more than 5 sigma (and
+/// 0.003 rad/s, 0.02, 4 ms). Without a heading channel r's scale shows only through the attitudes' small-angle
+/// coupling: it is held at the base's value and `scale_identifiable[2]` is false.
 struct Compatibility {
   bool valid = false;
   double bias_rad_s[3] = {0, 0, 0}, bias_sigma_rad_s[3] = {0, 0, 0};
+  double scale[3] = {0, 0, 0}, scale_sigma[3] = {0, 0, 0};  ///< s per axis p, q, r (0: exact)
+  bool scale_identifiable[3] = {true, true, true};
   double filter_time_constant_s = 0, filter_sigma_s = 0;
   /// Mean squared attitude-increment residual [rad^2] with the base's gyro model and with the fitted one.
   double cost_before = 0, cost_after = 0;
