@@ -59,8 +59,8 @@ KEYS = {
 #  - gyro scale factors: 0.02, a quarter of the smallest drawn (0.08), for r. p's and q's are not held to it (None:
 #    only their +-2 sigma coverage is checked): validate finds the scale from the kinematics (the measured attitudes
 #    against the integrated rates), and the generator's pilot holds roll and pitch within a few mrad (phi's standard
-#    deviation about 4.6 mrad beside the 2 mrad attitude noise), so the record fixes them only to a one sigma of
-#    0.03-0.07 (measured on batches 43, 44, 61, 62: p90 errors 0.075-0.13); the heading's yaw sweep fixes r's to 0.01.
+#    deviation about 4.6 mrad beside the 2 mrad attitude noise), so a 20 s record fixes them only to a one sigma of
+#    about 0.02 (p90 errors 0.016-0.044 on batches 43, 44, 61, 62), where the heading's yaw sweep fixes r's to 0.005.
 #  - rotor speed: 0.91 rad/s, a quarter of the smallest speed error drawn (4 % of 91.1 rad/s).
 PARAM_TOL = {"time_delay": 0.02, "control_phase": 2.5, "input_scale": 0.0375, "sensor_bias": 0.0025,
              "sensor_scale": 0.02, "rotor_speed": 0.91, "scale_p": None, "scale_q": None}

@@ -298,16 +298,16 @@ TEST(Validation, InputScale) { expect_found(hidden(hv::Effect::kInputScale, 44, 
 // A gyro scale factor is found on the sensor side, from the kinematics (the attitudes are measured apart from the
 // gyros), never as a vehicle effect. r's scale is fixed by the heading's large yaw motion: within 0.02, a quarter of
 // the smallest drawn error (0.08), so a zero estimate fails. p's and q's only by the hover's small roll and pitch
-// motion against the attitude noise (one sigma 0.03-0.07 on the independent batches): within 0.1, half the largest
-// drawn error.
+// motion against the attitude noise (one sigma about 0.02 on the independent batches): within 0.04, half the smallest
+// drawn error, so the estimate is nearer the truth than the base's zero.
 TEST(Validation, SensorScale) {
   const Case c = hidden(hv::Effect::kSensorScale, 45, 100.0);
   const hv::Finding* f = find(c.result, "sensor_scale");
   ASSERT_NE(f, nullptr);
   EXPECT_EQ(c.result.verdict, "explained");
   EXPECT_EQ(f->evidence.rfind("data compatibility", 0), 0u) << f->evidence;
-  EXPECT_NEAR(value(*f, "scale_p"), c.truth[hv::ep::gyro_scale_p], 0.1);
-  EXPECT_NEAR(value(*f, "scale_q"), c.truth[hv::ep::gyro_scale_q], 0.1);
+  EXPECT_NEAR(value(*f, "scale_p"), c.truth[hv::ep::gyro_scale_p], 0.04);
+  EXPECT_NEAR(value(*f, "scale_q"), c.truth[hv::ep::gyro_scale_q], 0.04);
   EXPECT_NEAR(value(*f, "scale_r"), c.truth[hv::ep::gyro_scale_r], 0.02);
   for (const auto& other : c.result.findings) EXPECT_EQ(other.name, "sensor_scale");
   EXPECT_TRUE(c.result.tentative.empty());

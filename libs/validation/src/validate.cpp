@@ -207,41 +207,55 @@ struct GyroModel {
 };
 
 /// The kinematic fit of the gyros' bias, scale factor and lag (Compatibility); cost_before at the base's gyro model.
-/// Per 0.5 s window (half overlapping) the attitude increments are predicted by the trapezoid of
-/// E(phi, theta) (1 + k) (omega_m + tau omega_m' - b), 1 + k = 1 / (1 + s): linear in b and tau for fixed k and in k
-/// for fixed b and tau, so Gauss-Newton from the base's values converges in a few steps.
+/// An output-error fit over consecutive 1 s windows: in each, the measured attitude's change from the window's first
+/// sample is predicted by the running trapezoid of E(phi, theta) (1 + k) (omega_m + tau omega_m' - b),
+/// 1 + k = 1 / (1 + s), and both are centred on their window means, which takes the unknown attitude error of the
+/// window's first sample out exactly (a nuisance intercept per window and axis). Every sample counts, not only a
+/// window's end points. The residual is linear in (b, tau) for fixed k and in k for fixed (b, tau): Gauss-Newton from
+/// the base's values. The integrated gyro noise correlates the samples of a window, so the covariance is the
+/// delete-one-window jackknife (windows as independent clusters; linearised: each window's removal is one
+/// Gauss-Newton step from the fit).
 Compatibility check_compatibility(const Prepared& p, const GyroModel& nominal) {
   Compatibility c;
   const bool have_psi = !p.dy[8].empty();
-  const int nw = std::max(2, static_cast<int>(std::round(0.5 / p.dt)));
-  const int rows_per = have_psi ? 3 : 2;
-  // Per window: the integrals of E, of E_ij omega_j and of E_ij omega_j' (column j scaled by axis j), and the
-  // measured increments.
-  struct Window {
+  const int nw = std::max(4, static_cast<int>(std::round(1.0 / p.dt)));
+  const int axes = have_psi ? 3 : 2;
+  struct Sample {
     Eigen::Matrix3d e, e_omega, e_slope;
     Eigen::Vector3d measured;
   };
-  std::vector<Window> windows;
+  std::vector<std::vector<Sample>> windows;
   auto abs_att = [&](int j, int k) { return p.y0[j] + p.dy[j][k]; };
-  for (int k = 0; k + nw < p.n; k += nw / 2 + 1) {
-    Window w{Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero(), Eigen::Vector3d::Zero()};
-    for (int q = k; q <= k + nw; ++q) {
-      const double dt = (q == k || q == k + nw) ? 0.5 * p.dt : p.dt;
-      const Eigen::Matrix3d e = euler_rate_matrix(abs_att(6, q), abs_att(7, q));
-      const Eigen::Vector3d om(p.y0[3] + p.dy[3][q], p.y0[4] + p.dy[4][q], p.y0[5] + p.dy[5][q]);
-      const Eigen::Vector3d sl(p.rate_slope[0][q], p.rate_slope[1][q], p.rate_slope[2][q]);
-      w.e += dt * e;
-      w.e_omega += dt * e * om.asDiagonal();
-      w.e_slope += dt * e * sl.asDiagonal();
+  auto integrand = [&](int q, Eigen::Matrix3d& e, Eigen::Matrix3d& eo, Eigen::Matrix3d& es) {
+    e = euler_rate_matrix(abs_att(6, q), abs_att(7, q));
+    const Eigen::Vector3d om(p.y0[3] + p.dy[3][q], p.y0[4] + p.dy[4][q], p.y0[5] + p.dy[5][q]);
+    const Eigen::Vector3d sl(p.rate_slope[0][q], p.rate_slope[1][q], p.rate_slope[2][q]);
+    eo = e * om.asDiagonal();
+    es = e * sl.asDiagonal();
+  };
+  for (int k = 0; k + nw < p.n; k += nw) {
+    std::vector<Sample> w(nw + 1);
+    Eigen::Matrix3d e0, eo0, es0;
+    integrand(k, e0, eo0, es0);
+    w[0] = {Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero(), Eigen::Vector3d::Zero()};
+    for (int q = 1; q <= nw; ++q) {
+      Eigen::Matrix3d e1, eo1, es1;
+      integrand(k + q, e1, eo1, es1);
+      const double h = 0.5 * p.dt;
+      w[q].e = w[q - 1].e + h * (e0 + e1);
+      w[q].e_omega = w[q - 1].e_omega + h * (eo0 + eo1);
+      w[q].e_slope = w[q - 1].e_slope + h * (es0 + es1);
+      w[q].measured << p.dy[6][k + q] - p.dy[6][k], p.dy[7][k + q] - p.dy[7][k],
+          have_psi ? wrap_angle(p.dy[8][k + q] - p.dy[8][k]) : 0.0;
+      e0 = e1, eo0 = eo1, es0 = es1;
     }
-    w.measured << p.dy[6][k + nw] - p.dy[6][k], p.dy[7][k + nw] - p.dy[7][k],
-        have_psi ? wrap_angle(p.dy[8][k + nw] - p.dy[8][k]) : 0.0;
-    windows.push_back(w);
+    windows.push_back(std::move(w));
   }
   c.windows = static_cast<int>(windows.size());
-  const int m = c.windows * rows_per;
-  if (m < 12) return c;
-  // theta = (b_p, b_q, b_r, tau, k_p, k_q, k_r); k_r is held without a heading channel.
+  if (c.windows * axes < 12 || c.windows < 6) return c;
+  const int per = nw + 1;
+  const int block = axes * per;  // rows of one window
+  const int m = c.windows * block;
   using Vec7 = Eigen::Matrix<double, 7, 1>;
   Vec7 theta0;
   theta0 << nominal.bias_rad_s, nominal.time_constant_s, (1.0 / (1.0 + nominal.scale.array()) - 1.0).matrix();
@@ -253,24 +267,28 @@ Compatibility check_compatibility(const Prepared& p, const GyroModel& nominal) {
     if (jac) jac->resize(m, nf);
     const Eigen::Vector3d b = th.head<3>(), one_k = Eigen::Vector3d::Ones() + th.tail<3>();
     const double tau = th[3];
-    for (int w = 0; w < c.windows; ++w) {
-      const Window& win = windows[w];
-      for (int i = 0; i < rows_per; ++i) {
-        double pred = 0.0;
-        Eigen::Matrix<double, 1, 7> d;
-        d[3] = 0.0;
-        for (int j = 0; j < 3; ++j) {
-          const double inner = win.e_omega(i, j) + tau * win.e_slope(i, j) - b[j] * win.e(i, j);
-          pred += one_k[j] * inner;
-          d[j] = -one_k[j] * win.e(i, j);
-          d[3] += one_k[j] * win.e_slope(i, j);
-          d[4 + j] = inner;
+    Eigen::Matrix<double, Eigen::Dynamic, 7> d(per, 7);
+    Eigen::VectorXd rc(per);
+    for (int w = 0; w < c.windows; ++w)
+      for (int i = 0; i < axes; ++i) {
+        for (int q = 0; q < per; ++q) {
+          const Sample& sm = windows[w][q];
+          double pred = 0.0;
+          d(q, 3) = 0.0;
+          for (int j = 0; j < 3; ++j) {
+            const double inner = sm.e_omega(i, j) + tau * sm.e_slope(i, j) - b[j] * sm.e(i, j);
+            pred += one_k[j] * inner;
+            d(q, j) = -one_k[j] * sm.e(i, j);
+            d(q, 3) += one_k[j] * sm.e_slope(i, j);
+            d(q, 4 + j) = inner;
+          }
+          rc[q] = sm.measured[i] - pred;
         }
-        r[w * rows_per + i] = win.measured[i] - pred;
+        const int row = w * block + i * per;
+        r.segment(row, per) = rc.array() - rc.mean();
         if (jac)
-          for (int f = 0; f < nf; ++f) (*jac)(w * rows_per + i, f) = d[free[f]];
+          for (int f = 0; f < nf; ++f) jac->col(f).segment(row, per) = d.col(free[f]).array() - d.col(free[f]).mean();
       }
-    }
   };
   Vec7 theta = theta0;
   Eigen::VectorXd r;
@@ -282,9 +300,20 @@ Compatibility check_compatibility(const Prepared& p, const GyroModel& nominal) {
     if (step.cwiseAbs().maxCoeff() < 1e-10) break;
   }
   residuals(theta, r, &jac);
-  const Eigen::MatrixXd jtj = jac.transpose() * jac;
-  const double s2 = r.squaredNorm() / std::max(1, m - nf);
-  const Eigen::MatrixXd cov = s2 * jtj.inverse();
+  const Eigen::MatrixXd h = jac.transpose() * jac;
+  // Delete-one-window jackknife: without window g the fit moves by (H - H_g)^-1 (-s_g), s_g = J_g^T r_g.
+  const int g_count = c.windows;
+  std::vector<Eigen::VectorXd> moved(g_count);
+  Eigen::VectorXd mean = Eigen::VectorXd::Zero(nf);
+  for (int g = 0; g < g_count; ++g) {
+    const auto jg = jac.middleRows(g * block, block);
+    const Eigen::MatrixXd hg = jg.transpose() * jg;
+    moved[g] = -(h - hg).ldlt().solve(jg.transpose() * r.segment(g * block, block));
+    mean += moved[g] / g_count;
+  }
+  Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(nf, nf);
+  for (int g = 0; g < g_count; ++g) cov += (moved[g] - mean) * (moved[g] - mean).transpose();
+  cov *= static_cast<double>(g_count - 1) / g_count;
   Vec7 sigma = Vec7::Zero();
   for (int f = 0; f < nf; ++f) sigma[free[f]] = std::sqrt(cov(f, f));
   for (int i = 0; i < 3; ++i) {
@@ -1967,7 +1996,17 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   }
   ExtensionValues ext = nominal;
   std::vector<Finding> findings;
-  result.compatibility = sensor_side(prep, nominal, ext, findings);
+  // The kinematic fit integrates the rates: on the record's own samples when they are finer than the analysis grid.
+  double record_dt = settings.grid_dt_s;
+  if (record.time_s.size() > 2)
+    record_dt = (record.time_s.back() - record.time_s.front()) / static_cast<double>(record.time_s.size() - 1);
+  if (record_dt < settings.grid_dt_s - 1e-9) {
+    ValidationOptions fine = settings;
+    fine.grid_dt_s = record_dt;
+    result.compatibility = sensor_side(prepare_record(record, fine), nominal, ext, findings);
+  } else {
+    result.compatibility = sensor_side(prep, nominal, ext, findings);
+  }
 
   // Baseline output-error cost with the sensor model.
   const Problem pr{&prep, &base, &settings, ext, 0, {}};

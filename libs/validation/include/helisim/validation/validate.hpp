@@ -98,12 +98,13 @@ struct ValidationOptions {
   /// 66 vehicle-side estimates): the 0.95 quantile of the value each estimate needs to hold its truth inside +-2
   /// sigma_cal (bench/coverage_floor.py --train; docs/validation.md "Issue 13, fourth part"), tested on other seeds.
   double floor_range_fraction = 0.0164;
-  /// The sensor side's constant floor for a gyro bias [rad/s], trained the same way (18 estimates of the same batch):
-  /// the kinematic fit has no cost in noise units to grow it with. The gyro filter's time constant gets none.
-  double bias_floor_rad_s = 0.00032;
-  /// The same for a gyro scale factor [-]: 0.0032, trained on 30 independent records (90 estimates; batch seeds 43
-  /// clean and 44 with gusts, bench/coverage_floor.py --train), tested on the issue table's seeds 61 and 62.
-  double scale_floor = 0.0032;
+  /// The sensor side's constant floors (the kinematic fit has no cost in noise units to grow them with), trained on
+  /// independent records the same way: batch seeds 43 (clean) and 44 (gusts, coloured gyro noise), 15 records each
+  /// of sensor_bias and sensor_scale, 90 estimates each (bench/coverage_floor.py --train, 0.95 quantile), tested on
+  /// seeds 61 and 62 (docs/validation.md, issue 13 seventh part). A gyro bias [rad/s] needs almost none beside the
+  /// jackknife sigma; a scale factor [-] 0.0029. The gyro filter's time constant gets none.
+  double bias_floor_rad_s = 1.1e-5;
+  double scale_floor = 0.0029;
   std::vector<Effect> candidates;  ///< empty: every effect
 };
 
@@ -206,9 +207,10 @@ struct AxisResponse {
 };
 
 /// The kinematic fit of the gyros' bias, scale factor and first-order lag (data compatibility: Klein & Morelli,
-/// Aircraft System Identification, ch. 10). The gyros measure omega_m = lowpass((1 + s) omega + b); over each
-/// 0.5 s window the measured attitude increments are matched by the Euler kinematics of
-/// omega = (omega_m + tau omega_m' - b) / (1 + s), solved by Gauss-Newton. A finding is made when the fit differs
+/// Aircraft System Identification, ch. 10). The gyros measure omega_m = lowpass((1 + s) omega + b); within each 1 s
+/// window the measured attitudes (less their window mean) are matched by the running integral of the Euler
+/// kinematics of omega = (omega_m + tau omega_m' - b) / (1 + s) (less its mean), on the record's own samples, solved by
+/// Gauss-Newton; sigma is the delete-one-window jackknife's. A finding is made when the fit differs
 /// from the base configuration's [sensors.gyro] bias, scale_factor and lowpass_cutoff_hz by more than 5 sigma (and
 /// 0.003 rad/s, 0.02, 4 ms). Without a heading channel r's scale shows only through the attitudes' small-angle
 /// coupling: it is held at the base's value and `scale_identifiable[2]` is false.
