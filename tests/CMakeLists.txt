@@ -118,7 +118,7 @@ set_tests_properties(validate_hdf5_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds
 # Two validations at a time: two of ctest -j2's slots. time_delay, input_scale and rotor_speed are left out: they miss
 # the batch's goals on main (docs/validation.md, issue 13: time_delay is found in 0.86 of records, so a drawn batch
 # would fail its 7-of-10 check in about 5 % of runs); `--effects` runs them by hand. sensor_scale is in since the kinematic fit
-# (seventh part: 70 of 70 records found, 0 false).
+# (seventh part: found in 50 of 50 independent records, no wrong finding in 160).
 add_test(NAME independent_batch_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
          $<TARGET_FILE:helisim> --effects none,control_phase,sensor_bias,sensor_scale)
 set_tests_properties(independent_batch_test PROPERTIES TIMEOUT 900 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
