@@ -268,6 +268,37 @@ with tempfile.TemporaryDirectory() as tmp:
     check_rule(n, "independent nominal record")
     check_stop(n, "independent nominal record")
 
+    # A gyro scale factor from the kinematics of a 10 Hz record (independent sensor_scale record 6100, every tenth
+    # sample): the trapezoid at 0.1 s misses the roll rate's fast part, and roll barely moves in a hover, so the
+    # roll scale's sigma (about 0.22 here) is above 25 % of its range (0.6): null, with the reason, never a number
+    # with that sigma; r's, which the heading's yaw sweep fixes, stays an estimate.
+    full = os.path.join(tmp, "scale_100hz.csv")
+    subprocess.run(["/usr/bin/python3", os.path.join(os.path.dirname(os.path.abspath(__file__)), "independent_records.py"),
+                    full, "--seed", "6100", "--effect", "sensor_scale", "--duration", "20", "--servo-wn", "0",
+                    "--gust-sigma", "0", "--colour-sigma", "0"], check=True)
+    coarse = os.path.join(tmp, "scale_10hz.csv")
+    with open(full) as src, open(coarse, "w") as dst:
+        body = 0
+        for line in src:
+            if line.startswith("#") or line.startswith("t,"):
+                dst.write(line)
+                continue
+            if body % 10 == 0:
+                dst.write(line)
+            body += 1
+    c10 = json.loads(run("validate", "--data", coarse, "--json").stdout)
+    sc = [f for f in c10["findings"] if f["effect"] == "sensor_scale"]
+    check(len(sc) == 1, f"10 Hz sensor_scale record: findings {[f['effect'] for f in c10['findings']]}")
+    if sc:
+        sc = sc[0]
+        reasons = {u["parameter"]: u["reason"] for u in sc.get("not_identifiable", [])}
+        check(sc["parameters"]["scale_p"] is None and "Fisher information too small" in reasons.get("scale_p", ""),
+              f"10 Hz: scale_p null with its reason: {sc['parameters']}, {reasons}")
+        check(sc["parameters"]["scale_r"] is not None, f"10 Hz: scale_r estimated: {sc['parameters']}")
+        for k, v in sc["parameters"].items():
+            if v is not None:
+                check(sc["uncertainty"][k] <= 0.25 * 0.6, f"10 Hz: {k} reported with sigma {sc['uncertainty'][k]}")
+
     # A misfit in one channel does not make what is found in the others tentative: the damper record (yaw) with the
     # vibration on p alone stays unexplained in p, and the damper, which explains r, is a finding within 20 %.
     w = json.loads(run("validate", "--data", vib_p_path, "--json").stdout)

@@ -1078,8 +1078,8 @@ std::string prepare_checked(const FlightRecord& record, const ValidationOptions&
 
 /// Step 2: data compatibility, the sensor side before any model is fitted. A gyro bias or lag that differs from the
 /// base's by more than 5 sigma (and 0.003 rad/s, 4 ms) is a finding, written into `ext`.
-Compatibility sensor_side(const Prepared& prep, const ExtensionValues& nominal, ExtensionValues& ext,
-                          std::vector<Finding>& findings) {
+Compatibility sensor_side(const Prepared& prep, const ExtensionValues& nominal, double max_sigma_fraction,
+                          ExtensionValues& ext, std::vector<Finding>& findings) {
   const double tau0 = gyro_time_constant_s(nominal[ep::sensor_cutoff_hz]);
   GyroModel base_gyro;
   base_gyro.bias_rad_s << nominal[ep::bias_p_rad_s], nominal[ep::bias_q_rad_s], nominal[ep::bias_r_rad_s];
@@ -1137,6 +1137,18 @@ Compatibility sensor_side(const Prepared& prep, const ExtensionValues& nominal, 
         f->not_identifiable.push_back(
             {keys[i], "the record has no heading (psi) channel: r's scale shows in the attitudes only through their "
                       "small-angle coupling, so it is held at the base's value"});
+        continue;
+      }
+      // As on the vehicle side: a sigma above max_sigma_fraction of the range is no estimate (an axis the record
+      // barely moves, or a coarse record whose trapezoid misses the rate's fast part).
+      const auto& info = extension_param_table()[ep::gyro_scale_p + i];
+      const double range = info.upper - info.lower;
+      if (comp.scale_sigma[i] > max_sigma_fraction * range) {
+        f->parameters.push_back({keys[i], kNaN});
+        f->uncertainty.push_back({keys[i], kNaN});
+        f->not_identifiable.push_back({keys[i], "Fisher information too small: one sigma " + fmt(comp.scale_sigma[i]) +
+                                                    " is more than " + fmt(100 * max_sigma_fraction, 2) +
+                                                    " % of its range " + fmt(range)});
         continue;
       }
       ext[ep::gyro_scale_p + i] = comp.scale[i];
@@ -2003,9 +2015,9 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   if (record_dt < settings.grid_dt_s - 1e-9) {
     ValidationOptions fine = settings;
     fine.grid_dt_s = record_dt;
-    result.compatibility = sensor_side(prepare_record(record, fine), nominal, ext, findings);
+    result.compatibility = sensor_side(prepare_record(record, fine), nominal, settings.max_sigma_fraction, ext, findings);
   } else {
-    result.compatibility = sensor_side(prep, nominal, ext, findings);
+    result.compatibility = sensor_side(prep, nominal, settings.max_sigma_fraction, ext, findings);
   }
 
   // Baseline output-error cost with the sensor model.
