@@ -111,8 +111,12 @@ def main():
             for h in hogs:
                 h.kill()
                 h.wait()
+        def why(x):
+            s = json.loads(x.stdout) if x.stdout.strip() else {}
+            return (x.returncode, x.stderr[-600:], {n: v.get("exit_code") for n, v in s.get("services", {}).items()},
+                    s.get("dataset_missing_frames"), s.get("dataset_missing_frame_runs"), s.get("faults"))
         check("shared memory under CPU load: every run answers its last frame",
-              all(x.returncode == 0 for x in loaded), [(x.returncode, x.stderr[-300:]) for x in loaded])
+              all(x.returncode == 0 for x in loaded), [why(x) for x in loaded if x.returncode != 0])
     r = run("--duration", "2", "--out", a_path)
     s = json.loads(r.stdout) if r.stdout else {}
     check("an existing dataset is never overwritten", r.returncode == 0 and s.get("dataset") == os.path.join(tmp, "a.1.h5")

@@ -865,6 +865,24 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   if (bad_input) err << "helisim run: a service rejected its input (see its message above)\n";
   const std::string failure = summary["services"]["dynamics"].value("failure", std::string());
   if (!failure.empty()) err << "helisim run: " << failure << "\n";
+  // A failed run says why on stderr too, also with --json: each cause that made `ok` false.
+  if (!bad_input && !summary["ok"].get<bool>()) {
+    for (const auto& [name, svc] : summary["services"].items())
+      if (svc.value("exit_code", 0) != 0)
+        err << "helisim run: failed: " << name << " exited with " << svc.value("exit_code", 0) << "\n";
+    if (!o.realtime)
+      for (const auto& [stream, role] : {std::pair{"sensors", "sensors"}, {"ranging", "terrain"}, {"actuators", "controller"}}) {
+        const long long n = summary["dataset_missing_frames"].value(stream, 0LL);
+        if (n > 0 && played(o, role) == Played::service)
+          err << "helisim run: failed: the dataset misses " << n << (n == 1 ? " frame" : " frames") << " of " << stream
+              << " (dataset_missing_frame_runs in the summary say which)\n";
+      }
+    for (const auto& [name, role] : summary["roles"].items())
+      if (role.value("played_by", std::string()) == "outside" &&
+          (role.value("unanswered_share", 0.0) > kMaxUnansweredShare || !role.value("joined", false)))
+        err << "helisim run: failed: the outside " << name << " left " << role.value("unanswered_share", 0.0)
+            << " of the frames unanswered" << (role.value("joined", false) ? "" : " (it never joined)") << "\n";
+  }
   return bad_input ? 2 : summary["ok"].get<bool>() ? 0 : 1;
 }
 
