@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
   const ExtensionValues nominal = nominal_extension(base);
   ExtensionValues ext = nominal;
   std::vector<Finding> sensor_findings;
-  sensor_side(prep, nominal, o.max_sigma_fraction, ext, sensor_findings);
+  sensor_side(parse.record, prep, o, nominal, ext, sensor_findings);
   const Problem pr{&prep, &base, &o, ext, 0, {}};
   std::vector<double> res(prep.residual_count);
   auto cost = [&](const ExtensionValues& e) {

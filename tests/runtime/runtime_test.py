@@ -112,9 +112,11 @@ def main():
                 h.kill()
                 h.wait()
         def why(x):
-            s = json.loads(x.stdout) if x.stdout.strip() else {}
-            return (x.returncode, x.stderr[-600:], {n: v.get("exit_code") for n, v in s.get("services", {}).items()},
-                    s.get("dataset_missing_frames"), s.get("dataset_missing_frame_runs"), s.get("faults"))
+            try:
+                s = json.loads(x.stdout)
+            except ValueError:
+                s = {}
+            return (x.returncode, x.stderr[-600:], s.get("failures"), s.get("dataset_missing_frame_runs"), s.get("faults"))
         check("shared memory under CPU load: every run answers its last frame",
               all(x.returncode == 0 for x in loaded), [why(x) for x in loaded if x.returncode != 0])
     r = run("--duration", "2", "--out", a_path)

@@ -23,6 +23,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -633,14 +634,15 @@ nlohmann::json collect_summary(const RunOptions& o, const std::vector<Process>& 
                                const fs::path& work, int domain, unsigned long long run_id,
                                const std::string& dds_config, double wall_s, const nlohmann::json& stall_json) {
   nlohmann::json services = nlohmann::json::object();
-  bool ok = true;
+  // Each cause that makes the run not ok, in words (the summary's `failures`; stderr repeats them).
+  std::vector<std::string> failures;
   for (const auto& p : processes) {
     nlohmann::json s = read_json(p.summary_path);
     s["exit_code"] = p.exit_code;
     s["restarts"] = p.generation;
     // Whole-process CPU time (every thread, DDS's included; all generations), from wait4.
     s["process_cpu_s"] = {{"user", p.cpu_user_s}, {"system", p.cpu_system_s}};
-    ok = ok && p.exit_code == 0;
+    if (p.exit_code != 0) failures.push_back(p.name + " exited with " + std::to_string(p.exit_code));
     services[p.name] = s;
   }
   // How long each restarted service took to rejoin: from its restart to its first answered frame.
@@ -667,23 +669,30 @@ nlohmann::json collect_summary(const RunOptions& o, const std::vector<Process>& 
     role["played_by"] = how == Played::service ? "helisim-" + r.name : how == Played::outside ? "outside" : "nobody";
     const double share = frames > 0 ? role.value("unanswered", 0LL) / static_cast<double>(frames) : 0.0;
     role["unanswered_share"] = share;
-    if (how == Played::outside && (share > kMaxUnansweredShare || !role.value("joined", false))) ok = false;
+    if (how == Played::outside && (share > kMaxUnansweredShare || !role.value("joined", false)))
+    {
+      char pct[32];
+      std::snprintf(pct, sizeof pct, "%.3g %%", 100.0 * share);
+      failures.push_back("the outside " + std::string(r.name) + " left " + pct + " of the frames unanswered" +
+                         (role.value("joined", false) ? "" : " (it never joined)"));
+    }
     roles[r.name] = role;
   }
   // The dataset's streams: in lockstep every frame of a played role's stream is in it, or the run failed to record.
   nlohmann::json missing = nlohmann::json::object();
-  long long missing_total = 0;
   // An outside role's stream is what the participant sent (a refused or skipped answer is not a loss): reported only.
   if (services.contains("recorder") && services["recorder"].is_object() &&
       services["recorder"].value("missing_frames", nlohmann::json()).is_object()) {
     const nlohmann::json& m = services["recorder"]["missing_frames"];
     for (const auto& [stream, role] : {std::pair{"sensors", "sensors"}, {"ranging", "terrain"}, {"actuators", "controller"}}) {
       if (played(o, role) == Played::nobody) continue;
-      missing[stream] = m.value(stream, 0LL);
-      if (played(o, role) == Played::service) missing_total += m.value(stream, 0LL);
+      const long long n = m.value(stream, 0LL);
+      missing[stream] = n;
+      if (!o.realtime && n > 0 && played(o, role) == Played::service)
+        failures.push_back("the dataset misses " + std::to_string(n) + (n == 1 ? " frame" : " frames") + " of " +
+                           stream + " (dataset_missing_frame_runs say which)");
     }
   }
-  if (!o.realtime && missing_total > 0) ok = false;
   // Which frames: the missing ones per stream, and those that flew no fresh command (the recorder's runs).
   nlohmann::json missing_runs = nlohmann::json::object(), not_fresh = nlohmann::json::object();
   if (services.contains("recorder") && services["recorder"].is_object()) {
@@ -719,7 +728,8 @@ nlohmann::json collect_summary(const RunOptions& o, const std::vector<Process>& 
                             {"faults", sv.faults},
                             {"shared_memory", o.shared_memory},
                             {"interrupted", sv.interrupted},
-                            {"ok", ok}};
+                            {"failures", failures},
+                            {"ok", failures.empty()}};
   // Per service, frames missed: the dynamics' frames that started more than a period late; another service's frames
   // it did not answer, or answered more than a period after the frame arrived.
   nlohmann::json unanswered = nlohmann::json::object();
@@ -865,24 +875,9 @@ int run_command(const RunOptions& given, std::ostream& out, std::ostream& err) {
   if (bad_input) err << "helisim run: a service rejected its input (see its message above)\n";
   const std::string failure = summary["services"]["dynamics"].value("failure", std::string());
   if (!failure.empty()) err << "helisim run: " << failure << "\n";
-  // A failed run says why on stderr too, also with --json: each cause that made `ok` false.
-  if (!bad_input && !summary["ok"].get<bool>()) {
-    for (const auto& [name, svc] : summary["services"].items())
-      if (svc.value("exit_code", 0) != 0)
-        err << "helisim run: failed: " << name << " exited with " << svc.value("exit_code", 0) << "\n";
-    if (!o.realtime)
-      for (const auto& [stream, role] : {std::pair{"sensors", "sensors"}, {"ranging", "terrain"}, {"actuators", "controller"}}) {
-        const long long n = summary["dataset_missing_frames"].value(stream, 0LL);
-        if (n > 0 && played(o, role) == Played::service)
-          err << "helisim run: failed: the dataset misses " << n << (n == 1 ? " frame" : " frames") << " of " << stream
-              << " (dataset_missing_frame_runs in the summary say which)\n";
-      }
-    for (const auto& [name, role] : summary["roles"].items())
-      if (role.value("played_by", std::string()) == "outside" &&
-          (role.value("unanswered_share", 0.0) > kMaxUnansweredShare || !role.value("joined", false)))
-        err << "helisim run: failed: the outside " << name << " left " << role.value("unanswered_share", 0.0)
-            << " of the frames unanswered" << (role.value("joined", false) ? "" : " (it never joined)") << "\n";
-  }
+  // A failed run says why on stderr too, also with --json.
+  if (!bad_input)
+    for (const auto& why : summary["failures"]) err << "helisim run: failed: " << why.get<std::string>() << "\n";
   return bad_input ? 2 : summary["ok"].get<bool>() ? 0 : 1;
 }
 

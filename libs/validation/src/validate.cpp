@@ -8,6 +8,7 @@
 #include <complex>
 #include <limits>
 #include <numeric>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -1078,8 +1079,20 @@ std::string prepare_checked(const FlightRecord& record, const ValidationOptions&
 
 /// Step 2: data compatibility, the sensor side before any model is fitted. A gyro bias or lag that differs from the
 /// base's by more than 5 sigma (and 0.003 rad/s, 4 ms) is a finding, written into `ext`.
-Compatibility sensor_side(const Prepared& prep, const ExtensionValues& nominal, double max_sigma_fraction,
-                          ExtensionValues& ext, std::vector<Finding>& findings) {
+Compatibility sensor_side(const FlightRecord& record, const Prepared& grid, const ValidationOptions& o,
+                          const ExtensionValues& nominal, ExtensionValues& ext, std::vector<Finding>& findings) {
+  // The kinematic fit integrates the rates: on the record's own samples when they are finer than the analysis grid
+  // (at 0.02 s the trapezoid misses the fast part of a 100 Hz record's roll rate, docs/validation.md seventh part).
+  double record_dt = o.grid_dt_s;
+  if (record.time_s.size() > 2)
+    record_dt = (record.time_s.back() - record.time_s.front()) / static_cast<double>(record.time_s.size() - 1);
+  std::optional<Prepared> fine;
+  if (record_dt < o.grid_dt_s - 1e-9) {
+    ValidationOptions at_record = o;
+    at_record.grid_dt_s = record_dt;
+    fine = prepare_record(record, at_record);
+  }
+  const Prepared& prep = fine ? *fine : grid;
   const double tau0 = gyro_time_constant_s(nominal[ep::sensor_cutoff_hz]);
   GyroModel base_gyro;
   base_gyro.bias_rad_s << nominal[ep::bias_p_rad_s], nominal[ep::bias_q_rad_s], nominal[ep::bias_r_rad_s];
@@ -1131,24 +1144,23 @@ Compatibility sensor_side(const Prepared& prep, const ExtensionValues& nominal, 
     Finding* f = add_sensor(Effect::kSensorScale, comp.scale_identifiable[2] ? 3 : 2);
     std::string values;
     for (int i = 0; i < 3; ++i) {
-      if (!comp.scale_identifiable[i]) {
-        f->parameters.push_back({keys[i], kNaN});
-        f->uncertainty.push_back({keys[i], kNaN});
-        f->not_identifiable.push_back(
-            {keys[i], "the record has no heading (psi) channel: r's scale shows in the attitudes only through their "
-                      "small-angle coupling, so it is held at the base's value"});
-        continue;
-      }
-      // As on the vehicle side: a sigma above max_sigma_fraction of the range is no estimate (an axis the record
-      // barely moves, or a coarse record whose trapezoid misses the rate's fast part).
+      // As on the vehicle side, a sigma above max_sigma_fraction of the range is no estimate (an axis the record
+      // barely moves, or a coarse record whose trapezoid misses the rate's fast part); without a heading r's scale
+      // is none either. Such a scale stays at the base's value.
       const auto& info = extension_param_table()[ep::gyro_scale_p + i];
       const double range = info.upper - info.lower;
-      if (comp.scale_sigma[i] > max_sigma_fraction * range) {
+      const std::string why =
+          !comp.scale_identifiable[i]
+              ? "the record has no heading (psi) channel: r's scale shows in the attitudes only through their "
+                "small-angle coupling, so it is held at the base's value"
+          : comp.scale_sigma[i] > o.max_sigma_fraction * range
+              ? "Fisher information too small: one sigma " + fmt(comp.scale_sigma[i]) + " is more than " +
+                    fmt(100 * o.max_sigma_fraction, 2) + " % of its range " + fmt(range)
+              : std::string();
+      if (!why.empty()) {
         f->parameters.push_back({keys[i], kNaN});
         f->uncertainty.push_back({keys[i], kNaN});
-        f->not_identifiable.push_back({keys[i], "Fisher information too small: one sigma " + fmt(comp.scale_sigma[i]) +
-                                                    " is more than " + fmt(100 * max_sigma_fraction, 2) +
-                                                    " % of its range " + fmt(range)});
+        f->not_identifiable.push_back({keys[i], why});
         continue;
       }
       ext[ep::gyro_scale_p + i] = comp.scale[i];
@@ -2008,17 +2020,7 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   }
   ExtensionValues ext = nominal;
   std::vector<Finding> findings;
-  // The kinematic fit integrates the rates: on the record's own samples when they are finer than the analysis grid.
-  double record_dt = settings.grid_dt_s;
-  if (record.time_s.size() > 2)
-    record_dt = (record.time_s.back() - record.time_s.front()) / static_cast<double>(record.time_s.size() - 1);
-  if (record_dt < settings.grid_dt_s - 1e-9) {
-    ValidationOptions fine = settings;
-    fine.grid_dt_s = record_dt;
-    result.compatibility = sensor_side(prepare_record(record, fine), nominal, settings.max_sigma_fraction, ext, findings);
-  } else {
-    result.compatibility = sensor_side(prep, nominal, settings.max_sigma_fraction, ext, findings);
-  }
+  result.compatibility = sensor_side(record, prep, settings, nominal, ext, findings);
 
   // Baseline output-error cost with the sensor model.
   const Problem pr{&prep, &base, &settings, ext, 0, {}};
