@@ -69,9 +69,18 @@ std::string read_text(const fs::path& path) {
 
 bool is_enospc(int e) { return e == ENOSPC || e == EDQUOT; }
 
+/// The temporary file beside `path` that this process writes before its rename: named by host and pid, so that the
+/// tasks of one Slurm array writing the same shared file (batch.json) never open, truncate or rename each other's.
+fs::path temporary_beside(const fs::path& path) {
+  char host[256] = "host";
+  gethostname(host, sizeof host - 1);
+  return path.parent_path() /
+         ("." + path.filename().string() + "." + host + "." + std::to_string(getpid()) + ".tmp");
+}
+
 /// Writes `text` to `path` through a temporary file and a rename: readers see the old file or the new one.
 void write_atomically(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.parent_path() / ("." + path.filename().string() + ".tmp");
+  const fs::path tmp = temporary_beside(path);
   const int fd = open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) throw std::runtime_error(tmp.string() + ": " + std::strerror(errno));
   std::size_t done = 0;
@@ -268,7 +277,7 @@ std::string manifest_csv(const std::vector<Column>& cols) {
 
 /// The manifest as one HDF5 compound table "manifest" (one row per run) in `path`, through a temporary file.
 void write_manifest_h5(const fs::path& path, const std::vector<Column>& cols, const std::string& plan) {
-  const fs::path tmp = path.parent_path() / ("." + path.filename().string() + ".tmp");
+  const fs::path tmp = temporary_beside(path);
   fs::remove(tmp);
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   const std::size_t rows = cols.front().integers.size();
