@@ -315,8 +315,12 @@ Compatibility check_compatibility(const Prepared& p, const GyroModel& nominal) {
   Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(nf, nf);
   for (int g = 0; g < g_count; ++g) cov += (moved[g] - mean) * (moved[g] - mean).transpose();
   cov *= static_cast<double>(g_count - 1) / g_count;
+  // With about twenty windows the jackknife can come out small when a few windows carry an axis's information (record
+  // 31660709, nothing hidden: roll scale -0.045 +- 0.007 by the jackknife): the larger of it and the residual-based
+  // sigma^2 (J^T J)^-1 is taken.
+  const Eigen::MatrixXd cov_residual = r.squaredNorm() / std::max(1, m - nf) * h.inverse();
   Vec7 sigma = Vec7::Zero();
-  for (int f = 0; f < nf; ++f) sigma[free[f]] = std::sqrt(cov(f, f));
+  for (int f = 0; f < nf; ++f) sigma[free[f]] = std::sqrt(std::max(cov(f, f), cov_residual(f, f)));
   for (int i = 0; i < 3; ++i) {
     c.bias_rad_s[i] = theta[i], c.bias_sigma_rad_s[i] = sigma[i];
     const double one_k = 1.0 + theta[4 + i];
