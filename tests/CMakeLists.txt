@@ -114,14 +114,24 @@ set_tests_properties(validate_cli_test PROPERTIES PROCESSORS 2 LABELS release_on
 add_test(NAME validate_hdf5_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/validate_hdf5_test.py
          $<TARGET_FILE:helisim>)
 set_tests_properties(validate_hdf5_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds)
-# The seeded batch of independent records (issue 13): 10 records per effect, seeds drawn per run; exit 77 without scipy.
-# Two validations at a time: two of ctest -j2's slots. time_delay, input_scale and rotor_speed are left out: they miss
-# the batch's goals on main (docs/validation.md, issue 13: time_delay is found in 0.86 of records, so a drawn batch
-# would fail its 7-of-10 check in about 5 % of runs); `--effects` runs them by hand. sensor_scale is in since the kinematic fit
-# (seventh part: found in 50 of 50 independent records, no wrong finding in 160).
+# The seeded batch of independent records (issue 13): 10 records per effect, seeds drawn per run, and 10 with an
+# effect outside the vocabulary (vibration: `unexplained`, its band holding the frequency); exit 77 without scipy.
+# Two validations at a time: two of ctest -j2's slots. Each effect is held to the checks its measured behaviour
+# supports (the script's CHECKS). time_delay, input_scale and rotor_speed are left out of CI for its time (the eight
+# effects took 192 s here against 62 s for four; time_delay and rotor_speed records cost twice the others) and
+# because input_scale misses its p90 tolerance on some batches (a1: 0.040 against 0.0375 on seed 61); run them with
+# the script's default --effects (docs/validation.md, eighth part).
 add_test(NAME independent_batch_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
-         $<TARGET_FILE:helisim> --effects none,control_phase,sensor_bias,sensor_scale)
+         $<TARGET_FILE:helisim> --effects none,control_phase,sensor_bias,sensor_scale,vibration)
 set_tests_properties(independent_batch_test PROPERTIES TIMEOUT 900 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
+# Nominal independent records logged at 10 Hz, as the thesis logged, on which the binary before issue 13's eighth part
+# named a wrong effect confidently (13 of 70 drawn records; after it 2 of 70, 715 and 47736309, not fixed: docs/validation.md):
+# at 10 Hz the hover's motion leaks into the third differences of p, q, r (their noise estimates hold part of the
+# signal), and a delay or a gyro lag shorter than the sample interval is not resolved. Each must name no effect.
+add_test(NAME independent_10hz_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
+         $<TARGET_FILE:helisim> --effects none --sample-hz 10
+         --record-seeds 6100,6103,6109,6304,700,706,717,723,726,47736305,96495702 --only-false-findings)
+set_tests_properties(independent_10hz_test PROPERTIES TIMEOUT 300 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
 # Records on which validate named actuator_lag confidently for delays: 5314401 and 5314406 before the channel BIC and
 # the contest, 23338008 (on both machines) before the price of an added effect (max_channel_worsening): each must name
 # no wrong effect. (71829308 flips between this machine and the fresh one: docs/validation.md.)

@@ -20,7 +20,8 @@ it). Around it, written here from their definitions:
   - the gyros: (1 + scale) * rate + bias + coloured noise (a first-order Gauss-Markov process, 0.001 rad/s, 0.3 s, beside white
     noise); attitude and velocity noise white; an optional vibration pickup (a sine on p and q) outside the fit's
     vocabulary.
-Zero-order hold at 100 Hz (scipy.linalg.expm of the augmented matrix); the record sampled at 100 Hz.
+Zero-order hold at 100 Hz (scipy.linalg.expm of the augmented matrix); the record sampled at 100 Hz, or every
+(100 / --sample-hz)-th sample of it.
 
 Usage: independent_records.py OUT.csv --seed N [--effect NAME] [--duration S] [--truth-json FILE]
 NAME: none, time_delay, control_phase, input_scale, sensor_scale, sensor_bias, rotor_speed, vibration (outside the vocabulary).
@@ -315,7 +316,13 @@ def main():
     ap.add_argument("--printed-climb-power", action="store_true",
                     help="keep Table 5.5's N_u, N_v, N_w as printed (the climb-power erratum, docs/model.md Finding 7)")
     ap.add_argument("--rotor-speed-ratio", type=float, help="Omega/Omega_0 of a rotor_speed record (else drawn)")
+    ap.add_argument("--sample-hz", type=float, default=100.0,
+                    help="the log's rate: every (100 / Hz)-th sample of the 100 Hz flight, no anti-aliasing (the "
+                         "thesis logged at 10 Hz); 100 must be a whole multiple of it")
     o = ap.parse_args()
+    every = round(100.0 / o.sample_hz) if o.sample_hz > 0 else 0
+    if every < 1 or abs(every * o.sample_hz - 100.0) > 1e-9:
+        raise SystemExit(f"independent_records.py: --sample-hz: {o.sample_hz:g} does not divide 100 Hz into whole steps")
     if not 8.0 <= o.duration <= 600.0:
         raise SystemExit("independent_records.py: --duration: must be within 8-600 s")
     truth = draw(o.effect, np.random.default_rng(o.seed))
@@ -328,7 +335,7 @@ def main():
     with open(o.out, "w") as f:
         f.write(f"# independent record (thesis Table 5.5/5.6 linear model), seed {o.seed}, effect {o.effect}\n")
         f.write("t,coll_mr,b1,a1,coll_tr,u,v,w,p,q,r,phi,theta,psi\n")
-        for r in rows:
+        for r in rows[::every]:
             f.write(",".join(f"{v:.9g}" for v in r) + "\n")
     if o.truth_json:
         with open(o.truth_json, "w") as f:

@@ -4,6 +4,7 @@
 // error or not_identifiable; the thesis's avionics box is found as a payload.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -457,4 +458,38 @@ TEST(Validation, UnusableRecordsAreNotIdentifiable) {
   const auto r_still = hv::validate(still, r50());
   EXPECT_EQ(r_still.verdict, "not_identifiable");
   EXPECT_TRUE(r_still.findings.empty());
+}
+
+// The record's noise levels against the synthetic generator's white noise (rates 0.005 rad/s, angles 0.002 rad,
+// velocities 0.03 m/s). At 100 Hz the third differences hold the noise alone: each channel's estimate within 10 %
+// (the estimator's relative scatter over 2400 samples is about 2 %) and resolved. At 10 Hz, as the thesis logged,
+// the hover's yaw motion leaks into r's third differences: r is listed as not resolved, its estimate well above the
+// true level (by more than half), so its cost is only a lower bound on its misfit.
+TEST(Validation, NoiseLevelsAndWhetherTheRecordResolvesThem) {
+  const double truth[] = {0.03, 0.03, 0.03, 0.005, 0.005, 0.005, 0.002, 0.002};  // u v w p q r phi theta
+  for (double hz : {100.0, 10.0}) {
+    hv::SyntheticSettings s;
+    s.duration_s = 24.0;
+    s.sample_hz = hz;
+    s.seed = 34;
+    const auto r = hv::validate(hv::generate_record(r50(), hv::nominal_extension(r50()), s), r50());
+    ASSERT_EQ(r.channels.size(), 8u);
+    for (std::size_t c = 0; c < r.channels.size(); ++c) {
+      const auto& ch = r.channels[c];
+      std::printf("%g Hz %s: noise %.4g, ratio %.3g, %s\n", hz, ch.channel.c_str(), ch.noise_sigma, ch.noise_ratio,
+                  ch.noise_resolved ? "resolved" : "not resolved");
+      if (hz == 100.0) {
+        EXPECT_NEAR(ch.noise_sigma, truth[c], 0.1 * truth[c]) << ch.channel;
+        EXPECT_TRUE(ch.noise_resolved) << ch.channel;
+      }
+    }
+    const bool r_unresolved = std::find(r.unresolved_noise_channels.begin(), r.unresolved_noise_channels.end(), "r") !=
+                              r.unresolved_noise_channels.end();
+    if (hz == 100.0) {
+      EXPECT_TRUE(r.unresolved_noise_channels.empty());
+    } else {
+      EXPECT_TRUE(r_unresolved);
+      EXPECT_GT(r.channels[5].noise_sigma, 1.5 * truth[5]);
+    }
+  }
 }

@@ -165,7 +165,10 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
                         {"theil_before", number_or_null(c.theil_before)},
                         {"theil_after", number_or_null(c.theil_after)},
                         {"cost_before", c.cost_before},
-                        {"cost_after", c.cost_after}});
+                        {"cost_after", c.cost_after},
+                        {"noise_sigma", c.noise_sigma},
+                        {"noise_ratio", c.noise_ratio},
+                        {"noise_resolved", c.noise_resolved}});
   json axes = json::array();
   for (const auto& a : r.axes) {
     json ax = {{"input", a.input}, {"output", a.output}, {"coherent_bins", a.coherent_bins},
@@ -197,6 +200,7 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
           {"findings", findings},
           {"tentative_findings", tentative},
           {"misfit_channels", r.misfit_channels},
+          {"unresolved_noise_channels", r.unresolved_noise_channels},
           {"candidates", candidates},
           {"selection_stop", {{"reason", r.selection_stop.reason}, {"effect", r.selection_stop.effect},
                               {"detail", r.selection_stop.detail}}},
@@ -289,6 +293,10 @@ int validate_command(const ValidateOptions& o, const VehicleConfig& vehicle, std
     out << "  channel  Theil before  after\n";
     for (const auto& c : r.channels)
       out << "  " << std::setw(7) << c.channel << std::setw(12) << c.theil_before << std::setw(8) << c.theil_after << "\n";
+    for (const auto& c : r.channels)
+      if (!c.noise_resolved)
+        out << "  " << c.channel << ": the record's sampling does not resolve its noise (the estimate on every second "
+            << "sample is " << c.noise_ratio << " times the one on every sample): its cost is a lower bound\n";
   }
   if (o.suggest_test && !o.json) {
     bool any = false;

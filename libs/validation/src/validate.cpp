@@ -74,6 +74,10 @@ struct Prepared {
   std::array<std::vector<double>, 9> dy_smooth;        // 5-point mean, for the re-initialisation
   std::array<double, 9> y0{};                          // start means
   std::array<double, 9> sigma{};                       // noise level per channel
+  // The same third-difference estimate on every second sample over sigma (1 for white noise), and whether the record's
+  // sampling resolves the channel's noise (noise_ratio at most kMaxNoiseRatio).
+  std::array<double, 9> noise_ratio{};
+  std::array<bool, 9> noise_resolved{};
   std::array<std::vector<double>, 3> rate_slope;       // d/dt of the measured rates (smoothed), for the filter inverse
   Eigen::Vector3d ground_velocity_ned = Eigen::Vector3d::Zero();
   /// Mean derivative of u, v, w, p, q, r over the steady start, (y(steady_s) - y(0)) / steady_s (0 for an absent
@@ -84,17 +88,30 @@ struct Prepared {
   double height0_agl_m = std::numeric_limits<double>::infinity();  // its start mean
   double psi0 = 0.0;
   int residual_count = 0;
+  double record_dt_s = 0.0;  // the record's mean sample interval (its timing resolution)
 };
 
-double noise_sigma(const std::vector<double>& y) {
-  if (y.size() < 8) return 0.0;
+/// White noise sigma of a sampled channel from its third differences, E[(d^3 y)^2] = 20 sigma^2, on every
+/// `stride`-th sample: the signal's share of d^3 y grows as (omega dt)^6, so it is negligible only where the record
+/// samples the motion finely.
+double noise_sigma(const std::vector<double>& y, std::size_t stride = 1) {
+  if (y.size() < 8 * stride) return 0.0;
   double s = 0.0;
-  for (std::size_t k = 3; k < y.size(); ++k) {
-    const double d3 = y[k] - 3 * y[k - 1] + 3 * y[k - 2] - y[k - 3];
+  std::size_t m = 0;
+  for (std::size_t k = 3 * stride; k < y.size(); k += stride, ++m) {
+    const double d3 = y[k] - 3 * y[k - stride] + 3 * y[k - 2 * stride] - y[k - 3 * stride];
     s += d3 * d3;
   }
-  return std::sqrt(s / (y.size() - 3) / 20.0);
+  return std::sqrt(s / m / 20.0);
 }
+
+/// Above this ratio of the noise estimate on every second sample to the one on every sample, a channel's noise is not
+/// resolved: for white noise the two agree (their ratio's relative scatter is about 0.13 at 200 samples, the fewest of
+/// a 20 s record at 10 Hz, so 1.5 is 3.8 sigma), while the signal leaks into the half-rate third differences 64 times
+/// more than into the full-rate ones. On the independent generator's nominal record 6100 the ratio is 0.98-1.06 per
+/// channel at 100 Hz and 1.38 at most at 50 Hz; r's is 2.7 at 20 Hz and 2.8 at 10 Hz, where the estimate is 1.9 and
+/// 5.1 times the true 0.004 rad/s (docs/validation.md, eighth part).
+constexpr double kMaxNoiseRatio = 1.5;
 
 Prepared prepare_record(const FlightRecord& r, const ValidationOptions& o) {
   Prepared p;
@@ -138,6 +155,8 @@ Prepared prepare_record(const FlightRecord& r, const ValidationOptions& o) {
     if (c != ch::psi) p.compared.push_back(j);
     p.y0[j] = start_mean(r.output[c]);
     p.sigma[j] = std::max(noise_sigma(r.output[c]), kNoiseFloor[j]);
+    p.noise_ratio[j] = std::max(noise_sigma(r.output[c], 2), kNoiseFloor[j]) / p.sigma[j];
+    p.noise_resolved[j] = p.noise_ratio[j] <= kMaxNoiseRatio;
     p.dy[j].resize(p.n);
     for (int k = 0; k < p.n; ++k) {
       double v = interpolate(r.time_s, r.output[c], p.t[k]) - p.y0[j];
@@ -188,6 +207,7 @@ Prepared prepare_record(const FlightRecord& r, const ValidationOptions& o) {
       cf * st * sp - sf * cp, -st, sf * ct, cf * ct;
   p.ground_velocity_ned = c_nb * vb;
   p.residual_count = static_cast<int>(p.compared.size()) * p.n + 6;
+  p.record_dt_s = r.time_s.size() > 1 ? (r.time_s.back() - t0) / static_cast<double>(r.time_s.size() - 1) : p.dt;
   return p;
 }
 
@@ -329,7 +349,10 @@ Compatibility check_compatibility(const Prepared& p, const GyroModel& nominal) {
   }
   c.scale_identifiable[2] = have_psi;
   c.filter_time_constant_s = theta[3];
-  c.filter_sigma_s = sigma[3];
+  // The lag is a timing between the gyros and the attitudes: beside the jackknife's sigma, the record's timing
+  // resolution, a sample interval over sqrt(12) (as a delay's, wald_statistic()); 0.029 s at 10 Hz, where a 6 ms lag
+  // came out at 6.4 jackknife sigmas on a nominal independent record (47736305, docs/validation.md eighth part).
+  c.filter_sigma_s = std::hypot(sigma[3], p.record_dt_s / std::sqrt(12.0));
   c.cost_after = r.squaredNorm() / m;
   residuals(theta0, r, nullptr);
   c.cost_before = r.squaredNorm() / m;
@@ -1329,9 +1352,11 @@ double chi2_quantile_sigma(int k, double z) {
 }
 
 /// Robust Wald statistic of the last effect of `f` against the values it started from (the base's):
-/// d^T C^-1 d over its fitted parameters, C their block of the long-run-variance covariance (scaled units). -1 when
+/// d^T C^-1 d over its fitted parameters, C their block of the long-run-variance covariance (scaled units) plus, for
+/// a delay, the record's timing resolution: a record sampled every dt tells when an input moved only to within one
+/// sample, a timing error uniform over dt, variance dt^2 / 12 (at 10 Hz 0.029 s; at 100 Hz 0.0029 s). -1 when
 /// there is no covariance (rank deficient): the record gives no confidence in it.
-double wald_statistic(const Fit& f, const ExtensionValues& before, int* dof) {
+double wald_statistic(const Fit& f, const ExtensionValues& before, double record_dt_s, int* dof) {
   const std::vector<int>& own = effect_info(f.effects.back()).params;
   std::vector<int> at;
   for (std::size_t q = 0; q < f.params.size(); ++q)
@@ -1345,6 +1370,10 @@ double wald_statistic(const Fit& f, const ExtensionValues& before, int* dof) {
     const int j = f.params[at[i]];
     d[i] = scaled(j, f.ext[j]) - scaled(j, before[j]);
     for (int q = 0; q < m; ++q) c(i, q) = f.cov(at[i], at[q]);
+    if (j >= ep::delay_coll_mr_s && j <= ep::delay_coll_tr_s) {
+      const auto& range = extension_param_table()[j];
+      c(i, i) += record_dt_s * record_dt_s / 12.0 / ((range.upper - range.lower) * (range.upper - range.lower));
+    }
   }
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(c, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::VectorXd sv = svd.singularValues();
@@ -1407,7 +1436,7 @@ void forward_selection(const Problem& pr, const std::vector<Effect>& candidates,
     int dof = 0;
     const Fit relaxed = relaxed_fit(pr, *best);
     sel.replays += relaxed.replays;
-    const double wald = wald_statistic(relaxed, sel.current.ext, &dof);
+    const double wald = wald_statistic(relaxed, sel.current.ext, pr.prep->record_dt_s, &dof);
     const double needed = chi2_quantile_sigma(dof, o.min_wald_sigma);
     if (wald < needed) {
       sel.stop = {"wald", name,
@@ -1618,8 +1647,9 @@ void vehicle_findings(Selection& sel, const Prepared& prep, const ExtensionValue
 
 /// The calibrated uncertainty of every finding: the sandwich sigma with the systematic floor of the misfit the final
 /// model leaves (ValidationOptions::floor_range_fraction); a gyro bias and scale factor with their constant floors
-/// (bias_floor_rad_s, scale_floor).
-void calibrate(const ValidationOptions& o, double final_cost, std::vector<Finding>& findings) {
+/// (bias_floor_rad_s, scale_floor); a delay's floor also holds the record's timing resolution, its sample interval
+/// over sqrt(12) (wald_statistic()).
+void calibrate(const ValidationOptions& o, double final_cost, double record_dt_s, std::vector<Finding>& findings) {
   const auto& t = extension_param_table();
   const double excess = std::max(final_cost - 1.0, 0.0);
   for (Finding& f : findings) {
@@ -1634,6 +1664,7 @@ void calibrate(const ValidationOptions& o, double final_cost, std::vector<Findin
       else if (!effect_info(f.effect).sensor_side)
         for (const auto& p : t)
           if (u.key == p.key) fl = o.floor_range_fraction * (p.upper - p.lower) * std::sqrt(excess);
+      if (f.effect == Effect::kTimeDelay) fl = std::hypot(fl, record_dt_s / std::sqrt(12.0));
       f.systematic_floor.push_back({u.key, std::isfinite(u.value) ? fl : kNaN});
       f.uncertainty_calibrated.push_back({u.key, std::hypot(u.value, fl)});
     }
@@ -1657,6 +1688,10 @@ void channel_results(const Prepared& prep, const std::vector<double>& res_before
     }
     cc.cost_before = sb / prep.n;
     cc.cost_after = sa / prep.n;
+    cc.noise_sigma = prep.sigma[j];
+    cc.noise_ratio = prep.noise_ratio[j];
+    cc.noise_resolved = prep.noise_resolved[j];
+    if (!cc.noise_resolved) result.unresolved_noise_channels.push_back(cc.channel);
     result.channels.push_back(cc);
     result.traces.push_back({cc.channel, prep.dy[j], before.y[j], after.trimmed ? after.y[j] : before.y[j]});
   }
@@ -1939,7 +1974,11 @@ void channel_attribution(const Problem& pr, const ExtensionValues& nominal, cons
       f.channel_cost_reduction.push_back({channel_names()[kCompared[prep.compared[c]]], d});
       if (d <= 0.0) continue;
       all += d;
-      if (misfit[c] && after[c] - 1.0 > d) bad += d;
+      // A channel whose noise the record does not resolve has its cost measured against a noise level that holds
+      // part of the signal: its true noise level may be anywhere below the estimate, so all of the cost left there
+      // may be misfit, and the test becomes cost left (rather than cost left - 1) against what the effect explains.
+      const bool resolved = prep.noise_resolved[prep.compared[c]];
+      if ((misfit[c] && after[c] - 1.0 > d) || (!resolved && after[c] > d)) bad += d;
     }
     f.misfit_share = all > 0.0 ? bad / all : 0.0;
   });
@@ -1970,10 +2009,16 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
       stop.reason == "wald" || stop.reason == "price" ? "; not taken: " + stop.detail : std::string();
   std::string misfit;
   for (const auto& c : result.misfit_channels) misfit += (misfit.empty() ? "" : " ") + c;
+  std::string unresolved;
+  for (const auto& c : result.unresolved_noise_channels) unresolved += (unresolved.empty() ? "" : " ") + c;
   if (result.findings.empty() && result.tentative.empty()) {
     const bool fine = baseline <= o.unexplained_cost;
     result.verdict = fine ? "no_significant_discrepancy" : "unexplained";
-    result.message = fine ? "the model matches the record to within the noise (cost " + fmt(baseline) + ")"
+    result.message = fine ? "the model matches the record to within the noise (cost " + fmt(baseline) + ")" +
+                                (unresolved.empty() ? std::string()
+                                                    : "; the record's sampling does not resolve the noise of " +
+                                                          unresolved + ", where a misfit below the signal's share of " +
+                                                          "the noise estimate is not excluded")
                           : "the model misses the record (cost " + fmt(baseline) +
                                 ") and no candidate extension explains it; " + result.residual.text;
   } else if (!over && result.tentative.empty()) {
@@ -1999,9 +2044,13 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
         (names.empty() ? std::string()
                        : "; " + names + verb + " tentative, not " +
                              (result.tentative.size() > 1 ? "findings (" : "a finding (") +
-                             (misfit.empty() ? std::string("the misfit is not in one channel")
-                              : by_share     ? "what it explains lies mostly where more misfit is left, in " + misfit
-                                             : std::string("a rival fits a misfit channel to the noise")) +
+                             (by_share && !unresolved.empty()
+                                  ? "what it explains lies mostly where more misfit is left" +
+                                        (misfit.empty() ? std::string() : ", in " + misfit) +
+                                        ", or where the record's sampling does not resolve the noise, in " + unresolved
+                              : misfit.empty() ? std::string("the misfit is not in one channel")
+                              : by_share       ? "what it explains lies mostly where more misfit is left, in " + misfit
+                                               : std::string("a rival fits a misfit channel to the noise")) +
                              ")") +
         rivals + "; " + result.residual.text;
   }
@@ -2065,7 +2114,7 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   result.residual = residual_evidence(prep, res_after);
   channel_results(prep, res_before, before, res_after, after, result);
   frequency_domain(prep, base, ext, before, sel.current.ext, after, result);
-  calibrate(settings, result.final_cost, findings);
+  calibrate(settings, result.final_cost, prep.record_dt_s, findings);
   write_evidence(result, findings);
   alternatives(pr, prep, sel, settings, findings);
   // The final model's cost per compared channel: what the contests and the per-channel verdict judge.

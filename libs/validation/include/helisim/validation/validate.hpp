@@ -164,8 +164,8 @@ struct Finding {
   /// minus with them fitted (what the effect explains in that channel).
   std::vector<NamedValue> channel_cost_reduction;
   /// Share of the positive reductions that lies in channels the final model still misfits
-  /// (ValidationResult::misfit_channels) by more than this effect explains there (final cost - 1 > reduction);
-  /// 0 when none is.
+  /// (ValidationResult::misfit_channels) by more than this effect explains there (final cost - 1 > reduction), or in
+  /// channels whose noise the record does not resolve (ValidationResult::unresolved_noise_channels); 0 when none is.
   double misfit_share = 0.0;
   /// Rivals that fit to the noise a channel the final model misfits; a vehicle-side finding with any is tentative.
   std::vector<Contest> contested_by;
@@ -191,6 +191,11 @@ struct ChannelCost {
   std::string channel;
   double theil_before = 0.0, theil_after = 0.0;  ///< Theil inequality coefficient, 0 perfect, 1 worst
   double cost_before = 0.0, cost_after = 0.0;    ///< mean squared weighted residual
+  /// The channel's noise level (its unit: m/s, rad/s, rad), from the record's third differences with a floor; the
+  /// same estimate on every second sample over it; and whether the record resolves the noise (that ratio at most 1.5:
+  /// where it is above, the signal leaks into the estimate and the channel's cost is a lower bound).
+  double noise_sigma = 0.0, noise_ratio = 1.0;
+  bool noise_resolved = true;
 };
 
 struct AxisResponse {
@@ -261,6 +266,9 @@ struct ValidationResult {
   std::vector<Finding> tentative;
   /// The compared channels whose final cost is above ValidationOptions::misfit_channel_cost, worst first.
   std::vector<std::string> misfit_channels;
+  /// The compared channels whose noise the record's sampling does not resolve (ChannelCost::noise_resolved): what a
+  /// vehicle-side effect explains there counts towards its misfit_share like what it explains in a misfit channel.
+  std::vector<std::string> unresolved_noise_channels;
   ExtensionValues extension{};                    ///< the extended model's values
   VehicleConfig extended;                        ///< the extended configuration: apply_extension(base, extension)
   std::vector<CandidateFit> candidates;          ///< every vehicle-side candidate alone, best first
