@@ -25,7 +25,7 @@ effect's refit leaves the true one's estimates distorted and tentative, which th
 one of its parameters estimated (none null), each record's inputs moving over a segment (a premise measured on the
 record: see the check).
 
-Usage: independent_batch_test.py HELISIM [--records N] [--duration S] [--effects a,b] [--seed S] [--jobs J]
+Usage: independent_batch_test.py HELISIM [--records N] [--duration S] [--effects a,b] [--seed S] [--jobs J] [--sample-hz HZ]
                                  [--record-seeds A,B,...]
 """
 import argparse

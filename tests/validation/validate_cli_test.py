@@ -171,11 +171,8 @@ with tempfile.TemporaryDirectory() as tmp:
             differ = differ or sg != si
     check(differ, "the long-run and the independent-segments sigma are the same numbers (the lag terms are missing)")
     # uncertainty_calibrated = sqrt(sigma^2 + floor^2), the floor of a delay 0.0164 of its 0.4 s range times
-    # sqrt(J - 1), J the final cost (ValidationOptions::floor_range_fraction, trained on independent records), beside
-    # the record's timing resolution, its sample interval over sqrt(12).
+    # sqrt(J - 1), J the final cost (ValidationOptions::floor_range_fraction, trained on independent records).
     excess = max(first["final"]["cost"] - 1.0, 0.0)
-    times = [float(line.split(",")[0]) for line in open(two) if line[:1].isdigit() or line[:1] == "-"]
-    dt_record = (times[-1] - times[0]) / (len(times) - 1)
     for f in first["findings"]:
         for key, sg in f["uncertainty"].items():
             cal, fl = f.get("uncertainty_calibrated", {}).get(key), f.get("systematic_floor", {}).get(key)
@@ -184,8 +181,7 @@ with tempfile.TemporaryDirectory() as tmp:
                 continue
             check(abs(cal * cal - sg * sg - fl * fl) <= 1e-9 * cal * cal, f"{key}: {cal}^2 != {sg}^2 + {fl}^2")
             if key.startswith("delay_"):
-                want = ((0.0164 * 0.4) ** 2 * excess + dt_record ** 2 / 12.0) ** 0.5
-                check(abs(fl - want) <= 1e-9, f"{key}: floor {fl}, J {first['final']['cost']}, record dt {dt_record}")
+                check(abs(fl - 0.0164 * 0.4 * excess ** 0.5) <= 1e-9, f"{key}: floor {fl}, J {first['final']['cost']}")
 
     # An effect outside the vocabulary beside the hidden ones: a 3 Hz vibration pickup (0.05 rad/s) on the p and q
     # gyros of the same record. No candidate produces it, so the record stays unexplained, the residual names p and q

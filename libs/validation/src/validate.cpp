@@ -113,6 +113,10 @@ double noise_sigma(const std::vector<double>& y, std::size_t stride = 1) {
 /// 5.1 times the true 0.004 rad/s (docs/validation.md, eighth part).
 constexpr double kMaxNoiseRatio = 1.5;
 
+/// A delay or a gyro lag shorter than this fraction of the record's sample interval shifts no sample: the record's
+/// timing resolution (half a sample, the largest timing error of the nearest sample).
+constexpr double kResolvedSampleFraction = 0.5;
+
 Prepared prepare_record(const FlightRecord& r, const ValidationOptions& o) {
   Prepared p;
   p.dt = o.grid_dt_s;
@@ -349,10 +353,7 @@ Compatibility check_compatibility(const Prepared& p, const GyroModel& nominal) {
   }
   c.scale_identifiable[2] = have_psi;
   c.filter_time_constant_s = theta[3];
-  // The lag is a timing between the gyros and the attitudes: beside the jackknife's sigma, the record's timing
-  // resolution, a sample interval over sqrt(12) (as a delay's, wald_statistic()); 0.029 s at 10 Hz, where a 6 ms lag
-  // came out at 6.4 jackknife sigmas on a nominal independent record (47736305, docs/validation.md eighth part).
-  c.filter_sigma_s = std::hypot(sigma[3], p.record_dt_s / std::sqrt(12.0));
+  c.filter_sigma_s = sigma[3];
   c.cost_after = r.squaredNorm() / m;
   residuals(theta0, r, nullptr);
   c.cost_before = r.squaredNorm() / m;
@@ -1152,7 +1153,11 @@ Compatibility sensor_side(const FlightRecord& record, const Prepared& grid, cons
     scale = scale || (comp.scale_identifiable[i] && d > 5 * comp.scale_sigma[i] && d > kMinGyroScale);
   }
   const double dtau = std::abs(comp.filter_time_constant_s - tau0);
-  const bool filter = dtau > 5 * comp.filter_sigma_s && dtau > 0.004 && comp.filter_time_constant_s > 0.004;
+  // A lag shorter than half the record's sample interval shifts no sample (the record's timing resolution,
+  // kResolvedSampleFraction): at 10 Hz a 5.8 ms lag came out at 6.4 jackknife sigmas on a nominal independent record
+  // (47736305, docs/validation.md eighth part).
+  const double min_tau = std::max(0.004, kResolvedSampleFraction * grid.record_dt_s);
+  const bool filter = dtau > 5 * comp.filter_sigma_s && dtau > min_tau && comp.filter_time_constant_s > 0.004;
   if (bias) {
     const char* keys[] = {"bias_p_rad_s", "bias_q_rad_s", "bias_r_rad_s"};
     Finding* f = add_sensor(Effect::kSensorBias, 3);
@@ -1352,11 +1357,9 @@ double chi2_quantile_sigma(int k, double z) {
 }
 
 /// Robust Wald statistic of the last effect of `f` against the values it started from (the base's):
-/// d^T C^-1 d over its fitted parameters, C their block of the long-run-variance covariance (scaled units) plus, for
-/// a delay, the record's timing resolution: a record sampled every dt tells when an input moved only to within one
-/// sample, a timing error uniform over dt, variance dt^2 / 12 (at 10 Hz 0.029 s; at 100 Hz 0.0029 s). -1 when
+/// d^T C^-1 d over its fitted parameters, C their block of the long-run-variance covariance (scaled units). -1 when
 /// there is no covariance (rank deficient): the record gives no confidence in it.
-double wald_statistic(const Fit& f, const ExtensionValues& before, double record_dt_s, int* dof) {
+double wald_statistic(const Fit& f, const ExtensionValues& before, int* dof) {
   const std::vector<int>& own = effect_info(f.effects.back()).params;
   std::vector<int> at;
   for (std::size_t q = 0; q < f.params.size(); ++q)
@@ -1370,10 +1373,6 @@ double wald_statistic(const Fit& f, const ExtensionValues& before, double record
     const int j = f.params[at[i]];
     d[i] = scaled(j, f.ext[j]) - scaled(j, before[j]);
     for (int q = 0; q < m; ++q) c(i, q) = f.cov(at[i], at[q]);
-    if (j >= ep::delay_coll_mr_s && j <= ep::delay_coll_tr_s) {
-      const auto& range = extension_param_table()[j];
-      c(i, i) += record_dt_s * record_dt_s / 12.0 / ((range.upper - range.lower) * (range.upper - range.lower));
-    }
   }
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(c, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::VectorXd sv = svd.singularValues();
@@ -1429,6 +1428,21 @@ void forward_selection(const Problem& pr, const std::vector<Effect>& candidates,
           return;
         }
     }
+    // A delay shorter than half the record's sample interval shifts no sample: the record cannot tell it from its
+    // inputs' interpolation between samples (at 10 Hz, nominal independent records got delays of 0.016-0.034 s at
+    // many sigmas: 96495702, docs/validation.md eighth part).
+    if (best->effects.back() == Effect::kTimeDelay) {
+      double longest = 0.0;
+      for (int j : effect_info(Effect::kTimeDelay).params)
+        longest = std::max(longest, std::abs(best->ext[j] - sel.current.ext[j]));
+      const double resolved = kResolvedSampleFraction * pr.prep->record_dt_s;
+      if (longest < resolved) {
+        sel.stop = {"resolution", name,
+                    name + "'s longest delay, " + fmt(longest) + " s, is shorter than half the record's sample " +
+                        "interval (" + fmt(resolved) + " s): the record cannot tell it from its inputs' interpolation"};
+        return;
+      }
+    }
     // The BIC counts every residual as independent; they are not (a structural misfit is coloured over seconds).
     // The robust Wald test on the long-run-variance covariance asks whether the effect's values differ from the
     // base's by more than min_wald_sigma of that uncertainty (the sensor side's 5 sigma), on the relaxation's
@@ -1436,7 +1450,7 @@ void forward_selection(const Problem& pr, const std::vector<Effect>& candidates,
     int dof = 0;
     const Fit relaxed = relaxed_fit(pr, *best);
     sel.replays += relaxed.replays;
-    const double wald = wald_statistic(relaxed, sel.current.ext, pr.prep->record_dt_s, &dof);
+    const double wald = wald_statistic(relaxed, sel.current.ext, &dof);
     const double needed = chi2_quantile_sigma(dof, o.min_wald_sigma);
     if (wald < needed) {
       sel.stop = {"wald", name,
@@ -1647,9 +1661,8 @@ void vehicle_findings(Selection& sel, const Prepared& prep, const ExtensionValue
 
 /// The calibrated uncertainty of every finding: the sandwich sigma with the systematic floor of the misfit the final
 /// model leaves (ValidationOptions::floor_range_fraction); a gyro bias and scale factor with their constant floors
-/// (bias_floor_rad_s, scale_floor); a delay's floor also holds the record's timing resolution, its sample interval
-/// over sqrt(12) (wald_statistic()).
-void calibrate(const ValidationOptions& o, double final_cost, double record_dt_s, std::vector<Finding>& findings) {
+/// (bias_floor_rad_s, scale_floor).
+void calibrate(const ValidationOptions& o, double final_cost, std::vector<Finding>& findings) {
   const auto& t = extension_param_table();
   const double excess = std::max(final_cost - 1.0, 0.0);
   for (Finding& f : findings) {
@@ -1664,7 +1677,6 @@ void calibrate(const ValidationOptions& o, double final_cost, double record_dt_s
       else if (!effect_info(f.effect).sensor_side)
         for (const auto& p : t)
           if (u.key == p.key) fl = o.floor_range_fraction * (p.upper - p.lower) * std::sqrt(excess);
-      if (f.effect == Effect::kTimeDelay) fl = std::hypot(fl, record_dt_s / std::sqrt(12.0));
       f.systematic_floor.push_back({u.key, std::isfinite(u.value) ? fl : kNaN});
       f.uncertainty_calibrated.push_back({u.key, std::hypot(u.value, fl)});
     }
@@ -2006,7 +2018,7 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
   // A candidate that passed the BIC and gain tests but was refused says why (the user sees what was not taken).
   const SelectionStop& stop = result.selection_stop;
   const std::string refused =
-      stop.reason == "wald" || stop.reason == "price" ? "; not taken: " + stop.detail : std::string();
+      stop.reason == "wald" || stop.reason == "price" || stop.reason == "resolution" ? "; not taken: " + stop.detail : std::string();
   std::string misfit;
   for (const auto& c : result.misfit_channels) misfit += (misfit.empty() ? "" : " ") + c;
   std::string unresolved;
@@ -2114,7 +2126,7 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   result.residual = residual_evidence(prep, res_after);
   channel_results(prep, res_before, before, res_after, after, result);
   frequency_domain(prep, base, ext, before, sel.current.ext, after, result);
-  calibrate(settings, result.final_cost, prep.record_dt_s, findings);
+  calibrate(settings, result.final_cost, findings);
   write_evidence(result, findings);
   alternatives(pr, prep, sel, settings, findings);
   // The final model's cost per compared channel: what the contests and the per-channel verdict judge.

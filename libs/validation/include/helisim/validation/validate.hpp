@@ -180,7 +180,8 @@ struct CandidateFit {
 
 /// Why forward selection took no further effect: `reason` no_candidate (none left to fit), bic (the best one lowers
 /// the channel BIC by less than bic_threshold), gain (it cuts the cost by less than min_gain), price (beside the
-/// accepted effects it raises a channel they fit to the noise by more than max_channel_worsening), wald (its values
+/// accepted effects it raises a channel they fit to the noise by more than max_channel_worsening), resolution (a
+/// time_delay whose longest delay is shorter than half the record's sample interval), wald (its values
 /// differ from the base's by less than min_wald_sigma), noise (the cost left is within combination_cost), or
 /// max_effects; `effect` the best candidate of that round (empty for noise and max_effects), `detail` in words.
 struct SelectionStop {
@@ -217,7 +218,7 @@ struct AxisResponse {
 /// kinematics of omega = (omega_m + tau omega_m' - b) / (1 + s) (less its mean), on the record's own samples, solved by
 /// Gauss-Newton; sigma is the delete-one-window jackknife's. A finding is made when the fit differs
 /// from the base configuration's [sensors.gyro] bias, scale_factor and lowpass_cutoff_hz by more than 5 sigma (and
-/// 0.003 rad/s, 0.02, 4 ms). Without a heading channel r's scale shows only through the attitudes' small-angle
+/// 0.003 rad/s, 0.02, and for the lag 4 ms and half the record's sample interval). Without a heading channel r's scale shows only through the attitudes' small-angle
 /// coupling: it is held at the base's value and `scale_identifiable[2]` is false.
 struct Compatibility {
   bool valid = false;
