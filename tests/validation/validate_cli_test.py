@@ -227,12 +227,12 @@ with tempfile.TemporaryDirectory() as tmp:
 
     def check_stop(res, what):
         # Why the selection ended: one of the documented reasons; a refusal of a candidate that passed the BIC and
-        # gain tests (wald, price) is said in the message, and only then. Nothing taken: the named candidate is the
+        # gain tests (wald, price, resolution) is said in the message, and only then. Nothing taken: the named candidate is the
         # best single fit by the channel BIC (the first of `candidates`), and a bic or gain stop holds for it there.
         st = res.get("selection_stop", {})
-        reasons = {"no_candidate", "bic", "gain", "price", "wald", "noise", "max_effects"}
+        reasons = {"no_candidate", "bic", "gain", "price", "resolution", "wald", "noise", "max_effects"}
         check(st.get("reason") in reasons and bool(st.get("detail")), f"{what}: selection_stop {st}")
-        check((st.get("reason") in ("wald", "price")) == ("not taken: " + st.get("detail", "?") in res["message"]),
+        check((st.get("reason") in ("wald", "price", "resolution")) == ("not taken: " + st.get("detail", "?") in res["message"]),
               f"{what}: selection_stop {st} against the message {res['message']}")
         taken = [f for f in res["findings"] + res.get("tentative_findings", []) if f["effect"] in vehicle_side]
         if st.get("reason") in ("bic", "gain", "wald") and not taken and res["candidates"]:
