@@ -299,6 +299,26 @@ with tempfile.TemporaryDirectory() as tmp:
             if v is not None:
                 check(sc["uncertainty"][k] <= 0.25 * 0.6, f"10 Hz: {k} reported with sigma {sc['uncertainty'][k]}")
 
+    # At 10 Hz (the thesis's rate) a 3 Hz vibration pickup (0.05 rad/s on p and q) leaks into their third differences,
+    # the noise estimate, so by its cost the residual looks like noise (the binary before issue 13's eighth part:
+    # no_significant_discrepancy). Its spectrum does not: a peak far above the median (the nominal in-house record's
+    # unresolved channels peak at 2-4 times it, a coherent oscillation at more than 100). The record is unexplained,
+    # p and q listed as coherent, the band holding 3 Hz; the same record without the pickup is not.
+    nominal10 = os.path.join(tmp, "nominal_10hz.csv")
+    subprocess.run([WRITER, nominal10, "none", "r50", "7", "10", "24"], check=True)
+    n10 = json.loads(run("validate", "--data", nominal10, "--json").stdout)
+    check(n10["verdict"] == "no_significant_discrepancy" and not n10["residual"]["coherent"],
+          f"10 Hz nominal record: verdict {n10['verdict']}, coherent {n10['residual']['coherent']}")
+    v10 = json.loads(run("validate", "--data", vibrate(nominal10, os.path.join(tmp, "vibration_10hz.csv"), ["p", "q"]),
+                         "--json").stdout)
+    coherent = {c["channel"]: c for c in v10["residual"]["coherent"]}
+    lo, hi = v10["residual"]["band_hz"]
+    check(v10["verdict"] == "unexplained" and {"p", "q"} <= set(coherent) and lo <= 3.0 <= hi,
+          f"10 Hz vibration: verdict {v10['verdict']}, coherent {v10['residual']['coherent']}, band {lo}-{hi} Hz")
+    check(all(abs(c["peak_hz"] - 3.0) <= 0.2 for c in coherent.values()),
+          f"10 Hz vibration: coherent peaks {[(c['channel'], c['peak_hz']) for c in coherent.values()]} within one "
+          f"0.195 Hz bin of 3 Hz")
+
     # A misfit in one channel does not make what is found in the others tentative: the damper record (yaw) with the
     # vibration on p alone stays unexplained in p, and the damper, which explains r, is a finding within 20 %.
     w = json.loads(run("validate", "--data", vib_p_path, "--json").stdout)

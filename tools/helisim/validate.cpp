@@ -137,7 +137,11 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
   json segments = json::array();
   for (const auto& sg : r.residual.segments)
     segments.push_back({{"start_s", sg.start_s}, {"end_s", sg.end_s}, {"cost", sg.cost}});
+  json coherent = json::array();
+  for (const auto& c : r.residual.coherent)
+    coherent.push_back({{"channel", c.channel}, {"peak_hz", c.peak_hz}, {"peak_to_median", c.peak_to_median}});
   const json residual = {{"channels", r.residual.channels},
+                         {"coherent", coherent},
                          {"peak_hz", r.residual.peak_hz},
                          {"band_hz", {r.residual.band_low_hz, r.residual.band_high_hz}},
                          {"segments", segments},

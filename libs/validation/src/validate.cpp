@@ -1888,6 +1888,28 @@ void alternatives(const Problem& pr, const Prepared& prep, const Selection& sel,
 /// Where the residuals of the final model lie: the channels whose cost is above 2, the spectral peak of the worst
 /// one's residual (Welch, Hann windows of 256 grid points, 50 % overlap) and its half-power band, and the segments of
 /// largest cost (above twice the median).
+/// Welch's averaged periodogram of one channel's residual (Hann window, `len` points, half overlap), bins 0..len/2-1.
+std::vector<double> welch_psd(const double* e, int n, int len) {
+  std::vector<double> psd(len / 2, 0.0);
+  for (int start = 0; start + len <= n; start += len / 2) {
+    double mean = 0;
+    for (int i = 0; i < len; ++i) mean += e[start + i] / len;
+    for (int b = 1; b < len / 2; ++b) {
+      std::complex<double> x = 0;
+      for (int i = 0; i < len; ++i)
+        x += (0.5 - 0.5 * std::cos(kTwoPi * i / len)) * (e[start + i] - mean) * std::polar(1.0, -kTwoPi * b * i / len);
+      psd[b] += std::norm(x);
+    }
+  }
+  return psd;
+}
+
+/// Above this ratio of its Welch spectrum's peak to its median (below the record's Nyquist frequency), the residual
+/// of a channel whose noise is not resolved is a coherent oscillation, not noise: white noise averaged over a 20 s
+/// record's Welch segments peaks at a few times its median, the structural misfits of the independent 10 Hz records
+/// at 8-23 (low-frequency, broad), a 2-4 Hz vibration pickup at 1400-2400 (docs/validation.md, eighth part).
+constexpr double kCoherentPeakRatio = 100.0;
+
 ResidualEvidence residual_evidence(const Prepared& prep, const std::vector<double>& res) {
   ResidualEvidence ev;
   const int n = prep.n, nc = static_cast<int>(prep.compared.size());
@@ -1901,26 +1923,35 @@ ResidualEvidence residual_evidence(const Prepared& prep, const std::vector<doubl
   for (const auto& [cost, c] : by_cost)
     if (cost > 2.0 && ev.channels.size() < 3) ev.channels.push_back(channel_names()[kCompared[prep.compared[c]]]);
   if (by_cost.empty()) return ev;
-  const int worst = by_cost.front().second;
+  int worst = by_cost.front().second;
   int len = 256;
   while (len > 32 && len > n / 2) len /= 2;
-  std::vector<double> psd(len / 2, 0.0);
-  for (int start = 0; start + len <= n; start += len / 2) {
-    double mean = 0;
-    for (int i = 0; i < len; ++i) mean += res[worst * n + start + i] / len;
-    for (int b = 1; b < len / 2; ++b) {
-      std::complex<double> x = 0;
-      for (int i = 0; i < len; ++i)
-        x += (0.5 - 0.5 * std::cos(kTwoPi * i / len)) * (res[worst * n + start + i] - mean) *
-             std::polar(1.0, -kTwoPi * b * i / len);
-      psd[b] += std::norm(x);
+  const double df = 1.0 / (len * prep.dt);
+  // A channel whose noise the record does not resolve has its cost measured against a level that holds signal, so a
+  // residual it leaves may look like noise by its cost: its spectrum tells a coherent oscillation from noise. Bins
+  // up to the record's Nyquist frequency (the grid interpolates between samples above it).
+  const int nyquist_bins = std::min(len / 2, static_cast<int>(std::floor(0.5 / prep.record_dt_s / df)) + 1);
+  double strongest = 0.0;
+  for (int c = 0; c < nc; ++c) {
+    if (prep.noise_resolved[prep.compared[c]] || nyquist_bins < 8) continue;
+    const std::vector<double> ps = welch_psd(&res[c * n], n, len);
+    std::vector<double> band(ps.begin() + 1, ps.begin() + nyquist_bins);
+    const int at = static_cast<int>(std::max_element(band.begin(), band.end()) - band.begin()) + 1;
+    std::nth_element(band.begin(), band.begin() + band.size() / 2, band.end());
+    const double ratio = band[band.size() / 2] > 0.0 ? ps[at] / band[band.size() / 2] : 0.0;
+    if (ratio > kCoherentPeakRatio) {
+      const std::string name = channel_names()[kCompared[prep.compared[c]]];
+      ev.coherent.push_back({name, at * df, ratio});
+      if (std::find(ev.channels.begin(), ev.channels.end(), name) == ev.channels.end()) ev.channels.push_back(name);
+      if (ratio > strongest) strongest = ratio, worst = c;
     }
   }
+  std::vector<double> psd = welch_psd(&res[worst * n], n, len);
+  if (strongest > 0.0) psd.resize(nyquist_bins);
   const int peak = static_cast<int>(std::max_element(psd.begin() + 1, psd.end()) - psd.begin());
   int lo = peak, hi = peak;
   while (lo > 1 && psd[lo - 1] >= 0.5 * psd[peak]) --lo;
-  while (hi + 1 < len / 2 && psd[hi + 1] >= 0.5 * psd[peak]) ++hi;
-  const double df = 1.0 / (len * prep.dt);
+  while (hi + 1 < static_cast<int>(psd.size()) && psd[hi + 1] >= 0.5 * psd[peak]) ++hi;
   ev.peak_hz = peak * df;
   ev.band_low_hz = (lo - 0.5) * df;
   ev.band_high_hz = (hi + 0.5) * df;
@@ -1943,6 +1974,9 @@ ResidualEvidence residual_evidence(const Prepared& prep, const std::vector<doubl
   t << "residual in";
   if (ev.channels.empty()) t << " no channel above twice the noise";
   for (const auto& c : ev.channels) t << " " << c;
+  for (const auto& c : ev.coherent)
+    t << "; " << c.channel << "'s residual is a coherent oscillation at " << fmt(c.peak_hz) << " Hz (" << fmt(c.peak_to_median)
+      << " times its spectrum's median) where the record does not resolve the noise";
   t << "; spectral peak of " << channel_names()[kCompared[prep.compared[worst]]] << " at " << fmt(ev.peak_hz) << " Hz (band "
     << fmt(ev.band_low_hz) << "-" << fmt(ev.band_high_hz) << " Hz)";
   if (!ev.segments.empty()) {
@@ -1970,6 +2004,9 @@ void channel_attribution(const Problem& pr, const ExtensionValues& nominal, cons
   }
   std::sort(worst.rbegin(), worst.rend());
   for (const auto& w : worst) result.misfit_channels.push_back(w.second);
+  for (const auto& c : result.residual.coherent)
+    if (std::find(result.misfit_channels.begin(), result.misfit_channels.end(), c.channel) == result.misfit_channels.end())
+      result.misfit_channels.push_back(c.channel);
   std::vector<Finding*> vehicle;
   for (Finding& f : findings)
     if (!effect_info(f.effect).sensor_side) vehicle.push_back(&f);
@@ -2004,7 +2041,7 @@ void channel_attribution(const Problem& pr, const ExtensionValues& nominal, cons
 /// no_significant_discrepancy: nothing fitted, baseline below it; else unexplained.
 void decide(const ValidationOptions& o, ValidationResult& result) {
   const double baseline = result.baseline_cost;
-  const bool over = result.final_cost > o.unexplained_cost;
+  const bool over = result.final_cost > o.unexplained_cost || !result.residual.coherent.empty();
   {
     std::vector<Finding> kept;
     for (Finding& f : result.findings) {
@@ -2024,7 +2061,7 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
   std::string unresolved;
   for (const auto& c : result.unresolved_noise_channels) unresolved += (unresolved.empty() ? "" : " ") + c;
   if (result.findings.empty() && result.tentative.empty()) {
-    const bool fine = baseline <= o.unexplained_cost;
+    const bool fine = baseline <= o.unexplained_cost && result.residual.coherent.empty();
     result.verdict = fine ? "no_significant_discrepancy" : "unexplained";
     result.message = fine ? "the model matches the record to within the noise (cost " + fmt(baseline) + ")" +
                                 (unresolved.empty() ? std::string()

@@ -245,6 +245,14 @@ struct ResidualEvidence {
     double start_s = 0.0, end_s = 0.0, cost = 0.0;
   };
   std::vector<Segment> segments;             ///< worst first (at most 3, cost above twice the median)
+  /// Channels whose noise the record does not resolve and whose residual's Welch spectrum peaks at more than 100
+  /// times its median below the record's Nyquist frequency: a coherent oscillation, not noise (a misfit channel;
+  /// the record is then `unexplained`). The band above is the strongest one's.
+  struct Coherent {
+    std::string channel;
+    double peak_hz = 0.0, peak_to_median = 0.0;
+  };
+  std::vector<Coherent> coherent;
   std::string text;                          ///< in words
 };
 
