@@ -1105,19 +1105,17 @@ std::string prepare_checked(const FlightRecord& record, const ValidationOptions&
   return {};
 }
 
-/// Step 2: data compatibility, the sensor side before any model is fitted. A gyro bias or lag that differs from the
-/// base's by more than 5 sigma (and 0.003 rad/s, 4 ms) is a finding, written into `ext`.
+/// Step 2: data compatibility, the sensor side before any model is fitted. A gyro bias, scale factor or lag that
+/// differs from the base's by more than 5 sigma (and 0.003 rad/s, 0.02, 4 ms and half a sample) is a finding,
+/// written into `ext`.
 Compatibility sensor_side(const FlightRecord& record, const Prepared& grid, const ValidationOptions& o,
                           const ExtensionValues& nominal, ExtensionValues& ext, std::vector<Finding>& findings) {
   // The kinematic fit integrates the rates: on the record's own samples when they are finer than the analysis grid
   // (at 0.02 s the trapezoid misses the fast part of a 100 Hz record's roll rate, docs/validation.md seventh part).
-  double record_dt = o.grid_dt_s;
-  if (record.time_s.size() > 2)
-    record_dt = (record.time_s.back() - record.time_s.front()) / static_cast<double>(record.time_s.size() - 1);
   std::optional<Prepared> fine;
-  if (record_dt < o.grid_dt_s - 1e-9) {
+  if (grid.record_dt_s < o.grid_dt_s - 1e-9) {
     ValidationOptions at_record = o;
-    at_record.grid_dt_s = record_dt;
+    at_record.grid_dt_s = grid.record_dt_s;
     fine = prepare_record(record, at_record);
   }
   const Prepared& prep = fine ? *fine : grid;
@@ -1885,9 +1883,6 @@ void alternatives(const Problem& pr, const Prepared& prep, const Selection& sel,
   }
 }
 
-/// Where the residuals of the final model lie: the channels whose cost is above 2, the spectral peak of the worst
-/// one's residual (Welch, Hann windows of 256 grid points, 50 % overlap) and its half-power band, and the segments of
-/// largest cost (above twice the median).
 /// Welch's averaged periodogram of one channel's residual (Hann window, `len` points, half overlap), bins 0..len/2-1.
 std::vector<double> welch_psd(const double* e, int n, int len) {
   std::vector<double> psd(len / 2, 0.0);
@@ -1905,11 +1900,16 @@ std::vector<double> welch_psd(const double* e, int n, int len) {
 }
 
 /// Above this ratio of its Welch spectrum's peak to its median (below the record's Nyquist frequency), the residual
-/// of a channel whose noise is not resolved is a coherent oscillation, not noise: white noise averaged over a 20 s
-/// record's Welch segments peaks at a few times its median, the structural misfits of the independent 10 Hz records
-/// at 8-23 (low-frequency, broad), a 2-4 Hz vibration pickup at 1400-2400 (docs/validation.md, eighth part).
+/// of a channel whose noise is not resolved is a coherent oscillation, not noise: on the independent 10 Hz nominal
+/// records 6100-6109 p and q peak at 2-4 times the median and r's structural misfit (broad, 0.2-0.6 Hz) at 7-39, the
+/// in-house 10 Hz payload and delay records at most 39; a 3 Hz vibration pickup at 253-269 (docs/validation.md,
+/// eighth part).
 constexpr double kCoherentPeakRatio = 100.0;
 
+/// Where the residuals of the final model lie: the channels whose cost is above 2, the spectral peak of the worst
+/// one's residual (Welch, Hann windows of 256 grid points, 50 % overlap) and its half-power band, and the segments of
+/// largest cost (above twice the median); the coherent residuals of the channels whose noise is not resolved, the
+/// strongest of which then gives the band.
 ResidualEvidence residual_evidence(const Prepared& prep, const std::vector<double>& res) {
   ResidualEvidence ev;
   const int n = prep.n, nc = static_cast<int>(prep.compared.size());
@@ -2054,8 +2054,8 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
   }
   // A candidate that passed the BIC and gain tests but was refused says why (the user sees what was not taken).
   const SelectionStop& stop = result.selection_stop;
-  const std::string refused =
-      stop.reason == "wald" || stop.reason == "price" || stop.reason == "resolution" ? "; not taken: " + stop.detail : std::string();
+  const bool refusal = stop.reason == "wald" || stop.reason == "price" || stop.reason == "resolution";
+  const std::string refused = refusal ? "; not taken: " + stop.detail : std::string();
   std::string misfit;
   for (const auto& c : result.misfit_channels) misfit += (misfit.empty() ? "" : " ") + c;
   std::string unresolved;

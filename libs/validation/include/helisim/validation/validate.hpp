@@ -218,8 +218,9 @@ struct AxisResponse {
 /// kinematics of omega = (omega_m + tau omega_m' - b) / (1 + s) (less its mean), on the record's own samples, solved by
 /// Gauss-Newton; sigma is the delete-one-window jackknife's. A finding is made when the fit differs
 /// from the base configuration's [sensors.gyro] bias, scale_factor and lowpass_cutoff_hz by more than 5 sigma (and
-/// 0.003 rad/s, 0.02, and for the lag 4 ms and half the record's sample interval). Without a heading channel r's scale shows only through the attitudes' small-angle
-/// coupling: it is held at the base's value and `scale_identifiable[2]` is false.
+/// 0.003 rad/s, 0.02, and for the lag 4 ms and half the record's sample interval). Without a heading channel r's
+/// scale shows only through the attitudes' small-angle coupling: it is held at the base's value and
+/// `scale_identifiable[2]` is false.
 struct Compatibility {
   bool valid = false;
   double bias_rad_s[3] = {0, 0, 0}, bias_sigma_rad_s[3] = {0, 0, 0};
