@@ -862,6 +862,11 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
   so.function_tolerance = 1e-5;
   so.parameter_tolerance = 1e-5;
   so.num_threads = 1;
+  // No projected line search: with bounds Ceres runs one after every trust-region step, and its cubic
+  // interpolation evaluates the gradient, k + 1 replays, at each trial point. That was 4.5 Jacobians per LM
+  // iteration, 71 % of validate's replays on an input_scale record (2929 -> 843). A step that crosses a bound is
+  // still projected onto it, in ParameterBlock::Plus.
+  so.max_num_line_search_step_size_iterations = 0;
   so.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
