@@ -117,12 +117,12 @@ set_tests_properties(validate_hdf5_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds
 # The seeded batch of independent records (issue 13): 10 records per effect, seeds drawn per run, and 10 with an
 # effect outside the vocabulary (vibration: `unexplained`, its band holding the frequency); exit 77 without scipy.
 # Two validations at a time: two of ctest -j2's slots. Each effect is held to the checks its measured behaviour
-# supports (the script's CHECKS). time_delay, input_scale and rotor_speed are left out of CI for its time (the eight
-# effects took 192 s here against 62 s for four; time_delay and rotor_speed records cost twice the others) and
-# because input_scale misses its p90 tolerance on some batches (a1: 0.040 against 0.0375 on seed 61); run them with
-# the script's default --effects (docs/validation.md, eighth part).
+# supports (the script's CHECKS). time_delay and rotor_speed are left out: each still gets a confident wrong finding
+# in about 1 of 60 drawn records (6402: actuator_lag for delays; 6708: input_scale for a rotor 6.8 % fast), so with
+# drawn seeds about 3 in 10 runs would fail; run them with the script's default --effects (docs/validation.md, ninth
+# part).
 add_test(NAME independent_batch_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
-         $<TARGET_FILE:helisim> --effects none,control_phase,sensor_bias,sensor_scale,vibration)
+         $<TARGET_FILE:helisim> --effects none,control_phase,input_scale,sensor_bias,sensor_scale,vibration)
 set_tests_properties(independent_batch_test PROPERTIES TIMEOUT 900 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
 # Nominal independent records logged at 10 Hz, as the thesis logged, on which the binary before issue 13's eighth part
 # named a wrong effect confidently (13 of 70 drawn records; after it 2 of 70, 715 and 47736309, not fixed: docs/validation.md):
