@@ -81,8 +81,9 @@ PARAM_TOL = {"time_delay": 0.02, "control_phase": 2.5, "input_scale": 0.0375, "s
 #    misfit (docs/validation.md: time_delay found in 0.86-0.9 of records, rotor_speed in 2 + 4 tentative of 10;
 #    input_scale named in 101 of 120 on seeds 61 and 64-74, the other 19 `unexplained` with it tentative);
 #  - "param", "cover": the p90 error (PARAM_TOL) and the +-2 sigma_cal coverage. input_scale's p90 is printed, not
-#    checked (PARAM_TOL's comment). rotor_speed's are printed, not checked: its estimates lean towards the nominal speed by about a third of the drawn deviation (coverage 2 of 6
-#    on batch 61), a structural difference between the generator's rotor scaling and r50's (docs/validation.md);
+#    checked (PARAM_TOL's comment). rotor_speed's are printed, not checked: its estimates lean towards the nominal
+#    speed by about a third of the drawn deviation (coverage 2 of 6 on batch 61), a structural difference between
+#    the generator's rotor scaling and r50's (docs/validation.md);
 #  - "outside": for `vibration`, outside the vocabulary, no finding at all, `unexplained` and the residual's band
 #    holding the vibration's frequency, each in at least min_count of the records.
 CHECKS = {

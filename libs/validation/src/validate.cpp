@@ -1937,9 +1937,10 @@ ResidualEvidence residual_evidence(const Prepared& prep, const std::vector<doubl
   // up to the record's Nyquist frequency (the grid interpolates between samples above it).
   const int nyquist_bins = std::min(len / 2, static_cast<int>(std::floor(0.5 / prep.record_dt_s / df)) + 1);
   double strongest = 0.0;
+  std::vector<double> psd;  // the band's channel's spectrum: the strongest coherent one's, else the costliest's
   for (int c = 0; c < nc; ++c) {
     if (prep.noise_resolved[prep.compared[c]] || nyquist_bins < 8) continue;
-    const std::vector<double> ps = welch_psd(&res[c * n], n, len);
+    std::vector<double> ps = welch_psd(&res[c * n], n, len);
     std::vector<double> band(ps.begin() + 1, ps.begin() + nyquist_bins);
     const int at = static_cast<int>(std::max_element(band.begin(), band.end()) - band.begin()) + 1;
     std::nth_element(band.begin(), band.begin() + band.size() / 2, band.end());
@@ -1948,11 +1949,11 @@ ResidualEvidence residual_evidence(const Prepared& prep, const std::vector<doubl
       const std::string name = channel_names()[kCompared[prep.compared[c]]];
       ev.coherent.push_back({name, at * df, ratio});
       if (std::find(ev.channels.begin(), ev.channels.end(), name) == ev.channels.end()) ev.channels.push_back(name);
-      if (ratio > strongest) strongest = ratio, worst = c;
+      if (ratio > strongest) strongest = ratio, worst = c, psd = std::move(ps);
     }
   }
-  std::vector<double> psd = welch_psd(&res[worst * n], n, len);
   if (strongest > 0.0) psd.resize(nyquist_bins);
+  else psd = welch_psd(&res[worst * n], n, len);
   const int peak = static_cast<int>(std::max_element(psd.begin() + 1, psd.end()) - psd.begin());
   int lo = peak, hi = peak;
   while (lo > 1 && psd[lo - 1] >= 0.5 * psd[peak]) --lo;
