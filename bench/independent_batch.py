@@ -108,7 +108,8 @@ def main():
                     fh.write(json.dumps({"effect": effect, "seed": seed, "truth": truth, "verdict": r["verdict"],
                                          "baseline": r["baseline"]["cost"], "final": r["final"]["cost"],
                                          "findings": r["findings"], "residual": r["residual"],
-                                         "tentative_findings": r.get("tentative_findings", [])}) + "\n")
+                                         "tentative_findings": r.get("tentative_findings", []),
+                                         "gyro_pickup": r.get("gyro_pickup")}) + "\n")
     return summarise(results, effects, servos, o.check, base)
 
 

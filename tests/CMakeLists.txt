@@ -138,6 +138,16 @@ set_tests_properties(independent_10hz_test PROPERTIES TIMEOUT 300 PROCESSORS 2 S
 add_test(NAME independent_lag_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
          $<TARGET_FILE:helisim> --effects time_delay --record-seeds 5314401,5314406,23338008 --only-false-findings)
 set_tests_properties(independent_lag_test PROPERTIES TIMEOUT 300 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
+# Vibration pickups on the gyros (outside the vocabulary): 7504, where segment starts on the pickup's rates made an
+# inertia finding before issue 13's tenth part (GyroPickup), and three at 10 Hz near the record's Nyquist frequency
+# (6303, 6308, 6309) that were called clean, their residual's band missing the line. Each must be `unexplained`, with
+# no finding and the band holding the frequency.
+add_test(NAME independent_vibration_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
+         $<TARGET_FILE:helisim> --effects vibration --record-seeds 7504)
+add_test(NAME independent_vibration_10hz_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
+         $<TARGET_FILE:helisim> --effects vibration --sample-hz 10 --record-seeds 6303,6308,6309)
+set_tests_properties(independent_vibration_test independent_vibration_10hz_test PROPERTIES TIMEOUT 300 PROCESSORS 2
+                     SKIP_RETURN_CODE 77 LABELS release_only)
 # 60 s records whose b1 or a1 moves below 0.002 rad RMS over the record (a doublet diluted by the record's length) but
 # above it over a segment: every delay must be estimated (before issue 13's fifth part those were null, "never moves").
 add_test(NAME independent_long_record_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py

@@ -19,7 +19,7 @@ The records are flown without gusts or coloured gyro noise, with ideal servos (-
 On a failure it prints the batch seed and the command that re-runs the batch. Exit 77 (skipped) without numpy/scipy.
 
 `--record-seeds A,B,...` validates those records of each effect in place of drawn ones (a regression set: records
-on which validate once named a wrong effect); with `--only-false-findings` only the first check applies (a wrong
+on which validate once named a wrong effect, or missed a check; every record must meet the rate checks); with `--only-false-findings` only the first check applies (a wrong
 effect's refit leaves the true one's estimates distorted and tentative, which the other checks would count); with
 `--all-parameters` only this applies: the hidden effect is fitted in every record (a finding or tentative) with every
 one of its parameters estimated (none null), each record's inputs moving over a segment (a premise measured on the
@@ -209,7 +209,8 @@ def main():
     for e in effects:
         rs = sorted(results[e], key=lambda x: x[0])
         checks = CHECKS[e]
-        need = min_count(len(rs))
+        # A regression set holds records chosen because they once failed: each must pass (rate checks need every one).
+        need = len(rs) if o.record_seeds else min_count(len(rs))
         false = [s for s, _, r in rs if any(x["effect"] != e for x in r["findings"])]
         if false:
             (notes if o.all_parameters else failed).append(f"{e}: confident wrong findings in records {false}")

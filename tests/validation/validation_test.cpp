@@ -159,6 +159,20 @@ TEST(Validation, NothingHiddenIsNoSignificantDiscrepancy) {
     const auto r = validate_record(r50(), hv::nominal_extension(r50()), s, r50());
     EXPECT_EQ(r.verdict, "no_significant_discrepancy") << rate << " Hz";
     EXPECT_TRUE(r.findings.empty());
+    // No gyro pickup without one. At 100 Hz the statistic is an exponential of mean 1 per frequency (about
+    // ln(frequencies) at its largest), below the detection's 25. At 10 Hz the trapezoid's error on the sine dwells
+    // is a line in e, but the attitude holds the dwell itself, several times larger.
+    EXPECT_FALSE(r.gyro_pickup.detected) << rate << " Hz";
+    for (int a = 0; a < 2; ++a) {
+      std::printf("pickup statistic %.1f motion ratio %.2f at %.3f Hz\n", r.gyro_pickup.statistic[a],
+                  r.gyro_pickup.motion_ratio[a], r.gyro_pickup.frequency_hz);
+      if (rate == 100.0) {
+        EXPECT_LT(r.gyro_pickup.statistic[a], 25.0);
+      }
+      if (r.gyro_pickup.statistic[a] >= 25.0) {
+        EXPECT_GT(r.gyro_pickup.motion_ratio[a], 2.0) << rate << " Hz";
+      }
+    }
     // The selection stopped at its first round on a test the best candidate failed, and says which.
     const auto& stop = r.selection_stop;
     EXPECT_TRUE(stop.reason == "bic" || stop.reason == "gain" || stop.reason == "wald") << stop.reason;
@@ -168,6 +182,37 @@ TEST(Validation, NothingHiddenIsNoSignificantDiscrepancy) {
     // rest is the noise in the re-initialised states).
     EXPECT_LT(r.baseline_cost, 4.0);
   }
+}
+
+// A vibration pickup on the gyros (a sine added to the recorded p and q, which the attitudes do not show) is outside
+// the vocabulary: found by kinematic consistency, taken out of the segment starts, and the record is `unexplained`
+// with no finding, vehicle or sensor (before, segment starts on the pickup's rates made an inertia finding on the
+// independent generator's record 7504). Tolerances: frequency within the search's grid spacing, a quarter of
+// 1/duration (the refinement lands inside it); amplitude within 10 %, four times the estimate's scatter from the
+// attitude noise (0.002 rad over 1200 points against the line's 0.06 / (2 pi 2.7) = 0.0035 rad in the attitude: 2.3 %).
+TEST(Validation, GyroPickupIsNotTheVehicle) {
+  hv::SyntheticSettings s;
+  s.duration_s = 24.0;
+  s.seed = 11;
+  std::string err;
+  auto rec = hv::generate_record(r50(), hv::nominal_extension(r50()), s, &err);
+  ASSERT_TRUE(err.empty()) << err;
+  const double f_hz = 2.7, amp_rad_s = 0.06;
+  for (std::size_t k = 0; k < rec.time_s.size(); ++k) {
+    rec.output[hv::ch::p][k] += amp_rad_s * std::sin(2 * M_PI * f_hz * rec.time_s[k] + 0.4);
+    rec.output[hv::ch::q][k] += amp_rad_s * std::sin(2 * M_PI * f_hz * rec.time_s[k] + 2.1);
+  }
+  const auto r = hv::validate(rec, r50());
+  ASSERT_TRUE(r.gyro_pickup.detected);
+  EXPECT_NEAR(r.gyro_pickup.frequency_hz, f_hz, 0.25 / (s.duration_s - 0.01));
+  EXPECT_NEAR(r.gyro_pickup.amplitude_rad_s[0], amp_rad_s, 0.1 * amp_rad_s);
+  EXPECT_NEAR(r.gyro_pickup.amplitude_rad_s[1], amp_rad_s, 0.1 * amp_rad_s);
+  EXPECT_EQ(r.verdict, "unexplained") << r.message;
+  for (const auto& f : r.findings) ADD_FAILURE() << "finding " << f.name;
+  EXPECT_NE(r.residual.text.find("a sensor pickup"), std::string::npos) << r.residual.text;
+  // The residual's band holds the line (it stays in the compared rates).
+  EXPECT_LE(r.residual.band_low_hz, f_hz);
+  EXPECT_GE(r.residual.band_high_hz, f_hz);
 }
 
 // Tolerances: at 100 Hz a delay is resolved to 1.5 samples (0.015 s); at 10 Hz the commands between samples are

@@ -71,7 +71,7 @@ struct Prepared {
   std::array<double, kControlCount> input_rms{};
   std::vector<int> compared;                           // index into kCompared of each present channel
   std::array<std::vector<double>, 9> dy;               // measured deviation from the start, per kCompared
-  std::array<std::vector<double>, 9> dy_smooth;        // 5-point mean, for the re-initialisation
+  std::array<std::vector<double>, 9> dy_smooth;        // smoothed (smooth_for_reinit), for the re-initialisation
   std::array<double, 9> y0{};                          // start means
   std::array<double, 9> sigma{};                       // noise level per channel
   // The same third-difference estimate on every second sample over sigma (1 for white noise), and whether the record's
@@ -79,6 +79,11 @@ struct Prepared {
   std::array<double, 9> noise_ratio{};
   std::array<bool, 9> noise_resolved{};
   std::array<std::vector<double>, 3> rate_slope;       // d/dt of the measured rates (smoothed), for the filter inverse
+  // The measured rates' deviations (p, q, r) less a detected gyro pickup: what re-initialises the segments and feeds
+  // the kinematic fit (dy keeps the pickup: the compared rates are the record's).
+  std::array<std::vector<double>, 3> gyro_dev;
+  std::array<double, 3> gyro_y0{};  // their start mean: the record's rates, less the pickup's start mean
+  GyroPickup pickup;
   Eigen::Vector3d ground_velocity_ned = Eigen::Vector3d::Zero();
   /// Mean derivative of u, v, w, p, q, r over the steady start, (y(steady_s) - y(0)) / steady_s (0 for an absent
   /// channel): zero when the start is the steady flight validate assumes. Unsmoothed: the integral of y' is exact,
@@ -117,7 +122,235 @@ constexpr double kMaxNoiseRatio = 1.5;
 /// timing resolution (half a sample, the largest timing error of the nearest sample).
 constexpr double kResolvedSampleFraction = 0.5;
 
-Prepared prepare_record(const FlightRecord& r, const ValidationOptions& o) {
+/// Local quadratic regression (Savitzky-Golay) of y: the value (dy_smooth[j]) and, for a rate, the slope (rate_slope)
+/// at each grid point, for the re-initialisation. +-0.3 s for velocities and attitudes (noise about a quarter of a
+/// sample's), +-0.08 s for the body rates, which the pilot and the fast yaw mode move too quickly for a longer window.
+void smooth_for_reinit(Prepared& p, int j, const std::vector<double>& y) {
+  p.dy_smooth[j].assign(p.n, 0.0);
+  std::vector<double> slope(p.n, 0.0);
+  const double half_s = (j >= 3 && j <= 5) ? 0.08 : 0.3;
+  const int half = std::max(2, static_cast<int>(std::round(half_s / p.dt)));
+  for (int k = 0; k < p.n; ++k) {
+    Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d b = Eigen::Vector3d::Zero();
+    for (int q = std::max(0, k - half); q <= std::min(p.n - 1, k + half); ++q) {
+      const double x = (q - k) * p.dt;
+      const Eigen::Vector3d phi(1.0, x, x * x);
+      a += phi * phi.transpose();
+      b += phi * y[q];
+    }
+    const Eigen::Vector3d fit = a.ldlt().solve(b);
+    p.dy_smooth[j][k] = fit[0];
+    slope[k] = fit[1];
+  }
+  if (j >= 3 && j <= 5) p.rate_slope[j - 3] = slope;
+}
+
+/// Euler-angle rates of body rates (3-2-1): phi' = p + tan(th)(q sin(phi) + r cos(phi)), th' = q cos(phi) - r sin(phi),
+/// psi' = (q sin(phi) + r cos(phi)) / cos(th).
+Eigen::Matrix3d euler_rate_matrix(double phi, double th) {
+  Eigen::Matrix3d e;
+  const double sf = std::sin(phi), cf = std::cos(phi), tt = std::tan(th), ct = std::cos(th);
+  e << 1, sf * tt, cf * tt, 0, cf, -sf, 0, sf / ct, cf / ct;
+  return e;
+}
+
+/// GyroPickup's thresholds: the statistic on the strongest axis, and in each half of the record.
+constexpr double kPickupDetect = 25.0;
+constexpr double kPickupHalf = 12.5;
+/// ... and the line's amplitude in the attitude itself over its amplitude in e: a pickup is not in the attitude, while
+/// the vehicle's own motion at f (a sine dwell) is, with a kinematic error (the trapezoid's on a coarse record) a small
+/// fraction of it.
+constexpr double kPickupMotionRatio = 1.0;
+/// The lowest frequency searched: three periods in a 2 s segment, above the pilot's doublets (0.3-1 Hz).
+constexpr double kPickupMinHz = 1.5;
+
+/// Takes a quadratic out of y over each segment of the grid [from, to) (the e series' slow part: the gyros' bias,
+/// scale and lag errors and the integration's start), by Gram-Schmidt on 1, x, x^2.
+void detrend_segments(const Prepared& p, std::vector<double>& y, int from, int to) {
+  for (int s0 = from; s0 < to; s0 += p.segment) {
+    const int s1 = std::min(to, s0 + p.segment), m = s1 - s0;
+    const double mid = 0.5 * (s0 + s1 - 1);
+    double basis[3][512];
+    if (m > 512 || m < 3) {
+      const double mean = std::accumulate(y.begin() + s0, y.begin() + s1, 0.0) / std::max(1, m);
+      for (int k = s0; k < s1; ++k) y[k] -= mean;
+      continue;
+    }
+    for (int d = 0; d < 3; ++d) {
+      for (int k = 0; k < m; ++k) basis[d][k] = std::pow((k + s0 - mid) * p.dt, d);
+      for (int e = 0; e < d; ++e) {
+        double dot = 0;
+        for (int k = 0; k < m; ++k) dot += basis[d][k] * basis[e][k];
+        for (int k = 0; k < m; ++k) basis[d][k] -= dot * basis[e][k];
+      }
+      double norm = 0;
+      for (int k = 0; k < m; ++k) norm += basis[d][k] * basis[d][k];
+      norm = std::sqrt(norm);
+      for (int k = 0; k < m; ++k) basis[d][k] /= norm;
+    }
+    for (int d = 0; d < 3; ++d) {
+      double dot = 0;
+      for (int k = 0; k < m; ++k) dot += basis[d][k] * y[s0 + k];
+      for (int k = 0; k < m; ++k) y[s0 + k] -= dot * basis[d][k];
+    }
+  }
+}
+
+/// The line fit at one frequency over the grid [from, to): per axis the variance reduction and the cos/sin coefficients.
+struct LineFit {
+  double reduction[3] = {0, 0, 0}, cos_rad[3] = {0, 0, 0}, sin_rad[3] = {0, 0, 0};
+};
+LineFit fit_line(const Prepared& p, const std::array<std::vector<double>, 3>& e, int axes, double f_hz, int from,
+                 int to) {
+  std::vector<double> c(p.n, 0.0), s(p.n, 0.0);
+  const double w = 2 * M_PI * f_hz;
+  for (int k = from; k < to; ++k) {
+    c[k] = std::cos(w * p.t[k]);
+    s[k] = std::sin(w * p.t[k]);
+  }
+  detrend_segments(p, c, from, to);
+  detrend_segments(p, s, from, to);
+  double cc = 0, ss = 0, cs = 0;
+  for (int k = from; k < to; ++k) {
+    cc += c[k] * c[k];
+    ss += s[k] * s[k];
+    cs += c[k] * s[k];
+  }
+  const double det = cc * ss - cs * cs;
+  LineFit lf;
+  if (det <= 0) return lf;
+  for (int a = 0; a < axes; ++a) {
+    double ec = 0, es = 0;
+    for (int k = from; k < to; ++k) {
+      ec += e[a][k] * c[k];
+      es += e[a][k] * s[k];
+    }
+    lf.cos_rad[a] = (ss * ec - cs * es) / det;
+    lf.sin_rad[a] = (cc * es - cs * ec) / det;
+    lf.reduction[a] = lf.cos_rad[a] * ec + lf.sin_rad[a] * es;
+  }
+  return lf;
+}
+
+/// GyroPickup's search (see its documentation) on the grid's e series.
+GyroPickup detect_gyro_pickup(const Prepared& p) {
+  GyroPickup g;
+  for (int j : {3, 4, 6, 7})
+    if (p.dy[j].empty()) return g;
+  const bool have_yaw = !p.dy[5].empty() && !p.dy[8].empty();
+  const int axes = have_yaw ? 3 : 2;
+  // e = attitude - running trapezoid of E(phi, theta) omega_m, per Euler axis.
+  std::array<std::vector<double>, 3> e;
+  for (int a = 0; a < axes; ++a) e[a].assign(p.n, 0.0);
+  Eigen::Vector3d integral = Eigen::Vector3d::Zero(), prev = Eigen::Vector3d::Zero();
+  for (int k = 0; k < p.n; ++k) {
+    const Eigen::Vector3d om(p.y0[3] + p.dy[3][k], p.y0[4] + p.dy[4][k], have_yaw ? p.y0[5] + p.dy[5][k] : 0.0);
+    const Eigen::Vector3d rate = euler_rate_matrix(p.y0[6] + p.dy[6][k], p.y0[7] + p.dy[7][k]) * om;
+    if (k > 0) integral += 0.5 * (rate + prev) * p.dt;
+    prev = rate;
+    for (int a = 0; a < axes; ++a) {
+      const double att = p.dy[6 + a][k] - p.dy[6 + a][0];
+      e[a][k] = (a == 2 ? wrap_angle(att - integral[a]) : att - integral[a]);
+    }
+  }
+  std::array<std::vector<double>, 3> attitude;
+  double energy[3] = {0, 0, 0};
+  for (int a = 0; a < axes; ++a) {
+    attitude[a] = p.dy[6 + a];
+    detrend_segments(p, attitude[a], 0, p.n);
+    detrend_segments(p, e[a], 0, p.n);
+    for (double v : e[a]) energy[a] += v * v;
+    if (energy[a] <= 0) return g;
+  }
+  const double duration_s = p.n * p.dt;
+  const double f_max = 0.4 / std::max(p.dt, p.record_dt_s);
+  if (f_max <= kPickupMinHz || duration_s < 4.0) return g;
+  // Frequencies 4 times finer than the record's resolution, then a golden-section refinement around the best.
+  auto objective = [&](double f) {
+    const LineFit lf = fit_line(p, e, axes, f, 0, p.n);
+    double sum = 0;
+    for (int a = 0; a < axes; ++a) sum += lf.reduction[a] / energy[a];
+    return sum;
+  };
+  const double df = 0.25 / duration_s;
+  double best_f = 0, best = -1;
+  for (double f = kPickupMinHz; f <= f_max; f += df) {
+    const double v = objective(f);
+    if (v > best) best = v, best_f = f;
+  }
+  double lo = std::max(kPickupMinHz, best_f - df), hi = std::min(f_max, best_f + df);
+  const double golden = 0.5 * (std::sqrt(5.0) - 1.0);
+  double x1 = hi - golden * (hi - lo), x2 = lo + golden * (hi - lo), v1 = objective(x1), v2 = objective(x2);
+  for (int it = 0; it < 30; ++it) {
+    if (v1 > v2) hi = x2, x2 = x1, v2 = v1, x1 = hi - golden * (hi - lo), v1 = objective(x1);
+    else lo = x1, x1 = x2, v1 = v2, x2 = lo + golden * (hi - lo), v2 = objective(x2);
+  }
+  const double f = std::max(v1, v2) > best ? (v1 > v2 ? x1 : x2) : best_f;
+  // The statistic per axis, in the whole record and in each half (whole segments).
+  const int dof_lost = 3 * ((p.n + p.segment - 1) / p.segment) + 2;
+  auto statistic = [&](const LineFit& lf, int a, int from, int to) {
+    double en = 0;
+    for (int k = from; k < to; ++k) en += e[a][k] * e[a][k];
+    const int dof = (to - from) - dof_lost * (to - from) / p.n;
+    const double var = (en - lf.reduction[a]) / std::max(1, dof);
+    // A record coarser than the grid is interpolated onto it: its noise is correlated over record_dt / dt grid points,
+    // and the record holds only dt / record_dt independent samples per point.
+    return var > 0 ? lf.reduction[a] / (2 * var) * std::min(1.0, p.dt / p.record_dt_s) : 0.0;
+  };
+  const LineFit whole = fit_line(p, e, axes, f, 0, p.n);
+  const int mid = ((p.n / 2) / p.segment) * p.segment;
+  const LineFit first = fit_line(p, e, axes, f, 0, mid), second = fit_line(p, e, axes, f, mid, p.n);
+  const LineFit in_attitude = fit_line(p, attitude, axes, f, 0, p.n);
+  bool detected = false;
+  for (int a = 0; a < axes; ++a) {
+    g.statistic[a] = statistic(whole, a, 0, p.n);
+    const double e_amp = std::hypot(whole.cos_rad[a], whole.sin_rad[a]);
+    g.motion_ratio[a] = e_amp > 0 ? std::hypot(in_attitude.cos_rad[a], in_attitude.sin_rad[a]) / e_amp : kNaN;
+    if (g.statistic[a] >= kPickupDetect && statistic(first, a, 0, mid) >= kPickupHalf &&
+        statistic(second, a, mid, p.n) >= kPickupHalf && g.motion_ratio[a] < kPickupMotionRatio)
+      detected = true;
+  }
+  g.frequency_hz = f;
+  if (!detected) return g;
+  g.detected = true;
+  // An axis holds the line when its own statistic is above e^-9 (1.2e-4) at the known frequency.
+  for (int a = 0; a < axes; ++a) {
+    if (g.statistic[a] < 9.0) continue;
+    g.cos_rad[a] = whole.cos_rad[a];
+    g.sin_rad[a] = whole.sin_rad[a];
+    g.amplitude_rad_s[a] = 2 * M_PI * f * std::hypot(whole.cos_rad[a], whole.sin_rad[a]);
+  }
+  return g;
+}
+
+/// Takes the pickup out of the rates that re-initialise the segments (gyro_dev, their smoothing and slopes): the
+/// Euler-rate line E omega_pickup = -d/dt (c cos + s sin), mapped to body axes by E(phi, theta)^-1 at each point.
+void remove_gyro_pickup(Prepared& p) {
+  const GyroPickup& g = p.pickup;
+  const double w = 2 * M_PI * g.frequency_hz;
+  std::array<std::vector<double>, 3> line;
+  for (int a = 0; a < 3; ++a) line[a].assign(p.n, 0.0);
+  for (int k = 0; k < p.n; ++k) {
+    const double ck = std::cos(w * p.t[k]), sk = std::sin(w * p.t[k]);
+    Eigen::Vector3d euler_line;
+    for (int a = 0; a < 3; ++a) euler_line[a] = w * (g.cos_rad[a] * sk - g.sin_rad[a] * ck);
+    const Eigen::Vector3d body = euler_rate_matrix(p.y0[6] + p.dy[6][k], p.y0[7] + p.dy[7][k]).inverse() * euler_line;
+    for (int a = 0; a < 3; ++a) line[a][k] = body[a];
+  }
+  for (int a = 0; a < 3; ++a) {
+    if (p.gyro_dev[a].empty()) continue;
+    // Deviations from the start mean: the line's own start mean stays in y0.
+    double start = 0;
+    for (int k = 0; k < p.steady; ++k) start += line[a][k];
+    start /= p.steady;
+    for (int k = 0; k < p.n; ++k) p.gyro_dev[a][k] -= line[a][k] - start;
+    p.gyro_y0[a] = p.y0[3 + a] - start;
+    smooth_for_reinit(p, 3 + a, p.gyro_dev[a]);
+  }
+}
+
+Prepared prepare_record(const FlightRecord& r, const ValidationOptions& o, const GyroPickup* known_pickup = nullptr) {
   Prepared p;
   p.dt = o.grid_dt_s;
   const double t0 = r.time_s.front();
@@ -167,33 +400,27 @@ Prepared prepare_record(const FlightRecord& r, const ValidationOptions& o) {
       if (c == ch::psi) v = wrap_angle(v);
       p.dy[j][k] = v;
     }
-    // Local quadratic regression (Savitzky-Golay): the value and slope at each grid point, for the
-    // re-initialisation. +-0.3 s for velocities and attitudes (noise about a quarter of a sample's), +-0.08 s for the
-    // body rates, which the pilot and the fast yaw mode move too quickly for a longer window.
-    p.dy_smooth[j].assign(p.n, 0.0);
-    std::vector<double> slope(p.n, 0.0);
-    const double half_s = (j >= 3 && j <= 5) ? 0.08 : 0.3;
-    const int half = std::max(2, static_cast<int>(std::round(half_s / p.dt)));
-    for (int k = 0; k < p.n; ++k) {
-      Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
-      Eigen::Vector3d b = Eigen::Vector3d::Zero();
-      for (int q = std::max(0, k - half); q <= std::min(p.n - 1, k + half); ++q) {
-        const double x = (q - k) * p.dt;
-        const Eigen::Vector3d phi(1.0, x, x * x);
-        a += phi * phi.transpose();
-        b += phi * p.dy[j][q];
-      }
-      const Eigen::Vector3d fit = a.ldlt().solve(b);
-      p.dy_smooth[j][k] = fit[0];
-      slope[k] = fit[1];
+    if (j >= 3 && j <= 5) {
+      p.gyro_dev[j - 3] = p.dy[j];
+      p.gyro_y0[j - 3] = p.y0[j];
     }
-    if (j >= 3 && j <= 5) p.rate_slope[j - 3] = slope;
+    smooth_for_reinit(p, j, p.dy[j]);
   }
+  p.record_dt_s = r.time_s.size() > 1 ? (r.time_s.back() - t0) / static_cast<double>(r.time_s.size() - 1) : p.dt;
+  if (known_pickup) {
+    p.pickup = *known_pickup;
+  } else {
+    p.pickup = detect_gyro_pickup(p);
+  }
+  if (p.pickup.detected) remove_gyro_pickup(p);
   for (int a = 0; a < 3; ++a)
     if (p.rate_slope[a].empty()) p.rate_slope[a].assign(p.n, 0.0);
   if (p.steady < p.n)
     for (int j = 0; j < 6; ++j)
-      if (!p.dy_smooth[j].empty()) p.start_drift[j] = (p.dy[j][p.steady] - p.dy[j][0]) / (p.steady * p.dt);
+      if (!p.dy_smooth[j].empty()) {
+        const std::vector<double>& y = (j >= 3) ? p.gyro_dev[j - 3] : p.dy[j];
+        p.start_drift[j] = (y[p.steady] - y[0]) / (p.steady * p.dt);
+      }
   if (r.present[ch::h_agl]) {
     p.height0_agl_m = start_mean(r.output[ch::h_agl]);
     p.height_agl_m.resize(p.n);
@@ -211,18 +438,9 @@ Prepared prepare_record(const FlightRecord& r, const ValidationOptions& o) {
       cf * st * sp - sf * cp, -st, sf * ct, cf * ct;
   p.ground_velocity_ned = c_nb * vb;
   p.residual_count = static_cast<int>(p.compared.size()) * p.n + 6;
-  p.record_dt_s = r.time_s.size() > 1 ? (r.time_s.back() - t0) / static_cast<double>(r.time_s.size() - 1) : p.dt;
   return p;
 }
 
-/// Euler-angle rates of body rates (3-2-1): phi' = p + tan(th)(q sin(phi) + r cos(phi)), th' = q cos(phi) - r sin(phi),
-/// psi' = (q sin(phi) + r cos(phi)) / cos(th).
-Eigen::Matrix3d euler_rate_matrix(double phi, double th) {
-  Eigen::Matrix3d e;
-  const double sf = std::sin(phi), cf = std::cos(phi), tt = std::tan(th), ct = std::cos(th);
-  e << 1, sf * tt, cf * tt, 0, cf, -sf, 0, sf / ct, cf / ct;
-  return e;
-}
 
 /// The base's gyro model, the point the kinematic fit starts from and compares with.
 struct GyroModel {
@@ -253,7 +471,8 @@ Compatibility check_compatibility(const Prepared& p, const GyroModel& nominal) {
   auto abs_att = [&](int j, int k) { return p.y0[j] + p.dy[j][k]; };
   auto integrand = [&](int q, Eigen::Matrix3d& e, Eigen::Matrix3d& eo, Eigen::Matrix3d& es) {
     e = euler_rate_matrix(abs_att(6, q), abs_att(7, q));
-    const Eigen::Vector3d om(p.y0[3] + p.dy[3][q], p.y0[4] + p.dy[4][q], p.y0[5] + p.dy[5][q]);
+    const Eigen::Vector3d om(p.gyro_y0[0] + p.gyro_dev[0][q], p.gyro_y0[1] + p.gyro_dev[1][q],
+                             p.gyro_y0[2] + p.gyro_dev[2][q]);
     const Eigen::Vector3d sl(p.rate_slope[0][q], p.rate_slope[1][q], p.rate_slope[2][q]);
     eo = e * om.asDiagonal();
     es = e * sl.asDiagonal();
@@ -1121,7 +1340,7 @@ Compatibility sensor_side(const FlightRecord& record, const Prepared& grid, cons
   if (grid.record_dt_s < o.grid_dt_s - 1e-9) {
     ValidationOptions at_record = o;
     at_record.grid_dt_s = grid.record_dt_s;
-    fine = prepare_record(record, at_record);
+    fine = prepare_record(record, at_record, &grid.pickup);
   }
   const Prepared& prep = fine ? *fine : grid;
   const double tau0 = gyro_time_constant_s(nominal[ep::sensor_cutoff_hz]);
@@ -2044,10 +2263,13 @@ void channel_attribution(const Problem& pr, const ExtensionValues& nominal, cons
 /// misfits by more than the effect explains there is tentative (it may absorb part of a misfit no candidate explains,
 /// a structural mismatch); one that explains the other channels, or most of a channel's misfit, stays a finding. So
 /// is one a rival contests (contested()). explained: findings, none tentative, final cost below unexplained_cost;
-/// no_significant_discrepancy: nothing fitted, baseline below it; else unexplained.
+/// no_significant_discrepancy: nothing fitted, baseline below it; else unexplained. A detected gyro pickup (GyroPickup)
+/// counts as a cost above unexplained_cost: the record is unexplained.
 void decide(const ValidationOptions& o, ValidationResult& result) {
   const double baseline = result.baseline_cost;
-  const bool over = result.final_cost > o.unexplained_cost || !result.residual.coherent.empty();
+  // A gyro pickup is a discrepancy no candidate produces, even where the record's sampling hides it in the noise.
+  const bool over = result.final_cost > o.unexplained_cost || !result.residual.coherent.empty() ||
+                    result.gyro_pickup.detected;
   {
     std::vector<Finding> kept;
     for (Finding& f : result.findings) {
@@ -2067,7 +2289,7 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
   std::string unresolved;
   for (const auto& c : result.unresolved_noise_channels) unresolved += (unresolved.empty() ? "" : " ") + c;
   if (result.findings.empty() && result.tentative.empty()) {
-    const bool fine = baseline <= o.unexplained_cost && result.residual.coherent.empty();
+    const bool fine = baseline <= o.unexplained_cost && result.residual.coherent.empty() && !result.gyro_pickup.detected;
     result.verdict = fine ? "no_significant_discrepancy" : "unexplained";
     result.message = fine ? "the model matches the record to within the noise (cost " + fmt(baseline) + ")" +
                                 (unresolved.empty() ? std::string()
@@ -2129,6 +2351,7 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   ExtensionValues ext = nominal;
   std::vector<Finding> findings;
   result.compatibility = sensor_side(record, prep, settings, nominal, ext, findings);
+  result.gyro_pickup = prep.pickup;
 
   // Baseline output-error cost with the sensor model.
   const Problem pr{&prep, &base, &settings, ext, 0, {}};
@@ -2167,6 +2390,21 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   // The parameters the record cannot determine went back to the base's: the cost is the model's as reported.
   result.final_cost = sel.current.ext == fitted ? sel.current.cost : mean_square(res_after);
   result.residual = residual_evidence(prep, res_after);
+  if (prep.pickup.detected) {
+    std::ostringstream t;
+    t << "; the gyros carry a " << fmt(prep.pickup.frequency_hz) << " Hz line that the attitudes do not (amplitude";
+    const char* axis[] = {"p", "q", "r"};
+    for (int a = 0; a < 3; ++a)
+      if (prep.pickup.amplitude_rad_s[a] > 0) t << " " << axis[a] << " " << fmt(prep.pickup.amplitude_rad_s[a]) << " rad/s";
+    t << "): a sensor pickup such as vibration, taken out of the segment starts but not out of the compared rates";
+    result.residual.text += t.str();
+    // The line is the sharper evidence: its band is its frequency within the record's resolution (1 / duration), where
+    // the residual's own spectrum may not resolve it from the noise (a 10 Hz record near its Nyquist frequency).
+    const double resolution_hz = 1.0 / (prep.n * prep.dt);
+    result.residual.peak_hz = prep.pickup.frequency_hz;
+    result.residual.band_low_hz = prep.pickup.frequency_hz - resolution_hz;
+    result.residual.band_high_hz = prep.pickup.frequency_hz + resolution_hz;
+  }
   channel_results(prep, res_before, before, res_after, after, result);
   frequency_domain(prep, base, ext, before, sel.current.ext, after, result);
   calibrate(settings, result.final_cost, findings);

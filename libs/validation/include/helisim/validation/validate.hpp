@@ -212,6 +212,36 @@ struct AxisResponse {
   double fod_model_a_1_s = 0, fod_model_b = 0, fod_model_delay_s = 0;
 };
 
+/// A narrowband line the gyros carry and the attitudes do not: a sensor-side pickup (rotor or engine vibration on the
+/// IMU), found by kinematic consistency before any model is fitted. Per Euler axis the attitude less the running
+/// trapezoid of the gyros' Euler rates, e(t) = theta_m(t) - integral E(phi, theta) omega_m dt, holds the vehicle's
+/// motion only through the gyros' bias, scale and lag (taken out, where slow, by a quadratic per segment); a pickup
+/// A sin(2 pi f t + phi) in omega_m leaves -A / (2 pi f) cos(2 pi f t + phi) there. The line is the frequency in
+/// [1.5 Hz, 0.4 times the record's and the grid's sample rate] that most reduces the summed e variance (Schuster's
+/// periodogram with the segment trends projected out). The statistic per axis is the reduction over twice the
+/// remaining variance, times the record's independent samples per grid point (at most 1): an exponential of mean 1 at
+/// each frequency without a line, so about ln(frequencies) at the largest (6-10 on the independent generator's
+/// nominal records, up to 21 with a gyro scale error). The line is detected when on some axis the statistic is at
+/// least 25, at least 12.5 in each half of the record (a stationary line, not one manoeuvre), and the line's
+/// amplitude in the attitude itself is below its amplitude in e (motion_ratio below 1: the vehicle's own motion at
+/// f, a sine dwell say, is in the attitude, and its kinematic error, a scale error's or the trapezoid's on a coarse
+/// record, is a fraction of it). Axes with a statistic of at least 9 hold it. The fitted line is taken out of the
+/// rates that re-initialise the model's segments and out of the kinematic fit (Compatibility); the compared rates
+/// keep it, so the residual still shows it (the record stays `unexplained`, with the line's band) while no vehicle
+/// candidate is fitted to segment starts that carry it.
+struct GyroPickup {
+  bool detected = false;
+  double frequency_hz = 0.0;
+  /// The line's amplitude per Euler axis (roll, pitch, yaw; about p, q, r near hover) [rad/s]; 0 where not held.
+  double amplitude_rad_s[3] = {0, 0, 0};
+  /// The detection statistic per axis (see above; 0 for an axis without its attitude channel).
+  double statistic[3] = {0, 0, 0};
+  /// The line's amplitude in the attitude over its amplitude in e (a pickup: well below 1; detected only below 1).
+  double motion_ratio[3] = {0, 0, 0};
+  /// The line in e per Euler axis: c cos(2 pi f t) + s sin(2 pi f t), t the record's time [rad].
+  double cos_rad[3] = {0, 0, 0}, sin_rad[3] = {0, 0, 0};
+};
+
 /// The kinematic fit of the gyros' bias, scale factor and first-order lag (data compatibility: Klein & Morelli,
 /// Aircraft System Identification, ch. 10). The gyros measure omega_m = lowpass((1 + s) omega + b); within each 1 s
 /// window the measured attitudes (less their window mean) are matched by the running integral of the Euler
@@ -238,7 +268,8 @@ struct Trace {
 };
 
 /// Where the residual is left: the channels that carry it, its spectral peak and the band around it (half the peak's
-/// power), and the segments with the largest cost.
+/// power), and the segments with the largest cost. With a gyro pickup (GyroPickup) detected, the peak and band are the pickup line's:
+/// its frequency +- 1 / duration.
 struct ResidualEvidence {
   std::vector<std::string> channels;         ///< worst first (cost after above 2, at most 3)
   double peak_hz = 0.0, band_low_hz = 0.0, band_high_hz = 0.0;
@@ -288,6 +319,7 @@ struct ValidationResult {
   std::vector<ChannelCost> channels;
   std::vector<AxisResponse> axes;
   Compatibility compatibility;
+  GyroPickup gyro_pickup;  ///< a line the gyros carry and the attitudes do not (not detected: all zero)
   /// Trim mismatch: recorded minus model (coll_mr, b1, a1, coll_tr, theta, phi) [rad], before and after.
   std::vector<NamedValue> trim_offset_before, trim_offset_after;
   std::vector<double> grid_time_s;
