@@ -163,14 +163,15 @@ TEST(Validation, NothingHiddenIsNoSignificantDiscrepancy) {
     // ln(frequencies) at its largest), below the detection's 25. At 10 Hz the trapezoid's error on the sine dwells
     // is a line in e, but the attitude holds the dwell itself, several times larger.
     EXPECT_FALSE(r.gyro_pickup.detected) << rate << " Hz";
+    const auto& line = r.gyro_pickup.strongest;
     for (int a = 0; a < 2; ++a) {
-      std::printf("pickup statistic %.1f motion ratio %.2f at %.3f Hz\n", r.gyro_pickup.statistic[a],
-                  r.gyro_pickup.motion_ratio[a], r.gyro_pickup.frequency_hz);
+      std::printf("pickup statistic %.1f motion ratio %.2f at %.3f Hz\n", line.statistic[a], line.motion_ratio[a],
+                  line.frequency_hz);
       if (rate == 100.0) {
-        EXPECT_LT(r.gyro_pickup.statistic[a], 25.0);
+        EXPECT_LT(line.statistic[a], 25.0);
       }
-      if (r.gyro_pickup.statistic[a] >= 25.0) {
-        EXPECT_GT(r.gyro_pickup.motion_ratio[a], 2.0) << rate << " Hz";
+      if (line.statistic[a] >= 25.0) {
+        EXPECT_GT(line.motion_ratio[a], 2.0) << rate << " Hz";
       }
     }
     // The selection stopped at its first round on a test the best candidate failed, and says which.
@@ -184,12 +185,13 @@ TEST(Validation, NothingHiddenIsNoSignificantDiscrepancy) {
   }
 }
 
-// A vibration pickup on the gyros (a sine added to the recorded p and q, which the attitudes do not show) is outside
+// A vibration pickup on the gyros (sines added to the recorded p and q, which the attitudes do not show) is outside
 // the vocabulary: found by kinematic consistency, taken out of the segment starts, and the record is `unexplained`
 // with no finding, vehicle or sensor (before, segment starts on the pickup's rates made an inertia finding on the
-// independent generator's record 7504). Tolerances: frequency within the search's grid spacing, a quarter of
-// 1/duration (the refinement lands inside it); amplitude within 10 %, four times the estimate's scatter from the
-// attitude noise (0.002 rad over 1200 points against the line's 0.06 / (2 pi 2.7) = 0.0035 rad in the attitude: 2.3 %).
+// independent generator's record 7504). Two lines: 2.7 Hz on p and q, 6.1 Hz on q alone (a second rotor harmonic).
+// Tolerances: frequency within the search's grid spacing, a quarter of 1/duration (the refinement lands inside it);
+// amplitude within four times the estimate's scatter from the attitude noise, sigma sqrt(2 / N) over the line's
+// amplitude in the attitude, A / (2 pi f): 0.002 rad, N = 1200 points, A = 0.06 rad/s: 2.3 % at 2.7 Hz, 5.2 % at 6.1 Hz.
 TEST(Validation, GyroPickupIsNotTheVehicle) {
   hv::SyntheticSettings s;
   s.duration_s = 24.0;
@@ -197,22 +199,31 @@ TEST(Validation, GyroPickupIsNotTheVehicle) {
   std::string err;
   auto rec = hv::generate_record(r50(), hv::nominal_extension(r50()), s, &err);
   ASSERT_TRUE(err.empty()) << err;
-  const double f_hz = 2.7, amp_rad_s = 0.06;
+  const double f1_hz = 2.7, f2_hz = 6.1, amp_rad_s = 0.06;
   for (std::size_t k = 0; k < rec.time_s.size(); ++k) {
-    rec.output[hv::ch::p][k] += amp_rad_s * std::sin(2 * M_PI * f_hz * rec.time_s[k] + 0.4);
-    rec.output[hv::ch::q][k] += amp_rad_s * std::sin(2 * M_PI * f_hz * rec.time_s[k] + 2.1);
+    const double t = rec.time_s[k];
+    rec.output[hv::ch::p][k] += amp_rad_s * std::sin(2 * M_PI * f1_hz * t + 0.4);
+    rec.output[hv::ch::q][k] += amp_rad_s * std::sin(2 * M_PI * f1_hz * t + 2.1) +
+                                amp_rad_s * std::sin(2 * M_PI * f2_hz * t + 1.0);
   }
   const auto r = hv::validate(rec, r50());
   ASSERT_TRUE(r.gyro_pickup.detected);
-  EXPECT_NEAR(r.gyro_pickup.frequency_hz, f_hz, 0.25 / (s.duration_s - 0.01));
-  EXPECT_NEAR(r.gyro_pickup.amplitude_rad_s[0], amp_rad_s, 0.1 * amp_rad_s);
-  EXPECT_NEAR(r.gyro_pickup.amplitude_rad_s[1], amp_rad_s, 0.1 * amp_rad_s);
+  ASSERT_EQ(r.gyro_pickup.lines.size(), 2u);
+  const double df = 0.25 / (s.duration_s - 0.01);
+  const auto& l1 = r.gyro_pickup.lines[0];
+  const auto& l2 = r.gyro_pickup.lines[1];
+  EXPECT_NEAR(l1.frequency_hz, f1_hz, df);
+  EXPECT_NEAR(l1.amplitude_rad_s[0], amp_rad_s, 4 * 0.023 * amp_rad_s);
+  EXPECT_NEAR(l1.amplitude_rad_s[1], amp_rad_s, 4 * 0.023 * amp_rad_s);
+  EXPECT_NEAR(l2.frequency_hz, f2_hz, df);
+  EXPECT_EQ(l2.amplitude_rad_s[0], 0.0);  // p does not hold the second line
+  EXPECT_NEAR(l2.amplitude_rad_s[1], amp_rad_s, 4 * 0.052 * amp_rad_s);
   EXPECT_EQ(r.verdict, "unexplained") << r.message;
   for (const auto& f : r.findings) ADD_FAILURE() << "finding " << f.name;
   EXPECT_NE(r.residual.text.find("a sensor pickup"), std::string::npos) << r.residual.text;
-  // The residual's band holds the line (it stays in the compared rates).
-  EXPECT_LE(r.residual.band_low_hz, f_hz);
-  EXPECT_GE(r.residual.band_high_hz, f_hz);
+  // The residual's band holds the stronger line (it stays in the compared rates).
+  EXPECT_LE(r.residual.band_low_hz, f1_hz);
+  EXPECT_GE(r.residual.band_high_hz, f1_hz);
 }
 
 // Tolerances: at 100 Hz a delay is resolved to 1.5 samples (0.015 s); at 10 Hz the commands between samples are

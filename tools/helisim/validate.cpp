@@ -182,6 +182,17 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
                                  {"model", {{"a_1_s", a.fod_model_a_1_s}, {"b", a.fod_model_b}, {"delay_s", a.fod_model_delay_s}}}};
     axes.push_back(ax);
   }
+  auto pickup_line = [](const helisim::validation::PickupLine& l) {
+    return json{{"frequency_hz", l.frequency_hz},
+                {"amplitude_rad_s", {l.amplitude_rad_s[0], l.amplitude_rad_s[1], l.amplitude_rad_s[2]}},
+                {"statistic", {l.statistic[0], l.statistic[1], l.statistic[2]}},
+                {"motion_ratio", {number_or_null(l.motion_ratio[0]), number_or_null(l.motion_ratio[1]),
+                                  number_or_null(l.motion_ratio[2])}}};
+  };
+  json pickup_lines = json::array();
+  for (const auto& l : r.gyro_pickup.lines) pickup_lines.push_back(pickup_line(l));
+  const json gyro_pickup = {{"detected", r.gyro_pickup.detected}, {"lines", pickup_lines},
+                            {"strongest", pickup_line(r.gyro_pickup.strongest)}};
   const auto& c = r.compatibility;
   json compat = {{"valid", c.valid},
                  {"bias_rad_s", {c.bias_rad_s[0], c.bias_rad_s[1], c.bias_rad_s[2]}},
@@ -211,15 +222,7 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
           {"not_identifiable_effects", unidentifiable},
           {"extended_params", {{"parameters", changed}, {"tables", tables}}},
           {"compatibility", compat},
-          {"gyro_pickup", {{"detected", r.gyro_pickup.detected},
-                           {"frequency_hz", r.gyro_pickup.frequency_hz},
-                           {"amplitude_rad_s", {r.gyro_pickup.amplitude_rad_s[0], r.gyro_pickup.amplitude_rad_s[1],
-                                                r.gyro_pickup.amplitude_rad_s[2]}},
-                           {"statistic", {r.gyro_pickup.statistic[0], r.gyro_pickup.statistic[1],
-                                          r.gyro_pickup.statistic[2]}},
-                           {"motion_ratio", {number_or_null(r.gyro_pickup.motion_ratio[0]),
-                                             number_or_null(r.gyro_pickup.motion_ratio[1]),
-                                             number_or_null(r.gyro_pickup.motion_ratio[2])}}}},
+          {"gyro_pickup", gyro_pickup},
           {"frequency_domain", axes},
           {"residual_count", r.residual_count},
           {"replays", r.replays}};

@@ -164,6 +164,8 @@ constexpr double kPickupHalf = 12.5;
 constexpr double kPickupMotionRatio = 1.0;
 /// The lowest frequency searched: three periods in a 2 s segment, above the pilot's doublets (0.3-1 Hz).
 constexpr double kPickupMinHz = 1.5;
+/// The most lines searched for.
+constexpr int kPickupMaxLines = 3;
 
 /// Takes a quadratic out of y over each segment of the grid [from, to) (the e series' slow part: the gyros' bias,
 /// scale and lag errors and the integration's start), by Gram-Schmidt on 1, x, x^2.
@@ -255,71 +257,93 @@ GyroPickup detect_gyro_pickup(const Prepared& p) {
     }
   }
   std::array<std::vector<double>, 3> attitude;
-  double energy[3] = {0, 0, 0};
   for (int a = 0; a < axes; ++a) {
     attitude[a] = p.dy[6 + a];
     detrend_segments(p, attitude[a], 0, p.n);
     detrend_segments(p, e[a], 0, p.n);
-    for (double v : e[a]) energy[a] += v * v;
-    if (energy[a] <= 0) return g;
   }
   const double duration_s = p.n * p.dt;
   const double f_max = 0.4 / std::max(p.dt, p.record_dt_s);
   if (f_max <= kPickupMinHz || duration_s < 4.0) return g;
-  // Frequencies 4 times finer than the record's resolution, then a golden-section refinement around the best.
-  auto objective = [&](double f) {
-    const LineFit lf = fit_line(p, e, axes, f, 0, p.n);
-    double sum = 0;
-    for (int a = 0; a < axes; ++a) sum += lf.reduction[a] / energy[a];
-    return sum;
-  };
-  const double df = 0.25 / duration_s;
-  double best_f = 0, best = -1;
-  for (double f = kPickupMinHz; f <= f_max; f += df) {
-    const double v = objective(f);
-    if (v > best) best = v, best_f = f;
-  }
-  double lo = std::max(kPickupMinHz, best_f - df), hi = std::min(f_max, best_f + df);
-  const double golden = 0.5 * (std::sqrt(5.0) - 1.0);
-  double x1 = hi - golden * (hi - lo), x2 = lo + golden * (hi - lo), v1 = objective(x1), v2 = objective(x2);
-  for (int it = 0; it < 30; ++it) {
-    if (v1 > v2) hi = x2, x2 = x1, v2 = v1, x1 = hi - golden * (hi - lo), v1 = objective(x1);
-    else lo = x1, x1 = x2, v1 = v2, x2 = lo + golden * (hi - lo), v2 = objective(x2);
-  }
-  const double f = std::max(v1, v2) > best ? (v1 > v2 ? x1 : x2) : best_f;
-  // The statistic per axis, in the whole record and in each half (whole segments).
   const int dof_lost = 3 * ((p.n + p.segment - 1) / p.segment) + 2;
-  auto statistic = [&](const LineFit& lf, int a, int from, int to) {
-    double en = 0;
-    for (int k = from; k < to; ++k) en += e[a][k] * e[a][k];
-    const int dof = (to - from) - dof_lost * (to - from) / p.n;
-    const double var = (en - lf.reduction[a]) / std::max(1, dof);
-    // A record coarser than the grid is interpolated onto it: its noise is correlated over record_dt / dt grid points,
-    // and the record holds only dt / record_dt independent samples per point.
-    return var > 0 ? lf.reduction[a] / (2 * var) * std::min(1.0, p.dt / p.record_dt_s) : 0.0;
-  };
-  const LineFit whole = fit_line(p, e, axes, f, 0, p.n);
   const int mid = ((p.n / 2) / p.segment) * p.segment;
-  const LineFit first = fit_line(p, e, axes, f, 0, mid), second = fit_line(p, e, axes, f, mid, p.n);
-  const LineFit in_attitude = fit_line(p, attitude, axes, f, 0, p.n);
-  bool detected = false;
-  for (int a = 0; a < axes; ++a) {
-    g.statistic[a] = statistic(whole, a, 0, p.n);
-    const double e_amp = std::hypot(whole.cos_rad[a], whole.sin_rad[a]);
-    g.motion_ratio[a] = e_amp > 0 ? std::hypot(in_attitude.cos_rad[a], in_attitude.sin_rad[a]) / e_amp : kNaN;
-    if (g.statistic[a] >= kPickupDetect && statistic(first, a, 0, mid) >= kPickupHalf &&
-        statistic(second, a, mid, p.n) >= kPickupHalf && g.motion_ratio[a] < kPickupMotionRatio)
-      detected = true;
-  }
-  g.frequency_hz = f;
-  if (!detected) return g;
-  g.detected = true;
-  // An axis holds the line when its own statistic is above e^-9 (1.2e-4) at the known frequency.
-  for (int a = 0; a < axes; ++a) {
-    if (g.statistic[a] < 9.0) continue;
-    g.cos_rad[a] = whole.cos_rad[a];
-    g.sin_rad[a] = whole.sin_rad[a];
-    g.amplitude_rad_s[a] = 2 * M_PI * f * std::hypot(whole.cos_rad[a], whole.sin_rad[a]);
+  for (int search = 0; search < kPickupMaxLines; ++search) {
+    double energy[3] = {0, 0, 0};
+    for (int a = 0; a < axes; ++a) {
+      for (double v : e[a]) energy[a] += v * v;
+      if (energy[a] <= 0) return g;
+    }
+    // Frequencies 4 times finer than the record's resolution (away from the lines found), then a golden-section
+    // refinement around the best.
+    auto objective = [&](double f) {
+      const LineFit lf = fit_line(p, e, axes, f, 0, p.n);
+      double sum = 0;
+      for (int a = 0; a < axes; ++a) sum += lf.reduction[a] / energy[a];
+      return sum;
+    };
+    const double df = 0.25 / duration_s;
+    double best_f = 0, best = -1;
+    for (double f = kPickupMinHz; f <= f_max; f += df) {
+      bool near_found = false;
+      for (const PickupLine& l : g.lines) near_found = near_found || std::abs(f - l.frequency_hz) < 1.0 / duration_s;
+      if (near_found) continue;
+      const double v = objective(f);
+      if (v > best) best = v, best_f = f;
+    }
+    if (best < 0) break;
+    double lo = std::max(kPickupMinHz, best_f - df), hi = std::min(f_max, best_f + df);
+    const double golden = 0.5 * (std::sqrt(5.0) - 1.0);
+    double x1 = hi - golden * (hi - lo), x2 = lo + golden * (hi - lo), v1 = objective(x1), v2 = objective(x2);
+    for (int it = 0; it < 30; ++it) {
+      if (v1 > v2) hi = x2, x2 = x1, v2 = v1, x1 = hi - golden * (hi - lo), v1 = objective(x1);
+      else lo = x1, x1 = x2, v1 = v2, x2 = lo + golden * (hi - lo), v2 = objective(x2);
+    }
+    const double f = std::max(v1, v2) > best ? (v1 > v2 ? x1 : x2) : best_f;
+    // The statistic per axis, in the whole record and in each half (whole segments).
+    auto statistic = [&](const LineFit& lf, int a, int from, int to) {
+      double en = 0;
+      for (int k = from; k < to; ++k) en += e[a][k] * e[a][k];
+      const int dof = (to - from) - dof_lost * (to - from) / p.n;
+      const double var = (en - lf.reduction[a]) / std::max(1, dof);
+      // A record coarser than the grid is interpolated onto it: its noise is correlated over record_dt / dt grid
+      // points, and the record holds only dt / record_dt independent samples per point.
+      return var > 0 ? lf.reduction[a] / (2 * var) * std::min(1.0, p.dt / p.record_dt_s) : 0.0;
+    };
+    const LineFit whole = fit_line(p, e, axes, f, 0, p.n);
+    const LineFit first = fit_line(p, e, axes, f, 0, mid), second = fit_line(p, e, axes, f, mid, p.n);
+    const LineFit in_attitude = fit_line(p, attitude, axes, f, 0, p.n);
+    PickupLine line;
+    line.frequency_hz = f;
+    bool detected = false;
+    for (int a = 0; a < axes; ++a) {
+      line.statistic[a] = statistic(whole, a, 0, p.n);
+      const double e_amp = std::hypot(whole.cos_rad[a], whole.sin_rad[a]);
+      line.motion_ratio[a] = e_amp > 0 ? std::hypot(in_attitude.cos_rad[a], in_attitude.sin_rad[a]) / e_amp : kNaN;
+      if (line.statistic[a] >= kPickupDetect && statistic(first, a, 0, mid) >= kPickupHalf &&
+          statistic(second, a, mid, p.n) >= kPickupHalf && line.motion_ratio[a] < kPickupMotionRatio)
+        detected = true;
+    }
+    // An axis holds the line when its own statistic is above e^-9 (1.2e-4) at the known frequency.
+    for (int a = 0; a < axes && detected; ++a) {
+      if (line.statistic[a] < 9.0) continue;
+      line.cos_rad[a] = whole.cos_rad[a];
+      line.sin_rad[a] = whole.sin_rad[a];
+      line.amplitude_rad_s[a] = 2 * M_PI * f * std::hypot(whole.cos_rad[a], whole.sin_rad[a]);
+    }
+    if (search == 0) g.strongest = line;
+    if (!detected) break;
+    g.detected = true;
+    g.lines.push_back(line);
+    // Take the line out of e (its detrended regressors) before the next search.
+    std::vector<double> c(p.n), sn(p.n);
+    for (int k = 0; k < p.n; ++k) {
+      c[k] = std::cos(2 * M_PI * f * p.t[k]);
+      sn[k] = std::sin(2 * M_PI * f * p.t[k]);
+    }
+    detrend_segments(p, c, 0, p.n);
+    detrend_segments(p, sn, 0, p.n);
+    for (int a = 0; a < axes; ++a)
+      for (int k = 0; k < p.n; ++k) e[a][k] -= line.cos_rad[a] * c[k] + line.sin_rad[a] * sn[k];
   }
   return g;
 }
@@ -327,14 +351,14 @@ GyroPickup detect_gyro_pickup(const Prepared& p) {
 /// Takes the pickup out of the rates that re-initialise the segments (gyro_dev, their smoothing and slopes): the
 /// Euler-rate line E omega_pickup = -d/dt (c cos + s sin), mapped to body axes by E(phi, theta)^-1 at each point.
 void remove_gyro_pickup(Prepared& p) {
-  const GyroPickup& g = p.pickup;
-  const double w = 2 * M_PI * g.frequency_hz;
   std::array<std::vector<double>, 3> line;
   for (int a = 0; a < 3; ++a) line[a].assign(p.n, 0.0);
   for (int k = 0; k < p.n; ++k) {
-    const double ck = std::cos(w * p.t[k]), sk = std::sin(w * p.t[k]);
-    Eigen::Vector3d euler_line;
-    for (int a = 0; a < 3; ++a) euler_line[a] = w * (g.cos_rad[a] * sk - g.sin_rad[a] * ck);
+    Eigen::Vector3d euler_line = Eigen::Vector3d::Zero();
+    for (const PickupLine& l : p.pickup.lines) {
+      const double w = 2 * M_PI * l.frequency_hz, ck = std::cos(w * p.t[k]), sk = std::sin(w * p.t[k]);
+      for (int a = 0; a < 3; ++a) euler_line[a] += w * (l.cos_rad[a] * sk - l.sin_rad[a] * ck);
+    }
     const Eigen::Vector3d body = euler_rate_matrix(p.y0[6] + p.dy[6][k], p.y0[7] + p.dy[7][k]).inverse() * euler_line;
     for (int a = 0; a < 3; ++a) line[a][k] = body[a];
   }
@@ -2392,18 +2416,23 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   result.residual = residual_evidence(prep, res_after);
   if (prep.pickup.detected) {
     std::ostringstream t;
-    t << "; the gyros carry a " << fmt(prep.pickup.frequency_hz) << " Hz line that the attitudes do not (amplitude";
     const char* axis[] = {"p", "q", "r"};
-    for (int a = 0; a < 3; ++a)
-      if (prep.pickup.amplitude_rad_s[a] > 0) t << " " << axis[a] << " " << fmt(prep.pickup.amplitude_rad_s[a]) << " rad/s";
-    t << "): a sensor pickup such as vibration, taken out of the segment starts but not out of the compared rates";
+    t << "; the gyros carry " << (prep.pickup.lines.size() > 1 ? "lines" : "a line") << " that the attitudes do not:";
+    for (std::size_t i = 0; i < prep.pickup.lines.size(); ++i) {
+      const PickupLine& l = prep.pickup.lines[i];
+      t << (i ? ";" : "") << " " << fmt(l.frequency_hz) << " Hz (amplitude";
+      for (int a = 0; a < 3; ++a)
+        if (l.amplitude_rad_s[a] > 0) t << " " << axis[a] << " " << fmt(l.amplitude_rad_s[a]) << " rad/s";
+      t << ")";
+    }
+    t << ", a sensor pickup such as vibration, taken out of the segment starts but not out of the compared rates";
     result.residual.text += t.str();
     // The line is the sharper evidence: its band is its frequency within the record's resolution (1 / duration), where
     // the residual's own spectrum may not resolve it from the noise (a 10 Hz record near its Nyquist frequency).
-    const double resolution_hz = 1.0 / (prep.n * prep.dt);
-    result.residual.peak_hz = prep.pickup.frequency_hz;
-    result.residual.band_low_hz = prep.pickup.frequency_hz - resolution_hz;
-    result.residual.band_high_hz = prep.pickup.frequency_hz + resolution_hz;
+    const double resolution_hz = 1.0 / (prep.n * prep.dt), f = prep.pickup.lines.front().frequency_hz;
+    result.residual.peak_hz = f;
+    result.residual.band_low_hz = f - resolution_hz;
+    result.residual.band_high_hz = f + resolution_hz;
   }
   channel_results(prep, res_before, before, res_after, after, result);
   frequency_domain(prep, base, ext, before, sel.current.ext, after, result);

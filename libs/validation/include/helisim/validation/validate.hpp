@@ -225,12 +225,11 @@ struct AxisResponse {
 /// least 25, at least 12.5 in each half of the record (a stationary line, not one manoeuvre), and the line's
 /// amplitude in the attitude itself is below its amplitude in e (motion_ratio below 1: the vehicle's own motion at
 /// f, a sine dwell say, is in the attitude, and its kinematic error, a scale error's or the trapezoid's on a coarse
-/// record, is a fraction of it). Axes with a statistic of at least 9 hold it. The fitted line is taken out of the
+/// record, is a fraction of it). Axes with a statistic of at least 9 hold it; a line found, the search repeats. The fitted line is taken out of the
 /// rates that re-initialise the model's segments and out of the kinematic fit (Compatibility); the compared rates
 /// keep it, so the residual still shows it (the record stays `unexplained`, with the line's band) while no vehicle
 /// candidate is fitted to segment starts that carry it.
-struct GyroPickup {
-  bool detected = false;
+struct PickupLine {
   double frequency_hz = 0.0;
   /// The line's amplitude per Euler axis (roll, pitch, yaw; about p, q, r near hover) [rad/s]; 0 where not held.
   double amplitude_rad_s[3] = {0, 0, 0};
@@ -240,6 +239,14 @@ struct GyroPickup {
   double motion_ratio[3] = {0, 0, 0};
   /// The line in e per Euler axis: c cos(2 pi f t) + s sin(2 pi f t), t the record's time [rad].
   double cos_rad[3] = {0, 0, 0}, sin_rad[3] = {0, 0, 0};
+};
+struct GyroPickup {
+  bool detected = false;
+  /// The lines detected, strongest first: after each, it is taken out of e and the search repeats (at most 3 lines:
+  /// a rotor's 1/rev and 2/rev, a tail rotor's), away from the lines found by more than 1 / duration.
+  std::vector<PickupLine> lines;
+  /// The first search's best line, detected or not: how far the record is from a detection.
+  PickupLine strongest;
 };
 
 /// The kinematic fit of the gyros' bias, scale factor and first-order lag (data compatibility: Klein & Morelli,
