@@ -167,70 +167,100 @@ constexpr double kPickupMinHz = 1.5;
 /// The most lines searched for.
 constexpr int kPickupMaxLines = 3;
 
-/// Takes a quadratic out of y over each segment of the grid [from, to) (the e series' slow part: the gyros' bias,
-/// scale and lag errors and the integration's start), by Gram-Schmidt on 1, x, x^2.
-void detrend_segments(const Prepared& p, std::vector<double>& y, int from, int to) {
-  for (int s0 = from; s0 < to; s0 += p.segment) {
-    const int s1 = std::min(to, s0 + p.segment), m = s1 - s0;
-    const double mid = 0.5 * (s0 + s1 - 1);
-    double basis[3][512];
-    if (m > 512 || m < 3) {
-      const double mean = std::accumulate(y.begin() + s0, y.begin() + s1, 0.0) / std::max(1, m);
-      for (int k = s0; k < s1; ++k) y[k] -= mean;
-      continue;
-    }
-    for (int d = 0; d < 3; ++d) {
-      for (int k = 0; k < m; ++k) basis[d][k] = std::pow((k + s0 - mid) * p.dt, d);
+/// Per segment of the grid an orthonormal basis of 1, x, x^2 (Gram-Schmidt; fewer functions in a segment of fewer
+/// points): the slow part of the e series (the gyros' bias, scale and lag errors and the integration's start).
+struct SegmentBasis {
+  struct Segment {
+    int from = 0, size = 0, functions = 0;
+    std::vector<double> b[3];
+  };
+  std::vector<Segment> segments;
+};
+SegmentBasis segment_basis(const Prepared& p) {
+  SegmentBasis sb;
+  for (int s0 = 0; s0 < p.n; s0 += p.segment) {
+    SegmentBasis::Segment sg;
+    sg.from = s0;
+    sg.size = std::min(p.n, s0 + p.segment) - s0;
+    sg.functions = std::min(3, sg.size);
+    const double mid = 0.5 * (sg.size - 1);
+    for (int d = 0; d < sg.functions; ++d) {
+      std::vector<double>& v = sg.b[d];
+      v.resize(sg.size);
+      for (int k = 0; k < sg.size; ++k) v[k] = std::pow((k - mid) * p.dt, d);
       for (int e = 0; e < d; ++e) {
         double dot = 0;
-        for (int k = 0; k < m; ++k) dot += basis[d][k] * basis[e][k];
-        for (int k = 0; k < m; ++k) basis[d][k] -= dot * basis[e][k];
+        for (int k = 0; k < sg.size; ++k) dot += v[k] * sg.b[e][k];
+        for (int k = 0; k < sg.size; ++k) v[k] -= dot * sg.b[e][k];
       }
       double norm = 0;
-      for (int k = 0; k < m; ++k) norm += basis[d][k] * basis[d][k];
+      for (double x : v) norm += x * x;
       norm = std::sqrt(norm);
-      for (int k = 0; k < m; ++k) basis[d][k] /= norm;
+      for (double& x : v) x /= norm;
     }
-    for (int d = 0; d < 3; ++d) {
-      double dot = 0;
-      for (int k = 0; k < m; ++k) dot += basis[d][k] * y[s0 + k];
-      for (int k = 0; k < m; ++k) y[s0 + k] -= dot * basis[d][k];
-    }
+    sb.segments.push_back(std::move(sg));
   }
+  return sb;
 }
 
-/// The line fit at one frequency over the grid [from, to): per axis the variance reduction and the cos/sin coefficients.
+/// Takes each segment's quadratic out of y.
+void detrend_segments(const SegmentBasis& sb, std::vector<double>& y) {
+  for (const auto& sg : sb.segments)
+    for (int d = 0; d < sg.functions; ++d) {
+      double dot = 0;
+      for (int k = 0; k < sg.size; ++k) dot += sg.b[d][k] * y[sg.from + k];
+      for (int k = 0; k < sg.size; ++k) y[sg.from + k] -= dot * sg.b[d][k];
+    }
+}
+
+/// The line fit at one frequency over the whole segments [from, to): per axis the variance reduction and the cos/sin
+/// coefficients of the least-squares fit of c cos + s sin with each segment's quadratic. e must have the quadratics
+/// taken out already: then e . P c = e . c (P, the projection off them, is symmetric and idempotent), and only the
+/// regressors' Gram matrix needs P: c . P c = |c|^2 - sum of the squared basis projections. cos and sin run by a
+/// rotation per grid step.
 struct LineFit {
   double reduction[3] = {0, 0, 0}, cos_rad[3] = {0, 0, 0}, sin_rad[3] = {0, 0, 0};
 };
-LineFit fit_line(const Prepared& p, const std::array<std::vector<double>, 3>& e, int axes, double f_hz, int from,
-                 int to) {
-  std::vector<double> c(p.n, 0.0), s(p.n, 0.0);
+LineFit fit_line(const Prepared& p, const SegmentBasis& sb, const std::array<std::vector<double>, 3>& e, int axes,
+                 double f_hz, int from, int to) {
   const double w = 2 * M_PI * f_hz;
-  for (int k = from; k < to; ++k) {
-    c[k] = std::cos(w * p.t[k]);
-    s[k] = std::sin(w * p.t[k]);
-  }
-  detrend_segments(p, c, from, to);
-  detrend_segments(p, s, from, to);
+  const double rc = std::cos(w * p.dt), rs = std::sin(w * p.dt);
+  double ec[3] = {0, 0, 0}, es[3] = {0, 0, 0};
   double cc = 0, ss = 0, cs = 0;
-  for (int k = from; k < to; ++k) {
-    cc += c[k] * c[k];
-    ss += s[k] * s[k];
-    cs += c[k] * s[k];
+  for (const auto& sg : sb.segments) {
+    if (sg.from < from || sg.from >= to) continue;
+    double c = std::cos(w * p.t[sg.from]), s = std::sin(w * p.t[sg.from]);
+    double pc[3] = {0, 0, 0}, ps[3] = {0, 0, 0};
+    for (int k = 0; k < sg.size; ++k) {
+      const int q = sg.from + k;
+      for (int a = 0; a < axes; ++a) {
+        ec[a] += e[a][q] * c;
+        es[a] += e[a][q] * s;
+      }
+      cc += c * c;
+      ss += s * s;
+      cs += c * s;
+      for (int d = 0; d < sg.functions; ++d) {
+        pc[d] += sg.b[d][k] * c;
+        ps[d] += sg.b[d][k] * s;
+      }
+      const double c_next = c * rc - s * rs;
+      s = s * rc + c * rs;
+      c = c_next;
+    }
+    for (int d = 0; d < sg.functions; ++d) {
+      cc -= pc[d] * pc[d];
+      ss -= ps[d] * ps[d];
+      cs -= pc[d] * ps[d];
+    }
   }
   const double det = cc * ss - cs * cs;
   LineFit lf;
-  if (det <= 0) return lf;
+  if (det <= 1e-12 * std::max(1.0, cc * ss)) return lf;
   for (int a = 0; a < axes; ++a) {
-    double ec = 0, es = 0;
-    for (int k = from; k < to; ++k) {
-      ec += e[a][k] * c[k];
-      es += e[a][k] * s[k];
-    }
-    lf.cos_rad[a] = (ss * ec - cs * es) / det;
-    lf.sin_rad[a] = (cc * es - cs * ec) / det;
-    lf.reduction[a] = lf.cos_rad[a] * ec + lf.sin_rad[a] * es;
+    lf.cos_rad[a] = (ss * ec[a] - cs * es[a]) / det;
+    lf.sin_rad[a] = (cc * es[a] - cs * ec[a]) / det;
+    lf.reduction[a] = lf.cos_rad[a] * ec[a] + lf.sin_rad[a] * es[a];
   }
   return lf;
 }
@@ -256,11 +286,12 @@ GyroPickup detect_gyro_pickup(const Prepared& p) {
       e[a][k] = (a == 2 ? wrap_angle(att - integral[a]) : att - integral[a]);
     }
   }
+  const SegmentBasis sb = segment_basis(p);
   std::array<std::vector<double>, 3> attitude;
   for (int a = 0; a < axes; ++a) {
     attitude[a] = p.dy[6 + a];
-    detrend_segments(p, attitude[a], 0, p.n);
-    detrend_segments(p, e[a], 0, p.n);
+    detrend_segments(sb, attitude[a]);
+    detrend_segments(sb, e[a]);
   }
   const double duration_s = p.n * p.dt;
   const double f_max = 0.4 / std::max(p.dt, p.record_dt_s);
@@ -276,7 +307,7 @@ GyroPickup detect_gyro_pickup(const Prepared& p) {
     // Frequencies 4 times finer than the record's resolution (away from the lines found), then a golden-section
     // refinement around the best.
     auto objective = [&](double f) {
-      const LineFit lf = fit_line(p, e, axes, f, 0, p.n);
+      const LineFit lf = fit_line(p, sb, e, axes, f, 0, p.n);
       double sum = 0;
       for (int a = 0; a < axes; ++a) sum += lf.reduction[a] / energy[a];
       return sum;
@@ -309,9 +340,9 @@ GyroPickup detect_gyro_pickup(const Prepared& p) {
       // points, and the record holds only dt / record_dt independent samples per point.
       return var > 0 ? lf.reduction[a] / (2 * var) * std::min(1.0, p.dt / p.record_dt_s) : 0.0;
     };
-    const LineFit whole = fit_line(p, e, axes, f, 0, p.n);
-    const LineFit first = fit_line(p, e, axes, f, 0, mid), second = fit_line(p, e, axes, f, mid, p.n);
-    const LineFit in_attitude = fit_line(p, attitude, axes, f, 0, p.n);
+    const LineFit whole = fit_line(p, sb, e, axes, f, 0, p.n);
+    const LineFit first = fit_line(p, sb, e, axes, f, 0, mid), second = fit_line(p, sb, e, axes, f, mid, p.n);
+    const LineFit in_attitude = fit_line(p, sb, attitude, axes, f, 0, p.n);
     PickupLine line;
     line.frequency_hz = f;
     bool detected = false;
@@ -340,8 +371,8 @@ GyroPickup detect_gyro_pickup(const Prepared& p) {
       c[k] = std::cos(2 * M_PI * f * p.t[k]);
       sn[k] = std::sin(2 * M_PI * f * p.t[k]);
     }
-    detrend_segments(p, c, 0, p.n);
-    detrend_segments(p, sn, 0, p.n);
+    detrend_segments(sb, c);
+    detrend_segments(sb, sn);
     for (int a = 0; a < axes; ++a)
       for (int k = 0; k < p.n; ++k) e[a][k] -= line.cos_rad[a] * c[k] + line.sin_rad[a] * sn[k];
   }
