@@ -372,7 +372,8 @@ with tempfile.TemporaryDirectory() as tmp:
     alternatives = [a for f in out["findings"] for a in f["alternatives"]]
     check(out["suggested_inputs"] == [a["separating_input"] for a in alternatives], "suggested inputs are the alternatives'")
     for a in alternatives:
-        check(a["delta_bic"] < 10 and a["separation_sigma"] > 0, f"alternative {a['effect']} within delta BIC 10")
+        check(min(a["delta_bic"], a["delta_bic_effective"]) < 10 and a["separation_sigma"] > 0,
+              f"alternative {a['effect']} within delta BIC 10 (or 10 over the effective residuals)")
         sim = run("simulate", "--params", "r50", "--input", a["separating_input"], "--duration", "3")
         check(sim.returncode == 0, f"simulate --input {a['separating_input']}: {sim.stderr}")
     text = run("validate", "--data", av, "--suggest-test").stdout

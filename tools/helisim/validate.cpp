@@ -103,6 +103,7 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
       alternatives.push_back({{"effect", a.effect},
                               {"cost", a.cost},
                               {"delta_bic", a.delta_bic},
+                              {"delta_bic_effective", a.delta_bic_effective},
                               {"parameters", named(a.parameters)},
                               {"separating_input", a.separating_input},
                               {"separation_sigma", a.separation}});

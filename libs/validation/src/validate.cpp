@@ -2121,8 +2121,32 @@ double doublet_separation(const Prepared& prep, const VehicleConfig& base, const
 
 /// The alternatives of the first vehicle-side finding: every other single-effect fit whose BIC is within
 /// `alternative_bic` of the finding's own single fit, with the doublet that separates the two best.
+/// Per compared channel the residual's integrated autocorrelation time in grid steps, tau = 1 + 2 sum_l (1 - l/(L+1))
+/// rho_l over lags l = 1 .. L = one segment (Bartlett's weights; at least 1): 1 for white noise, the structural
+/// misfit's many steps. n / tau is the channel's effective number of independent residuals.
+std::vector<double> correlation_times(const Prepared& p, const std::vector<double>& res) {
+  const int nc = static_cast<int>(p.compared.size()), lags = std::min(p.segment, p.n - 1);
+  std::vector<double> tau(nc, 1.0);
+  for (int c = 0; c < nc; ++c) {
+    const double* r = res.data() + static_cast<std::size_t>(c) * p.n;
+    double mean = 0;
+    for (int k = 0; k < p.n; ++k) mean += r[k] / p.n;
+    double var = 0;
+    for (int k = 0; k < p.n; ++k) var += (r[k] - mean) * (r[k] - mean);
+    if (!(var > 0)) continue;
+    double sum = 0;
+    for (int l = 1; l <= lags; ++l) {
+      double acf = 0;
+      for (int k = l; k < p.n; ++k) acf += (r[k] - mean) * (r[k - l] - mean);
+      sum += (1.0 - static_cast<double>(l) / (lags + 1)) * acf / var;
+    }
+    tau[c] = std::clamp(1.0 + 2.0 * sum, 1.0, static_cast<double>(p.n));
+  }
+  return tau;
+}
+
 void alternatives(const Problem& pr, const Prepared& prep, const Selection& sel, const ValidationOptions& o,
-                  std::vector<Finding>& findings) {
+                  const std::vector<double>& tau, std::vector<Finding>& findings) {
   if (sel.steps.empty()) return;
   const Effect first = sel.steps.front().added;
   const Fit* own = nullptr;
@@ -2138,11 +2162,19 @@ void alternatives(const Problem& pr, const Prepared& prep, const Selection& sel,
     const Effect e = f.effects.back();
     if (std::find(sel.selected.begin(), sel.selected.end(), e) != sel.selected.end()) continue;
     const double d = f.channel_bic - own_bic;
-    if (d >= o.alternative_bic) continue;
+    // The same difference with each channel's n log J counted over its effective residuals, n / tau: a structural
+    // misfit's coloured residual is not n independent pieces of evidence for one explanation over another.
+    double d_effective = d;
+    if (f.channel_cost.size() == tau.size() && own->channel_cost.size() == tau.size())
+      for (std::size_t c = 0; c < tau.size(); ++c)
+        d_effective -= prep.n * (1.0 - 1.0 / tau[c]) *
+                       std::log(std::max(f.channel_cost[c], 1e-300) / std::max(own->channel_cost[c], 1e-300));
+    if (d >= o.alternative_bic && d_effective >= o.alternative_bic) continue;
     Alternative alt;
     alt.effect = effect_info(e).name;
     alt.cost = f.cost;
     alt.delta_bic = d;
+    alt.delta_bic_effective = d_effective;
     for (int j : effect_info(e).params) alt.parameters.push_back({t[j].key, excited(prep, j) ? f.ext[j] : kNaN});
     std::array<double, kControlCount> sep{};
     std::array<InputSignal, kControlCount> doublets;
@@ -2155,7 +2187,8 @@ void alternatives(const Problem& pr, const Prepared& prep, const Selection& sel,
     alt.separating_input = std::string("doublet:") + control_names()[best] + ":" + fmt(d0.amplitude_rad) + ":" +
                            fmt(d0.start_s) + ":" + fmt(d0.width_s);
     finding->evidence += "; alternative " + alt.effect + " fits almost as well (cost " + fmt(alt.cost) +
-                         ", BIC higher by " + fmt(d, 3) + "): a " + control_names()[best] + " doublet separates " +
+                         ", BIC higher by " + fmt(d, 3) + ", by " + fmt(d_effective, 3) +
+                         " over the residuals' effective numbers): a " + control_names()[best] + " doublet separates " +
                          finding->name + " from " + alt.effect + " (responses " + fmt(alt.separation, 3) +
                          " noise sigmas apart)";
     finding->alternatives.push_back(alt);
@@ -2328,9 +2361,12 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
   {
     std::vector<Finding> kept;
     for (Finding& f : result.findings) {
+      // In a record the final model still misses (over its cost, or in a channel), an alternative that fits almost
+      // as well makes the finding ambiguous: the misfit left may be what tells the two apart.
+      const bool missed = over || !result.misfit_channels.empty();
       const bool tentative = !effect_info(f.effect).sensor_side &&
                              ((over && result.misfit_channels.empty()) || f.misfit_share > o.misfit_share ||
-                              !f.contested_by.empty());
+                              !f.contested_by.empty() || (missed && !f.alternatives.empty()));
       (tentative ? result.tentative : kept).push_back(std::move(f));
     }
     result.findings = std::move(kept);
@@ -2367,8 +2403,13 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
                   " fits " + k.channel + " to " +
                   fmt(k.rival_channel_cost) + ", where the final model leaves " + fmt(k.channel_cost);
     const char* verb = result.tentative.size() > 1 ? " are" : " is";
-    bool by_share = false;
-    for (const Finding& f : result.tentative) by_share = by_share || f.misfit_share > o.misfit_share;
+    bool by_share = false, ambiguous = false;
+    for (const Finding& f : result.tentative) {
+      by_share = by_share || f.misfit_share > o.misfit_share;
+      ambiguous = ambiguous || (f.contested_by.empty() && f.misfit_share <= o.misfit_share && !f.alternatives.empty());
+      for (const Alternative& a : f.alternatives)
+        rivals += "; " + a.effect + " fits almost as well in place of " + f.name + " (cost " + fmt(a.cost) + ")";
+    }
     result.message =
         "the fitted effects reduce the cost " + fmt(baseline) + " -> " + fmt(result.final_cost) +
         " but leave more than noise" + (misfit.empty() ? std::string() : " in " + misfit) +
@@ -2382,7 +2423,12 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
                                         ", or where the record's sampling does not resolve the noise, in " + unresolved
                               : misfit.empty() ? std::string("the misfit is not in one channel")
                               : by_share       ? "what it explains lies mostly where more misfit is left, in " + misfit
+                              : ambiguous      ? "an alternative fits almost as well, and the misfit left in " + misfit +
+                                                     " may be what tells them apart"
                                                : std::string("a rival fits a misfit channel to the noise")) +
+                             (ambiguous && (by_share || misfit.empty())
+                                  ? std::string("; or an alternative fits almost as well")
+                                  : std::string()) +
                              ")") +
         rivals + "; " + result.residual.text;
   }
@@ -2469,7 +2515,7 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   frequency_domain(prep, base, ext, before, sel.current.ext, after, result);
   calibrate(settings, result.final_cost, findings);
   write_evidence(result, findings);
-  alternatives(pr, prep, sel, settings, findings);
+  alternatives(pr, prep, sel, settings, correlation_times(prep, res_after), findings);
   // The final model's cost per compared channel: what the contests and the per-channel verdict judge.
   const std::vector<double> final_channel_cost = channel_costs(prep, res_after);
   contested(prep, sel, final_channel_cost, settings, findings);

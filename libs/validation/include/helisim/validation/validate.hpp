@@ -124,7 +124,10 @@ struct NotIdentifiable {
 struct Alternative {
   std::string effect;
   double cost = 0.0;
-  double delta_bic = 0.0;               ///< BIC of the alternative minus the finding's (>= 0 ... < alternative_bic)
+  double delta_bic = 0.0;               ///< BIC of the alternative minus the finding's
+  /// ... with each channel's n log J over its effective residuals n / tau (tau the residual's integrated
+  /// autocorrelation time: 1 for white noise); listed when either is below alternative_bic.
+  double delta_bic_effective = 0.0;
   std::vector<NamedValue> parameters;
   /// The input that separates the two best (a doublet on the channel where the two fitted models' responses differ
   /// most, in units of the record's noise), in `helisim simulate --input` form, and that difference.
