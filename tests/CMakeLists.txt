@@ -117,12 +117,12 @@ set_tests_properties(validate_hdf5_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds
 # The seeded batch of independent records (issue 13): 10 records per effect, seeds drawn per run, and 10 with an
 # effect outside the vocabulary (vibration: `unexplained`, its band holding the frequency); exit 77 without scipy.
 # Two validations at a time: two of ctest -j2's slots. Each effect is held to the checks its measured behaviour
-# supports (the script's CHECKS). time_delay and rotor_speed are left out: each still gets a confident wrong finding
-# in about 1 of 60 drawn records (6402: actuator_lag for delays; 6708: input_scale for a rotor 6.8 % fast), so with
-# drawn seeds about 3 in 10 runs would fail; run them with the script's default --effects (docs/validation.md, ninth
-# part).
+# supports (the script's CHECKS). rotor_speed is left out: it gets a confident wrong finding (input_scale, which
+# scales the control power as a faster rotor does) in 5 of 120 drawn records (seeds 64-75), so with drawn seeds about
+# a third of the runs would fail; run it with the script's default --effects (docs/validation.md, tenth part).
+# time_delay joined in the tenth part: 0 wrong in 120 drawn records.
 add_test(NAME independent_batch_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
-         $<TARGET_FILE:helisim> --effects none,control_phase,input_scale,sensor_bias,sensor_scale,vibration)
+         $<TARGET_FILE:helisim> --effects none,control_phase,input_scale,sensor_bias,sensor_scale,time_delay,vibration)
 set_tests_properties(independent_batch_test PROPERTIES TIMEOUT 900 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
 # Nominal independent records logged at 10 Hz, as the thesis logged, on which the binary before issue 13's eighth part
 # named a wrong effect confidently (13 of 70 drawn records; after it 2 of 70, 715 and 47736309, not fixed: docs/validation.md):
