@@ -2353,20 +2353,35 @@ void channel_attribution(const Problem& pr, const ExtensionValues& nominal, cons
 /// is one a rival contests (contested()). explained: findings, none tentative, final cost below unexplained_cost;
 /// no_significant_discrepancy: nothing fitted, baseline below it; else unexplained. A detected gyro pickup (GyroPickup)
 /// counts as a cost above unexplained_cost: the record is unexplained.
-void decide(const ValidationOptions& o, ValidationResult& result) {
+void decide(const ValidationOptions& o, const ExtensionValues& nominal, ValidationResult& result) {
   const double baseline = result.baseline_cost;
   // A gyro pickup is a discrepancy no candidate produces, even where the record's sampling hides it in the noise.
   const bool over = result.final_cost > o.unexplained_cost || !result.residual.coherent.empty() ||
                     result.gyro_pickup.detected;
   {
     std::vector<Finding> kept;
+    const auto& t = extension_param_table();
+    // Whether a finding's values differ from the base's by more than 2 calibrated sigma in at least one parameter:
+    // a finding whose every estimate lies inside its own reported interval around the base has not shown a change.
+    auto distinct = [&](const Finding& f) {
+      for (std::size_t i = 0; i < f.parameters.size() && i < f.uncertainty_calibrated.size(); ++i) {
+        const double v = f.parameters[i].value, sg = f.uncertainty_calibrated[i].value;
+        if (!std::isfinite(v)) continue;
+        for (int j = 0; j < kExtensionParamCount; ++j)
+          if (f.parameters[i].key == t[j].key && (!std::isfinite(sg) || std::abs(v - nominal[j]) > 2.0 * sg))
+            return true;
+      }
+      return false;
+    };
     for (Finding& f : result.findings) {
       // In a record the final model still misses (over its cost, or in a channel), an alternative that fits almost
       // as well makes the finding ambiguous: the misfit left may be what tells the two apart.
       const bool missed = over || !result.misfit_channels.empty();
       const bool tentative = !effect_info(f.effect).sensor_side &&
                              ((over && result.misfit_channels.empty()) || f.misfit_share > o.misfit_share ||
-                              !f.contested_by.empty() || (missed && !f.alternatives.empty()));
+                              !f.contested_by.empty() || (missed && !f.alternatives.empty()) || !distinct(f));
+      if (tentative && !effect_info(f.effect).sensor_side && !distinct(f))
+        f.evidence += "; every value lies within 2 calibrated sigma of the base's: tentative";
       (tentative ? result.tentative : kept).push_back(std::move(f));
     }
     result.findings = std::move(kept);
@@ -2403,12 +2418,13 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
                   " fits " + k.channel + " to " +
                   fmt(k.rival_channel_cost) + ", where the final model leaves " + fmt(k.channel_cost);
     const char* verb = result.tentative.size() > 1 ? " are" : " is";
-    bool by_share = false, ambiguous = false;
+    bool by_share = false, ambiguous = false, indistinct = false;
     for (const Finding& f : result.tentative) {
       by_share = by_share || f.misfit_share > o.misfit_share;
       ambiguous = ambiguous || (f.contested_by.empty() && f.misfit_share <= o.misfit_share && !f.alternatives.empty());
       for (const Alternative& a : f.alternatives)
         rivals += "; " + a.effect + " fits almost as well in place of " + f.name + " (cost " + fmt(a.cost) + ")";
+      indistinct = indistinct || f.evidence.find("within 2 calibrated sigma of the base's") != std::string::npos;
     }
     result.message =
         "the fitted effects reduce the cost " + fmt(baseline) + " -> " + fmt(result.final_cost) +
@@ -2425,6 +2441,7 @@ void decide(const ValidationOptions& o, ValidationResult& result) {
                               : by_share       ? "what it explains lies mostly where more misfit is left, in " + misfit
                               : ambiguous      ? "an alternative fits almost as well, and the misfit left in " + misfit +
                                                      " may be what tells them apart"
+                              : indistinct     ? std::string("its values lie within 2 calibrated sigma of the base's")
                                                : std::string("a rival fits a misfit channel to the noise")) +
                              (ambiguous && (by_share || misfit.empty())
                                   ? std::string("; or an alternative fits almost as well")
@@ -2523,7 +2540,7 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   std::stable_sort(findings.begin(), findings.end(),
                    [](const Finding& a, const Finding& b) { return a.delta_bic > b.delta_bic; });
   result.findings = findings;
-  decide(settings, result);
+  decide(settings, nominal, result);
   return result;
 }
 
