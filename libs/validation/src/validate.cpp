@@ -158,6 +158,9 @@ Eigen::Matrix3d euler_rate_matrix(double phi, double th) {
 /// GyroPickup's thresholds: the statistic on the strongest axis, and in each half of the record.
 constexpr double kPickupDetect = 25.0;
 constexpr double kPickupHalf = 12.5;
+/// A detected line is held by each axis whose own statistic is at least this (exceeded by chance with probability
+/// e^-9 = 1.2e-4 at a known frequency).
+constexpr double kPickupAxis = 9.0;
 /// ... and the line's amplitude in the attitude itself over its amplitude in e: a pickup is not in the attitude, while
 /// the vehicle's own motion at f (a sine dwell) is, with a kinematic error (the trapezoid's on a coarse record) a small
 /// fraction of it.
@@ -354,9 +357,8 @@ GyroPickup detect_gyro_pickup(const Prepared& p) {
           statistic(second, a, mid, p.n) >= kPickupHalf && line.motion_ratio[a] < kPickupMotionRatio)
         detected = true;
     }
-    // An axis holds the line when its own statistic is above e^-9 (1.2e-4) at the known frequency.
     for (int a = 0; a < axes && detected; ++a) {
-      if (line.statistic[a] < 9.0) continue;
+      if (line.statistic[a] < kPickupAxis) continue;
       line.cos_rad[a] = whole.cos_rad[a];
       line.sin_rad[a] = whole.sin_rad[a];
       line.amplitude_rad_s[a] = 2 * M_PI * f * std::hypot(whole.cos_rad[a], whole.sin_rad[a]);
@@ -2358,30 +2360,30 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
   // A gyro pickup is a discrepancy no candidate produces, even where the record's sampling hides it in the noise.
   const bool over = result.final_cost > o.unexplained_cost || !result.residual.coherent.empty() ||
                     result.gyro_pickup.detected;
+  // Whether a finding's values differ from the base's by more than 2 calibrated sigma in at least one parameter:
+  // a finding whose every estimate lies inside its own reported interval around the base has not shown a change.
+  const auto& t = extension_param_table();
+  auto distinct = [&](const Finding& f) {
+    for (std::size_t i = 0; i < f.parameters.size() && i < f.uncertainty_calibrated.size(); ++i) {
+      const double v = f.parameters[i].value, sg = f.uncertainty_calibrated[i].value;
+      if (!std::isfinite(v)) continue;
+      for (int j = 0; j < kExtensionParamCount; ++j)
+        if (f.parameters[i].key == t[j].key && (!std::isfinite(sg) || std::abs(v - nominal[j]) > 2.0 * sg))
+          return true;
+    }
+    return false;
+  };
   {
     std::vector<Finding> kept;
-    const auto& t = extension_param_table();
-    // Whether a finding's values differ from the base's by more than 2 calibrated sigma in at least one parameter:
-    // a finding whose every estimate lies inside its own reported interval around the base has not shown a change.
-    auto distinct = [&](const Finding& f) {
-      for (std::size_t i = 0; i < f.parameters.size() && i < f.uncertainty_calibrated.size(); ++i) {
-        const double v = f.parameters[i].value, sg = f.uncertainty_calibrated[i].value;
-        if (!std::isfinite(v)) continue;
-        for (int j = 0; j < kExtensionParamCount; ++j)
-          if (f.parameters[i].key == t[j].key && (!std::isfinite(sg) || std::abs(v - nominal[j]) > 2.0 * sg))
-            return true;
-      }
-      return false;
-    };
+    // In a record the final model still misses (over its cost, or in a channel), an alternative that fits almost
+    // as well makes the finding ambiguous: the misfit left may be what tells the two apart.
+    const bool missed = over || !result.misfit_channels.empty();
     for (Finding& f : result.findings) {
-      // In a record the final model still misses (over its cost, or in a channel), an alternative that fits almost
-      // as well makes the finding ambiguous: the misfit left may be what tells the two apart.
-      const bool missed = over || !result.misfit_channels.empty();
+      const bool shows_change = distinct(f);
       const bool tentative = !effect_info(f.effect).sensor_side &&
                              ((over && result.misfit_channels.empty()) || f.misfit_share > o.misfit_share ||
-                              !f.contested_by.empty() || (missed && !f.alternatives.empty()) || !distinct(f));
-      if (tentative && !effect_info(f.effect).sensor_side && !distinct(f))
-        f.evidence += "; every value lies within 2 calibrated sigma of the base's: tentative";
+                              !f.contested_by.empty() || (missed && !f.alternatives.empty()) || !shows_change);
+      if (tentative && !shows_change) f.evidence += "; every value lies within 2 calibrated sigma of the base's: tentative";
       (tentative ? result.tentative : kept).push_back(std::move(f));
     }
     result.findings = std::move(kept);
@@ -2424,7 +2426,7 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
       ambiguous = ambiguous || (f.contested_by.empty() && f.misfit_share <= o.misfit_share && !f.alternatives.empty());
       for (const Alternative& a : f.alternatives)
         rivals += "; " + a.effect + " fits almost as well in place of " + f.name + " (cost " + fmt(a.cost) + ")";
-      indistinct = indistinct || f.evidence.find("within 2 calibrated sigma of the base's") != std::string::npos;
+      indistinct = indistinct || !distinct(f);
     }
     result.message =
         "the fitted effects reduce the cost " + fmt(baseline) + " -> " + fmt(result.final_cost) +
