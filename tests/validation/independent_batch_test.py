@@ -10,7 +10,9 @@ against the 8-DOF r50 model. Checked, each against a threshold from the issue's 
     issue's 90 % goal (a record set that meets the goal fails this at most 2 % of the runs); for time_delay and
     rotor_speed the hidden effect named or the record `unexplained` in k of n;
   - an effect outside the vocabulary (vibration): `unexplained`, with the residual's band holding its frequency;
-  - parameter error: the p90 of |estimate - truth| below a physical resolution per effect (PARAM_TOL);
+  - parameter error: |estimate - truth| within a physical resolution per effect (PARAM_TOL) in at least k of the n
+    estimates, k the same binomial 2 % quantile at a 90 % goal: the goal is a p90 error within the resolution, and
+    a batch of 10 whose estimates meet it exactly still has 2 or more outside it in 26 % of the runs;
   - +-2 sigma coverage of validate's `uncertainty_calibrated` over every estimated parameter: at least the binomial
     2 % quantile at the 90 % goal.
 The records are flown without gusts or coloured gyro noise, with ideal servos (--servo-wn 0 --gust-sigma 0
@@ -53,7 +55,9 @@ KEYS = {
     "rotor_speed": [("rotor_speed_rad_s", lambda t: t["rotor_speed_ratio"] * 870.0 * 3.141592653589793 / 30.0)],
 }
 # p90 of |estimate - truth|:
-#  - delays: 0.02 s, the analysis grid validate interpolates the record onto (ValidationOptions::grid_dt_s);
+#  - delays: 0.02 s, the analysis grid validate interpolates the record onto (ValidationOptions::grid_dt_s). Over
+#    100 drawn records (batch seeds 81-90, 97 delay fits) 2-3 per channel lay outside it (p90 0.007-0.013), so CI's
+#    batch seed 71557, with 2 of 10 coll_tr delays 0.0200-0.0208 off, failed a check that asked for at most one;
 #  - control phase: 2.5 deg, a quarter of the smallest phase the generator draws (10 deg), so that the angle found
 #    still tells the drawn rotation from none;
 #  - input scales: 0.0375, a quarter of the smallest scale error the generator draws (0.15), so a fitted scale still
@@ -278,9 +282,18 @@ def main():
                 unchecked_n += n
             err = p90(errs)
             tol = PARAM_TOL.get(key, PARAM_TOL[e]) if "param" in checks else None
-            if errs and tol is not None and not err <= tol:
+            within = "" if tol is None else f", {sum(x <= tol for x in errs)}/{len(errs)} within"
+            if errs and tol is not None and o.record_seeds and not err <= tol:
+                # A regression set (records picked for once failing a check) is held to its p90 itself.
                 (failed if strict else notes).append(f"{e}: {key} p90 error {err:.4g} above {tol:g}")
-            lines.append(f"{key:22s}  {err:10.4g} ({'-' if tol is None else f'{tol:g}'})  {inside}/{n}"
+            elif errs and tol is not None:
+                # Drawn records: the p90 goal checked as the rates are.
+                need_p = min_count(len(errs))
+                if sum(x <= tol for x in errs) < need_p:
+                    (failed if strict else notes).append(
+                        f"{e}: {key} within {tol:g} of the truth in {sum(x <= tol for x in errs)} of {len(errs)} "
+                        f"estimates, below {need_p} (p90 error {err:.4g}; 90 % goal, 2 % binomial quantile)")
+            lines.append(f"{key:22s}  {err:10.4g} ({'-' if tol is None else f'{tol:g}'}{within})  {inside}/{n}"
                          + ("" if "cover" in checks else " (not checked)"))
         head = f"{e:13s} {len(rs):7d}  {det:8d} {honest:6d} ({need:2d})  {len(false):5d}  "
         print(head + (lines[0] if lines else "-"))
