@@ -47,6 +47,10 @@ WT_LB, R_FT, A_MR, B_MR, C_FT, RPM_MR = 97.85, 5.05, 6.0, 2.0, 0.354, 870.0
 RHO_SLUG_FT3 = 0.002377  # sea level
 IZ_SLUG_FT2 = 0.6 * 7.345  # Appendix A IZ
 CDO = 0.010  # Appendix A: profile drag of the main-rotor blades
+# The hub moment per flap tilt (the rotor_speed rescaling): the hub's height above the CG (Appendix A WL_HUB - WL_CG)
+# [ft], the blade's flap inertia [slug ft^2] and the hinge offset the printed tables were made with (2.25 in; the
+# listing prints E_MR = 0, docs/model.md).
+H_HUB_FT, I_B_SLUG_FT2, E_HINGE_FT = (42.25 - 20.154) / 12.0, 0.86754, 2.25 / 12.0
 # Appendix A's tail rotor: radius [ft], lift slope, solidity, speed [rpm]; its arm FS_TR - FS_CG [ft].
 R_TR_FT, A_TR, SOL_TR, RPM_TR, D_TR_FT = 0.853, 3.0, 0.10807, 5400.0, (97.5 - 24.99) / 12.0
 
@@ -127,15 +131,35 @@ def tail_rotor_hover_collective(n):
     return 6.0 * ct / (SOL_TR * A_TR) - 1.5 * math.sqrt(ct / 2.0)
 
 
+def rotor_moment_shares():
+    """The main rotor's hub moment per unit flap tilt and per unit cyclic blade pitch, split into the part that
+    does not change with the rotor speed in hover and the part that goes with Omega^2 (Eq. 5.22-5.23, Appendix A):
+    the thrust vector's tilt, T h_hub with T = W (hover holds the thrust at the weight whatever Omega), against the
+    hinge-offset stiffness K_beta = 3/4 B I_b Omega^2 e/R and the cyclic-pitch moment C = B/12 rho a c R^2 (Omega R)^2
+    e/R. Returns (share of the moment per tilt that is thrust, share of the moment per blade pitch that is thrust):
+    0.31 and 0.24 for the R-50."""
+    omega = RPM_MR * math.pi / 30.0
+    thrust_arm = WT_LB * H_HUB_FT
+    k_beta = 0.75 * B_MR * I_B_SLUG_FT2 * omega ** 2 * E_HINGE_FT / R_FT
+    c_pitch = B_MR / 12.0 * RHO_SLUG_FT3 * A_MR * C_FT * R_FT ** 2 * (omega * R_FT) ** 2 * E_HINGE_FT / R_FT
+    return thrust_arm / (thrust_arm + k_beta), thrust_arm / (thrust_arm + k_beta + c_pitch)
+
+
 def rotor_speed_model(a, b, n):
     """The Table 5.5/5.6 model at n times the nominal rotor speed, its rotor terms rescaled (the thesis prints it at
-    n = 1; x = [u w q theta bc v p phi r bs psi]):
-      - forces and moments per blade pitch scale with the blades' dynamic pressure, n^2: the main rotor's controls, the
-        control rotor's tilt of the main blades (its state columns), the tail rotor's collective (geared);
-      - per velocity and per rate with n (force per velocity ~ rho A Omega R; flap lag ~ 1/Omega times a stiffness
-        ~ Omega^2);
+    n = 1; x = [u w q theta bc v p phi r bs psi]). In hover the thrust stays at the weight, so what acts through the
+    tilt of the thrust vector does not grow with the blades' dynamic pressure:
+      - the flap tilt per blade pitch does not change (a flap-frequency ratio near 1: the hinge offset's stiffness
+        goes with Omega^2 as the centrifugal one does); per rate and per speed it goes with 1/n (the flap lag
+        16/(gamma Omega), and mu = u/(Omega R));
+      - the pitch and roll moments per tilt are T h_hub (n^0) plus K_beta (n^2), and per blade pitch also C (n^2)
+        (rotor_moment_shares); the longitudinal and lateral forces per tilt are T (n^0);
       - the heave row with BEMT's inflow feedback, dC_T (1 + sigma a / (16 lambda_i)) = sigma a / 6 dtheta_0
         - sigma a / 8 dlambda_c: Z_theta0 ~ n^2 k(n), Z_w ~ n k(n), k(n) = (1 + g) / (1 + g n), g = sigma a / (16 lambda_i(1));
+        the collective's pitch, roll and force terms go with the thrust change, n^2 k(n);
+      - the tail rotor (geared; its thrust per blade pitch and per inflow velocity from blade elements): the yaw row
+        and the tail rotor's column with n^2 per pitch and n per velocity and rate; the main rotor's torque per
+        collective, dP/dtheta_0 / Omega with the induced velocity held by the weight, with n k(n);
       - the control rotor's flapping (its rows) with n: its time constant is 16 / (gamma Omega); the body rates it
         feels (-q, -p: the hub's rotation) do not scale;
       - gravity and the kinematics do not change."""
@@ -145,13 +169,30 @@ def rotor_speed_model(a, b, n):
     sigma = B_MR * C_FT / (math.pi * R_FT)
     g = sigma * A_MR / (16.0 * bemt_hover(1.0)[1])
     k = (1.0 + g) / (1.0 + g * n)
+    tilt_share, pitch_share = rotor_moment_shares()
+    per_tilt = tilt_share + (1.0 - tilt_share) * n * n      # moment per flap tilt
+    per_pitch = pitch_share + (1.0 - pitch_share) * n * n   # moment per cyclic blade pitch
     u, w, q, th, bc, v, p, ph, r, bs = range(10)
-    for row in (u, q, v, p, r):
+    coll, cyc, tr = 0, [1, 2], 3
+    for row in (q, p):
         for col in (u, w, v, q, p, r):
-            a[row, col] *= n
+            a[row, col] *= per_tilt / n
         for col in (bc, bs):
-            a[row, col] *= n * n
-        b[row, :] *= n * n
+            a[row, col] *= per_pitch
+        b[row, cyc] *= per_pitch
+        b[row, coll] *= n * n * k
+        b[row, tr] *= n * n
+    for row in (u, v):
+        for col in (u, w, v, q, p, r):
+            a[row, col] /= n
+        b[row, coll] *= n * n * k
+        b[row, tr] *= n * n
+    for col in (u, w, v, q, p, r):
+        a[r, col] *= n
+    for col in (bc, bs):
+        a[r, col] *= n * n
+    b[r, :] *= n * n
+    b[r, coll] *= k / n  # the main rotor's torque per collective, dP/dtheta_0 / Omega: n k(n)
     a[w, [u, v, q, p]] *= n
     a[w, w] *= n * k
     a[w, [bc, bs]] *= n * n
