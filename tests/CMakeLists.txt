@@ -136,10 +136,11 @@ set_tests_properties(independent_10hz_test PROPERTIES TIMEOUT 300 PROCESSORS 2 S
 # Records on which validate named actuator_lag confidently for delays: 5314401 and 5314406 before the channel BIC and
 # the contest, 23338008 (on both machines) before the price of an added effect (max_channel_worsening), 6402 and 7106
 # before the alternative over effective residuals (issue 13, tenth part); and 50596203, where a payload whose values lie
-# within 2 calibrated sigma of the base's was named beside the delays (the fresh machine's CI batch, tenth part): each
-# must name no wrong effect. (71829308 flips between this machine and the fresh one: docs/validation.md.)
+# within 2 calibrated sigma of the base's was named beside the delays (the fresh machine's CI batch, tenth part); and
+# 911805, a lag entered second beside the delays it then shrank (eleventh part): each must name no wrong effect.
+# (71829308 flips between this machine and the fresh one: docs/validation.md.)
 add_test(NAME independent_lag_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
-         $<TARGET_FILE:helisim> --effects time_delay --record-seeds 5314401,5314406,23338008,6402,7106,50596203
+         $<TARGET_FILE:helisim> --effects time_delay --record-seeds 5314401,5314406,23338008,6402,7106,50596203,911805
          --only-false-findings)
 set_tests_properties(independent_lag_test PROPERTIES TIMEOUT 300 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
 # Vibration pickups on the gyros (outside the vocabulary): 7504, where segment starts on the pickup's rates made an

@@ -2378,11 +2378,29 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
     // In a record the final model still misses (over its cost, or in a channel), an alternative that fits almost
     // as well makes the finding ambiguous: the misfit left may be what tells the two apart.
     const bool missed = over || !result.misfit_channels.empty();
-    for (Finding& f : result.findings) {
+    // A first-order lag and a pure delay on the actuators are one phase lag, -omega tau, at the frequencies a
+    // record's manoeuvres reach: they differ by the lag's gain, 1 / sqrt(1 + (omega tau)^2), 3 % at omega tau = 0.25
+    // (a 0.08 s lag at 0.5 Hz). Found together, the one that entered second (the smaller BIC gain) has taken part of
+    // the first one's response, not shown its own (record 911805: a 0.069 s lag beside delays that fell from 0.04-0.08
+    // s to 0.013-0.035 s).
+    std::vector<const char*> beside(result.findings.size(), nullptr);
+    for (std::size_t i = 0; i < result.findings.size(); ++i) {
+      const Effect e = result.findings[i].effect;
+      if (e != Effect::kActuatorLag && e != Effect::kTimeDelay) continue;
+      const Effect other = e == Effect::kActuatorLag ? Effect::kTimeDelay : Effect::kActuatorLag;
+      for (const Finding& g : result.findings)
+        if (g.effect == other && g.delta_bic > result.findings[i].delta_bic) beside[i] = effect_info(other).name;
+    }
+    for (std::size_t i = 0; i < result.findings.size(); ++i) {
+      Finding& f = result.findings[i];
       const bool shows_change = distinct(f);
       const bool tentative = !effect_info(f.effect).sensor_side &&
                              ((over && result.misfit_channels.empty()) || f.misfit_share > o.misfit_share ||
-                              !f.contested_by.empty() || (missed && !f.alternatives.empty()) || !shows_change);
+                              !f.contested_by.empty() || (missed && !f.alternatives.empty()) || !shows_change ||
+                              beside[i]);
+      if (beside[i])
+        f.evidence += std::string("; found beside ") + beside[i] + ", which entered first: a lag and a delay are one " +
+                      "phase lag at the record's frequencies, so the record does not separate them: tentative";
       if (tentative && !shows_change) f.evidence += "; every value lies within 2 calibrated sigma of the base's: tentative";
       (tentative ? result.tentative : kept).push_back(std::move(f));
     }
