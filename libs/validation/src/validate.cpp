@@ -2445,6 +2445,14 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
       for (const Alternative& a : f.alternatives)
         rivals += "; " + a.effect + " fits almost as well in place of " + f.name + " (cost " + fmt(a.cost) + ")";
       indistinct = indistinct || !distinct(f);
+      if (f.effect == Effect::kActuatorLag || f.effect == Effect::kTimeDelay) {
+        const Effect other = f.effect == Effect::kActuatorLag ? Effect::kTimeDelay : Effect::kActuatorLag;
+        for (const auto* list : {&result.findings, &result.tentative})
+          for (const Finding& g : *list)
+            if (g.effect == other && g.delta_bic > f.delta_bic)
+              rivals += "; " + f.name + " entered beside " + g.name +
+                        ", and a lag and a delay are one phase lag at the record's frequencies";
+      }
     }
     result.message =
         "the fitted effects reduce the cost " + fmt(baseline) + " -> " + fmt(result.final_cost) +
