@@ -282,16 +282,17 @@ def main():
                 unchecked_n += n
             err = p90(errs)
             tol = PARAM_TOL.get(key, PARAM_TOL[e]) if "param" in checks else None
-            within = "" if tol is None else f", {sum(x <= tol for x in errs)}/{len(errs)} within"
+            n_within = 0 if tol is None else sum(x <= tol for x in errs)
+            within = "" if tol is None else f", {n_within}/{len(errs)} within"
             if errs and tol is not None and o.record_seeds and not err <= tol:
                 # A regression set (records picked for once failing a check) is held to its p90 itself.
                 (failed if strict else notes).append(f"{e}: {key} p90 error {err:.4g} above {tol:g}")
             elif errs and tol is not None:
                 # Drawn records: the p90 goal checked as the rates are.
                 need_p = min_count(len(errs))
-                if sum(x <= tol for x in errs) < need_p:
+                if n_within < need_p:
                     (failed if strict else notes).append(
-                        f"{e}: {key} within {tol:g} of the truth in {sum(x <= tol for x in errs)} of {len(errs)} "
+                        f"{e}: {key} within {tol:g} of the truth in {n_within} of {len(errs)} "
                         f"estimates, below {need_p} (p90 error {err:.4g}; 90 % goal, 2 % binomial quantile)")
             lines.append(f"{key:22s}  {err:10.4g} ({'-' if tol is None else f'{tol:g}'}{within})  {inside}/{n}"
                          + ("" if "cover" in checks else " (not checked)"))

@@ -2373,6 +2373,7 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
     }
     return false;
   };
+  std::string lag_beside_delay;  // the pair rule's words for the message, one per finding it made tentative
   {
     std::vector<Finding> kept;
     // In a record the final model still misses (over its cost, or in a channel), an alternative that fits almost
@@ -2398,9 +2399,12 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
                              ((over && result.misfit_channels.empty()) || f.misfit_share > o.misfit_share ||
                               !f.contested_by.empty() || (missed && !f.alternatives.empty()) || !shows_change ||
                               beside[i]);
-      if (beside[i])
+      if (beside[i]) {
         f.evidence += std::string("; found beside ") + beside[i] + ", which entered first: a lag and a delay are one " +
                       "phase lag at the record's frequencies, so the record does not separate them: tentative";
+        lag_beside_delay += "; " + f.name + " entered beside " + beside[i] +
+                            ", and a lag and a delay are one phase lag at the record's frequencies";
+      }
       if (tentative && !shows_change) f.evidence += "; every value lies within 2 calibrated sigma of the base's: tentative";
       (tentative ? result.tentative : kept).push_back(std::move(f));
     }
@@ -2445,15 +2449,8 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
       for (const Alternative& a : f.alternatives)
         rivals += "; " + a.effect + " fits almost as well in place of " + f.name + " (cost " + fmt(a.cost) + ")";
       indistinct = indistinct || !distinct(f);
-      if (f.effect == Effect::kActuatorLag || f.effect == Effect::kTimeDelay) {
-        const Effect other = f.effect == Effect::kActuatorLag ? Effect::kTimeDelay : Effect::kActuatorLag;
-        for (const auto* list : {&result.findings, &result.tentative})
-          for (const Finding& g : *list)
-            if (g.effect == other && g.delta_bic > f.delta_bic)
-              rivals += "; " + f.name + " entered beside " + g.name +
-                        ", and a lag and a delay are one phase lag at the record's frequencies";
-      }
     }
+    rivals += lag_beside_delay;
     result.message =
         "the fitted effects reduce the cost " + fmt(baseline) + " -> " + fmt(result.final_cost) +
         " but leave more than noise" + (misfit.empty() ? std::string() : " in " + misfit) +
