@@ -107,6 +107,10 @@ add_test(NAME validate_cli_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_
 # Its eight validations check the findings' numbers, the sanitizer 5x slower (128 s of both cores): Release pass only.
 # Under the sanitizer validate's pipeline runs in ulog_errors_test (a full validation) and the units' tests.
 set_tests_properties(validate_cli_test PROPERTIES PROCESSORS 2 LABELS release_only)
+# The independent generator's rotor-speed scaling against r50's linearisation at n = 0.95 and 1.0677 (r50 shares
+# no code with it): the generator before 64052f6 fails it on 14 of 34 derivatives.
+add_test(NAME rotor_speed_scaling_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/rotor_speed_scaling_test.py
+         $<TARGET_FILE:helisim>)
 # tests/validation/independent_test.py (a rotor speed 5 % low in an independent record must be found) is not
 # registered: it fails, the estimate right but 3.4 sigma off the base against the 5-sigma Wald rule (docs/validation.md,
 # issue 13 fourth part); run it by hand with the helisim binary.
