@@ -8,8 +8,8 @@
 /// Reliable with 1024 samples (10.24 s) of transient-local writer history: a reader that falls further behind than
 /// that loses the oldest samples (in lockstep none can, since no frame advances before every required service
 /// finished it), and a recorder restarted within 10 s receives every frame it missed. Over iceoryx shared memory
-/// Cyclone serves a late joiner only the durability-service history (1 sample): there a restarted recorder loses the
-/// frames it was down for (docs/runtime.md).
+/// Cyclone serves a late joiner only the durability-service history (1 sample) and repairs no lost sample, so
+/// `helisim run --shm` keeps the recorder on the loopback (docs/runtime.md).
 
 #include <cstdlib>
 #include <optional>

@@ -524,6 +524,11 @@ int main(int argc, char** argv) {
       roles[r->name]["pid"] = j.announced ? j.announcement.pid : 0;
       roles[r->name]["joined"] = j.announced;
     }
+    // The frame path's readers that iceoryx carries (with --shm: all three; docs/runtime.md, "QoS").
+    nlohmann::json on_shared_memory = nlohmann::json::array();
+    if (commands_in.shared_memory()) on_shared_memory.push_back(helisim::runtime::names::kActuators);
+    if (sensors_in.shared_memory()) on_shared_memory.push_back(helisim::runtime::names::kSensors);
+    if (ranging_in.shared_memory()) on_shared_memory.push_back(helisim::runtime::names::kRanging);
     nlohmann::json summary = {{"service", "dynamics"},
                               {"mode", o.mode},
                               {"domain", o.domain},
@@ -547,6 +552,7 @@ int main(int argc, char** argv) {
                               {"late_commands", late},
                               {"resent_frames", resent},
                               {"roles", roles},
+                              {"readers_on_shared_memory", on_shared_memory},
                               {"plant_faults", {{"rejected_commands", vehicle_state.faults.rejected_commands},
                                                 {"nonfinite_states", vehicle_state.faults.nonfinite_states},
                                                 {"invalid_ground_effect", vehicle_state.faults.invalid_ground_effect},

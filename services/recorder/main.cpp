@@ -291,6 +291,17 @@ int main(int argc, char** argv) {
                             {"not_fresh_command_frames", command_runs},
                             {"continue_warning", continue_warning},
                             {"joined_after_s", first_truth_s < 0.0 ? -1.0 : first_truth_s - o.started_s}};
+    // Which of its readers iceoryx carries: none under `helisim run --shm`, which starts the recorder on the loopback
+    // (run.cpp), so that what it misses is sent again.
+    nlohmann::json on_shared_memory = nlohmann::json::array();
+    const auto note_shared_memory = [&](const auto& reader, const char* topic) {
+      if (reader.shared_memory()) on_shared_memory.push_back(topic);
+    };
+    note_shared_memory(truth, names::kTruth), note_shared_memory(sensors, names::kSensors);
+    note_shared_memory(ranging, names::kRanging), note_shared_memory(actuators, names::kActuators);
+    note_shared_memory(clock, names::kFrameClock), note_shared_memory(environment, names::kEnvironment);
+    note_shared_memory(pilot, names::kPilot);
+    stats["readers_on_shared_memory"] = on_shared_memory;
     write_summary(o.summary_path, stats);
     return completed ? 0 : 4;
   });

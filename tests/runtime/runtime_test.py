@@ -98,6 +98,14 @@ def main():
         check("shared memory (iceoryx): completes, the same truth as over loopback",
               r.returncode == 0 and s.get("shared_memory") and all(np.array_equal(ta[n], tc[n]) for n in fields),
               (r.returncode, r.stderr[-2000:]))
+        # The frame path rides iceoryx; the recorder joins over the loopback, whose reliable DDSI sends again what it
+        # missed (over iceoryx the recorder lost 3-9 frames of every stream but the truth in about 1 run of 100
+        # under CPU load; docs/faults.md).
+        svc = s.get("services", {})
+        shm_readers = (svc.get("dynamics", {}).get("readers_on_shared_memory"),
+                       svc.get("recorder", {}).get("readers_on_shared_memory"))
+        check("shared memory: the dynamics' three answer readers on iceoryx, none of the recorder's",
+              shm_readers == (["helisim/actuators", "helisim/sensors", "helisim/ranging"], []), shm_readers)
         # The last frame under CPU load: a service that deleted its participant right after its last answer lost
         # that answer over iceoryx (CI: "frame 1000: not finished within 2 s by: sensors terrain"). With four busy
         # loops on 2 cores the binary before the fix failed so in 7 of 15 runs of 10 s and 4 of 19 of 3 s, the
