@@ -99,7 +99,7 @@ def main():
               r.returncode == 0 and s.get("shared_memory") and all(np.array_equal(ta[n], tc[n]) for n in fields),
               (r.returncode, r.stderr[-2000:]))
         # The frame path rides iceoryx; the recorder joins over the loopback, whose reliable DDSI sends again what it
-        # missed (over iceoryx the recorder lost 3-9 frames of every stream but the truth in about 1 run of 100
+        # missed (over iceoryx the recorder lost 2-10 frames of every stream but the truth in 3 of 250 runs
         # under CPU load; docs/faults.md).
         svc = s.get("services", {})
         shm_readers = (svc.get("dynamics", {}).get("readers_on_shared_memory"),

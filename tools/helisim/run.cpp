@@ -449,7 +449,7 @@ std::vector<Process> service_commands(const RunOptions& o, int domain, unsigned 
       if (played(o, role) != Played::nobody) extra["recorder"].insert(extra["recorder"].end(), {"--expect", role});
     // --shm: the recorder joins over the loopback alone (the same discovery, no iceoryx), so that its samples come
     // by reliable DDSI, whose writers send again what it missed. Cyclone 0.10 repairs nothing over iceoryx: under
-    // CPU load the recorder there lost 3-9 consecutive frames of every stream but the truth in about 1 run of 100
+    // CPU load the recorder there lost 2-10 consecutive frames of every stream but the truth in 3 of 250 runs
     // (docs/faults.md). A reader that only keeps off iceoryx in a shared-memory participant is no better: it sends
     // its acknowledgements to the writer's iceoryx locator, so the first sample it missed is never sent again.
     if (o.shared_memory && o.config.empty())
