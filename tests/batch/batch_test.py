@@ -189,7 +189,8 @@ check(sorted(resumed + done_before) == [f"run-{i:04d}.h5" for i in range(6)],
       f"--resume ran exactly the runs not complete ({sorted(resumed)})")
 check(all((os.stat("B/runs/" + n).st_ino, os.stat("B/runs/" + n).st_mtime_ns) == stat_before[n] for n in done_before),
       "the complete datasets were not run again")
-check(not [n for n in os.listdir("B/runs") if n.startswith(".")], "no temporary file left")
+left = [n for n in os.listdir("B/runs") if n.startswith(".")]
+check(not left, f"no temporary file left ({left})")
 B = manifest("B/manifest.csv")
 check(without_wall_clock(B) == without_wall_clock(A), "the resumed manifest equals the uninterrupted one (but wall time)")
 check(all(tables_equal(f"A/runs/run-{i:04d}.h5", f"B/runs/run-{i:04d}.h5") for i in range(6)),
