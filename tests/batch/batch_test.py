@@ -182,7 +182,24 @@ before = manifest("B/manifest.csv")
 check(all(os.path.exists("B/" + x["dataset"]) for x in before if x["status"] == "complete")
       and sum(x["status"] == "complete" for x in before) <= len(done_before),
       "the killed batch's manifest lists only complete datasets")
+# What a kill can leave beside the runs' own: write_atomically()'s temporaries cut short before their rename (a
+# scenario, the manifest, batch.json) and a recorder's second name for a taken dataset. Those of this shard's own
+# files go whatever host wrote them; batch.json's, shared by every shard, only when its writer was this host and is gone.
+dead = subprocess.Popen(["true"])
+dead.wait()
+host = os.uname().nodename
+planted_gone = ["B/runs/.run-0005.toml.othernode.12.tmp", "B/runs/.run-0004.tmp.1.h5", "B/.manifest.csv.othernode.12.tmp",
+                f"B/.batch.json.{host}.{dead.pid}.tmp"]
+planted_kept = ["B/.batch.json.othernode.12.tmp", "B/runs/.notes.txt"]
+for name in planted_gone + planted_kept:
+    with open(name, "w") as f:
+        f.write("partial")
 r = batch("plan.toml", "--out", "B", "--jobs", "2", "--resume")
+check(not [n for n in planted_gone if os.path.exists(n)] and all(os.path.exists(n) for n in planted_kept),
+      f"--resume removes a killed batch's temporaries, not another node's batch.json one "
+      f"(left {[n for n in planted_gone if os.path.exists(n)]}, kept {[n for n in planted_kept if os.path.exists(n)]})")
+for name in planted_kept:
+    os.remove(name)
 resumed = [json.loads(l)["id"] + ".h5" for l in r.stdout.splitlines() if json.loads(l)["status"] != "retry"]
 check(r.returncode == 0, f"--resume: exit 0 (got {r.returncode}: {r.stderr.strip()})")
 check(sorted(resumed + done_before) == [f"run-{i:04d}.h5" for i in range(6)],

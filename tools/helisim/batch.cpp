@@ -25,6 +25,7 @@
 #include <iostream>
 #include <limits>
 #include <map>
+#include <set>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
@@ -102,6 +103,56 @@ void write_atomically(const fs::path& path, const std::string& text) {
     throw std::runtime_error("writing " + tmp.string() + ": " + std::strerror(e));
   }
   if (rename(tmp.c_str(), path.c_str()) != 0) throw std::runtime_error("renaming " + tmp.string() + ": " + std::strerror(errno));
+}
+
+/// Removes what a batch of this shard killed before left behind (kill -9, a lost node):
+/// - the temporary datasets (`.<id>.tmp.h5`, or `.<id>.tmp.<k>.h5` when a recorder found the name taken), outputs
+///   and errors of the runs that were in flight;
+/// - the temporaries of write_atomically() cut short before their rename (`.<name>.<host>.<pid>.tmp`). Those of
+///   the files only this shard writes (its runs' scenarios, logs and failure records, its manifest) go whatever
+///   their host. A shared file's (batch.json, which every shard writes) goes only when its writer was this host and
+///   its pid is gone: a writer on another node may be alive.
+void remove_leftovers(const fs::path& dir, const fs::path& runs_dir, const std::vector<hb::RunSpec>& runs,
+                      const std::string& stem) {
+  char host[256] = "host";
+  gethostname(host, sizeof host - 1);
+  const auto starts = [](const std::string& s, const std::string& p) { return s.compare(0, p.size(), p) == 0; };
+  const auto ends = [](const std::string& s, const std::string& p) {
+    return s.size() >= p.size() && s.compare(s.size() - p.size(), p.size(), p) == 0;
+  };
+  std::set<std::string> owned = {stem + ".csv", stem + ".h5"}, run_ids;
+  for (const auto& r : runs) {
+    run_ids.insert(r.id);
+    for (const char* suffix : {".toml", ".log", ".failed.json", ".h5"}) owned.insert(r.id + suffix);
+  }
+  const auto leftover = [&](const std::string& name) {
+    if (name.size() < 2 || name[0] != '.') return false;
+    // `.<id>.out`, `.<id>.err`, `.<id>.tmp.h5`, `.<id>.tmp.<k>.h5`
+    const std::size_t dot = name.find('.', 1);
+    if (dot != std::string::npos && run_ids.count(name.substr(1, dot - 1))) {
+      const std::string rest = name.substr(dot);
+      if (rest == ".out" || rest == ".err" || (starts(rest, ".tmp.") && ends(rest, ".h5"))) return true;
+    }
+    if (!ends(name, ".tmp")) return false;
+    for (const auto& o : owned)
+      if (starts(name, "." + o + ".")) return true;
+    // `.<shared name>.<host>.<pid>.tmp` of a writer on this host that is gone
+    const std::string body = name.substr(0, name.size() - 4);
+    const std::size_t pid_at = body.rfind('.');
+    if (pid_at == std::string::npos || pid_at + 1 >= body.size()) return false;
+    const std::string pid_text = body.substr(pid_at + 1);
+    if (pid_text.find_first_not_of("0123456789") != std::string::npos) return false;
+    const std::string own_host = "." + std::string(host) + ".";
+    if (pid_at < own_host.size() - 1 || body.compare(pid_at + 1 - own_host.size(), own_host.size(), own_host) != 0)
+      return false;
+    const pid_t pid = static_cast<pid_t>(std::stol(pid_text));
+    return pid != getpid() && kill(pid, 0) != 0 && errno == ESRCH;
+  };
+  for (const fs::path& d : {dir, runs_dir}) {
+    std::error_code ec;
+    for (const auto& entry : fs::directory_iterator(d, ec))
+      if (entry.is_regular_file(ec) && leftover(entry.path().filename().string())) fs::remove(entry.path(), ec);
+  }
 }
 
 // ---- HDF5 attributes of a run's dataset -------------------------------------------------------------------------
@@ -684,9 +735,7 @@ int batch_command(const BatchOptions& o, std::ostream& out, std::ostream& err) {
   const std::string stem = shards > 1 ? "manifest-shard-" + std::to_string(shard) + "-of-" + std::to_string(shards)
                                       : "manifest";
   const std::string plan_abs = fs::absolute(o.plan).lexically_normal().string();
-  // Leftovers of a batch killed here before: temporary datasets and outputs of runs that were in flight.
-  for (const auto& r : runs)
-    for (const char* suffix : {".tmp.h5", ".out", ".err"}) fs::remove(runs_dir / ("." + r.id + suffix));
+  remove_leftovers(dir, runs_dir, runs, stem);
 
   std::map<int, Result> results;
   std::vector<std::size_t> todo;
