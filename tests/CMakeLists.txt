@@ -141,12 +141,19 @@ set_tests_properties(independent_10hz_test PROPERTIES TIMEOUT 300 PROCESSORS 2 S
 # the contest, 23338008 (on both machines) before the price of an added effect (max_channel_worsening), 6402 and 7106
 # before the alternative over effective residuals (issue 13, tenth part); and 50596203, where a payload whose values lie
 # within 2 calibrated sigma of the base's was named beside the delays (the fresh machine's CI batch, tenth part); and
-# 911805, a lag entered second beside the delays it then shrank (eleventh part): each must name no wrong effect.
-# (71829308 flips between this machine and the fresh one: docs/validation.md.)
+# 911805, a lag entered second beside the delays it then shrank (eleventh part); and 94198703, a pedal input_scale
+# entered second that shaved r's structural misfit (thirteenth part: later_misfit_fraction): each must name no wrong
+# effect. (71829308 flips between this machine and the fresh one: docs/validation.md.)
 add_test(NAME independent_lag_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
-         $<TARGET_FILE:helisim> --effects time_delay --record-seeds 5314401,5314406,23338008,6402,7106,50596203,911805
-         --only-false-findings)
+         $<TARGET_FILE:helisim> --effects time_delay
+         --record-seeds 5314401,5314406,23338008,6402,7106,50596203,911805,94198703 --only-false-findings)
 set_tests_properties(independent_lag_test PROPERTIES TIMEOUT 300 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
+# rotor_speed records at 10 Hz on which input_scale was named from the trim residuals alone (its time histories gained
+# 0.2 % or less of what it explained): the issue's 10 Hz table before the thirteenth part (max_trim_share). Each must
+# name no wrong effect.
+add_test(NAME independent_trim_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
+         $<TARGET_FILE:helisim> --effects rotor_speed --sample-hz 10 --record-seeds 6300,6301,6306,6307 --only-false-findings)
+set_tests_properties(independent_trim_test PROPERTIES TIMEOUT 300 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
 # Vibration pickups on the gyros (outside the vocabulary): 7504, where segment starts on the pickup's rates made an
 # inertia finding before issue 13's tenth part (GyroPickup), and three at 10 Hz near the record's Nyquist frequency
 # (6303, 6308, 6309) that were called clean, their residual's band missing the line. Each must be `unexplained`, with

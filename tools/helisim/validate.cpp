@@ -128,6 +128,7 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
                         {"gain", f.gain},
                         {"delta_bic", f.delta_bic},
                         {"channel_cost_reduction", named(f.channel_cost_reduction)},
+                        {"trim_share", f.trim_share},
                         {"misfit_share", f.misfit_share},
                         {"contested_by", contests},
                         {"evidence", f.evidence}});

@@ -2304,10 +2304,12 @@ ResidualEvidence residual_evidence(const Prepared& prep, const std::vector<doubl
 
 /// Per channel: which channels the final model still misfits, and for each vehicle-side finding what it explains
 /// in each channel (the final model replayed with that effect's parameters at the base's values) and the share of it
-/// that lies in misfit channels where it leaves more misfit (final cost minus the noise level 1) than it explains:
-/// there the effect may be absorbing a misfit no candidate explains.
+/// that lies in misfit channels where it leaves more misfit (final cost minus the noise level 1) than it explains
+/// (than later_misfit_fraction of it, for a finding beside a stronger one): there the effect may be absorbing a
+/// misfit no candidate explains. And the share of what it explains that lies in the trim residuals (trim_share).
 void channel_attribution(const Problem& pr, const ExtensionValues& nominal, const ExtensionValues& final_ext,
-                         const std::vector<double>& after, std::vector<Finding>& findings,
+                         const std::vector<double>& after, const std::vector<double>& res_after,
+                         std::vector<Finding>& findings,
                          ValidationResult& result) {
   const Prepared& prep = *pr.prep;
   const ValidationOptions& o = *pr.settings;
@@ -2327,6 +2329,11 @@ void channel_attribution(const Problem& pr, const ExtensionValues& nominal, cons
     if (!effect_info(f.effect).sensor_side) vehicle.push_back(&f);
   parallel_for(o.threads, vehicle.size(), [&](std::size_t i) {
     Finding& f = *vehicle[i];
+    // A finding that entered after a stronger one fitted what that one left (in a record from another model, mostly
+    // the structural misfit): it must explain more than 1 / later_misfit_fraction times the misfit it leaves.
+    bool later = false;
+    for (const Finding* g : vehicle) later = later || g->delta_bic > f.delta_bic;
+    const double fraction = later ? o.later_misfit_fraction : 1.0;
     ExtensionValues without = final_ext;
     for (int j : effect_info(f.effect).params) without[j] = nominal[j];
     std::vector<double> res(prep.residual_count);
@@ -2342,9 +2349,14 @@ void channel_attribution(const Problem& pr, const ExtensionValues& nominal, cons
       // part of the signal: its true noise level may be anywhere below the estimate, so all of the cost left there
       // may be misfit, and the test becomes cost left (rather than cost left - 1) against what the effect explains.
       const bool resolved = prep.noise_resolved[prep.compared[c]];
-      if ((misfit[c] && after[c] - 1.0 > d) || (!resolved && after[c] > d)) bad += d;
+      if ((misfit[c] && after[c] - 1.0 > fraction * d) || (!resolved && after[c] > d)) bad += d;
     }
     f.misfit_share = all > 0.0 ? bad / all : 0.0;
+    const int nc = static_cast<int>(after.size());
+    double histories = 0.0, trim = 0.0;
+    for (std::size_t q = 0; q < res.size(); ++q)
+      (q < static_cast<std::size_t>(nc) * prep.n ? histories : trim) += res[q] * res[q] - res_after[q] * res_after[q];
+    f.trim_share = trim <= 0.0 ? 0.0 : trim / (std::max(histories, 0.0) + trim);
   });
   result.replays += static_cast<int>(vehicle.size());
 }
@@ -2395,10 +2407,17 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
     for (std::size_t i = 0; i < result.findings.size(); ++i) {
       Finding& f = result.findings[i];
       const bool shows_change = distinct(f);
+      // The time histories are the evidence of a change of the vehicle. A finding whose gain lies almost all in the
+      // six trim residuals rests on the model's trim, which they take as exact (r50's and Table 5.1's trims differ
+      // by up to 2.3 mrad): a structural offset of the trim that no candidate is meant to absorb.
+      const bool on_trim = !effect_info(f.effect).sensor_side && f.trim_share > o.max_trim_share;
       const bool tentative = !effect_info(f.effect).sensor_side &&
                              ((over && result.misfit_channels.empty()) || f.misfit_share > o.misfit_share ||
                               !f.contested_by.empty() || (missed && !f.alternatives.empty()) || !shows_change ||
-                              beside[i]);
+                              beside[i] || on_trim);
+      if (on_trim)
+        f.evidence += "; " + fmt(100.0 * f.trim_share, 3) + " % of what it explains lies in the trim residuals, " +
+                      "not in the time histories: tentative";
       if (beside[i]) {
         f.evidence += std::string("; found beside ") + beside[i] + ", which entered first: a lag and a delay are one " +
                       "phase lag at the record's frequencies, so the record does not separate them: tentative";
@@ -2442,8 +2461,9 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
                   " fits " + k.channel + " to " +
                   fmt(k.rival_channel_cost) + ", where the final model leaves " + fmt(k.channel_cost);
     const char* verb = result.tentative.size() > 1 ? " are" : " is";
-    bool by_share = false, ambiguous = false, indistinct = false;
+    bool by_share = false, ambiguous = false, indistinct = false, on_trim = false;
     for (const Finding& f : result.tentative) {
+      on_trim = on_trim || (!effect_info(f.effect).sensor_side && f.trim_share > o.max_trim_share);
       by_share = by_share || f.misfit_share > o.misfit_share;
       ambiguous = ambiguous || (f.contested_by.empty() && f.misfit_share <= o.misfit_share && !f.alternatives.empty());
       for (const Alternative& a : f.alternatives)
@@ -2453,12 +2473,15 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
     rivals += lag_beside_delay;
     result.message =
         "the fitted effects reduce the cost " + fmt(baseline) + " -> " + fmt(result.final_cost) +
-        " but leave more than noise" + (misfit.empty() ? std::string() : " in " + misfit) +
+        (over || !misfit.empty() ? " but leave more than noise" + (misfit.empty() ? std::string() : " in " + misfit)
+                                 : std::string()) +
         (found.empty() ? std::string() : "; found: " + found) +
         (names.empty() ? std::string()
                        : "; " + names + verb + " tentative, not " +
                              (result.tentative.size() > 1 ? "findings (" : "a finding (") +
-                             (by_share && !unresolved.empty()
+                             (on_trim ? std::string("what it explains lies almost all in the trim residuals, ") +
+                                            "which take the model's trim as exact, not in the time histories"
+                              : by_share && !unresolved.empty()
                                   ? "what it explains lies mostly where more misfit is left" +
                                         (misfit.empty() ? std::string() : ", in " + misfit) +
                                         ", or where the record's sampling does not resolve the noise, in " + unresolved
@@ -2561,7 +2584,7 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   // The final model's cost per compared channel: what the contests and the per-channel verdict judge.
   const std::vector<double> final_channel_cost = channel_costs(prep, res_after);
   contested(prep, sel, final_channel_cost, settings, findings);
-  channel_attribution(pr, nominal, sel.current.ext, final_channel_cost, findings, result);
+  channel_attribution(pr, nominal, sel.current.ext, final_channel_cost, res_after, findings, result);
   std::stable_sort(findings.begin(), findings.end(),
                    [](const Finding& a, const Finding& b) { return a.delta_bic > b.delta_bic; });
   result.findings = findings;

@@ -68,6 +68,16 @@ struct ValidationOptions {
   double misfit_channel_cost = 2.0;  ///< a channel whose final cost is above this is misfit (twice the noise power)
   /// A vehicle-side effect whose cost reduction lies more than this share in misfit channels is tentative.
   double misfit_share = 0.5;
+  /// A misfit channel counts towards an effect's misfit_share when the misfit it leaves there (final cost - 1) is
+  /// above this fraction of what it explains there: 1 for the strongest finding (it explains less than it leaves);
+  /// for one that entered after a stronger one, later_misfit_fraction. That one was fitted to what the first left,
+  /// most of which, in a record from another model, is the structural misfit: it must explain twice what it leaves
+  /// (2/3 of the channel's misfit), not only more than half (record 94198703, docs/validation.md thirteenth part).
+  double later_misfit_fraction = 0.5;
+  /// A vehicle-side effect with more than this share of its gain in the trim residuals (Finding::trim_share) is
+  /// tentative: its evidence is the model's trim, not the time histories. Measured on the independent records: true
+  /// findings at most 0.88 (10 Hz input_scale), the wrong input_scale of 10 Hz rotor_speed records 0.998-1.
+  double max_trim_share = 0.95;
   /// A finding is contested (tentative) when a rival fits a misfit channel to at most misfit_channel_cost and to at
   /// most 1/contest_ratio of the final model's cost there (2: half the residual power; the misfit threshold's factor).
   double contest_ratio = 2.0;
@@ -167,9 +177,15 @@ struct Finding {
   /// minus with them fitted (what the effect explains in that channel).
   std::vector<NamedValue> channel_cost_reduction;
   /// Share of the positive reductions that lies in channels the final model still misfits
-  /// (ValidationResult::misfit_channels) by more than this effect explains there (final cost - 1 > reduction), or in
+  /// (ValidationResult::misfit_channels) by more than this effect explains there (final cost - 1 > reduction; for a
+  /// finding with a stronger one beside it, > ValidationOptions::later_misfit_fraction of the reduction), or in
   /// channels whose noise the record does not resolve (ValidationResult::unresolved_noise_channels); 0 when none is.
   double misfit_share = 0.0;
+  /// Vehicle side: the share of what this effect explains (the final model's summed squared residuals with its
+  /// parameters at the base's values minus with them fitted) that lies in the trim residuals rather than the
+  /// time histories: trim / (max(histories, 0) + trim), 0 when the trim gains nothing, 1 when the histories gain
+  /// nothing.
+  double trim_share = 0.0;
   /// Rivals that fit to the noise a channel the final model misfits; a vehicle-side finding with any is tentative.
   std::vector<Contest> contested_by;
   std::string evidence;
