@@ -122,9 +122,9 @@ set_tests_properties(validate_hdf5_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds
 # effect outside the vocabulary (vibration: `unexplained`, its band holding the frequency); exit 77 without scipy.
 # Two validations at a time: two of ctest -j2's slots. Each effect is held to the checks its measured behaviour
 # supports (the script's CHECKS). rotor_speed is left out: it gets a confident wrong finding (input_scale, which
-# scales the control power as a faster rotor does) in 5 of 130 drawn records (seeds 61, 64-75), so with drawn seeds
-# about a third of the runs would fail; run it with the script's default --effects (docs/validation.md, tenth and
-# eleventh parts).
+# scales the control power as a faster rotor does) in 4 of 130 drawn records (seeds 61, 64-75; 5 before the
+# thirteenth part's trim rule), so with drawn seeds about a quarter of the runs would fail; run it with the script's
+# default --effects (docs/validation.md, tenth, eleventh and thirteenth parts).
 # time_delay joined in the tenth part: 0 wrong in 120 drawn records.
 add_test(NAME independent_batch_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
          $<TARGET_FILE:helisim> --effects none,control_phase,input_scale,sensor_bias,sensor_scale,time_delay,vibration)
