@@ -268,6 +268,27 @@ with tempfile.TemporaryDirectory() as tmp:
     check_rule(n, "independent nominal record")
     check_stop(n, "independent nominal record")
 
+    # What the message says of the thirteenth part's two rules (docs/validation.md), on independent records:
+    # - 94198703 (delays): a pedal input_scale entered beside the stronger delays and left in r more than half of what
+    #   it explains there; it is tentative, and the message says why;
+    # - 10 Hz rotor_speed 6307: input_scale's gain lies almost all (0.998) in the trim residuals.
+    def independent(name, seed, effect, rate):
+        path = os.path.join(tmp, name)
+        subprocess.run(["/usr/bin/python3", os.path.join(os.path.dirname(os.path.abspath(__file__)), "independent_records.py"),
+                        path, "--seed", str(seed), "--effect", effect, "--duration", "20", "--servo-wn", "0",
+                        "--gust-sigma", "0", "--colour-sigma", "0", "--sample-hz", rate], check=True)
+        return json.loads(run("validate", "--data", path, "--json").stdout)
+    later = independent("later.csv", 94198703, "time_delay", "100")
+    check([f["effect"] for f in later["findings"]] == ["time_delay"]
+          and [f["effect"] for f in later["tentative_findings"]] == ["input_scale"]
+          and "input_scale entered beside the stronger time_delay, and so must explain 2 times" in later["message"],
+          f"94198703: time_delay found, input_scale tentative beside it: {later['message']}")
+    on_trim = independent("on_trim.csv", 6307, "rotor_speed", "10")
+    shares = [f["trim_share"] for f in on_trim["tentative_findings"] if f["effect"] == "input_scale"]
+    check(not on_trim["findings"] and shares and shares[0] > 0.95
+          and "almost all in the trim residuals" in on_trim["message"],
+          f"10 Hz rotor_speed 6307: input_scale tentative on the trim ({shares}): {on_trim['message']}")
+
     # A gyro scale factor from the kinematics of a 10 Hz record (independent sensor_scale record 6100, every tenth
     # sample): the trapezoid at 0.1 s misses the roll rate's fast part, and roll barely moves in a hover, so the
     # roll scale's sigma (about 0.22 here) is above 25 % of its range (0.6): null, with the reason, never a number

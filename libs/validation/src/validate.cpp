@@ -2469,6 +2469,17 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
       for (const Alternative& a : f.alternatives)
         rivals += "; " + a.effect + " fits almost as well in place of " + f.name + " (cost " + fmt(a.cost) + ")";
       indistinct = indistinct || !distinct(f);
+      // Beside a stronger finding the share counts a channel where the misfit left is above later_misfit_fraction
+      // of what the effect explains: say so, since it may explain more there than it leaves.
+      if (f.misfit_share > o.misfit_share && !effect_info(f.effect).sensor_side) {
+        const Finding* stronger = nullptr;
+        for (const std::vector<Finding>* list : {&result.findings, &result.tentative})
+          for (const Finding& g : *list)
+            if (!stronger && &g != &f && !effect_info(g.effect).sensor_side && g.delta_bic > f.delta_bic) stronger = &g;
+        if (stronger)
+          rivals += "; " + f.name + " entered beside the stronger " + stronger->name + ", and so must explain " +
+                    fmt(1.0 / o.later_misfit_fraction) + " times the misfit it leaves in a channel";
+      }
     }
     rivals += lag_beside_delay;
     result.message =
