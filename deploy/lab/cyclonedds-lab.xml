@@ -7,8 +7,8 @@
      The defaults are the two "hosts" of deploy/lab/netns.sh (network namespaces on one machine, 10.77.0.1 and
      10.77.0.2), which tests/runtime/netns_test.py runs. For a real lab, replace the Peer addresses with the hosts'
      addresses, one Peer per host. Services on one host still use shared memory when that host's file turns on
-     <SharedMemory> (see ../cyclonedds-shm.xml) and iox-roudi runs there. Give the recorder a file without it, as
-     helisim run does with shared memory: over iceoryx Cyclone 0.10 sends no lost sample again (docs/faults.md). -->
+     <SharedMemory> (see ../cyclonedds-shm.xml) and iox-roudi runs there. Start the recorder with --no-shared-memory,
+     as helisim run does with shared memory: over iceoryx Cyclone 0.10 sends no lost sample again (docs/faults.md). -->
 <CycloneDDS xmlns="https://cdds.io/config">
   <Domain Id="any">
     <General>

@@ -57,6 +57,9 @@ struct ServiceOptions {
   /// timeout) for the first frame.
   double join_timeout_s = 20.0;
   std::string config_path;   ///< Cyclone DDS XML (lab deployment: interfaces, peers, shared memory); empty: CYCLONEDDS_URI
+  /// Join without iceoryx whatever the configuration says (its <SharedMemory> turned off after it): the recorder
+  /// under shared memory, whose lost samples only reliable DDSI sends again (docs/faults.md).
+  bool no_shared_memory = false;
   int realtime_priority = 45;  ///< SCHED_FIFO priority in real time; set before parsing (dynamics 50, recorder 40)
   std::string realtime_warning;  ///< filled at parse time: empty when memory is locked and SCHED_FIFO was granted
   double started_s = 0.0;  ///< monotonic time when the options were parsed (the process's start, for rejoin times)
@@ -104,20 +107,28 @@ inline void add_service_options(CLI::App& app, ServiceOptions& o) {
       ->check(CLI::Range(0.1, 600.0));
   app.add_option("--config", o.config_path, "Cyclone DDS XML configuration (deploy/lab/*.xml); default CYCLONEDDS_URI")
       ->check(CLI::ExistingFile);
+  app.add_flag("--no-shared-memory", o.no_shared_memory,
+               "join without iceoryx whatever --config or CYCLONEDDS_URI says (the rest of the configuration kept)");
   app.add_option("--expect-readers", o.expect_output_readers,
                  "announce once the output topic's writer has matched this many readers (bounded by --join-timeout)")
       ->check(CLI::Range(0, 16));
   app.parse_complete_callback([&o] {
     o.started_s = monotonic_s();
     install_stop_handlers();
-    if (!o.config_path.empty()) {
-      const std::string uri = "file://" + std::filesystem::absolute(o.config_path).string();
+    if (!o.config_path.empty() || o.no_shared_memory) {
+      // A later entry of Cyclone's configuration list overrides an earlier one's settings.
+      std::string uri = o.config_path.empty() ? (std::getenv("CYCLONEDDS_URI") ? std::getenv("CYCLONEDDS_URI") : "")
+                                              : "file://" + std::filesystem::absolute(o.config_path).string();
+      if (o.no_shared_memory)
+        uri += std::string(uri.empty() ? "" : ",") +
+               "<CycloneDDS><Domain Id=\"any\"><SharedMemory><Enable>false</Enable></SharedMemory></Domain></CycloneDDS>";
       setenv("CYCLONEDDS_URI", uri.c_str(), 1);
       try {
         detail::configured_domain() = std::make_unique<dds::Domain>(o.domain, uri);
       } catch (const dds::Error& e) {
-        throw CLI::ValidationError("--config", o.config_path + ": Cyclone DDS rejected the configuration (" +
-                                                   e.what() + "; its reason is printed above)");
+        throw CLI::ValidationError("--config", (o.config_path.empty() ? uri : o.config_path) +
+                                                   ": Cyclone DDS rejected the configuration (" + e.what() +
+                                                   "; its reason is printed above)");
       }
     }
     o.realtime_warning = enter_realtime(o, o.realtime_priority);

@@ -9,7 +9,7 @@
 /// that loses the oldest samples (in lockstep none can, since no frame advances before every required service
 /// finished it), and a recorder restarted within 10 s receives every frame it missed. Over iceoryx shared memory
 /// Cyclone serves a late joiner only the durability-service history (1 sample) and repairs no lost sample, so
-/// `helisim run --shm` keeps the recorder on the loopback (docs/runtime.md).
+/// `helisim run --shm` keeps the recorder off iceoryx (`--no-shared-memory`, docs/runtime.md).
 
 #include <cstdlib>
 #include <optional>

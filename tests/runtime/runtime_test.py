@@ -20,6 +20,7 @@ import numpy as np
 
 TOOL = sys.argv[1]
 BIN = os.path.dirname(TOOL)
+DEPLOY = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "deploy")
 RESULTS = []
 
 
@@ -106,6 +107,16 @@ def main():
                        svc.get("recorder", {}).get("readers_on_shared_memory"))
         check("shared memory: the dynamics' three answer readers on iceoryx, none of the recorder's",
               shm_readers == (["helisim/actuators", "helisim/sensors", "helisim/ranging"], []), shm_readers)
+        # The same with the user's own configuration turning shared memory on (a lab's --config): the recorder's
+        # <SharedMemory> is turned off after it (--no-shared-memory); before, it got the file unchanged.
+        r = run("--duration", "2", "--seed", "7", "--shm", "--config", os.path.join(DEPLOY, "cyclonedds-shm.xml"),
+                "--out", os.path.join(tmp, "shm_config.h5"))
+        svc = (json.loads(r.stdout) if r.stdout else {}).get("services", {})
+        shm_readers = (svc.get("dynamics", {}).get("readers_on_shared_memory"),
+                       svc.get("recorder", {}).get("readers_on_shared_memory"))
+        check("shared memory from --config: the dynamics' readers on iceoryx, none of the recorder's",
+              r.returncode == 0 and shm_readers == (["helisim/actuators", "helisim/sensors", "helisim/ranging"], []),
+              (r.returncode, shm_readers, r.stderr[-500:]))
         # The last frame under CPU load: a service that deleted its participant right after its last answer lost
         # that answer over iceoryx (CI: "frame 1000: not finished within 2 s by: sensors terrain"). With four busy
         # loops on 2 cores the binary before the fix failed so in 7 of 15 runs of 10 s and 4 of 19 of 3 s, the

@@ -447,14 +447,13 @@ std::vector<Process> service_commands(const RunOptions& o, int domain, unsigned 
     extra["recorder"].insert(extra["recorder"].end(), wind_args.begin(), wind_args.end());
     for (const char* role : {"sensors", "terrain", "controller"})
       if (played(o, role) != Played::nobody) extra["recorder"].insert(extra["recorder"].end(), {"--expect", role});
-    // --shm: the recorder joins over the loopback alone (the same discovery, no iceoryx), so that its samples come
-    // by reliable DDSI, whose writers send again what it missed. Cyclone 0.10 repairs nothing over iceoryx: under
-    // CPU load the recorder there lost 2-10 consecutive frames of every stream but the truth in 3 of 250 runs
-    // (docs/faults.md). A reader that only keeps off iceoryx in a shared-memory participant is no better: it sends
-    // its acknowledgements to the writer's iceoryx locator, so the first sample it missed is never sent again.
-    if (o.shared_memory && o.config.empty())
-      extra["recorder"].insert(extra["recorder"].end(),
-                               {"--config", (fs::path(HELISIM_DEPLOY_DIR) / "cyclonedds-local.xml").string()});
+    // --shm: the recorder joins without iceoryx (the run's configuration, or the user's --config, with its
+    // <SharedMemory> turned off), so that its samples come by reliable DDSI, whose writers send again what it
+    // missed. Cyclone 0.10 repairs nothing over iceoryx: under CPU load the recorder there lost 2-10 consecutive
+    // frames of every stream but the truth in 3 of 250 runs (docs/faults.md). A reader that only keeps off iceoryx
+    // in a shared-memory participant is no better: it sends its acknowledgements to the writer's iceoryx locator, so
+    // the first sample it missed is never sent again.
+    if (o.shared_memory) extra["recorder"].push_back("--no-shared-memory");
   }
   extra["terrain"] = {"--terrain", o.terrain, "--backend", o.terrain_backend, "--seed", std::to_string(o.seed)};
   // Each answering service announces once the played roles that read its answers (the dynamics among them: an
