@@ -102,21 +102,20 @@ def main():
         # The frame path rides iceoryx; the recorder joins over the loopback, whose reliable DDSI sends again what it
         # missed (over iceoryx the recorder lost 2-10 frames of every stream but the truth in 3 of 250 runs
         # under CPU load; docs/faults.md).
-        svc = s.get("services", {})
-        shm_readers = (svc.get("dynamics", {}).get("readers_on_shared_memory"),
-                       svc.get("recorder", {}).get("readers_on_shared_memory"))
+        def shm_readers(summary):
+            svc = summary.get("services", {})
+            return (svc.get("dynamics", {}).get("readers_on_shared_memory"),
+                    svc.get("recorder", {}).get("readers_on_shared_memory"))
+        expected = (["helisim/actuators", "helisim/sensors", "helisim/ranging"], [])
         check("shared memory: the dynamics' three answer readers on iceoryx, none of the recorder's",
-              shm_readers == (["helisim/actuators", "helisim/sensors", "helisim/ranging"], []), shm_readers)
+              shm_readers(s) == expected, shm_readers(s))
         # The same with the user's own configuration turning shared memory on (a lab's --config): the recorder's
         # <SharedMemory> is turned off after it (--no-shared-memory); before, it got the file unchanged.
         r = run("--duration", "2", "--seed", "7", "--shm", "--config", os.path.join(DEPLOY, "cyclonedds-shm.xml"),
                 "--out", os.path.join(tmp, "shm_config.h5"))
-        svc = (json.loads(r.stdout) if r.stdout else {}).get("services", {})
-        shm_readers = (svc.get("dynamics", {}).get("readers_on_shared_memory"),
-                       svc.get("recorder", {}).get("readers_on_shared_memory"))
+        got = shm_readers(json.loads(r.stdout) if r.stdout else {})
         check("shared memory from --config: the dynamics' readers on iceoryx, none of the recorder's",
-              r.returncode == 0 and shm_readers == (["helisim/actuators", "helisim/sensors", "helisim/ranging"], []),
-              (r.returncode, shm_readers, r.stderr[-500:]))
+              r.returncode == 0 and got == expected, (r.returncode, got, r.stderr[-500:]))
         # The last frame under CPU load: a service that deleted its participant right after its last answer lost
         # that answer over iceoryx (CI: "frame 1000: not finished within 2 s by: sensors terrain"). With four busy
         # loops on 2 cores the binary before the fix failed so in 7 of 15 runs of 10 s and 4 of 19 of 3 s, the

@@ -72,11 +72,15 @@ bool is_enospc(int e) { return e == ENOSPC || e == EDQUOT; }
 
 /// The temporary file beside `path` that this process writes before its rename: named by host and pid, so that the
 /// tasks of one Slurm array writing the same shared file (batch.json) never open, truncate or rename each other's.
-fs::path temporary_beside(const fs::path& path) {
+std::string host_name() {
   char host[256] = "host";
   gethostname(host, sizeof host - 1);
+  return host;
+}
+
+fs::path temporary_beside(const fs::path& path) {
   return path.parent_path() /
-         ("." + path.filename().string() + "." + host + "." + std::to_string(getpid()) + ".tmp");
+         ("." + path.filename().string() + "." + host_name() + "." + std::to_string(getpid()) + ".tmp");
 }
 
 /// Writes `text` to `path` through a temporary file and a rename: readers see the old file or the new one.
@@ -114,8 +118,6 @@ void write_atomically(const fs::path& path, const std::string& text) {
 ///   its pid is gone: a writer on another node may be alive.
 void remove_leftovers(const fs::path& dir, const fs::path& runs_dir, const std::vector<hb::RunSpec>& runs,
                       const std::string& stem) {
-  char host[256] = "host";
-  gethostname(host, sizeof host - 1);
   const auto starts = [](const std::string& s, const std::string& p) { return s.compare(0, p.size(), p) == 0; };
   const auto ends = [](const std::string& s, const std::string& p) {
     return s.size() >= p.size() && s.compare(s.size() - p.size(), p.size(), p) == 0;
@@ -123,7 +125,7 @@ void remove_leftovers(const fs::path& dir, const fs::path& runs_dir, const std::
   std::set<std::string> owned = {stem + ".csv", stem + ".h5"}, run_ids;
   for (const auto& r : runs) {
     run_ids.insert(r.id);
-    for (const char* suffix : {".toml", ".log", ".failed.json", ".h5"}) owned.insert(r.id + suffix);
+    for (const char* suffix : {".toml", ".log", ".failed.json"}) owned.insert(r.id + suffix);
   }
   const auto leftover = [&](const std::string& name) {
     if (name.size() < 2 || name[0] != '.') return false;
@@ -142,7 +144,7 @@ void remove_leftovers(const fs::path& dir, const fs::path& runs_dir, const std::
     if (pid_at == std::string::npos || pid_at + 1 >= body.size()) return false;
     const std::string pid_text = body.substr(pid_at + 1);
     if (pid_text.find_first_not_of("0123456789") != std::string::npos) return false;
-    const std::string own_host = "." + std::string(host) + ".";
+    const std::string own_host = "." + host_name() + ".";
     if (pid_at < own_host.size() - 1 || body.compare(pid_at + 1 - own_host.size(), own_host.size(), own_host) != 0)
       return false;
     const pid_t pid = static_cast<pid_t>(std::stol(pid_text));

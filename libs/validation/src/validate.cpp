@@ -2302,6 +2302,14 @@ ResidualEvidence residual_evidence(const Prepared& prep, const std::vector<doubl
   return ev;
 }
 
+/// The first vehicle-side finding of `in` other than `f` with a larger ΔBIC than `f`'s (one that entered before it, or
+/// would have): nullptr when `f` is the strongest.
+const Finding* stronger_vehicle_finding(const Finding& f, const std::vector<Finding>& in) {
+  for (const Finding& g : in)
+    if (&g != &f && !effect_info(g.effect).sensor_side && g.delta_bic > f.delta_bic) return &g;
+  return nullptr;
+}
+
 /// Per channel: which channels the final model still misfits, and for each vehicle-side finding what it explains
 /// in each channel (the final model replayed with that effect's parameters at the base's values) and the share of it
 /// that lies in misfit channels where it leaves more misfit (final cost minus the noise level 1) than it explains
@@ -2331,9 +2339,7 @@ void channel_attribution(const Problem& pr, const ExtensionValues& nominal, cons
     Finding& f = *vehicle[i];
     // A finding that entered after a stronger one fitted what that one left (in a record from another model, mostly
     // the structural misfit): it must explain more than 1 / later_misfit_fraction times the misfit it leaves.
-    bool later = false;
-    for (const Finding* g : vehicle) later = later || g->delta_bic > f.delta_bic;
-    const double fraction = later ? o.later_misfit_fraction : 1.0;
+    const double fraction = stronger_vehicle_finding(f, findings) ? o.later_misfit_fraction : 1.0;
     ExtensionValues without = final_ext;
     for (int j : effect_info(f.effect).params) without[j] = nominal[j];
     std::vector<double> res(prep.residual_count);
@@ -2385,6 +2391,12 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
     }
     return false;
   };
+  // The time histories are the evidence of a change of the vehicle. A finding whose gain lies almost all in the six
+  // trim residuals rests on the model's trim, which they take as exact (r50's and Table 5.1's trims differ by up to
+  // 2.3 mrad): a structural offset of the trim that no candidate is meant to absorb.
+  auto rests_on_trim = [&](const Finding& f) {
+    return !effect_info(f.effect).sensor_side && f.trim_share > o.max_trim_share;
+  };
   std::string lag_beside_delay;  // the pair rule's words for the message, one per finding it made tentative
   {
     std::vector<Finding> kept;
@@ -2407,10 +2419,7 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
     for (std::size_t i = 0; i < result.findings.size(); ++i) {
       Finding& f = result.findings[i];
       const bool shows_change = distinct(f);
-      // The time histories are the evidence of a change of the vehicle. A finding whose gain lies almost all in the
-      // six trim residuals rests on the model's trim, which they take as exact (r50's and Table 5.1's trims differ
-      // by up to 2.3 mrad): a structural offset of the trim that no candidate is meant to absorb.
-      const bool on_trim = !effect_info(f.effect).sensor_side && f.trim_share > o.max_trim_share;
+      const bool on_trim = rests_on_trim(f);
       const bool tentative = !effect_info(f.effect).sensor_side &&
                              ((over && result.misfit_channels.empty()) || f.misfit_share > o.misfit_share ||
                               !f.contested_by.empty() || (missed && !f.alternatives.empty()) || !shows_change ||
@@ -2463,7 +2472,7 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
     const char* verb = result.tentative.size() > 1 ? " are" : " is";
     bool by_share = false, ambiguous = false, indistinct = false, on_trim = false;
     for (const Finding& f : result.tentative) {
-      on_trim = on_trim || (!effect_info(f.effect).sensor_side && f.trim_share > o.max_trim_share);
+      on_trim = on_trim || rests_on_trim(f);
       by_share = by_share || f.misfit_share > o.misfit_share;
       ambiguous = ambiguous || (f.contested_by.empty() && f.misfit_share <= o.misfit_share && !f.alternatives.empty());
       for (const Alternative& a : f.alternatives)
@@ -2472,10 +2481,8 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
       // Beside a stronger finding the share counts a channel where the misfit left is above later_misfit_fraction
       // of what the effect explains: say so, since it may explain more there than it leaves.
       if (f.misfit_share > o.misfit_share && !effect_info(f.effect).sensor_side) {
-        const Finding* stronger = nullptr;
-        for (const std::vector<Finding>* list : {&result.findings, &result.tentative})
-          for (const Finding& g : *list)
-            if (!stronger && &g != &f && !effect_info(g.effect).sensor_side && g.delta_bic > f.delta_bic) stronger = &g;
+        const Finding* stronger = stronger_vehicle_finding(f, result.findings);
+        if (!stronger) stronger = stronger_vehicle_finding(f, result.tentative);
         if (stronger)
           rivals += "; " + f.name + " entered beside the stronger " + stronger->name + ", and so must explain " +
                     fmt(1.0 / o.later_misfit_fraction) + " times the misfit it leaves in a channel";
