@@ -109,7 +109,7 @@ def main():
                                          "baseline": r["baseline"]["cost"], "final": r["final"]["cost"],
                                          "findings": r["findings"], "residual": r["residual"],
                                          "tentative_findings": r.get("tentative_findings", []),
-                                         "gyro_pickup": r.get("gyro_pickup")}) + "\n")
+                                         "gyro_pickup": r.get("gyro_pickup"), "record": r.get("record")}) + "\n")
     return summarise(results, effects, servos, o.check, base)
 
 

@@ -154,6 +154,16 @@ set_tests_properties(independent_lag_test PROPERTIES TIMEOUT 300 PROCESSORS 2 SK
 add_test(NAME independent_trim_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
          $<TARGET_FILE:helisim> --effects rotor_speed --sample-hz 10 --record-seeds 6300,6301,6306,6307 --only-false-findings)
 set_tests_properties(independent_trim_test PROPERTIES TIMEOUT 300 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
+# The issue's 10 Hz table records of input_scale and time_delay (seed 63), outside the records the coarse-record
+# floors were trained on (seeds 71, 72): at 10 Hz the interpolated inputs bias the scales low and the delays by up to
+# a third of a sample, and before issue 13's fourteenth part (interpolation_scale_floor, interpolation_delay_floor)
+# 49 of 79 estimates held their truth inside +-2 sigma_cal (the committed docs/results/independent_batch10_10hz.jsonl).
+# Coverage and no wrong finding are checked; the p90 errors are printed (PARAM_TOL's delay resolution is 100 Hz's).
+add_test(NAME independent_10hz_coverage_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
+         $<TARGET_FILE:helisim> --effects input_scale,time_delay --sample-hz 10
+         --record-seeds 6300,6301,6302,6303,6304,6305,6306,6307,6308,6309 --skip-checks param)
+set_tests_properties(independent_10hz_coverage_test PROPERTIES TIMEOUT 300 PROCESSORS 2 SKIP_RETURN_CODE 77
+                     LABELS release_only)
 # Vibration pickups on the gyros (outside the vocabulary): 7504, where segment starts on the pickup's rates made an
 # inertia finding before issue 13's tenth part (GyroPickup), and three at 10 Hz near the record's Nyquist frequency
 # (6303, 6308, 6309) that were called clean, their residual's band missing the line. Each must be `unexplained`, with

@@ -27,8 +27,10 @@ effect's refit leaves the true one's estimates distorted and tentative, which th
 one of its parameters estimated (none null), each record's inputs moving over a segment (a premise measured on the
 record: see the check).
 
+`--skip-checks param,...` leaves those checks out of every effect's CHECKS (printed, not failed).
+
 Usage: independent_batch_test.py HELISIM [--records N] [--duration S] [--effects a,b] [--seed S] [--jobs J] [--sample-hz HZ]
-                                 [--record-seeds A,B,...]
+                                 [--record-seeds A,B,...] [--only-false-findings] [--all-parameters] [--skip-checks a,b]
 """
 import argparse
 import concurrent.futures
@@ -166,7 +168,14 @@ def main():
                     help="the records' rate (the generator's --sample-hz: every k-th sample of its 100 Hz flight)")
     ap.add_argument("--all-parameters", action="store_true",
                     help="every finding of the hidden effect estimates all its parameters (none null)")
+    ap.add_argument("--skip-checks", default="",
+                    help="leave these of an effect's CHECKS out (printed, not checked), e.g. 'param'")
     o = ap.parse_args()
+    skipped = set(filter(None, o.skip_checks.split(",")))
+    if skipped - {"detect", "honest", "param", "cover", "outside"}:
+        print(f"independent_batch_test.py: --skip-checks: '{o.skip_checks}' names no check (detect, honest, param, "
+              "cover, outside)")
+        return 2
     try:
         import numpy, scipy.linalg, scipy.stats  # noqa: F401  the generator's and min_count's
     except ImportError as e:
@@ -192,6 +201,7 @@ def main():
         rerun = (f"/usr/bin/python3 {os.path.abspath(__file__)} {o.helisim} --duration {o.duration:g} "
                  f"--effects {o.effects} --record-seeds {o.record_seeds}{rate}" +
                  (" --only-false-findings" if o.only_false_findings else "") +
+                 (f" --skip-checks {o.skip_checks}" if skipped else "") +
                  (" --all-parameters" if o.all_parameters else ""))
         print(f"record seeds {o.record_seeds}; re-run: {rerun}", flush=True)
     else:
@@ -212,7 +222,7 @@ def main():
     print("\neffect        records  detected honest (min)  false  parameter               p90 error (max)  in +-2 sigma_cal")
     for e in effects:
         rs = sorted(results[e], key=lambda x: x[0])
-        checks = CHECKS[e]
+        checks = CHECKS[e] - skipped
         # A regression set holds records chosen because they once failed: each must pass (rate checks need every one).
         need = len(rs) if o.record_seeds else min_count(len(rs))
         false = [s for s, _, r in rs if any(x["effect"] != e for x in r["findings"])]

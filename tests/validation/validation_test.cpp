@@ -150,6 +150,34 @@ TEST(Validation, TurbulenceCannotBeReplayed) {
   EXPECT_THROW(hv::validate(rec, base), helisim::InputError);
 }
 
+// The midpoint test of a 10 Hz record's inputs against its analytic values: white noise 1 (E[(u_k - (u_k-1 +
+// u_k+1)/2)^2] = 1.5 sigma^2), a sine (1 - cos w h)^2 / 1.5, a straight line 0, an input that never moves 0.
+TEST(Validation, InputInterpolationShareAtAnalyticPoints) {
+  const double h = 0.1, w = 2 * M_PI * 1.0;
+  const int n = 20000;
+  hv::FlightRecord rec;
+  std::srand(7);
+  for (int k = 0; k < n; ++k) {
+    const double t = k * h;
+    rec.time_s.push_back(t);
+    // Uniform on [-1, 1]: any white sequence gives 1; 12 summed uniforms are near-Gaussian.
+    double white = 0;
+    for (int j = 0; j < 12; ++j) white += 2.0 * std::rand() / RAND_MAX - 1.0;
+    rec.input_rad[0].push_back(0.01 * white);
+    rec.input_rad[1].push_back(0.02 * std::sin(w * t));
+    rec.input_rad[2].push_back(0.001 * t);
+    rec.input_rad[3].push_back(0.05);
+  }
+  // The start mean over the first 100 s (1001 samples), the share over the 1900 s after.
+  const auto s = hv::input_interpolation_share(rec, 100.0);
+  // 19000 samples: the ratio of two means of squares of a white sequence scatters by about sqrt(2 / n) ~ 1 %.
+  EXPECT_NEAR(s[0], 1.0, 0.05);
+  const double sine = std::pow(1.0 - std::cos(w * h), 2) / 1.5;  // 0.0243 at 1 Hz, 10 Hz
+  EXPECT_NEAR(s[1], sine, 0.02 * sine);  // the sine's mean square over a whole number of periods: 2 %
+  EXPECT_NEAR(s[2], 0.0, 1e-9);
+  EXPECT_EQ(s[3], 0.0);
+}
+
 TEST(Validation, NothingHiddenIsNoSignificantDiscrepancy) {
   for (double rate : {100.0, 10.0}) {
     hv::SyntheticSettings s;

@@ -121,6 +121,7 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
                         {"uncertainty_independent_segments", named(f.uncertainty_independent_segments)},
                         {"uncertainty_calibrated", named(f.uncertainty_calibrated)},
                         {"systematic_floor", named(f.systematic_floor)},
+                        {"history_information_share", named(f.history_information_share)},
                         {"not_identifiable", unknown},
                         {"alternatives", alternatives},
                         {"cost_before", f.cost_before},
@@ -226,6 +227,11 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
           {"compatibility", compat},
           {"gyro_pickup", gyro_pickup},
           {"frequency_domain", axes},
+          {"record", {{"sample_interval_s", r.record_interval_s},
+                      {"input_interpolation_share", {{"coll_mr", r.input_interpolation_share[0]},
+                                                     {"b1", r.input_interpolation_share[1]},
+                                                     {"a1", r.input_interpolation_share[2]},
+                                                     {"coll_tr", r.input_interpolation_share[3]}}}}},
           {"residual_count", r.residual_count},
           {"replays", r.replays}};
 }

@@ -94,6 +94,7 @@ struct Prepared {
   double psi0 = 0.0;
   int residual_count = 0;
   double record_dt_s = 0.0;  // the record's mean sample interval (its timing resolution)
+  std::array<double, kControlCount> input_interpolation_share{};  // ValidationResult::input_interpolation_share
 };
 
 /// White noise sigma of a sampled channel from its third differences, E[(d^3 y)^2] = 20 sigma^2, on every
@@ -407,6 +408,33 @@ void remove_gyro_pickup(Prepared& p) {
   }
 }
 
+}  // namespace
+
+std::array<double, kControlCount> input_interpolation_share(const FlightRecord& r, double t_from) {
+  std::array<double, kControlCount> share{};
+  const std::vector<double>& t = r.time_s;
+  for (int i = 0; i < kControlCount; ++i) {
+    const std::vector<double>& u = r.input_rad[i];
+    // The start mean: the samples up to t_from (validate's steady start).
+    double u0 = 0;
+    int count = 0;
+    for (std::size_t k = 0; k < t.size() && t[k] <= t_from; ++k, ++count) u0 += u[k];
+    u0 = count ? u0 / count : (u.empty() ? 0.0 : u.front());
+    double missed = 0, moved = 0;
+    for (std::size_t k = 1; k + 1 < t.size(); ++k) {
+      if (t[k] <= t_from) continue;
+      const double w = (t[k] - t[k - 1]) / (t[k + 1] - t[k - 1]);
+      const double m = u[k] - (u[k - 1] + w * (u[k + 1] - u[k - 1]));
+      missed += m * m;
+      moved += (u[k] - u0) * (u[k] - u0);
+    }
+    share[i] = moved > 0 ? missed / (1.5 * moved) : 0.0;
+  }
+  return share;
+}
+
+namespace {
+
 Prepared prepare_record(const FlightRecord& r, const ValidationOptions& o, const GyroPickup* known_pickup = nullptr) {
   Prepared p;
   p.dt = o.grid_dt_s;
@@ -464,6 +492,7 @@ Prepared prepare_record(const FlightRecord& r, const ValidationOptions& o, const
     smooth_for_reinit(p, j, p.dy[j]);
   }
   p.record_dt_s = r.time_s.size() > 1 ? (r.time_s.back() - t0) / static_cast<double>(r.time_s.size() - 1) : p.dt;
+  p.input_interpolation_share = input_interpolation_share(r, t_steady);
   if (known_pickup) {
     p.pickup = *known_pickup;
   } else {
@@ -848,6 +877,7 @@ struct Fit {
   double cost = 0.0;                 // mean squared residual
   std::vector<double> sigma;         // one-sigma per param (long-run variance of the segment scores)
   std::vector<double> sigma_independent;  // the same with the segments taken as independent
+  std::vector<double> history_share;      // Covariance::history_share (NaN: not refined)
   Eigen::MatrixXd cov;               // covariance in the scaled units (empty: rank deficient or not refined)
   double channel_bic = 0.0;          // channel_bic() of the fitted values
   std::vector<double> channel_cost;  // mean square per compared channel at the fitted values
@@ -1008,6 +1038,9 @@ void search_starts(const Problem& pr, const Fit& f, const ExtensionValues& start
 /// issue 13), for comparison.
 struct Covariance {
   std::vector<double> sigma, sigma_independent;
+  // Per parameter, the share of its estimate that the time histories carry, (M^-1 M_h)_jj (the rest the six trim
+  // residuals': Finding::history_information_share).
+  std::vector<double> history_share;
   Eigen::MatrixXd scaled;  // in the [0, 1] units of the fit
 };
 
@@ -1016,6 +1049,7 @@ Covariance cluster_covariance(ceres::Problem& problem, const Prepared& pp, const
   Covariance out;
   out.sigma.assign(k, kNaN);
   out.sigma_independent.assign(k, kNaN);
+  out.history_share.assign(k, kNaN);
   double cost_eval = 0.0;
   std::vector<double> e;
   ceres::CRSMatrix jac;
@@ -1057,6 +1091,11 @@ Covariance cluster_covariance(ceres::Problem& problem, const Prepared& pp, const
     const Eigen::MatrixXd minv = svd.matrixV() * sv.cwiseInverse().asDiagonal() * svd.matrixU().transpose();
     out.scaled = minv * w * minv;
     const Eigen::MatrixXd ci = minv * wi * minv;
+    // The estimate is M^-1 (J_h^T r_h + J_t^T r_t): a bias b_j of the histories' own estimate of parameter j reaches
+    // the fit as (M^-1 M_h)_jj b_j, M_h = J_h^T J_h over the compared histories (the trim residuals taken unbiased).
+    const Eigen::MatrixXd jh = jd.topRows(channels * n);
+    const Eigen::MatrixXd through = minv * (jh.transpose() * jh);
+    for (int j = 0; j < k; ++j) out.history_share[j] = std::clamp(through(j, j), 0.0, 1.0);
     const auto& t = extension_param_table();
     for (int j = 0; j < k; ++j) {
       const double range = t[params[j]].upper - t[params[j]].lower;
@@ -1117,6 +1156,7 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
     f.channel_bic = channel_bic(*pr.prep, f.channel_cost, res, k);
     f.sigma.assign(k, kNaN);
     f.sigma_independent.assign(k, kNaN);
+    f.history_share.assign(k, kNaN);
     f.replays = pr.replays;
     return f;
   }
@@ -1151,6 +1191,7 @@ Fit fit_effects(const Problem& pr_in, const std::vector<Effect>& effects, const 
   Covariance cv = cluster_covariance(problem, *pr.prep, f.params);
   f.sigma = std::move(cv.sigma);
   f.sigma_independent = std::move(cv.sigma_independent);
+  f.history_share = std::move(cv.history_share);
   f.cov = std::move(cv.scaled);
   std::vector<double> res(nres);
   replay(*pr.prep, *pr.base, f.ext, *pr.settings, res.data(), nullptr);
@@ -1924,15 +1965,18 @@ void vehicle_findings(Selection& sel, const Prepared& prep, const ExtensionValue
         f.parameters.push_back({t[j].key, kNaN});
         f.uncertainty.push_back({t[j].key, kNaN});
         f.uncertainty_independent_segments.push_back({t[j].key, kNaN});
+        f.history_information_share.push_back({t[j].key, kNaN});
         sel.current.ext[j] = nominal[j];
         continue;
       }
       f.parameters.push_back({t[j].key, final_fit.ext[j]});
-      double sg = kNaN, si = kNaN;
+      double sg = kNaN, si = kNaN, hs = kNaN;
       for (std::size_t q = 0; q < final_fit.params.size(); ++q)
-        if (final_fit.params[q] == j) sg = final_fit.sigma[q], si = final_fit.sigma_independent[q];
+        if (final_fit.params[q] == j)
+          sg = final_fit.sigma[q], si = final_fit.sigma_independent[q], hs = final_fit.history_share[q];
       f.uncertainty.push_back({t[j].key, sg});
       f.uncertainty_independent_segments.push_back({t[j].key, si});
+      f.history_information_share.push_back({t[j].key, hs});
     }
     findings.push_back(f);
   }
@@ -1941,9 +1985,11 @@ void vehicle_findings(Selection& sel, const Prepared& prep, const ExtensionValue
 /// The calibrated uncertainty of every finding: the sandwich sigma with the systematic floor of the misfit the final
 /// model leaves (ValidationOptions::floor_range_fraction); a gyro bias and scale factor with their constant floors
 /// (bias_floor_rad_s, scale_floor).
-void calibrate(const ValidationOptions& o, double final_cost, std::vector<Finding>& findings) {
+void calibrate(const ValidationOptions& o, const Prepared& prep, double final_cost, std::vector<Finding>& findings) {
   const auto& t = extension_param_table();
   const double excess = std::max(final_cost - 1.0, 0.0);
+  // A record coarser than the grid: the interpolated inputs' error in the regressor (ValidationOptions).
+  const bool coarse = prep.record_dt_s > prep.dt + 1e-9;
   for (Finding& f : findings) {
     f.uncertainty_calibrated.clear();
     f.systematic_floor.clear();
@@ -1956,6 +2002,23 @@ void calibrate(const ValidationOptions& o, double final_cost, std::vector<Findin
       else if (!effect_info(f.effect).sensor_side)
         for (const auto& p : t)
           if (u.key == p.key) fl = o.floor_range_fraction * (p.upper - p.lower) * std::sqrt(excess);
+      if (coarse && std::isfinite(u.value) && (f.effect == Effect::kInputScale || f.effect == Effect::kTimeDelay))
+        for (std::size_t q = 0; q < t.size(); ++q) {
+          if (u.key != t[q].key || t[q].channel < 0) continue;
+          const double share = prep.input_interpolation_share[t[q].channel];
+          if (f.effect == Effect::kTimeDelay) {
+            fl = std::hypot(fl, o.interpolation_delay_floor * prep.record_dt_s * std::sqrt(share));
+            continue;
+          }
+          // The trim residuals take the recorded trim, not the interpolated histories: only the histories' part of
+          // the estimate carries their bias.
+          double value = 0, history = 1;
+          for (const NamedValue& v : f.parameters)
+            if (v.key == u.key) value = v.value;
+          for (const NamedValue& h : f.history_information_share)
+            if (h.key == u.key && std::isfinite(h.value)) history = h.value;
+          fl = std::hypot(fl, o.interpolation_scale_floor * share * history * std::abs(value));
+        }
       f.systematic_floor.push_back({u.key, std::isfinite(u.value) ? fl : kNaN});
       f.uncertainty_calibrated.push_back({u.key, std::hypot(u.value, fl)});
     }
@@ -2596,7 +2659,9 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   }
   channel_results(prep, res_before, before, res_after, after, result);
   frequency_domain(prep, base, ext, before, sel.current.ext, after, result);
-  calibrate(settings, result.final_cost, findings);
+  calibrate(settings, prep, result.final_cost, findings);
+  result.record_interval_s = prep.record_dt_s;
+  result.input_interpolation_share = prep.input_interpolation_share;
   write_evidence(result, findings);
   alternatives(pr, prep, sel, settings, correlation_times(prep, res_after), findings);
   // The final model's cost per compared channel: what the contests and the per-channel verdict judge.

@@ -115,6 +115,24 @@ struct ValidationOptions {
   /// jackknife sigma; a scale factor [-] 0.0029. The gyro filter's time constant gets none.
   double bias_floor_rad_s = 1.1e-5;
   double scale_floor = 0.0029;
+  /// Floors of a record coarser than the analysis grid (record interval above grid_dt_s): the fit drives the model
+  /// with the linear interpolation of the recorded inputs, and what an input did between its samples (a pilot's or
+  /// an autopilot's jitter above the record's Nyquist frequency, an edge between two samples) is an error in the
+  /// regressor that the sandwich takes as known. Errors in variables bias a gain towards zero (regression dilution:
+  /// Fuller, Measurement Error Models, 1987, sec. 1.1): on 10 Hz independent records the cyclic scales came out
+  /// 2-22 % low, the pedal's up to 26 %, never high. Its size per channel grows with the record's own
+  /// ValidationResult::input_interpolation_share s (the midpoint test); an input scale k reaches it through the part of
+  /// its estimate the time histories carry, h (Finding::history_information_share: the collective's scale, which the
+  /// hover trim fixes, came out within 2 % at h = 0.02-0.2):
+  ///   input_scale:  sigma_cal^2 += (interpolation_scale_floor * s * h * k)^2
+  ///   time_delay:   sigma_cal^2 += (interpolation_delay_floor * record interval * sqrt(s))^2
+  /// (an edge between samples is timed to within the interval; a smooth input, s near 0, to much better). Each the
+  /// 0.95 quantile of what the estimates need to hold their truth inside +-2 sigma_cal, trained on 10 Hz independent
+  /// records (batch seeds 71 and 72: 80 scale, 64 delay estimates), tested on the issue's 10 Hz table (seed 63):
+  /// docs/validation.md, "Issue 13, fourteenth part". b1's scale, about 4.5 % low whatever its h (its trim residual
+  /// takes r50's b1 trim as exact, which differs from the printed model's), sets the scale's quantile.
+  double interpolation_scale_floor = 0.64;
+  double interpolation_delay_floor = 0.27;
   std::vector<Effect> candidates;  ///< empty: every effect
 };
 
@@ -169,6 +187,10 @@ struct Finding {
   /// uncertainty to take the +-2 sigma interval from. NaN where `uncertainty` is.
   std::vector<NamedValue> uncertainty_calibrated;
   std::vector<NamedValue> systematic_floor;  ///< the floor alone, sqrt(sigma_cal^2 - sigma^2)
+  /// Per parameter, the share of the estimate that the compared time histories carry, (M^-1 M_h)_jj at the final fit
+  /// (M = J^T J, M_h its part over the histories; the rest from the six trim residuals): a bias of the histories' own
+  /// estimate reaches the reported value times this. In [0, 1]; NaN when not identifiable or not refined.
+  std::vector<NamedValue> history_information_share;
   std::vector<NotIdentifiable> not_identifiable;
   std::vector<Alternative> alternatives;
   double cost_before = 0.0, cost_after = 0.0, gain = 0.0;
@@ -348,11 +370,24 @@ struct ValidationResult {
   GyroPickup gyro_pickup;  ///< a line the gyros carry and the attitudes do not (not detected: all zero)
   /// Trim mismatch: recorded minus model (coll_mr, b1, a1, coll_tr, theta, phi) [rad], before and after.
   std::vector<NamedValue> trim_offset_before, trim_offset_after;
+  /// The record's mean sample interval [s].
+  double record_interval_s = 0.0;
+  /// Per input channel (coll_mr, b1, a1, coll_tr), after the steady start: the mean square of what the linear
+  /// interpolation of its two neighbours misses of each sample, u_k - u_lin(t_k), over 1.5 times the mean square of
+  /// the input's deviation from its start mean. 1 for white noise (E[(u_k - (u_k-1 + u_k+1)/2)^2] = 1.5 sigma^2), 0
+  /// for a straight line; what an input does between the record's samples scales with it.
+  std::array<double, kControlCount> input_interpolation_share{};
   std::vector<double> grid_time_s;
   std::vector<Trace> traces;
   int residual_count = 0;
   int replays = 0;  ///< model replays spent (work measure)
 };
+
+/// ValidationResult::input_interpolation_share of the record's inputs over its samples after `from_s` (validate: the
+/// record's start plus ValidationOptions::steady_s), each input's start mean taken over the samples up to it:
+///   s = sum (u_k - u_lin(t_k))^2 / (1.5 sum (u_k - u0)^2),  u_lin the line through (t_k-1, u_k-1), (t_k+1, u_k+1).
+/// White noise gives 1, a sine of angular frequency w at interval h (1 - cos w h)^2 / 1.5, a straight line 0.
+std::array<double, kControlCount> input_interpolation_share(const FlightRecord& record, double from_s);
 
 /// Validates `base` against the record. Throws InputError ("key: reason") when the configuration's plant cannot be
 /// replayed (replay_refusal()).
