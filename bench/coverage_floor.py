@@ -13,7 +13,15 @@ validate's own `uncertainty_calibrated` when the file has it, and each model at 
 (sensor_bias, sensor_scale: kinematic least squares, no vehicle model, no cost in noise units) gets a constant floor
 per effect (rad/s for the bias, dimensionless for the scale), trained the same way (--sensor-floor to apply one).
 
+--train-interpolation FILES: the floors of a record coarser than validate's grid (ValidationOptions::
+interpolation_scale_floor, interpolation_delay_floor; docs/validation.md, issue 13 fourteenth part), from raw files
+whose records carry `record` (the sample interval and each input's interpolation share s) and the findings'
+`history_information_share` h. Per estimate of a hidden input_scale or time_delay the c that holds its truth inside
++-2 sigma, sigma^2 = sigma^2 + (PHI_A range sqrt(J - 1))^2 + (c g)^2, g = s h |k| for a scale and
+interval sqrt(s) for a delay; and the --quantile of them.
+
 Usage: coverage_floor.py [--train A.jsonl,B.jsonl] [--test C.jsonl,D.jsonl] [--phi-a X] [--phi-b Y] [--quantile Q]
+                         [--train-interpolation E.jsonl,F.jsonl]
 """
 import argparse
 import json
@@ -74,6 +82,39 @@ def needed_phi(model, key, err, sigma, cost):
     return math.sqrt(((err / (2 * sigma)) ** 2 - 1.0) / excess)
 
 
+# validate's floor_range_fraction (model A), which the coarse-record floors are added to.
+PHI_A = 0.0164
+CONTROLS = ["coll_mr", "b1", "a1", "coll_tr"]
+
+
+def interpolation_needs(paths):
+    """{effect: [c needed]} for the hidden input_scale and time_delay estimates of coarse records."""
+    need = {"input_scale": [], "time_delay": []}
+    for path in paths:
+        for line in open(path):
+            d = json.loads(line)
+            e = d["effect"]
+            if e not in need or not d.get("record"):
+                continue
+            share, interval = d["record"]["input_interpolation_share"], d["record"]["sample_interval_s"]
+            for x in d["findings"] + d.get("tentative_findings", []):
+                if x["effect"] != e:
+                    continue
+                for i, c in enumerate(CONTROLS):
+                    key = f"input_scale_{c}" if e == "input_scale" else f"delay_{c}_s"
+                    est, sig = x["parameters"].get(key), x["uncertainty"].get(key)
+                    if est is None or sig is None:
+                        continue
+                    truth = d["truth"]["input_scale"][i] if e == "input_scale" else d["truth"]["delay_s"][i]
+                    base = math.hypot(sig, PHI_A * param_range(key) * math.sqrt(max(d["final"] - 1.0, 0.0)))
+                    h = x.get("history_information_share", {}).get(key)
+                    g = share[c] * (1.0 if h is None else h) * abs(est) if e == "input_scale" else \
+                        interval * math.sqrt(share[c])
+                    rest = math.sqrt(max((est - truth) ** 2 / 4 - base * base, 0.0))
+                    need[e].append(rest / g if g > 0 else (0.0 if rest == 0 else math.inf))
+    return need
+
+
 def quantile(v, q):
     v = sorted(v)
     return v[min(len(v) - 1, int(math.ceil(q * len(v))) - 1)]
@@ -87,7 +128,15 @@ def main():
     ap.add_argument("--phi-b", type=float)
     ap.add_argument("--quantile", type=float, default=0.95)
     ap.add_argument("--sensor-floor", type=float, default=0.0, help="rad/s, the sensor side's constant floor")
+    ap.add_argument("--train-interpolation")
     o = ap.parse_args()
+    if o.train_interpolation:
+        for effect, need in interpolation_needs(o.train_interpolation.split(",")).items():
+            if need:
+                name = "interpolation_scale_floor" if effect == "input_scale" else "interpolation_delay_floor"
+                print(f"{effect}: {len(need)} estimates, {sum(1 for v in need if v == 0)} inside without it; "
+                      f"{name} at the {o.quantile:.2f} quantile {quantile(need, o.quantile):.4g} "
+                      f"(median {quantile(need, 0.5):.3g}, max {max(need):.3g})")
     SENSOR_FLOOR[0] = o.sensor_floor
     if o.train:
         est = [e for e in estimates(o.train.split(",")) if e[0] not in SENSOR_SIDE and e[5] is not None]

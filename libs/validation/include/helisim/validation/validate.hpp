@@ -123,7 +123,7 @@ struct ValidationOptions {
   /// 2-22 % low, the pedal's up to 26 %, never high. Its size per channel grows with the record's own
   /// ValidationResult::input_interpolation_share s (the midpoint test); an input scale k reaches it through the part of
   /// its estimate the time histories carry, h (Finding::history_information_share: the collective's scale, which the
-  /// hover trim fixes, came out within 2 % at h = 0.02-0.2):
+  /// hover trim fixes, came out within 2.5 % at h = 0.01-0.29):
   ///   input_scale:  sigma_cal^2 += (interpolation_scale_floor * s * h * k)^2
   ///   time_delay:   sigma_cal^2 += (interpolation_delay_floor * record interval * sqrt(s))^2
   /// (an edge between samples is timed to within the interval; a smooth input, s near 0, to much better). Each the
