@@ -157,7 +157,7 @@ set_tests_properties(independent_trim_test PROPERTIES TIMEOUT 300 PROCESSORS 2 S
 # The issue's 10 Hz table records of input_scale and time_delay (seed 63), outside the records the coarse-record
 # floors were trained on (seeds 71, 72): at 10 Hz the interpolated inputs bias the scales low and the delays by up to
 # a third of a sample, and before issue 13's fourteenth part (interpolation_scale_floor, interpolation_delay_floor)
-# 49 of 79 estimates held their truth inside +-2 sigma_cal (the committed docs/results/independent_batch10_10hz.jsonl).
+# 49 of 79 estimates held their truth inside +-2 sigma_cal (docs/results/independent_batch10_10hz.jsonl as of 8e113ad).
 # Coverage and no wrong finding are checked; the p90 errors are printed (PARAM_TOL's delay resolution is 100 Hz's).
 add_test(NAME independent_10hz_coverage_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
          $<TARGET_FILE:helisim> --effects input_scale,time_delay --sample-hz 10
