@@ -119,8 +119,9 @@ struct ValidationOptions {
   /// with the linear interpolation of the recorded inputs, and what an input did between its samples (a pilot's or
   /// an autopilot's jitter above the record's Nyquist frequency, an edge between two samples) is an error in the
   /// regressor that the sandwich takes as known. Errors in variables bias a gain towards zero (regression dilution:
-  /// Fuller, Measurement Error Models, 1987, sec. 1.1): on 10 Hz independent records the cyclic scales came out
-  /// 2-22 % low, the pedal's up to 26 %, never high. Its size per channel grows with the record's own
+  /// Fuller, Measurement Error Models, 1987, sec. 1.1): on 30 independent 10 Hz input_scale records the cyclic
+  /// scales came out low in 59 of 60 (by up to 22 %), the pedal's in 29 of 30 (up to 26 %). Its size per channel grows
+  /// with the record's own
   /// ValidationResult::input_interpolation_share s (the midpoint test); an input scale k reaches it through the part of
   /// its estimate the time histories carry, h (Finding::history_information_share: the collective's scale, which the
   /// hover trim fixes, came out within 2.5 % at h = 0.01-0.29):
