@@ -289,6 +289,51 @@ with tempfile.TemporaryDirectory() as tmp:
           and "almost all in the trim residuals" in on_trim["message"],
           f"10 Hz rotor_speed 6307: input_scale tentative on the trim ({shares}): {on_trim['message']}")
 
+    # The fourteenth part's coarse-record floor (docs/validation.md): `record` holds the sample interval and each
+    # input's interpolation share, recomputed here from the CSV (numpy, not validate's code); each finding's
+    # `history_information_share` has its parameters' keys, in [0, 1]. On the 10 Hz input_scale record 6300 the
+    # scales' systematic floor lies above the misfit floor alone (floor_range_fraction 0.0164 times the range 1 times
+    # sqrt(J - 1)); on its 100 Hz twin it is that floor (the record is finer than the 0.02 s grid).
+    import numpy as np
+
+    def check_coarse_floor(rate, interval):
+        name = f"scale_{rate}.csv"
+        rec = independent(name, 6300, "input_scale", rate)
+        rows = [ln for ln in open(os.path.join(tmp, name)) if not ln.startswith("#")]
+        head = rows[0].strip().split(",")
+        d = np.array([[float(v) for v in ln.split(",")] for ln in rows[1:]])
+        t = d[:, head.index("t")]
+        check(abs(rec["record"]["sample_interval_s"] - interval) < 1e-9,
+              f"{rate} Hz: sample_interval_s {rec['record']['sample_interval_s']}")
+        for c in ("coll_mr", "b1", "a1", "coll_tr"):
+            u = d[:, head.index(c)]
+            u0 = u[t <= t[0] + 2.0].mean()
+            k = np.arange(1, len(t) - 1)
+            k = k[t[k] > t[0] + 2.0]
+            w = (t[k] - t[k - 1]) / (t[k + 1] - t[k - 1])
+            want = np.sum((u[k] - (u[k - 1] + w * (u[k + 1] - u[k - 1]))) ** 2) / (1.5 * np.sum((u[k] - u0) ** 2))
+            got = rec["record"]["input_interpolation_share"][c]
+            check(abs(got - want) <= 1e-6 * want, f"{rate} Hz: {c} interpolation share {got}, numpy {want}")
+        for f in rec["findings"] + rec["tentative_findings"]:
+            hs = f["history_information_share"]
+            if f["effect"] in ("sensor_bias", "sensor_scale", "sensor_filter"):
+                continue
+            check(set(hs) == set(f["parameters"]) and all(v is None or 0.0 <= v <= 1.0 for v in hs.values()),
+                  f"{rate} Hz: {f['effect']} history_information_share {hs}")
+            if f["effect"] != "input_scale":
+                continue
+            misfit_floor = 0.0164 * 1.0 * max(rec["final"]["cost"] - 1.0, 0.0) ** 0.5
+            for key, fl in f["systematic_floor"].items():
+                if fl is None:
+                    continue
+                if rate == "10":
+                    check(fl > misfit_floor * (1 + 1e-9), f"10 Hz: {key} floor {fl} not above the misfit's {misfit_floor}")
+                else:
+                    check(abs(fl - misfit_floor) <= 1e-12 + 1e-9 * misfit_floor,
+                          f"100 Hz: {key} floor {fl}, the misfit's {misfit_floor}")
+    check_coarse_floor("10", 0.1)
+    check_coarse_floor("100", 0.01)
+
     # A gyro scale factor from the kinematics of a 10 Hz record (independent sensor_scale record 6100, every tenth
     # sample): the trapezoid at 0.1 s misses the roll rate's fast part, and roll barely moves in a hover, so the
     # roll scale's sigma (about 0.22 here) is above 25 % of its range (0.6): null, with the reason, never a number
