@@ -115,7 +115,9 @@ def main():
 
 def summarise(results, effects, servos, check, base):
     failed = []
-    print("\neffect          rec  det  tent false  unexpl  parameter              err50   err90  cov2s")
+    # cov2s: +-2 of the sandwich `uncertainty`; cal2s: +-2 of `uncertainty_calibrated`, the interval validate reports
+    # (ValidationResult docs: "the uncertainty to take the +-2 sigma interval from"), where the file has it.
+    print("\neffect          rec  det  tent false  unexpl  parameter              err50   err90  cov2s  cal2s")
     all_in, all_n = 0, 0
     for e in effects:
         rs = results[e]
@@ -128,7 +130,7 @@ def summarise(results, effects, servos, check, base):
         unexpl = sum(1 for _, _, r in rs if r["verdict"] == "unexplained")
         rows = []
         for key, get in KEYS.get(e, []):
-            errs, inside, n = [], 0, 0
+            errs, inside, n, cal_inside, cal_n = [], 0, 0, 0, 0
             for _, truth, r in rs:
                 for x in r["findings"] + r.get("tentative_findings", []):
                     if x["effect"] != e or x["parameters"].get(key) is None:
@@ -137,15 +139,20 @@ def summarise(results, effects, servos, check, base):
                     errs.append(abs(est - tv) / max(abs(tv), 1e-9))
                     n += 1
                     inside += sig is not None and abs(est - tv) <= 2 * sig
+                    if "uncertainty_calibrated" in x:
+                        cal = x["uncertainty_calibrated"].get(key)
+                        cal_n += 1
+                        cal_inside += cal is not None and abs(est - tv) <= 2 * cal
             all_in += inside
             all_n += n
-            rows.append((key, percentile(errs, 0.5), percentile(errs, 0.9), inside / n if n else float("nan")))
+            rows.append((key, percentile(errs, 0.5), percentile(errs, 0.9), inside / n if n else float("nan"),
+                         cal_inside / cal_n if cal_n else float("nan")))
         if not rows:
-            rows = [("-", float("nan"), float("nan"), float("nan"))]
-        for i, (key, e50, e90, cov) in enumerate(rows):
+            rows = [("-", float("nan"), float("nan"), float("nan"), float("nan"))]
+        for i, (key, e50, e90, cov, cal) in enumerate(rows):
             head = (f"{e:15s} {len(rs):3d} {det if e not in ('none', 'vibration') else 0:4d} {tent:5d} {len(false):5d} "
                     f"{unexpl:7d}" if i == 0 else " " * 41)
-            print(f"{head}  {key:20s} {e50:7.3f} {e90:7.3f}  {cov:5.2f}")
+            print(f"{head}  {key:20s} {e50:7.3f} {e90:7.3f}  {cov:5.2f}  {cal:5.2f}")
         if false:
             failed.append(f"{e}: false findings in seeds {false}")
         if e == "vibration" and unexpl < len(rs):
@@ -234,7 +241,11 @@ def summarise(results, effects, servos, check, base):
         print(f"coverage of +-2 uncertainty_calibrated (validate's floor): {cal_in} of {cal_n} ({cal_in / cal_n:.3f})")
     cov = all_in / all_n if all_n else float("nan")
     print(f"coverage of +-2 sigma over all estimated parameters (findings and tentative): {all_in} of {all_n} ({cov:.3f})")
-    if all_n and cov < 0.9:
+    # The goal is held by the interval validate reports: uncertainty_calibrated where the file has it (every raw file
+    # since issue 13's fourth part), else the sandwich.
+    if cal_n and cal_in / cal_n < 0.9:
+        failed.append(f"+-2 sigma_cal coverage {cal_in / cal_n:.3f} < 0.9")
+    elif not cal_n and all_n and cov < 0.9:
         failed.append(f"+-2 sigma coverage {cov:.3f} < 0.9")
     if failed:
         print(f"NOT MET (batch seed {base}):\n  " + "\n  ".join(failed))
