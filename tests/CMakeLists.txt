@@ -154,6 +154,13 @@ set_tests_properties(independent_lag_test PROPERTIES TIMEOUT 300 PROCESSORS 2 SK
 add_test(NAME independent_trim_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
          $<TARGET_FILE:helisim> --effects rotor_speed --sample-hz 10 --record-seeds 6300,6301,6306,6307 --only-false-findings)
 set_tests_properties(independent_trim_test PROPERTIES TIMEOUT 300 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
+# 100 Hz rotor_speed records (fast rotors, n = 1.06-1.09) on which input_scale's four scales took the control power
+# confidently (the eleventh to thirteenth parts); since the fourteenth part (common_scale_cost_margin) a common scale
+# with rotor_speed fitting almost as well is tentative. Each must name no wrong effect.
+add_test(NAME independent_common_scale_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
+         $<TARGET_FILE:helisim> --effects rotor_speed --record-seeds 6400,6600,7000,7007 --only-false-findings)
+set_tests_properties(independent_common_scale_test PROPERTIES TIMEOUT 300 PROCESSORS 2 SKIP_RETURN_CODE 77
+                     LABELS release_only)
 # The issue's 10 Hz table records of input_scale and time_delay (seed 63), outside the records the coarse-record
 # floors were trained on (seeds 71, 72): at 10 Hz the interpolated inputs bias the scales low and the delays by up to
 # a third of a sample, and before issue 13's fourteenth part (interpolation_scale_floor, interpolation_delay_floor)

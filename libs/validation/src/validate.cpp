@@ -2460,7 +2460,30 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
   auto rests_on_trim = [&](const Finding& f) {
     return !effect_info(f.effect).sensor_side && f.trim_share > o.max_trim_share;
   };
+  // An input_scale finding whose four scales move together, the control power a rotor speed off nominal scales,
+  // with rotor_speed alone fitting the record almost as well (ValidationOptions::common_scale_cost_margin): the
+  // rotor speed's cost over input_scale's, or 0 when the rule does not apply.
+  auto common_scale_rival = [&](const Finding& f) {
+    if (f.effect != Effect::kInputScale) return 0.0;
+    int up = 0, down = 0;
+    for (std::size_t i = 0; i < f.parameters.size() && i < f.uncertainty_calibrated.size(); ++i) {
+      const double v = f.parameters[i].value, sg = f.uncertainty_calibrated[i].value;
+      if (!std::isfinite(v)) continue;
+      const double margin = std::isfinite(sg) ? 2.0 * sg : 0.0;
+      up += v - 1.0 > margin;
+      down += 1.0 - v > margin;
+    }
+    if ((up > 0) == (down > 0)) return 0.0;  // both ways, or none beyond its interval
+    double scale_cost = kNaN, rotor_cost = kNaN;
+    for (const CandidateFit& c : result.candidates) {
+      if (c.name == effect_info(Effect::kInputScale).name) scale_cost = c.cost;
+      if (c.name == effect_info(Effect::kRotorSpeed).name) rotor_cost = c.cost;
+    }
+    const double ratio = rotor_cost / scale_cost;
+    return std::isfinite(ratio) && ratio <= 1.0 + o.common_scale_cost_margin ? ratio : 0.0;
+  };
   std::string lag_beside_delay;  // the pair rule's words for the message, one per finding it made tentative
+  std::string common_scale;      // the common-scale rule's words for the message
   {
     std::vector<Finding> kept;
     // In a record the final model still misses (over its cost, or in a channel), an alternative that fits almost
@@ -2483,10 +2506,18 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
       Finding& f = result.findings[i];
       const bool shows_change = distinct(f);
       const bool on_trim = rests_on_trim(f);
+      const double rotor_ratio = common_scale_rival(f);
       const bool tentative = !effect_info(f.effect).sensor_side &&
                              ((over && result.misfit_channels.empty()) || f.misfit_share > o.misfit_share ||
                               !f.contested_by.empty() || (missed && !f.alternatives.empty()) || !shows_change ||
-                              beside[i] || on_trim);
+                              beside[i] || on_trim || rotor_ratio > 0);
+      if (rotor_ratio > 0) {
+        const std::string words = "its scales move together, as a rotor speed off nominal scales every control's " +
+                                  std::string("power, and rotor_speed alone fits the record to ") +
+                                  fmt(rotor_ratio, 3) + " of its cost";
+        f.evidence += "; " + words + ": tentative";
+        common_scale += "; " + f.name + ": " + words;
+      }
       if (on_trim)
         f.evidence += "; " + fmt(100.0 * f.trim_share, 3) + " % of what it explains lies in the trim residuals, " +
                       "not in the time histories: tentative";
@@ -2533,9 +2564,10 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
                   " fits " + k.channel + " to " +
                   fmt(k.rival_channel_cost) + ", where the final model leaves " + fmt(k.channel_cost);
     const char* verb = result.tentative.size() > 1 ? " are" : " is";
-    bool by_share = false, ambiguous = false, indistinct = false, on_trim = false;
+    bool by_share = false, ambiguous = false, indistinct = false, on_trim = false, common = false;
     for (const Finding& f : result.tentative) {
       on_trim = on_trim || rests_on_trim(f);
+      common = common || common_scale_rival(f) > 0;
       by_share = by_share || f.misfit_share > o.misfit_share;
       ambiguous = ambiguous || (f.contested_by.empty() && f.misfit_share <= o.misfit_share && !f.alternatives.empty());
       for (const Alternative& a : f.alternatives)
@@ -2551,7 +2583,7 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
                     fmt(1.0 / o.later_misfit_fraction) + " times the misfit it leaves in a channel";
       }
     }
-    rivals += lag_beside_delay;
+    rivals += lag_beside_delay + common_scale;
     result.message =
         "the fitted effects reduce the cost " + fmt(baseline) + " -> " + fmt(result.final_cost) +
         (over || !misfit.empty() ? " but leave more than noise" + (misfit.empty() ? std::string() : " in " + misfit)
@@ -2562,6 +2594,7 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
                              (result.tentative.size() > 1 ? "findings (" : "a finding (") +
                              (on_trim ? std::string("what it explains lies almost all in the trim residuals, ") +
                                             "which take the model's trim as exact, not in the time histories"
+                              : common ? std::string("a rotor speed off nominal fits almost as well")
                               : by_share && !unresolved.empty()
                                   ? "what it explains lies mostly where more misfit is left" +
                                         (misfit.empty() ? std::string() : ", in " + misfit) +

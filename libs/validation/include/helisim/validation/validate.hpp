@@ -78,6 +78,14 @@ struct ValidationOptions {
   /// tentative: its evidence is the model's trim, not the time histories. Measured on the independent records: true
   /// findings at most 0.88 (10 Hz input_scale), the wrong input_scale of 10 Hz rotor_speed records 0.998-1.
   double max_trim_share = 0.95;
+  /// A rotor speed off nominal scales every control's power together (blade element: n^2 on the thrust and the
+  /// flapping moments, the tail rotor's on its gearing), which input_scale's four scales reproduce. An input_scale
+  /// finding whose scales all move the same way (none beyond 2 calibrated sigma on the other side of 1) is tentative
+  /// when rotor_speed alone fits the record to within this fraction of input_scale's single-fit cost: the two
+  /// differ then only in the trim residuals, which take the model's trim as exact. On the 100 Hz independent
+  /// rotor_speed records named input_scale (6400, 6600, 7000, 7007: n = 1.06-1.09) rotor_speed's cost was 0.986-1.039
+  /// of input_scale's (docs/validation.md, issue 13 fourteenth part).
+  double common_scale_cost_margin = 0.05;
   /// A finding is contested (tentative) when a rival fits a misfit channel to at most misfit_channel_cost and to at
   /// most 1/contest_ratio of the final model's cost there (2: half the residual power; the misfit threshold's factor).
   double contest_ratio = 2.0;
