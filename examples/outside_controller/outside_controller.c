@@ -218,8 +218,10 @@ int main(int argc, char** argv) {
   me.contract_version = (uint32_t)contract_version;
   me.run_id = run.run_id;
   me.pid = (int32_t)getpid();
-  check(dds_write(announce_out, &me), "write announcement");
+  /* The join's time is the announcement's send time, taken before the write: the dynamics may read it, fly frame 0
+     and the recorder take truth(0) before dds_write returns here (-0.25 ms once, on a loaded 2-core machine). */
   const double joined_wall_s = 1e-9 * (double)dds_time();
+  check(dds_write(announce_out, &me), "write announcement");
   if (run.contract_version != contract_version) {
     fprintf(stderr, "helisim-example-controller: refused: the run implements contract version %u, this controller %lu\n",
             run.contract_version, contract_version);
