@@ -121,13 +121,14 @@ set_tests_properties(validate_hdf5_test PROPERTIES TIMEOUT 300 RESOURCE_LOCK dds
 # The seeded batch of independent records (issue 13): 10 records per effect, seeds drawn per run, and 10 with an
 # effect outside the vocabulary (vibration: `unexplained`, its band holding the frequency); exit 77 without scipy.
 # Two validations at a time: two of ctest -j2's slots. Each effect is held to the checks its measured behaviour
-# supports (the script's CHECKS). rotor_speed is left out: it gets a confident wrong finding (input_scale, which
-# scales the control power as a faster rotor does) in 4 of 130 drawn records (seeds 61, 64-75; 5 before the
-# thirteenth part's trim rule), so with drawn seeds about a quarter of the runs would fail; run it with the script's
-# default --effects (docs/validation.md, tenth, eleventh and thirteenth parts).
-# time_delay joined in the tenth part: 0 wrong in 120 drawn records.
+# supports (the script's CHECKS). time_delay joined in the tenth part: 0 wrong in 120 drawn records. rotor_speed
+# joined in the fourteenth part: 0 wrong in 130 drawn records (seeds 61, 64-75; 4 before the common-scale rule, where
+# input_scale took the control power of a fast rotor), held to "no wrong finding" only: it is named or `unexplained`
+# in 115 of the 130 (0.885, below the 90 % goal; the other 15, fast rotors of n = 1.043-1.076, are called clean), so
+# its "honest" check is printed, not checked (docs/validation.md, fourteenth part).
 add_test(NAME independent_batch_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/validation/independent_batch_test.py
-         $<TARGET_FILE:helisim> --effects none,control_phase,input_scale,sensor_bias,sensor_scale,time_delay,vibration)
+         $<TARGET_FILE:helisim> --effects none,control_phase,input_scale,sensor_bias,sensor_scale,time_delay,rotor_speed,vibration
+         --skip-checks rotor_speed:honest)
 set_tests_properties(independent_batch_test PROPERTIES TIMEOUT 900 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
 # Nominal independent records logged at 10 Hz, as the thesis logged, on which the binary before issue 13's eighth part
 # named a wrong effect confidently (13 of 70 drawn records; after it 2 of 70, 715 and 47736309, not fixed: docs/validation.md):

@@ -27,7 +27,8 @@ effect's refit leaves the true one's estimates distorted and tentative, which th
 one of its parameters estimated (none null), each record's inputs moving over a segment (a premise measured on the
 record: see the check).
 
-`--skip-checks param,...` leaves those checks out of every effect's CHECKS (printed, not failed).
+`--skip-checks param,rotor_speed:honest,...` leaves those checks out of every effect's CHECKS, or of one effect's
+(printed, not failed).
 
 Usage: independent_batch_test.py HELISIM [--records N] [--duration S] [--effects a,b] [--seed S] [--jobs J] [--sample-hz HZ]
                                  [--record-seeds A,B,...] [--only-false-findings] [--all-parameters] [--skip-checks a,b]
@@ -169,13 +170,17 @@ def main():
     ap.add_argument("--all-parameters", action="store_true",
                     help="every finding of the hidden effect estimates all its parameters (none null)")
     ap.add_argument("--skip-checks", default="",
-                    help="leave these of an effect's CHECKS out (printed, not checked), e.g. 'param'")
+                    help="leave these checks out (printed, not checked): CHECK for every effect, EFFECT:CHECK for one, "
+                         "e.g. 'param' or 'rotor_speed:honest'")
     o = ap.parse_args()
-    skipped = set(filter(None, o.skip_checks.split(",")))
-    if skipped - {"detect", "honest", "param", "cover", "outside"}:
-        print(f"independent_batch_test.py: --skip-checks: '{o.skip_checks}' names no check (detect, honest, param, "
-              "cover, outside)")
-        return 2
+    skipped = {}  # effect (None: every effect) -> the checks left out
+    for item in filter(None, o.skip_checks.split(",")):
+        effect, _, name = item.rpartition(":")
+        if name not in ("detect", "honest", "param", "cover", "outside") or (effect and effect not in CHECKS):
+            print(f"independent_batch_test.py: --skip-checks: '{item}' names no check (detect, honest, param, cover, "
+                  "outside), or no effect of CHECKS before its ':'")
+            return 2
+        skipped.setdefault(effect or None, set()).add(name)
     try:
         import numpy, scipy.linalg, scipy.stats  # noqa: F401  the generator's and min_count's
     except ImportError as e:
@@ -190,7 +195,7 @@ def main():
             return 2
     base = o.seed if o.seed is not None else random.SystemRandom().randrange(1, 10**6)
     rerun = (f"/usr/bin/python3 {os.path.abspath(__file__)} {o.helisim} --records {o.records} --duration {o.duration:g} "
-             f"--effects {o.effects} --seed {base}{rate}")
+             f"--effects {o.effects} --seed {base}{rate}" + (f" --skip-checks {o.skip_checks}" if skipped else ""))
     seeds = [base * 100 + i for i in range(o.records)]
     if o.record_seeds:
         try:
@@ -222,7 +227,7 @@ def main():
     print("\neffect        records  detected honest (min)  false  parameter               p90 error (max)  in +-2 sigma_cal")
     for e in effects:
         rs = sorted(results[e], key=lambda x: x[0])
-        checks = CHECKS[e] - skipped
+        checks = CHECKS[e] - skipped.get(None, set()) - skipped.get(e, set())
         # A regression set holds records chosen because they once failed: each must pass (rate checks need every one).
         need = len(rs) if o.record_seeds else min_count(len(rs))
         false = [s for s, _, r in rs if any(x["effect"] != e for x in r["findings"])]
