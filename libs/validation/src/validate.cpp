@@ -1983,8 +1983,9 @@ void vehicle_findings(Selection& sel, const Prepared& prep, const ExtensionValue
 }
 
 /// The calibrated uncertainty of every finding: the sandwich sigma with the systematic floor of the misfit the final
-/// model leaves (ValidationOptions::floor_range_fraction); a gyro bias and scale factor with their constant floors
-/// (bias_floor_rad_s, scale_floor).
+/// model leaves (ValidationOptions::floor_range_fraction) and, for a record coarser than the grid, the input scales'
+/// and delays' floors of its interpolated inputs (interpolation_scale_floor, interpolation_delay_floor); a gyro bias
+/// and scale factor with their constant floors (bias_floor_rad_s, scale_floor).
 void calibrate(const ValidationOptions& o, const Prepared& prep, double final_cost, std::vector<Finding>& findings) {
   const auto& t = extension_param_table();
   const double excess = std::max(final_cost - 1.0, 0.0);
@@ -2470,8 +2471,11 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
       const double v = f.parameters[i].value, sg = f.uncertainty_calibrated[i].value;
       if (!std::isfinite(v)) continue;
       const double margin = std::isfinite(sg) ? 2.0 * sg : 0.0;
-      up += v - 1.0 > margin;
-      down += 1.0 - v > margin;
+      for (int j = 0; j < kExtensionParamCount; ++j) {
+        if (f.parameters[i].key != t[j].key) continue;
+        up += v - nominal[j] > margin;  // the base's scale (1 unless its configuration sets a throw)
+        down += nominal[j] - v > margin;
+      }
     }
     if ((up > 0) == (down > 0)) return 0.0;  // both ways, or none beyond its interval
     double scale_cost = kNaN, rotor_cost = kNaN;
