@@ -84,8 +84,10 @@ struct ValidationOptions {
   /// when rotor_speed alone fits the record to within this fraction of input_scale's single-fit cost: the two
   /// differ then only in the trim residuals, which take the model's trim as exact. On the 100 Hz independent
   /// rotor_speed records named input_scale (6400, 6600, 7000, 7007: n = 1.06-1.09) rotor_speed's cost was 0.986-1.039
-  /// of input_scale's (docs/validation.md, issue 13 fourteenth part).
-  double common_scale_cost_margin = 0.05;
+  /// of input_scale's; on the 17 of 130 true input_scale records whose scales all moved one way, 1.205-1.98
+  /// (docs/validation.md, issue 13 fourteenth part). 0.1 lies between, clear of both (at 0.05 the fresh machine's
+  /// build named input_scale confidently on 6600).
+  double common_scale_cost_margin = 0.1;
   /// A finding is contested (tentative) when a rival fits a misfit channel to at most misfit_channel_cost and to at
   /// most 1/contest_ratio of the final model's cost there (2: half the residual power; the misfit threshold's factor).
   double contest_ratio = 2.0;
