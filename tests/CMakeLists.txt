@@ -162,6 +162,20 @@ add_test(NAME independent_common_scale_test COMMAND /usr/bin/python3 ${CMAKE_CUR
          $<TARGET_FILE:helisim> --effects rotor_speed --record-seeds 6400,6600,7000,7007 --only-false-findings)
 set_tests_properties(independent_common_scale_test PROPERTIES TIMEOUT 300 PROCESSORS 2 SKIP_RETURN_CODE 77
                      LABELS release_only)
+# The separating test validate --suggest-test names, flown (issue 13, fifteenth part): on rotor_speed records where
+# input_scale and rotor_speed (the common-scale rule) or rotor_speed and payload fit almost alike, the suggested
+# doublet is flown on the same vehicle by the independent generator's pilot, and the test flight, replayed with each
+# explanation's fitted values, must be predicted better by the rotor speed in the channels the model fits. The binary
+# before names no alternative on 6100, 6107 and 6108 and picks the pedal doublet, read in r's structural misfit, on
+# the others. At 10 Hz 6300 picks input_scale (its test flight is predicted worse by the truth's rotor speed than by
+# either fit): 5 of the 6 pairs there are held, as measured (docs/validation.md).
+add_test(NAME separating_test COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/bench/separating_tests.py $<TARGET_FILE:helisim>
+         --effects rotor_speed --record-seeds 6100,6102,6107,6108 --check)
+set_tests_properties(separating_test PROPERTIES TIMEOUT 300 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
+add_test(NAME separating_10hz_test COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/bench/separating_tests.py $<TARGET_FILE:helisim>
+         --effects rotor_speed --record-seeds 6300,6301,6302,6306,6307,6309 --check --min-right 0.8
+         --generator-args "--servo-wn 0 --gust-sigma 0 --colour-sigma 0 --sample-hz 10")
+set_tests_properties(separating_10hz_test PROPERTIES TIMEOUT 300 PROCESSORS 2 SKIP_RETURN_CODE 77 LABELS release_only)
 # The issue's 10 Hz table records of input_scale and time_delay (seed 63), outside the records the coarse-record
 # floors were trained on (seeds 71, 72): at 10 Hz the interpolated inputs bias the scales low and the delays by up to
 # a third of a sample, and before issue 13's fourteenth part (interpolation_scale_floor, interpolation_delay_floor)

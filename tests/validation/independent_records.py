@@ -24,6 +24,9 @@ Zero-order hold at 100 Hz (scipy.linalg.expm of the augmented matrix); the recor
 (100 / --sample-hz)-th sample of it.
 
 Usage: independent_records.py OUT.csv --seed N [--effect NAME] [--duration S] [--truth-json FILE]
+       [--flight K] [--no-excitation] [--extra-input doublet:CH:AMP:START:WIDTH ...]
+--flight, --no-excitation and --extra-input fly a follow-up test of the same vehicle: the doublet validate
+--suggest-test names, flown by the same pilot.
 NAME: none, time_delay, control_phase, input_scale, sensor_scale, sensor_bias, rotor_speed, vibration (outside the vocabulary).
 The drawn truth is written as JSON (--truth-json) for the batch to compare with.
 """
@@ -240,9 +243,28 @@ def draw(effect, rng):
     return t
 
 
+def parse_doublet(text):
+    """`doublet:CH:AMP:START:WIDTH` (helisim simulate's --input form, validate --suggest-test's line): the channel's
+    index, the amplitude [rad], the start and the width of each half [s]."""
+    parts = text.split(":")
+    if len(parts) != 5 or parts[0] != "doublet" or parts[1] not in CHANNELS:
+        raise SystemExit(f"independent_records.py: --extra-input: '{text}' is not doublet:CH:AMP:START:WIDTH "
+                         f"(CH one of {', '.join(CHANNELS)})")
+    try:
+        amp, start, width = (float(v) for v in parts[2:])
+    except ValueError:
+        raise SystemExit(f"independent_records.py: --extra-input: '{text}': AMP, START and WIDTH must be numbers")
+    if not (abs(amp) <= 0.1 and start >= 0.0 and 0.0 < width <= 10.0):
+        raise SystemExit(f"independent_records.py: --extra-input: '{text}': needs |AMP| <= 0.1 rad, START >= 0, "
+                         "0 < WIDTH <= 10 s")
+    return ("doublet", CHANNELS.index(parts[1]), amp, start, width)
+
+
 def simulate(truth, seed, duration_s, dt=0.01, gust_sigma=0.1, colour_sigma=0.001, servo_wn=40.0,
-             printed_climb_power=False):
-    rng = np.random.default_rng(seed + 1000)
+             printed_climb_power=False, extra_inputs=(), standard_excitation=True, flight=0):
+    # The noise, the turbulence and the excitation's draws: flight 0 is the record of --seed; another flight of the
+    # same vehicle (the truth is drawn from --seed alone) has its own.
+    rng = np.random.default_rng(seed + 1000 + 7919 * flight)
     a, b, trim = thesis_model(printed_climb_power)
     n = truth.get("rotor_speed_ratio", 1.0)
     a, b = rotor_speed_model(a, b, n)
@@ -267,6 +289,10 @@ def simulate(truth, seed, duration_s, dt=0.01, gust_sigma=0.1, colour_sigma=0.00
         f0 = 0.5 + 1.5 * rng.uniform()
         signals.append(("sine", c, 0.7 * am, t0, max(1.0, math.floor(0.7 * slot * f0) / f0), f0))
         t0 += slot
+    if not standard_excitation:
+        signals = []
+    # A test flight's manoeuvres (validate --suggest-test's doublets), added to the pilot's command as the rest.
+    signals += list(extra_inputs)
 
     def excitation(tk):
         u = np.zeros(4)
@@ -360,7 +386,16 @@ def main():
     ap.add_argument("--sample-hz", type=float, default=100.0,
                     help="the log's rate: every (100 / Hz)-th sample of the 100 Hz flight, no anti-aliasing (the "
                          "thesis logged at 10 Hz); 100 must be a whole multiple of it")
+    ap.add_argument("--extra-input", action="append", default=[], metavar="doublet:CH:AMP:START:WIDTH",
+                    help="a doublet added to the pilot's command (validate --suggest-test's line; repeatable)")
+    ap.add_argument("--no-excitation", action="store_true",
+                    help="without the doublet and sine dwell per axis: the pilot holds the hover and flies only "
+                         "the --extra-input manoeuvres")
+    ap.add_argument("--flight", type=int, default=0,
+                    help="another flight of the same vehicle: the truth drawn from --seed, its own noise, "
+                         "turbulence and excitation (0: the record of --seed)")
     o = ap.parse_args()
+    extra = [parse_doublet(t) for t in o.extra_input]
     every = round(100.0 / o.sample_hz) if o.sample_hz > 0 else 0
     if every < 1 or abs(every * o.sample_hz - 100.0) > 1e-9:
         raise SystemExit(f"independent_records.py: --sample-hz: {o.sample_hz:g} does not divide 100 Hz into whole steps")
@@ -372,7 +407,8 @@ def main():
             raise SystemExit("independent_records.py: --rotor-speed-ratio: needs --effect rotor_speed and 0.7-1.2")
         truth["rotor_speed_ratio"] = o.rotor_speed_ratio
     rows = simulate(truth, o.seed, o.duration, gust_sigma=o.gust_sigma, colour_sigma=o.colour_sigma, servo_wn=o.servo_wn,
-                    printed_climb_power=o.printed_climb_power)
+                    printed_climb_power=o.printed_climb_power, extra_inputs=extra,
+                    standard_excitation=not o.no_excitation, flight=o.flight)
     with open(o.out, "w") as f:
         f.write(f"# independent record (thesis Table 5.5/5.6 linear model), seed {o.seed}, effect {o.effect}\n")
         f.write("t,coll_mr,b1,a1,coll_tr,u,v,w,p,q,r,phi,theta,psi\n")

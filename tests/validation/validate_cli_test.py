@@ -434,12 +434,14 @@ with tempfile.TemporaryDirectory() as tmp:
     # The thesis's avionics box: a payload in a record of r50-avionics against r50.
     out = json.loads(run("validate", "--data", av, "--json", "--suggest-test").stdout)
     check(out["findings"] and out["findings"][0]["effect"] == "payload", "avionics box named payload")
-    # --suggest-test: one input per alternative listed, each one simulate accepts.
-    alternatives = [a for f in out["findings"] for a in f["alternatives"]]
+    # --suggest-test: one input per alternative listed (of a finding or a tentative one), each one simulate accepts.
+    alternatives = [a for k in ("findings", "tentative_findings") for f in out[k] for a in f["alternatives"]]
     check(out["suggested_inputs"] == [a["separating_input"] for a in alternatives], "suggested inputs are the alternatives'")
     for a in alternatives:
-        check(min(a["delta_bic"], a["delta_bic_effective"]) < 10 and a["separation_sigma"] > 0,
+        check(a["reason"] in ("bic", "common_scale"), f"alternative {a['effect']}: reason {a['reason']}")
+        check(a["reason"] != "bic" or min(a["delta_bic"], a["delta_bic_effective"]) < 10,
               f"alternative {a['effect']} within delta BIC 10 (or 10 over the effective residuals)")
+        check(a["separation_sigma"] > 0, f"alternative {a['effect']}: a separating input")
         sim = run("simulate", "--params", "r50", "--input", a["separating_input"], "--duration", "3")
         check(sim.returncode == 0, f"simulate --input {a['separating_input']}: {sim.stderr}")
     text = run("validate", "--data", av, "--suggest-test").stdout

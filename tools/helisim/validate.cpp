@@ -101,6 +101,7 @@ json result_json(const hv::ValidationResult& r, const VehicleConfig& base) {
     json alternatives = json::array();
     for (const auto& a : f.alternatives)
       alternatives.push_back({{"effect", a.effect},
+                              {"reason", a.reason},
                               {"cost", a.cost},
                               {"delta_bic", a.delta_bic},
                               {"delta_bic_effective", a.delta_bic_effective},
@@ -294,10 +295,16 @@ int validate_command(const ValidateOptions& o, const VehicleConfig& vehicle, std
   }
   const hv::ValidationResult r = hv::validate(parse.record, vehicle);
   json summary = result_json(r, vehicle);
-  // --suggest-test: the simulate inputs that separate each finding from its alternatives.
-  std::vector<std::string> suggested;
+  // --suggest-test: the simulate inputs that separate each finding, and each tentative one (an ambiguity is what
+  // makes most of them tentative), from its alternatives.
+  std::vector<std::pair<const hv::Finding*, const char*>> ambiguous;  // the finding, and "" or " (tentative)"
   for (const auto& f : r.findings)
-    for (const auto& a : f.alternatives) suggested.push_back(a.separating_input);
+    if (!f.alternatives.empty()) ambiguous.push_back({&f, ""});
+  for (const auto& f : r.tentative)
+    if (!f.alternatives.empty()) ambiguous.push_back({&f, " (tentative)"});
+  std::vector<std::string> suggested;
+  for (const auto& [f, kind] : ambiguous)
+    for (const auto& a : f->alternatives) suggested.push_back(a.separating_input);
   if (o.suggest_test) summary["suggested_inputs"] = suggested;
   if (o.json) {
     out << summary.dump(2) << "\n";
@@ -323,14 +330,11 @@ int validate_command(const ValidateOptions& o, const VehicleConfig& vehicle, std
             << "sample is " << c.noise_ratio << " times the one on every sample): its cost is a lower bound\n";
   }
   if (o.suggest_test && !o.json) {
-    bool any = false;
-    for (const auto& f : r.findings)
-      for (const auto& a : f.alternatives) {
-        out << "# separates " << f.name << " from " << a.effect << " (responses " << a.separation
-            << " noise sigmas apart)\n--input " << a.separating_input << "\n";
-        any = true;
-      }
-    if (!any) out << "# no alternative within delta BIC 10 of a finding: no separating test needed\n";
+    for (const auto& [f, kind] : ambiguous)
+      for (const auto& a : f->alternatives)
+        out << "# separates " << f->name << kind << " from " << a.effect
+            << " (responses " << a.separation << " noise sigmas apart)\n--input " << a.separating_input << "\n";
+    if (ambiguous.empty()) out << "# no alternative beside a finding or a tentative finding: no separating test needed\n";
   }
   if (!o.report_dir.empty()) write_report(o, r, summary, err);
   return 0;

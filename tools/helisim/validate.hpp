@@ -18,8 +18,8 @@ struct ValidateOptions {
   bool json = false;
   std::string report_dir;  ///< plots and the extended parameter file
   std::string plot_script; ///< tools/helisim/plot_validate.py
-  /// Print, after the verdict, the `--input` line of `helisim simulate` that separates the first finding from each of
-  /// its alternatives (or why there is none).
+  /// Print, after the verdict, the `--input` line of `helisim simulate` that separates the first finding (a finding
+  /// or a tentative one) from each of its alternatives (or why there is none).
   bool suggest_test = false;
 };
 

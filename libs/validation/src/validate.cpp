@@ -1982,6 +1982,14 @@ void vehicle_findings(Selection& sel, const Prepared& prep, const ExtensionValue
   }
 }
 
+/// The index of an extension parameter's key in extension_param_table(), -1 when there is none.
+int param_index(const std::string& key) {
+  const auto& t = extension_param_table();
+  for (int j = 0; j < kExtensionParamCount; ++j)
+    if (key == t[j].key) return j;
+  return -1;
+}
+
 /// The calibrated uncertainty of every finding: the sandwich sigma with the systematic floor of the misfit the final
 /// model leaves (ValidationOptions::floor_range_fraction) and, for a record coarser than the grid, the input scales'
 /// and delays' floors of its interpolated inputs (interpolation_scale_floor, interpolation_delay_floor); a gyro bias
@@ -1994,32 +2002,34 @@ void calibrate(const ValidationOptions& o, const Prepared& prep, double final_co
   for (Finding& f : findings) {
     f.uncertainty_calibrated.clear();
     f.systematic_floor.clear();
-    for (const NamedValue& u : f.uncertainty) {
+    // `parameters`, `uncertainty` and `history_information_share` list the effect's parameters in one order.
+    for (std::size_t i = 0; i < f.uncertainty.size(); ++i) {
+      const NamedValue& u = f.uncertainty[i];
+      const int q = param_index(u.key);
       double fl = 0.0;
       if (f.effect == Effect::kSensorBias)
         fl = o.bias_floor_rad_s;
       else if (f.effect == Effect::kSensorScale)
         fl = o.scale_floor;
-      else if (!effect_info(f.effect).sensor_side)
-        for (const auto& p : t)
-          if (u.key == p.key) fl = o.floor_range_fraction * (p.upper - p.lower) * std::sqrt(excess);
-      if (coarse && std::isfinite(u.value) && (f.effect == Effect::kInputScale || f.effect == Effect::kTimeDelay))
-        for (std::size_t q = 0; q < t.size(); ++q) {
-          if (u.key != t[q].key || t[q].channel < 0) continue;
-          const double share = prep.input_interpolation_share[t[q].channel];
-          if (f.effect == Effect::kTimeDelay) {
-            fl = std::hypot(fl, o.interpolation_delay_floor * prep.record_dt_s * std::sqrt(share));
-            continue;
-          }
+      else if (!effect_info(f.effect).sensor_side && q >= 0)
+        fl = o.floor_range_fraction * (t[q].upper - t[q].lower) * std::sqrt(excess);
+      if (coarse && std::isfinite(u.value) && q >= 0 && t[q].channel >= 0 &&
+          (f.effect == Effect::kInputScale || f.effect == Effect::kTimeDelay)) {
+        const double share = prep.input_interpolation_share[t[q].channel];
+        if (f.effect == Effect::kTimeDelay) {
+          fl = std::hypot(fl, o.interpolation_delay_floor * prep.record_dt_s * std::sqrt(share));
+        } else {
           // The trim residuals take the recorded trim, not the interpolated histories: only the histories' part of
           // the estimate carries their bias.
-          double value = 0, history = 1;
-          for (const NamedValue& v : f.parameters)
-            if (v.key == u.key) value = v.value;
-          for (const NamedValue& h : f.history_information_share)
-            if (h.key == u.key && std::isfinite(h.value)) history = h.value;
+          const bool same = i < f.parameters.size() && f.parameters[i].key == u.key;
+          const double value = same ? f.parameters[i].value : 0.0;
+          const double h = i < f.history_information_share.size() && f.history_information_share[i].key == u.key
+                               ? f.history_information_share[i].value
+                               : kNaN;
+          const double history = std::isfinite(h) ? h : 1.0;
           fl = std::hypot(fl, o.interpolation_scale_floor * share * history * std::abs(value));
         }
+      }
       f.systematic_floor.push_back({u.key, std::isfinite(u.value) ? fl : kNaN});
       f.uncertainty_calibrated.push_back({u.key, std::hypot(u.value, fl)});
     }
@@ -2144,11 +2154,35 @@ void write_evidence(const ValidationResult& result, std::vector<Finding>& findin
   }
 }
 
+/// The common-scale test (ValidationOptions::common_scale_cost_margin): for an input_scale finding whose scales all
+/// lie on one side of the base's (some beyond 2 calibrated sigma of it, none so on the other side), the control power
+/// a rotor speed off nominal scales, rotor_speed's single-fit cost over input_scale's when it is at most 1 + margin;
+/// 0 when the test does not apply.
+double common_scale_ratio(const Finding& f, const ExtensionValues& nominal, double scale_cost, double rotor_cost,
+                          double margin) {
+  if (f.effect != Effect::kInputScale) return 0.0;
+  int up = 0, down = 0;
+  for (std::size_t i = 0; i < f.parameters.size() && i < f.uncertainty_calibrated.size(); ++i) {
+    const double v = f.parameters[i].value, sg = f.uncertainty_calibrated[i].value;
+    const int j = param_index(f.parameters[i].key);
+    if (!std::isfinite(v) || j < 0) continue;
+    const double beyond = std::isfinite(sg) ? 2.0 * sg : 0.0;
+    up += v - nominal[j] > beyond;  // the base's scale (1 unless its configuration sets a throw)
+    down += nominal[j] - v > beyond;
+  }
+  if ((up > 0) == (down > 0)) return 0.0;  // both ways, or none beyond its interval
+  const double ratio = rotor_cost / scale_cost;
+  return std::isfinite(ratio) && ratio <= 1.0 + margin ? ratio : 0.0;
+}
+
 /// How far two fitted models lie apart under a doublet on `channel` (amplitude as the synthetic records', at 1 s,
-/// 0.5 s each way, 5 s flown from each model's own trim): the RMS over time and compared channels of the difference
-/// of their responses, in units of the record's noise per channel.
+/// 0.5 s each way, 5 s flown from each model's own trim): the RMS over time and the `counted` compared channels of
+/// the difference of their responses, in units of the record's noise per channel; `uncounted_share` the share of
+/// model a's response (its squares in noise units) that lies in the channels not counted.
 double doublet_separation(const Prepared& prep, const VehicleConfig& base, const ExtensionValues& a,
-                          const ExtensionValues& b, int channel, InputSignal& doublet) {
+                          const ExtensionValues& b, int channel, const std::vector<bool>& counted,
+                          InputSignal& doublet, double& uncounted_share) {
+  uncounted_share = 0.0;
   constexpr double kAmplitude[] = {0.015, 0.012, 0.012, 0.02};
   doublet.kind = InputSignal::Kind::kDoublet;
   doublet.channel = channel;
@@ -2178,10 +2212,19 @@ double doublet_separation(const Prepared& prep, const VehicleConfig& base, const
     return true;
   };
   if (!fly(a, ya) || !fly(b, yb)) return 0.0;
-  double sq = 0;
+  double sq = 0, response = 0, response_uncounted = 0;
   int count = 0;
-  for (int j : prep.compared)
+  for (std::size_t c = 0; c < prep.compared.size(); ++c) {
+    const int j = prep.compared[c];
+    for (int k = 0; k < steps; ++k) {
+      const double r = std::pow(ya[j][k] / prep.sigma[j], 2);
+      response += r;
+      if (!counted[c]) response_uncounted += r;
+    }
+    if (!counted[c]) continue;
     for (int k = 0; k < steps; ++k, ++count) sq += std::pow((ya[j][k] - yb[j][k]) / prep.sigma[j], 2);
+  }
+  uncounted_share = response > 0 ? response_uncounted / response : 0.0;
   return count ? std::sqrt(sq / count) : 0.0;
 }
 
@@ -2212,7 +2255,8 @@ std::vector<double> correlation_times(const Prepared& p, const std::vector<doubl
 }
 
 void alternatives(const Problem& pr, const Prepared& prep, const Selection& sel, const ValidationOptions& o,
-                  const std::vector<double>& tau, std::vector<Finding>& findings) {
+                  const ExtensionValues& nominal, const std::vector<double>& tau,
+                  const std::vector<double>& final_channel_cost, std::vector<Finding>& findings) {
   if (sel.steps.empty()) return;
   const Effect first = sel.steps.front().added;
   const Fit* own = nullptr;
@@ -2224,6 +2268,63 @@ void alternatives(const Problem& pr, const Prepared& prep, const Selection& sel,
   if (!own || !finding) return;
   const double own_bic = own->channel_bic;
   const auto& t = extension_param_table();
+  // The test is read in the channels the final model fits. Where it leaves a misfit (the structural mismatch of a
+  // record from another model), the two fitted models differ by how each bends to that misfit, and a test flight
+  // shows the misfit, not which of the two is right (record 6100: a pedal doublet 2.1 sigmas apart, all of it in r,
+  // whose misfit the rotor speed's r50 tail rotor carries). So is a channel whose noise the record does not resolve:
+  // its cost is a lower bound, and a misfit there is not excluded (10 Hz record 6300: r's cost 1.41, unresolved; the
+  // pedal doublet offered there picked input_scale for a rotor speed). Every channel when none is left.
+  std::vector<bool> counted(prep.compared.size(), true);
+  std::string counted_names;
+  for (std::size_t c = 0; c < counted.size() && c < final_channel_cost.size(); ++c)
+    counted[c] = final_channel_cost[c] <= o.misfit_channel_cost && prep.noise_resolved[prep.compared[c]];
+  const bool fits_none = std::none_of(counted.begin(), counted.end(), [](bool b) { return b; });
+  if (fits_none) counted.assign(counted.size(), true);
+  for (std::size_t c = 0; c < counted.size(); ++c)
+    if (!counted[c]) counted_names += (counted_names.empty() ? "" : " ") +
+                                      std::string(channel_names()[kCompared[prep.compared[c]]]);
+  const std::string read_in = fits_none ? "; the final model fits no channel, so it is read in all of them"
+                              : counted_names.empty() ? ""
+                                                      : " outside " + counted_names + ", misfit or unresolved";
+  // The alternative `f` with the doublet that separates it from the finding, named in the finding's evidence.
+  auto add = [&](const Fit& f, double d, double d_effective, const std::string& why) {
+    const Effect e = f.effects.back();
+    Alternative alt;
+    alt.effect = effect_info(e).name;
+    alt.cost = f.cost;
+    alt.delta_bic = d;
+    alt.delta_bic_effective = d_effective;
+    alt.reason = why;
+    for (int j : effect_info(e).params) alt.parameters.push_back({t[j].key, excited(prep, j) ? f.ext[j] : kNaN});
+    std::array<double, kControlCount> sep{}, uncounted{};
+    std::array<InputSignal, kControlCount> doublets;
+    parallel_for(o.threads, kControlCount, [&](std::size_t c) {
+      sep[c] = doublet_separation(prep, *pr.base, own->ext, f.ext, static_cast<int>(c), counted, doublets[c],
+                                  uncounted[c]);
+    });
+    // A doublet whose response lies mostly in the misfit channels is read there by whoever flies it: the pedal's in
+    // r, where on 6100 and 6107 both fitted models and the truth's rotor speed leave r's cost at 12-16 in the test
+    // flight, so the test shows r's misfit. Such an input is offered only when every input's response is so.
+    int best = -1;
+    for (int c = 0; c < kControlCount; ++c)
+      if (uncounted[c] <= 0.5 && (best < 0 || sep[c] > sep[best])) best = c;
+    if (best < 0) best = static_cast<int>(std::max_element(sep.begin(), sep.end()) - sep.begin());
+    const InputSignal& d0 = doublets[best];
+    alt.separation = sep[best];
+    alt.separating_input = std::string("doublet:") + control_names()[best] + ":" + fmt(d0.amplitude_rad) + ":" +
+                           fmt(d0.start_s) + ":" + fmt(d0.width_s);
+    const std::string fits = why == "bic" ? "fits almost as well (cost " + fmt(alt.cost) + ", BIC higher by " +
+                                                fmt(d, 3) + ", by " + fmt(d_effective, 3) +
+                                                " over the residuals' effective numbers)"
+                                          : "fits the record to " + fmt(alt.cost / own->cost, 3) +
+                                                " of its cost with the one-sided scales' common control power (BIC " +
+                                                "higher by " + fmt(d, 3) + ", most of it in the trim residuals)";
+    finding->evidence += "; alternative " + alt.effect + " " + fits + ": a doublet on " + control_names()[best] +
+                         " separates " + finding->name + " from " + alt.effect + " (responses " +
+                         fmt(alt.separation, 3) + " noise sigmas apart" + read_in + ")";
+    finding->alternatives.push_back(alt);
+  };
+  bool rotor_listed = false;
   for (const Fit& f : ranked_by_bic(sel.singles)) {
     const Effect e = f.effects.back();
     if (std::find(sel.selected.begin(), sel.selected.end(), e) != sel.selected.end()) continue;
@@ -2236,29 +2337,19 @@ void alternatives(const Problem& pr, const Prepared& prep, const Selection& sel,
         d_effective -= prep.n * (1.0 - 1.0 / tau[c]) *
                        std::log(std::max(f.channel_cost[c], 1e-300) / std::max(own->channel_cost[c], 1e-300));
     if (d >= o.alternative_bic && d_effective >= o.alternative_bic) continue;
-    Alternative alt;
-    alt.effect = effect_info(e).name;
-    alt.cost = f.cost;
-    alt.delta_bic = d;
-    alt.delta_bic_effective = d_effective;
-    for (int j : effect_info(e).params) alt.parameters.push_back({t[j].key, excited(prep, j) ? f.ext[j] : kNaN});
-    std::array<double, kControlCount> sep{};
-    std::array<InputSignal, kControlCount> doublets;
-    parallel_for(o.threads, kControlCount, [&](std::size_t c) {
-      sep[c] = doublet_separation(prep, *pr.base, own->ext, f.ext, static_cast<int>(c), doublets[c]);
-    });
-    const int best = static_cast<int>(std::max_element(sep.begin(), sep.end()) - sep.begin());
-    const InputSignal& d0 = doublets[best];
-    alt.separation = sep[best];
-    alt.separating_input = std::string("doublet:") + control_names()[best] + ":" + fmt(d0.amplitude_rad) + ":" +
-                           fmt(d0.start_s) + ":" + fmt(d0.width_s);
-    finding->evidence += "; alternative " + alt.effect + " fits almost as well (cost " + fmt(alt.cost) +
-                         ", BIC higher by " + fmt(d, 3) + ", by " + fmt(d_effective, 3) +
-                         " over the residuals' effective numbers): a " + control_names()[best] + " doublet separates " +
-                         finding->name + " from " + alt.effect + " (responses " + fmt(alt.separation, 3) +
-                         " noise sigmas apart)";
-    finding->alternatives.push_back(alt);
+    rotor_listed = rotor_listed || e == Effect::kRotorSpeed;
+    add(f, d, d_effective, "bic");
   }
+  // The common-scale rule's rival (decide): an input_scale finding whose scales move together is tentative beside a
+  // rotor speed that fits almost as well, its BIC higher mostly by the trim residuals. It needs a test flight as much
+  // as an alternative within the BIC margin does.
+  const Fit* rotor = nullptr;
+  for (const Fit& f : sel.singles)
+    if (f.effects.back() == Effect::kRotorSpeed) rotor = &f;
+  if (rotor && !rotor_listed &&
+      std::find(sel.selected.begin(), sel.selected.end(), Effect::kRotorSpeed) == sel.selected.end() &&
+      common_scale_ratio(*finding, nominal, own->cost, rotor->cost, o.common_scale_cost_margin) > 0.0)
+    add(*rotor, rotor->channel_bic - own_bic, kNaN, "common_scale");
 }
 
 /// Welch's averaged periodogram of one channel's residual (Hann window, `len` points, half overlap), bins 0..len/2-1.
@@ -2444,14 +2535,11 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
                     result.gyro_pickup.detected;
   // Whether a finding's values differ from the base's by more than 2 calibrated sigma in at least one parameter:
   // a finding whose every estimate lies inside its own reported interval around the base has not shown a change.
-  const auto& t = extension_param_table();
   auto distinct = [&](const Finding& f) {
     for (std::size_t i = 0; i < f.parameters.size() && i < f.uncertainty_calibrated.size(); ++i) {
       const double v = f.parameters[i].value, sg = f.uncertainty_calibrated[i].value;
-      if (!std::isfinite(v)) continue;
-      for (int j = 0; j < kExtensionParamCount; ++j)
-        if (f.parameters[i].key == t[j].key && (!std::isfinite(sg) || std::abs(v - nominal[j]) > 2.0 * sg))
-          return true;
+      const int j = param_index(f.parameters[i].key);
+      if (std::isfinite(v) && j >= 0 && (!std::isfinite(sg) || std::abs(v - nominal[j]) > 2.0 * sg)) return true;
     }
     return false;
   };
@@ -2465,26 +2553,17 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
   // with rotor_speed alone fitting the record almost as well (ValidationOptions::common_scale_cost_margin): the
   // rotor speed's cost over input_scale's, or 0 when the rule does not apply.
   auto common_scale_rival = [&](const Finding& f) {
-    if (f.effect != Effect::kInputScale) return 0.0;
-    int up = 0, down = 0;
-    for (std::size_t i = 0; i < f.parameters.size() && i < f.uncertainty_calibrated.size(); ++i) {
-      const double v = f.parameters[i].value, sg = f.uncertainty_calibrated[i].value;
-      if (!std::isfinite(v)) continue;
-      const double margin = std::isfinite(sg) ? 2.0 * sg : 0.0;
-      for (int j = 0; j < kExtensionParamCount; ++j) {
-        if (f.parameters[i].key != t[j].key) continue;
-        up += v - nominal[j] > margin;  // the base's scale (1 unless its configuration sets a throw)
-        down += nominal[j] - v > margin;
-      }
-    }
-    if ((up > 0) == (down > 0)) return 0.0;  // both ways, or none beyond its interval
     double scale_cost = kNaN, rotor_cost = kNaN;
     for (const CandidateFit& c : result.candidates) {
       if (c.name == effect_info(Effect::kInputScale).name) scale_cost = c.cost;
       if (c.name == effect_info(Effect::kRotorSpeed).name) rotor_cost = c.cost;
     }
-    const double ratio = rotor_cost / scale_cost;
-    return std::isfinite(ratio) && ratio <= 1.0 + o.common_scale_cost_margin ? ratio : 0.0;
+    return common_scale_ratio(f, nominal, scale_cost, rotor_cost, o.common_scale_cost_margin);
+  };
+  // An alternative within the BIC margin (the common-scale rule's rotor_speed has its own rule, and words).
+  auto ambiguous_by_bic = [](const Finding& f) {
+    return std::any_of(f.alternatives.begin(), f.alternatives.end(),
+                       [](const Alternative& a) { return a.reason == "bic"; });
   };
   std::string lag_beside_delay;  // the pair rule's words for the message, one per finding it made tentative
   std::string common_scale;      // the common-scale rule's words for the message
@@ -2513,7 +2592,7 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
       const double rotor_ratio = common_scale_rival(f);
       const bool tentative = !effect_info(f.effect).sensor_side &&
                              ((over && result.misfit_channels.empty()) || f.misfit_share > o.misfit_share ||
-                              !f.contested_by.empty() || (missed && !f.alternatives.empty()) || !shows_change ||
+                              !f.contested_by.empty() || (missed && ambiguous_by_bic(f)) || !shows_change ||
                               beside[i] || on_trim || rotor_ratio > 0);
       if (rotor_ratio > 0) {
         const std::string words = "its scales move together, as a rotor speed off nominal scales every control's " +
@@ -2573,9 +2652,9 @@ void decide(const ValidationOptions& o, const ExtensionValues& nominal, Validati
       on_trim = on_trim || rests_on_trim(f);
       common = common || common_scale_rival(f) > 0;
       by_share = by_share || f.misfit_share > o.misfit_share;
-      ambiguous = ambiguous || (f.contested_by.empty() && f.misfit_share <= o.misfit_share && !f.alternatives.empty());
+      ambiguous = ambiguous || (f.contested_by.empty() && f.misfit_share <= o.misfit_share && ambiguous_by_bic(f));
       for (const Alternative& a : f.alternatives)
-        rivals += "; " + a.effect + " fits almost as well in place of " + f.name + " (cost " + fmt(a.cost) + ")";
+        if (a.reason == "bic") rivals += "; " + a.effect + " fits almost as well in place of " + f.name + " (cost " + fmt(a.cost) + ")";
       indistinct = indistinct || !distinct(f);
       // Beside a stronger finding the share counts a channel where the misfit left is above later_misfit_fraction
       // of what the effect explains: say so, since it may explain more there than it leaves.
@@ -2700,9 +2779,10 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   result.record_interval_s = prep.record_dt_s;
   result.input_interpolation_share = prep.input_interpolation_share;
   write_evidence(result, findings);
-  alternatives(pr, prep, sel, settings, correlation_times(prep, res_after), findings);
-  // The final model's cost per compared channel: what the contests and the per-channel verdict judge.
+  // The final model's cost per compared channel: what the separating tests, the contests and the per-channel
+  // verdict judge.
   const std::vector<double> final_channel_cost = channel_costs(prep, res_after);
+  alternatives(pr, prep, sel, settings, nominal, correlation_times(prep, res_after), final_channel_cost, findings);
   contested(prep, sel, final_channel_cost, settings, findings);
   channel_attribution(pr, nominal, sel.current.ext, final_channel_cost, res_after, findings, result);
   std::stable_sort(findings.begin(), findings.end(),

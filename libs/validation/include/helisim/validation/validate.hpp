@@ -159,13 +159,17 @@ struct NotIdentifiable {
   std::string parameter, reason;
 };
 
-/// Another explanation of the same record that fits almost as well (BIC within `alternative_bic` of the finding's).
+/// Another explanation of the same record that fits almost as well: its BIC within `alternative_bic` of the
+/// finding's (`reason` "bic"), or rotor_speed beside an input_scale finding whose scales move together and which it
+/// fits to within `common_scale_cost_margin` of the cost ("common_scale": the BIC margin is exceeded, mostly in the
+/// trim residuals, which take the model's trim as exact).
 struct Alternative {
   std::string effect;
+  std::string reason = "bic";           ///< why it is listed: "bic" or "common_scale"
   double cost = 0.0;
   double delta_bic = 0.0;               ///< BIC of the alternative minus the finding's
   /// ... with each channel's n log J over its effective residuals n / tau (tau the residual's integrated
-  /// autocorrelation time: 1 for white noise); listed when either is below alternative_bic.
+  /// autocorrelation time: 1 for white noise); listed when either is below alternative_bic. NaN for "common_scale".
   double delta_bic_effective = 0.0;
   std::vector<NamedValue> parameters;
   /// The input that separates the two best (a doublet on the channel where the two fitted models' responses differ
