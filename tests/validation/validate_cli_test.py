@@ -447,6 +447,43 @@ with tempfile.TemporaryDirectory() as tmp:
     text = run("validate", "--data", av, "--suggest-test").stdout
     check(("--input doublet:" in text) == bool(alternatives) and (bool(alternatives) or "no alternative" in text),
           "--suggest-test prints the --input lines")
+    # --compare: the record replayed with each explanation of an earlier validation (here its own), fitting nothing.
+    earlier = os.path.join(tmp, "avionics_validation.json")
+    with open(earlier, "w") as fh:
+        json.dump(out, fh)
+    cmp = json.loads(run("validate", "--data", av, "--json", "--compare", earlier).stdout)["comparison"]
+    expected = ["none"]
+    for k in ("findings", "tentative_findings"):
+        for f in out[k]:
+            if f["effect"] in ("sensor_bias", "sensor_scale", "sensor_filter"):
+                continue  # estimated from the test flight's own kinematics
+            for name in [f["effect"]] + [a["effect"] for a in f["alternatives"]]:
+                if name not in expected:
+                    expected.append(name)
+    names = [e["name"] for e in cmp["explanations"]]
+    check(names == expected, f"--compare replays the base and every explanation once: {names} vs {expected}")
+    # The base replayed by --compare is validate's baseline: the same sensor side, the same replay (to rounding).
+    base_costs = {c["channel"]: c["cost_before"] for c in out["baseline"]["channels"]}
+    none = cmp["explanations"][0]["channels"]
+    check(all(abs(none[c] - v) <= 1e-9 * max(1.0, v) for c, v in base_costs.items()),
+          f"--compare's base costs are validate's baseline: {none} vs {base_costs}")
+    read_costs = {e["name"]: e["cost_read"] for e in cmp["explanations"]}
+    check(cmp["best"] != "none" and read_costs[cmp["best"]] == min(v for k, v in read_costs.items() if k != "none"),
+          f"--compare names the explanation of lowest cost in the channels read: {cmp['best']} of {read_costs}")
+    for bad, why in (('{"findings": 3}', ": findings: not an array"),
+                     ('{"findings": [{"effect": "payload", "parameters": {"mass_kg": "heavy"}}]}',
+                      ": findings[0].parameters.mass_kg: not a number or null"),
+                     ('{"findings": [{"effect": "payload", "parameters": {"mass_lb": 3}}]}', "mass_lb: no effect"),
+                     ('{"findings": []}', ": no finding, tentative finding or alternative to compare"),
+                     ("not json", ": not JSON")):
+        path = os.path.join(tmp, "bad_earlier.json")
+        with open(path, "w") as fh:
+            fh.write(bad)
+        r = run("validate", "--data", av, "--compare", path)
+        check(r.returncode == 2 and path in r.stderr and why in r.stderr,
+              f"--compare {bad}: exit 2 with file and reason, got {r.returncode}: {r.stderr.strip()}")
+    r = run("validate", "--data", av, "--compare", earlier, "--suggest-test")
+    check(r.returncode == 2 and "--compare" in r.stderr, "--compare refuses --suggest-test (exit 2)")
     params = run("params", "--params", os.path.join(report, "extended_params.toml"))
     check(params.returncode == 0, "params reads the extended file")
 

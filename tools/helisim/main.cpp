@@ -445,6 +445,9 @@ int main(int argc, char** argv) {
   validate_cmd->add_option("--report", validate_opts.report_dir, "directory for plots and the extended parameter file");
   validate_cmd->add_flag("--suggest-test", validate_opts.suggest_test,
                          "print the simulate --input line that separates the first finding from its alternatives");
+  validate_cmd->add_option("--compare", validate_opts.compare,
+                           "validate --json output of an earlier record: replay this test flight with each of its "
+                           "findings and alternatives, fitting nothing, and name the one that predicts it best");
 
   try {
     app.parse(argc, argv);

@@ -5,6 +5,7 @@
 
 #include "record_hdf5.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -265,6 +266,127 @@ void write_report(const ValidateOptions& o, const hv::ValidationResult& r, const
   if (std::system(cmd.c_str()) != 0) err << "helisim validate: plotting failed (needs /usr/bin/python3 with matplotlib)\n";
 }
 
+/// The explanations an earlier validation (its --json output) offers, and the channels its final model did not fit.
+struct EarlierValidation {
+  std::vector<hv::Explanation> explanations;
+  std::vector<std::string> unread;  ///< its misfit_channels and unresolved_noise_channels
+};
+
+EarlierValidation read_earlier(const std::string& path) {
+  json j;
+  try {
+    j = json::parse(read_file(path));
+  } catch (const json::parse_error& e) {
+    throw ValidateInputError(path + ": not JSON (" + e.what() + ")");
+  }
+  if (!j.is_object() || !j.contains("findings"))
+    throw ValidateInputError(path + ": findings: missing (expected the output of helisim validate --json)");
+  EarlierValidation out;
+  auto add = [&](const json& e, const std::string& where) {
+    if (!e.is_object() || !e.contains("effect") || !e["effect"].is_string())
+      throw ValidateInputError(path + ": " + where + ".effect: missing or not a string");
+    if (!e.contains("parameters") || !e["parameters"].is_object())
+      throw ValidateInputError(path + ": " + where + ".parameters: missing or not an object");
+    hv::Explanation x;
+    x.name = e["effect"].get<std::string>();
+    for (const auto& [key, value] : e["parameters"].items()) {
+      if (!value.is_number() && !value.is_null())
+        throw ValidateInputError(path + ": " + where + ".parameters." + key + ": not a number or null");
+      x.parameters.push_back({key, value.is_null() ? std::nan("") : value.get<double>()});
+    }
+    for (const auto& y : out.explanations)
+      if (y.name == x.name) return;  // the first of an effect: a finding before an alternative's single fit
+    out.explanations.push_back(x);
+  };
+  for (const char* list : {"findings", "tentative_findings"}) {
+    if (!j.contains(list)) continue;
+    if (!j[list].is_array()) throw ValidateInputError(path + ": " + list + ": not an array");
+    for (std::size_t i = 0; i < j[list].size(); ++i) {
+      const std::string where = std::string(list) + "[" + std::to_string(i) + "]";
+      const json& f = j[list][i];
+      // The sensor side (a gyro's bias, scale or filter) is estimated from this record's own kinematics.
+      hv::Effect e{};
+      if (f.is_object() && f.contains("effect") && f["effect"].is_string() &&
+          hv::find_effect(f["effect"].get<std::string>(), e) && hv::effect_info(e).sensor_side)
+        continue;
+      add(f, where);
+      if (f.contains("alternatives") && f["alternatives"].is_array())
+        for (std::size_t k = 0; k < f["alternatives"].size(); ++k)
+          add(f["alternatives"][k], where + ".alternatives[" + std::to_string(k) + "]");
+    }
+  }
+  if (out.explanations.empty())
+    throw ValidateInputError(path + ": no finding, tentative finding or alternative to compare");
+  for (const char* list : {"misfit_channels", "unresolved_noise_channels"})
+    if (j.contains(list) && j[list].is_array())
+      for (const auto& c : j[list])
+        if (c.is_string()) out.unread.push_back(c.get<std::string>());
+  return out;
+}
+
+/// --compare: the record replayed with each earlier explanation; the best in the channels read.
+int compare_command(const ValidateOptions& o, const hv::FlightRecord& record, const VehicleConfig& vehicle,
+                    std::ostream& out) {
+  const EarlierValidation earlier = read_earlier(o.compare);
+  std::vector<hv::ExplanationCost> costs;
+  try {
+    costs = hv::replay_explanations(record, vehicle, earlier.explanations);
+  } catch (const std::runtime_error& e) {
+    throw ValidateInputError(o.compare + ": " + e.what());
+  }
+  std::vector<std::string> read;
+  for (const auto& c : costs.front().channels)
+    if (c.noise_resolved && std::find(earlier.unread.begin(), earlier.unread.end(), c.channel) == earlier.unread.end())
+      read.push_back(c.channel);
+  if (read.empty())
+    for (const auto& c : costs.front().channels) read.push_back(c.channel);
+  auto read_cost = [&](const hv::ExplanationCost& e) {
+    double sum = 0;
+    for (const auto& c : e.channels)
+      if (std::find(read.begin(), read.end(), c.channel) != read.end()) sum += c.cost_before;
+    return sum / read.size();
+  };
+  std::size_t best = 1;
+  for (std::size_t i = 1; i < costs.size(); ++i)
+    if (read_cost(costs[i]) < read_cost(costs[best])) best = i;
+  double runner_up = std::nan("");
+  for (std::size_t i = 1; i < costs.size(); ++i)
+    if (i != best && !(read_cost(costs[i]) >= runner_up)) runner_up = read_cost(costs[i]);
+  const double ratio = runner_up / read_cost(costs[best]);
+  if (o.json) {
+    json list = json::array();
+    for (const auto& e : costs) {
+      json channels = json::object();
+      for (const auto& c : e.channels) channels[c.channel] = c.cost_before;
+      list.push_back({{"name", e.name}, {"trimmed", e.trimmed}, {"cost", e.cost}, {"cost_read", read_cost(e)},
+                      {"channels", channels}});
+    }
+    out << json{{"comparison",
+                 {{"earlier", o.compare},
+                  {"read_channels", read},
+                  {"explanations", list},
+                  {"best", costs[best].name},
+                  {"runner_up_ratio", std::isfinite(ratio) ? json(ratio) : json(nullptr)},
+                  {"base_is_better", read_cost(costs.front()) < read_cost(costs[best])}}}}
+                .dump(2)
+        << "\n";
+    return 0;
+  }
+  std::string channels;
+  for (const auto& c : read) channels += (channels.empty() ? "" : " ") + c;
+  out << "the record replayed with each explanation of " << o.compare << ", fitting nothing (cost in " << channels
+      << "; noise level 1):\n" << std::setprecision(4);
+  for (std::size_t i = 0; i < costs.size(); ++i)
+    out << "  " << std::setw(14) << costs[i].name << std::setw(10) << read_cost(costs[i]) << "  (all channels "
+        << costs[i].cost << (costs[i].trimmed ? "" : ", does not trim") << ")" << (i == best ? "  <- best" : "")
+        << "\n";
+  out << "best: " << costs[best].name;
+  if (std::isfinite(ratio)) out << " (the next one's cost " << ratio << " times its)";
+  if (read_cost(costs.front()) < read_cost(costs[best])) out << "; the base model predicts it better than any";
+  out << "\n";
+  return 0;
+}
+
 }  // namespace
 
 int validate_command(const ValidateOptions& o, const VehicleConfig& vehicle, std::ostream& out, std::ostream& err) {
@@ -292,6 +414,11 @@ int validate_command(const ValidateOptions& o, const VehicleConfig& vehicle, std
     if (parse.error->column) m << ":" << parse.error->column;
     m << ": " << parse.error->reason;
     throw ValidateInputError(m.str());
+  }
+  if (!o.compare.empty()) {
+    if (o.suggest_test || !o.report_dir.empty())
+      throw ValidateInputError("--compare replays the record and fits nothing: --suggest-test and --report do not apply");
+    return compare_command(o, parse.record, vehicle, out);
   }
   const hv::ValidationResult r = hv::validate(parse.record, vehicle);
   json summary = result_json(r, vehicle);

@@ -21,6 +21,10 @@ struct ValidateOptions {
   /// Print, after the verdict, the `--input` line of `helisim simulate` that separates the first finding (a finding
   /// or a tentative one) from each of its alternatives (or why there is none).
   bool suggest_test = false;
+  /// A validate --json output of an earlier record: replay this one (the test flight --suggest-test named) with each
+  /// of its findings, tentative findings and alternatives, fitting nothing, and name the one that predicts it best
+  /// in the channels the earlier model fitted (not misfit, noise resolved) and this record resolves.
+  std::string compare;
 };
 
 /// Bad record: exit status 2 (message names file:line:column and the reason).

@@ -2792,4 +2792,50 @@ ValidationResult validate(const FlightRecord& record, const VehicleConfig& base,
   return result;
 }
 
+std::vector<ExplanationCost> replay_explanations(const FlightRecord& record, const VehicleConfig& base,
+                                                 const std::vector<Explanation>& explanations,
+                                                 const ValidationOptions& settings) {
+  if (const std::string why = replay_refusal(base); !why.empty()) throw InputError(why);
+  Prepared prep;
+  if (std::string why = prepare_checked(record, settings, prep); !why.empty()) throw InputError(why);
+  const ExtensionValues nominal = nominal_extension(base);
+  ExtensionValues sensed = nominal;
+  std::vector<Finding> sensor_findings;
+  sensor_side(record, prep, settings, nominal, sensed, sensor_findings);
+  std::vector<ExtensionValues> exts{sensed};
+  std::vector<std::string> names{"none"};
+  for (const Explanation& e : explanations) {
+    ExtensionValues ext = sensed;
+    for (const NamedValue& v : e.parameters) {
+      const int j = param_index(v.key);
+      if (j < 0) throw InputError(e.name + ": " + v.key + ": no effect of validate has this parameter");
+      if (std::isfinite(v.value)) ext[j] = v.value;
+    }
+    exts.push_back(ext);
+    names.push_back(e.name);
+  }
+  std::vector<ExplanationCost> out(exts.size());
+  parallel_for(settings.threads, exts.size(), [&](std::size_t i) {
+    std::vector<double> res(prep.residual_count);
+    ReplayOutput replayed;
+    replay(prep, base, exts[i], settings, res.data(), &replayed);
+    ExplanationCost& c = out[i];
+    c.name = names[i];
+    c.trimmed = replayed.trimmed;
+    c.cost = mean_square(res);
+    const std::vector<double> per = channel_costs(prep, res);
+    for (std::size_t k = 0; k < prep.compared.size(); ++k) {
+      const int j = prep.compared[k];
+      ChannelCost cc;
+      cc.channel = channel_names()[kCompared[j]];
+      cc.cost_before = per[k];
+      cc.noise_sigma = prep.sigma[j];
+      cc.noise_ratio = prep.noise_ratio[j];
+      cc.noise_resolved = prep.noise_resolved[j];
+      c.channels.push_back(cc);
+    }
+  });
+  return out;
+}
+
 }  // namespace helisim::validation

@@ -408,4 +408,27 @@ std::array<double, kControlCount> input_interpolation_share(const FlightRecord& 
 /// replayed (replay_refusal()).
 ValidationResult validate(const FlightRecord& record, const VehicleConfig& base, const ValidationOptions& settings = {});
 
+/// One explanation of a record: extension parameters by their keys (extension_param_table()), every other at the
+/// base's value; e.g. a finding or an alternative of an earlier validation.
+struct Explanation {
+  std::string name;
+  std::vector<NamedValue> parameters;  ///< NaN: the base's value (a parameter the earlier record did not determine)
+};
+
+/// A record replayed with one explanation: its cost (noise level 1) over all compared channels and per channel.
+struct ExplanationCost {
+  std::string name;
+  bool trimmed = true;                 ///< false: the model does not trim at the record's start (cost 30^2 per residual)
+  double cost = 0.0;
+  std::vector<ChannelCost> channels;   ///< cost_before the channel's mean square, noise_resolved as validate's
+};
+
+/// A test flight replayed with each explanation, fitting nothing (validate --compare): the record's sensor side is
+/// estimated first, as for validate's baseline, then each explanation's values are put into the base's extension and
+/// the record replayed once. The first entry is the base itself ("none"). Throws InputError ("key: reason") for a
+/// parameter key no extension has, a configuration that cannot be replayed, or a record validate would not take.
+std::vector<ExplanationCost> replay_explanations(const FlightRecord& record, const VehicleConfig& base,
+                                                 const std::vector<Explanation>& explanations,
+                                                 const ValidationOptions& settings = {});
+
 }  // namespace helisim::validation
