@@ -88,6 +88,12 @@ def run_one(helisim, effect, seed, tmp, gen_args, repeats):
                 row["truth_cost_read"] = cost.get("truth", float("nan"))
                 row["base_cost_read"] = cost["none"]
                 row["pick"] = f["effect"] if row["finding_cost_read"] <= row["alternative_cost_read"] else a["effect"]
+                # The pick's evidence over the other, as --compare weighs it: sum over the channels read of
+                # n / tau ln(J_other / J_pick), tau the pick's residual correlation time.
+                by_name = {e["name"]: e for e in c["explanations"]}
+                pick, other = by_name[row["pick"]], by_name[a["effect"] if row["pick"] == f["effect"] else f["effect"]]
+                row["evidence"] = sum(pick["effective_samples"][ch] * math.log(other["channels"][ch] / pick["channels"][ch])
+                                      for ch in c["read_channels"])
                 rows.append(row)
     return rows
 
@@ -139,7 +145,7 @@ def main():
         print(f"{r['seed']}  {r['effect']}  {r['finding']}{' (T)' if r['tentative'] else ''} vs {r['alternative']}  "
               f"{r['reason']}  {r['input']}  {r['separation_sigma']:.2f}  "
               f"{r['finding_cost_read']:.3f} / {r['alternative_cost_read']:.3f} / {r['truth_cost_read']:.3f}  "
-              f"{r['pick']} {verdict}")
+              f"{r['pick']} {verdict} (evidence {r['evidence']:.0f})")
     print(f"pairs holding the hidden effect: {right + wrong}; the test flight picks it in {right}, the other in {wrong}")
     if o.check and (right == 0 or right < o.min_right * (right + wrong)):
         print(f"separating_tests: FAILED (seed {seed}; re-run: {' '.join(sys.argv)})")

@@ -349,17 +349,34 @@ int compare_command(const ValidateOptions& o, const hv::FlightRecord& record, co
   std::size_t best = 1;
   for (std::size_t i = 1; i < costs.size(); ++i)
     if (read_cost(costs[i]) < read_cost(costs[best])) best = i;
-  double runner_up = std::nan("");
+  std::size_t second = 0;  // 0: none (one explanation)
   for (std::size_t i = 1; i < costs.size(); ++i)
-    if (i != best && !(read_cost(costs[i]) >= runner_up)) runner_up = read_cost(costs[i]);
-  const double ratio = runner_up / read_cost(costs[best]);
+    if (i != best && (second == 0 || read_cost(costs[i]) < read_cost(costs[second]))) second = i;
+  const double ratio = second ? read_cost(costs[second]) / read_cost(costs[best]) : std::nan("");
+  // The evidence for the best over the next, as validate weighs its alternatives: sum over the channels read of
+  // n / tau ln(J_next / J_best), tau the best's residual correlation time there (a structural misfit's coloured
+  // residual is not n independent pieces of evidence). Decisive at 10, validate's alternative_bic.
+  double evidence = std::nan("");
+  if (second) {
+    evidence = 0.0;
+    const auto& b = costs[best];
+    for (std::size_t k = 0; k < b.channels.size(); ++k)
+      if (std::find(read.begin(), read.end(), b.channels[k].channel) != read.end())
+        evidence += b.samples / std::max(b.correlation_steps[k], 1.0) *
+                    std::log(std::max(costs[second].channels[k].cost_before, 1e-300) /
+                             std::max(b.channels[k].cost_before, 1e-300));
+  }
+  constexpr double kDecisive = 10.0;
   if (o.json) {
     json list = json::array();
     for (const auto& e : costs) {
-      json channels = json::object();
-      for (const auto& c : e.channels) channels[c.channel] = c.cost_before;
+      json channels = json::object(), effective = json::object();
+      for (std::size_t k = 0; k < e.channels.size(); ++k) {
+        channels[e.channels[k].channel] = e.channels[k].cost_before;
+        effective[e.channels[k].channel] = e.samples / std::max(e.correlation_steps[k], 1.0);
+      }
       list.push_back({{"name", e.name}, {"trimmed", e.trimmed}, {"cost", e.cost}, {"cost_read", read_cost(e)},
-                      {"channels", channels}});
+                      {"channels", channels}, {"effective_samples", effective}});
     }
     out << json{{"comparison",
                  {{"earlier", o.compare},
@@ -367,6 +384,8 @@ int compare_command(const ValidateOptions& o, const hv::FlightRecord& record, co
                   {"explanations", list},
                   {"best", costs[best].name},
                   {"runner_up_ratio", std::isfinite(ratio) ? json(ratio) : json(nullptr)},
+                  {"evidence", std::isfinite(evidence) ? json(evidence) : json(nullptr)},
+                  {"decisive", std::isfinite(evidence) && evidence >= kDecisive},
                   {"base_is_better", read_cost(costs.front()) < read_cost(costs[best])}}}}
                 .dump(2)
         << "\n";
@@ -381,7 +400,10 @@ int compare_command(const ValidateOptions& o, const hv::FlightRecord& record, co
         << costs[i].cost << (costs[i].trimmed ? "" : ", does not trim") << ")" << (i == best ? "  <- best" : "")
         << "\n";
   out << "best: " << costs[best].name;
-  if (std::isfinite(ratio)) out << " (the next one's cost " << ratio << " times its)";
+  if (second)
+    out << " (" << costs[second].name << "'s cost " << ratio << " times its; evidence " << evidence
+        << " over the residuals' effective numbers: " << (evidence >= kDecisive ? "decisive" : "not decisive, below 10")
+        << ")";
   if (read_cost(costs.front()) < read_cost(costs[best])) out << "; the base model predicts it better than any";
   out << "\n";
   return 0;

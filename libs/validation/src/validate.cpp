@@ -2824,6 +2824,8 @@ std::vector<ExplanationCost> replay_explanations(const FlightRecord& record, con
     c.trimmed = replayed.trimmed;
     c.cost = mean_square(res);
     const std::vector<double> per = channel_costs(prep, res);
+    c.correlation_steps = correlation_times(prep, res);
+    c.samples = prep.n;
     for (std::size_t k = 0; k < prep.compared.size(); ++k) {
       const int j = prep.compared[k];
       ChannelCost cc;

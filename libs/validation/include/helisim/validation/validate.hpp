@@ -421,6 +421,10 @@ struct ExplanationCost {
   bool trimmed = true;                 ///< false: the model does not trim at the record's start (cost 30^2 per residual)
   double cost = 0.0;
   std::vector<ChannelCost> channels;   ///< cost_before the channel's mean square, noise_resolved as validate's
+  /// Per channel (as `channels`) the residual's integrated autocorrelation time in grid steps (1 for white noise):
+  /// `samples` / it is the channel's effective number of independent residuals.
+  std::vector<double> correlation_steps;
+  int samples = 0;                     ///< grid points per channel
 };
 
 /// A test flight replayed with each explanation, fitting nothing (validate --compare): the record's sensor side is
