@@ -470,6 +470,15 @@ with tempfile.TemporaryDirectory() as tmp:
     read_costs = {e["name"]: e["cost_read"] for e in cmp["explanations"]}
     check(cmp["best"] != "none" and read_costs[cmp["best"]] == min(v for k, v in read_costs.items() if k != "none"),
           f"--compare names the explanation of lowest cost in the channels read: {cmp['best']} of {read_costs}")
+    # The evidence for the best over the next: sum over the channels read of n / tau ln(J_next / J_best).
+    others = sorted((e for e in cmp["explanations"] if e["name"] not in ("none", cmp["best"])), key=lambda e: e["cost_read"])
+    if others:
+        b = next(e for e in cmp["explanations"] if e["name"] == cmp["best"])
+        ev = sum(b["effective_samples"][c] * math.log(others[0]["channels"][c] / b["channels"][c])
+                 for c in cmp["read_channels"])
+        check(abs(cmp["evidence"] - ev) <= 1e-6 * max(1.0, abs(ev)) and cmp["decisive"] == (ev >= 10),
+              f"--compare's evidence {cmp['evidence']} is sum n/tau ln(J_next/J_best) = {ev}")
+        check(all(v > 0 for v in b["effective_samples"].values()), "effective samples are positive")
     for bad, why in (('{"findings": 3}', ": findings: not an array"),
                      ('{"findings": [{"effect": "payload", "parameters": {"mass_kg": "heavy"}}]}',
                       ": findings[0].parameters.mass_kg: not a number or null"),
