@@ -461,15 +461,17 @@ int validate_command(const ValidateOptions& o, const VehicleConfig& vehicle, std
     out << "verdict: " << r.verdict << " (" << r.message << ")\n";
     out << std::setprecision(4) << "baseline cost " << r.baseline_cost << ", final " << r.final_cost
         << " (1 = noise level)\n";
-    for (const auto& f : r.findings) {
-      out << "  " << f.name << ": gain " << f.gain << ", cost " << f.cost_before << " -> " << f.cost_after << "\n";
+    // A tentative finding's values and evidence too: what made it tentative, and its alternatives, are said there.
+    auto print = [&](const hv::Finding& f, const char* kind) {
+      out << "  " << kind << f.name << ": gain " << f.gain << ", cost " << f.cost_before << " -> " << f.cost_after
+          << "\n";
       for (std::size_t i = 0; i < f.parameters.size(); ++i)
         out << "    " << f.parameters[i].key << " = " << f.parameters[i].value << " +- " << f.uncertainty[i].value
             << " (calibrated +- " << f.uncertainty_calibrated[i].value << ")\n";
       out << "    evidence: " << f.evidence << "\n";
-    }
-    for (const auto& f : r.tentative)
-      out << "  tentative (unexplained record): " << f.name << ", gain " << f.gain << "\n";
+    };
+    for (const auto& f : r.findings) print(f, "");
+    for (const auto& f : r.tentative) print(f, "tentative (unexplained record): ");
     out << "  channel  Theil before  after\n";
     for (const auto& c : r.channels)
       out << "  " << std::setw(7) << c.channel << std::setw(12) << c.theil_before << std::setw(8) << c.theil_after << "\n";
