@@ -328,83 +328,54 @@ EarlierValidation read_earlier(const std::string& path) {
 int compare_command(const ValidateOptions& o, const hv::FlightRecord& record, const VehicleConfig& vehicle,
                     std::ostream& out) {
   const EarlierValidation earlier = read_earlier(o.compare);
-  std::vector<hv::ExplanationCost> costs;
+  const hv::ValidationOptions settings;
+  hv::ExplanationComparison c;
   try {
-    costs = hv::replay_explanations(record, vehicle, earlier.explanations);
+    c = hv::compare_explanations(record, vehicle, earlier.explanations, earlier.unread, settings);
   } catch (const std::runtime_error& e) {
     throw ValidateInputError(o.compare + ": " + e.what());
   }
-  std::vector<std::string> read;
-  for (const auto& c : costs.front().channels)
-    if (c.noise_resolved && std::find(earlier.unread.begin(), earlier.unread.end(), c.channel) == earlier.unread.end())
-      read.push_back(c.channel);
-  if (read.empty())
-    for (const auto& c : costs.front().channels) read.push_back(c.channel);
-  auto read_cost = [&](const hv::ExplanationCost& e) {
-    double sum = 0;
-    for (const auto& c : e.channels)
-      if (std::find(read.begin(), read.end(), c.channel) != read.end()) sum += c.cost_before;
-    return sum / read.size();
-  };
-  std::size_t best = 1;
-  for (std::size_t i = 1; i < costs.size(); ++i)
-    if (read_cost(costs[i]) < read_cost(costs[best])) best = i;
-  std::size_t second = 0;  // 0: none (one explanation)
-  for (std::size_t i = 1; i < costs.size(); ++i)
-    if (i != best && (second == 0 || read_cost(costs[i]) < read_cost(costs[second]))) second = i;
-  const double ratio = second ? read_cost(costs[second]) / read_cost(costs[best]) : std::nan("");
-  // The evidence for the best over the next, as validate weighs its alternatives: sum over the channels read of
-  // n / tau ln(J_next / J_best), tau the best's residual correlation time there (a structural misfit's coloured
-  // residual is not n independent pieces of evidence). Decisive at 10, validate's alternative_bic.
-  double evidence = std::nan("");
-  if (second) {
-    evidence = 0.0;
-    const auto& b = costs[best];
-    for (std::size_t k = 0; k < b.channels.size(); ++k)
-      if (std::find(read.begin(), read.end(), b.channels[k].channel) != read.end())
-        evidence += b.samples / std::max(b.correlation_steps[k], 1.0) *
-                    std::log(std::max(costs[second].channels[k].cost_before, 1e-300) /
-                             std::max(b.channels[k].cost_before, 1e-300));
-  }
-  constexpr double kDecisive = 10.0;
+  const auto& costs = c.explanations;
+  const auto null_if_nan = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
   if (o.json) {
     json list = json::array();
-    for (const auto& e : costs) {
+    for (std::size_t i = 0; i < costs.size(); ++i) {
+      const auto& e = costs[i];
       json channels = json::object(), effective = json::object();
       for (std::size_t k = 0; k < e.channels.size(); ++k) {
         channels[e.channels[k].channel] = e.channels[k].cost_before;
         effective[e.channels[k].channel] = e.samples / std::max(e.correlation_steps[k], 1.0);
       }
-      list.push_back({{"name", e.name}, {"trimmed", e.trimmed}, {"cost", e.cost}, {"cost_read", read_cost(e)},
+      list.push_back({{"name", e.name}, {"trimmed", e.trimmed}, {"cost", e.cost}, {"cost_read", c.cost_read[i]},
                       {"channels", channels}, {"effective_samples", effective}});
     }
     out << json{{"comparison",
                  {{"earlier", o.compare},
-                  {"read_channels", read},
+                  {"read_channels", c.read_channels},
                   {"explanations", list},
-                  {"best", costs[best].name},
-                  {"runner_up_ratio", std::isfinite(ratio) ? json(ratio) : json(nullptr)},
-                  {"evidence", std::isfinite(evidence) ? json(evidence) : json(nullptr)},
-                  {"decisive", std::isfinite(evidence) && evidence >= kDecisive},
-                  {"base_is_better", read_cost(costs.front()) < read_cost(costs[best])}}}}
+                  {"best", costs[c.best].name},
+                  {"runner_up_ratio", null_if_nan(c.runner_up_ratio)},
+                  {"evidence", null_if_nan(c.evidence)},
+                  {"decisive", c.decisive},
+                  {"base_is_better", c.base_is_better}}}}
                 .dump(2)
         << "\n";
     return 0;
   }
   std::string channels;
-  for (const auto& c : read) channels += (channels.empty() ? "" : " ") + c;
+  for (const auto& ch : c.read_channels) channels += (channels.empty() ? "" : " ") + ch;
   out << "the record replayed with each explanation of " << o.compare << ", fitting nothing (cost in " << channels
       << "; noise level 1):\n" << std::setprecision(4);
   for (std::size_t i = 0; i < costs.size(); ++i)
-    out << "  " << std::setw(14) << costs[i].name << std::setw(10) << read_cost(costs[i]) << "  (all channels "
-        << costs[i].cost << (costs[i].trimmed ? "" : ", does not trim") << ")" << (i == best ? "  <- best" : "")
+    out << "  " << std::setw(14) << costs[i].name << std::setw(10) << c.cost_read[i] << "  (all channels "
+        << costs[i].cost << (costs[i].trimmed ? "" : ", does not trim") << ")" << (i == c.best ? "  <- best" : "")
         << "\n";
-  out << "best: " << costs[best].name;
-  if (second)
-    out << " (" << costs[second].name << "'s cost " << ratio << " times its; evidence " << evidence
-        << " over the residuals' effective numbers: " << (evidence >= kDecisive ? "decisive" : "not decisive, below 10")
-        << ")";
-  if (read_cost(costs.front()) < read_cost(costs[best])) out << "; the base model predicts it better than any";
+  out << "best: " << costs[c.best].name;
+  if (c.second)
+    out << " (" << costs[c.second].name << "'s cost " << c.runner_up_ratio << " times its; evidence " << c.evidence
+        << " over the residuals' effective numbers: " << (c.decisive ? "decisive" : "not decisive, below ")
+        << (c.decisive ? "" : std::to_string(static_cast<int>(settings.alternative_bic))) << ")";
+  if (c.base_is_better) out << "; the base model predicts it better than any";
   out << "\n";
   return 0;
 }

@@ -2840,4 +2840,46 @@ std::vector<ExplanationCost> replay_explanations(const FlightRecord& record, con
   return out;
 }
 
+ExplanationComparison compare_explanations(const FlightRecord& record, const VehicleConfig& base,
+                                           const std::vector<Explanation>& explanations,
+                                           const std::vector<std::string>& unread,
+                                           const ValidationOptions& settings) {
+  ExplanationComparison out;
+  out.explanations = replay_explanations(record, base, explanations, settings);
+  const auto& costs = out.explanations;
+  const std::vector<ChannelCost>& channels = costs.front().channels;
+  std::vector<bool> read(channels.size());
+  for (std::size_t k = 0; k < channels.size(); ++k)
+    read[k] = channels[k].noise_resolved &&
+              std::find(unread.begin(), unread.end(), channels[k].channel) == unread.end();
+  if (std::none_of(read.begin(), read.end(), [](bool b) { return b; })) read.assign(read.size(), true);
+  for (std::size_t k = 0; k < channels.size(); ++k)
+    if (read[k]) out.read_channels.push_back(channels[k].channel);
+  for (const ExplanationCost& e : costs) {
+    double sum = 0;
+    for (std::size_t k = 0; k < e.channels.size(); ++k)
+      if (read[k]) sum += e.channels[k].cost_before;
+    out.cost_read.push_back(sum / out.read_channels.size());
+  }
+  if (costs.size() < 2) return out;
+  out.best = 1;
+  for (std::size_t i = 2; i < costs.size(); ++i)
+    if (out.cost_read[i] < out.cost_read[out.best]) out.best = i;
+  for (std::size_t i = 1; i < costs.size(); ++i)
+    if (i != out.best && (out.second == 0 || out.cost_read[i] < out.cost_read[out.second])) out.second = i;
+  out.base_is_better = out.cost_read.front() < out.cost_read[out.best];
+  if (out.second == 0) return out;
+  out.runner_up_ratio = out.cost_read[out.second] / out.cost_read[out.best];
+  // A structural misfit's coloured residual is not n independent pieces of evidence: n / tau per channel.
+  const ExplanationCost& b = costs[out.best];
+  out.evidence = 0.0;
+  for (std::size_t k = 0; k < b.channels.size(); ++k)
+    if (read[k])
+      out.evidence += b.samples / std::max(b.correlation_steps[k], 1.0) *
+                      std::log(std::max(costs[out.second].channels[k].cost_before, 1e-300) /
+                               std::max(b.channels[k].cost_before, 1e-300));
+  out.decisive = out.evidence >= settings.alternative_bic;
+  return out;
+}
+
 }  // namespace helisim::validation

@@ -44,6 +44,7 @@
 ///    W_gamma = (1.58 (1 - exp(-gamma^2)))^2 (Tischler & Remple, Eq. 12.2), and the first-order-plus-delay fit
 ///    H = b exp(-s T_d)/(s - a) of Table 7.2 (thesis Eq. 7.3, 7.7).
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -434,5 +435,27 @@ struct ExplanationCost {
 std::vector<ExplanationCost> replay_explanations(const FlightRecord& record, const VehicleConfig& base,
                                                  const std::vector<Explanation>& explanations,
                                                  const ValidationOptions& settings = {});
+
+/// A test flight read against an earlier validation's explanations (validate --compare): replay_explanations(), each
+/// explanation's mean cost over the channels read (those not in `unread`, the earlier final model's misfit and
+/// unresolved channels, and resolved in this record; every channel when none is left), the best and the next, and
+/// the evidence for the best over the next as validate weighs its alternatives: sum over the channels read of
+/// (n / tau) ln(J_next / J_best), tau the best's residual correlation time there, decisive at alternative_bic.
+struct ExplanationComparison {
+  std::vector<ExplanationCost> explanations;  ///< [0] the base ("none"), then the explanations in their order
+  std::vector<std::string> read_channels;
+  std::vector<double> cost_read;              ///< per explanation
+  std::size_t best = 0;                       ///< the explanation (not the base) of lowest cost_read
+  std::size_t second = 0;                     ///< the next one; 0 when there is only one explanation
+  double runner_up_ratio = std::numeric_limits<double>::quiet_NaN();  ///< cost_read[second] / cost_read[best]
+  double evidence = std::numeric_limits<double>::quiet_NaN();
+  bool decisive = false;
+  bool base_is_better = false;                ///< the base predicts the flight better than the best explanation
+};
+
+ExplanationComparison compare_explanations(const FlightRecord& record, const VehicleConfig& base,
+                                           const std::vector<Explanation>& explanations,
+                                           const std::vector<std::string>& unread,
+                                           const ValidationOptions& settings = {});
 
 }  // namespace helisim::validation
